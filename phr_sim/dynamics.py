@@ -1,0 +1,294 @@
+"""Lagrange dynamics of leg swing (paper Sec. 4.1) and of the body moving (Sec. 4.2), via CasADi.
+
+Each model has one generalised coordinate, the driven joint's angle ``theta``. We write every
+moving part's centre of mass ``c_i(theta)`` and absolute angle ``phi_i(theta)`` with the matrix
+operators of :mod:`phr_sim.so2`, so that
+
+    T = 1/2 M(theta) omega^2,  M = sum_i m_i |dc_i/dtheta|^2 + J_i (dphi_i/dtheta)^2,
+    V = g sum_i m_i e2^T c_i(theta),
+
+and Lagrange's equation (22) gives ``M alpha + 1/2 M' omega^2 + V' = Q`` with the cylinder's
+generalised force ``Q = F dl/dtheta`` (virtual work; eq. 40 is the same lever arm, see
+:func:`paper_torque`). The derivatives are CasADi's: the paper's printed expansions (23), (24),
+(33) are garbled and are not transcribed.
+
+The cylinder force is ``F = pi d^2 p / 4`` (Sec. 4.3) on the cap side; a model's ``chamber`` says
+which pressure its input ``p`` is: ``"cap"`` (extends), ``"rod"`` (the annulus, retracts), or
+``"net"``, a signed cap-equivalent net pressure of a double-acting cylinder (``F = A_cap p``;
+:func:`chamber_pressures` splits it into the two chambers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from phr_sim import kinematics, so2
+from phr_sim.errors import ParameterError
+from phr_sim.params import Params
+
+DEFAULT = Params()
+Chamber = Literal["cap", "rod", "net"]
+Inertia = Literal["links", "paper"]
+
+
+@dataclass(frozen=True)
+class Part:
+    """A rigid part of a model: mass, inertia about its centre, centre ``c(theta)``, angle ``phi(theta)``."""
+
+    name: str
+    mass: float
+    inertia: float
+    com: ca.SX  # (2, 1) in the world (paper) frame, function of the model's theta
+    angle: ca.SX
+
+
+@dataclass(frozen=True)
+class JointModel:
+    """One-degree-of-freedom dynamics ``x' = f(x, p)``, ``x = [theta, omega]``, ``p`` in Pa."""
+
+    name: str
+    joint: str
+    chamber: Chamber
+    f: ca.Function  # (x[2], p) -> x'[2]
+    energy: ca.Function  # x[2] -> T + V
+    mass: ca.Function  # theta -> M(theta)
+    generalized_force: ca.Function  # (theta, p) -> Q = F dl/dtheta (all driving cylinders)
+    gravity: ca.Function  # theta -> -dV/dtheta
+    length: ca.Function  # theta -> cylinder length l
+    parts: tuple[str, ...]
+
+    def rhs(self, x, p) -> np.ndarray:
+        """``f`` evaluated on numbers: the state derivative as a numpy array."""
+        return np.asarray(self.f(np.asarray(x, float), float(p))).ravel()
+
+
+def cylinder_force(p, chamber: Chamber = "cap", params: Params = DEFAULT):
+    """The cylinder's push force for gauge pressure ``p`` (Sec. 4.3: ``F = pi d^2 p / 4``).
+
+    ``"rod"`` pressure acts on the annulus and pulls (negative force); ``"net"`` is the signed
+    cap-equivalent net pressure of a double-acting cylinder.
+    """
+    cyl = params.cylinder
+    if chamber in ("cap", "net"):
+        return cyl.cap_area_m2 * p
+    if chamber == "rod":
+        return -cyl.rod_area_m2 * p
+    raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
+
+
+def chamber_pressures(p_net, params: Params = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+    """Split a signed cap-equivalent net pressure into (cap, rod) gauge pressures, one of them 0."""
+    p_net = np.asarray(p_net, float)
+    ratio = params.cylinder.cap_area_m2 / params.cylinder.rod_area_m2
+    return np.maximum(p_net, 0.0), np.maximum(-p_net, 0.0) * ratio
+
+
+def _R(theta) -> ca.SX:
+    return ca.vertcat(ca.horzcat(ca.cos(theta), -ca.sin(theta)), ca.horzcat(ca.sin(theta), ca.cos(theta)))
+
+
+def _vec(v) -> ca.DM:
+    return ca.DM(list(v))
+
+
+def _cylinder_parts(prefix: str, pivot: ca.SX, pin: ca.SX, params: Params) -> tuple[list[Part], ca.SX]:
+    """Tube (hinged at O2 = ``pivot``) and rod (pinned at O3 = ``pin``); returns the parts and ``l``."""
+    cyl = params.cylinder
+    n = pin - pivot  # eq. (5): l R2 e1 = O3 - O2
+    l = ca.norm_2(n)
+    e = n / l
+    phi = ca.atan2(n[1], n[0])
+    tube = Part(f"{prefix}_tube", cyl.tube_mass_kg, cyl.tube_inertia_kg_m2, pivot + cyl.tube_com_m * e, phi)
+    rod = Part(f"{prefix}_rod", cyl.rod_mass_kg, cyl.rod_inertia_kg_m2, pin - cyl.rod_com_m * e, phi)
+    return [tube, rod], l
+
+
+def _link_part(name: str, link, origin: ca.SX, angle) -> Part:
+    return Part(name, link.mass_kg, link.inertia_kg_m2, origin + _R(angle) @ _vec(link.com_m), angle)
+
+
+def _assemble(
+    name: str,
+    joint: str,
+    theta: ca.SX,
+    parts: list[Part],
+    lengths: list[ca.SX],
+    chamber: Chamber,
+    damping: float,
+    params: Params,
+) -> JointModel:
+    """Lagrange's equation for ``parts`` driven by the cylinders of ``lengths`` (eq. 22)."""
+    omega = ca.SX.sym("omega")
+    p = ca.SX.sym("p")
+    g = params.gravity_m_s2
+    M = ca.SX(0)
+    V = ca.SX(0)
+    for part in parts:
+        dc = ca.jacobian(part.com, theta)
+        dphi = ca.jacobian(part.angle, theta)
+        M += part.mass * ca.dot(dc, dc) + part.inertia * dphi**2
+        V += part.mass * g * part.com[1]
+    force = cylinder_force(p, chamber, params)
+    Q = sum((force * ca.jacobian(l, theta) for l in lengths), ca.SX(0))
+    dM = ca.jacobian(M, theta)
+    dV = ca.jacobian(V, theta)
+    alpha = (Q - damping * omega - 0.5 * dM * omega**2 - dV) / M
+    x = ca.vertcat(theta, omega)
+    return JointModel(
+        name=name,
+        joint=joint,
+        chamber=chamber,
+        f=ca.Function(f"{name}_f", [x, p], [ca.vertcat(omega, alpha)], ["x", "p"], ["xdot"]),
+        energy=ca.Function(f"{name}_energy", [x], [0.5 * M * omega**2 + V], ["x"], ["E"]),
+        mass=ca.Function(f"{name}_mass", [theta], [M], ["theta"], ["M"]),
+        generalized_force=ca.Function(f"{name}_Q", [theta, p], [Q], ["theta", "p"], ["Q"]),
+        gravity=ca.Function(f"{name}_gravity", [theta], [-dV], ["theta"], ["tau"]),
+        length=ca.Function(f"{name}_length", [theta], [lengths[0]], ["theta"], ["l"]),
+        parts=tuple(part.name for part in parts),
+    )
+
+
+def _check(inertia: str, chamber: str) -> None:
+    if inertia not in ("links", "paper"):
+        raise ParameterError("unknown inertia model", value=inertia, allowed="'links' or 'paper'")
+    if chamber not in ("cap", "rod", "net"):
+        raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
+
+
+def _shank_cylinder_on_thigh(theta_thigh, knee: float, origin: ca.SX, params: Params) -> list[Part]:
+    """The shank's cylinder with the knee locked at ``knee``: rigid with the thigh."""
+    pend = params.shank_pendulum
+    R0 = _R(theta_thigh)
+    knee_pos = origin + R0 @ _vec((params.thigh.length_m, 0.0))
+    pivot = knee_pos + R0 @ _vec(pend.r2_m)
+    pin = knee_pos + R0 @ _R(knee) @ _vec(pend.r1_m)
+    parts, _ = _cylinder_parts("shank_cyl", pivot, pin, params)
+    return parts
+
+
+def swing_model(
+    joint: str,
+    params: Params = DEFAULT,
+    *,
+    chamber: Chamber = "cap",
+    parent_angle: float = 0.0,
+    knee_angle: float | None = None,
+    inertia: Inertia = "links",
+    damping: float = 0.0,
+) -> JointModel:
+    """Leg swing (Sec. 4.1, eqs. 17-22): one joint moves, its parent held, the foot in the air.
+
+    ``joint="shank"``: the shank swings about the knee; ``parent_angle`` is the thigh's angle (the
+    parent's orientation sets the direction of gravity). ``joint="thigh"``: thigh, shank and the
+    shank's cylinder swing about the hip as one body, the knee locked at ``knee_angle`` (default:
+    the shank lifted, its cylinder on the retracted stop). ``inertia="paper"`` uses the lumped
+    bodies of Sec. 7 instead of the links of :mod:`phr_sim.params`.
+    """
+    _check(inertia, chamber)
+    if joint not in ("thigh", "shank"):
+        raise ParameterError("unknown joint", value=joint, allowed="'thigh' or 'shank'")
+    theta = ca.SX.sym("theta")
+    pend = params.pendulum(joint)
+    origin = ca.DM.zeros(2)
+    Rp = _R(parent_angle)
+    pivot = Rp @ _vec(pend.r2_m)
+    pin = Rp @ _R(theta) @ _vec(pend.r1_m)
+    cylinder, l = _cylinder_parts(f"{joint}_cyl", pivot, pin, params)
+    world = parent_angle + theta
+    if joint == "shank":
+        if inertia == "paper":
+            lumped = params.paper
+            j_com = lumped.shank_inertia_knee_kg_m2 - lumped.shank_mass_kg * float(np.dot(lumped.shank_com_m, lumped.shank_com_m))
+            rocker = [Part("shank", lumped.shank_mass_kg, j_com, _R(world) @ _vec(lumped.shank_com_m), world)]
+        else:
+            rocker = [_link_part("shank", params.shank, origin, world)]
+    else:
+        knee = kinematics.angle_range("shank", params)[0] if knee_angle is None else float(knee_angle)
+        if inertia == "paper":
+            lumped = params.paper
+            j_com = lumped.leg_inertia_hip_kg_m2 - lumped.leg_mass_kg * float(np.dot(lumped.leg_com_hip_m, lumped.leg_com_hip_m))
+            rocker = [Part("leg", lumped.leg_mass_kg, j_com, _R(world) @ _vec(lumped.leg_com_hip_m), world)]
+        else:
+            knee_pos = _R(world) @ _vec((params.thigh.length_m, 0.0))
+            rocker = [
+                _link_part("thigh", params.thigh, origin, world),
+                _link_part("shank", params.shank, knee_pos, world + knee),
+                *_shank_cylinder_on_thigh(world, knee, origin, params),
+            ]
+    return _assemble(f"{joint}_swing", joint, theta, rocker + cylinder, [l], chamber, damping, params)
+
+
+def carried_mass(params: Params = DEFAULT) -> float:
+    """The mass of one leg with both cylinders: what each swinging leg adds to the trunk in stance."""
+    cyl = params.cylinder
+    return params.thigh.mass_kg + params.shank.mass_kg + 2.0 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
+
+
+def stance_model(
+    params: Params = DEFAULT,
+    *,
+    chamber: Chamber = "rod",
+    legs: int = 3,
+    knee_angle: float | None = None,
+    inertia: Inertia = "links",
+    carried_legs: int | None = None,
+    damping: float = 0.0,
+) -> JointModel:
+    """Body moving over ``legs`` stance legs (Sec. 4.2, eqs. 25-33), generalised coordinate ``theta_t``.
+
+    Each stance foot is a fixed pivot; each leg unit (thigh, shank, shank cylinder, knee locked at
+    ``knee_angle``, default the stance stop) turns about it; the trunk translates without rotation
+    with the hip at ``-R0 (r01 + R1 r12)`` (eq. 12). The thigh cylinder's tube hinges on the trunk
+    and its rod on the thigh, as in the swing. ``carried_legs`` swinging legs ride on the trunk
+    as point masses (default: the other tripod, ``legs``; ``inertia="paper"`` carries none, as the
+    paper's eq. (30)). Default chamber ``"rod"``: the push retracts the thigh cylinder.
+    """
+    _check(inertia, chamber)
+    if not (isinstance(legs, int) and 1 <= legs <= 6):
+        raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
+    knee = kinematics.stance_knee_angle(params) if knee_angle is None else float(knee_angle)
+    carried = (0 if inertia == "paper" else legs) if carried_legs is None else carried_legs
+    if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
+        raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
+    theta = ca.SX.sym("theta")
+    R0 = _R(theta)
+    leg_vec = _vec((params.thigh.length_m, 0.0)) + _R(knee) @ _vec((params.shank.length_m, 0.0))
+    hip = -R0 @ leg_vec  # eq. (12), the stance foot at the origin
+    trunk_mass = params.trunk.mass_kg + carried * carried_mass(params)
+    trunk = Part("trunk", trunk_mass, 0.0, hip + _vec((0.0, params.trunk.com_height_m)), ca.SX(0))
+    pend = params.thigh_pendulum
+    cylinder, l = _cylinder_parts("thigh_cyl", hip + _vec(pend.r2_m), hip + R0 @ _vec(pend.r1_m), params)
+    if inertia == "paper":
+        lumped = params.paper
+        unit_angle = np.pi + theta + knee  # eq. (25), signed angles
+        j_com = lumped.leg_inertia_foot_kg_m2 - lumped.leg_mass_kg * float(np.dot(lumped.leg_com_foot_m, lumped.leg_com_foot_m))
+        leg = [Part("leg", lumped.leg_mass_kg, j_com, _R(unit_angle) @ _vec(lumped.leg_com_foot_m), unit_angle)]
+    else:
+        knee_pos = hip + R0 @ _vec((params.thigh.length_m, 0.0))
+        leg = [
+            _link_part("thigh", params.thigh, hip, theta),
+            _link_part("shank", params.shank, knee_pos, theta + knee),
+            *_shank_cylinder_on_thigh(theta, knee, hip, params),
+        ]
+    per_leg = leg + cylinder
+    parts = [trunk] + [Part(f"{p.name}_{i}", p.mass, p.inertia, p.com, p.angle) for i in range(legs) for p in per_leg]
+    return _assemble("stance", "thigh", theta, parts, [l] * legs, chamber, damping, params)
+
+
+def paper_torque(joint: str, theta, force, params: Params = DEFAULT) -> np.ndarray:
+    """The joint torque of eq. (40), ``tau = F/l (R0 r1)^T (n1 e2 - n2 e1)``, as printed.
+
+    With our counter-clockwise angles this is ``-F dl/dtheta``: eqs. (36)-(40) measure angles and
+    torques clockwise (``R0 = R(-theta0)``), so the printed sign is the paper's convention.
+    """
+    pend = params.pendulum(joint)
+    r1, r2 = np.array(pend.r1_m), np.array(pend.r2_m)
+    theta = np.asarray(theta, float)
+    R0r1 = so2.apply(so2.R(theta), r1)
+    n = R0r1 - r2.reshape((2,) + (1,) * theta.ndim)
+    l = np.hypot(n[0], n[1])
+    return force / l * np.einsum("i...,i...->...", R0r1, np.array([-n[1], n[0]]))

@@ -1,0 +1,394 @@
+"""The robot's parameters: one source of truth, SI units, each number with its place in the paper.
+
+The paper (``shared/reference/paper.txt``) gives its geometry in mm (Sec. 6) and its masses and
+inertias in kg, kg m^2 and m (Sec. 7). Everything here is SI. Where the paper is ambiguous or
+inconsistent, the comment says which reading we took; ``docs/paper-errata.md`` gives the reasons.
+
+Parameter files are TOML. Sections are the fields of :class:`Params`, keys are the fields of each
+section and carry their unit (``[trunk] mass_kg = 30.0``). A key may also be written in the unit
+people use at the edges (``bore_mm``, ``p_max_MPa``, ``theta_deg``, ``volume_L``); it is converted
+to SI on load. Unknown keys, wrong types and non-physical values raise :class:`ParameterError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from phr_sim.errors import ParameterError
+
+INF = math.inf
+
+
+def _p(default, lo=-INF, hi=INF, *, open_lo=False):
+    """A parameter field with its physically allowed range ``[lo, hi]`` (``(lo, hi]`` if open_lo)."""
+    return field(default=default, metadata={"range": (lo, hi), "open_lo": open_lo})
+
+
+class _Checked:
+    """Mixin: checks every field against its declared range on construction."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            rng = f.metadata.get("range")
+            if rng is None:
+                continue
+            values = value if isinstance(value, tuple) else (value,)
+            for v in values:
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ParameterError(
+                        f"{type(self).__name__.lower()}.{f.name} must be a finite number",
+                        value=value,
+                        allowed=_fmt_range(rng, f.metadata["open_lo"]),
+                    )
+                lo, hi = rng
+                bad_lo = v <= lo if f.metadata["open_lo"] else v < lo
+                if bad_lo or v > hi:
+                    raise ParameterError(
+                        f"{type(self).__name__.lower()}.{f.name} is not physical",
+                        value=value,
+                        allowed=_fmt_range(rng, f.metadata["open_lo"]),
+                    )
+
+
+def _fmt_range(rng, open_lo: bool) -> str:
+    lo, hi = rng
+    return f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
+
+
+@dataclass(frozen=True)
+class Cylinder(_Checked):
+    """A double-acting pneumatic cylinder, pinned at O2 (tube) and O3 (rod end)."""
+
+    bore_m: float = _p(0.032, 0.0, 0.5, open_lo=True)  # Sec. 7, conclusion (3): "inner diameter 32 mm"
+    # Not in the paper: ISO 15552 pairs a 12 mm piston rod with the 32 mm bore (rod-side area).
+    rod_diameter_m: float = _p(0.012, 0.0, 0.5, open_lo=True)
+    stroke_m: float = _p(0.050, 0.0, 1.0, open_lo=True)  # Sec. 6: "The cylinder's stroke is 50 mm"
+    # Sec. 6: thigh cylinder starts at 198 mm and the shank's at 248 mm = 198 + 50, so both cylinders
+    # run between the same pin-to-pin lengths 198 mm (retracted) and 248 mm (extended).
+    length_min_m: float = _p(0.198, 0.0, 2.0, open_lo=True)
+    # Sec. 7, "m1, J1, l_m1": the tube (the heavier part). J is about the part's own centre of mass
+    # (J < m l_m^2; notes.md); l_m is the distance of that centre from the tube's pin O2.
+    tube_mass_kg: float = _p(0.257, 0.0, 100.0)
+    tube_inertia_kg_m2: float = _p(5.3e-4, 0.0, 10.0)
+    tube_com_m: float = _p(0.069, 0.0, 2.0)
+    # Sec. 7, "m2, J2, l_m2": the rod with its piston; l_m is measured from the rod's pin O3.
+    # Eq. (29) writes m2, J2 where the rod's m3, J3 are meant (errata).
+    rod_mass_kg: float = _p(0.043, 0.0, 100.0)
+    rod_inertia_kg_m2: float = _p(2.15e-4, 0.0, 10.0)
+    rod_com_m: float = _p(0.058, 0.0, 2.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.rod_diameter_m >= self.bore_m:
+            raise ParameterError(
+                "cylinder.rod_diameter_m must be smaller than the bore",
+                value=self.rod_diameter_m,
+                allowed=f"(0, {self.bore_m:g})",
+            )
+
+    @property
+    def length_max_m(self) -> float:
+        return self.length_min_m + self.stroke_m
+
+    @property
+    def cap_area_m2(self) -> float:
+        """Piston area on the cap side, ``pi d^2 / 4`` (Sec. 4.3, after eq. 40)."""
+        return math.pi * self.bore_m**2 / 4.0
+
+    @property
+    def rod_area_m2(self) -> float:
+        """Annular piston area on the rod side."""
+        return math.pi * (self.bore_m**2 - self.rod_diameter_m**2) / 4.0
+
+
+@dataclass(frozen=True)
+class Pendulum(_Checked):
+    """The parallel pendulum of one joint (Fig. 5): rocker O1-O3, cylinder O2-O3 (eq. 2).
+
+    ``r1`` is O3 in the rocker's (driven link's) frame, ``r2`` is O2 in the parent's frame; both
+    relative to the joint O1. ``branch`` picks the root of eq. (4) the paper uses.
+    """
+
+    r1_m: tuple[float, float] = _p((0.0, 0.0))
+    r2_m: tuple[float, float] = _p((0.0, 0.0))
+    branch: int = _p(-1, -1, 1)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("r1_m", "r2_m"):
+            v = getattr(self, name)
+            if len(v) != 2:
+                raise ParameterError(f"pendulum.{name} must have 2 components", value=v, allowed="[x, y]")
+        if self.branch not in (-1, 1):
+            raise ParameterError("pendulum.branch must be -1 or +1", value=self.branch, allowed="{-1, 1}")
+
+
+# Sec. 6: thigh r1 = [111.5; 58.25], r2 = [272.5; 31.75] mm; shank r1 = [155.5; -58.25],
+# r2 = [-197.5; -58.25] mm. The branches are the ones giving the paper's -62.2 and -60 deg.
+THIGH_PENDULUM = Pendulum(r1_m=(0.1115, 0.05825), r2_m=(0.2725, 0.03175), branch=-1)
+SHANK_PENDULUM = Pendulum(r1_m=(0.1555, -0.05825), r2_m=(-0.1975, -0.05825), branch=1)
+
+
+@dataclass(frozen=True)
+class Link(_Checked):
+    """A rigid link of the leg in its own frame: x from its joint to the next joint (or foot)."""
+
+    length_m: float = _p(0.25, 0.0, 5.0, open_lo=True)
+    mass_kg: float = _p(1.0, 0.0, 100.0, open_lo=True)
+    com_m: tuple[float, float] = _p((0.0, 0.0), -5.0, 5.0)
+    # Moment of inertia about the centre of mass, about the joint axis (the planar one).
+    inertia_kg_m2: float = _p(1e-3, 0.0, 100.0, open_lo=True)
+
+
+# Sec. 6: "the length of thigh is 250 mm"; the paper gives no mass for the thigh alone. The leg
+# (thigh + shank + shank cylinder) is 1.576 kg (Sec. 7), so the thigh proper is
+# 1.576 - 0.8154 - (0.257 + 0.043) = 0.4606 kg; we put its centre at mid-length and give it the
+# inertia of a slender rod, m L^2 / 12. (The paper's lumped values cannot be split consistently:
+# the shank alone already has 0.137 kg m^2 about the hip, more than the 0.1276 quoted for the
+# thigh+shank; see errata.)
+THIGH = Link(length_m=0.250, mass_kg=0.4606, com_m=(0.125, 0.0), inertia_kg_m2=0.4606 * 0.250**2 / 12)
+# Sec. 6: shank 338 mm; Sec. 7: m_s = 0.8154 kg, J_s = 0.0492 kg m^2, r_ms = [0.223; 0] m. J_s
+# enters eq. (20) as the rocker's J about its joint, so about the centre it is J_s - m r^2.
+SHANK = Link(length_m=0.338, mass_kg=0.8154, com_m=(0.223, 0.0), inertia_kg_m2=0.0492 - 0.8154 * 0.223**2)
+
+
+@dataclass(frozen=True)
+class PaperLumped(_Checked):
+    """The lumped bodies the paper's Sec. 7 uses for its stages, kept as printed for comparison."""
+
+    # Stage 1 and 3, Sec. 7: shank about the knee.
+    shank_mass_kg: float = _p(0.8154, 0.0, 100.0, open_lo=True)
+    shank_inertia_knee_kg_m2: float = _p(0.0492, 0.0, 100.0, open_lo=True)
+    shank_com_m: tuple[float, float] = _p((0.223, 0.0), -5.0, 5.0)
+    # Stage 2, Sec. 7: thigh + shank about the hip, in the thigh frame. The paper prints
+    # [0.2; 0.133]; with the knee bent to -60 deg the shank hangs below the thigh axis, so the
+    # centre has y < 0 (errata): we use -0.133.
+    leg_mass_kg: float = _p(1.576, 0.0, 100.0, open_lo=True)
+    leg_inertia_hip_kg_m2: float = _p(0.1276, 0.0, 100.0, open_lo=True)
+    leg_com_hip_m: tuple[float, float] = _p((0.2, -0.133), -5.0, 5.0)
+    # Stage 4, Sec. 7: the leg unit about the foot tip, in the leg-unit frame (x from the foot
+    # towards the knee along the shank, eq. 25).
+    leg_inertia_foot_kg_m2: float = _p(0.1247, 0.0, 100.0, open_lo=True)
+    leg_com_foot_m: tuple[float, float] = _p((0.227, 0.059), -5.0, 5.0)
+
+
+@dataclass(frozen=True)
+class Trunk(_Checked):
+    """The body carried by the legs."""
+
+    # Sec. 7: "The mass of body is m_b = 30 kg" beside "the mass of leg is m_l = 1.576 kg": the
+    # 30 kg is the trunk alone (it is the m_b of eqs. 27-33). The conclusions call 30 kg the whole
+    # machine; set mass_kg = 30 - 6 (1.576 + 0.3) = 18.744 to take that reading.
+    mass_kg: float = _p(30.0, 0.0, 1000.0, open_lo=True)
+    # Not in the paper (Fig. 2 only): the hip pitch, half-width and box of the twin's trunk. The
+    # pitch must exceed the thigh cylinder's 272.5 mm mount so that legs do not collide.
+    hip_pitch_m: float = _p(0.40, 0.0, 5.0, open_lo=True)
+    hip_half_width_m: float = _p(0.20, 0.0, 5.0, open_lo=True)
+    size_m: tuple[float, float, float] = _p((1.20, 0.36, 0.10), 0.0, 10.0, open_lo=True)
+    # Height of the trunk's centre of mass above the hip axis (h_M of eq. 27).
+    com_height_m: float = _p(0.0, -1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Foot(_Checked):
+    """The foot tip's contact (not in the paper)."""
+
+    radius_m: float = _p(0.015, 0.0, 0.2, open_lo=True)
+    friction: float = _p(1.0, 0.0, 10.0, open_lo=True)
+
+
+@dataclass(frozen=True)
+class Valve(_Checked):
+    """The solenoid valve and its pressure supply (Sec. 2, Sec. 7)."""
+
+    # Sec. 7: "minimum and maximum valid pressures of magnetic valve are 0.15 MPa and 0.8 MPa"
+    # (gauge, as a regulator reads).
+    p_min_Pa: float = _p(0.15e6, 0.0, 10e6)
+    p_max_Pa: float = _p(0.8e6, 0.0, 10e6, open_lo=True)
+    # Sec. 6: "magnetic valve's minimum action time is 0.1 s".
+    min_action_time_s: float = _p(0.1, 0.0, 10.0)
+    # Not in the paper: sonic conductance C and critical pressure ratio b (ISO 6358) of a
+    # 1/8" 5/2 solenoid valve of the size that feeds a 32 mm cylinder (about 1 dm^3/(s bar)).
+    sonic_conductance_m3_s_Pa: float = _p(1.0e-8, 0.0, 1e-5, open_lo=True)
+    critical_ratio: float = _p(0.3, 0.0, 0.999)
+    # Not in the paper: time constant of the simple first-order chamber model.
+    lag_time_constant_s: float = _p(0.010, 0.0, 10.0, open_lo=True)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.p_min_Pa >= self.p_max_Pa:
+            raise ParameterError(
+                "valve.p_min_Pa must be below valve.p_max_Pa", value=self.p_min_Pa, allowed=f"[0, {self.p_max_Pa:g})"
+            )
+
+
+@dataclass(frozen=True)
+class Chamber(_Checked):
+    """A cylinder chamber as the gas sees it (not in the paper)."""
+
+    # Dead volume per chamber: end cushion plus about 0.5 m of 4 mm tube to the valve.
+    dead_volume_m3: float = _p(8.0e-6, 0.0, 1e-2)
+    # Polytropic exponent of the chamber's gas: 1 isothermal, 1.4 adiabatic (nitrogen).
+    polytropic_index: float = _p(1.2, 1.0, 1.4)
+
+
+@dataclass(frozen=True)
+class Supply(_Checked):
+    """The gas the robot carries (Sec. 2, Sec. 7 conclusion 3)."""
+
+    bottle_volume_m3: float = _p(8e-3, 0.0, 1.0, open_lo=True)  # Sec. 7: "8 L x 15 MPa"
+    bottle_pressure_Pa: float = _p(15e6, 0.0, 100e6, open_lo=True)  # Sec. 2: "maximum pressure can reach 15 MPa"
+    regulator_Pa: float = _p(1e6, 0.0, 100e6, open_lo=True)  # Sec. 2: PRV "decompressed to 1 MPa"
+    atmosphere_Pa: float = _p(101325.0, 0.0, 1e6, open_lo=True)
+    # Nitrogen (Sec. 2: "nitrogen gas bottle").
+    gas_constant_J_kg_K: float = _p(296.8, 0.0, 1e5, open_lo=True)
+    heat_capacity_ratio: float = _p(1.4, 1.0, 2.0, open_lo=True)
+    temperature_K: float = _p(293.15, 0.0, 1000.0, open_lo=True)
+
+
+@dataclass(frozen=True)
+class StrokeProfile(_Checked):
+    """The kinematic analysis' cylinder motion (Sec. 6): constant acceleration from rest."""
+
+    acceleration_m_s2: float = _p(10.0, 0.0, 1e4, open_lo=True)  # Sec. 6: "10000 mm/s^2"
+    duration_s: float = _p(0.1, 0.0, 10.0, open_lo=True)  # Sec. 6: "action time of cylinder ... 0.1 s"
+
+
+@dataclass(frozen=True)
+class Params:
+    """The whole robot. ``Params()`` is the paper's robot; :func:`load` applies a TOML file."""
+
+    cylinder: Cylinder = field(default_factory=Cylinder)
+    thigh_pendulum: Pendulum = field(default_factory=lambda: THIGH_PENDULUM)
+    shank_pendulum: Pendulum = field(default_factory=lambda: SHANK_PENDULUM)
+    thigh: Link = field(default_factory=lambda: THIGH)
+    shank: Link = field(default_factory=lambda: SHANK)
+    paper: PaperLumped = field(default_factory=PaperLumped)
+    trunk: Trunk = field(default_factory=Trunk)
+    foot: Foot = field(default_factory=Foot)
+    valve: Valve = field(default_factory=Valve)
+    chamber: Chamber = field(default_factory=Chamber)
+    supply: Supply = field(default_factory=Supply)
+    stroke_profile: StrokeProfile = field(default_factory=StrokeProfile)
+    gravity_m_s2: float = 9.81
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.gravity_m_s2) and 0.0 <= self.gravity_m_s2 <= 100.0):
+            raise ParameterError("gravity_m_s2 is not physical", value=self.gravity_m_s2, allowed="[0, 100]")
+        for joint in ("thigh", "shank"):
+            lo, hi = reach(self.pendulum(joint))
+            cyl = self.cylinder
+            if not (lo < cyl.length_min_m and cyl.length_max_m < hi):
+                raise ParameterError(
+                    f"the {joint} cylinder's stroke leaves the pendulum's reach",
+                    value=(round(cyl.length_min_m, 6), round(cyl.length_max_m, 6)),
+                    allowed=f"lengths inside ({lo:.6g}, {hi:.6g}) m",
+                    hint="shorten cylinder.stroke_m or move the pivots",
+                )
+
+    def pendulum(self, joint: str) -> Pendulum:
+        """The parallel pendulum of ``joint`` ('thigh' or 'shank')."""
+        if joint == "thigh":
+            return self.thigh_pendulum
+        if joint == "shank":
+            return self.shank_pendulum
+        raise ParameterError("unknown joint", value=joint, allowed="'thigh' or 'shank'")
+
+
+def reach(pendulum: Pendulum) -> tuple[float, float]:
+    """The cylinder lengths the pendulum can take, ``| |r1| - |r2| |`` to ``|r1| + |r2|`` (eq. 2)."""
+    a = math.hypot(*pendulum.r1_m)
+    b = math.hypot(*pendulum.r2_m)
+    return abs(a - b), a + b
+
+
+# Units a key may carry at the edge, converted to the SI unit of the field's own suffix.
+_EDGE_UNITS = {
+    "_m": {"_mm": 1e-3, "_cm": 1e-2},
+    "_Pa": {"_MPa": 1e6, "_kPa": 1e3, "_bar": 1e5},
+    "_m3": {"_L": 1e-3, "_cm3": 1e-6},
+    "_s": {"_ms": 1e-3},
+    "_rad": {"_deg": math.pi / 180.0},
+}
+
+
+def _resolve_key(section: str, key: str, names: list[str]) -> tuple[str, float]:
+    """The field a TOML key names and the factor that brings its value to SI."""
+    if key in names:
+        return key, 1.0
+    for si, alternatives in _EDGE_UNITS.items():
+        for alt, factor in alternatives.items():
+            if key.endswith(alt) and key[: -len(alt)] + si in names:
+                return key[: -len(alt)] + si, factor
+    near = difflib.get_close_matches(key, names, n=1)
+    raise ParameterError(
+        f"unknown key [{section}] {key}",
+        allowed=", ".join(names),
+        hint=f"did you mean {near[0]!r}?" if near else None,
+    )
+
+
+def _convert(section: str, key: str, value: Any, template: Any, factor: float) -> Any:
+    where = f"[{section}] {key}"
+    if isinstance(template, tuple):
+        if not isinstance(value, list) or len(value) != len(template):
+            raise ParameterError(f"{where} must be an array of {len(template)} numbers", value=value)
+        return tuple(_convert(section, key, v, template[0], factor) for v in value)
+    if isinstance(template, bool) or not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise ParameterError(f"{where} must be a number", value=value)
+    if isinstance(template, int) and not isinstance(template, bool) and factor == 1.0:
+        if not float(value).is_integer():
+            raise ParameterError(f"{where} must be a whole number", value=value)
+        return int(value)
+    return float(value) * factor
+
+
+def with_overrides(base: Params, overrides: dict[str, Any]) -> Params:
+    """``base`` with a nested mapping of overrides applied (the parsed TOML), checked."""
+    if not isinstance(overrides, dict):
+        raise ParameterError("parameter overrides must be a table", value=type(overrides).__name__)
+    changes: dict[str, Any] = {}
+    sections = [f.name for f in fields(Params)]
+    for section, table in overrides.items():
+        name, _ = _resolve_key("top level", section, sections)
+        current = getattr(base, name)
+        if not dataclasses.is_dataclass(current):
+            changes[name] = _convert("top level", section, table, current, 1.0)
+            continue
+        if not isinstance(table, dict):
+            raise ParameterError(f"[{section}] must be a table of keys", value=table)
+        names = [f.name for f in fields(current)]
+        sub: dict[str, Any] = {}
+        for key, value in table.items():
+            field_name, factor = _resolve_key(section, key, names)
+            sub[field_name] = _convert(section, key, value, getattr(current, field_name), factor)
+        changes[name] = replace(current, **sub)
+    return replace(base, **changes)
+
+
+def load(path: str | Path | None = None) -> Params:
+    """The paper's robot, with the TOML file at ``path`` applied when given."""
+    if path is None:
+        return Params()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from None
+    return with_overrides(Params(), data)
+
+
+def as_dict(params: Params) -> dict[str, Any]:
+    """The parameters as a nested plain mapping with SI keys (for logs and metadata)."""
+    return dataclasses.asdict(params)

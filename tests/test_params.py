@@ -1,0 +1,93 @@
+"""Parameters: the paper's numbers in SI, TOML overrides with units, refusal of bad values."""
+
+import math
+
+import pytest
+from hypothesis import given, strategies as st
+
+from phr_sim import params
+from phr_sim.errors import ParameterError
+
+
+def test_paper_numbers_in_si():
+    p = params.Params()
+    assert p.thigh_pendulum.r1_m == (0.1115, 0.05825)  # Sec. 6, mm -> m
+    assert p.thigh_pendulum.r2_m == (0.2725, 0.03175)
+    assert p.shank_pendulum.r1_m == (0.1555, -0.05825)
+    assert p.shank_pendulum.r2_m == (-0.1975, -0.05825)
+    assert (p.thigh.length_m, p.shank.length_m) == (0.250, 0.338)
+    assert (p.cylinder.length_min_m, p.cylinder.length_max_m) == (0.198, pytest.approx(0.248, abs=1e-15))
+    assert p.cylinder.cap_area_m2 == pytest.approx(math.pi * 0.032**2 / 4, rel=1e-15)
+    assert (p.valve.p_min_Pa, p.valve.p_max_Pa, p.valve.min_action_time_s) == (0.15e6, 0.8e6, 0.1)
+    assert (p.supply.bottle_volume_m3, p.supply.bottle_pressure_Pa, p.supply.regulator_Pa) == (8e-3, 15e6, 1e6)
+    assert p.paper.leg_com_hip_m == (0.2, -0.133)  # the corrected sign (errata)
+
+
+def test_links_add_up_to_the_papers_leg_mass():
+    p = params.Params()
+    cyl = p.cylinder
+    total = p.thigh.mass_kg + p.shank.mass_kg + cyl.tube_mass_kg + cyl.rod_mass_kg
+    assert total == pytest.approx(p.paper.leg_mass_kg, abs=1e-12)
+    # J_s about the knee (Sec. 7) = J about the centre + m r^2
+    assert p.shank.inertia_kg_m2 + p.shank.mass_kg * 0.223**2 == pytest.approx(0.0492, abs=1e-15)
+
+
+def write(tmp_path, text):
+    f = tmp_path / "p.toml"
+    f.write_text(text)
+    return f
+
+
+def test_toml_override_with_edge_units(tmp_path):
+    p = params.load(write(tmp_path, "[trunk]\nmass_kg = 25.0\n[cylinder]\nbore_mm = 40\n[valve]\np_max_MPa = 1.0\n[supply]\nbottle_volume_L = 10\n"))
+    assert p.trunk.mass_kg == 25.0
+    assert p.cylinder.bore_m == pytest.approx(0.040)
+    assert p.valve.p_max_Pa == pytest.approx(1.0e6)
+    assert p.supply.bottle_volume_m3 == pytest.approx(0.010)
+    assert params.Params().trunk.mass_kg == 30.0  # the default is untouched
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("[trunk]\nmas_kg = 1\n", "did you mean 'mass_kg'"),
+        ("[trunkk]\nmass_kg = 1\n", "did you mean 'trunk'"),
+        ("[trunk]\nmass_kg = -1\n", "trunk.mass_kg is not physical"),
+        ("[trunk]\nmass_kg = 'heavy'\n", "must be a number"),
+        ("[trunk]\nmass_kg = true\n", "must be a number"),
+        ("[cylinder]\nstroke_m = 0.3\n", "leaves the pendulum's reach"),
+        ("[cylinder]\nrod_diameter_mm = 40\n", "smaller than the bore"),
+        ("[valve]\np_min_MPa = 0.9\n", "below valve.p_max_Pa"),
+        ("[thigh_pendulum]\nr1_m = [0.1]\n", "array of 2 numbers"),
+        ("[thigh_pendulum]\nbranch = 0.5\n", "whole number"),
+        ("[trunk]\nmass_kg = nan\n", "finite number"),
+        ("[trunk]\nmass_kg = inf\n", "finite number"),
+        ("trunk = 3\n", "must be a table"),
+        ("[trunk\nmass_kg = 1\n", "not valid TOML"),
+    ],
+)
+def test_bad_parameter_files_are_refused(tmp_path, text, fragment):
+    with pytest.raises(ParameterError, match=None) as info:
+        params.load(write(tmp_path, text))
+    assert fragment in str(info.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ParameterError, match="cannot read parameter file"):
+        params.load(tmp_path / "absent.toml")
+
+
+def test_error_names_value_and_range():
+    with pytest.raises(ParameterError) as info:
+        params.Trunk(mass_kg=-2.0)
+    assert "-2.0" in str(info.value) and "(0, 1000]" in str(info.value)
+
+
+@given(st.dictionaries(st.sampled_from(["mass_kg", "hip_pitch_m", "com_height_m", "bogus"]),
+                       st.one_of(st.floats(allow_nan=True), st.text(max_size=3), st.booleans(), st.integers())))
+def test_fuzzed_trunk_tables_load_or_raise_parameter_error(table):
+    try:
+        p = params.with_overrides(params.Params(), {"trunk": table})
+    except ParameterError:
+        return
+    assert math.isfinite(p.trunk.mass_kg) and p.trunk.mass_kg > 0
