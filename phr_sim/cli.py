@@ -40,6 +40,21 @@ def finite_float(name: str, lo: float = -math.inf, hi: float = math.inf) -> Call
     return parse
 
 
+def int_in(name: str, lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: a whole number in [lo, hi]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number (got {text!r})") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"out of range (got {text!r}, allowed {lo} to {hi})")
+        return value
+
+    return parse
+
+
 def _print_table(headers: list[str], rows: list[list[Any]]) -> None:
     cells = [[str(c) for c in row] for row in rows]
     widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h) for i, h in enumerate(headers)]
@@ -97,6 +112,50 @@ def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
     return 0
 
 
+# ----- phr optimise -----
+
+
+def cmd_optimise(args: argparse.Namespace, robot: params_mod.Params) -> int:
+    from phr_sim import gait
+
+    numbers = [1, 2, 3, 4] if args.stage == "all" else [int(args.stage)]
+    if args.plot:
+        from phr_sim import plots
+
+        plots.check_output_dir(args.plot)
+    results = [
+        gait.optimise(n, args.formulation, args.actuation, tf=args.tf,
+                      p_min=None if args.p_min is None else args.p_min * 1e6,
+                      p_max=None if args.p_max is None else args.p_max * 1e6,
+                      nodes=args.nodes, omega_limit=args.omega_limit, params=robot, inertia=args.inertia)
+        for n in numbers
+    ]
+    claims = gait.paper_comparison(robot, args.inertia) if args.stage == "all" else []
+    files = plots.stage_figures(results, args.plot) if args.plot else []
+    if args.json:
+        print(json.dumps({"stages": [r.as_dict() for r in results],
+                          "paper": [vars(c) for c in claims], "figures": files}, indent=2))
+    else:
+        rows = []
+        for r in results:
+            d = r.as_dict()
+            if r.feasible:
+                rows.append([d["stage"], d["joint"], "yes", _fmt(d["tf_s"]), _fmt(d["p_min_MPa"]), _fmt(d["p_max_MPa"]),
+                             _fmt(d["p_mean_MPa"]), _fmt(d["theta_end_deg"]), _fmt(d["omega_end_rad_s"]),
+                             _fmt(d["arrival_speed_m_s"]), d["iterations"], d["note"]])
+            else:
+                rows.append([d["stage"], d["joint"], "NO", _fmt(d["tf_s"]), "", "", "", "", "", "", 0, d["reason"]])
+        print(f"formulation {args.formulation}, actuation {args.actuation}, {args.nodes} nodes")
+        _print_table(["stage", "joint", "feasible", "tf_s", "p_min_MPa", "p_max_MPa", "p_mean_MPa", "theta_end_deg",
+                      "omega_end_rad_s", "arrival_m_s", "iter", "reason / note"], rows)
+        if claims:
+            print("\nthe paper's stage claims (Sec. 7)")
+            _print_table(["stage", "paper", "ours", "verdict", "reason"], [[c.stage, c.claim, c.ours, c.verdict, c.reason] for c in claims])
+        for f in files:
+            print(f"wrote {f}")
+    return 0 if all(r.feasible for r in results) else 3
+
+
 def _common(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--params", metavar="FILE", help="TOML parameter file (keys carry units, e.g. [trunk] mass_kg = 30)")
     sub.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -112,6 +171,19 @@ def build_parser() -> argparse.ArgumentParser:
     kin.add_argument("--rate-mm-s", type=finite_float("--rate-mm-s"), default=0.0, help="cylinder rate, mm/s")
     kin.add_argument("--accel-mm-s2", type=finite_float("--accel-mm-s2"), default=0.0, help="cylinder acceleration, mm/s^2")
     kin.set_defaults(run=cmd_kinematics)
+    opt = subs.add_parser("optimise", help="minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method")
+    _common(opt)
+    opt.add_argument("--stage", choices=["1", "2", "3", "4", "all"], default="all")
+    opt.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time"], default="paper")
+    opt.add_argument("--actuation", choices=["single", "double"], default="single")
+    opt.add_argument("--tf", type=finite_float("--tf", 1e-3, 10.0), help="final time, s (default: the paper's, moved into the feasible window)")
+    opt.add_argument("--p-min", type=finite_float("--p-min", 0.0, 100.0), metavar="MPA", help="lowest valve pressure, MPa (default 0.15)")
+    opt.add_argument("--p-max", type=finite_float("--p-max", 0.0, 100.0), metavar="MPA", help="highest valve pressure, MPa (default 0.8)")
+    opt.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20, help="Legendre-Gauss points (3-200)")
+    opt.add_argument("--omega-limit", type=finite_float("--omega-limit", 1e-3, 1e3), metavar="RAD_S", help="|omega| bound of Sec. 7 (off by default: it excludes every one-sided swing)")
+    opt.add_argument("--inertia", choices=["links", "paper"], default="links", help="the twin's links or the paper's lumped Sec. 7 bodies")
+    opt.add_argument("--plot", metavar="DIR", help="write the equivalents of Figs. 19-22 as PNG files into DIR")
+    opt.set_defaults(run=cmd_optimise)
     return parser
 
 

@@ -54,6 +54,13 @@ BAD = [
     (["kinematics", "--params", "/nonexistent.toml"], "cannot read parameter file"),
     (["kinematics", "--bogus"], "unrecognized arguments"),
     (["nosuch"], "invalid choice"),
+    (["optimise", "--stage", "5"], "invalid choice"),
+    (["optimise", "--nodes", "1"], "allowed 3 to 200"),
+    (["optimise", "--nodes", "x"], "whole number"),
+    (["optimise", "--tf", "inf"], "out of range"),
+    (["optimise", "--p-max", "0.9"], "use a valve with a higher rating"),
+    (["optimise", "--formulation", "fastest"], "invalid choice"),
+    (["optimise", "--stage", "1", "--p-min", "0.5", "--p-max", "0.4"], "p_min < p_max"),
 ]
 
 
@@ -63,3 +70,28 @@ def test_bad_input_is_one_line_exit_2(args, fragment):
     assert code == 2
     assert fragment in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_optimise_json_and_exit_codes(tmp_path):
+    code, out, err = run("optimise", "--stage", "4", "--json", "--plot", str(tmp_path))
+    assert code == 0, err
+    stage = json.loads(out)["stages"][0]
+    keys = {"stage", "joint", "formulation", "actuation", "feasible", "reason", "tf_s", "p_min_MPa", "p_max_MPa",
+            "p_mean_MPa", "objective", "theta_end_deg", "omega_end_rad_s", "arrival_speed_m_s", "iterations", "solve_time_s"}
+    assert keys <= set(stage)
+    assert (tmp_path / "stage4_paper_single.png").stat().st_size > 10_000
+    code, out, err = run("optimise", "--stage", "2", "--formulation", "rest-to-rest", "--json")
+    assert code == 3 and json.loads(out)["stages"][0]["feasible"] is False
+
+
+def test_optimise_all_prints_the_papers_claims():
+    code, out, err = run("optimise")
+    assert code == 0, err
+    assert "the paper's stage claims" in out and "0.6 MPa in 0.1 s" in out
+
+
+def test_unwritable_plot_dir(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, out, err = run("optimise", "--stage", "1", "--plot", str(blocker / "sub"))
+    assert code == 2 and "cannot write to output folder" in err
