@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+import traceback
 from typing import Any, Callable
 
 from phr_sim import params as params_mod
@@ -198,6 +199,10 @@ def main(argv: list[str] | None = None) -> int:
     except PhrError as exc:
         print(f"phr: error: {exc}", file=sys.stderr)
         return next((code for kind, code in EXIT_CODES.items() if isinstance(exc, kind)), 2)
+    except Exception:
+        traceback.print_exc()
+        print("phr: internal error: this is a bug in phr-sim; please report it with the command line and the traceback above", file=sys.stderr)
+        return 70
 
 
 if __name__ == "__main__":

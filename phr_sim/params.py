@@ -218,6 +218,10 @@ class Valve(_Checked):
     # 1/8" 5/2 solenoid valve of the size that feeds a 32 mm cylinder (about 1 dm^3/(s bar)).
     sonic_conductance_m3_s_Pa: float = _p(1.0e-8, 0.0, 1e-5, open_lo=True)
     critical_ratio: float = _p(0.3, 0.0, 0.999)
+    # Sec. 2's duplex regulators: the supply levels the valve can switch to. Sec. 7 names two stage
+    # pressures (0.15 MPa swing, 0.5 MPa push; "at least two gas pressure stages"); the optimised
+    # stages replace them in `phr run`.
+    levels_Pa: tuple[float, ...] = _p((0.15e6, 0.5e6), 0.0, 10e6, open_lo=True)
     # Not in the paper: time constant of the simple first-order chamber model.
     lag_time_constant_s: float = _p(0.010, 0.0, 10.0, open_lo=True)
 
@@ -226,6 +230,10 @@ class Valve(_Checked):
         if self.p_min_Pa >= self.p_max_Pa:
             raise ParameterError(
                 "valve.p_min_Pa must be below valve.p_max_Pa", value=self.p_min_Pa, allowed=f"[0, {self.p_max_Pa:g})"
+            )
+        if not self.levels_Pa or any(not self.p_min_Pa <= lv <= self.p_max_Pa for lv in self.levels_Pa):
+            raise ParameterError(
+                "valve.levels_Pa must lie within the valve's range", value=self.levels_Pa, allowed=f"[{self.p_min_Pa:g}, {self.p_max_Pa:g}] Pa"
             )
 
 
@@ -246,6 +254,9 @@ class Supply(_Checked):
     bottle_volume_m3: float = _p(8e-3, 0.0, 1.0, open_lo=True)  # Sec. 7: "8 L x 15 MPa"
     bottle_pressure_Pa: float = _p(15e6, 0.0, 100e6, open_lo=True)  # Sec. 2: "maximum pressure can reach 15 MPa"
     regulator_Pa: float = _p(1e6, 0.0, 100e6, open_lo=True)  # Sec. 2: PRV "decompressed to 1 MPa"
+    # Not in the paper: how far above its outlet a single-stage high-pressure regulator needs its
+    # inlet to keep regulating (an assumption; moves the range about 1 % per 0.1 MPa).
+    regulator_dropout_Pa: float = _p(0.2e6, 0.0, 100e6)
     atmosphere_Pa: float = _p(101325.0, 0.0, 1e6, open_lo=True)
     # Nitrogen (Sec. 2: "nitrogen gas bottle").
     gas_constant_J_kg_K: float = _p(296.8, 0.0, 1e5, open_lo=True)

@@ -63,3 +63,115 @@ def stage_figures(results, out_dir: str | os.PathLike) -> list[str]:
         plt.close(fig)
         files.append(str(path))
     return files
+
+
+def _swing_sequence(params):
+    """The three swing actions one after another (Sec. 6): time, thigh and shank pendulum states."""
+    from phr_sim import kinematics
+
+    motions = kinematics.sec6_motions(201, params)
+    thigh_retracted, _ = kinematics.angle_range("thigh", params)
+    shank_lifted, shank_stance = kinematics.angle_range("shank", params)
+    parts, offset = [], 0.0
+    for name in ("shank_lift", "thigh_swing", "shank_lower"):
+        m = motions[name]
+        parts.append((name, offset + m.stroke.t, m))
+        offset += m.stroke.t[-1]
+    return parts, motions
+
+
+def kinematics_figures(out_dir: str | os.PathLike, params=None, overlay: dict | None = None) -> dict[str, str]:
+    """Figs. 9-18 of the paper from the analytic kinematics under the Sec. 6 stroke profile.
+
+    ``overlay`` maps a figure number to extra curves ``[(label, x, y), ...]`` (e.g. the MuJoCo
+    twin's) drawn dashed over ours.
+    """
+    from phr_sim import kinematics
+    from phr_sim.params import Params
+
+    params = params or Params()
+    out = check_output_dir(out_dir)
+    overlay = overlay or {}
+    parts, motions = _swing_sequence(params)
+    knee_stance = kinematics.stance_knee_angle(params)
+    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params)
+    files: dict[str, str] = {}
+    colors = {"shank_lift": "black", "thigh_swing": "tab:blue", "shank_lower": "tab:red"}
+
+    def save(fig, number, name):
+        for label, x, y in overlay.get(number, []):
+            fig.axes[0].plot(x, y, "--", label=label)
+        for ax in fig.axes:
+            ax.grid(alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"fig{number:02d}_{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files[f"Fig. {number}"] = str(path)
+
+    # Fig. 9: foot tip and shank joint relative to the hip during the swing
+    fig, ax = plt.subplots(figsize=(5.6, 5.6))
+    for name, _, m in parts:
+        if m.joint == "shank":
+            thigh = thigh_retracted if name == "shank_lift" else thigh_extended
+            foot = kinematics.foot_position(thigh, m.pendulum.theta1, params) * 1e3
+            knee = kinematics.knee_position(thigh, params)[:, None] * 1e3
+        else:
+            foot = kinematics.foot_position(m.pendulum.theta1, kinematics.angle_range("shank", params)[0], params) * 1e3
+            knee = kinematics.knee_position(m.pendulum.theta1, params) * 1e3
+        ax.plot(foot[0], foot[1], color=colors[name], label=f"foot, {name.replace('_', ' ')}")
+        style = dict(ls="", marker="o") if m.joint == "shank" else dict(ls=":")
+        ax.plot(knee[0, :1] if m.joint == "shank" else knee[0], knee[1, :1] if m.joint == "shank" else knee[1],
+                color=colors[name], label=f"knee, {name.replace('_', ' ')}", **style)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x relative to the hip (mm)")
+    ax.set_ylabel("y relative to the hip (mm)")
+    ax.set_title("Fig. 9: foot tip and shank joint during the swing")
+    save(fig, 9, "foot_track")
+
+    def series(number, title, ylabel, thigh_attr, shank_attr, scale=1.0, name="series"):
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        for part, t, m in parts:
+            values = getattr(m.pendulum, thigh_attr if m.joint == "thigh" else shank_attr) * scale
+            ax.plot(t, values, color=colors[part], label=f"{m.joint} ({part.replace('_', ' ')})")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        save(fig, number, name)
+
+    deg = 180.0 / np.pi
+    series(10, "Fig. 10: joint angles", "joint angle (deg)", "theta1", "theta1", deg, "joint_angles")
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for part, t, m in parts:
+        ax.plot(t, np.degrees(kinematics.cylinder_inclination(m.pendulum.theta2)), color=colors[part], label=f"{m.joint} cylinder ({part.replace('_', ' ')})")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("cylinder inclination (deg)")
+    ax.set_title("Fig. 11: drive cylinder angles")
+    save(fig, 11, "cylinder_angles")
+    series(12, "Fig. 12: joint angular velocities", "angular velocity (rad/s)", "omega1", "omega1", name="joint_rates")
+    series(13, "Fig. 13: drive cylinder angular velocities", "angular velocity (rad/s)", "omega2", "omega2", name="cylinder_rates")
+    series(14, "Fig. 14: joint angular accelerations", "angular acceleration (rad/s^2)", "alpha1", "alpha1", name="joint_accelerations")
+    series(15, "Fig. 15: drive cylinder angular accelerations", "angular acceleration (rad/s^2)", "alpha2", "alpha2", name="cylinder_accelerations")
+
+    push = motions["thigh_push"]
+    body = kinematics.body_state(push.pendulum.theta1, push.pendulum.omega1, push.pendulum.alpha1, knee_stance, params=params)
+    fig, ax = plt.subplots(figsize=(5.6, 5.0))
+    ax.plot(body.p[0] * 1e3, body.p[1] * 1e3, label="hip relative to the stance foot")
+    ax.plot([body.p[0, 0] * 1e3, body.p[0, -1] * 1e3], [body.p[1, 0] * 1e3, body.p[1, -1] * 1e3], "o")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title("Fig. 16: track of the thigh joint as the body moves")
+    save(fig, 16, "hip_track")
+    for number, key, unit, title in ((17, "v", "m/s", "velocity"), (18, "a", "m/s^2", "acceleration")):
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        values = getattr(body, key)
+        ax.plot(push.stroke.t, values[0], label="x")
+        ax.plot(push.stroke.t, values[1], label="y")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(f"{title} ({unit})")
+        ax.set_title(f"Fig. {number}: {title} of the body")
+        save(fig, number, f"body_{title}")
+    return files
