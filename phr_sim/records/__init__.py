@@ -1,0 +1,47 @@
+"""Records of a run: an MCAP log (Foxglove) and a Rerun recording, written side by side.
+
+``McapLog`` and ``RerunLog`` share their method names (``joints``, ``cylinders``, ``trunk``,
+``prediction``, ``transforms``, ``scene``, ``close``), so a caller can fan out to both. The
+Rerun SDK is imported only when ``RerunLog`` is first used. See docs/records.md.
+"""
+
+from __future__ import annotations
+
+from phr_sim.records.mcap import (
+    Interrupted,
+    McapLog,
+    TOPICS,
+    body_local_poses,
+    check_increasing,
+    check_writable,
+    exit_on_signal,
+    quat_wxyz_to_xyzw,
+    read_mcap,
+    run_metadata,
+    scene_from_model,
+    transforms_from_data,
+)
+
+__all__ = [
+    "Interrupted",
+    "McapLog",
+    "RerunLog",
+    "TOPICS",
+    "body_local_poses",
+    "check_increasing",
+    "check_writable",
+    "exit_on_signal",
+    "quat_wxyz_to_xyzw",
+    "read_mcap",
+    "run_metadata",
+    "scene_from_model",
+    "transforms_from_data",
+]
+
+
+def __getattr__(name: str):
+    if name == "RerunLog":
+        from phr_sim.records.rerun import RerunLog
+
+        return RerunLog
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
