@@ -120,8 +120,9 @@ def _assemble(
     chamber: Chamber,
     damping: float,
     params: Params,
+    cylinders: int = 1,
 ) -> JointModel:
-    """Lagrange's equation for ``parts`` driven by the cylinders of ``lengths`` (eq. 22)."""
+    """Lagrange's equation for ``parts`` driven by ``cylinders`` cylinders of each length (eq. 22)."""
     omega = ca.SX.sym("omega")
     p = ca.SX.sym("p")
     g = params.gravity_m_s2
@@ -132,7 +133,7 @@ def _assemble(
         dphi = ca.jacobian(part.angle, theta)
         M += part.mass * ca.dot(dc, dc) + part.inertia * dphi**2
         V += part.mass * g * part.com[1]
-    force = cylinder_force(p, chamber, params)
+    force = cylinders * cylinder_force(p, chamber, params)
     Q = sum((force * ca.jacobian(l, theta) for l in lengths), ca.SX(0))
     dM = ca.jacobian(M, theta)
     dV = ca.jacobian(V, theta)
@@ -274,9 +275,9 @@ def stance_model(
             _link_part("shank", params.shank, knee_pos, theta + knee),
             *_shank_cylinder_on_thigh(theta, knee, hip, params),
         ]
-    per_leg = leg + cylinder
-    parts = [trunk] + [Part(f"{p.name}_{i}", p.mass, p.inertia, p.com, p.angle) for i in range(legs) for p in per_leg]
-    return _assemble("stance", "thigh", theta, parts, [l] * legs, chamber, damping, params)
+    # The stance legs move alike (the trunk does not rotate): one leg's parts, ``legs`` times heavier.
+    parts = [trunk] + [Part(p.name, legs * p.mass, legs * p.inertia, p.com, p.angle) for p in leg + cylinder]
+    return _assemble("stance", "thigh", theta, parts, [l], chamber, damping, params, cylinders=legs)
 
 
 def paper_torque(joint: str, theta, force, params: Params = DEFAULT) -> np.ndarray:

@@ -329,10 +329,13 @@ def optimise(
             why = f"tf = {tf_arg:g} s lies outside the feasible window [{lo:.4g}, {hi:.4g}] s of {what}"
             if tf is not None:
                 return _infeasible(st, formulation, actuation, why, tf_arg, bounds, win)
-            note = f"the paper's {why}; solved at the nearest edge, {edge:.4g} s"
-            tf_arg = edge * (1.0 + 1e-3 if formulation == "rest-to-rest" else 1.0)
+            # just inside the edge: at the edge itself the feasible set is a single point
+            tf_arg = edge * (1.0 - 1e-3 if edge == hi else 1.0 + 1e-3)
+            note = f"the paper's {why}; solved just inside its nearest edge, at {tf_arg:.4g} s"
     if formulation == "paper":
-        guess, tf_guess = None, None
+        near = p_min if tf_arg > 0.99 * win.slowest.t_s else p_max if tf_arg < 1.01 * win.fastest.t_s else None
+        guess = None if near is None else _guess_from_stroke(st, near, tf_arg)
+        tf_guess = None
     elif formulation == "min-time":
         guess, tf_guess = _guess_from_stroke(st, p_max, win.fastest.t_s), win.fastest.t_s
     else:
