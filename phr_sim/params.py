@@ -187,11 +187,13 @@ class Trunk(_Checked):
     # 30 kg is the trunk alone (it is the m_b of eqs. 27-33). The conclusions call 30 kg the whole
     # machine; set mass_kg = 30 - 6 (1.576 + 0.3) = 18.744 to take that reading.
     mass_kg: float = _p(30.0, 0.0, 1000.0, open_lo=True)
-    # Not in the paper (Fig. 2 only): the hip pitch, half-width and box of the twin's trunk. The
-    # pitch must exceed the thigh cylinder's 272.5 mm mount so that legs do not collide.
-    hip_pitch_m: float = _p(0.40, 0.0, 5.0, open_lo=True)
+    # Not in the paper (Fig. 2 only): the hip pitch, half-width and box of the twin's trunk. At the
+    # start of a push every stance foot stands 260 mm ahead of its hip, so a tripod (front, middle,
+    # rear feet) holds the centre of mass above its support triangle only if the pitch exceeds
+    # 2 x 260 mm; 650 mm leaves 65 mm of margin (docs/twin.md).
+    hip_pitch_m: float = _p(0.65, 0.0, 5.0, open_lo=True)
     hip_half_width_m: float = _p(0.20, 0.0, 5.0, open_lo=True)
-    size_m: tuple[float, float, float] = _p((1.20, 0.36, 0.10), 0.0, 10.0, open_lo=True)
+    size_m: tuple[float, float, float] = _p((1.90, 0.36, 0.10), 0.0, 10.0, open_lo=True)
     # Height of the trunk's centre of mass above the hip axis (h_M of eq. 27).
     com_height_m: float = _p(0.0, -1.0, 1.0)
 

@@ -1,0 +1,669 @@
+"""The MuJoCo model of the hexapod, built as a :class:`mujoco.MjSpec` from :class:`~phr_sim.params.Params`.
+
+This module is the one source of truth for the twin's model: ``models/phr.xml`` and
+``models/scene.xml`` are its output for the default parameters (``scripts/build_model.py``), and
+the tests check that every pivot, length, mass, inertia and area of the compiled model is the
+parameters'. Everything here is pure: it builds specs and strings, it writes no files.
+
+Frames (``docs/conventions.md``, ``docs/twin.md``): paper X -> MuJoCo -x, paper Y -> MuJoCo z, so
+the robot walks towards MuJoCo +x and the left legs sit at +y. A paper vector (px, py) in a leg's
+plane is the local MuJoCo vector (-px, 0, py). Every hinge axis is +y: a counter-clockwise paper
+rotation is a positive rotation about +y, so each hinge's ``qpos`` is the paper's signed angle.
+Links have the identity orientation at ``qpos = 0`` (the thigh along paper +X = MuJoCo -x).
+
+Each cylinder is a mechanism: a tube hinged on the parent at O2, a rod on a slide along the tube
+axis (``qpos`` = extension beyond the retracted length), and the rod's end pinned to the driven
+link at O3 by an equality ``connect`` between two sites.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from phr_sim import kinematics
+from phr_sim.errors import ParameterError
+from phr_sim.params import Params
+
+LEGS = ("lf", "lm", "lr", "rf", "rm", "rr")
+JOINTS = ("thigh", "shank")
+CHAMBERS = ("cap", "rod")
+RIGS = ("free", "single_leg")
+
+# Not in the paper, not (yet) in params.py: the twin's own choices, each with where it belongs.
+# -> params.Link.radius_m: the links' tube radius; sets the axial inertia m r^2 / 2 and the look.
+LINK_RADIUS_M = 0.015
+# -> params.Cylinder.tube_outer_radius_m: the tube's outer radius (bore / 2 + 4 mm wall).
+TUBE_WALL_M = 0.004
+# -> params.Trunk (rig setting): height of the hips when the trunk is welded for the single-leg rig.
+SINGLE_LEG_HIP_HEIGHT_M = 1.0
+# -> params.Valve or a stance section: holding pressure = this factor x the static need.
+HOLD_MARGIN = 1.5
+# Holding pressures are rounded up to this step (a regulator's resolution).
+HOLD_STEP_PA = 0.01e6
+
+
+@dataclass(frozen=True)
+class Soft:
+    """A MuJoCo soft constraint: ``solref = (timeconst, dampratio)``, ``solimp = (dmin, dmax, width)``.
+
+    The static violation under a force ``f`` is about ``f (1 - d) A / (d k)`` with
+    ``k = 1 / (dmax^2 timeconst^2 dampratio^2)`` and ``A`` the constraint's inverse mass, which for a
+    cylinder's light rod is large (1/0.043 kg): MuJoCo's default (0.02 s, d = 0.9-0.95) would let
+    the pins stretch by centimetres. The defaults below (d = 0.9999, MuJoCo's maximum) keep stops and
+    pins within micrometres under 0.8 MPa (``docs/twin.md``). MuJoCo raises any ``timeconst``
+    below twice the timestep to that (its "refsafe" rule): 1 ms is the floor at 0.5 ms.
+    """
+
+    timeconst_s: float = 0.002
+    dampratio: float = 1.0
+    dmin: float = 0.9999
+    dmax: float = 0.9999
+    width: float = 0.001
+
+    @property
+    def solref(self) -> list[float]:
+        return [self.timeconst_s, self.dampratio]
+
+    @property
+    def solimp(self) -> list[float]:
+        return [self.dmin, self.dmax, self.width, 0.5, 2.0]
+
+
+@dataclass(frozen=True)
+class Cushion:
+    """The cylinder's end stops: the stroke slide's joint limit.
+
+    A stiff, critically damped stop by default (the paper's cylinder has no cushion data): a rod
+    arriving at speed v sinks about ``v * stop.timeconst_s / e`` before it stops. Raise
+    ``stop.timeconst_s`` or lower the impedance for a softer landing, and ``margin_m`` to let the
+    stop act that far before the end of the stroke.
+    """
+
+    stop: Soft = field(default_factory=Soft)
+    margin_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class Options:
+    """How the model is simulated (``docs/twin.md`` gives the reasons for each default)."""
+
+    # implicitfast at 0.5 ms, chosen by the convergence study of docs/twin.md: the largest step at
+    # which halving it moves every swing stage's end angle by less than 0.05 deg (1 ms moves the
+    # thigh swing's by 0.10 deg). implicitfast is semi-implicit Euler here (no velocity-dependent
+    # forces yet; it stays right when damping or a flow model adds some): the forces read at a step
+    # are the forces applied over it. It runs half a step ahead (an angle error of omega dt / 2,
+    # 0.3-0.7 % RMS of a 0.15 MPa swing). RK4 at 1 ms matches the analytic swing to 0.001 % but its
+    # stiff constraint forces vary within a step, so contact and stop forces read between steps are
+    # off by up to 20 % in stance, and it costs 1.5x more.
+    timestep_s: float = 0.0005
+    integrator: str = "implicitfast"
+    # Elliptic friction cones and sparse Jacobians: the same physics as pyramidal/dense to within
+    # the solver's tolerance, and together 1.1x faster for this 42-dof, 66-row model.
+    cone: str = "elliptic"
+    jacobian: str = "sparse"
+    cushion: Cushion = field(default_factory=Cushion)
+    # The rod's pin: the loop-closing connect, at twice the timestep (MuJoCo's floor): an 0.8 MPa
+    # stroke slamming onto its stop stretches it by 35 um (by 140 um with a 2 ms time constant).
+    pin: Soft = field(default_factory=lambda: Soft(timeconst_s=0.001))
+    # The foot on the floor.
+    contact: Soft = field(default_factory=lambda: Soft(timeconst_s=0.004, dmin=0.95, dmax=0.99, width=0.001))
+    # The test rig's joint locks (equality joint, off until Twin.lock).
+    lock: Soft = field(default_factory=Soft)
+    # Viscous damping of the link hinges and of the stroke (seal friction); 0 as in the paper.
+    joint_damping: float = 0.0
+    stroke_damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.integrator not in _INTEGRATORS:
+            raise ParameterError("unknown integrator", value=self.integrator, allowed=", ".join(_INTEGRATORS))
+        if self.cone not in _CONES:
+            raise ParameterError("unknown friction cone", value=self.cone, allowed=", ".join(_CONES))
+        if self.jacobian not in _JACOBIANS:
+            raise ParameterError("unknown jacobian", value=self.jacobian, allowed=", ".join(_JACOBIANS))
+        if not (0.0 < self.timestep_s <= 0.01):
+            raise ParameterError("timestep is not usable", value=self.timestep_s, allowed="(0, 0.01] s")
+
+
+_INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+_CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+_JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE, "auto": mujoco.mjtJacobian.mjJAC_AUTO}
+
+DEFAULT = Params()
+
+
+# ----- geometry in the paper's plane, mapped to MuJoCo -----
+
+
+def to_mj(v) -> list[float]:
+    """A paper-plane vector ``(px, py)`` as the local MuJoCo vector ``(-px, 0, py)``."""
+    return [-float(v[0]), 0.0, float(v[1])]
+
+
+def from_mj(v) -> np.ndarray:
+    """A MuJoCo vector (last axis x, y, z) as the paper-plane vector ``(-x, z)``."""
+    v = np.asarray(v, float)
+    return np.stack([-v[..., 0], v[..., 2]], axis=-1)
+
+
+def quat_y(theta: float) -> list[float]:
+    """The quaternion of a rotation by ``theta`` about +y (a counter-clockwise paper rotation)."""
+    return [math.cos(theta / 2.0), 0.0, math.sin(theta / 2.0), 0.0]
+
+
+def leg_pose(l_thigh: float, l_shank: float, params: Params = DEFAULT) -> dict[str, float]:
+    """The six ``qpos`` of one leg whose cylinders have pin-to-pin lengths ``l_thigh``, ``l_shank``.
+
+    Keys are the joint names without the leg prefix: ``thigh``, ``shank`` (the paper's joint
+    angles), ``thigh_tube``, ``shank_tube`` (``theta2``, the cylinder's direction O2 -> O3 in its
+    parent's frame) and ``thigh_stroke``, ``shank_stroke`` (extension beyond the retracted length).
+    """
+    out = {}
+    for joint, l in (("thigh", l_thigh), ("shank", l_shank)):
+        state = kinematics.parallel_pendulum(joint, l, params=params)
+        out[joint] = float(state.theta1)
+        out[f"{joint}_tube"] = float(state.theta2)
+        out[f"{joint}_stroke"] = float(l) - params.cylinder.length_min_m
+    return out
+
+
+def home_lengths(params: Params = DEFAULT) -> tuple[float, float]:
+    """The start-of-step stance: thigh cylinder extended (-85.557 deg), knee on its stance stop."""
+    return params.cylinder.length_max_m, params.cylinder.length_max_m
+
+
+def hip_height(params: Params = DEFAULT) -> float:
+    """Height of the hips (the trunk frame) over the floor in ``home``: the foot sphere on the floor.
+
+    The foot tip of :func:`kinematics.foot_position` is the foot sphere's centre (site
+    ``{leg}_foot``); it stands one foot radius above the floor.
+    """
+    lt, ls = home_lengths(params)
+    foot = kinematics.foot_position(kinematics.joint_angle("thigh", lt, params), kinematics.joint_angle("shank", ls, params), params)
+    return float(-foot[1]) + params.foot.radius_m
+
+
+def hip_position(leg: str, params: Params = DEFAULT) -> list[float]:
+    """The hip of ``leg`` in the trunk frame: x = +pitch (front), 0, -pitch (rear); y = +-half width."""
+    if leg not in LEGS:
+        raise ParameterError("unknown leg", value=leg, allowed=", ".join(LEGS))
+    x = {"f": 1.0, "m": 0.0, "r": -1.0}[leg[1]] * params.trunk.hip_pitch_m
+    y = (1.0 if leg[0] == "l" else -1.0) * params.trunk.hip_half_width_m
+    return [x, y, 0.0]
+
+
+def link_inertia(mass: float, planar: float) -> list[float]:
+    """Diagonal inertia of a link in its frame (x along the link, y the hinge axis).
+
+    The paper gives only the planar one (about y, at the centre of mass). About the link's own axis
+    we take a tube of radius ``LINK_RADIUS_M``, ``m r^2 / 2``; about the third axis the planar one
+    (a slender rod). The triangle inequality holds for any such pair.
+    """
+    return [mass * LINK_RADIUS_M**2 / 2.0, planar, planar]
+
+
+def cylinder_part_inertia(mass: float, planar: float, radius: float) -> list[float]:
+    """Diagonal inertia of a tube or rod in its frame (x along the cylinder axis), as :func:`link_inertia`."""
+    return [mass * radius**2 / 2.0, planar, planar]
+
+
+# ----- static holding pressures of the home pose -----
+
+
+def foot_loads(params: Params = DEFAULT, total_mass: float | None = None, com_x: float = 0.0) -> dict[str, float]:
+    """Vertical foot loads (N) in ``home``: a rigid trunk on six equally compliant legs.
+
+    Per side the loads are linear in the foot's x, ``N_i = a + b (x_i - x_c)``, with the side's half
+    weight and no moment about the centre of mass at ``x_c = com_x`` (trunk frame). In ``home`` the
+    feet stand 260 mm in front of the hips, so the rear legs carry about twice the mean.
+    """
+    if total_mass is None:
+        total_mass = params.trunk.mass_kg + 6 * _leg_mass(params)
+    lt, ls = home_lengths(params)
+    foot = kinematics.foot_position(kinematics.joint_angle("thigh", lt, params), kinematics.joint_angle("shank", ls, params), params)
+    half = total_mass * params.gravity_m_s2 / 2.0
+    out = {}
+    for side in "lr":
+        legs = [side + p for p in "fmr"]
+        u = np.array([hip_position(leg, params)[0] - foot[0] - com_x for leg in legs])
+        A = np.array([[len(u), u.sum()], [u.sum(), (u * u).sum()]])
+        a, b = np.linalg.solve(A, [half, 0.0])
+        out.update({leg: float(a + b * ui) for leg, ui in zip(legs, u)})
+    return out
+
+
+def _leg_mass(params: Params) -> float:
+    cyl = params.cylinder
+    return params.thigh.mass_kg + params.shank.mass_kg + 2 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
+
+
+def holding_pressures(params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
+    """Gauge pressures (Pa) per actuator that hold ``home``: each cylinder pressed onto its extended stop.
+
+    For each joint the foot load ``N`` and the links' weights give a joint torque ``tau``; along the
+    stroke that is the load ``F = tau / (dl/dtheta)`` (virtual work). The extended stop can only
+    push back (retract), so the cap chamber must supply ``max(0, -F)``. The knee's load retracts its
+    cylinder (about 260 N on a rear leg): its cap pressure is ``HOLD_MARGIN`` times that, rounded up,
+    the same on every knee. The thigh's load presses its cylinder onto the stop by itself; it gets
+    the valve's minimum pressure as a preload. Rod chambers are vented.
+    """
+    loads = foot_loads(params) if loads is None else loads
+    g = params.gravity_m_s2
+    lt, ls = home_lengths(params)
+    th_t = float(kinematics.joint_angle("thigh", lt, params))
+    th_s = float(kinematics.joint_angle("shank", ls, params))
+    knee = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.length_m
+    shank_dir = np.array([math.cos(th_t + th_s), math.sin(th_t + th_s)])
+    foot = knee + params.shank.length_m * shank_dir
+    shank_com = knee + params.shank.com_m[0] * shank_dir
+    thigh_com = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.com_m[0]
+    area = params.cylinder.cap_area_m2
+    need = {"thigh": 0.0, "shank": 0.0}
+    for N in loads.values():
+        tau_knee = (foot[0] - knee[0]) * N - (shank_com[0] - knee[0]) * params.shank.mass_kg * g
+        tau_hip = foot[0] * N - (shank_com[0] * params.shank.mass_kg + thigh_com[0] * params.thigh.mass_kg) * g
+        for joint, tau, th in (("shank", tau_knee, th_s), ("thigh", tau_hip, th_t)):
+            load = tau / float(kinematics.length_gradient(joint, th, params))
+            need[joint] = max(need[joint], -load)
+    out = {}
+    p_min, p_max = params.valve.p_min_Pa, params.valve.p_max_Pa
+    for joint in JOINTS:
+        p = HOLD_MARGIN * need[joint] / area
+        p = max(p_min, math.ceil(p / HOLD_STEP_PA - 1e-9) * HOLD_STEP_PA)
+        if p > p_max:
+            raise ParameterError(
+                f"holding the {joint} in home needs more than the valve's maximum pressure",
+                value=f"{p / 1e6:.3f} MPa",
+                allowed=f"<= {p_max / 1e6:g} MPa",
+                hint="lighten the trunk or move the cylinder pivots",
+            )
+        for leg in LEGS:
+            out[f"{leg}_{joint}_cap"] = p
+            out[f"{leg}_{joint}_rod"] = 0.0
+    return out
+
+
+# ----- the spec -----
+
+
+def _defaults(spec: mujoco.MjSpec, params: Params, opts: Options, lag: bool) -> dict[str, mujoco.MjsDefault]:
+    cyl = params.cylinder
+    main = spec.add_default("phr", spec.default)
+    main.joint.axis = [0.0, 1.0, 0.0]
+    main.joint.damping = [opts.joint_damping, 0.0, 0.0]
+    main.site.group = 4
+    main.site.size = [0.005, 0.0, 0.0]
+    main.geom.contype = 0
+    main.geom.conaffinity = 0
+    main.equality.solref = opts.pin.solref
+    main.equality.solimp = opts.pin.solimp
+    c = {"phr": main}
+    c["visual"] = spec.add_default("visual", main)
+    c["visual"].geom.group = 2
+    c["visual"].geom.density = 0.0
+    c["collision"] = spec.add_default("collision", main)
+    c["collision"].geom.group = 3
+    c["foot"] = spec.add_default("foot", c["collision"])
+    g = c["foot"].geom
+    g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+    g.size = [params.foot.radius_m, 0.0, 0.0]
+    g.contype = 1
+    g.conaffinity = 0
+    g.condim = 3
+    g.priority = 1  # the foot's friction and softness win over the floor's
+    g.friction = [params.foot.friction, 0.005, 0.0001]
+    g.solref = opts.contact.solref
+    g.solimp = opts.contact.solimp
+    c["thigh"] = spec.add_default("thigh", main)
+    c["shank"] = spec.add_default("shank", main)
+    c["cylinder_tube"] = spec.add_default("cylinder_tube", main)
+    c["cylinder_rod"] = spec.add_default("cylinder_rod", main)
+    j = c["cylinder_rod"].joint
+    j.type = mujoco.mjtJoint.mjJNT_SLIDE
+    j.axis = [-1.0, 0.0, 0.0]  # along the tube, from O2 towards O3
+    j.range = [0.0, cyl.stroke_m]
+    j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    j.damping = [opts.stroke_damping, 0.0, 0.0]
+    j.solref_limit = opts.cushion.stop.solref
+    j.solimp_limit = opts.cushion.stop.solimp
+    j.margin = opts.cushion.margin_m
+    c["lock"] = spec.add_default("lock", main)
+    c["lock"].equality.solref = opts.lock.solref
+    c["lock"].equality.solimp = opts.lock.solimp
+    c["lock"].equality.active = False
+    c["cylinder"] = spec.add_default("cylinder", main)
+    a = c["cylinder"].actuator
+    a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    a.ctrlrange = [0.0, params.valve.p_max_Pa]
+    a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    a.biastype = mujoco.mjtBias.mjBIAS_NONE
+    if lag:
+        # filterexact integrates the lag exactly under Euler and implicit(fast); under RK4 MuJoCo
+        # 4.0.1 mixes its exact update into the RK stages (3 % off after one time constant at
+        # 1 ms), while plain filter is integrated by RK4 itself to 5e-7.
+        exact = opts.integrator != "rk4"
+        a.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT if exact else mujoco.mjtDyn.mjDYN_FILTER
+        a.dynprm = [params.valve.lag_time_constant_s] + [0.0] * 9
+    else:
+        a.dyntype = mujoco.mjtDyn.mjDYN_NONE
+    return c
+
+
+def _materials(spec: mujoco.MjSpec) -> None:
+    for name, rgba in (
+        ("trunk", [0.25, 0.3, 0.35, 1.0]),
+        ("link", [0.75, 0.75, 0.78, 1.0]),
+        ("tube", [0.2, 0.45, 0.75, 1.0]),
+        ("rod", [0.85, 0.85, 0.85, 1.0]),
+        ("foot", [0.1, 0.1, 0.1, 1.0]),
+    ):
+        spec.add_material(name=name, rgba=rgba)
+
+
+def _inertial(body: mujoco.MjsBody, mass: float, com, inertia) -> None:
+    body.explicitinertial = True
+    body.mass = float(mass)
+    body.ipos = [float(x) for x in com]
+    body.inertia = [float(x) for x in inertia]
+
+
+def _cylinder(
+    parent: mujoco.MjsBody,
+    leg: str,
+    joint: str,
+    joint_origin: list[float],
+    theta2_ref: float,
+    params: Params,
+    c: dict,
+) -> None:
+    """Tube hinged at O2 on ``parent``, rod sliding in it; sites at O2 (parent) and the rod's end."""
+    cyl = params.cylinder
+    pend = params.pendulum(joint)
+    o2 = [a + b for a, b in zip(joint_origin, to_mj(pend.r2_m))]
+    name = f"{leg}_{joint}"
+    parent.add_site(name=f"{name}_cyl_base", pos=o2)
+    tube_radius = cyl.bore_m / 2.0 + TUBE_WALL_M
+    # The tube frame is turned by theta2 at home: its -x axis points from O2 to O3 there, and with
+    # ref = theta2 the hinge's qpos is theta2 itself in every pose.
+    tube = parent.add_body(name=f"{name}_tube", pos=o2, quat=quat_y(theta2_ref))
+    _inertial(tube, cyl.tube_mass_kg, [-cyl.tube_com_m, 0.0, 0.0], cylinder_part_inertia(cyl.tube_mass_kg, cyl.tube_inertia_kg_m2, tube_radius))
+    tube.add_joint(name=f"{name}_tube", type=mujoco.mjtJoint.mjJNT_HINGE, ref=theta2_ref, default=c["cylinder_tube"])
+    tube_len = 2.0 * cyl.tube_com_m
+    tube.add_geom(
+        name=f"{name}_tube", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, -tube_len, 0.0, 0.0],
+        size=[tube_radius, 0.0, 0.0], material="tube", default=c["visual"],
+    )
+    # The rod's frame sits at its pin O3 when the cylinder is retracted (slide qpos 0).
+    rod = tube.add_body(name=f"{name}_rod", pos=[-cyl.length_min_m, 0.0, 0.0])
+    _inertial(rod, cyl.rod_mass_kg, [cyl.rod_com_m, 0.0, 0.0], cylinder_part_inertia(cyl.rod_mass_kg, cyl.rod_inertia_kg_m2, cyl.rod_diameter_m / 2.0))
+    rod.add_joint(name=f"{name}_stroke", default=c["cylinder_rod"])
+    rod.add_geom(
+        name=f"{name}_rod", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, 2.0 * cyl.rod_com_m, 0.0, 0.0],
+        size=[cyl.rod_diameter_m / 2.0, 0.0, 0.0], material="rod", default=c["visual"],
+    )
+    rod.add_site(name=f"{name}_rod_end", pos=[0.0, 0.0, 0.0])
+
+
+def _leg(trunk: mujoco.MjsBody, leg: str, params: Params, c: dict, theta2: dict[str, float]) -> None:
+    th, sh = params.thigh, params.shank
+    hip = hip_position(leg, params)
+    trunk.add_site(name=f"{leg}_hip", pos=hip)
+    thigh = trunk.add_body(name=f"{leg}_thigh", pos=hip)
+    _inertial(thigh, th.mass_kg, to_mj(th.com_m), link_inertia(th.mass_kg, th.inertia_kg_m2))
+    thigh.add_joint(name=f"{leg}_thigh", type=mujoco.mjtJoint.mjJNT_HINGE, default=c["thigh"])
+    thigh.add_geom(
+        name=f"{leg}_thigh", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + to_mj((th.length_m, 0.0)),
+        size=[LINK_RADIUS_M, 0.0, 0.0], material="link", default=c["visual"],
+    )
+    thigh.add_site(name=f"{leg}_thigh_cyl_end", pos=to_mj(params.thigh_pendulum.r1_m))
+    knee = to_mj((th.length_m, 0.0))
+    thigh.add_site(name=f"{leg}_knee", pos=knee)
+    shank = thigh.add_body(name=f"{leg}_shank", pos=knee)
+    _inertial(shank, sh.mass_kg, to_mj(sh.com_m), link_inertia(sh.mass_kg, sh.inertia_kg_m2))
+    shank.add_joint(name=f"{leg}_shank", type=mujoco.mjtJoint.mjJNT_HINGE, default=c["shank"])
+    tip = to_mj((sh.length_m, 0.0))
+    shank.add_geom(
+        name=f"{leg}_shank", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + tip,
+        size=[LINK_RADIUS_M * 0.8, 0.0, 0.0], material="link", default=c["visual"],
+    )
+    shank.add_site(name=f"{leg}_shank_cyl_end", pos=to_mj(params.shank_pendulum.r1_m))
+    shank.add_geom(name=f"{leg}_foot", pos=tip, material="foot", default=c["foot"])
+    # The foot tip (kinematics.foot_position) is the sphere's centre; the site's sphere, a little
+    # larger than the foot, holds the touch sensor's contacts.
+    shank.add_site(name=f"{leg}_foot", pos=tip, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1.25 * params.foot.radius_m, 0.0, 0.0])
+    _cylinder(thigh, leg, "shank", knee, theta2["shank"], params, c)
+    _cylinder(trunk, leg, "thigh", hip, theta2["thigh"], params, c)
+
+
+def build(
+    params: Params = DEFAULT,
+    *,
+    rig: str = "free",
+    lag: bool = True,
+    legs: tuple[str, ...] | None = None,
+    options: Options | None = None,
+) -> mujoco.MjSpec:
+    """The hexapod as an :class:`mujoco.MjSpec` (no floor: see :func:`add_scene`).
+
+    ``rig="free"``: the trunk on a free joint, all six legs, a ``home`` keyframe standing on the
+    floor. ``rig="single_leg"``: the trunk welded to the world with its hips
+    ``SINGLE_LEG_HIP_HEIGHT_M`` up and only ``legs`` (default ``("lf",)``), for stage-by-stage
+    checks. ``lag=False`` drops the actuators' first-order pressure lag: ``ctrl`` is then the
+    chamber pressure itself.
+    """
+    if rig not in RIGS:
+        raise ParameterError("unknown rig", value=rig, allowed=", ".join(RIGS))
+    legs = (LEGS if rig == "free" else ("lf",)) if legs is None else tuple(legs)
+    for leg in legs:
+        if leg not in LEGS or legs.count(leg) > 1:
+            raise ParameterError("legs must be distinct leg names", value=leg, allowed=", ".join(LEGS))
+    opts = Options() if options is None else options
+    cyl = params.cylinder
+
+    spec = mujoco.MjSpec()
+    spec.modelname = "phr" if rig == "free" else "phr_single_leg"
+    spec.comment = header_comment(params, rig)
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    spec.option.timestep = opts.timestep_s
+    spec.option.integrator = _INTEGRATORS[opts.integrator]
+    spec.option.cone = _CONES[opts.cone]
+    spec.option.jacobian = _JACOBIANS[opts.jacobian]
+    spec.option.gravity = [0.0, 0.0, -params.gravity_m_s2]
+    c = _defaults(spec, params, opts, lag)
+    _materials(spec)
+
+    lt, ls = home_lengths(params)
+    home = leg_pose(lt, ls, params)
+    theta2 = {j: home[f"{j}_tube"] for j in JOINTS}
+    z0 = hip_height(params) if rig == "free" else SINGLE_LEG_HIP_HEIGHT_M
+    trunk = spec.worldbody.add_body(name="trunk", pos=[0.0, 0.0, z0], childclass="phr")
+    if rig == "free":
+        trunk.add_freejoint(name="root")
+    tr = params.trunk
+    a, b, h = tr.size_m
+    m = tr.mass_kg
+    _inertial(trunk, m, [0.0, 0.0, tr.com_height_m], [m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0])
+    trunk.add_geom(name="trunk", type=mujoco.mjtGeom.mjGEOM_BOX, size=[a / 2.0, b / 2.0, h / 2.0], material="trunk", default=c["visual"])
+    trunk.add_site(name="imu", pos=[0.0, 0.0, 0.0])
+    for leg in legs:
+        _leg(trunk, leg, params, c, theta2)
+
+    for leg in legs:
+        for joint in JOINTS:
+            n = f"{leg}_{joint}"
+            spec.add_equality(
+                name=f"{n}_pin", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                name1=f"{n}_rod_end", name2=f"{n}_cyl_end", default=c["phr"],
+            )
+    for leg in legs:
+        for joint in JOINTS:
+            n = f"{leg}_{joint}"
+            for target in (n, f"{n}_stroke"):
+                # Holds the joint at qpos0 + data[0] (polycoef a0) while active: see Twin.lock.
+                spec.add_equality(name=f"{target}_lock", type=mujoco.mjtEq.mjEQ_JOINT, name1=target, default=c["lock"])
+
+    for leg in legs:
+        for joint in JOINTS:
+            n = f"{leg}_{joint}"
+            for chamber, area in (("cap", cyl.cap_area_m2), ("rod", -cyl.rod_area_m2)):
+                spec.add_actuator(name=f"{n}_{chamber}", target=f"{n}_stroke", gainprm=[area] + [0.0] * 9, default=c["cylinder"])
+
+    _sensors(spec, legs)
+
+    if rig == "free":
+        _home_key(spec, params, legs, z0, home, lag)
+    else:
+        _home_key(spec, params, legs, None, home, lag, pressures=False)
+    return spec
+
+
+def _sensors(spec: mujoco.MjSpec, legs) -> None:
+    S, O = mujoco.mjtSensor, mujoco.mjtObj
+    for leg in legs:
+        for joint in JOINTS:
+            n = f"{leg}_{joint}"
+            spec.add_sensor(name=f"{n}_angle", type=S.mjSENS_JOINTPOS, objtype=O.mjOBJ_JOINT, objname=n)
+            spec.add_sensor(name=f"{n}_rate", type=S.mjSENS_JOINTVEL, objtype=O.mjOBJ_JOINT, objname=n)
+            spec.add_sensor(name=f"{n}_extension", type=S.mjSENS_JOINTPOS, objtype=O.mjOBJ_JOINT, objname=f"{n}_stroke")
+            for chamber in CHAMBERS:
+                spec.add_sensor(name=f"{n}_{chamber}_force", type=S.mjSENS_ACTUATORFRC, objtype=O.mjOBJ_ACTUATOR, objname=f"{n}_{chamber}")
+    for leg in legs:
+        spec.add_sensor(name=f"{leg}_foot_touch", type=S.mjSENS_TOUCH, objtype=O.mjOBJ_SITE, objname=f"{leg}_foot")
+    spec.add_sensor(name="trunk_pos", type=S.mjSENS_FRAMEPOS, objtype=O.mjOBJ_SITE, objname="imu")
+    spec.add_sensor(name="trunk_quat", type=S.mjSENS_FRAMEQUAT, objtype=O.mjOBJ_SITE, objname="imu")
+    spec.add_sensor(name="trunk_linvel", type=S.mjSENS_FRAMELINVEL, objtype=O.mjOBJ_SITE, objname="imu")
+    spec.add_sensor(name="trunk_angvel", type=S.mjSENS_FRAMEANGVEL, objtype=O.mjOBJ_SITE, objname="imu")
+
+
+def _home_key(spec, params, legs, z0, home, lag, pressures=True) -> None:
+    """The ``home`` keyframe: every leg at the start-of-step stance, the holding pressures applied."""
+    model = spec.compile()
+    qpos = model.qpos0.copy()
+    if z0 is not None:
+        adr = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "root")]
+        qpos[adr : adr + 7] = [0.0, 0.0, z0, 1.0, 0.0, 0.0, 0.0]
+    for leg in legs:
+        for key, value in home.items():
+            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{leg}_{key}")
+            qpos[model.jnt_qposadr[jid]] = value
+    ctrl = np.zeros(model.nu)
+    if pressures:
+        hold = holding_pressures(params)
+        for i in range(model.nu):
+            ctrl[i] = hold[mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i)]
+    act = ctrl.copy() if lag else np.zeros(0)
+    spec.add_key(name="home", qpos=qpos.tolist(), ctrl=ctrl.tolist(), act=act.tolist())
+
+
+# ----- the scene -----
+
+FLOOR_SIZE_M = 10.0
+
+
+def add_scene(spec: mujoco.MjSpec) -> mujoco.MjSpec:
+    """Floor, light and sky added to ``spec``: the same elements as :func:`scene_xml`."""
+    spec.add_texture(
+        name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.3, 0.5, 0.7], rgb2=[0.0, 0.0, 0.0], width=512, height=3072,
+    )
+    spec.add_texture(
+        name="groundplane", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        mark=mujoco.mjtMark.mjMARK_EDGE, rgb1=[0.2, 0.3, 0.4], rgb2=[0.1, 0.2, 0.3], markrgb=[0.8, 0.8, 0.8],
+        width=300, height=300,
+    )
+    mat = spec.add_material(name="groundplane", texrepeat=[5.0, 5.0], texuniform=True, reflectance=0.2)
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "groundplane"
+    spec.worldbody.add_light(pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[FLOOR_SIZE_M, FLOOR_SIZE_M, 0.05], material="groundplane")
+    return spec
+
+
+def scene_xml() -> str:
+    """``models/scene.xml``: the robot file included, with floor, light and sky (as :func:`add_scene`)."""
+    return f"""<mujoco model="phr scene">
+  <!-- The pneumatic hexapod of phr-sim on a flat floor. Generated by scripts/build_model.py
+       from phr_sim/mjcf.py (add_scene): edit those, not this file. -->
+  <include file="phr.xml"/>
+
+  <statistic center="0 0 0.3" extent="1.2"/>
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <rgba haze="0.15 0.25 0.35 1"/>
+    <global azimuth="120" elevation="-20"/>
+  </visual>
+
+  <asset>
+    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
+    <texture name="groundplane" type="2d" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
+      markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0.2"/>
+  </asset>
+
+  <worldbody>
+    <light pos="0 0 3" dir="0 0 -1" type="directional"/>
+    <geom name="floor" size="{FLOOR_SIZE_M:g} {FLOOR_SIZE_M:g} 0.05" type="plane" material="groundplane"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+def robot_xml(params: Params = DEFAULT, **kw) -> str:
+    """``models/phr.xml``: :func:`build` written as MJCF (MuJoCo writes 6 significant digits)."""
+    xml = build(params, **kw).to_xml()
+    # MuJoCo's writer leaves out attributes at their default (state autolimits, as Menagerie does)
+    # and sizes the keyframes explicitly (the compiler counts them itself).
+    xml = xml.replace('<compiler angle="radian"/>', '<compiler angle="radian" autolimits="true"/>', 1)
+    return re.sub(r'\n  <size nkey="\d+"/>\n', "", xml, count=1)
+
+
+def header_comment(params: Params, rig: str) -> str:
+    cyl = params.cylinder
+    lt, ls = home_lengths(params)
+    hold = ""
+    if rig == "free":
+        p = holding_pressures(params)
+        hold = (
+            f"\n  ctrl = act = holding pressures: cap {p['lf_shank_cap'] / 1e6:g} MPa on the knees (the load retracts"
+            f"\n  them), cap {p['lf_thigh_cap'] / 1e6:g} MPa on the thighs (the load presses them onto the stop), rods vented."
+        )
+    return f"""
+  phr-sim: the pneumatic hexapod robot ({'free trunk, six legs' if rig == 'free' else 'single-leg rig, trunk welded'}).
+  Generated by scripts/build_model.py from phr_sim/mjcf.py and phr_sim/params.py: edit those,
+  not this file (tests/test_mjcf.py fails when it is stale).
+
+  Frames. Paper (X, Y), Y up, the robot walks towards -X. Paper X -> MuJoCo -x, paper Y -> MuJoCo z:
+  the robot walks towards +x, left legs at +y. A paper vector (px, py) in a leg's plane is the local
+  MuJoCo vector (-px, 0, py). Every hinge axis is +y, so a counter-clockwise paper rotation is a
+  positive rotation and each hinge's qpos IS the paper's signed angle (thigh -62.200 deg at cylinder
+  length 198 mm, -85.557 deg at 248 mm; knee -60.145 deg at 248 mm). Links have the identity
+  orientation at qpos 0 (the thigh along paper +X = MuJoCo -x). The foot tip is the foot sphere's
+  centre (site leg_foot).
+
+  Cylinders. leg_joint_tube hinges on the parent (trunk for the thigh, thigh for the shank) at O2 =
+  r2 (site leg_joint_cyl_base); its qpos is theta2, the direction O2 -> O3 (ref = theta2 at home).
+  leg_joint_rod slides in it on leg_joint_stroke, qpos = extension beyond {cyl.length_min_m * 1e3:g} mm, range
+  [0, {cyl.stroke_m * 1e3:g}] mm (the end stops); its end (site leg_joint_rod_end) is pinned to the driven link at
+  O3 = r1 (site leg_joint_cyl_end) by the connect leg_joint_pin. Actuators leg_joint_cap (+A_cap)
+  and leg_joint_rod (-A_rod) take gauge pressure in Pa; the activation is the chamber pressure.
+
+  Numbers. Sec. 6: r1, r2 of both pendulums, thigh {params.thigh.length_m * 1e3:g} mm, shank {params.shank.length_m * 1e3:g} mm, stroke
+  {cyl.stroke_m * 1e3:g} mm from {cyl.length_min_m * 1e3:g} mm. Sec. 7: shank {params.shank.mass_kg:g} kg, J 0.0492 kg m^2 about the knee; tube
+  {cyl.tube_mass_kg:g} kg, J {cyl.tube_inertia_kg_m2:g}, com {cyl.tube_com_m * 1e3:g} mm from O2; rod {cyl.rod_mass_kg:g} kg, J {cyl.rod_inertia_kg_m2:g}, com {cyl.rod_com_m * 1e3:g} mm
+  from O3; trunk {params.trunk.mass_kg:g} kg; bore {cyl.bore_m * 1e3:g} mm (conclusion 3); pressures 0.15-0.8 MPa.
+  Not in the paper (params.py gives the reasons): thigh mass, rod diameter, hip layout, trunk box,
+  foot, valve lag; the axial inertias (m r^2 / 2) and the soft-constraint settings (mjcf.py).
+  home: thigh cylinders at {lt * 1e3:g} mm, knee cylinders at {ls * 1e3:g} mm, trunk {hip_height(params) * 1e3:.1f} mm up;{hold}
+"""

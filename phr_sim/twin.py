@@ -1,0 +1,341 @@
+"""The MuJoCo twin: compiles :mod:`phr_sim.mjcf`'s model, maps names to indices, applies pressures, reads states.
+
+    twin = Twin()                          # the hexapod on the floor, at the ``home`` keyframe
+    twin.set_pressure("lf_thigh_rod", 0.5e6)
+    twin.step(100)
+    twin.joint_angles()["lf_thigh"]        # rad, the paper's signed angle
+
+Pressures are gauge, in Pa, per actuator ``{leg}_{joint}_{cap|rod}``. With ``lag=True`` the chamber
+follows the command with the valve's first-order lag (MuJoCo activation); with ``lag=False`` the
+command *is* the chamber pressure, for a valve/chamber model that computes it itself.
+
+Readings are of the current state: after :meth:`Twin.step` the derived quantities (site positions,
+forces, contacts) are recomputed on the first read (one ``mj_forward``), so positions and the
+forces that go with them always belong to the same instant. Nothing here prints or writes files.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+
+from phr_sim import mjcf
+from phr_sim.errors import ParameterError, PhrError, UnstableSimulation
+from phr_sim.params import Params
+
+_OBJ = mujoco.mjtObj
+_W = mujoco.mjtWarning
+_WATCHED = tuple(int(w) for w in (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWARN_BADQACC, _W.mjWARN_CNSTRFULL, _W.mjWARN_CONTACTFULL))
+
+
+class NoDisplay(PhrError, RuntimeError):
+    """The viewer needs a display (``DISPLAY`` or ``WAYLAND_DISPLAY``) and there is none."""
+
+
+class Twin:
+    """One MuJoCo model and its state.
+
+    ``rig="free"``: the hexapod with a free trunk on a floor. ``rig="single_leg"``: the trunk welded
+    to the world, hips 1 m up, only ``legs`` (default ``("lf",)``); :meth:`lock` holds a joint, so a
+    swing of one joint with its parent held can be compared with the analytic model.
+    """
+
+    def __init__(
+        self,
+        params: Params | None = None,
+        rig: str = "free",
+        lag: bool = True,
+        *,
+        legs: tuple[str, ...] | None = None,
+        options: mjcf.Options | None = None,
+    ):
+        self.params = Params() if params is None else params
+        self.rig = rig
+        self.lag = lag
+        self.options = mjcf.Options() if options is None else options
+        spec = mjcf.build(self.params, rig=rig, lag=lag, legs=legs, options=self.options)
+        mjcf.add_scene(spec)
+        self.spec = spec
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.legs = tuple(leg for leg in mjcf.LEGS if mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, f"{leg}_thigh") >= 0)
+        self.joints = tuple(f"{leg}_{j}" for leg in self.legs for j in mjcf.JOINTS)
+        self.actuators = tuple(mujoco.mj_id2name(m, _OBJ.mjOBJ_ACTUATOR, i) for i in range(m.nu))
+        self._act = {name: i for i, name in enumerate(self.actuators)}
+        jid = {mujoco.mj_id2name(m, _OBJ.mjOBJ_JOINT, i): i for i in range(m.njnt)}
+        self._qadr = {name: int(m.jnt_qposadr[i]) for name, i in jid.items() if name}
+        self._vadr = {name: int(m.jnt_dofadr[i]) for name, i in jid.items() if name}
+        self._hinge_q = np.array([self._qadr[j] for j in self.joints])
+        self._hinge_v = np.array([self._vadr[j] for j in self.joints])
+        self._stroke_q = np.array([self._qadr[f"{j}_stroke"] for j in self.joints])
+        self._stroke_v = np.array([self._vadr[f"{j}_stroke"] for j in self.joints])
+        self._base = np.array([mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{j}_cyl_base") for j in self.joints])
+        self._end = np.array([mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{j}_cyl_end") for j in self.joints])
+        self._rod_end = np.array([mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{j}_rod_end") for j in self.joints])
+        self._foot_geom = {leg: mujoco.mj_name2id(m, _OBJ.mjOBJ_GEOM, f"{leg}_foot") for leg in self.legs}
+        self._foot_site = {leg: mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{leg}_foot") for leg in self.legs}
+        self._hip_site = {leg: mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{leg}_hip") for leg in self.legs}
+        self._eq = {mujoco.mj_id2name(m, _OBJ.mjOBJ_EQUALITY, i): i for i in range(m.neq)}
+        self._trunk = mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, "trunk")
+        self._root_q = self._qadr.get("root")
+        self._root_v = self._vadr.get("root")
+        self._p_max = self.params.valve.p_max_Pa
+        self._fresh = False
+        self.reset()
+
+    # ----- state -----
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self, keyframe: str | None = "home") -> None:
+        """Back to ``keyframe`` (its pose, pressures and chamber states), or to ``qpos0`` with ``None``.
+
+        Joint locks are released.
+        """
+        m, d = self.model, self.data
+        if keyframe is None:
+            mujoco.mj_resetData(m, d)
+        else:
+            kid = mujoco.mj_name2id(m, _OBJ.mjOBJ_KEY, keyframe)
+            if kid < 0:
+                raise ParameterError("unknown keyframe", value=keyframe, allowed="home")
+            mujoco.mj_resetDataKeyframe(m, d, kid)
+        d.eq_active[:] = m.eq_active0
+        self._fresh = False
+        self._warn0 = self._warnings()
+
+    def forward(self, force: bool = False) -> None:
+        """Recompute everything derived from the state (``mj_forward``) if it changed through this
+        class; ``force=True`` after writing to :attr:`data` directly."""
+        if force or not self._fresh:
+            mujoco.mj_forward(self.model, self.data)
+            self._fresh = True
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` time steps; :class:`UnstableSimulation` on NaN or a MuJoCo warning.
+
+        MuJoCo answers a bad position, velocity or acceleration by resetting the state, which shows
+        as time going backwards; a full constraint or contact buffer shows in its warning counter.
+        """
+        d = self.data
+        t0 = d.time
+        n = int(n)
+        mujoco.mj_step(self.model, d, nstep=n)
+        self._fresh = False
+        if abs(d.time - t0 - n * self.model.opt.timestep) > 0.5 * self.model.opt.timestep or self._warnings() != self._warn0:
+            raise UnstableSimulation(
+                "the MuJoCo simulation went unstable",
+                value=f"t = {t0:.4f} s + {n} steps, warnings {self._warning_names() or 'none'}",
+                hint="lower the timestep or soften the stops (mjcf.Options)",
+            )
+
+    def _warnings(self) -> tuple[int, ...]:
+        w = self.data.warning
+        return tuple(int(w[i].number) for i in _WATCHED)
+
+    def _warning_names(self) -> list[str]:
+        return [mujoco.mjtWarning(i).name for i in range(len(self.data.warning)) if self.data.warning[i].number]
+
+    def run(self, duration: float) -> None:
+        """Advance by ``duration`` seconds (rounded to whole steps)."""
+        self.step(max(0, round(duration / self.timestep)))
+
+    # ----- commands -----
+
+    def set_pressure(self, name_or_dict, pressure_Pa: float | None = None) -> None:
+        """Command gauge pressure(s): ``set_pressure("lf_thigh_cap", 3e5)`` or ``set_pressure({...})``.
+
+        A cylinder name (``"lf_thigh"``) with a signed value sets a net pressure: positive on the
+        cap side, negative on the rod side (the other chamber vented). Values must lie in
+        ``[0, valve.p_max_Pa]`` per chamber.
+        """
+        items = name_or_dict.items() if isinstance(name_or_dict, dict) else [(name_or_dict, pressure_Pa)]
+        ctrl = self.data.ctrl
+        for name, p in items:
+            if p is None or not np.isfinite(p):
+                raise ParameterError("pressure must be a finite number", value=p)
+            if name in self._act:
+                pairs = [(name, float(p))]
+            elif f"{name}_cap" in self._act:
+                pairs = [(f"{name}_cap", max(float(p), 0.0)), (f"{name}_rod", max(-float(p), 0.0))]
+            else:
+                raise ParameterError("unknown actuator or cylinder", value=name, allowed="e.g. lf_thigh_cap, lf_thigh")
+            for act, value in pairs:
+                if not (-1e-9 <= value <= self._p_max * (1 + 1e-12)):
+                    raise ParameterError(f"pressure of {act} out of range", value=value, allowed=f"[0, {self._p_max:g}] Pa")
+                ctrl[self._act[act]] = min(max(value, 0.0), self._p_max)
+        self._fresh = False
+
+    def set_pressures(self, pressures: dict[str, float]) -> None:
+        """Same as :meth:`set_pressure` with a dict."""
+        self.set_pressure(pressures)
+
+    def pressures(self) -> dict[str, float]:
+        """The commanded pressures (``ctrl``), Pa."""
+        return {name: float(self.data.ctrl[i]) for name, i in self._act.items()}
+
+    def chamber_pressures(self) -> dict[str, float]:
+        """The chambers' pressures (the lag's activation; the command itself with ``lag=False``), Pa."""
+        src = self.data.act if self.lag else self.data.ctrl
+        return {name: float(src[i]) for name, i in self._act.items()}
+
+    def lock(self, joint: str, value: float | None = None) -> None:
+        """Hold ``joint`` (``lf_thigh``, ``lf_shank`` or a stroke ``lf_thigh_stroke``) at ``value``.
+
+        The current position when ``value`` is None. A held link joint also holds its cylinder (the
+        loop is closed); a held stroke drives its joint kinematically, as a stiff position servo.
+        """
+        eq = self._eq.get(f"{joint}_lock")
+        if eq is None:
+            raise ParameterError("no lock for that joint", value=joint, allowed="a link joint or a stroke, e.g. lf_thigh, lf_shank_stroke")
+        adr = self._qadr[joint]
+        target = float(self.data.qpos[adr]) if value is None else float(value)
+        self.model.eq_data[eq, 0] = target - float(self.model.qpos0[adr])
+        self.data.eq_active[eq] = 1
+        self._fresh = False
+
+    def unlock(self, joint: str | None = None) -> None:
+        """Release the lock of ``joint``, or all locks."""
+        for name, eq in self._eq.items():
+            if name.endswith("_lock") and (joint is None or name == f"{joint}_lock"):
+                self.data.eq_active[eq] = 0
+        self._fresh = False
+
+    def set_leg(self, leg: str, l_thigh: float, l_shank: float) -> None:
+        """Put ``leg`` in the loop-closed pose of cylinder lengths ``l_thigh``, ``l_shank`` (m), at rest."""
+        if leg not in self.legs:
+            raise ParameterError("leg not in this model", value=leg, allowed=", ".join(self.legs))
+        for key, value in mjcf.leg_pose(l_thigh, l_shank, self.params).items():
+            name = f"{leg}_{key}"
+            self.data.qpos[self._qadr[name]] = value
+            self.data.qvel[self._vadr[name]] = 0.0
+        self._fresh = False
+
+    def set_trunk(self, pos=None, quat=None) -> None:
+        """Place the free trunk (world position, quaternion w x y z); its velocity is zeroed."""
+        if self._root_q is None:
+            raise ParameterError("the trunk is welded in this rig", value=self.rig, allowed="rig='free'")
+        if pos is not None:
+            self.data.qpos[self._root_q : self._root_q + 3] = pos
+        if quat is not None:
+            self.data.qpos[self._root_q + 3 : self._root_q + 7] = np.asarray(quat, float) / np.linalg.norm(quat)
+        self.data.qvel[self._root_v : self._root_v + 6] = 0.0
+        self._fresh = False
+
+    # ----- readings -----
+
+    def joint_angles(self) -> dict[str, float]:
+        """Thigh and knee angles (rad), the paper's signed angles."""
+        q = self.data.qpos[self._hinge_q]
+        return dict(zip(self.joints, q.tolist()))
+
+    def joint_velocities(self) -> dict[str, float]:
+        """Thigh and knee angular rates (rad/s)."""
+        return dict(zip(self.joints, self.data.qvel[self._hinge_v].tolist()))
+
+    def extensions(self) -> dict[str, float]:
+        """Each cylinder's stroke: extension beyond the retracted length (m), the slide's ``qpos``."""
+        return dict(zip(self.joints, self.data.qpos[self._stroke_q].tolist()))
+
+    def cylinder_lengths(self) -> dict[str, float]:
+        """Pin-to-pin lengths |O3 - O2| (m), from the sites on the parent link and the driven link."""
+        self.forward()
+        x = self.data.site_xpos
+        return dict(zip(self.joints, np.linalg.norm(x[self._end] - x[self._base], axis=1).tolist()))
+
+    def cylinder_velocities(self) -> dict[str, float]:
+        """Each cylinder's rate of extension (m/s), the slide's ``qvel``."""
+        return dict(zip(self.joints, self.data.qvel[self._stroke_v].tolist()))
+
+    def tube_angles(self) -> dict[str, float]:
+        """Each cylinder's direction theta2 (rad) in its parent's paper frame, the tube hinge's ``qpos``."""
+        return {j: float(self.data.qpos[self._qadr[f"{j}_tube"]]) for j in self.joints}
+
+    def pin_errors(self) -> dict[str, float]:
+        """Distance (m) between each rod's end and its pin on the driven link: the loop's violation."""
+        self.forward()
+        x = self.data.site_xpos
+        return dict(zip(self.joints, np.linalg.norm(x[self._end] - x[self._rod_end], axis=1).tolist()))
+
+    def actuator_forces(self) -> dict[str, float]:
+        """Each chamber's force on its rod along the stroke (N): + extends, - retracts."""
+        self.forward()
+        return {name: float(self.data.actuator_force[i]) for name, i in self._act.items()}
+
+    def foot_contacts(self) -> dict[str, float]:
+        """The floor's normal force on each foot (N); 0 for a foot in the air."""
+        self.forward()
+        m, d = self.model, self.data
+        out = {leg: 0.0 for leg in self.legs}
+        owner = {g: leg for leg, g in self._foot_geom.items()}
+        f = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            leg = owner.get(int(c.geom1)) or owner.get(int(c.geom2))
+            if leg is not None and c.efc_address >= 0:
+                mujoco.mj_contactForce(m, d, i, f)
+                out[leg] += float(f[0])
+        return out
+
+    def foot_positions(self) -> dict[str, np.ndarray]:
+        """World position of each foot tip (the foot sphere's centre), m."""
+        self.forward()
+        return {leg: self.data.site_xpos[s].copy() for leg, s in self._foot_site.items()}
+
+    def hip_positions(self) -> dict[str, np.ndarray]:
+        """World position of each hip (the thigh joint), m."""
+        self.forward()
+        return {leg: self.data.site_xpos[s].copy() for leg, s in self._hip_site.items()}
+
+    def trunk_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The trunk's world position (m) and orientation quaternion (w, x, y, z)."""
+        self.forward()
+        return self.data.xpos[self._trunk].copy(), self.data.xquat[self._trunk].copy()
+
+    def trunk_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """The trunk's linear velocity (world frame, m/s) and angular velocity (trunk frame, rad/s)."""
+        if self._root_v is None:
+            return np.zeros(3), np.zeros(3)
+        v = self.data.qvel[self._root_v : self._root_v + 6]
+        return v[:3].copy(), v[3:].copy()
+
+    def energy(self) -> tuple[float, float]:
+        """Kinetic and potential energy (J) of the whole model."""
+        m, d = self.model, self.data
+        self.forward()
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
+        return float(d.energy[1]), float(d.energy[0])
+
+
+def view(twin: Twin, callback=None) -> None:
+    """Run ``twin`` in MuJoCo's passive viewer in real time until the window closes.
+
+    ``callback(twin)`` is called before every step (to command pressures). Raises :class:`NoDisplay`
+    where there is no display.
+    """
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise NoDisplay("the viewer needs a display and none is set", value="DISPLAY and WAYLAND_DISPLAY unset", hint="run headless commands instead")
+    import time
+
+    import mujoco.viewer
+
+    with mujoco.viewer.launch_passive(twin.model, twin.data) as viewer:
+        start = time.perf_counter() - twin.time
+        while viewer.is_running():
+            if callback is not None:
+                callback(twin)
+            twin.step()
+            viewer.sync()
+            lead = twin.time - (time.perf_counter() - start)
+            if lead > 0:
+                time.sleep(lead)
