@@ -157,6 +157,37 @@ def cmd_optimise(args: argparse.Namespace, robot: params_mod.Params) -> int:
     return 0 if all(r.feasible for r in results) else 3
 
 
+# ----- phr run -----
+
+
+def cmd_run(args: argparse.Namespace, robot: params_mod.Params) -> int:
+    from phr_sim import pipeline
+
+    result = pipeline.run(args.out, robot, steps=args.steps, formulation=args.formulation, actuation=args.actuation,
+                          chamber=args.chamber, nodes=args.nodes, rrd=not args.no_rrd, argv=["phr", *sys.argv[1:]])
+    data = result.as_dict()
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        rows = []
+        for s in data["stages"]:
+            rep = s["replay"] or {}
+            rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", _fmt(s["tf_s"]),
+                         _fmt(s["p_mean_MPa"]) if s["p_mean_MPa"] is not None else "",
+                         _fmt(rep.get("theta_end_error_deg", math.nan)), _fmt(rep.get("range_deg", math.nan)),
+                         _fmt(rep.get("impact_speed_m_s", math.nan)), "yes" if rep.get("within_2_percent") else "no"])
+        _print_table(["stage", "joint", "feasible", "tf_s", "p_mean_MPa", "twin_end_error_deg", "range_deg",
+                      "impact_m_s", "within_2%"], rows)
+        g = data["gait"]
+        if g:
+            print(f"\ngait: {g['steps']} steps, {g['distance_m']:.3f} m, heading drift {g['heading_drift_deg']:.2f} deg, "
+                  f"lateral {g['lateral_drift_m'] * 1e3:.1f} mm, trunk drop {g['trunk_drop_mm']:.1f} mm, "
+                  f"touchdown {g['touchdown_speed_m_s']:.2f} m/s, gas {g['gas_kg'] * 1e3:.2f} g")
+        for key, path in data["files"].items():
+            print(f"{key}: {path}")
+    return 0 if all(s["feasible"] for s in data["stages"]) else 3
+
+
 def _common(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--params", metavar="FILE", help="TOML parameter file (keys carry units, e.g. [trunk] mass_kg = 30)")
     sub.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -185,6 +216,16 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--inertia", choices=["links", "paper"], default="links", help="the twin's links or the paper's lumped Sec. 7 bodies")
     opt.add_argument("--plot", metavar="DIR", help="write the equivalents of Figs. 19-22 as PNG files into DIR")
     opt.set_defaults(run=cmd_optimise)
+    run = subs.add_parser("run", help="the main job: optimise, shape through the valve, replay in MuJoCo, log, report")
+    _common(run)
+    run.add_argument("--out", default="out", metavar="DIR", help="folder for run.mcap, run.rrd, report.md and figures (default ./out)")
+    run.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4, help="steps of tripod gait (default 4)")
+    run.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time"], default="paper")
+    run.add_argument("--actuation", choices=["single", "double"], default="single")
+    run.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358", help="chamber model between valve and cylinder")
+    run.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20)
+    run.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
+    run.set_defaults(run=cmd_run)
     return parser
 
 

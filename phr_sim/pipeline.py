@@ -1,0 +1,124 @@
+"""The main job, ``phr run``: optimise the four stages, shape them through the valve, replay each
+stage and N steps of gait in MuJoCo, record the gait to MCAP and Rerun, and write a report.
+
+This is an edge module: it writes files and reports progress through a callback; the numerics it
+calls live in :mod:`phr_sim.gait`, :mod:`phr_sim.valve` and :mod:`phr_sim.replay`.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from phr_sim import gait, params as params_mod, plots, replay
+from phr_sim.params import Params
+from phr_sim.records import McapLog, check_writable, exit_on_signal, run_metadata
+from phr_sim.records.recorder import TwinRecorder
+
+#: Acceptance of a stage replay: the MuJoCo end angle within this fraction of the stage's range.
+STAGE_TOLERANCE = 0.02
+#: Acceptance of the gait: distance of 4 steps and heading drift (issue targets).
+GAIT_DISTANCE_PER_STEP_M = (0.15, 0.25)
+GAIT_HEADING_DEG = 5.0
+
+
+@dataclass
+class RunResult:
+    """What ``phr run`` found; :meth:`as_dict` is its ``--json``."""
+
+    stages: list = field(default_factory=list)
+    replays: dict = field(default_factory=dict)
+    gait: replay.GaitReplay | None = None
+    files: dict = field(default_factory=dict)
+    levels_Pa: tuple = ()
+    interrupted: bool = False
+
+    def as_dict(self) -> dict:
+        stages = []
+        for r in self.stages:
+            d = r.as_dict()
+            rep = self.replays.get(r.stage.number)
+            d["replay"] = rep.metrics() if rep is not None else None
+            stages.append(d)
+        g = self.gait.metrics() if self.gait is not None else None
+        return {"stages": stages, "levels_MPa": [lv / 1e6 for lv in self.levels_Pa], "gait": g,
+                "files": self.files, "interrupted": self.interrupted}
+
+
+def _progress_stderr(message: str) -> None:
+    print(f"phr run: {message}", file=sys.stderr, flush=True)
+
+
+def run(
+    out_dir: str | Path,
+    params: Params | None = None,
+    *,
+    steps: int = 4,
+    formulation: str = "paper",
+    actuation: str = "single",
+    chamber: str = "iso6358",
+    nodes: int = 20,
+    rrd: bool = True,
+    argv: list[str] | None = None,
+    progress: Callable[[str], None] = _progress_stderr,
+) -> RunResult:
+    """The whole chain on ``params`` (the paper's robot by default); files go to ``out_dir``."""
+    params = params or Params()
+    out = plots.check_output_dir(out_dir)
+    paths = {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "report": out / "report.md"}
+    for key in ("mcap", "rrd", "report"):
+        check_writable(paths[key])
+    result = RunResult()
+    try:
+        progress(f"optimising the four stages ({formulation}, {actuation})")
+        result.stages = [gait.optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)]
+        feasible = {r.stage.number: r for r in result.stages if r.feasible}
+        result.levels_Pa = replay.valve_levels(list(feasible.values()), params)
+        for n, r in feasible.items():
+            progress(f"replaying stage {n} ({r.stage.name}) in MuJoCo")
+            result.replays[n] = replay.stage_replay(r, params, chamber=chamber, levels=result.levels_Pa)
+        if len(feasible) == 4:
+            progress(f"walking {steps} steps of the tripod gait")
+            meta = run_metadata(params_mod.as_dict(params), argv if argv is not None else sys.argv)
+            with McapLog(paths["mcap"], metadata=meta) as mcap:
+                rerun_log = None
+                if rrd:
+                    from phr_sim.records import RerunLog
+
+                    rerun_log = RerunLog(paths["rrd"])
+                try:
+                    with exit_on_signal(mcap, *( [rerun_log] if rerun_log else [])):
+                        recorder = TwinRecorder(mcap, rerun_log)
+                        result.gait = replay.gait_replay(feasible, steps, params, chamber=chamber,
+                                                         levels=result.levels_Pa, recorder=recorder)
+                finally:
+                    if rerun_log is not None:
+                        rerun_log.close()
+            result.files["mcap"] = str(paths["mcap"])
+            if rrd:
+                result.files["rrd"] = str(paths["rrd"])
+    except (KeyboardInterrupt, SystemExit):
+        result.interrupted = True
+        raise
+    finally:
+        from phr_sim import report
+
+        report.write(result, out, paths["report"], params)
+        result.files["report"] = str(paths["report"])
+        progress(f"wrote {paths['report']}")
+    return result
+
+
+def stage_ok(result: RunResult, number: int) -> bool:
+    rep = result.replays.get(number)
+    return rep is not None and abs(rep.theta_end_error_deg) <= STAGE_TOLERANCE * rep.range_deg
+
+
+def gait_ok(result: RunResult) -> bool:
+    g = result.gait
+    if g is None or g.steps == 0:
+        return False
+    lo, hi = GAIT_DISTANCE_PER_STEP_M
+    return lo * g.steps <= g.distance_m <= hi * g.steps and abs(g.heading_drift_deg) <= GAIT_HEADING_DEG

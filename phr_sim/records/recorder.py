@@ -1,0 +1,52 @@
+"""The bridge from a replay to its records: one call per frame fans out to MCAP and Rerun."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class TwinRecorder:
+    """Writes each replay frame of a :class:`phr_sim.twin.Twin` to any of ``logs``.
+
+    ``logs`` are :class:`McapLog` / :class:`RerunLog` objects (same method names). ``effort`` of
+    a joint is the constraint torque on its hinge: what the cylinder's pin and the stops apply.
+    ``offset_s`` shifts the time axis, so several replays can share one log.
+    """
+
+    def __init__(self, *logs, offset_s: float = 0.0):
+        self.logs = [log for log in logs if log is not None]
+        self.offset_s = offset_s
+        self._scene_done = False
+        self.frames = 0
+        self.last_t = -np.inf
+
+    def frame(self, t, twin, pneumatics, prediction) -> None:
+        t = t + self.offset_s
+        if t <= self.last_t:
+            return
+        self.last_t = t
+        d = twin.data
+        if not self._scene_done:
+            for log in self.logs:
+                log.scene(twin.model, t)
+            self._scene_done = True
+        names = list(twin.joints)
+        pos = d.qpos[twin._hinge_q]
+        vel = d.qvel[twin._hinge_v]
+        effort = d.qfrc_constraint[twin._hinge_v]
+        chambers = list(pneumatics.names)
+        ext = d.qpos[pneumatics._qadr] + twin.params.cylinder.length_min_m
+        rate = d.qvel[pneumatics._vadr]
+        mujoco_force = d.actuator_force
+        pressure = pneumatics.gauge()
+        gas = pneumatics.drawn_kg()
+        tpos, tquat = twin.trunk_pose()
+        linvel, angvel = twin.trunk_velocity()
+        for log in self.logs:
+            log.joints(t, names, pos, vel, effort)
+            log.cylinders(t, chambers, ext, rate, mujoco_force, pneumatics.commands, pressure, gas)
+            log.trunk(t, tpos, tquat, linvel, angvel)
+            if prediction:
+                log.prediction(t, list(prediction), [p for p, _ in prediction.values()], [w for _, w in prediction.values()])
+            log.transforms(t, twin.model, d)
+        self.frames += 1

@@ -1,0 +1,498 @@
+"""Open-loop replay of the optimised pressures in MuJoCo: the paper's ADAMS check, automated.
+
+The optimiser's pressure traces go through the valve (:func:`phr_sim.valve.shape`: levels, limits,
+the 0.1 s minimum action time) into a chamber model (:class:`phr_sim.valve.ChamberSim`, ISO 6358 or
+the first-order lag) whose pressure MuJoCo's cylinder actuators apply. Nothing closes a loop: what
+the twin does with the commands is the result.
+
+Two experiments:
+
+* :func:`stage_replay`: one stage on the single-leg rig (trunk welded; the parent joint locked,
+  as the analytic swing model holds it) or, for stage 4, on the free hexapod with one tripod
+  pushing and the other carried, lifted; MuJoCo against the optimiser's predicted angle.
+* :func:`gait_replay`: the tripod gait on the free hexapod: while tripod A (lf, rm, lr) pushes the
+  body (stage 4), tripod B (rf, lm, rr) lifts, swings and places (stages 1-3), then they swap.
+  With the paper's geometry the landing tripod is short of the ground (notes.md); the trunk's drop
+  and the touchdown speed are measured, not hidden.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from phr_sim import dynamics, gait, kinematics, mjcf, valve
+from phr_sim.errors import ParameterError, UnstableSimulation
+from phr_sim.params import Params
+from phr_sim.twin import Twin
+
+DEFAULT = Params()
+TRIPOD_A = ("lf", "rm", "lr")
+TRIPOD_B = ("rf", "lm", "rr")
+#: Simulation time between two recorded frames (s).
+FRAME_S = 0.005
+CHAMBER_MODELS = ("iso6358", "lag")
+
+
+# ----- valve programs: what each chamber is commanded, when -----
+
+
+@dataclass
+class Program:
+    """Piecewise-constant gauge-pressure commands per actuator (0 = exhaust), from ``t = 0``."""
+
+    times: dict[str, list[float]] = field(default_factory=dict)
+    levels: dict[str, list[float]] = field(default_factory=dict)
+
+    def hold(self, actuator: str, t: float, level: float) -> None:
+        """From ``t`` on, command ``level`` on ``actuator`` (times must be added in order)."""
+        times = self.times.setdefault(actuator, [])
+        levels = self.levels.setdefault(actuator, [])
+        if times and t < times[-1]:
+            raise ParameterError("program segments must be added in time order", value=(actuator, t))
+        if times and t == times[-1]:
+            levels[-1] = level
+        else:
+            times.append(t)
+            levels.append(level)
+
+    def schedule(self, actuator: str, t0: float, sched: valve.Schedule) -> None:
+        """Append a shaped valve schedule (its own time axis from 0) at ``t0``; exhaust after it."""
+        for start, level in zip(sched.switch_times[:-1], sched.levels):
+            self.hold(actuator, t0 + float(start), float(level))
+
+    def level(self, actuator: str, t: float) -> float:
+        times = self.times.get(actuator)
+        if not times:
+            return 0.0
+        k = bisect.bisect_right(times, t) - 1
+        return self.levels[actuator][k] if k >= 0 else 0.0
+
+    def end(self) -> float:
+        return max((times[-1] for times in self.times.values() if times), default=0.0)
+
+
+def valve_levels(results, params: Params = DEFAULT) -> tuple[float, ...]:
+    """The supply levels the optimised stages need: each stage's pressure averaged over every
+    minimum-action window, rounded up to 0.05 MPa (the duplex regulators of Sec. 2)."""
+    step = 0.05e6
+    window = params.valve.min_action_time_s
+    out = set()
+    for r in results:
+        if not r.feasible:
+            continue
+        edges = np.arange(0.0, r.tf_s + 1e-12, window)
+        edges = np.append(edges[edges < r.tf_s - 1e-9], r.tf_s)
+        for a, b in zip(edges[:-1], edges[1:]):
+            t = np.linspace(a, b, 21)
+            mean = float(np.clip(np.mean(r.pressure(t)), params.valve.p_min_Pa, params.valve.p_max_Pa))
+            out.add(min(math.ceil(mean / step - 1e-9) * step, params.valve.p_max_Pa))
+    return tuple(sorted(out)) or params.valve.levels_Pa
+
+
+def shaped(result, levels, params: Params = DEFAULT) -> valve.Schedule:
+    """The valve schedule for a stage: its optimised pressure, held to the minimum action time."""
+    tf = result.tf_s
+    span = max(tf, params.valve.min_action_time_s)
+    t = np.linspace(0.0, span, 201)
+    p = np.where(t <= tf, result.pressure(np.minimum(t, tf)), float(result.pressure(np.array([tf]))[0]))
+    p = np.clip(p, 0.0, params.valve.p_max_Pa)
+    return valve.shape(t, p, levels, params, rounding="up")
+
+
+def tripod_holds(params: Params = DEFAULT) -> dict[str, float]:
+    """Holding pressures for a leg of a tripod in stance: the home keyframe's rule (1.5 times the
+    static need) for a foot carrying half the robot's weight. On three legs the most loaded foot
+    carries up to that (195 of 405 N at the start of a push); the six-leg home pressures let the
+    knees fold."""
+    weight = (params.trunk.mass_kg + 6 * dynamics.carried_mass(params)) * params.gravity_m_s2
+    return mjcf.holding_pressures(params, loads={leg: 0.5 * weight for leg in mjcf.LEGS})
+
+
+# ----- the chambers between the valve and MuJoCo -----
+
+
+class Pneumatics:
+    """One :class:`valve.ChamberSim` per actuator, stepped with the twin; it sets MuJoCo's ``ctrl``.
+
+    The twin must be built with ``lag=False``: its actuators then apply the chamber pressure this
+    class computes. The cap chamber's piston travel is the cylinder's extension, the rod chamber's
+    the stroke minus it.
+    """
+
+    def __init__(self, twin: Twin, model: str = "iso6358"):
+        if model not in CHAMBER_MODELS:
+            raise ParameterError("unknown chamber model", value=model, allowed=", ".join(CHAMBER_MODELS))
+        if twin.lag:
+            raise ParameterError("the chamber model needs a twin built with lag=False", value="lag=True")
+        self.twin, self.model = twin, model
+        p = twin.params
+        self.p_atm = p.supply.atmosphere_Pa
+        self.stroke = p.cylinder.stroke_m
+        self.names = twin.actuators
+        self._ctrl_idx = np.arange(len(self.names))
+        ext = twin.extensions()
+        self._cyl = [name.rsplit("_", 1)[0] for name in self.names]
+        self._side = [name.rsplit("_", 1)[1] for name in self.names]
+        ctrl = twin.data.ctrl
+        self.sims = [
+            valve.ChamberSim(side, self._travel(side, ext[cyl]), p, model=model, p_abs_Pa=float(ctrl[i]) + self.p_atm)
+            for i, (cyl, side) in enumerate(zip(self._cyl, self._side))
+        ]
+        self._qadr = np.array([twin._qadr[f"{c}_stroke"] for c in self._cyl])
+        self._vadr = np.array([twin._vadr[f"{c}_stroke"] for c in self._cyl])
+        self.commands = np.zeros(len(self.names))
+
+    def _travel(self, side: str, extension: float) -> float:
+        return extension if side == "cap" else self.stroke - extension
+
+    def step(self, program: Program, t: float, dt: float) -> None:
+        """Advance every chamber over ``dt`` under the program's command at ``t``; set ``ctrl``."""
+        d = self.twin.data
+        ext = d.qpos[self._qadr]
+        rate = d.qvel[self._vadr]
+        ctrl = d.ctrl
+        p_max = self.twin.params.valve.p_max_Pa
+        for i, sim in enumerate(self.sims):
+            level = program.level(self.names[i], t)
+            self.commands[i] = level
+            if self._side[i] == "cap":
+                x, xdot = ext[i], rate[i]
+            else:
+                x, xdot = self.stroke - ext[i], -rate[i]
+            p_abs = sim.step(float(x), float(xdot), level, level > 0.0, dt)
+            ctrl[i] = min(max(p_abs - self.p_atm, 0.0), p_max)
+
+    def gauge(self) -> np.ndarray:
+        return np.array([s.p - self.p_atm for s in self.sims])
+
+    def drawn_kg(self) -> np.ndarray:
+        """Gas each chamber has drawn from the supply so far (kg)."""
+        return np.array([s.m_drawn for s in self.sims])
+
+
+class Recorder(Protocol):
+    """What a replay calls once per frame (e.g. an MCAP or Rerun writer, or a list)."""
+
+    def frame(self, t: float, twin: Twin, pneumatics: Pneumatics, prediction: dict[str, tuple[float, float]]) -> None: ...
+
+
+def _run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: Callable[[float], None] | None,
+         recorder: Recorder | None, predict: Callable[[float], dict] | None, stop: Callable[[], bool] | None = None) -> None:
+    dt = twin.timestep
+    steps = int(round(duration / dt))
+    every = max(1, int(round(FRAME_S / dt)))
+    for k in range(steps):
+        t = k * dt
+        pn.step(program, t, dt)
+        twin.step()
+        if on_step is not None:
+            on_step(t + dt)
+        if recorder is not None and (k + 1) % every == 0:
+            recorder.frame(t + dt, twin, pn, predict(t + dt) if predict else {})
+        if stop is not None and stop():
+            break
+
+
+# ----- one stage -----
+
+
+@dataclass(frozen=True)
+class StageReplay:
+    """MuJoCo against the optimiser for one stage, after valve shaping."""
+
+    stage: int
+    joint: str
+    t: np.ndarray
+    theta: np.ndarray  # MuJoCo
+    theta_pred: np.ndarray  # the optimiser, held at its end angle after tf
+    schedule: valve.Schedule
+    tf_s: float
+    theta_end_error_deg: float  # at tf
+    range_deg: float
+    rms_error_deg: float  # over [0, tf]
+    t_stop_s: float  # when the stroke reaches its stop (nan if it does not)
+    impact_speed_m_s: float  # the rod's speed arriving at the stop
+
+    def metrics(self) -> dict:
+        return {
+            "theta_end_error_deg": self.theta_end_error_deg,
+            "range_deg": self.range_deg,
+            "rms_error_deg": self.rms_error_deg,
+            "t_stop_s": self.t_stop_s,
+            "impact_speed_m_s": self.impact_speed_m_s,
+            "within_2_percent": abs(self.theta_end_error_deg) <= 0.02 * self.range_deg,
+        }
+
+
+def _stage_twin(number: int, params: Params) -> tuple[Twin, str, tuple[str, ...]]:
+    """The rig of a stage, posed at the stage's start, and the cylinder that drives it."""
+    lo, hi = params.cylinder.length_min_m, params.cylinder.length_max_m
+    if number == 4:
+        twin = Twin(params, rig="free", lag=False)
+        for leg in TRIPOD_B:
+            twin.set_leg(leg, hi, lo)
+            twin.lock(f"{leg}_thigh")
+            twin.lock(f"{leg}_shank")
+        return twin, "thigh", TRIPOD_A
+    twin = Twin(params, rig="single_leg", lag=False, legs=("lf",))
+    start = {1: (lo, hi), 2: (lo, lo), 3: (hi, lo)}[number]
+    twin.set_leg("lf", *start)
+    held = "thigh" if number in (1, 3) else "shank"
+    twin.lock(f"lf_{held}")
+    for name in twin.actuators:
+        twin.data.ctrl[twin._act[name]] = 0.0
+    return twin, "shank" if number in (1, 3) else "thigh", ("lf",)
+
+
+def stage_replay(result: gait.StageResult, params: Params = DEFAULT, *, chamber: str = "iso6358", levels=None,
+                 extra_s: float = 0.05, recorder: Recorder | None = None) -> StageReplay:
+    """Replay stage ``result`` open loop in MuJoCo through the valve and the chamber model."""
+    if not result.feasible:
+        raise ParameterError("an infeasible stage cannot be replayed", value=result.stage.number, hint=result.reason)
+    number = result.stage.number
+    levels = valve_levels([result], params) if levels is None else levels
+    sched = shaped(result, levels, params)
+    twin, joint, legs = _stage_twin(number, params)
+    if number == 4:
+        # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
+        # knee cap chambers at the home keyframe's holding pressures) before the push starts.
+        holds = tripod_holds(params)
+        settle = Program()
+        for leg in TRIPOD_A:
+            for side in ("thigh_cap", "shank_cap"):
+                settle.hold(f"{leg}_{side}", 0.0, holds[f"{leg}_{side}"])
+        pn = Pneumatics(twin, chamber)
+        _run(twin, pn, settle, 0.3, None, None, None)
+        twin.data.time = 0.0
+    else:
+        pn = Pneumatics(twin, chamber)
+    program = Program()
+    drive = result.stage.drive
+    for leg in legs:
+        program.schedule(f"{leg}_{joint}_{drive}", 0.0, sched)
+        if number == 4:
+            program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
+    duration = max(result.tf_s, sched.switch_times[-1]) + extra_s
+    # On three stance legs the analytic model's one angle is their common angle: we compare the
+    # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).
+    names = [f"{leg}_{joint}" for leg in legs]
+    ts, th, ext_v = [], [], []
+    stroke_end = 0.0 if result.stage.direction * float(kinematics.length_gradient(joint, result.stage.theta_start, params)) < 0 else params.cylinder.stroke_m
+    index = [twin.joints.index(n) for n in names]
+    stroke_q, stroke_v, hinge_q = twin._stroke_q[index], twin._stroke_v[index], twin._hinge_q[index]
+
+    def on_step(t):
+        q, v = twin.data.qpos, twin.data.qvel
+        ts.append(t)
+        th.append(float(np.mean(q[hinge_q])))
+        ext_v.append((float(np.mean(q[stroke_q])), float(np.mean(v[stroke_v]))))
+
+    def predict(t):
+        x = result.solution.state(min(t, result.tf_s))
+        return {n: (float(x[0]), float(x[1])) for n in names}
+
+    on_step(0.0)
+    _run(twin, pn, program, duration, on_step, recorder, predict)
+    t = np.array(ts)
+    theta = np.array(th)
+    ev = np.array(ext_v)
+    pred = np.where(t <= result.tf_s, result.solution.state(np.minimum(t, result.tf_s))[0], result.stage.theta_end)
+    inside = t <= result.tf_s
+    err = np.degrees(theta - pred)
+    # The stop is reached when the rod comes within 1 mm of it; the impact speed is the rod's
+    # fastest speed over the last 2 mm before the stop (the cushion brakes inside that).
+    gap = np.abs(ev[:, 0] - stroke_end)
+    at_stop = np.nonzero(gap < 1e-3)[0]
+    if at_stop.size:
+        k = int(at_stop[0])
+        t_stop = float(t[k])
+        approach = np.nonzero(gap[: k + 1] < 2e-3)[0]
+        impact = float(np.max(np.abs(ev[approach, 1])))
+    else:
+        t_stop, impact = math.nan, math.nan
+    return StageReplay(
+        number, joint, t, theta, pred, sched, result.tf_s,
+        float(np.interp(result.tf_s, t, err)), math.degrees(result.stage.range_rad),
+        float(np.sqrt(np.mean(err[inside] ** 2))), t_stop, impact,
+    )
+
+
+# ----- the tripod gait -----
+
+
+@dataclass(frozen=True)
+class GaitReplay:
+    """The hexapod walking ``steps`` steps of the tripod gait, open loop."""
+
+    steps: int
+    step_time_s: float
+    t: np.ndarray
+    trunk_pos: np.ndarray  # (n, 3) world
+    trunk_quat: np.ndarray  # (n, 4) w x y z
+    step_displacement_m: np.ndarray  # forward (+x) per step
+    heading_drift_deg: float
+    lateral_drift_m: float
+    max_pitch_deg: float
+    max_roll_deg: float
+    foot_slip_m: float  # largest horizontal slide of a loaded foot within one stance
+    trunk_drop_mm: np.ndarray  # per swap: the fall of the trunk as the pushing tripod lifts
+    touchdown_speed_m_s: np.ndarray  # per swap: the trunk's downward speed at touchdown
+    gas_kg: float  # drawn from the supply, all chambers
+    gas_by_chamber_kg: dict[str, float]
+
+    @property
+    def distance_m(self) -> float:
+        return float(np.sum(self.step_displacement_m))
+
+    def metrics(self) -> dict:
+        return {
+            "steps": self.steps,
+            "distance_m": self.distance_m,
+            "step_length_m": float(np.mean(self.step_displacement_m)) if self.steps else 0.0,
+            "heading_drift_deg": self.heading_drift_deg,
+            "lateral_drift_m": self.lateral_drift_m,
+            "pitch_max_deg": self.max_pitch_deg,
+            "roll_max_deg": self.max_roll_deg,
+            "foot_slip_mm": 1e3 * self.foot_slip_m,
+            "trunk_drop_mm": float(np.max(self.trunk_drop_mm)) if self.trunk_drop_mm.size else 0.0,
+            "touchdown_speed_m_s": float(np.max(self.touchdown_speed_m_s)) if self.touchdown_speed_m_s.size else 0.0,
+            "gas_kg": self.gas_kg,
+        }
+
+
+def _yaw_pitch_roll(q: np.ndarray) -> tuple[float, float, float]:
+    w, x, y, z = q
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    return yaw, pitch, roll
+
+
+def gait_program(results: dict[int, gait.StageResult], steps: int, params: Params = DEFAULT, levels=None) -> tuple[Program, float]:
+    """The valve program of ``steps`` tripod steps and the duration of one step.
+
+    A step starts with the swinging tripod lifting its shanks (stage 1): the trunk comes down onto
+    the other tripod, which landed at the end of the step before (short of the ground: the gait
+    does not close, notes.md). Only then does that tripod push (stage 4), while the swinging
+    tripod swings its thighs and lowers its shanks (stages 2, 3). Every swing stage gets a slot
+    of at least the valve's minimum action time, in which the valve stays open and holds the
+    piston on its stop. Stance knees hold on their stops (:func:`tripod_holds`); a swinging leg
+    keeps the chamber of its last stroke pressurised at the lowest supply level.
+    """
+    levels = valve_levels(list(results.values()), params) if levels is None else levels
+    sched = {n: shaped(results[n], levels, params) for n in (1, 2, 3, 4)}
+    slot = [max(sched[n].switch_times[-1], params.valve.min_action_time_s) for n in (1, 2, 3)]
+    push = sched[4].switch_times[-1]
+    t_step = slot[0] + max(push, slot[1] + slot[2])
+    holds = tripod_holds(params)
+    swing_hold = min(levels)
+    program = Program()
+    for k in range(steps):
+        t0 = k * t_step
+        stance, swing = (TRIPOD_A, TRIPOD_B) if k % 2 == 0 else (TRIPOD_B, TRIPOD_A)
+        s1, s2, s3 = t0, t0 + slot[0], t0 + slot[0] + slot[1]
+        for leg in stance:
+            program.hold(f"{leg}_thigh_cap", t0, swing_hold)
+            program.hold(f"{leg}_thigh_rod", t0, 0.0)
+            program.hold(f"{leg}_shank_cap", t0, holds[f"{leg}_shank_cap"])
+            program.hold(f"{leg}_shank_rod", t0, 0.0)
+            program.hold(f"{leg}_thigh_cap", s2, 0.0)
+            program.schedule(f"{leg}_thigh_rod", s2, sched[4])
+            program.hold(f"{leg}_thigh_rod", s2 + push, swing_hold)
+        for leg in swing:
+            program.hold(f"{leg}_shank_cap", s1, 0.0)
+            program.schedule(f"{leg}_shank_rod", s1, sched[1])
+            program.hold(f"{leg}_thigh_rod", s1, swing_hold)
+            program.hold(f"{leg}_thigh_cap", s1, 0.0)
+            program.hold(f"{leg}_shank_rod", s1 + sched[1].switch_times[-1], swing_hold)
+            program.hold(f"{leg}_thigh_rod", s2, 0.0)
+            program.schedule(f"{leg}_thigh_cap", s2, sched[2])
+            program.hold(f"{leg}_thigh_cap", s2 + sched[2].switch_times[-1], swing_hold)
+            program.hold(f"{leg}_shank_rod", s3, 0.0)
+            program.schedule(f"{leg}_shank_cap", s3, sched[3])
+            program.hold(f"{leg}_shank_cap", s3 + sched[3].switch_times[-1], holds[f"{leg}_shank_cap"])
+    return program, t_step
+
+
+def gait_replay(results: dict[int, gait.StageResult], steps: int = 4, params: Params = DEFAULT, *,
+                chamber: str = "iso6358", levels=None, recorder: Recorder | None = None,
+                stop: Callable[[], bool] | None = None) -> GaitReplay:
+    """Walk ``steps`` steps of the tripod gait on the free hexapod, open loop, from ``home``."""
+    if not (isinstance(steps, int) and 1 <= steps <= 10_000):
+        raise ParameterError("steps out of range", value=steps, allowed="1 to 10000")
+    missing = [n for n in (1, 2, 3, 4) if n not in results or not results[n].feasible]
+    if missing:
+        raise ParameterError("the gait needs all four stages feasible", value=missing)
+    program, t_step = gait_program(results, steps, params, levels)
+    twin = Twin(params, rig="free", lag=False)
+    pn = Pneumatics(twin, chamber)
+    legs = twin.legs
+    ts, pos, quat, contact_log, foot_log = [], [], [], [], []
+
+    def sample(t):
+        p, q = twin.trunk_pose()
+        ts.append(t)
+        pos.append(p)
+        quat.append(q)
+        c = twin.foot_contacts()
+        f = twin.foot_positions()
+        contact_log.append([c[leg] for leg in legs])
+        foot_log.append([f[leg] for leg in legs])
+
+    every = max(1, int(round(FRAME_S / twin.timestep)))
+    counter = {"k": 0}
+
+    def on_step(t):
+        counter["k"] += 1
+        if counter["k"] % every == 0:
+            sample(t)
+
+    predict_names = {}
+    sample(0.0)
+    try:
+        _run(twin, pn, program, steps * t_step, on_step, recorder, lambda t: predict_names, stop)
+    except UnstableSimulation:
+        raise
+    t = np.array(ts)
+    pos = np.array(pos)
+    quat = np.array(quat)
+    contacts = np.array(contact_log)
+    feet = np.array(foot_log)
+    done = min(steps, int(math.floor(t[-1] / t_step + 1e-9)))
+    marks = [int(np.argmin(np.abs(t - k * t_step))) for k in range(done + 1)]
+    disp = np.diff(pos[marks, 0]) if done else np.zeros(0)
+    ypr = np.array([_yaw_pitch_roll(q) for q in quat])
+    drops, speeds = [], []
+    for k in range(1, done + 1):
+        window = (t >= (k - 1) * t_step + 0.5 * t_step) & (t <= min(k * t_step + 0.5 * t_step, t[-1]))
+        if not np.any(window):
+            continue
+        z = pos[window, 2]
+        before = z[np.searchsorted(t[window], k * t_step) - 1] if k * t_step <= t[window][-1] else z[-1]
+        drops.append(1e3 * max(0.0, before - float(np.min(z[t[window] >= k * t_step])) if np.any(t[window] >= k * t_step) else 0.0))
+        vz = np.gradient(pos[:, 2], t)[window]
+        speeds.append(float(max(0.0, -np.min(vz))))
+    slip = 0.0
+    loaded = contacts > 1.0
+    for j in range(len(legs)):
+        run_start = None
+        for i in range(len(t)):
+            if loaded[i, j] and run_start is None:
+                run_start = i
+            if (not loaded[i, j] or i == len(t) - 1) and run_start is not None:
+                seg = feet[run_start:i + 1, j, :2]
+                slip = max(slip, float(np.max(np.linalg.norm(seg - seg[0], axis=1))))
+                run_start = None
+    drawn = pn.drawn_kg()
+    return GaitReplay(
+        steps=done, step_time_s=t_step, t=t, trunk_pos=pos, trunk_quat=quat, step_displacement_m=disp,
+        heading_drift_deg=math.degrees(ypr[-1, 0] - ypr[0, 0]), lateral_drift_m=float(pos[-1, 1] - pos[0, 1]),
+        max_pitch_deg=float(np.degrees(np.max(np.abs(ypr[:, 1])))), max_roll_deg=float(np.degrees(np.max(np.abs(ypr[:, 2])))),
+        foot_slip_m=slip, trunk_drop_mm=np.array(drops), touchdown_speed_m_s=np.array(speeds),
+        gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())),
+    )

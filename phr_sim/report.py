@@ -1,0 +1,127 @@
+"""``report.md`` of a run: the paper's claim, the optimiser's prediction and the twin's result, side by side."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from phr_sim import gait, pipeline, plots  # noqa: E402
+from phr_sim.params import Params  # noqa: E402
+
+
+def _stage_figure(r: gait.StageResult, rep, out: Path) -> str:
+    fig, (a, b) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    fig.suptitle(f"{plots.PAPER_FIGURE[r.stage.number]}: stage {r.stage.number}, {r.stage.name}: optimiser vs MuJoCo")
+    a.plot(rep.t, np.degrees(rep.theta_pred), label="optimiser (prediction)")
+    a.plot(rep.t, np.degrees(rep.theta), "--", label="MuJoCo twin (open loop)")
+    a.axvline(r.tf_s, color="grey", ls=":", lw=0.8)
+    a.set_ylabel(f"{r.stage.joint} angle (deg)")
+    a.legend(fontsize=8)
+    t = np.linspace(0.0, r.tf_s, 200)
+    b.plot(t, r.pressure(t) / 1e6, label="optimised pressure")
+    b.step(rep.schedule.switch_times, np.append(rep.schedule.levels, rep.schedule.levels[-1]) / 1e6, where="post", label="valve command")
+    b.set_ylabel(f"{r.stage.drive}-side pressure (MPa)")
+    b.set_xlabel("time (s)")
+    b.legend(fontsize=8)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / f"replay_stage{r.stage.number}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
+
+
+def _gait_figure(g, out: Path) -> str:
+    fig, (a, b) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    fig.suptitle(f"Tripod gait in MuJoCo, {g.steps} steps")
+    a.plot(g.t, g.trunk_pos[:, 0], label="forward (x)")
+    a.plot(g.t, g.trunk_pos[:, 1], label="lateral (y)")
+    a.set_ylabel("trunk position (m)")
+    a.legend(fontsize=8)
+    b.plot(g.t, 1e3 * g.trunk_pos[:, 2])
+    for k in range(1, g.steps + 1):
+        for ax in (a, b):
+            ax.axvline(k * g.step_time_s, color="grey", ls=":", lw=0.8)
+    b.set_ylabel("trunk height (mm)")
+    b.set_xlabel("time (s)")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / "gait.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
+
+
+def _f(x, digits=4) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{digits}g}"
+
+
+def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -> None:
+    """Write ``report.md`` (and its PNG figures) for what ``result`` holds so far."""
+    lines = ["# phr run report", ""]
+    if result.interrupted:
+        lines += ["**The run was interrupted; this report holds what was finished.**", ""]
+    lines += [f"Valve supply levels: {', '.join(f'{lv / 1e6:g}' for lv in result.levels_Pa) or '-'} MPa "
+              f"(each stage's pressure averaged over {params.valve.min_action_time_s:g} s windows, rounded up to 0.05 MPa).", ""]
+    lines += ["## Stages: the paper, the optimiser, the twin", "",
+              f"Pass: the twin's angle at the optimiser's tf within {100 * pipeline.STAGE_TOLERANCE:g} % of the stage's range.", "",
+              "| stage | paper | optimiser tf (s) | p mean (MPa) | arrival (m/s) | twin end error (deg) | RMS (deg) | twin t stop (s) | impact (m/s) | pass |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    figures = []
+    for r in result.stages:
+        d = r.as_dict()
+        rep = result.replays.get(r.stage.number)
+        if rep is None:
+            lines.append(f"| {r.stage.number} {r.stage.name} | {r.stage.claim.text} | infeasible: {r.reason} | | | | | | | no |")
+            continue
+        m = rep.metrics()
+        lines.append(
+            f"| {r.stage.number} {r.stage.name} | {r.stage.claim.text} | {_f(r.tf_s)} | {_f(d['p_mean_MPa'], 3)} | {_f(d['arrival_speed_m_s'], 3)} | "
+            f"{_f(m['theta_end_error_deg'], 3)} of {_f(m['range_deg'], 4)} | {_f(m['rms_error_deg'], 3)} | {_f(m['t_stop_s'], 3)} | "
+            f"{_f(m['impact_speed_m_s'], 3)} | {'yes' if pipeline.stage_ok(result, r.stage.number) else 'no'} |")
+        figures.append((f"Stage {r.stage.number}", _stage_figure(r, rep, out)))
+    notes = [r for r in result.stages if r.note]
+    if notes:
+        lines += [""] + [f"- Stage {r.stage.number}: {r.note}." for r in notes]
+    lines += ["", "Where the twin lags the prediction, the valve's chamber has to fill through its sonic conductance "
+              "(the optimiser assumes the pressure is there at once) and the shaped command holds each level for the "
+              "valve's minimum action time; where it leads, the command was rounded up to a supply level.", ""]
+    g = result.gait
+    lines += ["## Gait", ""]
+    if g is None:
+        lines += ["Not walked (a stage is infeasible or the run was interrupted).", ""]
+    else:
+        m = g.metrics()
+        lo, hi = pipeline.GAIT_DISTANCE_PER_STEP_M
+        lines += [
+            f"| quantity | value |", "|---|---|",
+            f"| steps | {m['steps']} |",
+            f"| distance (m) | {_f(m['distance_m'])} (target {lo * g.steps:g}-{hi * g.steps:g}) |",
+            f"| step length (m) | {_f(m['step_length_m'])} (kinematic push: 0.196) |",
+            f"| heading drift (deg) | {_f(m['heading_drift_deg'], 3)} (target within {pipeline.GAIT_HEADING_DEG:g}) |",
+            f"| lateral drift (m) | {_f(m['lateral_drift_m'], 3)} |",
+            f"| max pitch / roll (deg) | {_f(m['pitch_max_deg'], 3)} / {_f(m['roll_max_deg'], 3)} |",
+            f"| foot slip (mm) | {_f(m['foot_slip_mm'], 3)} |",
+            f"| trunk drop at the tripod swap (mm) | {_f(m['trunk_drop_mm'], 3)} |",
+            f"| touchdown speed (m/s) | {_f(m['touchdown_speed_m_s'], 3)} |",
+            f"| gas drawn (g) | {_f(1e3 * m['gas_kg'], 4)} |",
+            f"| pass | {'yes' if pipeline.gait_ok(result) else 'no'} |", "",
+            "With the paper's geometry the landing tripod reaches only 440 mm below the hip while the trunk stands "
+            "507 mm above the pushing feet (notes.md): the trunk drops onto the new tripod at every swap. The twin "
+            "shows it as it is.", "",
+        ]
+        figures.append(("Gait", _gait_figure(g, out)))
+    lines += ["## Figures", ""] + [f"### {title}\n\n![{title}]({name})\n" for title, name in figures]
+    if result.files:
+        lines += ["## Files", ""] + [f"- {k}: `{Path(v).name}`" for k, v in result.files.items()]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
