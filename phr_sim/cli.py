@@ -188,6 +188,58 @@ def cmd_run(args: argparse.Namespace, robot: params_mod.Params) -> int:
     return 0 if all(s["feasible"] for s in data["stages"]) else 3
 
 
+# ----- phr replay -----
+
+
+def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
+    from phr_sim import gait, replay
+    from phr_sim.records import McapLog, check_writable
+    from phr_sim.records.recorder import TwinRecorder
+
+    if (args.stage is None) == (not args.gait):
+        raise ParameterError("choose one of --stage N and --gait", hint="e.g. phr replay --stage 4, or phr replay --gait --steps 4")
+    for path in (args.mcap, args.rrd):
+        if path:
+            check_writable(path)
+    program = None
+    if args.schedule:
+        try:
+            text = open(args.schedule, encoding="utf-8").read()
+        except OSError as exc:
+            raise ParameterError(f"cannot read schedule {args.schedule!r}: {exc.strerror}") from None
+        program = replay.Program.from_csv(text, robot)
+    numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
+    results = {n: gait.optimise(n, params=robot) for n in numbers}
+    infeasible = [r for r in results.values() if not r.feasible]
+    if infeasible:
+        raise Infeasible(f"stage {infeasible[0].stage.number} has no solution to replay: {infeasible[0].reason}")
+    mcap = McapLog(args.mcap) if args.mcap else None
+    rrd = None
+    if args.rrd:
+        from phr_sim.records import RerunLog
+
+        rrd = RerunLog(args.rrd)
+    recorder = TwinRecorder(mcap, rrd) if (mcap or rrd) else None
+    try:
+        if args.stage is not None:
+            rep = replay.stage_replay(results[args.stage], robot, chamber=args.chamber, recorder=recorder, program=program)
+            data = {"stage": args.stage, "replay": rep.metrics()}
+        else:
+            g = replay.gait_replay(results, args.steps, robot, chamber=args.chamber, recorder=recorder, program=program)
+            data = {"gait": g.metrics()}
+    finally:
+        for log in (mcap, rrd):
+            if log is not None:
+                log.close()
+    data["files"] = {k: v for k, v in (("mcap", args.mcap), ("rrd", args.rrd)) if v}
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        body = data.get("replay") or data.get("gait")
+        _print_table(["quantity", "value"], [[k, _fmt(v) if isinstance(v, float) else v] for k, v in body.items()])
+    return 0
+
+
 def _common(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--params", metavar="FILE", help="TOML parameter file (keys carry units, e.g. [trunk] mass_kg = 30)")
     sub.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -226,6 +278,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20)
     run.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     run.set_defaults(run=cmd_run)
+    rep = subs.add_parser("replay", help="replay one stage or the gait open loop in MuJoCo, from the optimiser or a schedule file")
+    _common(rep)
+    rep.add_argument("--stage", type=int_in("--stage", 1, 4), help="replay stage 1-4 on its rig")
+    rep.add_argument("--gait", action="store_true", help="replay the tripod gait on the free hexapod")
+    rep.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4)
+    rep.add_argument("--schedule", metavar="FILE", help="CSV: time_s,<actuator>_MPa,... (a valve controller's log), instead of the optimiser's pressures")
+    rep.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
+    rep.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
+    rep.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
+    rep.set_defaults(run=cmd_replay)
     return parser
 
 

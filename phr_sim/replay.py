@@ -26,7 +26,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from phr_sim import dynamics, gait, kinematics, mjcf, valve
-from phr_sim.errors import ParameterError, UnstableSimulation
+from phr_sim.errors import ParameterError
 from phr_sim.params import Params
 from phr_sim.twin import Twin
 
@@ -52,9 +52,10 @@ class Program:
         """From ``t`` on, command ``level`` on ``actuator`` (times must be added in order)."""
         times = self.times.setdefault(actuator, [])
         levels = self.levels.setdefault(actuator, [])
-        if times and t < times[-1]:
+        # instants closer than a nanosecond are one instant (sums of slot times round differently)
+        if times and t < times[-1] - 1e-9:
             raise ParameterError("program segments must be added in time order", value=(actuator, t))
-        if times and t == times[-1]:
+        if times and t <= times[-1] + 1e-9:
             levels[-1] = level
         else:
             times.append(t)
@@ -74,6 +75,42 @@ class Program:
 
     def end(self) -> float:
         return max((times[-1] for times in self.times.values() if times), default=0.0)
+
+    @staticmethod
+    def from_csv(text: str, params: Params = DEFAULT, actuators: tuple[str, ...] | None = None) -> "Program":
+        """A program from a CSV table (a valve controller's log): a header ``time_s,<actuator>_MPa,...``,
+        then one row per switching instant, times increasing, gauge pressures in MPa, 0 = exhaust.
+
+        Each row's pressures hold until the next row. Pressures above the valve's rating, negative
+        or non-finite values, unknown actuators and non-increasing times are refused.
+        """
+        rows = [line.split(",") for line in text.strip().splitlines() if line.strip() and not line.startswith("#")]
+        if len(rows) < 2 or rows[0][0].strip() != "time_s":
+            raise ParameterError("a schedule needs a header 'time_s,<actuator>_MPa,...' and at least one row")
+        names = [h.strip() for h in rows[0][1:]]
+        for name in names:
+            if not name.endswith("_MPa") or (actuators is not None and name[:-4] not in actuators):
+                raise ParameterError("unknown schedule column", value=name, allowed="<actuator>_MPa, e.g. lf_thigh_cap_MPa")
+        program, last = Program(), -math.inf
+        p_max = params.valve.p_max_Pa
+        for number, row in enumerate(rows[1:], start=2):
+            if len(row) != len(names) + 1:
+                raise ParameterError(f"schedule line {number} has {len(row)} fields", allowed=f"{len(names) + 1}")
+            try:
+                values = [float(x) for x in row]
+            except ValueError:
+                raise ParameterError(f"schedule line {number} holds a value that is not a number", value=",".join(row)) from None
+            t, pressures = values[0], values[1:]
+            if not math.isfinite(t) or t <= last or t < 0.0:
+                raise ParameterError(f"schedule line {number}: times must start at >= 0 and increase", value=t)
+            last = t
+            for name, p in zip(names, pressures):
+                if not (math.isfinite(p) and 0.0 <= p * 1e6 <= p_max * (1 + 1e-12)):
+                    raise ParameterError(f"schedule line {number}: {name} out of range", value=p,
+                                         allowed=f"[0, {p_max / 1e6:g}] MPa",
+                                         hint="use a valve with a higher rating: set [valve] p_max_MPa in a parameter file")
+                program.hold(name[:-4], t, p * 1e6)
+        return program
 
 
 def valve_levels(results, params: Params = DEFAULT) -> tuple[float, ...]:
@@ -250,8 +287,13 @@ def _stage_twin(number: int, params: Params) -> tuple[Twin, str, tuple[str, ...]
 
 
 def stage_replay(result: gait.StageResult, params: Params = DEFAULT, *, chamber: str = "iso6358", levels=None,
-                 extra_s: float = 0.05, recorder: Recorder | None = None) -> StageReplay:
-    """Replay stage ``result`` open loop in MuJoCo through the valve and the chamber model."""
+                 extra_s: float = 0.05, recorder: Recorder | None = None, program: Program | None = None) -> StageReplay:
+    """Replay stage ``result`` open loop in MuJoCo through the valve and the chamber model.
+
+    ``program`` replaces the shaped optimiser pressures by a user's schedule (e.g. a valve
+    controller's log, :meth:`Program.from_csv`), on the rig's actuators; the comparison is still
+    with the optimiser's prediction.
+    """
     if not result.feasible:
         raise ParameterError("an infeasible stage cannot be replayed", value=result.stage.number, hint=result.reason)
     number = result.stage.number
@@ -271,13 +313,16 @@ def stage_replay(result: gait.StageResult, params: Params = DEFAULT, *, chamber:
         twin.data.time = 0.0
     else:
         pn = Pneumatics(twin, chamber)
-    program = Program()
-    drive = result.stage.drive
-    for leg in legs:
-        program.schedule(f"{leg}_{joint}_{drive}", 0.0, sched)
-        if number == 4:
-            program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
-    duration = max(result.tf_s, sched.switch_times[-1]) + extra_s
+    if program is None:
+        program = Program()
+        for leg in legs:
+            program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
+            if number == 4:
+                program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
+    unknown = sorted(set(program.times) - set(twin.actuators))
+    if unknown:
+        raise ParameterError("the schedule names actuators the rig does not have", value=unknown, allowed=", ".join(twin.actuators))
+    duration = max(result.tf_s, sched.switch_times[-1], program.end()) + extra_s
     # On three stance legs the analytic model's one angle is their common angle: we compare the
     # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).
     names = [f"{leg}_{joint}" for leg in legs]
@@ -419,17 +464,61 @@ def gait_program(results: dict[int, gait.StageResult], steps: int, params: Param
     return program, t_step
 
 
+def gait_prediction(results: dict[int, gait.StageResult], t_step: float, params: Params = DEFAULT) -> Callable[[float], dict]:
+    """The optimiser's prediction of every joint during the gait of :func:`gait_program`.
+
+    Each joint follows its stage's optimised trajectory from the start of its slot, rests at the
+    stage's end angle after it, and at the start angle before. The first step's swinging tripod
+    starts from ``home`` with its thigh extended, where the prediction of its backward return
+    does not apply.
+    """
+    slot = [max(results[n].tf_s, params.valve.min_action_time_s) for n in (1, 2, 3)]
+
+    def state(n: int, tau: float) -> tuple[float, float]:
+        r = results[n]
+        if tau <= 0.0:
+            return r.stage.theta_start, 0.0
+        x = r.solution.state(min(tau, r.tf_s))
+        return (float(x[0]), float(x[1]) if tau < r.tf_s else 0.0)
+
+    knee = kinematics.stance_knee_angle(params)
+
+    def predict(t: float) -> dict:
+        k = int(t // t_step)
+        tau = t - k * t_step
+        stance, swing = (TRIPOD_A, TRIPOD_B) if k % 2 == 0 else (TRIPOD_B, TRIPOD_A)
+        out = {}
+        for leg in stance:
+            out[f"{leg}_thigh"] = state(4, tau - slot[0])
+            out[f"{leg}_shank"] = (knee, 0.0)
+        shank = state(1, tau) if tau < slot[0] + slot[1] else state(3, tau - slot[0] - slot[1])
+        for leg in swing:
+            out[f"{leg}_thigh"] = state(2, tau - slot[0])
+            out[f"{leg}_shank"] = shank
+        return out
+
+    return predict
+
+
 def gait_replay(results: dict[int, gait.StageResult], steps: int = 4, params: Params = DEFAULT, *,
                 chamber: str = "iso6358", levels=None, recorder: Recorder | None = None,
-                stop: Callable[[], bool] | None = None) -> GaitReplay:
-    """Walk ``steps`` steps of the tripod gait on the free hexapod, open loop, from ``home``."""
+                stop: Callable[[], bool] | None = None, program: Program | None = None) -> GaitReplay:
+    """Walk ``steps`` steps of the tripod gait on the free hexapod, open loop, from ``home``.
+
+    ``program`` replaces the gait's valve program by a user's (its step time is still the
+    optimised stages' one, for the per-step measures).
+    """
     if not (isinstance(steps, int) and 1 <= steps <= 10_000):
         raise ParameterError("steps out of range", value=steps, allowed="1 to 10000")
     missing = [n for n in (1, 2, 3, 4) if n not in results or not results[n].feasible]
     if missing:
         raise ParameterError("the gait needs all four stages feasible", value=missing)
-    program, t_step = gait_program(results, steps, params, levels)
+    own, t_step = gait_program(results, steps, params, levels)
+    program = own if program is None else program
     twin = Twin(params, rig="free", lag=False)
+    unknown = sorted(set(program.times) - set(twin.actuators))
+    if unknown:
+        raise ParameterError("the schedule names actuators the robot does not have", value=unknown)
     pn = Pneumatics(twin, chamber)
     legs = twin.legs
     ts, pos, quat, contact_log, foot_log = [], [], [], [], []
@@ -452,12 +541,8 @@ def gait_replay(results: dict[int, gait.StageResult], steps: int = 4, params: Pa
         if counter["k"] % every == 0:
             sample(t)
 
-    predict_names = {}
     sample(0.0)
-    try:
-        _run(twin, pn, program, steps * t_step, on_step, recorder, lambda t: predict_names, stop)
-    except UnstableSimulation:
-        raise
+    _run(twin, pn, program, steps * t_step, on_step, recorder, gait_prediction(results, t_step, params), stop)
     t = np.array(ts)
     pos = np.array(pos)
     quat = np.array(quat)

@@ -42,11 +42,12 @@ class TwinRecorder:
         gas = pneumatics.drawn_kg()
         tpos, tquat = twin.trunk_pose()
         linvel, angvel = twin.trunk_velocity()
+        predicted = [n for n in names if n in prediction]
         for log in self.logs:
             log.joints(t, names, pos, vel, effort)
             log.cylinders(t, chambers, ext, rate, mujoco_force, pneumatics.commands, pressure, gas)
             log.trunk(t, tpos, tquat, linvel, angvel)
-            if prediction:
-                log.prediction(t, list(prediction), [p for p, _ in prediction.values()], [w for _, w in prediction.values()])
+            if predicted:
+                log.prediction(t, predicted, [prediction[n][0] for n in predicted], [prediction[n][1] for n in predicted])
             log.transforms(t, twin.model, d)
         self.frames += 1

@@ -1,0 +1,119 @@
+"""Open-loop replay in MuJoCo through the valve and the chamber model, against the optimiser."""
+
+import math
+
+import numpy as np
+import pytest
+
+from phr_sim import gait, replay
+from phr_sim.errors import ParameterError
+from phr_sim.params import Params
+
+P = Params()
+
+
+@pytest.fixture(scope="module")
+def stages():
+    return {n: gait.optimise(n) for n in (1, 2, 3, 4)}
+
+
+@pytest.fixture(scope="module")
+def replays(stages):
+    return {n: replay.stage_replay(r) for n, r in stages.items()}
+
+
+def test_levels_cover_the_stages_within_the_valve(stages):
+    levels = replay.valve_levels(list(stages.values()))
+    assert all(P.valve.p_min_Pa <= lv <= P.valve.p_max_Pa for lv in levels)
+    assert min(levels) == pytest.approx(P.valve.p_min_Pa + 0.05e6)  # 0.1505 MPa rounds up to 0.2
+    assert max(levels) == P.valve.p_max_Pa  # stage 4 starts at 0.8 MPa
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_shaped_command_obeys_the_valve(stages, number):
+    sched = replay.shaped(stages[number], replay.valve_levels(list(stages.values())))
+    active = sched.levels[sched.levels > 0]
+    assert np.all((active >= P.valve.p_min_Pa) & (active <= P.valve.p_max_Pa))
+    assert np.all(sched.durations >= P.valve.min_action_time_s - 1e-12)
+
+
+@pytest.mark.parametrize("number", [1, 2])
+def test_stage_end_angle_within_2_percent(replays, number):
+    """The acceptance of the replay: MuJoCo's angle at the optimiser's tf within 2 % of the range."""
+    m = replays[number].metrics()
+    assert abs(m["theta_end_error_deg"]) <= 0.02 * m["range_deg"], m
+
+
+def test_stage4_on_a_real_tripod_is_just_late(replays):
+    """Stage 4 on the free hexapod: the three thighs' mean reaches the stop 1 ms after tf and is
+    0.54 deg (2.3 % of the range) short at tf. The analytic model's legs share the load equally
+    under a trunk that does not turn; on the real tripod the front foot carries 20 % of the weight,
+    runs ahead and the trunk pitches. Pinned at 3 %; the report flags it against the 2 % target."""
+    m = replays[4].metrics()
+    assert abs(m["theta_end_error_deg"]) <= 0.03 * m["range_deg"], m
+    assert replays[4].t_stop_s == pytest.approx(replays[4].tf_s, abs=0.01)
+
+
+def test_stage3_lags_the_prediction_and_says_why(replays):
+    """Stage 3 (shank lower, 41 ms) is the fastest: the cap chamber fills through the valve's
+    sonic conductance while the optimiser assumes the pressure at once, so the twin arrives late
+    (measured 1.07 deg of 19.6 short at tf, on its stop 1 ms later). A finding, pinned here."""
+    rep = replays[3]
+    m = rep.metrics()
+    assert 0.02 * m["range_deg"] < abs(m["theta_end_error_deg"]) < 0.08 * m["range_deg"]
+    assert m["t_stop_s"] > rep.tf_s
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_every_stroke_reaches_its_stop(replays, number):
+    m = replays[number].metrics()
+    assert math.isfinite(m["t_stop_s"]) and m["impact_speed_m_s"] > 0.0
+    assert replays[number].theta[-1] == pytest.approx(gait.stage(number).theta_end, abs=math.radians(0.5))
+
+
+def test_chamber_model_choice_changes_the_arrival(stages):
+    iso = replay.stage_replay(stages[3], chamber="iso6358")
+    lag = replay.stage_replay(stages[3], chamber="lag")
+    assert iso.t_stop_s != lag.t_stop_s
+
+
+def test_gait_walks_and_the_gait_does_not_close(stages):
+    g = replay.gait_replay(stages, 2)
+    m = g.metrics()
+    assert m["steps"] == 2 and all(math.isfinite(v) for v in m.values() if isinstance(v, float))
+    assert m["distance_m"] > 0.0  # forward is +x
+    assert m["trunk_drop_mm"] > 5.0  # the landing tripod is short of the ground (notes.md)
+    assert m["gas_kg"] > 0.0
+    assert sum(g.gas_by_chamber_kg.values()) == pytest.approx(m["gas_kg"], rel=1e-12)
+
+
+def test_pneumatics_mass_balance(stages):
+    """Every chamber's stored gas change equals what entered minus what left (1e-9 relative)."""
+    from phr_sim.twin import Twin
+
+    twin = Twin(rig="free", lag=False)
+    pn = replay.Pneumatics(twin)
+    m0 = [s.m for s in pn.sims]
+    program, t_step = replay.gait_program(stages, 1)
+    replay._run(twin, pn, program, t_step, None, None, None)
+    for s, start in zip(pn.sims, m0):
+        assert s.m - start == pytest.approx(s.m_in - s.m_out, rel=1e-9, abs=1e-15)
+
+
+def test_schedule_csv():
+    prog = replay.Program.from_csv("time_s,lf_shank_rod_MPa\n0,0.3\n0.1,0\n")
+    assert prog.level("lf_shank_rod", 0.05) == pytest.approx(0.3e6) and prog.level("lf_shank_rod", 0.2) == 0.0
+    for bad, fragment in [("t,lf_MPa\n0,1\n", "header"), ("time_s,lf_shank_rod_MPa\n0,0.9\n", "out of range"),
+                          ("time_s,lf_shank_rod_MPa\n0.1,0.3\n0.1,0.3\n", "increase"), ("time_s,lf_shank_rod\n0,0.3\n", "unknown"),
+                          ("time_s,lf_shank_rod_MPa\n0,x\n", "not a number"), ("time_s,lf_shank_rod_MPa\n0,nan\n", "out of range")]:
+        with pytest.raises(ParameterError, match=fragment):
+            replay.Program.from_csv(bad)
+
+
+def test_replay_refuses_infeasible_and_unknown_actuators(stages):
+    with pytest.raises(ParameterError):
+        replay.stage_replay(gait.optimise(1, "rest-to-rest"))
+    prog = replay.Program()
+    prog.hold("rr_thigh_cap", 0.0, 0.3e6)
+    with pytest.raises(ParameterError, match="does not have"):
+        replay.stage_replay(stages[1], program=prog)

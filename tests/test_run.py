@@ -1,0 +1,118 @@
+"""The main job end to end: `phr run` writes a log that reads back, obeys the valve, survives
+Ctrl-C, and repeats exactly."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from phr_sim.params import Params
+from phr_sim.records import read_mcap
+
+P = Params()
+FRAME_S = 0.005
+
+
+def phr(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "phr_sim.cli", *args], capture_output=True, text=True, timeout=300, **kw)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    proc = phr("run", "--out", str(out), "--steps", "2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    return out, json.loads(proc.stdout)
+
+
+def test_json_and_files(run_dir):
+    out, data = run_dir
+    assert len(data["stages"]) == 4 and all(s["feasible"] for s in data["stages"])
+    for s in data["stages"]:
+        assert {"theta_end_error_deg", "range_deg", "rms_error_deg", "t_stop_s", "impact_speed_m_s"} <= set(s["replay"])
+    assert {"steps", "distance_m", "step_length_m", "heading_drift_deg", "lateral_drift_m", "trunk_drop_mm",
+            "touchdown_speed_m_s"} <= set(data["gait"])
+    for key in ("mcap", "rrd", "report"):
+        assert os.path.getsize(data["files"][key]) > 1000
+    report = (out / "report.md").read_text()
+    assert "| stage |" in report and "## Gait" in report
+    for name in ("replay_stage1.png", "replay_stage4.png", "gait.png"):
+        assert (out / name).stat().st_size > 10_000
+
+
+def test_log_holds_12_joints_in_time_order(run_dir):
+    out, _ = run_dir
+    log = read_mcap(out / "run.mcap")
+    assert log["status"]["complete"]
+    joints = log["/phr/joints"]
+    assert len(joints["name"]) == 12 and joints["position"].shape[1] == 12
+    for topic in ("/phr/joints", "/phr/cylinders", "/phr/trunk", "/phr/prediction"):
+        assert np.all(np.diff(log[topic]["t"]) > 0), topic
+    assert log["metadata"]
+
+
+def test_every_valve_command_is_one_the_valve_can_make(run_dir):
+    """Active commands lie in 0.15-0.8 MPa and each level is held >= 0.1 s (to one 5 ms frame;
+    a level still running when the log ends is not judged)."""
+    out, _ = run_dir
+    cyl = read_mcap(out / "run.mcap")["/phr/cylinders"]
+    t, cmd = cyl["t"], cyl["command_Pa"]
+    active = cmd[cmd > 0]
+    assert active.size and np.all((active >= P.valve.p_min_Pa) & (active <= P.valve.p_max_Pa))
+    for j in range(cmd.shape[1]):
+        change = np.nonzero(np.diff(cmd[:, j]) != 0)[0] + 1
+        edges = np.concatenate(([0], change, [len(t)]))
+        for a, b in zip(edges[:-1], edges[1:]):
+            if cmd[a, j] > 0 and b < len(t):
+                assert t[b] - t[a] >= P.valve.min_action_time_s - FRAME_S - 1e-9, (cyl["name"][j], t[a], t[b])
+
+
+@pytest.mark.skipif(shutil.which("rerun") is None and not os.path.exists(os.path.join(os.path.dirname(sys.executable), "rerun")),
+                    reason="the rerun CLI ships with rerun-sdk")
+def test_rrd_verifies(run_dir):
+    out, _ = run_dir
+    exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
+    proc = subprocess.run([exe, "rrd", "verify", str(out / "run.rrd")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_sigint_leaves_a_readable_log(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "phr_sim.cli", "run", "--out", str(tmp_path), "--steps", "200", "--no-rrd"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    mcap = tmp_path / "run.mcap"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not mcap.exists() or mcap.stat().st_size < 200_000):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    log = read_mcap(mcap)
+    assert log["status"]["complete"] and log["/phr/joints"]["position"].shape[0] > 10
+    assert "interrupted" in (tmp_path / "report.md").read_text()
+    assert "Traceback" not in err
+
+
+def test_same_command_same_data(tmp_path):
+    """Determinism: joint and cylinder data repeat bit for bit (sim time only, no wall clock)."""
+    logs = []
+    for name in ("a", "b"):
+        assert phr("run", "--out", str(tmp_path / name), "--steps", "1", "--no-rrd").returncode == 0
+        logs.append(read_mcap(tmp_path / name / "run.mcap"))
+    for topic in ("/phr/joints", "/phr/cylinders"):
+        for key, value in logs[0][topic].items():
+            if isinstance(value, np.ndarray):
+                assert np.array_equal(value, logs[1][topic][key]), (topic, key)
+
+
+def test_unwritable_output_is_refused_before_work(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    start = time.time()
+    proc = phr("run", "--out", str(blocker / "out"))
+    assert proc.returncode == 2 and "cannot write" in proc.stderr and time.time() - start < 30
