@@ -33,8 +33,8 @@ from phr_sim.twin import Twin
 DEFAULT = Params()
 TRIPOD_A = ("lf", "rm", "lr")
 TRIPOD_B = ("rf", "lm", "rr")
-#: Simulation time between two recorded frames (s).
-FRAME_S = 0.005
+#: Simulation time between two recorded frames (s): 100 Hz, ten frames per valve action.
+FRAME_S = 0.01
 CHAMBER_MODELS = ("iso6358", "lag")
 
 

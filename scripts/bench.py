@@ -38,7 +38,52 @@ def bench_kinematics() -> None:
     print(f"  vectorised        {rate / 1e6:8.2f} M lengths/s   (target >= 1 M/s; {scalar * rate:.0f}x the scalar rate)")
 
 
-SECTIONS = {"kinematics": bench_kinematics}
+def bench_run() -> None:
+    """The main job and the cost of its records: the gait replay with and without MCAP + Rerun."""
+    import tempfile
+
+    from phr_sim import gait, pipeline, replay
+    from phr_sim.records import McapLog, RerunLog
+    from phr_sim.records.recorder import TwinRecorder
+
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        pipeline.run(tmp, progress=lambda message: None)
+        total = time.perf_counter() - start
+        results = {n: gait.optimise(n) for n in (1, 2, 3, 4)}
+        bare = timed(lambda: replay.gait_replay(results, 4), repeat=3)
+
+        def logged():
+            with McapLog(f"{tmp}/b.mcap") as mcap:
+                rrd = RerunLog(f"{tmp}/b.rrd")
+                replay.gait_replay(results, 4, recorder=TwinRecorder(mcap, rrd))
+                rrd.close()
+
+        with_logs = timed(logged, repeat=3)
+    print("phr run (4 stages optimised and replayed, 4 gait steps, MCAP + Rerun + report)")
+    print(f"  wall time         {total:8.2f} s   (target <= 60 s, aim 5 s)")
+    print(f"  gait replay, bare {bare:8.2f} s for 4 steps")
+    print(f"  with records      {with_logs:8.2f} s   (overhead {100 * (with_logs / bare - 1):.0f} %, target <= 25 %)")
+
+
+def _script(name: str):
+    """A sibling benchmark script (scripts/bench_*.py) as a module."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).with_name(f"{name}.py")
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+SECTIONS = {
+    "kinematics": bench_kinematics,
+    "gpm": lambda: _script("bench_gpm").bench_gpm(),
+    "twin": lambda: _script("bench_twin").bench_twin(),
+    "run": bench_run,
+}
 
 
 def main(argv: list[str]) -> int:

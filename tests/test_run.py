@@ -16,7 +16,7 @@ from phr_sim.params import Params
 from phr_sim.records import read_mcap
 
 P = Params()
-FRAME_S = 0.005
+FRAME_S = 0.01
 
 
 def phr(*args, **kw):
@@ -58,7 +58,7 @@ def test_log_holds_12_joints_in_time_order(run_dir):
 
 
 def test_every_valve_command_is_one_the_valve_can_make(run_dir):
-    """Active commands lie in 0.15-0.8 MPa and each level is held >= 0.1 s (to one 5 ms frame;
+    """Active commands lie in 0.15-0.8 MPa and each level is held >= 0.1 s (to one 10 ms frame;
     a level still running when the log ends is not judged)."""
     out, _ = run_dir
     cyl = read_mcap(out / "run.mcap")["/phr/cylinders"]

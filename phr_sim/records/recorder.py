@@ -40,7 +40,11 @@ class TwinRecorder:
         mujoco_force = d.actuator_force
         pressure = pneumatics.gauge()
         gas = pneumatics.drawn_kg()
-        tpos, tquat = twin.trunk_pose()
+        root = twin._root_q
+        if root is None:
+            tpos, tquat = twin.trunk_pose()
+        else:  # the free joint's coordinates are the trunk's pose: no extra mj_forward per frame
+            tpos, tquat = d.qpos[root:root + 3].copy(), d.qpos[root + 3:root + 7].copy()
         linvel, angvel = twin.trunk_velocity()
         predicted = [n for n in names if n in prediction]
         for log in self.logs:
