@@ -240,6 +240,16 @@ def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
     return 0
 
 
+# ----- phr view -----
+
+
+def cmd_view(args: argparse.Namespace, robot: params_mod.Params) -> int:
+    from phr_sim.twin import Twin, view
+
+    view(Twin(robot, rig=args.rig))
+    return 0
+
+
 def _common(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--params", metavar="FILE", help="TOML parameter file (keys carry units, e.g. [trunk] mass_kg = 30)")
     sub.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -288,6 +298,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
     rep.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     rep.set_defaults(run=cmd_replay)
+    viewer = subs.add_parser("view", help="MuJoCo's viewer on the twin (needs a display)")
+    viewer.add_argument("--params", metavar="FILE", help="TOML parameter file")
+    viewer.add_argument("--rig", choices=["free", "single_leg"], default="free")
+    viewer.set_defaults(run=cmd_view)
     return parser
 
 
