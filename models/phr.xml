@@ -31,7 +31,9 @@
 -->
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.0005" integrator="implicitfast" cone="elliptic" jacobian="sparse"/>
+  <option timestep="0.0005" cone="elliptic" jacobian="sparse">
+    <flag island="disable"/>
+  </option>
 
   <default>
     <default class="phr">

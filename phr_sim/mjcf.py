@@ -32,7 +32,7 @@ from phr_sim.params import Params
 LEGS = ("lf", "lm", "lr", "rf", "rm", "rr")
 JOINTS = ("thigh", "shank")
 CHAMBERS = ("cap", "rod")
-RIGS = ("free", "single_leg")
+RIGS = ("free", "single_leg", "stance")
 
 # Not in the paper, not (yet) in params.py: the twin's own choices, each with where it belongs.
 # -> params.Link.radius_m: the links' tube radius; sets the axial inertia m r^2 / 2 and the look.
@@ -41,6 +41,10 @@ LINK_RADIUS_M = 0.015
 TUBE_WALL_M = 0.004
 # -> params.Trunk (rig setting): height of the hips when the trunk is welded for the single-leg rig.
 SINGLE_LEG_HIP_HEIGHT_M = 1.0
+# -> a stance-rig setting: the tripod the stance rig's one leg stands for (docs/twin.md): 3 stance
+# legs carrying the 3 swinging ones, as dynamics.stance_model's default.
+STANCE_LEGS = 3
+STANCE_CARRIED_LEGS = 3
 # -> params.Valve or a stance section: holding pressure = this factor x the static need.
 HOLD_MARGIN = 1.5
 # Holding pressures are rounded up to this step (a regulator's resolution).
@@ -92,20 +96,26 @@ class Cushion:
 class Options:
     """How the model is simulated (``docs/twin.md`` gives the reasons for each default)."""
 
-    # implicitfast at 0.5 ms, chosen by the convergence study of docs/twin.md: the largest step at
-    # which halving it moves every swing stage's end angle by less than 0.05 deg (1 ms moves the
-    # thigh swing's by 0.10 deg). implicitfast is semi-implicit Euler here (no velocity-dependent
-    # forces yet; it stays right when damping or a flow model adds some): the forces read at a step
-    # are the forces applied over it. It runs half a step ahead (an angle error of omega dt / 2,
-    # 0.3-0.7 % RMS of a 0.15 MPa swing). RK4 at 1 ms matches the analytic swing to 0.001 % but its
-    # stiff constraint forces vary within a step, so contact and stop forces read between steps are
-    # off by up to 20 % in stance, and it costs 1.5x more.
+    # Semi-implicit Euler at 0.5 ms, chosen by the convergence study of docs/twin.md: the largest step
+    # at which halving it moves every swing stage's end angle by less than 0.05 deg (1 ms moves the
+    # thigh swing's by 0.10 deg). The forces read at a step are the forces applied over it. It runs
+    # half a step ahead (an angle error of omega dt / 2, 0.3-0.7 % RMS of a 0.15 MPa swing). MuJoCo's
+    # Euler treats joint damping implicitly, as implicitfast does; implicitfast adds only actuator
+    # and fluid velocity derivatives, which this model has none of (fixed gains, no bias: a flow
+    # model sets ctrl from outside), so both give the same trajectory (to 1e-15 rad) and Euler is
+    # 1.25x faster. Choose "implicitfast" once a velocity-dependent actuator enters the model. RK4
+    # at 1 ms matches the analytic swing to 0.001 % but its stiff constraint forces vary within a
+    # step, so contact and stop forces read between steps are off by up to 20 % in stance, and it
+    # costs 1.5x more.
     timestep_s: float = 0.0005
-    integrator: str = "implicitfast"
+    integrator: str = "euler"
     # Elliptic friction cones and sparse Jacobians: the same physics as pyramidal/dense to within
     # the solver's tolerance, and together 1.1x faster for this 42-dof, 66-row model.
     cone: str = "elliptic"
     jacobian: str = "sparse"
+    # MuJoCo's constraint islands: the robot is one island (every leg hangs on the trunk), so finding
+    # them each step is pure cost (1.1x). True splits a scene with several separate bodies.
+    islands: bool = False
     cushion: Cushion = field(default_factory=Cushion)
     # The rod's pin: the loop-closing connect, at twice the timestep (MuJoCo's floor): an 0.8 MPa
     # stroke slamming onto its stop stretches it by 35 um (by 140 um with a 2 ms time constant).
@@ -245,6 +255,16 @@ def foot_loads(params: Params = DEFAULT, total_mass: float | None = None, com_x:
 def _leg_mass(params: Params) -> float:
     cyl = params.cylinder
     return params.thigh.mass_kg + params.shank.mass_kg + 2 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
+
+
+def stance_trunk_mass(params: Params = DEFAULT, legs: int = STANCE_LEGS, carried_legs: int = STANCE_CARRIED_LEGS) -> float:
+    """The stance rig's trunk mass: one stance leg's share of the trunk and the carried (swinging) legs.
+
+    ``dynamics.stance_model`` moves ``legs`` stance legs alike under a trunk that does not rotate,
+    so its equation of motion is ``legs`` times that of one leg under ``1 / legs`` of the load:
+    ``(trunk + carried_legs x leg) / legs`` = 11.876 kg for the tripod (30 kg + 3 x 1.876 kg) / 3.
+    """
+    return (params.trunk.mass_kg + carried_legs * _leg_mass(params)) / legs
 
 
 def holding_pressures(params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
@@ -459,7 +479,11 @@ def build(
     ``rig="free"``: the trunk on a free joint, all six legs, a ``home`` keyframe standing on the
     floor. ``rig="single_leg"``: the trunk welded to the world with its hips
     ``SINGLE_LEG_HIP_HEIGHT_M`` up and only ``legs`` (default ``("lf",)``), for stage-by-stage
-    checks. ``lag=False`` drops the actuators' first-order pressure lag: ``ctrl`` is then the
+    checks. ``rig="stance"``: the analytic stance model's mechanism (``dynamics.stance_model``): one
+    leg (default ``("lf",)``) whose foot tip is pinned to the world (connect ``{leg}_foot_pin`` to
+    site ``{leg}_foot_pivot``, the foot's home position; the foot does not touch the floor), its knee
+    locked on the stance stop (``{leg}_shank_lock`` active), under a trunk that only translates in
+    the leg's plane (slides ``root_x``, ``root_z``) with :func:`stance_trunk_mass`. ``lag=False`` drops the actuators' first-order pressure lag: ``ctrl`` is then the
     chamber pressure itself.
     """
     if rig not in RIGS:
@@ -468,11 +492,13 @@ def build(
     for leg in legs:
         if leg not in LEGS or legs.count(leg) > 1:
             raise ParameterError("legs must be distinct leg names", value=leg, allowed=", ".join(LEGS))
+    if rig == "stance" and len(legs) != 1:
+        raise ParameterError("the stance rig carries one leg", value=legs, allowed="one leg name, e.g. ('lf',)")
     opts = Options() if options is None else options
     cyl = params.cylinder
 
     spec = mujoco.MjSpec()
-    spec.modelname = "phr" if rig == "free" else "phr_single_leg"
+    spec.modelname = {"free": "phr", "single_leg": "phr_single_leg", "stance": "phr_stance"}[rig]
     spec.comment = header_comment(params, rig)
     spec.compiler.degree = False
     spec.compiler.autolimits = True
@@ -480,6 +506,8 @@ def build(
     spec.option.integrator = _INTEGRATORS[opts.integrator]
     spec.option.cone = _CONES[opts.cone]
     spec.option.jacobian = _JACOBIANS[opts.jacobian]
+    if not opts.islands:
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     spec.option.gravity = [0.0, 0.0, -params.gravity_m_s2]
     c = _defaults(spec, params, opts, lag)
     _materials(spec)
@@ -487,13 +515,17 @@ def build(
     lt, ls = home_lengths(params)
     home = leg_pose(lt, ls, params)
     theta2 = {j: home[f"{j}_tube"] for j in JOINTS}
-    z0 = hip_height(params) if rig == "free" else SINGLE_LEG_HIP_HEIGHT_M
+    z0 = SINGLE_LEG_HIP_HEIGHT_M if rig == "single_leg" else hip_height(params)
     trunk = spec.worldbody.add_body(name="trunk", pos=[0.0, 0.0, z0], childclass="phr")
     if rig == "free":
         trunk.add_freejoint(name="root")
+    elif rig == "stance":
+        # translation in the leg's plane only: the trunk of eq. (12) does not rotate
+        for axis, vec in (("x", [1.0, 0.0, 0.0]), ("z", [0.0, 0.0, 1.0])):
+            trunk.add_joint(name=f"root_{axis}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=vec)
     tr = params.trunk
     a, b, h = tr.size_m
-    m = tr.mass_kg
+    m = stance_trunk_mass(params) if rig == "stance" else tr.mass_kg
     _inertial(trunk, m, [0.0, 0.0, tr.com_height_m], [m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0])
     trunk.add_geom(name="trunk", type=mujoco.mjtGeom.mjGEOM_BOX, size=[a / 2.0, b / 2.0, h / 2.0], material="trunk", default=c["visual"])
     trunk.add_site(name="imu", pos=[0.0, 0.0, 0.0])
@@ -507,12 +539,18 @@ def build(
                 name=f"{n}_pin", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
                 name1=f"{n}_rod_end", name2=f"{n}_cyl_end", default=c["phr"],
             )
+    if rig == "stance":
+        _stance_pivot(spec, legs[0], params, z0, home)
     for leg in legs:
         for joint in JOINTS:
             n = f"{leg}_{joint}"
             for target in (n, f"{n}_stroke"):
                 # Holds the joint at qpos0 + data[0] (polycoef a0) while active: see Twin.lock.
-                spec.add_equality(name=f"{target}_lock", type=mujoco.mjtEq.mjEQ_JOINT, name1=target, default=c["lock"])
+                eq = spec.add_equality(name=f"{target}_lock", type=mujoco.mjtEq.mjEQ_JOINT, name1=target, default=c["lock"])
+                if rig == "stance" and target == f"{leg}_shank":
+                    # the stance model's knee is locked on its stance stop (qpos0 of a link hinge is 0)
+                    eq.active = True
+                    eq.data = [home["shank"]] + list(eq.data[1:])
 
     for leg in legs:
         for joint in JOINTS:
@@ -527,6 +565,25 @@ def build(
     else:
         _home_key(spec, params, legs, None, home, lag, pressures=False)
     return spec
+
+
+def _stance_pivot(spec: mujoco.MjSpec, leg: str, params: Params, z0: float, home: dict[str, float]) -> None:
+    """The stance rig's foot: pinned at its home position (site ``{leg}_foot_pivot`` on the world).
+
+    The pin is a connect between the foot site and the pivot, with the cylinder pins' softness: a
+    hinge at a fixed point, as the stance model's foot. The foot geom is taken off the floor's
+    contacts: the pinned sphere turns about its centre, and floor friction would brake it.
+    """
+    foot = kinematics.foot_position(home["thigh"], home["shank"], params)
+    hip = hip_position(leg, params)
+    pivot = [h + f for h, f in zip(hip, to_mj(foot))]
+    pivot[2] += z0
+    spec.worldbody.add_site(name=f"{leg}_foot_pivot", pos=pivot, group=4, size=[0.005, 0.0, 0.0])
+    spec.geom(f"{leg}_foot").contype = 0
+    spec.add_equality(
+        name=f"{leg}_foot_pin", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
+        name1=f"{leg}_foot", name2=f"{leg}_foot_pivot", default=spec.find_default("phr"),
+    )
 
 
 def _sensors(spec: mujoco.MjSpec, legs) -> None:
@@ -629,6 +686,13 @@ def robot_xml(params: Params = DEFAULT, **kw) -> str:
     return re.sub(r'\n  <size nkey="\d+"/>\n', "", xml, count=1)
 
 
+_RIG_TITLES = {
+    "free": "free trunk, six legs",
+    "single_leg": "single-leg rig, trunk welded",
+    "stance": "stance rig, one leg's foot pinned, trunk translating",
+}
+
+
 def header_comment(params: Params, rig: str) -> str:
     cyl = params.cylinder
     lt, ls = home_lengths(params)
@@ -640,7 +704,7 @@ def header_comment(params: Params, rig: str) -> str:
             f"\n  them), cap {p['lf_thigh_cap'] / 1e6:g} MPa on the thighs (the load presses them onto the stop), rods vented."
         )
     return f"""
-  phr-sim: the pneumatic hexapod robot ({'free trunk, six legs' if rig == 'free' else 'single-leg rig, trunk welded'}).
+  phr-sim: the pneumatic hexapod robot ({_RIG_TITLES[rig]}).
   Generated by scripts/build_model.py from phr_sim/mjcf.py and phr_sim/params.py: edit those,
   not this file (tests/test_mjcf.py fails when it is stale).
 

@@ -40,6 +40,9 @@ class Twin:
     ``rig="free"``: the hexapod with a free trunk on a floor. ``rig="single_leg"``: the trunk welded
     to the world, hips 1 m up, only ``legs`` (default ``("lf",)``); :meth:`lock` holds a joint, so a
     swing of one joint with its parent held can be compared with the analytic model.
+    ``rig="stance"``: ``dynamics.stance_model``'s mechanism, one leg's foot pinned to the world, its
+    knee locked on the stance stop, the trunk (one stance leg's share of the tripod's load) on x and
+    z slides (``mjcf.build``); ``unlock()`` with no joint also releases that knee.
     """
 
     def __init__(
@@ -82,6 +85,7 @@ class Twin:
         self._trunk = mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, "trunk")
         self._root_q = self._qadr.get("root")
         self._root_v = self._vadr.get("root")
+        self._slide_v = [self._vadr.get(f"root_{axis}") for axis in "xyz"]  # the stance rig's trunk
         self._p_max = self.params.valve.p_max_Pa
         self._fresh = False
         self.reset()
@@ -148,6 +152,20 @@ class Twin:
     def run(self, duration: float) -> None:
         """Advance by ``duration`` seconds (rounded to whole steps)."""
         self.step(max(0, round(duration / self.timestep)))
+
+    def trace(self, joint: str, duration: float) -> tuple[np.ndarray, np.ndarray]:
+        """Advance by ``duration`` seconds, one step at a time: times (s) and angles (rad) of ``joint``,
+        now and after every step."""
+        if joint not in self._qadr:
+            raise ParameterError("unknown joint", value=joint, allowed="e.g. lf_thigh, lf_shank_stroke")
+        adr = self._qadr[joint]
+        n = max(0, round(duration / self.timestep))
+        t, q = np.empty(n + 1), np.empty(n + 1)
+        t[0], q[0] = self.time, self.data.qpos[adr]
+        for k in range(1, n + 1):
+            self.step()
+            t[k], q[k] = self.data.time, self.data.qpos[adr]
+        return t, q
 
     # ----- commands -----
 
@@ -304,7 +322,8 @@ class Twin:
     def trunk_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """The trunk's linear velocity (world frame, m/s) and angular velocity (trunk frame, rad/s)."""
         if self._root_v is None:
-            return np.zeros(3), np.zeros(3)
+            lin = [0.0 if adr is None else float(self.data.qvel[adr]) for adr in self._slide_v]
+            return np.array(lin), np.zeros(3)
         v = self.data.qvel[self._root_v : self._root_v + 6]
         return v[:3].copy(), v[3:].copy()
 

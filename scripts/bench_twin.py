@@ -1,7 +1,7 @@
 """Speed and timestep study of the MuJoCo twin (``phr_sim/twin.py``).
 
     python scripts/bench_twin.py            # steps/s and real-time factor of the full hexapod
-    python scripts/bench_twin.py --study    # the timestep convergence study of docs/twin.md
+    python scripts/bench_twin.py --study    # the timestep convergence study of docs/twin.md, swing and stance
 
 ``bench_twin()`` is the section the lead folds into ``scripts/bench.py``.
 """
@@ -18,12 +18,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from phr_sim import dynamics, kinematics, mjcf  # noqa: E402
-from phr_sim.params import Params  # noqa: E402
+from phr_sim import analytic, mjcf  # noqa: E402
 from phr_sim.twin import Twin  # noqa: E402
-
-P = Params()
-LO, HI = P.cylinder.length_min_m, P.cylinder.length_max_m
 
 
 def _rate(options: mjcf.Options, sim_seconds: float, repeat: int = 5) -> float:
@@ -45,6 +41,8 @@ def bench_twin() -> None:
     """Steps/s and real-time factor of the full hexapod (42 dof, 12 pinned cylinders, 6 feet on the floor)."""
     default = mjcf.Options()
     rows = [("default", default)]
+    # the defaults before the speed pass: implicitfast, islands on (the same trajectory to 1e-15 rad)
+    rows.append(("previous", mjcf.Options(integrator="implicitfast", islands=True)))
     rows.append(("dt 1 ms", mjcf.Options(timestep_s=0.001)))
     rows.append(("dt 2 ms", mjcf.Options(timestep_s=0.002)))
     print("twin (hexapod standing at home, one core, no logging)")
@@ -57,56 +55,23 @@ def bench_twin() -> None:
 
 # ----- timestep study -----
 
-STAGES = {  # moving joint, driving chamber, thigh and knee cylinder lengths at the start
-    "shank_lift": ("shank", "rod", LO, HI),
-    "thigh_swing": ("thigh", "cap", LO, LO),
-    "shank_lower": ("shank", "cap", HI, LO),
-}
-
-
-def analytic_swing(stage: str, p: float):
-    """The stage under constant ``p`` in the analytic model (``dynamics.swing_model``), until its stop."""
-    from scipy.integrate import solve_ivp
-
-    joint, chamber, lt, ls = STAGES[stage]
-    th_t, th_s = float(kinematics.joint_angle("thigh", lt)), float(kinematics.joint_angle("shank", ls))
-    if joint == "shank":
-        model, th0 = dynamics.swing_model("shank", chamber=chamber, parent_angle=th_t), th_s
-    else:
-        model, th0 = dynamics.swing_model("thigh", chamber=chamber, knee_angle=th_s), th_t
-    lo, hi = kinematics.angle_range(joint)
-    stop = hi if abs(th0 - lo) < 1e-9 else lo
-
-    def hit(t, x):
-        return x[0] - stop
-
-    hit.terminal = True
-    sol = solve_ivp(lambda t, x: model.rhs(x, p), (0.0, 1.0), [th0, 0.0], events=hit, rtol=1e-10, atol=1e-12, dense_output=True)
-    return sol, th0, stop
-
-
 def twin_swing(stage: str, p: float, duration: float, options: mjcf.Options):
-    """The same stage on the single-leg rig, lag off, the parent (or the knee) locked."""
-    joint, chamber, lt, ls = STAGES[stage]
+    """A swing stage (``analytic.SWING_STAGES``) on the single-leg rig, lag off, the parent (or the knee) locked."""
+    joint, chamber, lt, ls = analytic.SWING_STAGES[stage]
     twin = Twin(rig="single_leg", lag=False, options=options)
     twin.set_leg("lf", lt, ls)
     twin.lock("lf_thigh" if joint == "shank" else "lf_shank")
     twin.set_pressure(f"lf_{joint}_{chamber}", p)
-    t, th = [0.0], [twin.joint_angles()[f"lf_{joint}"]]
-    for _ in range(int(round(duration / twin.timestep))):
-        twin.step()
-        t.append(twin.time)
-        th.append(twin.joint_angles()[f"lf_{joint}"])
-    return np.array(t), np.array(th)
+    return twin.trace(f"lf_{joint}", duration)
 
 
 def timestep_study(p: float = 0.15e6, steps=(0.002, 0.001, 0.0005, 0.00025, 0.000125), t_end: float = 0.1) -> None:
     """Each swing stage at constant ``p`` for each timestep: the end angle (at ``t_end``, the valve's
     minimum action time), the angle just before the stop (``0.9 t_stop``), the time the stop is
     reached, and the RMS error against the analytic model until the stop."""
-    for stage in STAGES:
-        sol, th0, stop = analytic_swing(stage, p)
-        t_stop = float(sol.t_events[0][0])
+    for stage in analytic.SWING_STAGES:
+        ana, th0, stop = analytic.swing(stage, p)
+        t_stop = ana.t_stop
         span = abs(stop - th0)
         print(f"{stage}: {p / 1e6:g} MPa, analytic stop at {t_stop * 1e3:.2f} ms, swing {math.degrees(span):.3f} deg")
         print("   dt ms  end angle (d)         0.9 t_stop angle (d)    stop reached ms  RMS vs analytic")
@@ -118,7 +83,7 @@ def timestep_study(p: float = 0.15e6, steps=(0.002, 0.001, 0.0005, 0.00025, 0.00
             crossed = np.nonzero(np.sign(th - stop) != np.sign(th0 - stop))[0]
             reach = float(t[crossed[0]]) if crossed.size else float("nan")
             inside = t <= t_stop
-            rms = float(np.sqrt(np.mean((th[inside] - sol.sol(t[inside])[0]) ** 2)))
+            rms = float(np.sqrt(np.mean((th[inside] - ana.angle(t[inside])) ** 2)))
             d_end = f"({math.degrees(end - prev[0]):+.4f})" if prev else " " * 9
             d_bef = f"({math.degrees(before - prev[1]):+.4f})" if prev else " " * 9
             print(
@@ -128,8 +93,39 @@ def timestep_study(p: float = 0.15e6, steps=(0.002, 0.001, 0.0005, 0.00025, 0.00
             prev = (end, before)
 
 
+def stance_study(pressures=(0.5e6, 0.8e6), steps=(0.0005, 0.00025, 0.000125)) -> None:
+    """The constant-pressure stance push on the stance rig against ``dynamics.stance_model`` (one leg's
+    share of the tripod, ``mjcf.stance_trunk_mass``): RMS angle error until the analytic stop."""
+    import dataclasses
+
+    from phr_sim import dynamics, kinematics
+    from phr_sim.params import Params
+
+    P = Params()
+    share = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=mjcf.stance_trunk_mass(P)))
+    model = dynamics.stance_model(share, legs=1, carried_legs=0)
+    th0 = float(kinematics.joint_angle("thigh", P.cylinder.length_max_m))
+    stop = float(kinematics.joint_angle("thigh", P.cylinder.length_min_m))
+    for p in pressures:
+        ana = analytic.integrate_constant_pressure(model, [th0, 0.0], p, 2.0, stop)
+        print(f"stance push: {p / 1e6:g} MPa rod side, analytic stop at {ana.t_stop * 1e3:.2f} ms, swing {math.degrees(stop - th0):.3f} deg")
+        for dt in steps:
+            twin = Twin(rig="stance", lag=False, options=mjcf.Options(timestep_s=dt))
+            twin.set_pressure("lf_thigh_rod", p)
+            t, th = twin.trace("lf_thigh", ana.t_stop + 0.002)
+            inside = t <= ana.t_stop
+            err = th[inside] - ana.angle(t[inside])
+            rms = float(np.sqrt(np.mean(err**2)))
+            reach = float(t[np.nonzero(th >= stop)[0][0]])
+            print(
+                f"  {dt * 1e3:6.3f} ms  stop reached {reach * 1e3:7.2f} ms  RMS {math.degrees(rms):.4f} deg = {100 * rms / (stop - th0):.3f} %"
+                f"  max {math.degrees(float(np.abs(err).max())):.4f} deg"
+            )
+
+
 if __name__ == "__main__":
     if "--study" in sys.argv[1:]:
         timestep_study()
+        stance_study()
     else:
         bench_twin()

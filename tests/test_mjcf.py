@@ -323,3 +323,39 @@ def test_holding_pressures_hold_with_margin():
     heavy = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=80.0))
     with pytest.raises(ParameterError):
         mjcf.holding_pressures(heavy)
+
+
+def test_stance_rig_is_the_stance_models_mechanism():
+    """rig="stance": trunk on x and z slides only (it cannot rotate), one leg's share of the tripod's
+    load, the foot pinned at its home position and off the floor, the knee locked on its stance stop."""
+    m = _compile(rig="stance")
+    O = mujoco.mjtObj
+    trunk = _id(m, O.mjOBJ_BODY, "trunk")
+    assert m.body_mass[trunk] == pytest.approx((P.trunk.mass_kg + 3 * mjcf._leg_mass(P)) / 3, rel=EXACT)
+    slides = [j for j in range(m.njnt) if m.jnt_bodyid[j] == trunk]
+    assert [mujoco.mj_id2name(m, O.mjOBJ_JOINT, j) for j in slides] == ["root_x", "root_z"]
+    assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE for j in slides)
+    np.testing.assert_array_equal(m.jnt_axis[slides], [[1, 0, 0], [0, 0, 1]])
+    assert m.nbody == 1 + 1 + 6  # world, trunk, one leg
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, _id(m, O.mjOBJ_KEY, "home"))
+    mujoco.mj_forward(m, d)
+    pivot, foot = _id(m, O.mjOBJ_SITE, "lf_foot_pivot"), _id(m, O.mjOBJ_SITE, "lf_foot")
+    assert m.site_bodyid[pivot] == 0
+    np.testing.assert_allclose(d.site_xpos[foot], d.site_xpos[pivot], atol=1e-12)
+    assert d.site_xpos[pivot][2] == pytest.approx(P.foot.radius_m, abs=1e-12)  # the foot on the floor
+    pin = _id(m, O.mjOBJ_EQUALITY, "lf_foot_pin")
+    assert m.eq_type[pin] == mujoco.mjtEq.mjEQ_CONNECT and m.eq_active0[pin]
+    knee = _id(m, O.mjOBJ_EQUALITY, "lf_shank_lock")
+    assert m.eq_active0[knee] and m.eq_data[knee, 0] == pytest.approx(kinematics.stance_knee_angle(), abs=EXACT)
+    assert not any(m.eq_active0[_id(m, O.mjOBJ_EQUALITY, n)] for n in ("lf_thigh_lock", "lf_thigh_stroke_lock", "lf_shank_stroke_lock"))
+    assert m.geom_contype[_id(m, O.mjOBJ_GEOM, "lf_foot")] == 0
+    with pytest.raises(ParameterError):
+        mjcf.build(rig="stance", legs=("lf", "lm"))
+
+
+def test_islands_off_by_default():
+    """The robot is one constraint island: finding islands each step is switched off unless asked for."""
+    flag = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    assert _compile().opt.disableflags & flag
+    assert not _compile(options=mjcf.Options(islands=True)).opt.disableflags & flag

@@ -1,4 +1,4 @@
-"""The MuJoCo twin against the analytic model: kinematics, loop closure, stability, swing dynamics.
+"""The MuJoCo twin against the analytic model: kinematics, loop closure, stability, swing and stance dynamics.
 
 Each test states its number and the reason for its tolerance. The cylinders are real mechanisms
 (tube hinge, rod slide, pin equality), so everything here is a property of the simulated mechanism,
@@ -7,14 +7,14 @@ not of a formula copied into the twin.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
-from phr_sim import dynamics, kinematics, mjcf
+from phr_sim import analytic, dynamics, kinematics, mjcf
 from phr_sim.errors import ParameterError, UnstableSimulation
 from phr_sim.params import Params
 from phr_sim.twin import NoDisplay, Twin, view
@@ -214,29 +214,7 @@ def test_ten_seconds_of_stance_without_drift(stance_10s):
 # ----- dynamics -----
 
 
-STAGES = {  # Sec. 2's swing actions: moving joint, driving chamber, thigh and knee cylinder lengths at the start
-    "shank_lift": ("shank", "rod", LO, HI),
-    "thigh_swing": ("thigh", "cap", LO, LO),
-    "shank_lower": ("shank", "cap", HI, LO),
-}
-
-
-def _analytic(stage: str, p: float):
-    joint, chamber, lt, ls = STAGES[stage]
-    th_t, th_s = float(kinematics.joint_angle("thigh", lt)), float(kinematics.joint_angle("shank", ls))
-    if joint == "shank":
-        model, th0 = dynamics.swing_model("shank", chamber=chamber, parent_angle=th_t), th_s
-    else:
-        model, th0 = dynamics.swing_model("thigh", chamber=chamber, knee_angle=th_s), th_t
-    lo, hi = kinematics.angle_range(joint)
-    stop = hi if abs(th0 - lo) < 1e-9 else lo
-
-    def hit(t, x):
-        return x[0] - stop
-
-    hit.terminal = True
-    sol = solve_ivp(lambda t, x: model.rhs(x, p), (0.0, 1.0), [th0, 0.0], events=hit, rtol=1e-10, atol=1e-12, dense_output=True)
-    return sol, th0, stop
+STAGES = analytic.SWING_STAGES
 
 
 def _swing(stage: str, p: float, duration: float, **kw):
@@ -245,12 +223,7 @@ def _swing(stage: str, p: float, duration: float, **kw):
     twin.set_leg("lf", lt, ls)
     twin.lock("lf_thigh" if joint == "shank" else "lf_shank")  # the parent held / the knee locked
     twin.set_pressure(f"lf_{joint}_{chamber}", p)
-    t, th = [0.0], [twin.joint_angles()[f"lf_{joint}"]]
-    for _ in range(int(round(duration / twin.timestep))):
-        twin.step()
-        t.append(twin.time)
-        th.append(twin.joint_angles()[f"lf_{joint}"])
-    return np.array(t), np.array(th), twin
+    return (*twin.trace(f"lf_{joint}", duration), twin)
 
 
 @pytest.mark.parametrize("stage", list(STAGES))
@@ -260,15 +233,60 @@ def test_swing_matches_the_analytic_model(stage):
     step ahead, an error of omega dt / 2 (docs/twin.md); the models themselves agree to 0.15 % at 0.125 ms.
     """
     p = 0.15e6
-    sol, th0, stop = _analytic(stage, p)
-    t_stop = float(sol.t_events[0][0])
+    ana, th0, stop = analytic.swing(stage, p)
+    t_stop = ana.t_stop
     t, th, twin = _swing(stage, p, t_stop + 0.03)
     inside = t <= t_stop
-    err = th[inside] - sol.sol(t[inside])[0]
+    err = th[inside] - ana.angle(t[inside])
     rms = float(np.sqrt(np.mean(err**2)))
     assert rms <= 0.01 * abs(stop - th0), f"{stage}: rms {math.degrees(rms):.3f} deg"
     # and the twin's stroke ends on the same stop, within 0.01 deg once the stop has taken the blow
     assert abs(th[-1] - stop) < math.radians(0.01)
+
+
+@pytest.mark.parametrize("p", [0.5e6, 0.8e6])
+def test_stance_stroke_matches_the_analytic_model(p):
+    """Constant-pressure stance push (rod chamber, lag off) on the stance rig against
+    ``dynamics.stance_model`` integrated by scipy: RMS angle error <= 1 % of the swing range until the
+    analytic model reaches the stop (brief). Measured 0.07 % at 0.5 MPa, 0.11 % at 0.8 MPa.
+
+    The rig is one stance leg of the tripod: foot pinned, knee locked on its stance stop (the analytic
+    model locks it), trunk translating without rotating, carrying a third of the trunk and of the
+    three swinging legs (``mjcf.stance_trunk_mass``). Its analytic counterpart ``legs=1,
+    carried_legs=0`` with that trunk mass has the tripod model's equation of motion exactly (both
+    checked here). What remains is semi-implicit Euler's half-step lead (omega dt / 2): the error is
+    first order in dt (0.018 / 0.029 % at 0.125 ms); the pins and the lock give micrometres.
+    """
+    share = mjcf.stance_trunk_mass(P)
+    assert share == pytest.approx((P.trunk.mass_kg + 3 * dynamics.carried_mass(P)) / 3, rel=1e-12)
+    one = dynamics.stance_model(dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=share)), legs=1, carried_legs=0)
+    tripod = dynamics.stance_model(P)
+    th0, stop = float(kinematics.joint_angle("thigh", HI)), float(kinematics.joint_angle("thigh", LO))
+    for x in ([th0, 0.0], [0.5 * (th0 + stop), 3.0]):
+        np.testing.assert_allclose(one.rhs(x, p), tripod.rhs(x, p), rtol=1e-12)
+    ana = analytic.integrate_constant_pressure(one, [th0, 0.0], p, 2.0, stop)
+    assert ana.t_stop is not None
+    twin = Twin(rig="stance", lag=False)
+    assert twin.model.body_mass[twin._trunk] == pytest.approx(share, rel=1e-12)
+    twin.set_pressure("lf_thigh_rod", p)
+    t, th = twin.trace("lf_thigh", ana.t_stop + 0.002)
+    inside = t <= ana.t_stop
+    rms = float(np.sqrt(np.mean((th[inside] - ana.angle(t[inside])) ** 2)))
+    assert rms <= 0.01 * abs(stop - th0), f"rms {math.degrees(rms):.4f} deg"
+    reached = t[np.nonzero(th >= stop)[0][0]]
+    assert abs(reached - ana.t_stop) <= 2 * twin.timestep  # 454.5 vs 454.38 ms at 0.5 MPa
+    # the rig is the analytic mechanism: foot on its pivot, knee on its stop, trunk level. The slam
+    # onto the stop stretches the thigh's pin most (peak 20 / 30 um at 0.5 / 0.8 MPa, within the
+    # loop-closure check's 0.1 mm), the foot pin 1.5 / 3.2 um, the knee lock 0.004 / 0.006 deg.
+    assert max(twin.pin_errors().values()) < 1e-4
+    pivot = twin.model.site_pos[mujoco.mj_name2id(twin.model, mujoco.mjtObj.mjOBJ_SITE, "lf_foot_pivot")]
+    assert np.linalg.norm(twin.foot_positions()["lf"] - pivot) < 2e-5
+    assert abs(twin.joint_angles()["lf_shank"] - kinematics.stance_knee_angle()) < 2e-4
+    np.testing.assert_allclose(twin.trunk_pose()[1], [1.0, 0.0, 0.0, 0.0], atol=0.0)
+    # the trunk rose as eq. (12) says (67.0 mm), within 0.5 mm: 2 ms after the slam the rod is still
+    # sinking into the stop's cushion (0.17 / 0.26 mm more rise at 0.5 / 0.8 MPa)
+    rise = kinematics.body_state(stop, 0, 0, kinematics.stance_knee_angle()).p[1] - kinematics.body_state(th0, 0, 0, kinematics.stance_knee_angle()).p[1]
+    assert abs(twin.trunk_pose()[0][2] - mjcf.hip_height(P) - rise) < 5e-4
 
 
 def test_free_swing_conserves_energy():
