@@ -26,7 +26,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from phr_sim import dynamics, gait, kinematics, mjcf, valve
-from phr_sim.errors import ParameterError
+from phr_sim.errors import ParameterError, UnstableSimulation
 from phr_sim.params import Params
 from phr_sim.twin import Twin
 
@@ -229,10 +229,30 @@ def _run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step:
         twin.step()
         if on_step is not None:
             on_step(t + dt)
-        if recorder is not None and (k + 1) % every == 0:
-            recorder.frame(t + dt, twin, pn, predict(t + dt) if predict else {})
+        if (k + 1) % every == 0:
+            watchdog(twin)
+            if recorder is not None:
+                recorder.frame(t + dt, twin, pn, predict(t + dt) if predict else {})
         if stop is not None and stop():
             break
+
+
+#: Largest loop-closure violation (a cylinder's rod end off its pin) a trustworthy state has (m).
+PIN_LIMIT_M = 1e-3
+
+
+def watchdog(twin: Twin) -> None:
+    """:class:`UnstableSimulation` when a cylinder's loop opens beyond :data:`PIN_LIMIT_M` or the
+    trunk is below the ground; NaN and MuJoCo's warnings are caught by :meth:`Twin.step`."""
+    errors = twin.pin_errors()
+    name, worst = max(errors.items(), key=lambda kv: kv[1])
+    if not worst <= PIN_LIMIT_M:
+        raise UnstableSimulation(f"the loop of cylinder {name} opened at t = {twin.time:.4f} s", value=f"{worst * 1e3:.3g} mm",
+                                 allowed=f"<= {PIN_LIMIT_M * 1e3:g} mm", hint="soften the stops or lower the pressures")
+    if twin.rig == "free":
+        z = float(twin.data.qpos[twin._root_q + 2])
+        if z < 0.0:
+            raise UnstableSimulation(f"the trunk went below the ground at t = {twin.time:.4f} s", value=f"z = {z:.3f} m", allowed=">= 0 m")
 
 
 # ----- one stage -----

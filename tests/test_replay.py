@@ -117,3 +117,30 @@ def test_replay_refuses_infeasible_and_unknown_actuators(stages):
     prog.hold("rr_thigh_cap", 0.0, 0.3e6)
     with pytest.raises(ParameterError, match="does not have"):
         replay.stage_replay(stages[1], program=prog)
+
+
+def test_watchdog_catches_an_open_loop_and_a_sunk_trunk():
+    from phr_sim.errors import UnstableSimulation
+    from phr_sim.twin import Twin
+
+    twin = Twin(rig="free", lag=False)
+    replay.watchdog(twin)  # home is sound
+    twin.data.qpos[twin._qadr["lf_thigh_stroke"]] -= 0.01  # the rod 10 mm off its pin
+    twin._fresh = False  # the state was written directly, as a crash would leave it
+    with pytest.raises(UnstableSimulation, match="lf_thigh"):
+        replay.watchdog(twin)
+    twin.reset()
+    twin.data.qpos[twin._root_q + 2] = -0.1
+    twin._fresh = False
+    with pytest.raises(UnstableSimulation, match="below the ground"):
+        replay.watchdog(twin)
+
+
+def test_nan_state_is_unstable():
+    from phr_sim.errors import UnstableSimulation
+    from phr_sim.twin import Twin
+
+    twin = Twin(rig="free", lag=False)
+    twin.data.qvel[0] = float("nan")
+    with pytest.raises(UnstableSimulation):
+        twin.step()
