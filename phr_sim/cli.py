@@ -250,6 +250,142 @@ def cmd_view(args: argparse.Namespace, robot: params_mod.Params) -> int:
     return 0
 
 
+# ----- phr walk, phr cruise -----
+
+
+def _add_cruise_parsers(subs, common) -> None:
+    """Register ``walk`` and ``cruise`` on an argparse subparsers object; ``common(sub)`` adds
+    --params and --json."""
+    w = subs.add_parser("walk", help="walk N steps of the tripod gait with the chamber model; gas, bottle, range")
+    common(w)
+    w.add_argument("--steps", type=int_in("--steps", 1, 1000), default=10, help="steps (1-1000, default 10)")
+    w.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358",
+                   help="chamber model between valve and cylinder")
+    w.add_argument("--mcap", metavar="FILE", help="write the walk as an MCAP log (Foxglove)")
+    w.set_defaults(run=cmd_walk)
+    c = subs.add_parser("cruise", help="the range on one bottle: the paper's, the corrected count, the simulated walk")
+    common(c)
+    c.add_argument("--steps", type=int_in("--steps", 1, 1000), default=10, help="steps of the simulated walk (default 10)")
+    c.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
+    c.add_argument("--sensitivity", action="store_true", help="add the sensitivity tables (re-optimises; ~10 s)")
+    c.add_argument("--plot", metavar="PNG", help="with --sensitivity: write the range against body mass here")
+    c.set_defaults(run=cmd_cruise)
+
+
+def _jsonable(x):
+    """``x`` with numpy values made plain, non-finite numbers as null (JSON has no NaN)."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def _opt(x, fmt=".4g"):
+    return "-" if x is None else format(x, fmt)
+
+
+def cmd_walk(args: argparse.Namespace, params: params_mod.Params) -> int:
+    from phr_sim import cruise as cruise_mod
+
+    if getattr(args, "mcap", None):
+        from phr_sim.records import check_writable
+
+        check_writable(args.mcap)
+    r = cruise_mod.walk(args.steps, params, args.chamber, args.mcap, argv=["phr", *sys.argv[1:]])
+    d = r.as_dict()
+    if args.json:
+        print(json.dumps(_jsonable(d), indent=2))
+        return 0
+    _print_table(["quantity", "value"], [
+        ["steps", d["steps"]], ["distance_m", _opt(d["distance_m"])], ["step_length_m", _opt(d["step_length_m"])],
+        ["heading_drift_deg", _opt(d["heading_drift_deg"])], ["gas_kg", _opt(d["gas_kg"])],
+        ["gas_per_step_kg", _opt(d["gas_per_step_kg"])], ["gas_per_m_kg", _opt(d["gas_per_m_kg"])],
+        ["range_m (isothermal)", _opt(d["range_m"])], ["range_m (adiabatic)", _opt(d["range_adiabatic_m"])],
+        ["bottle loss_kg", _opt(d["bottle"]["loss_kg"])], ["mass balance (rel.)", _opt(d["mass_balance_rel_error"], ".2e")],
+        ["wall_s", _opt(d["wall_s"], ".3g")],
+    ])
+    if d["note"]:
+        print("\n" + d["note"])
+    for k, v in d["files"].items():
+        print(f"{k}: {v}")
+    return 0
+
+
+def cmd_cruise(args: argparse.Namespace, params: params_mod.Params) -> int:
+    from phr_sim import cruise as cruise_mod
+
+    if getattr(args, "plot", None):
+        from pathlib import Path
+
+        from phr_sim.plots import check_output_dir
+
+        check_output_dir(Path(args.plot).parent)
+    results = cruise_mod.stages(params)
+    out = cruise_mod.cruise(params, args.steps, chamber=getattr(args, "chamber", "iso6358"), results=results)
+    if getattr(args, "sensitivity", False):
+        sens = cruise_mod.sensitivity(params, results=results)
+        out["sensitivity"] = sens
+        if args.plot:
+            out["figure"] = cruise_mod.plot_range_vs_mass(sens["mass"], args.plot)
+    if args.json:
+        print(json.dumps(_jsonable(out), indent=2))
+        return 0
+    p, c, s, cmpd = out["paper"], out["corrected"], out["simulated"], out["comparison"]
+    _print_table(["count", "gas per step", "steps", "step (m)", "range (m)"], [
+        ["paper (its arithmetic, as printed)", f"{p['gas_per_step_MPa_L']:g} MPa L", _opt(p["steps"]), _opt(p["step_length_m"]),
+         _opt(p["range_m"])],
+        ["corrected, isothermal bottle", f"{c['gas_per_step_kg'] * 1e3:.3f} g", _opt(c["steps"]), _opt(c["step_length_m"]),
+         _opt(c["range_m"])],
+        ["corrected, adiabatic bottle", f"{c['gas_per_step_kg'] * 1e3:.3f} g", _opt(c["steps_adiabatic"]),
+         _opt(c["step_length_m"]), _opt(c["range_adiabatic_m"])],
+        [f"simulated walk, {s['steps']} steps", f"{s['gas_per_step_kg'] * 1e3:.3f} g", "-", _opt(s["step_length_m"]),
+         _opt(s["range_m"])],
+    ])
+    print("\ncorrections (each keeps the ones above it)")
+    _print_table(["correction", "range (m)"], [[x["what"], _opt(x["range_m"])] for x in c["corrections"]])
+    g = cmpd["gas"]
+    print(f"\ngas per step: analytic {g['analytic_per_step_kg'] * 1e3:.3f} g, simulated {g['simulated_per_step_kg'] * 1e3:.3f} g "
+          f"(ratio {g['ratio_simulated_to_analytic']:.2f}); strokes {g['simulated_strokes_per_step_kg'] * 1e3:.3f} g, "
+          f"holds {g['simulated_holds_per_step_kg'] * 1e3:.3f} g")
+    for r in g["reasons"]:
+        print(f"- {r}")
+    print(f"\nsimulated gas at the kinematic step: {cmpd['range_at_kinematic_step_with_simulated_gas_m']:.1f} m")
+    if cmpd["note"]:
+        print(cmpd["note"])
+    if "sensitivity" in out:
+        sm = out["sensitivity"]["mass"]
+        print("\nrange vs trunk mass (stage 4 re-optimised)")
+        _print_table(["mass_kg", "push_mean_MPa", "range_iso_m", "range_adiab_m"],
+               [[_opt(a), _opt(b / 1e6), _opt(x, ".1f"), _opt(y, ".1f")] for a, b, x, y in
+                zip(sm["mass_kg"], sm["push_mean_Pa"], sm["range_isothermal_m"], sm["range_adiabatic_m"])])
+        sb = out["sensitivity"]["bore"]
+        print("\nrange vs bore (all stages re-optimised)")
+        _print_table(["bore_mm", "stage_means_MPa", "range_iso_m", "range_adiab_m"],
+               [[_opt(a * 1e3), "/".join(f"{v / 1e6:.3f}" for v in b), _opt(x, ".1f"), _opt(y, ".1f")] for a, b, x, y in
+                zip(sb["bore_m"], sb["stage_means_Pa"], sb["range_isothermal_m"], sb["range_adiabatic_m"])])
+        su = out["sensitivity"]["supply"]
+        print("\nrange vs supply")
+        _print_table(["input", "MPa", "range_iso_m", "range_adiab_m"],
+               [["bottle fill", _opt(a / 1e6), _opt(x, ".1f"), _opt(y, ".1f")] for a, x, y in
+                zip(su["bottle_Pa"], su["bottle_range_isothermal_m"], su["bottle_range_adiabatic_m"])]
+               + [["regulator outlet", _opt(a / 1e6), _opt(x, ".1f"), _opt(y, ".1f")] for a, x, y in
+                  zip(su["regulator_Pa"], su["regulator_range_isothermal_m"], su["regulator_range_adiabatic_m"])])
+        if out.get("figure"):
+            print(f"wrote {out['figure']}")
+    return 0
+
+
 def _common(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--params", metavar="FILE", help="TOML parameter file (keys carry units, e.g. [trunk] mass_kg = 30)")
     sub.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -298,6 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
     rep.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     rep.set_defaults(run=cmd_replay)
+    _add_cruise_parsers(subs, _common)
     viewer = subs.add_parser("view", help="MuJoCo's viewer on the twin (needs a display)")
     viewer.add_argument("--params", metavar="FILE", help="TOML parameter file")
     viewer.add_argument("--rig", choices=["free", "single_leg"], default="free")

@@ -61,12 +61,29 @@ BAD = [
     (["optimise", "--p-max", "0.9"], "use a valve with a higher rating"),
     (["optimise", "--formulation", "fastest"], "invalid choice"),
     (["optimise", "--stage", "1", "--p-min", "0.5", "--p-max", "0.4"], "p_min < p_max"),
+    (["optimise", "--tf", "0"], "out of range"),
+    (["optimise", "--omega-limit", "-1"], "out of range"),
+    (["optimise", "--stage", "1", "--tf", "0.08"], ""),  # infeasible: exit 3, handled below
+    (["kinematics", "--joint", "thigh", "--length-mm", "200", "--rate-mm-s", "inf"], "out of range"),
+    (["run", "--steps", "0"], "allowed 1 to 1000"),
+    (["run", "--steps", "2.5"], "whole number"),
+    (["run", "--formulation", "best"], "invalid choice"),
+    (["run", "--chamber", "ideal"], "invalid choice"),
+    (["run", "--nodes", "500"], "allowed 3 to 200"),
+    (["replay"], "choose one of --stage N and --gait"),
+    (["replay", "--stage", "5"], "allowed 1 to 4"),
+    (["replay", "--stage", "1", "--schedule", "/nonexistent.csv"], "cannot read schedule"),
+    (["replay", "--stage", "1", "--mcap", "/proc/nope/x.mcap"], "cannot"),
+    (["view", "--rig", "rocket"], "invalid choice"),
 ]
 
 
 @pytest.mark.parametrize("args, fragment", BAD)
 def test_bad_input_is_one_line_exit_2(args, fragment):
     code, out, err = run(*args)
+    if args == ["optimise", "--stage", "1", "--tf", "0.08"]:
+        assert code == 3 and json.loads(run(*args, "--json")[1])["stages"][0]["reason"]
+        return
     assert code == 2
     assert fragment in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
@@ -95,3 +112,16 @@ def test_unwritable_plot_dir(tmp_path):
     blocker.write_text("")
     code, out, err = run("optimise", "--stage", "1", "--plot", str(blocker / "sub"))
     assert code == 2 and "cannot write to output folder" in err
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("[trunk\nmass_kg = 1\n", "line 1"),
+    ("[trunk]\nmass_kgg = 1\n", "did you mean 'mass_kg'"),
+    ("[valve]\np_max_MPa = -1\n", "not physical"),
+    ("[cylinder]\nbore_mm = 'big'\n", "must be a number"),
+])
+def test_bad_parameter_files_at_the_cli(tmp_path, text, fragment):
+    f = tmp_path / "p.toml"
+    f.write_text(text)
+    code, out, err = run("kinematics", "--params", str(f))
+    assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1

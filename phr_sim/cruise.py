@@ -1,0 +1,562 @@
+"""Cruising ability: the walk's gas from the chamber model, the bottle, and the range three ways.
+
+* :func:`walk`: ``steps`` steps of the tripod gait in MuJoCo through the valve and the chamber
+  model (:func:`replay.gait_replay`), every chamber's draw debited from one bottle frame by frame; the range is the
+  bottle's usable mass over the gas drawn per metre actually walked.
+* :func:`cruise`: the paper's figure (:func:`gas.paper_range`, its arithmetic as printed), the
+  corrected analytic count (:func:`gas.corrected_range`) fed with the *optimised* stage
+  pressures and the kinematic step length, and the simulated walk, compared per step and per
+  chamber kind.
+* :func:`sensitivity`: the corrected analytic range against body mass (stage 4 re-optimised per
+  mass), bore (all stages re-optimised) and the supply (bottle fill, regulator outlet);
+  :func:`plot_range_vs_mass` draws the first.
+
+Pure apart from the logs passed in (``mcap_path``) and the figure path given to the plot.
+``docs/cruising.md`` has the numbers and the commands that made them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from phr_sim import gait, gas, replay, valve
+from phr_sim.errors import ParameterError
+from phr_sim.params import Params
+
+DEFAULT = Params()
+STEPS_RANGE = (1, 1000)
+#: A walk whose mean step is below this fraction of the kinematic step length gives no range:
+#: the gas per metre of a robot that stays in place is not a property of its gait.
+MIN_STEP_FRACTION = 0.1
+#: Analytic and simulated gas per step "agree" within this fraction (issue 7).
+GAS_TOLERANCE = 0.05
+#: Mass balance tolerance (relative) between the bottle's loss and the chambers' draws.
+BALANCE_RTOL = 1e-9
+ACTIONS = ("shank_lift", "thigh_swing", "shank_lower", "thigh_push")
+#: The chamber each action fills (gas.TRIPOD_ACTIONS: retracting strokes fill the rod side).
+ACTION_CHAMBER = {"shank_lift": "shank_rod", "thigh_swing": "thigh_cap", "shank_lower": "shank_cap",
+                  "thigh_push": "thigh_rod"}
+KINDS = ("thigh_cap", "thigh_rod", "shank_cap", "shank_rod")
+
+
+def _mpa(x):
+    return None if x is None else x / 1e6
+
+
+# ----- the stages and the walk's valve program -----
+
+
+def stages(params: Params = DEFAULT) -> dict[int, gait.StageResult]:
+    """The four optimised stages (``gait.optimise``, paper formulation); all must be feasible."""
+    res = {n: gait.optimise(n, params=params) for n in (1, 2, 3, 4)}
+    bad = [n for n, r in res.items() if not r.feasible]
+    if bad:
+        raise ParameterError("the gait needs all four stages feasible", value=bad,
+                             hint="; ".join(res[n].reason for n in bad))
+    return res
+
+
+def stage_means_Pa(results: dict[int, gait.StageResult]) -> tuple[float, float, float, float]:
+    """The mean optimised driving pressure of each stage (gauge Pa), stages 1-4."""
+    return tuple(float(np.mean(results[n].samples["p_Pa"])) for n in (1, 2, 3, 4))
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Where the actions sit in one step (:func:`replay.gait_program`'s slots)."""
+
+    step_s: float
+    windows: dict  # action -> (start, end) within the step, s
+    levels_Pa: tuple
+    stage_levels_Pa: dict  # action -> the shaped schedule's levels (gauge Pa)
+
+
+def timing(results, params: Params = DEFAULT, levels=None) -> Timing:
+    levels = replay.valve_levels(list(results.values()), params) if levels is None else tuple(levels)
+    sched = {n: replay.shaped(results[n], levels, params) for n in (1, 2, 3, 4)}
+    slot = [max(float(sched[n].switch_times[-1]), params.valve.min_action_time_s) for n in (1, 2, 3)]
+    push = float(sched[4].switch_times[-1])
+    step = slot[0] + max(push, slot[1] + slot[2])
+    windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
+               "shank_lower": (slot[0] + slot[1], slot[0] + slot[1] + slot[2]),
+               "thigh_push": (slot[0], slot[0] + push)}
+    st_levels = {a: tuple(float(x) for x in sched[n].levels) for n, a in zip((1, 2, 3, 4), ACTIONS)}
+    return Timing(step, windows, levels, st_levels)
+
+
+# ----- the walk -----
+
+
+class _Frames:
+    """The walk's recorder: the trunk, the cylinders and every chamber's draw per frame, and the
+    bottle debited with each frame's draws (so the bottle is an account of its own, not a sum
+    taken at the end). Fans out to ``inner`` (e.g. a TwinRecorder writing MCAP)."""
+
+    def __init__(self, inner=None, m0_kg: float = 0.0):
+        self.inner = inner
+        self.t, self.pos, self.quat, self.ext, self.drawn = [], [], [], [], []
+        self.bottle_kg = m0_kg
+        self._last = None
+
+    def _debit(self, drawn: np.ndarray) -> None:
+        prev = np.zeros_like(drawn) if self._last is None else self._last
+        for d in (drawn - prev):  # one debit per chamber: what it drew since the last frame
+            self.bottle_kg -= float(d)
+        self._last = drawn
+
+    def frame(self, t, twin, pn, prediction) -> None:
+        p, q = twin.trunk_pose()
+        drawn = pn.drawn_kg()
+        self.t.append(t)
+        self.pos.append(np.array(p, dtype=float))
+        self.quat.append(np.array(q, dtype=float))
+        self.ext.append(np.array(twin.data.qpos[pn._qadr], dtype=float))
+        self.drawn.append(drawn)
+        self._debit(drawn)
+        if self.inner is not None:
+            self.inner.frame(t, twin, pn, prediction)
+
+
+@dataclass(frozen=True)
+class WalkResult:
+    """A simulated walk and its bottle (SI; the ``as_dict`` keys carry units)."""
+
+    steps: int
+    chamber: str
+    step_time_s: float
+    distance_m: float
+    step_length_m: float
+    step_displacement_m: tuple
+    heading_drift_deg: float
+    gas_kg: float
+    gas_per_step_kg: float
+    gas_per_m_kg: float | None
+    range_m: float | None  # isothermal bottle
+    range_adiabatic_m: float | None
+    note: str
+    gas_by_chamber_kg: dict
+    gas_by_kind_kg: dict  # chamber kind -> per step
+    gas_by_role_kg: dict  # action or "hold:<kind>" -> per step
+    strokes_at_stop: dict  # action -> fraction of its strokes that reached the stop within the window
+    bottle: dict  # the bottle's account: m0, loss, end pressures
+    balance_rel_error: float
+    kinematic_step_m: float
+    levels_Pa: tuple
+    wall_s: float = math.nan
+    files: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in ("steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg",
+                                           "gas_per_m_kg", "range_m")}
+        d.update({
+            "range_adiabatic_m": self.range_adiabatic_m,
+            "note": self.note,
+            "chamber": self.chamber,
+            "step_time_s": self.step_time_s,
+            "step_displacement_m": list(self.step_displacement_m),
+            "gas_per_step_kg": self.gas_per_step_kg,
+            "gas_by_kind_per_step_kg": self.gas_by_kind_kg,
+            "gas_by_role_per_step_kg": self.gas_by_role_kg,
+            "strokes_at_stop": self.strokes_at_stop,
+            "kinematic_step_m": self.kinematic_step_m,
+            "valve_levels_MPa": [x / 1e6 for x in self.levels_Pa],
+            "bottle": self.bottle,
+            "mass_balance_rel_error": self.balance_rel_error,
+            "wall_s": self.wall_s,
+            "files": self.files,
+        })
+        return d
+
+
+def mass_balance(bottle_loss_kg: float, chambers) -> float:
+    """Relative error between the bottle's loss and the sum of the chambers' draws
+    (``valve.ChamberSim``/``ChamberState`` objects, or their ``m_drawn`` in kg)."""
+    drawn = [c if isinstance(c, (int, float, np.floating)) else
+             (c.m_drawn if isinstance(c, valve.ChamberSim) else c.m_drawn_kg) for c in chambers]
+    total = math.fsum(float(x) for x in drawn)
+    if total == 0.0:
+        return abs(bottle_loss_kg)
+    return abs(bottle_loss_kg - total) / total
+
+
+def check_mass_balance(result: WalkResult, rtol: float = BALANCE_RTOL) -> None:
+    """Raise if the bottle's loss over the walk differs from the chambers' draws by more than rtol."""
+    if not result.balance_rel_error <= rtol:
+        raise ParameterError("mass balance broken: the bottle's loss is not what the chambers drew",
+                             value=result.balance_rel_error, allowed=f"<= {rtol:g} relative")
+
+
+def _check_steps(steps) -> int:
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not STEPS_RANGE[0] <= steps <= STEPS_RANGE[1]:
+        raise ParameterError("steps out of range", value=steps, allowed=f"{STEPS_RANGE[0]} to {STEPS_RANGE[1]}")
+    return int(steps)
+
+
+def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_path=None, *,
+         results: dict | None = None, levels=None, argv=None) -> WalkResult:
+    """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle."""
+    import time
+
+    steps = _check_steps(steps)
+    if chamber not in replay.CHAMBER_MODELS:
+        raise ParameterError("unknown chamber model", value=chamber, allowed=", ".join(replay.CHAMBER_MODELS))
+    if mcap_path is not None:
+        from phr_sim.records import check_writable
+
+        check_writable(mcap_path)
+    results = stages(params) if results is None else results
+    tm = timing(results, params, levels)
+    budget = gas.bottle_budget(params)
+    wall0 = time.perf_counter()
+    files = {}
+    if mcap_path is not None:
+        from phr_sim import params as params_mod
+        from phr_sim.records import McapLog, exit_on_signal, run_metadata
+        from phr_sim.records.recorder import TwinRecorder
+
+        meta = run_metadata(params_mod.as_dict(params), argv if argv is not None else ["phr", "walk"])
+        with McapLog(mcap_path, metadata=meta) as log:
+            with exit_on_signal(log):
+                rec = _Frames(TwinRecorder(log), budget.m0_kg)
+                g = replay.gait_replay(results, steps, params, chamber=chamber, levels=tm.levels_Pa, recorder=rec)
+        files["mcap"] = str(mcap_path)
+    else:
+        rec = _Frames(None, budget.m0_kg)
+        g = replay.gait_replay(results, steps, params, chamber=chamber, levels=tm.levels_Pa, recorder=rec)
+    final = np.array(list(g.gas_by_chamber_kg.values()))
+    if rec._last is None or np.any(final != rec._last):
+        rec._debit(final)  # what the chambers drew after the last frame
+    wall = time.perf_counter() - wall0
+    return _evaluate(rec, g, tm, chamber, budget, params, wall, files)
+
+
+def _evaluate(rec: _Frames, g, tm: Timing, chamber: str, budget, params: Params, wall: float,
+              files: dict) -> WalkResult:
+    steps = g.steps
+    disp = np.asarray(g.step_displacement_m)
+    distance = g.distance_m
+    heading = g.heading_drift_deg
+    by_chamber = {k: float(v) for k, v in g.gas_by_chamber_kg.items()}
+    names = list(by_chamber)
+    total = math.fsum(by_chamber.values())
+    loss = budget.m0_kg - rec.bottle_kg
+    balance = mass_balance(loss, by_chamber.values())
+    t = np.array([0.0] + rec.t)
+    per_step = total / steps
+    kin_step = gas.push_step_length(params)
+
+    # per chamber kind, and per role (the action whose window the draw falls in, or a hold)
+    drawn = np.vstack([np.zeros(len(names))] + rec.drawn)  # (frames, chambers), from t = 0
+    d = np.diff(drawn, axis=0)
+    mid = 0.5 * (t[1:] + t[:-1])
+    k = np.floor(mid / tm.step_s + 1e-12).astype(int)
+    tau = mid - k * tm.step_s
+    stance_a = (k % 2 == 0)
+    kinds = {}
+    roles = {}
+    for i, name in enumerate(names):
+        leg, kind = name.split("_", 1)
+        kinds[kind] = kinds.get(kind, 0.0) + float(np.sum(d[:, i]))
+        in_a = leg in replay.TRIPOD_A
+        stance = stance_a == in_a
+        role = np.full(len(mid), "hold:" + kind, dtype=object)
+        for action, (a, b) in tm.windows.items():
+            if ACTION_CHAMBER[action] != kind:
+                continue
+            sel = (tau >= a) & (tau < b) & (stance if action == "thigh_push" else ~stance)
+            role[sel] = action
+        for r in set(role.tolist()):
+            roles[r] = roles.get(r, 0.0) + float(np.sum(d[role == r, i]))
+    # residual after the last frame (none when the run ends on a frame) goes to holds
+    rest = total - sum(kinds.values())
+    kinds = {kd: v / steps for kd, v in kinds.items()}
+    roles = {r: v / steps for r, v in sorted(roles.items())}
+    roles["unattributed"] = rest / steps
+
+    # did each stroke reach its stop by the end of its window? (the rod within 1 mm)
+    ext = np.vstack([rec.ext[0]] + rec.ext)  # t = 0 as the first frame (only windows' ends are read)
+    stroke = params.cylinder.stroke_m
+    at_stop = {}
+    for action, (a, b) in tm.windows.items():
+        joint, side = ACTION_CHAMBER[action].split("_")
+        target = stroke if side == "cap" else 0.0
+        hits = n = 0
+        for s in range(steps):
+            tb = s * tm.step_s + b
+            j = int(np.argmin(np.abs(t - tb)))
+            in_a_stance = s % 2 == 0
+            for ci, name in enumerate(names):
+                leg, kind = name.split("_", 1)
+                if kind != f"{joint}_cap":
+                    continue
+                stance = (leg in replay.TRIPOD_A) == in_a_stance
+                if stance != (action == "thigh_push"):
+                    continue
+                n += 1
+                hits += abs(ext[j, ci] - target) < 1e-3
+        at_stop[action] = hits / n if n else math.nan
+
+    bottle = {
+        "m0_kg": budget.m0_kg,
+        "loss_kg": loss,
+        "left_kg": rec.bottle_kg,
+        "p_end_isothermal_MPa": float(gas.bottle_pressure(loss, params, discharge="isothermal")) / 1e6,
+        "p_end_adiabatic_MPa": float(gas.bottle_pressure(loss, params, discharge="adiabatic")) / 1e6,
+        "usable_isothermal_kg": budget.usable_isothermal_kg,
+        "usable_adiabatic_kg": budget.usable_adiabatic_kg,
+        "floor_MPa_abs": budget.floor_abs_Pa / 1e6,
+        "fraction_used_isothermal": loss / budget.usable_isothermal_kg,
+    }
+    note = ""
+    if distance <= 0.0 or distance / steps < MIN_STEP_FRACTION * kin_step:
+        gpm_, rng, rng_ad = None, None, None
+        note = (f"no range: the walk advanced {distance * 1e3:.1f} mm in {steps} steps "
+                f"({distance / steps * 1e3:.1f} mm per step, below {MIN_STEP_FRACTION:g} x the kinematic "
+                f"{kin_step * 1e3:.1f} mm), so gas per metre is not a property of the gait. The landing tripod is "
+                f"about 67 mm short of the ground (notes.md): the trunk drops onto it and the feet slide "
+                f"(steps of {', '.join(f'{x * 1e3:+.0f}' for x in disp[:6])}{', ...' if len(disp) > 6 else ''} mm). "
+                f"At the kinematic step the same gas would give "
+                f"{budget.usable_isothermal_kg / per_step * kin_step:.1f} m (isothermal bottle).")
+    else:
+        gpm_ = total / distance
+        rng = budget.usable_isothermal_kg / gpm_
+        rng_ad = budget.usable_adiabatic_kg / gpm_
+    return WalkResult(
+        steps=steps, chamber=chamber, step_time_s=tm.step_s, distance_m=distance,
+        step_length_m=distance / steps, step_displacement_m=tuple(float(x) for x in disp),
+        heading_drift_deg=heading, gas_kg=total, gas_per_step_kg=per_step, gas_per_m_kg=gpm_, range_m=rng,
+        range_adiabatic_m=rng_ad, note=note, gas_by_chamber_kg=by_chamber, gas_by_kind_kg=kinds,
+        gas_by_role_kg=roles, strokes_at_stop=at_stop, bottle=bottle, balance_rel_error=balance,
+        kinematic_step_m=kin_step, levels_Pa=tuple(tm.levels_Pa), wall_s=wall, files=files,
+    )
+
+
+# ----- the range three ways -----
+
+
+def _stroke_kind_mass(strokes, params):
+    """Analytic gas per step by chamber kind (kg), from gas.tripod_step strokes."""
+    out = {}
+    for s_ in strokes:
+        kind = f"{s_.joint}_{s_.side}"
+        out[kind] = out.get(kind, 0.0) + s_.legs * gas.stroke_mass(s_.side, s_.p_gauge_Pa, params)
+    return out
+
+
+def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
+    """Analytic gas per step (optimised stage means, and the valve's applied levels) against the
+    simulated one, per action and per chamber kind, with the reasons when they differ by > 5 %."""
+    means = stage_means_Pa(results)
+    strokes = gas.tripod_step(means, params)
+    analytic = gas.step_mass(strokes, params)
+    tm = timing(results, params, sim.levels_Pa)
+    # each stroke at the highest level its shaped schedule applies (an upper bound of one fill)
+    applied = tuple(max(tm.stage_levels_Pa[a]) for a in ACTIONS)
+    analytic_applied = gas.step_mass(gas.tripod_step(applied, params), params)
+    per_action = {}
+    for s_ in strokes:
+        per_action[s_.action] = {
+            "analytic_kg": s_.legs * gas.stroke_mass(s_.side, s_.p_gauge_Pa, params),
+            "analytic_at_applied_level_kg": s_.legs * gas.stroke_mass(s_.side, applied[ACTIONS.index(s_.action)], params),
+            "simulated_kg": sim.gas_by_role_kg.get(s_.action, 0.0),
+            "stage_mean_MPa": s_.p_gauge_Pa / 1e6,
+            "applied_levels_MPa": [x / 1e6 for x in tm.stage_levels_Pa[s_.action]],
+            "strokes_at_stop": sim.strokes_at_stop.get(s_.action),
+        }
+    holds = {r: v for r, v in sim.gas_by_role_kg.items() if r.startswith("hold:")}
+    hold_total = sum(holds.values())
+    ratio = sim.gas_per_step_kg / analytic
+    reasons = []
+    if abs(ratio - 1.0) > GAS_TOLERANCE:
+        reasons.append(
+            f"valve levels: the optimised stage means ({', '.join(f'{m / 1e6:.3f}' for m in means)} MPa) are applied "
+            f"at the regulator levels rounded up to 0.05 MPa over each 0.1 s window "
+            f"({', '.join('/'.join(f'{x / 1e6:.2f}' for x in tm.stage_levels_Pa[a]) for a in ACTIONS)} MPa): "
+            f"the strokes alone, at their highest level, take {analytic_applied * 1e3:.3f} g instead of "
+            f"{analytic * 1e3:.3f} g")
+        reasons.append(
+            f"holding chambers: {hold_total * 1e3:.3f} g per step ({100 * hold_total / sim.gas_per_step_kg:.0f} % of the "
+            f"simulated draw) goes to chambers that are not stroking: stance knees re-charged to their holding "
+            f"pressure, swing legs' last-stroke chambers held at {min(tm.levels_Pa) / 1e6:.2f} MPa and the stance "
+            f"thighs' cap chambers held before the push, each exhausted and refilled once per step ("
+            + ", ".join(f"{r[5:]} {v * 1e3:.3f} g" for r, v in holds.items()) + ")")
+        short = {a: f for a, f in sim.strokes_at_stop.items() if f < 1.0}
+        if short:
+            reasons.append(
+                "strokes that do not reach their stop within their window (fill less swept volume than counted): "
+                + ", ".join(f"{a} {100 * (1 - f):.0f} % of strokes" for a, f in short.items()))
+        reasons.append("chamber gas temperature: the simulation's fills are polytropic (n = "
+                       f"{params.chamber.polytropic_index:g}), the count isothermal")
+    kinds_analytic = _stroke_kind_mass(strokes, params)
+    return {
+        "analytic_per_step_kg": analytic,
+        "analytic_at_applied_levels_per_step_kg": analytic_applied,
+        "simulated_per_step_kg": sim.gas_per_step_kg,
+        "simulated_strokes_per_step_kg": sum(v["simulated_kg"] for v in per_action.values()),
+        "simulated_holds_per_step_kg": hold_total,
+        "ratio_simulated_to_analytic": ratio,
+        "within_5_percent": abs(ratio - 1.0) <= GAS_TOLERANCE,
+        "per_action": per_action,
+        "per_kind": {k: {"analytic_kg": kinds_analytic.get(k, 0.0), "simulated_kg": sim.gas_by_kind_kg.get(k, 0.0)}
+                     for k in KINDS},
+        "reasons": reasons,
+    }
+
+
+def cruise(params: Params = DEFAULT, steps: int = 10, *, chamber: str = "iso6358", results=None,
+           walk_result: WalkResult | None = None) -> dict:
+    """The range three ways (paper, corrected analytic with the optimised stages, simulated) and
+    their comparison."""
+    steps = _check_steps(steps)
+    results = stages(params) if results is None else results
+    pr = gas.paper_range(params)
+    means = stage_means_Pa(results)
+    step_m = gas.push_step_length(params)
+    cr = gas.corrected_range(means, step_m, params)
+    adiab = cr.line("mass_adiabatic")
+    sim = walk(steps, params, chamber, results=results) if walk_result is None else walk_result
+    cmp_gas = compare_gas(sim, results, params)
+    # the simulated range, and the range the simulated gas would give at the kinematic step
+    sim_at_kin = sim.bottle["usable_isothermal_kg"] / sim.gas_per_step_kg * step_m
+    ratio = None if sim.range_m is None else sim.range_m / cr.range_m
+    return {
+        "paper": {
+            "label": "the paper's arithmetic (Sec. 7, conclusion 3), as printed",
+            "gas_per_step_MPa_L": pr.gas_per_step_MPa_L, "bottle_MPa_L": pr.bottle_MPa_L, "steps": pr.steps,
+            "step_length_m": pr.step_length_m, "range_m": pr.range_m, "text": pr.text,
+        },
+        "corrected": {
+            "label": "the count corrected (gas.corrected_range) with the optimised stage means and the kinematic step",
+            "stage_pressures_MPa": [m / 1e6 for m in means],
+            "gas_per_step_kg": cr.lines[-1].gas_per_step_kg,
+            "gas_per_step_MPa_L": cr.lines[-1].gas_per_step_MPa_L,
+            "step_length_m": step_m,
+            "steps": cr.line("mass_isothermal").steps,
+            "range_m": cr.line("mass_isothermal").range_m,
+            "steps_adiabatic": adiab.steps,
+            "range_adiabatic_m": adiab.range_m,
+            "corrections": [{"what": c.key + ": " + c.what, "range_m": c.range_m, "gas_per_step_kg": c.gas_per_step_kg}
+                            for c in cr.lines],
+        },
+        "simulated": sim.as_dict(),
+        "comparison": {
+            "range_simulated_to_corrected": ratio,
+            "within_20_percent": None if ratio is None else abs(ratio - 1.0) <= 0.2,
+            "range_at_kinematic_step_with_simulated_gas_m": sim_at_kin,
+            "range_at_kinematic_step_to_corrected": sim_at_kin / cr.line("mass_isothermal").range_m,
+            "note": sim.note if sim.range_m is None else "",
+            "gas": cmp_gas,
+        },
+    }
+
+
+# ----- sensitivities (the optimiser redoes the stages the input changes) -----
+
+
+def _range(means, step_m, params):
+    return (gas.cruising_range(means, step_m, params, discharge="isothermal"),
+            gas.cruising_range(means, step_m, params, discharge="adiabatic"))
+
+
+def range_vs_mass(masses_kg, params: Params = DEFAULT, results=None) -> dict:
+    """Analytic range vs trunk mass: stage 4 re-optimised per mass (its mean pressure changes),
+    stages 1-3 (the swinging leg) unchanged. Infeasible pushes give NaN."""
+    results = stages(params) if results is None else results
+    base = stage_means_Pa(results)
+    step_m = gas.push_step_length(params)
+    p4, iso, ad, notes = [], [], [], []
+    for m in np.atleast_1d(np.asarray(masses_kg, dtype=float)):
+        p = replace(params, trunk=replace(params.trunk, mass_kg=float(m)))
+        r4 = gait.optimise(4, params=p)
+        if not r4.feasible:
+            p4.append(math.nan), iso.append(math.nan), ad.append(math.nan), notes.append(r4.reason)
+            continue
+        means = (*base[:3], float(np.mean(r4.samples["p_Pa"])))
+        a, b = _range(means, step_m, p)
+        p4.append(means[3]), iso.append(a), ad.append(b), notes.append(r4.note)
+    return {"mass_kg": np.atleast_1d(np.asarray(masses_kg, dtype=float)), "push_mean_Pa": np.array(p4),
+            "range_isothermal_m": np.array(iso), "range_adiabatic_m": np.array(ad), "notes": notes}
+
+
+def range_vs_bore(bores_m, params: Params = DEFAULT) -> dict:
+    """Analytic range vs bore (rod scaled with it): all four stages re-optimised per bore (the same
+    torque needs less pressure on a larger piston), the step length kept."""
+    step_m = gas.push_step_length(params)
+    ratio = params.cylinder.rod_diameter_m / params.cylinder.bore_m
+    bores = np.atleast_1d(np.asarray(bores_m, dtype=float))
+    means_out, iso, ad, notes = [], [], [], []
+    for d in bores:
+        p = replace(params, cylinder=replace(params.cylinder, bore_m=float(d), rod_diameter_m=float(d) * ratio))
+        res = {n: gait.optimise(n, params=p) for n in (1, 2, 3, 4)}
+        bad = [n for n, r in res.items() if not r.feasible]
+        if bad:
+            means_out.append([math.nan] * 4), iso.append(math.nan), ad.append(math.nan)
+            notes.append("; ".join(f"stage {n}: {res[n].reason}" for n in bad))
+            continue
+        means = stage_means_Pa(res)
+        a, b = _range(means, step_m, p)
+        means_out.append(list(means)), iso.append(a), ad.append(b)
+        notes.append("; ".join(f"stage {n}: {res[n].note}" for n in (1, 2, 3, 4) if res[n].note))
+    return {"bore_m": bores, "stage_means_Pa": np.array(means_out), "range_isothermal_m": np.array(iso),
+            "range_adiabatic_m": np.array(ad), "notes": notes}
+
+
+def range_vs_supply(params: Params = DEFAULT, results=None, bottle_Pa=(10e6, 15e6, 20e6, 30e6),
+                    regulator_Pa=(0.8e6, 1.0e6, 1.5e6)) -> dict:
+    """Analytic range vs the bottle's fill pressure and the regulator's outlet (the optimised
+    stages do not depend on either)."""
+    results = stages(params) if results is None else results
+    means = stage_means_Pa(results)
+    step_m = gas.push_step_length(params)
+    out = {"bottle_Pa": np.array(bottle_Pa, dtype=float), "regulator_Pa": np.array(regulator_Pa, dtype=float)}
+    for key, sec_key, vals in (("bottle", "bottle_pressure_Pa", bottle_Pa), ("regulator", "regulator_Pa", regulator_Pa)):
+        iso, ad = [], []
+        for v in vals:
+            p = replace(params, supply=replace(params.supply, **{sec_key: float(v)}))
+            a, b = _range(means, step_m, p)
+            iso.append(a), ad.append(b)
+        out[f"{key}_range_isothermal_m"] = np.array(iso)
+        out[f"{key}_range_adiabatic_m"] = np.array(ad)
+    return out
+
+
+def sensitivity(params: Params = DEFAULT, *, masses_kg=(20.0, 25.0, 30.0, 35.0, 40.0),
+                bores_m=(0.025, 0.028, 0.032, 0.036, 0.040), results=None, **supply) -> dict:
+    """The three sensitivity tables as arrays (``range_vs_mass``, ``range_vs_bore``, ``range_vs_supply``)."""
+    results = stages(params) if results is None else results
+    return {"mass": range_vs_mass(masses_kg, params, results), "bore": range_vs_bore(bores_m, params),
+            "supply": range_vs_supply(params, results, **supply)}
+
+
+def plot_range_vs_mass(mass: dict, path, paper_m: float | None = 600.0) -> str:
+    """Range against trunk mass (isothermal and adiabatic bottle) as a PNG at ``path``."""
+    from phr_sim import plots  # noqa: F401 - sets the headless backend
+
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    m = mass["mass_kg"]
+    ax.plot(m, mass["range_isothermal_m"], "o-", label="corrected, isothermal bottle")
+    ax.plot(m, mass["range_adiabatic_m"], "s--", label="corrected, adiabatic bottle")
+    ax.fill_between(m, mass["range_adiabatic_m"], mass["range_isothermal_m"], alpha=0.15,
+                    label="a real discharge lies between")
+    ax2 = ax.twinx()
+    ax2.plot(m, np.asarray(mass["push_mean_Pa"]) / 1e6, ":", color="grey", label="push mean pressure (right axis)")
+    ax2.set_ylabel("optimised push (stage 4) mean pressure (MPa)")
+    ax.set_xlabel("trunk mass (kg)")
+    ax.set_ylabel("range on one 8 L x 15 MPa bottle (m)")
+    title = "Cruising range vs body mass (stage 4 re-optimised per mass)"
+    if paper_m is not None:
+        title += f"\nthe paper's arithmetic gives {paper_m:.0f} m at 30 kg (off this scale)"
+    ax.set_title(title, fontsize=10)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return str(path)
