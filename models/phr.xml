@@ -26,7 +26,7 @@
   Not in the paper (params.py gives the reasons): thigh mass, rod diameter, hip layout, trunk box,
   foot, valve lag; the axial inertias (m r^2 / 2) and the soft-constraint settings (mjcf.py).
   home: thigh cylinders at 248 mm, knee cylinders at 248 mm, trunk 454.7 mm up;
-  ctrl = act = holding pressures: cap 0.4 MPa on the knees (the load retracts
+  ctrl = act = holding pressures: cap 0.33 MPa on the knees (the load retracts
   them), cap 0.15 MPa on the thighs (the load presses them onto the stop), rods vented.
 -->
   <compiler angle="radian" autolimits="true"/>
@@ -77,23 +77,23 @@
 
   <worldbody>
     <body name="trunk" childclass="phr" pos="0 0 0.454709">
-      <inertial pos="0 0 0" mass="30" diaginertia="0.349 9.05 9.349"/>
+      <inertial pos="0.16 0 0" mass="30" diaginertia="0.809 9.05 9.809"/>
       <joint name="root" class="main" type="free"/>
-      <geom name="trunk" class="visual" size="0.95 0.18 0.05" type="box" material="trunk"/>
+      <geom name="trunk" class="visual" size="0.95 0.28 0.05" type="box" material="trunk"/>
       <site name="imu"/>
-      <site name="lf_hip" pos="0.65 0.2 0"/>
-      <site name="lf_thigh_cyl_base" pos="0.3775 0.2 0.03175"/>
-      <site name="lm_hip" pos="0 0.2 0"/>
-      <site name="lm_thigh_cyl_base" pos="-0.2725 0.2 0.03175"/>
-      <site name="lr_hip" pos="-0.65 0.2 0"/>
-      <site name="lr_thigh_cyl_base" pos="-0.9225 0.2 0.03175"/>
-      <site name="rf_hip" pos="0.65 -0.2 0"/>
-      <site name="rf_thigh_cyl_base" pos="0.3775 -0.2 0.03175"/>
-      <site name="rm_hip" pos="0 -0.2 0"/>
-      <site name="rm_thigh_cyl_base" pos="-0.2725 -0.2 0.03175"/>
-      <site name="rr_hip" pos="-0.65 -0.2 0"/>
-      <site name="rr_thigh_cyl_base" pos="-0.9225 -0.2 0.03175"/>
-      <body name="lf_thigh" pos="0.65 0.2 0">
+      <site name="lf_hip" pos="0.65 0.3 0"/>
+      <site name="lf_thigh_cyl_base" pos="0.3775 0.3 0.03175"/>
+      <site name="lm_hip" pos="0 0.3 0"/>
+      <site name="lm_thigh_cyl_base" pos="-0.2725 0.3 0.03175"/>
+      <site name="lr_hip" pos="-0.65 0.3 0"/>
+      <site name="lr_thigh_cyl_base" pos="-0.9225 0.3 0.03175"/>
+      <site name="rf_hip" pos="0.65 -0.3 0"/>
+      <site name="rf_thigh_cyl_base" pos="0.3775 -0.3 0.03175"/>
+      <site name="rm_hip" pos="0 -0.3 0"/>
+      <site name="rm_thigh_cyl_base" pos="-0.2725 -0.3 0.03175"/>
+      <site name="rr_hip" pos="-0.65 -0.3 0"/>
+      <site name="rr_thigh_cyl_base" pos="-0.9225 -0.3 0.03175"/>
+      <body name="lf_thigh" pos="0.65 0.3 0">
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="lf_thigh" class="thigh"/>
         <geom name="lf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
@@ -120,7 +120,7 @@
           </body>
         </body>
       </body>
-      <body name="lf_thigh_tube" pos="0.3775 0.2 0.03175" quat="0.291728 0 -0.956501 0">
+      <body name="lf_thigh_tube" pos="0.3775 0.3 0.03175" quat="0.291728 0 -0.956501 0">
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="lf_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="lf_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
@@ -131,7 +131,7 @@
           <site name="lf_thigh_rod_end"/>
         </body>
       </body>
-      <body name="lm_thigh" pos="0 0.2 0">
+      <body name="lm_thigh" pos="0 0.3 0">
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="lm_thigh" class="thigh"/>
         <geom name="lm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
@@ -158,7 +158,7 @@
           </body>
         </body>
       </body>
-      <body name="lm_thigh_tube" pos="-0.2725 0.2 0.03175" quat="0.291728 0 -0.956501 0">
+      <body name="lm_thigh_tube" pos="-0.2725 0.3 0.03175" quat="0.291728 0 -0.956501 0">
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="lm_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="lm_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
@@ -169,7 +169,7 @@
           <site name="lm_thigh_rod_end"/>
         </body>
       </body>
-      <body name="lr_thigh" pos="-0.65 0.2 0">
+      <body name="lr_thigh" pos="-0.65 0.3 0">
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="lr_thigh" class="thigh"/>
         <geom name="lr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
@@ -196,7 +196,7 @@
           </body>
         </body>
       </body>
-      <body name="lr_thigh_tube" pos="-0.9225 0.2 0.03175" quat="0.291728 0 -0.956501 0">
+      <body name="lr_thigh_tube" pos="-0.9225 0.3 0.03175" quat="0.291728 0 -0.956501 0">
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="lr_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="lr_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
@@ -207,7 +207,7 @@
           <site name="lr_thigh_rod_end"/>
         </body>
       </body>
-      <body name="rf_thigh" pos="0.65 -0.2 0">
+      <body name="rf_thigh" pos="0.65 -0.3 0">
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="rf_thigh" class="thigh"/>
         <geom name="rf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
@@ -234,7 +234,7 @@
           </body>
         </body>
       </body>
-      <body name="rf_thigh_tube" pos="0.3775 -0.2 0.03175" quat="0.291728 0 -0.956501 0">
+      <body name="rf_thigh_tube" pos="0.3775 -0.3 0.03175" quat="0.291728 0 -0.956501 0">
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="rf_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="rf_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
@@ -245,7 +245,7 @@
           <site name="rf_thigh_rod_end"/>
         </body>
       </body>
-      <body name="rm_thigh" pos="0 -0.2 0">
+      <body name="rm_thigh" pos="0 -0.3 0">
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="rm_thigh" class="thigh"/>
         <geom name="rm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
@@ -272,7 +272,7 @@
           </body>
         </body>
       </body>
-      <body name="rm_thigh_tube" pos="-0.2725 -0.2 0.03175" quat="0.291728 0 -0.956501 0">
+      <body name="rm_thigh_tube" pos="-0.2725 -0.3 0.03175" quat="0.291728 0 -0.956501 0">
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="rm_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="rm_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
@@ -283,7 +283,7 @@
           <site name="rm_thigh_rod_end"/>
         </body>
       </body>
-      <body name="rr_thigh" pos="-0.65 -0.2 0">
+      <body name="rr_thigh" pos="-0.65 -0.3 0">
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="rr_thigh" class="thigh"/>
         <geom name="rr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
@@ -310,7 +310,7 @@
           </body>
         </body>
       </body>
-      <body name="rr_thigh_tube" pos="-0.9225 -0.2 0.03175" quat="0.291728 0 -0.956501 0">
+      <body name="rr_thigh_tube" pos="-0.9225 -0.3 0.03175" quat="0.291728 0 -0.956501 0">
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="rr_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="rr_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
@@ -488,6 +488,6 @@
   </sensor>
 
   <keyframe>
-    <key name="home" qpos="0 0 0.454709 1 0 0 0 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05" act="150000 0 400000 0 150000 0 400000 0 150000 0 400000 0 150000 0 400000 0 150000 0 400000 0 150000 0 400000 0" ctrl="150000 0 400000 0 150000 0 400000 0 150000 0 400000 0 150000 0 400000 0 150000 0 400000 0 150000 0 400000 0"/>
+    <key name="home" qpos="0 0 0.454709 1 0 0 0 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05" act="150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0" ctrl="150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0"/>
   </keyframe>
 </mujoco>

@@ -435,6 +435,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     rep.set_defaults(run=cmd_replay)
     _add_cruise_parsers(subs, _common)
+    from phr_sim import reproduction
+
+    reproduction.add_parser(subs, _common)
     viewer = subs.add_parser("view", help="MuJoCo's viewer on the twin (needs a display)")
     viewer.add_argument("--params", metavar="FILE", help="TOML parameter file")
     viewer.add_argument("--rig", choices=["free", "single_leg"], default="free")

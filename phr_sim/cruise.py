@@ -35,7 +35,7 @@ MIN_STEP_FRACTION = 0.1
 GAS_TOLERANCE = 0.05
 #: Mass balance tolerance (relative) between the bottle's loss and the chambers' draws.
 BALANCE_RTOL = 1e-9
-ACTIONS = ("shank_lift", "thigh_swing", "shank_lower", "thigh_push")
+ACTIONS = tuple(replay.ACTIONS.values())
 #: The chamber each action fills (gas.TRIPOD_ACTIONS: retracting strokes fill the rod side).
 ACTION_CHAMBER = {"shank_lift": "shank_rod", "thigh_swing": "thigh_cap", "shank_lower": "shank_cap",
                   "thigh_push": "thigh_rod"}
@@ -66,7 +66,7 @@ def stage_means_Pa(results: dict[int, gait.StageResult]) -> tuple[float, float, 
 
 @dataclass(frozen=True)
 class Timing:
-    """Where the actions sit in one step (:func:`replay.gait_program`'s slots)."""
+    """Where the actions sit in one step (:func:`replay.gait_layout`) and their shaped levels."""
 
     step_s: float
     windows: dict  # action -> (start, end) within the step, s
@@ -75,16 +75,9 @@ class Timing:
 
 
 def timing(results, params: Params = DEFAULT, levels=None) -> Timing:
-    levels = replay.valve_levels(list(results.values()), params) if levels is None else tuple(levels)
-    sched = {n: replay.shaped(results[n], levels, params) for n in (1, 2, 3, 4)}
-    slot = [max(float(sched[n].switch_times[-1]), params.valve.min_action_time_s) for n in (1, 2, 3)]
-    push = float(sched[4].switch_times[-1])
-    step = slot[0] + max(push, slot[1] + slot[2])
-    windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
-               "shank_lower": (slot[0] + slot[1], slot[0] + slot[1] + slot[2]),
-               "thigh_push": (slot[0], slot[0] + push)}
-    st_levels = {a: tuple(float(x) for x in sched[n].levels) for n, a in zip((1, 2, 3, 4), ACTIONS)}
-    return Timing(step, windows, levels, st_levels)
+    layout = replay.gait_layout(results, params, levels)
+    st_levels = {replay.ACTIONS[n]: tuple(float(x) for x in layout.schedules[n].levels) for n in (1, 2, 3, 4)}
+    return Timing(layout.step_s, layout.windows, layout.levels_Pa, st_levels)
 
 
 # ----- the walk -----
@@ -273,6 +266,7 @@ def _evaluate(rec: _Frames, g, tm: Timing, chamber: str, budget, params: Params,
     # residual after the last frame (none when the run ends on a frame) goes to holds
     rest = total - sum(kinds.values())
     kinds = {kd: v / steps for kd, v in kinds.items()}
+    kinds["unattributed"] = rest / steps
     roles = {r: v / steps for r, v in sorted(roles.items())}
     roles["unattributed"] = rest / steps
 
@@ -366,7 +360,7 @@ def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
             "applied_levels_MPa": [x / 1e6 for x in tm.stage_levels_Pa[s_.action]],
             "strokes_at_stop": sim.strokes_at_stop.get(s_.action),
         }
-    holds = {r: v for r, v in sim.gas_by_role_kg.items() if r.startswith("hold:")}
+    holds = {r: v for r, v in sim.gas_by_role_kg.items() if r.startswith("hold:") or r == "unattributed"}
     hold_total = sum(holds.values())
     ratio = sim.gas_per_step_kg / analytic
     reasons = []

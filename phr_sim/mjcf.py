@@ -230,15 +230,18 @@ def cylinder_part_inertia(mass: float, planar: float, radius: float) -> list[flo
 # ----- static holding pressures of the home pose -----
 
 
-def foot_loads(params: Params = DEFAULT, total_mass: float | None = None, com_x: float = 0.0) -> dict[str, float]:
+def foot_loads(params: Params = DEFAULT, total_mass: float | None = None, com_x: float | None = None) -> dict[str, float]:
     """Vertical foot loads (N) in ``home``: a rigid trunk on six equally compliant legs.
 
     Per side the loads are linear in the foot's x, ``N_i = a + b (x_i - x_c)``, with the side's half
-    weight and no moment about the centre of mass at ``x_c = com_x`` (trunk frame). In ``home`` the
-    feet stand 260 mm in front of the hips, so the rear legs carry about twice the mean.
+    weight and no moment about the centre of mass at ``x_c = com_x`` (trunk frame; default the
+    robot's, the trunk's ``com_forward_m`` weighted by its share of the mass). In ``home`` the feet
+    stand 260 mm in front of the hips, so the rear legs carry more than the front ones.
     """
     if total_mass is None:
         total_mass = params.trunk.mass_kg + 6 * _leg_mass(params)
+    if com_x is None:
+        com_x = params.trunk.mass_kg * params.trunk.com_forward_m / total_mass
     lt, ls = home_lengths(params)
     foot = kinematics.foot_position(kinematics.joint_angle("thigh", lt, params), kinematics.joint_angle("shank", ls, params), params)
     half = total_mass * params.gravity_m_s2 / 2.0
@@ -526,7 +529,7 @@ def build(
     tr = params.trunk
     a, b, h = tr.size_m
     m = stance_trunk_mass(params) if rig == "stance" else tr.mass_kg
-    _inertial(trunk, m, [0.0, 0.0, tr.com_height_m], [m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0])
+    _inertial(trunk, m, [tr.com_forward_m, 0.0, tr.com_height_m], [m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0])
     trunk.add_geom(name="trunk", type=mujoco.mjtGeom.mjGEOM_BOX, size=[a / 2.0, b / 2.0, h / 2.0], material="trunk", default=c["visual"])
     trunk.add_site(name="imu", pos=[0.0, 0.0, 0.0])
     for leg in legs:

@@ -191,11 +191,18 @@ class Trunk(_Checked):
     # start of a push every stance foot stands 260 mm ahead of its hip, so a tripod (front, middle,
     # rear feet) holds the centre of mass above its support triangle only if the pitch exceeds
     # 2 x 260 mm; 650 mm leaves 65 mm of margin (docs/twin.md).
+    # 2 x 300 mm across the hips: the trunk lands on each new tripod from 67 mm up (the gait does
+    # not close), and at 2 x 200 mm those landings roll it over within four steps.
     hip_pitch_m: float = _p(0.65, 0.0, 5.0, open_lo=True)
-    hip_half_width_m: float = _p(0.20, 0.0, 5.0, open_lo=True)
-    size_m: tuple[float, float, float] = _p((1.90, 0.36, 0.10), 0.0, 10.0, open_lo=True)
+    hip_half_width_m: float = _p(0.30, 0.0, 5.0, open_lo=True)
+    size_m: tuple[float, float, float] = _p((1.90, 0.56, 0.10), 0.0, 10.0, open_lo=True)
     # Height of the trunk's centre of mass above the hip axis (h_M of eq. 27).
     com_height_m: float = _p(0.0, -1.0, 1.0)
+    # Not in the paper: how far ahead of the middle hips the trunk's centre of mass sits. The paper's
+    # stance model (eq. 30) loads its three legs equally; that needs the centre of mass over the
+    # stance feet, which stand 260 mm ahead of their hips at the start of a push and 64 mm at its
+    # end: 160 mm is the middle. With 0 the front foot carries a fifth of the weight and slides.
+    com_forward_m: float = _p(0.16, -1.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -221,7 +221,7 @@ class Recorder(Protocol):
 def _run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: Callable[[float], None] | None,
          recorder: Recorder | None, predict: Callable[[float], dict] | None, stop: Callable[[], bool] | None = None) -> None:
     dt = twin.timestep
-    steps = int(round(duration / dt))
+    steps = int(math.ceil(duration / dt - 1e-6))
     every = max(1, int(round(FRAME_S / dt)))
     for k in range(steps):
         t = k * dt
@@ -438,37 +438,72 @@ def _yaw_pitch_roll(q: np.ndarray) -> tuple[float, float, float]:
     return yaw, pitch, roll
 
 
+def landing_time(params: Params = DEFAULT) -> float:
+    """How long the trunk takes to come down onto a tripod that landed short: free fall over the
+    push's rise (67 mm with the paper's geometry, notes.md), with 20 % to settle."""
+    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params)
+    knee = kinematics.stance_knee_angle(params)
+    rise = float(kinematics.foot_position(thigh_extended, knee, params)[1] - kinematics.foot_position(thigh_retracted, knee, params)[1])
+    return 1.2 * math.sqrt(2.0 * max(rise, 0.0) / params.gravity_m_s2)
+
+
+@dataclass(frozen=True)
+class GaitLayout:
+    """Where the four actions sit in one step of :func:`gait_program`, and their valve schedules."""
+
+    step_s: float
+    windows: dict  # action -> (start, end) within the step, s
+    schedules: dict  # stage number -> valve.Schedule
+    levels_Pa: tuple
+
+
+#: The gait's actions by stage number.
+ACTIONS = {1: "shank_lift", 2: "thigh_swing", 3: "shank_lower", 4: "thigh_push"}
+
+
+def gait_layout(results: dict[int, gait.StageResult], params: Params = DEFAULT, levels=None) -> GaitLayout:
+    """The step's timing: each swing stage gets a slot of at least the valve's minimum action time;
+    the push waits until the trunk has come down on the new tripod (:func:`landing_time`)."""
+    levels = valve_levels(list(results.values()), params) if levels is None else tuple(levels)
+    sched = {n: shaped(results[n], levels, params) for n in (1, 2, 3, 4)}
+    slot = [max(float(sched[n].switch_times[-1]), params.valve.min_action_time_s) for n in (1, 2, 3)]
+    push = float(sched[4].switch_times[-1])
+    wait = max(slot[0], math.ceil(landing_time(params) / FRAME_S - 1e-9) * FRAME_S)  # on a frame
+    windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
+               "shank_lower": (slot[0] + slot[1], sum(slot)), "thigh_push": (wait, wait + push)}
+    return GaitLayout(max(wait + push, sum(slot)), windows, sched, levels)
+
+
 def gait_program(results: dict[int, gait.StageResult], steps: int, params: Params = DEFAULT, levels=None) -> tuple[Program, float]:
     """The valve program of ``steps`` tripod steps and the duration of one step.
 
     A step starts with the swinging tripod lifting its shanks (stage 1): the trunk comes down onto
     the other tripod, which landed at the end of the step before (short of the ground: the gait
-    does not close, notes.md). Only then does that tripod push (stage 4), while the swinging
-    tripod swings its thighs and lowers its shanks (stages 2, 3). Every swing stage gets a slot
-    of at least the valve's minimum action time, in which the valve stays open and holds the
-    piston on its stop. Stance knees hold on their stops (:func:`tripod_holds`); a swinging leg
-    keeps the chamber of its last stroke pressurised at the lowest supply level.
+    does not close, notes.md). Only when it has landed does that tripod push (stage 4), while the
+    swinging tripod swings its thighs and lowers its shanks (stages 2, 3). In its slot each valve
+    stays open and holds the piston on its stop. Stance knees hold on their stops
+    (:func:`tripod_holds`); a swinging leg keeps the chamber of its last stroke pressurised at the
+    lowest supply level.
     """
-    levels = valve_levels(list(results.values()), params) if levels is None else levels
-    sched = {n: shaped(results[n], levels, params) for n in (1, 2, 3, 4)}
-    slot = [max(sched[n].switch_times[-1], params.valve.min_action_time_s) for n in (1, 2, 3)]
-    push = sched[4].switch_times[-1]
-    t_step = slot[0] + max(push, slot[1] + slot[2])
+    layout = gait_layout(results, params, levels)
+    sched, levels, t_step = layout.schedules, layout.levels_Pa, layout.step_s
+    (_, s2_off), (_, s3_off), (wait, push_end) = (layout.windows[a] for a in ("shank_lift", "thigh_swing", "thigh_push"))
+    push = push_end - wait
     holds = tripod_holds(params)
     swing_hold = min(levels)
     program = Program()
     for k in range(steps):
         t0 = k * t_step
         stance, swing = (TRIPOD_A, TRIPOD_B) if k % 2 == 0 else (TRIPOD_B, TRIPOD_A)
-        s1, s2, s3 = t0, t0 + slot[0], t0 + slot[0] + slot[1]
+        s1, s2, s3 = t0, t0 + s2_off, t0 + s3_off
         for leg in stance:
             program.hold(f"{leg}_thigh_cap", t0, swing_hold)
             program.hold(f"{leg}_thigh_rod", t0, 0.0)
             program.hold(f"{leg}_shank_cap", t0, holds[f"{leg}_shank_cap"])
             program.hold(f"{leg}_shank_rod", t0, 0.0)
-            program.hold(f"{leg}_thigh_cap", s2, 0.0)
-            program.schedule(f"{leg}_thigh_rod", s2, sched[4])
-            program.hold(f"{leg}_thigh_rod", s2 + push, swing_hold)
+            program.hold(f"{leg}_thigh_cap", t0 + wait, 0.0)
+            program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4])
+            program.hold(f"{leg}_thigh_rod", t0 + wait + push, swing_hold)
         for leg in swing:
             program.hold(f"{leg}_shank_cap", s1, 0.0)
             program.schedule(f"{leg}_shank_rod", s1, sched[1])
@@ -484,15 +519,16 @@ def gait_program(results: dict[int, gait.StageResult], steps: int, params: Param
     return program, t_step
 
 
-def gait_prediction(results: dict[int, gait.StageResult], t_step: float, params: Params = DEFAULT) -> Callable[[float], dict]:
+def gait_prediction(results: dict[int, gait.StageResult], params: Params = DEFAULT, levels=None) -> Callable[[float], dict]:
     """The optimiser's prediction of every joint during the gait of :func:`gait_program`.
 
-    Each joint follows its stage's optimised trajectory from the start of its slot, rests at the
+    Each joint follows its stage's optimised trajectory from the start of its window, rests at the
     stage's end angle after it, and at the start angle before. The first step's swinging tripod
     starts from ``home`` with its thigh extended, where the prediction of its backward return
     does not apply.
     """
-    slot = [max(results[n].tf_s, params.valve.min_action_time_s) for n in (1, 2, 3)]
+    layout = gait_layout(results, params, levels)
+    t_step, w = layout.step_s, layout.windows
 
     def state(n: int, tau: float) -> tuple[float, float]:
         r = results[n]
@@ -509,11 +545,12 @@ def gait_prediction(results: dict[int, gait.StageResult], t_step: float, params:
         stance, swing = (TRIPOD_A, TRIPOD_B) if k % 2 == 0 else (TRIPOD_B, TRIPOD_A)
         out = {}
         for leg in stance:
-            out[f"{leg}_thigh"] = state(4, tau - slot[0])
+            out[f"{leg}_thigh"] = state(4, tau - w["thigh_push"][0])
             out[f"{leg}_shank"] = (knee, 0.0)
-        shank = state(1, tau) if tau < slot[0] + slot[1] else state(3, tau - slot[0] - slot[1])
+        lower = w["shank_lower"][0]
+        shank = state(1, tau) if tau < lower else state(3, tau - lower)
         for leg in swing:
-            out[f"{leg}_thigh"] = state(2, tau - slot[0])
+            out[f"{leg}_thigh"] = state(2, tau - w["thigh_swing"][0])
             out[f"{leg}_shank"] = shank
         return out
 
@@ -562,13 +599,15 @@ def gait_replay(results: dict[int, gait.StageResult], steps: int = 4, params: Pa
             sample(t)
 
     sample(0.0)
-    _run(twin, pn, program, steps * t_step, on_step, recorder, gait_prediction(results, t_step, params), stop)
+    _run(twin, pn, program, steps * t_step, on_step, recorder, gait_prediction(results, params, levels), stop)
+    if twin.time > ts[-1] + 1e-9:
+        sample(twin.time)
     t = np.array(ts)
     pos = np.array(pos)
     quat = np.array(quat)
     contacts = np.array(contact_log)
     feet = np.array(foot_log)
-    done = min(steps, int(math.floor(t[-1] / t_step + 1e-9)))
+    done = min(steps, int(math.floor(t[-1] / t_step + 1e-6)))
     marks = [int(np.argmin(np.abs(t - k * t_step))) for k in range(done + 1)]
     disp = np.diff(pos[marks, 0]) if done else np.zeros(0)
     ypr = np.array([_yaw_pitch_roll(q) for q in quat])

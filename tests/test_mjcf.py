@@ -201,7 +201,7 @@ def test_trunk_mass_and_box_inertia(model):
     m, (a, b, h) = P.trunk.mass_kg, P.trunk.size_m
     assert t.mass[0] == m
     np.testing.assert_allclose(t.inertia, [m * (b * b + h * h) / 12, m * (a * a + h * h) / 12, m * (a * a + b * b) / 12], rtol=EXACT)
-    np.testing.assert_allclose(t.ipos, [0, 0, P.trunk.com_height_m], atol=EXACT)
+    np.testing.assert_allclose(t.ipos, [P.trunk.com_forward_m, 0, P.trunk.com_height_m], atol=EXACT)
     np.testing.assert_allclose(model.geom("trunk").size, [a / 2, b / 2, h / 2], atol=EXACT)
     total = P.trunk.mass_kg + 6 * (P.thigh.mass_kg + P.shank.mass_kg + 2 * (P.cylinder.tube_mass_kg + P.cylinder.rod_mass_kg))
     assert abs(model.body_subtreemass[t.id] - total) < 1e-9
@@ -320,7 +320,7 @@ def test_holding_pressures_hold_with_margin():
     assert thigh == P.valve.p_min_Pa  # the load presses the thigh cylinder onto its stop by itself
     assert all(v == 0.0 for k, v in hold.items() if k.endswith("_rod"))
     assert max(hold.values()) <= P.valve.p_max_Pa
-    heavy = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=80.0))
+    heavy = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=150.0))
     with pytest.raises(ParameterError):
         mjcf.holding_pressures(heavy)
 

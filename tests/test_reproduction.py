@@ -1,0 +1,163 @@
+"""The paper reproduction report (phr_sim/reproduction.py): every claim has its row, the verdicts
+keep their tolerances, and docs/reproduction.md is what a fresh build writes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from phr_sim import reproduction, sec6
+from phr_sim.params import Params
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+PAPER = ROOT.parent / "shared" / "reference" / "paper.txt"
+#: The number of numeric claims extracted once from Secs. 6-7 of paper.txt (reproduction.CLAIMS).
+#: Removing a claim means changing this number too: none drops out silently.
+N_CLAIMS = 135
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    report = reproduction.build(out, Params())
+    reproduction.write_markdown(report)
+    return out, report
+
+
+def _key(quantity, section, unit, paper):
+    return (quantity, section, unit, round(float(paper), 12))
+
+
+def test_claims_are_the_frozen_list():
+    assert len(reproduction.CLAIMS) == N_CLAIMS
+    keys = [(c.quantity, c.section) for c in reproduction.CLAIMS]
+    assert len(set(keys)) == len(keys), "a claim is listed twice"
+    for c in reproduction.CLAIMS:
+        assert math.isfinite(float(c.printed)) and c.unit
+        assert c.section.startswith(("Sec. 6", "Sec. 7"))
+
+
+def test_every_claim_has_exactly_one_row(built):
+    _, report = built
+    rows = Counter(_key(r.quantity, r.section, r.unit, r.paper) for r in report.rows)
+    claims = Counter(_key(c.quantity, c.section, c.unit, c.printed) for c in reproduction.CLAIMS)
+    assert rows == claims, f"missing: {claims - rows}; extra: {rows - claims}"
+    assert len(report.rows) == N_CLAIMS
+
+
+def test_every_sec6_row_is_in_the_report(built):
+    _, report = built
+    have = {(r.quantity, r.paper, r.ours) for r in report.rows}
+    for r in sec6.rows(Params()):
+        assert (r.quantity, r.paper, r.ours) in have, r.quantity
+
+
+def test_claims_are_printed_in_the_paper():
+    if not PAPER.exists():
+        pytest.skip("shared/reference/paper.txt not available")
+    text = PAPER.read_text(encoding="utf-8")
+    body = text[text.index("6. The Kinematics Analysis"):text.index("8. Conclusion")]
+    for c in reproduction.CLAIMS:
+        if c.printed in body:
+            continue
+        m = re.search(r"\((\d*\.?\d+) pi\)", c.quantity)
+        if m:  # Sec. 7 prints these as multiples of pi; the row carries them in degrees
+            coef = m.group(1)
+            assert f"{coef}\\pi" in body, c
+            assert float(c.printed) == pytest.approx(float(coef) * 180.0, abs=0.005), c
+            continue
+        mantissa, exponent = c.printed.split("e")
+        assert f"{mantissa} \\times 10^{{{int(exponent)}}}" in body, c
+
+
+def test_verdicts_keep_their_tolerances(built):
+    _, report = built
+    for r in report.rows:
+        assert r.verdict in reproduction.VERDICTS, r
+        assert r.reason, r
+        assert math.isfinite(r.tolerance) and r.tolerance >= 0.0, r
+        if r.verdict == "reproduced":
+            assert r.within(), f"{r.quantity}: reproduced outside its tolerance"
+        if r.verdict == "paper rounding":
+            assert r.within(), f"{r.quantity}: 'paper rounding' outside its tolerance"
+    counts = report.counts()
+    assert sum(counts.values()) == len(report.rows)
+    assert all(counts[v] > 0 for v in reproduction.VERDICTS)
+
+
+def test_known_verdicts(built):
+    _, report = built
+    by = {(r.quantity, r.section): r for r in report.rows}
+    assert by[("vertical displacement of one push", "Sec. 6, Fig. 16")].verdict == "paper error"
+    assert by[("gas per step, paper's own count", "Sec. 7, conclusion 3")].verdict == "paper error"
+    assert by[("cruising range, paper's arithmetic", "Sec. 7, conclusion 3")].verdict == "reproduced"
+    assert by[("cruising range, corrected", "Sec. 7, conclusion 3")].ours < 200.0
+    assert by[("thigh angle, end of swing", "Sec. 6, Fig. 10")].verdict == "reproduced"
+    assert by[("stage 4 time at 0.6 MPa", "Sec. 7, Fig. 22")].verdict == "not reproduced"
+    for n in (1, 2, 3, 4):  # one-sided strokes cannot end at rest (notes.md)
+        assert by[(f"stage {n} final angular velocity", "Sec. 7, stage boundaries")].verdict == "not reproduced"
+
+
+def test_json_shape(built):
+    out, report = built
+    data = reproduction.as_json(report)
+    text = json.dumps(data, allow_nan=False)
+    assert json.loads(text)["rows"][0].keys() >= {"quantity", "section", "paper", "ours", "unit", "verdict", "reason"}
+    assert len(data["rows"]) == N_CLAIMS
+    for row in data["rows"]:
+        assert isinstance(row["paper"], float)
+        assert row["ours"] is None or isinstance(row["ours"], float)
+    for path in data["figures"]:
+        assert Path(path).is_file() and Path(path).stat().st_size > 10_000
+
+
+def test_figures_have_the_paper_numbers(built):
+    out, report = built
+    for n in range(9, 23):
+        assert f"Fig. {n}" in report.figures, n
+    md = (out / reproduction.MARKDOWN).read_text(encoding="utf-8")
+    for key, path in report.figures.items():
+        rel = Path(path).relative_to(out).as_posix()
+        assert f"]({rel})" in md, key
+    assert str(out) not in md, "the markdown must link its figures relatively"
+
+
+def test_committed_copy_is_not_stale(built):
+    """docs/reproduction.md is what `phr paper --out docs` writes (regenerate it: python scripts/reproduce_paper.py)."""
+    out, _ = built
+    fresh = (out / reproduction.MARKDOWN).read_text(encoding="utf-8")
+    committed = DOCS / reproduction.MARKDOWN
+    assert committed.exists(), "docs/reproduction.md is missing: run python scripts/reproduce_paper.py"
+    assert committed.read_text(encoding="utf-8") == fresh, "docs/reproduction.md is stale: run python scripts/reproduce_paper.py"
+    names = sorted(p.name for p in (out / reproduction.FIG_DIR).iterdir())
+    assert sorted(p.name for p in (DOCS / reproduction.FIG_DIR).iterdir()) == names
+
+
+def test_add_parser_registers_paper(tmp_path):
+    parser = argparse.ArgumentParser(prog="phr")
+    subs = parser.add_subparsers(dest="command", required=True)
+
+    def common(sub):
+        sub.add_argument("--params")
+        sub.add_argument("--json", action="store_true")
+
+    reproduction.add_parser(subs, common)
+    args = parser.parse_args(["paper", "--out", str(tmp_path), "--json"])
+    assert args.run is reproduction.cmd_paper and args.json and args.out == str(tmp_path)
+
+
+def test_without_simulation_the_simulated_rows_say_so(tmp_path, capsys):
+    args = argparse.Namespace(out=str(tmp_path), json=True, no_sim=True, params=None)
+    assert reproduction.cmd_paper(args, Params()) == 0
+    data = json.loads(capsys.readouterr().out)
+    sim = [r for r in data["rows"] if r["quantity"].endswith("simulated walk")]
+    assert len(sim) == 4
+    assert all(r["verdict"] == "not reproduced" and r["ours"] is None for r in sim)
+    assert (tmp_path / reproduction.MARKDOWN).is_file()
