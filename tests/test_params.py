@@ -91,3 +91,15 @@ def test_fuzzed_trunk_tables_load_or_raise_parameter_error(table):
     except ParameterError:
         return
     assert math.isfinite(p.trunk.mass_kg) and p.trunk.mass_kg > 0
+
+
+@given(st.text(max_size=80))
+def test_fuzzed_toml_text_loads_or_raises_parameter_error(tmp_path_factory, text):
+    """Any text as a parameter file: the paper's robot with overrides, or one ParameterError."""
+    f = tmp_path_factory.mktemp("toml") / "p.toml"
+    f.write_text(text, encoding="utf-8")
+    try:
+        p = params.load(f)
+    except ParameterError:
+        return
+    assert isinstance(p, params.Params)

@@ -82,16 +82,17 @@ def test_rrd_verifies(run_dir):
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-def test_sigint_leaves_a_readable_log(tmp_path):
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_leaves_a_readable_log(tmp_path, sig, code):
     proc = subprocess.Popen([sys.executable, "-m", "phr_sim.cli", "run", "--out", str(tmp_path), "--steps", "200", "--no-rrd"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     mcap = tmp_path / "run.mcap"
     deadline = time.time() + 120
     while time.time() < deadline and (not mcap.exists() or mcap.stat().st_size < 200_000):
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert proc.returncode == code, err
     log = read_mcap(mcap)
     assert log["status"]["complete"] and log["/phr/joints"]["position"].shape[0] > 10
     assert "interrupted" in (tmp_path / "report.md").read_text()
