@@ -75,6 +75,11 @@ BAD = [
     (["replay", "--stage", "1", "--schedule", "/nonexistent.csv"], "cannot read schedule"),
     (["replay", "--stage", "1", "--mcap", "/proc/nope/x.mcap"], "cannot"),
     (["view", "--rig", "rocket"], "invalid choice"),
+    (["walk", "--steps", "0"], "allowed 1 to 1000"),
+    (["walk", "--chamber", "x"], "invalid choice"),
+    (["walk", "--steps", "1", "--mcap", "/proc/nope/w.mcap"], "cannot"),
+    (["cruise", "--steps", "nan"], "whole number"),
+    (["paper", "--out", "/proc/nope/paper"], "cannot"),
 ]
 
 
