@@ -376,7 +376,7 @@ def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
             f"simulated draw) goes to chambers that are not stroking: stance knees re-charged to their holding "
             f"pressure, swing legs' last-stroke chambers held at {min(tm.levels_Pa) / 1e6:.2f} MPa and the stance "
             f"thighs' cap chambers held before the push, each exhausted and refilled once per step ("
-            + ", ".join(f"{r.removeprefix("hold:")} {v * 1e3:.3f} g" for r, v in holds.items()) + ")")
+            + ", ".join(f"{r.removeprefix('hold:')} {v * 1e3:.3f} g" for r, v in holds.items()) + ")")
         short = {a: f for a, f in sim.strokes_at_stop.items() if f < 1.0}
         if short:
             reasons.append(
