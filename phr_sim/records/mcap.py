@@ -97,6 +97,17 @@ def time_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def checked_time_ns(log, topic: str, t: float) -> int:
+    """``t`` in ns for ``topic`` of ``log`` (an open McapLog or RerunLog), later than its last message."""
+    if log.closed:
+        raise RecordError(f"{log.path} is closed; cannot log {topic}")
+    ns = time_ns(t)
+    last = log._last_ns.get(topic)
+    if last is not None and ns <= last:
+        raise RecordError(f"{topic}: time must increase", value=ns / 1e9, allowed=f"> {last / 1e9} s")
+    return ns
+
+
 def _stamp(ns: int) -> dict:
     sec, nsec = divmod(ns, 1_000_000_000)
     return {"sec": sec, "nsec": nsec}
@@ -963,13 +974,7 @@ class McapLog:
         return cid
 
     def _check_time(self, topic: str, t: float) -> int:
-        if self.closed:
-            raise RecordError(f"{self.path} is closed; cannot log {topic}")
-        ns = time_ns(t)
-        last = self._last_ns.get(topic)
-        if last is not None and ns <= last:
-            raise RecordError(f"{topic}: time must increase", value=ns / 1e9, allowed=f"> {last / 1e9} s")
-        return ns
+        return checked_time_ns(self, topic, t)
 
     def _write(self, topic: str, ns: int, payloads: list[bytes]) -> None:
         with _critical(), self._io():

@@ -37,6 +37,7 @@ from phr_sim.records.mcap import (
     body_local_poses,
     body_names,
     check_writable,
+    checked_time_ns,
     geoms_of,
     quat_wxyz_to_xyzw,
     time_ns,
@@ -127,12 +128,7 @@ class RerunLog:
 
     # -- plumbing ---------------------------------------------------------------------------
     def _check_time(self, what: str, t: float) -> int:
-        if self.closed:
-            raise RecordError(f"{self.path} is closed; cannot log {what}")
-        ns = time_ns(t)
-        last = self._last_ns.get(what)
-        if last is not None and ns <= last:
-            raise RecordError(f"{what}: time must increase", value=ns / 1e9, allowed=f"> {last / 1e9} s")
+        ns = checked_time_ns(self, what, t)
         self._last_ns[what] = ns
         return ns
 
