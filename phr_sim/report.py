@@ -93,9 +93,19 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -
     notes = [r for r in result.stages if r.note]
     if notes:
         lines += [""] + [f"- Stage {r.stage.number}: {r.note}." for r in notes]
-    lines += ["", "Where the twin lags the prediction, the valve's chamber has to fill through its sonic conductance "
-              "(the optimiser assumes the pressure is there at once) and the shaped command holds each level for the "
-              "valve's minimum action time; where it leads, the command was rounded up to a supply level.", ""]
+    causes = {
+        "swing": "the chamber fills through the valve's sonic conductance (ISO 6358) while the optimiser "
+                 "assumes the pressure at once; the fastest strokes feel it most",
+        "push": "on the hexapod the three stance feet carry unequal loads and the trunk pitches, while the "
+                "analytic model shares the load equally under a trunk that does not turn (the stance rig of "
+                "tests/test_twin.py agrees with it to 0.1 %)",
+    }
+    for r in result.stages:
+        if r.stage.number in result.replays and not pipeline.stage_ok(result, r.stage.number):
+            lines.append(f"- Stage {r.stage.number} misses the tolerance: "
+                         f"{causes['push' if r.stage.number == 4 else 'swing']}.")
+    lines += ["", "Where the twin leads the prediction, the command was rounded up to a supply level and held for "
+              "the valve's minimum action time.", ""]
     g = result.gait
     lines += ["## Gait", ""]
     if g is None:
@@ -116,9 +126,12 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -
             f"| touchdown speed (m/s) | {_f(m['touchdown_speed_m_s'], 3)} |",
             f"| gas drawn (g) | {_f(1e3 * m['gas_kg'], 4)} |",
             f"| pass | {'yes' if pipeline.gait_ok(result) else 'no'} |", "",
-            "With the paper's geometry the landing tripod reaches only 440 mm below the hip while the trunk stands "
-            "507 mm above the pushing feet (notes.md): the trunk drops onto the new tripod at every swap. The twin "
-            "shows it as it is.", "",
+            "What limits the walk: with the paper's geometry the landing tripod reaches only 440 mm below the hip "
+            "while the trunk stands 507 mm above the pushing feet (notes.md), so the trunk drops onto the new tripod "
+            f"at every swap ({_f(m['trunk_drop_mm'], 3)} mm at {_f(m['touchdown_speed_m_s'], 3)} m/s); the landings "
+            f"roll it (up to {_f(m['roll_max_deg'], 3)} deg) and the pushing feet slide (up to "
+            f"{_f(m['foot_slip_mm'], 3)} mm), so a step covers less than the push's 196 mm. The twin shows it as "
+            "it is; a gait that closes needs other cylinder mountings.", "",
         ]
         figures.append(("Gait", _gait_figure(g, out)))
     lines += ["## Figures", ""] + [f"### {title}\n\n![{title}]({name})\n" for title, name in figures]
