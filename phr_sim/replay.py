@@ -61,10 +61,13 @@ class Program:
             times.append(t)
             levels.append(level)
 
-    def schedule(self, actuator: str, t0: float, sched: valve.Schedule) -> None:
-        """Append a shaped valve schedule (its own time axis from 0) at ``t0``; exhaust after it."""
+    def schedule(self, actuator: str, t0: float, sched: valve.Schedule, then: float | None = None) -> None:
+        """Append a shaped valve schedule (its own time axis from 0) at ``t0``. Its last level
+        stays on (the valve holds the piston on its stop) unless ``then`` gives the level after it."""
         for start, level in zip(sched.switch_times[:-1], sched.levels):
             self.hold(actuator, t0 + float(start), float(level))
+        if then is not None:
+            self.hold(actuator, t0 + float(sched.switch_times[-1]), then)
 
     def level(self, actuator: str, t: float) -> float:
         times = self.times.get(actuator)
@@ -131,14 +134,33 @@ def valve_levels(results, params: Params = DEFAULT) -> tuple[float, ...]:
     return tuple(sorted(out)) or params.valve.levels_Pa
 
 
-def shaped(result, levels, params: Params = DEFAULT) -> valve.Schedule:
-    """The valve schedule for a stage: its optimised pressure, held to the minimum action time."""
+def _trace(result, params: Params) -> tuple[np.ndarray, np.ndarray]:
     tf = result.tf_s
-    span = max(tf, params.valve.min_action_time_s)
-    t = np.linspace(0.0, span, 201)
-    p = np.where(t <= tf, result.pressure(np.minimum(t, tf)), float(result.pressure(np.array([tf]))[0]))
-    p = np.clip(p, 0.0, params.valve.p_max_Pa)
-    return valve.shape(t, p, levels, params, rounding="up")
+    t = np.linspace(0.0, max(tf, params.valve.min_action_time_s), 201)
+    return t, np.where(t <= tf, result.pressure(np.minimum(t, tf)), float(result.pressure(np.array([tf]))[0]))
+
+
+def shaped(result, levels, params: Params = DEFAULT) -> valve.Schedule:
+    """The valve schedule of a stage's driving chamber: its optimised pressure (the positive part
+    of a double-acting one), held to the minimum action time."""
+    t, p = _trace(result, params)
+    return valve.shape(t, np.clip(p, 0.0, params.valve.p_max_Pa), levels, params, rounding="up")
+
+
+def brake_side(result) -> str:
+    """The chamber opposite the stage's driving one."""
+    return "cap" if result.stage.drive == "rod" else "rod"
+
+
+def braking(result, levels, params: Params = DEFAULT) -> valve.Schedule | None:
+    """The braking chamber's schedule of a double-acting stage (None for one-sided actuation): the
+    negative part of the signed pressure, which is in driving-chamber equivalent, converted to the
+    braking chamber's own pressure by the ratio of the piston areas."""
+    if result.actuation != "double":
+        return None
+    t, p = _trace(result, params)
+    ratio = result.stage.brake_ratio(params)
+    return valve.shape(t, np.clip(-p / ratio, 0.0, params.valve.p_max_Pa), levels, params, rounding="up")
 
 
 def tripod_holds(params: Params = DEFAULT) -> dict[str, float]:
@@ -337,6 +359,9 @@ def stage_replay(result: gait.StageResult, params: Params = DEFAULT, *, chamber:
         program = Program()
         for leg in legs:
             program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
+            brake = braking(result, levels, params)
+            if brake is not None:
+                program.schedule(f"{leg}_{joint}_{brake_side(result)}", 0.0, brake, then=0.0)
             if number == 4:
                 program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     unknown = sorted(set(program.times) - set(twin.actuators))
@@ -492,6 +517,12 @@ def gait_program(results: dict[int, gait.StageResult], steps: int, params: Param
     holds = tripod_holds(params)
     swing_hold = min(levels)
     program = Program()
+    brakes = {n: braking(results[n], levels, params) for n in (1, 2, 3, 4)}
+
+    def brake(actuator: str, t: float, n: int) -> None:
+        if brakes[n] is not None:
+            program.schedule(actuator, t, brakes[n], then=0.0)
+
     for k in range(steps):
         t0 = k * t_step
         stance, swing = (TRIPOD_A, TRIPOD_B) if k % 2 == 0 else (TRIPOD_B, TRIPOD_A)
@@ -503,18 +534,22 @@ def gait_program(results: dict[int, gait.StageResult], steps: int, params: Param
             program.hold(f"{leg}_shank_rod", t0, 0.0)
             program.hold(f"{leg}_thigh_cap", t0 + wait, 0.0)
             program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4])
+            brake(f"{leg}_thigh_cap", t0 + wait, 4)
             program.hold(f"{leg}_thigh_rod", t0 + wait + push, swing_hold)
         for leg in swing:
             program.hold(f"{leg}_shank_cap", s1, 0.0)
             program.schedule(f"{leg}_shank_rod", s1, sched[1])
+            brake(f"{leg}_shank_cap", s1, 1)
             program.hold(f"{leg}_thigh_rod", s1, swing_hold)
             program.hold(f"{leg}_thigh_cap", s1, 0.0)
             program.hold(f"{leg}_shank_rod", s1 + sched[1].switch_times[-1], swing_hold)
             program.hold(f"{leg}_thigh_rod", s2, 0.0)
             program.schedule(f"{leg}_thigh_cap", s2, sched[2])
+            brake(f"{leg}_thigh_rod", s2, 2)
             program.hold(f"{leg}_thigh_cap", s2 + sched[2].switch_times[-1], swing_hold)
             program.hold(f"{leg}_shank_rod", s3, 0.0)
             program.schedule(f"{leg}_shank_cap", s3, sched[3])
+            brake(f"{leg}_shank_rod", s3, 3)
             program.hold(f"{leg}_shank_cap", s3 + sched[3].switch_times[-1], holds[f"{leg}_shank_cap"])
     return program, t_step
 

@@ -949,9 +949,10 @@ def _section_notes(report: Report, sec: str) -> list[str]:
             "Figs. 19-22: each stage optimised in the paper's formulation (min integral p^2 dt, one-sided p in "
             "[0.15, 0.8] MPa, velocity free at the stop) and in the feasible ones (rest-to-rest with a double-acting "
             "cylinder; minimum time), and each solution replayed open loop in MuJoCo through the valve (0.1 s "
-            "minimum action time) and the ISO 6358 chamber model (`replay.stage_replay`). The replay drives only the "
-            "driving chamber (the valve schedule holds no braking pressure), so a rest-to-rest stroke ends on its stop "
-            "in MuJoCo. Angles in rad (the paper's Sec. 7 unit), signed.",
+            "minimum action time) and the ISO 6358 chamber model (`replay.stage_replay`). A double-acting solution "
+            "drives its braking chamber with the negative part of its signed pressure; the valve holds every level "
+            "for 0.1 s, longer than a whole swing stroke, so the shaped brake cannot be timed as the optimiser "
+            "planned and the twin stops short or stalls. Angles in rad (the paper's Sec. 7 unit), signed.",
             "",
             "| stage | formulation | tf (s) | mean p (MPa) | optimiser omega(tf) (rad/s) | twin end error (deg) | twin RMS error (deg) | impact (m/s) |",
             "|---|---|---|---|---|---|---|---|",

@@ -146,3 +146,17 @@ def test_nan_state_is_unstable():
     twin.data.qvel[0] = float("nan")
     with pytest.raises(UnstableSimulation):
         twin.step()
+
+
+def test_double_acting_replay_brakes_and_the_valve_cannot_time_it():
+    """Rest-to-rest with the braking chamber: the replay commands the brake chamber with the
+    negative part of the signed pressure (converted by the area ratio). Stage 1's whole stroke
+    takes 80 ms while a valve level holds at least 100 ms, so the shaped brake (0.15 MPa from the
+    start) stops the shank far short: the double-acting optimum cannot be applied by this valve."""
+    r = gait.optimise(1, "rest-to-rest", "double")
+    brake = replay.braking(r, replay.valve_levels([r]))
+    assert brake is not None and np.max(brake.levels) >= P.valve.p_min_Pa
+    assert replay.braking(gait.optimise(1), replay.valve_levels([r])) is None  # one-sided: no brake
+    m = replay.stage_replay(r).metrics()
+    assert abs(m["theta_end_error_deg"]) > 0.5 * m["range_deg"]
+    assert math.isnan(m["t_stop_s"])  # it never reaches its stop
