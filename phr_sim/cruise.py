@@ -64,22 +64,6 @@ def stage_means_Pa(results: dict[int, gait.StageResult]) -> tuple[float, float, 
     return tuple(float(np.mean(results[n].samples["p_Pa"])) for n in (1, 2, 3, 4))
 
 
-@dataclass(frozen=True)
-class Timing:
-    """Where the actions sit in one step (:func:`replay.gait_layout`) and their shaped levels."""
-
-    step_s: float
-    windows: dict  # action -> (start, end) within the step, s
-    levels_Pa: tuple
-    stage_levels_Pa: dict  # action -> the shaped schedule's levels (gauge Pa)
-
-
-def timing(results, params: Params = DEFAULT, levels=None) -> Timing:
-    layout = replay.gait_layout(results, params, levels)
-    st_levels = {replay.ACTIONS[n]: tuple(float(x) for x in layout.schedules[n].levels) for n in (1, 2, 3, 4)}
-    return Timing(layout.step_s, layout.windows, layout.levels_Pa, st_levels)
-
-
 # ----- the walk -----
 
 
@@ -201,7 +185,7 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
 
         check_writable(mcap_path)
     results = stages(params) if results is None else results
-    tm = timing(results, params, levels)
+    tm = replay.gait_layout(results, params, levels)
     budget = gas.bottle_budget(params)
     wall0 = time.perf_counter()
     files = {}
@@ -214,11 +198,11 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
         with McapLog(mcap_path, metadata=meta) as log:
             with exit_on_signal(log):
                 rec = _Frames(TwinRecorder(log), budget.m0_kg)
-                g = replay.gait_replay(results, steps, params, chamber=chamber, levels=tm.levels_Pa, recorder=rec)
+                g = replay.gait_replay(results, steps, params, chamber=chamber, layout=tm, recorder=rec)
         files["mcap"] = str(mcap_path)
     else:
         rec = _Frames(None, budget.m0_kg)
-        g = replay.gait_replay(results, steps, params, chamber=chamber, levels=tm.levels_Pa, recorder=rec)
+        g = replay.gait_replay(results, steps, params, chamber=chamber, layout=tm, recorder=rec)
     final = np.array(list(g.gas_by_chamber_kg.values()))
     if rec._last is None or np.any(final != rec._last):
         rec._debit(final)  # what the chambers drew after the last frame
@@ -226,7 +210,7 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
     return _evaluate(rec, g, tm, chamber, budget, params, wall, files)
 
 
-def _evaluate(rec: _Frames, g, tm: Timing, chamber: str, budget, params: Params, wall: float,
+def _evaluate(rec: _Frames, g, tm: replay.GaitLayout, chamber: str, budget, params: Params, wall: float,
               files: dict) -> WalkResult:
     steps = g.steps
     disp = np.asarray(g.step_displacement_m)
@@ -346,7 +330,7 @@ def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
     means = stage_means_Pa(results)
     strokes = gas.tripod_step(means, params)
     analytic = gas.step_mass(strokes, params)
-    tm = timing(results, params, sim.levels_Pa)
+    tm = replay.gait_layout(results, params, sim.levels_Pa)
     # each stroke at the highest level its shaped schedule applies (an upper bound of one fill)
     applied = tuple(max(tm.stage_levels_Pa[a]) for a in ACTIONS)
     analytic_applied = gas.step_mass(gas.tripod_step(applied, params), params)

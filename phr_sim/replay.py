@@ -357,9 +357,9 @@ def stage_replay(result: gait.StageResult, params: Params = DEFAULT, *, chamber:
         pn = Pneumatics(twin, chamber)
     if program is None:
         program = Program()
+        brake = braking(result, levels, params)
         for leg in legs:
             program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
-            brake = braking(result, levels, params)
             if brake is not None:
                 program.schedule(f"{leg}_{joint}_{brake_side(result)}", 0.0, brake, then=0.0)
             if number == 4:
@@ -478,8 +478,14 @@ class GaitLayout:
 
     step_s: float
     windows: dict  # action -> (start, end) within the step, s
-    schedules: dict  # stage number -> valve.Schedule
+    schedules: dict  # stage number -> valve.Schedule of the driving chamber
+    brakes: dict  # stage number -> valve.Schedule of the braking chamber, or None (one-sided)
     levels_Pa: tuple
+
+    @property
+    def stage_levels_Pa(self) -> dict:
+        """Action -> the levels its shaped schedule applies (gauge Pa)."""
+        return {ACTIONS[n]: tuple(float(x) for x in s.levels) for n, s in self.schedules.items()}
 
 
 #: The gait's actions by stage number.
@@ -496,11 +502,12 @@ def gait_layout(results: dict[int, gait.StageResult], params: Params = DEFAULT, 
     wait = max(slot[0], math.ceil(landing_time(params) / FRAME_S - 1e-9) * FRAME_S)  # on a frame
     windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
                "shank_lower": (slot[0] + slot[1], sum(slot)), "thigh_push": (wait, wait + push)}
-    return GaitLayout(max(wait + push, sum(slot)), windows, sched, levels)
+    brakes = {n: braking(results[n], levels, params) for n in (1, 2, 3, 4)}
+    return GaitLayout(max(wait + push, sum(slot)), windows, sched, brakes, levels)
 
 
-def gait_program(results: dict[int, gait.StageResult], steps: int, params: Params = DEFAULT, levels=None) -> tuple[Program, float]:
-    """The valve program of ``steps`` tripod steps and the duration of one step.
+def gait_program(layout: GaitLayout, steps: int, params: Params = DEFAULT) -> Program:
+    """The valve program of ``steps`` tripod steps laid out by :func:`gait_layout`.
 
     A step starts with the swinging tripod lifting its shanks (stage 1): the trunk comes down onto
     the other tripod, which landed at the end of the step before (short of the ground: the gait
@@ -510,14 +517,12 @@ def gait_program(results: dict[int, gait.StageResult], steps: int, params: Param
     (:func:`tripod_holds`); a swinging leg keeps the chamber of its last stroke pressurised at the
     lowest supply level.
     """
-    layout = gait_layout(results, params, levels)
-    sched, levels, t_step = layout.schedules, layout.levels_Pa, layout.step_s
+    sched, brakes, levels, t_step = layout.schedules, layout.brakes, layout.levels_Pa, layout.step_s
     (_, s2_off), (_, s3_off), (wait, push_end) = (layout.windows[a] for a in ("shank_lift", "thigh_swing", "thigh_push"))
     push = push_end - wait
     holds = tripod_holds(params)
     swing_hold = min(levels)
     program = Program()
-    brakes = {n: braking(results[n], levels, params) for n in (1, 2, 3, 4)}
 
     def brake(actuator: str, t: float, n: int) -> None:
         if brakes[n] is not None:
@@ -551,10 +556,10 @@ def gait_program(results: dict[int, gait.StageResult], steps: int, params: Param
             program.schedule(f"{leg}_shank_cap", s3, sched[3])
             brake(f"{leg}_shank_rod", s3, 3)
             program.hold(f"{leg}_shank_cap", s3 + sched[3].switch_times[-1], holds[f"{leg}_shank_cap"])
-    return program, t_step
+    return program
 
 
-def gait_prediction(results: dict[int, gait.StageResult], params: Params = DEFAULT, levels=None) -> Callable[[float], dict]:
+def gait_prediction(results: dict[int, gait.StageResult], layout: GaitLayout, params: Params = DEFAULT) -> Callable[[float], dict]:
     """The optimiser's prediction of every joint during the gait of :func:`gait_program`.
 
     Each joint follows its stage's optimised trajectory from the start of its window, rests at the
@@ -562,7 +567,6 @@ def gait_prediction(results: dict[int, gait.StageResult], params: Params = DEFAU
     starts from ``home`` with its thigh extended, where the prediction of its backward return
     does not apply.
     """
-    layout = gait_layout(results, params, levels)
     t_step, w = layout.step_s, layout.windows
 
     def state(n: int, tau: float) -> tuple[float, float]:
@@ -593,10 +597,12 @@ def gait_prediction(results: dict[int, gait.StageResult], params: Params = DEFAU
 
 
 def gait_replay(results: dict[int, gait.StageResult], steps: int = 4, params: Params = DEFAULT, *,
-                chamber: str = "iso6358", levels=None, recorder: Recorder | None = None,
-                stop: Callable[[], bool] | None = None, program: Program | None = None) -> GaitReplay:
+                chamber: str = "iso6358", levels=None, layout: GaitLayout | None = None,
+                recorder: Recorder | None = None, stop: Callable[[], bool] | None = None,
+                program: Program | None = None) -> GaitReplay:
     """Walk ``steps`` steps of the tripod gait on the free hexapod, open loop, from ``home``.
 
+    ``layout`` is :func:`gait_layout`'s (computed from ``results`` and ``levels`` when not given).
     ``program`` replaces the gait's valve program by a user's (its step time is still the
     optimised stages' one, for the per-step measures).
     """
@@ -605,8 +611,9 @@ def gait_replay(results: dict[int, gait.StageResult], steps: int = 4, params: Pa
     missing = [n for n in (1, 2, 3, 4) if n not in results or not results[n].feasible]
     if missing:
         raise ParameterError("the gait needs all four stages feasible", value=missing)
-    own, t_step = gait_program(results, steps, params, levels)
-    program = own if program is None else program
+    layout = gait_layout(results, params, levels) if layout is None else layout
+    t_step = layout.step_s
+    program = gait_program(layout, steps, params) if program is None else program
     twin = Twin(params, rig="free", lag=False)
     unknown = sorted(set(program.times) - set(twin.actuators))
     if unknown:
@@ -634,7 +641,7 @@ def gait_replay(results: dict[int, gait.StageResult], steps: int = 4, params: Pa
             sample(t)
 
     sample(0.0)
-    _run(twin, pn, program, steps * t_step, on_step, recorder, gait_prediction(results, params, levels), stop)
+    _run(twin, pn, program, steps * t_step, on_step, recorder, gait_prediction(results, layout, params), stop)
     if twin.time > ts[-1] + 1e-9:
         sample(twin.time)
     t = np.array(ts)

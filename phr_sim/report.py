@@ -114,7 +114,7 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -
         m = g.metrics()
         lo, hi = pipeline.GAIT_DISTANCE_PER_STEP_M
         lines += [
-            f"| quantity | value |", "|---|---|",
+            "| quantity | value |", "|---|---|",
             f"| steps | {m['steps']} |",
             f"| distance (m) | {_f(m['distance_m'])} (target {lo * g.steps:g}-{hi * g.steps:g}) |",
             f"| step length (m) | {_f(m['step_length_m'])} (kinematic push: 0.196) |",

@@ -1,6 +1,5 @@
 """Lagrange dynamics (Sec. 4): energy conservation, virtual work, and the notes' force balance."""
 
-import math
 
 import numpy as np
 import pytest

@@ -96,8 +96,8 @@ def test_pneumatics_mass_balance(stages):
     twin = Twin(rig="free", lag=False)
     pn = replay.Pneumatics(twin)
     m0 = [s.m for s in pn.sims]
-    program, t_step = replay.gait_program(stages, 1)
-    replay._run(twin, pn, program, t_step, None, None, None)
+    layout = replay.gait_layout(stages)
+    replay._run(twin, pn, replay.gait_program(layout, 1), layout.step_s, None, None, None)
     for s, start in zip(pn.sims, m0):
         assert s.m - start == pytest.approx(s.m_in - s.m_out, rel=1e-9, abs=1e-15)
 
