@@ -101,14 +101,11 @@ def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
 
     table = sec6.rows(robot)
     if args.json:
-        print(json.dumps({"rows": [
-            {"quantity": r.quantity, "figure": r.figure, "paper": r.paper, "ours": r.ours, "difference": r.difference,
-             "unit": r.unit, "tolerance": r.tolerance, "verdict": r.verdict, "reason": r.reason}
-            for r in table]}, indent=2))
+        print(json.dumps({"rows": [r.as_dict() for r in table]}, indent=2))
     else:
         _print_table(
-            ["quantity", "figure", "paper", "ours", "diff", "unit", "verdict", "reason"],
-            [[r.quantity, r.figure, _fmt(r.paper), _fmt(r.ours), _fmt(r.difference), r.unit, r.verdict, r.reason] for r in table],
+            ["quantity", "section", "paper", "ours", "diff", "unit", "verdict", "reason"],
+            [[r.quantity, r.section, _fmt(r.paper), _fmt(r.ours), _fmt(r.difference), r.unit, r.verdict, r.reason] for r in table],
         )
     return 0
 

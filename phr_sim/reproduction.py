@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from phr_sim import gait, gas, kinematics, plots, sec6
+from phr_sim.verdict import Row, judge
 from phr_sim.errors import PhrError
 from phr_sim.params import Params
 
@@ -208,47 +209,6 @@ SECTION_ORDER = (
 )
 
 
-@dataclass(frozen=True)
-class Row:
-    """One number of the paper beside ours, in the unit the paper prints, and the verdict.
-
-    ``bound``: ``""`` for a value (reproduced when ``|ours - paper| <= tolerance``), ``"upper"`` or
-    ``"lower"`` for a bound the paper sets (reproduced when ours lies on its side, ``tolerance``
-    beyond it at most).
-    """
-
-    quantity: str
-    section: str
-    paper: float
-    ours: float
-    unit: str
-    tolerance: float
-    verdict: str
-    reason: str
-    bound: str = ""
-
-    @property
-    def difference(self) -> float:
-        return self.ours - self.paper
-
-    def within(self) -> bool:
-        """Whether ours lies inside the row's tolerance (what ``reproduced`` requires)."""
-        if not math.isfinite(self.ours):
-            return False
-        d = self.difference
-        if self.bound == "upper":
-            return d <= self.tolerance + 1e-12
-        if self.bound == "lower":
-            return d >= -self.tolerance - 1e-12
-        return abs(d) <= self.tolerance + 1e-12
-
-    def as_dict(self) -> dict:
-        num = lambda x: x if math.isfinite(x) else None  # noqa: E731 - JSON has no NaN
-        return {"quantity": self.quantity, "section": self.section, "paper": self.paper, "ours": num(self.ours),
-                "difference": num(self.difference), "unit": self.unit, "tolerance": self.tolerance,
-                "bound": self.bound or None, "verdict": self.verdict, "reason": self.reason}
-
-
 @dataclass
 class Report:
     """The rows, the figures (``"Fig. 10" -> path``) and the tables behind them."""
@@ -269,49 +229,9 @@ class Report:
 # ----- verdicts -----
 
 
-def _half_digit(printed: str) -> float:
-    mantissa = printed.lower().split("e")[0]
-    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
-    exponent = int(printed.lower().split("e")[1]) if "e" in printed.lower() else 0
-    if "e" not in printed.lower():
-        decimals = max(decimals, 1)  # sec6's rule: a whole number is judged to one decimal
-    return 0.5 * 10.0 ** (exponent - decimals)
-
-
-def _row(quantity, section, printed: str, ours, unit, *, tol: float | None = None, within: str = "",
-         kind: str = "reproduced", reason: str = "", error: str = "", bound: str = "") -> Row:
-    """The verdict of ``ours`` against the printed value.
-
-    In order: within half a unit of the last printed digit (or on the right side of a bound) ->
-    ``reproduced``; ``error`` given -> ``paper error``; within ``tol`` -> ``kind`` (``reproduced``
-    when ``tol`` is a stated model tolerance, ``paper rounding`` when it is the paper's rounding),
-    with ``within`` as the reason; else ``not reproduced`` with ``reason``.
-    """
-    paper = float(printed)
-    ours = float("nan") if ours is None else float(ours)
-    half = _half_digit(printed)
-    # Half a printed digit is the tolerance unless the row states a tighter one (a "0.1 s" would
-    # otherwise admit 0.05-0.15 s).
-    use_half = tol is None or half <= tol
-    base = half if use_half else tol
-    if not math.isfinite(ours):
-        return Row(quantity, section, paper, ours, unit, base, "not reproduced", reason, bound)
-    if bound:
-        r = Row(quantity, section, paper, ours, unit, tol or 0.0, "reproduced", within or reason, bound)
-        return r if r.within() else Row(quantity, section, paper, ours, unit, tol or 0.0, "paper error" if error else "not reproduced", error or reason, bound)
-    diff = abs(ours - paper)
-    if use_half and diff <= half + 1e-12:
-        return Row(quantity, section, paper, ours, unit, half, "reproduced", within or f"within half a unit of the last printed digit ({half:g} {unit})")
-    if error:
-        return Row(quantity, section, paper, ours, unit, base, "paper error", error)
-    if tol is not None and diff <= tol + 1e-12:
-        return Row(quantity, section, paper, ours, unit, tol, kind, within or reason)
-    return Row(quantity, section, paper, ours, unit, tol if tol is not None else half, "not reproduced", reason)
-
-
 def _input(quantity, section, printed, ours, unit, where: str) -> Row:
     """A model input: reproduced when our parameter is the printed value."""
-    return _row(quantity, section, printed, ours, unit, within=f"model input, taken as printed ({where})",
+    return judge(quantity, section, printed, ours, unit, within=f"model input, taken as printed ({where})",
                 reason=f"our parameter ({where}) differs from the paper's")
 
 
@@ -321,7 +241,7 @@ _SEC6_SECTION = {"step forward, foot": "Sec. 6, Fig. 9", "foot height change": "
 
 
 def _from_sec6(r: sec6.Row) -> Row:
-    section = _SEC6_SECTION.get(r.quantity) or (_S7B if r.figure == "Sec. 7" else f"Sec. 6, {r.figure}")
+    section = _SEC6_SECTION.get(r.quantity) or (_S7B if r.section == "Sec. 7" else f"Sec. 6, {r.section}")
     verdict = "reproduced" if r.verdict == "match" else r.verdict
     return Row(r.quantity, section, r.paper, r.ours, r.unit, r.tolerance, verdict, r.reason)
 
@@ -344,8 +264,8 @@ def _parameter_rows(params: Params) -> list[Row]:
     rf = kinematics.hip_over_foot_vector(kinematics.stance_knee_angle(params), params) * 1e3
     why = "the stance knee from the rounded shank pivots is -60.145 deg, not -60: r_f turns by 0.145 deg"
     out += [
-        _row("hip in the leg-unit frame r_f x", _P6, "463", rf[0], "mm", tol=1.0, kind="paper rounding", within=why, reason=why),
-        _row("hip in the leg-unit frame r_f y", _P6, "216.5", rf[1], "mm", tol=1.0, kind="paper rounding", within=why, reason=why),
+        judge("hip in the leg-unit frame r_f x", _P6, "463", rf[0], "mm", tol=1.0, kind="paper rounding", within=why, reason=why),
+        judge("hip in the leg-unit frame r_f y", _P6, "216.5", rf[1], "mm", tol=1.0, kind="paper rounding", within=why, reason=why),
         _input("shank length", _P6, "338", mm(params.shank.length_m), "mm", "params.shank.length_m"),
         _input("thigh cylinder initial length", _P6, "198", mm(cyl.length_min_m), "mm", "params.cylinder.length_min_m"),
         _input("shank cylinder initial length", _P6, "248", mm(cyl.length_max_m), "mm", "params.cylinder: 198 + 50 mm"),
@@ -367,16 +287,16 @@ def _sec6_extra_rows(params: Params) -> list[Row]:
     swing = sum(1 for a, stage, _ in gas.TRIPOD_ACTIONS if stage < 3)
     L = gas.push_step_length(params)
     return [
-        _row("body velocity ratio x / y", "Sec. 6, Fig. 17", "10", ratio, "1", tol=1.0, kind="paper rounding",
+        judge("body velocity ratio x / y", "Sec. 6, Fig. 17", "10", ratio, "1", tol=1.0, kind="paper rounding",
              within="the paper's 10 is its own 4.48 / 0.461 = 9.7, rounded; ours from our maxima",
              reason=f"ours is {vx:.3g} / {vy:.3g} m/s: our y velocity is twice the paper's (row above); "
                     "the paper's own 4.48 / 0.461 is 9.7"),
-        _row("step length", "Sec. 6, conclusion 4", "0.2", L, "m", tol=0.01, kind="paper rounding",
+        judge("step length", "Sec. 6, conclusion 4", "0.2", L, "m", tol=0.01, kind="paper rounding",
              within=f"the hip's travel over the stance foot in one push is {L * 1e3:.1f} mm (gas.push_step_length); "
                     "the paper rounds it", reason=f"the hip's travel in one push is {L * 1e3:.1f} mm"),
-        _row("cylinder strokes per step", "Sec. 6, conclusion 4", "4", len(steps), "1",
+        judge("cylinder strokes per step", "Sec. 6, conclusion 4", "4", len(steps), "1",
              within="shank lift, thigh swing, shank lower, thigh push (gas.TRIPOD_ACTIONS)"),
-        _row("low-pressure (swing) strokes per step", "Sec. 6, conclusion 4", "3", swing, "1",
+        judge("low-pressure (swing) strokes per step", "Sec. 6, conclusion 4", "3", swing, "1",
              within="the three swing strokes (stages 1-3) move only the leg"),
     ]
 
@@ -400,25 +320,25 @@ def _stage7_rows(params: Params, results) -> list[Row]:
     retracted, extended = kinematics.angle_range("thigh", params)
     txt = "the text repeats Sec. 6's rounded values; ours from the kinematics"
     out += [
-        _row("stage 1 start angle (text)", _S7B, "60", -deg(stance), "deg", tol=0.2, kind="paper rounding",
+        judge("stage 1 start angle (text)", _S7B, "60", -deg(stance), "deg", tol=0.2, kind="paper rounding",
              within="the design value; the rounded pivot vectors give ours", reason=txt),
-        _row("stage 1 end angle (text)", _S7B, "79.64", -deg(lifted), "deg", tol=0.2, kind="paper rounding",
+        judge("stage 1 end angle (text)", _S7B, "79.64", -deg(lifted), "deg", tol=0.2, kind="paper rounding",
              within="as Sec. 6's -79.64 deg: the rounded pivot vectors give ours", reason=txt),
-        _row("stage 2 start angle (text)", _S7B, "62.2", -deg(retracted), "deg", reason=txt),
-        _row("stage 2 end angle (text)", _S7B, "85.56", -deg(extended), "deg", reason=txt),
+        judge("stage 2 start angle (text)", _S7B, "62.2", -deg(retracted), "deg", reason=txt),
+        judge("stage 2 end angle (text)", _S7B, "85.56", -deg(extended), "deg", reason=txt),
     ]
     out += [
-        _row("stage 2/4 thigh bound, lower (0.34 pi)", _S7B, "61.2", -deg(retracted), "deg", bound="lower", tol=0.0,
+        judge("stage 2/4 thigh bound, lower (0.34 pi)", _S7B, "61.2", -deg(retracted), "deg", bound="lower", tol=0.0,
              within=f"a bound: our retracted thigh ({-deg(retracted):.2f} deg) lies above it",
              reason="our retracted thigh lies outside the paper's bound"),
-        _row("stage 2/4 thigh bound, upper (0.48 pi)", _S7B, "86.4", -deg(extended), "deg", bound="upper", tol=0.0,
+        judge("stage 2/4 thigh bound, upper (0.48 pi)", _S7B, "86.4", -deg(extended), "deg", bound="upper", tol=0.0,
              within=f"a bound: our extended thigh ({-deg(extended):.2f} deg) lies below it",
              reason="our extended thigh lies outside the paper's bound"),
     ]
     for n in (1, 2, 3, 4):
         r = paper[n]
         peak = float(np.max(np.abs(r.samples["omega"]))) if r.feasible else math.nan
-        out.append(_row(f"stage {n} angular velocity bound", _S7B, "10", peak, "rad/s", bound="upper", tol=0.0,
+        out.append(judge(f"stage {n} angular velocity bound", _S7B, "10", peak, "rad/s", bound="upper", tol=0.0,
                         within=f"a bound: the one-sided stroke peaks at {peak:.3g} rad/s",
                         reason=f"the slowest one-sided stroke (0.15 MPa, `paper` formulation) peaks at {peak:.3g} rad/s: "
                                "the bound excludes it"))
@@ -427,7 +347,7 @@ def _stage7_rows(params: Params, results) -> list[Row]:
         w = r.omega_end() if r.feasible else math.nan
         hold = float(gait.holding_pressure(r.stage, r.stage.theta_end)[0]) / MPA
         alt = f"; a double-acting cylinder can brake it (rest-to-rest solved at {rr.tf_s:.3g} s)" if rr.feasible else ""
-        out.append(_row(f"stage {n} final angular velocity", _S7B, "0", w, "rad/s", tol=0.05,
+        out.append(judge(f"stage {n} final angular velocity", _S7B, "0", w, "rad/s", tol=0.05,
                         within="at rest", reason=f"a one-sided p >= 0.15 MPa cannot stop the stroke (the pressure that balances "
                                                  f"gravity at the end angle is {hold:.3g} MPa): it reaches the stop at "
                                                  f"{abs(w):.3g} rad/s{alt}"))
@@ -479,18 +399,18 @@ def _body_rows(params: Params) -> list[Row]:
         _input("shank inertia about the knee J_s", sec, "0.0492", j_knee, "kg m^2", "params.shank: J about the centre + m r^2"),
         _input("shank centre of mass r_ms x", sec, "0.223", sh.com_m[0], "m", "params.shank.com_m"),
         _input("shank centre of mass r_ms y", sec, "0", sh.com_m[1], "m", "params.shank.com_m"),
-        _row("thigh+shank mass m_ts", sec, "1.576", m, "kg",
+        judge("thigh+shank mass m_ts", sec, "1.576", m, "kg",
              within="by construction: our thigh is the remainder 1.576 - 0.8154 - 0.300 kg"),
-        _row("thigh+shank inertia about the hip J_ts", sec, "0.1276", j_hip, "kg m^2",
+        judge("thigh+shank inertia about the hip J_ts", sec, "0.1276", j_hip, "kg m^2",
              reason=f"{links}, knee lifted (stage 2); the paper's thigh alone is not given"),
-        _row("thigh+shank centre of mass x", sec, "0.2", com[0], "m", reason=f"{links}, knee lifted"),
-        _row("thigh+shank centre of mass y", sec, "0.133", com[1], "m",
+        judge("thigh+shank centre of mass x", sec, "0.2", com[0], "m", reason=f"{links}, knee lifted"),
+        judge("thigh+shank centre of mass y", sec, "0.133", com[1], "m",
              error=f"the sign: the bent shank hangs below the thigh axis, ours is {com[1]:.4f} m (|y| = {abs(com[1]):.4f})"),
         _input("body mass m_b", sec, "30", params.trunk.mass_kg, "kg", "params.trunk.mass_kg, the trunk alone"),
-        _row("leg mass m_l", sec, "1.576", m, "kg", within="by construction, as m_ts"),
-        _row("leg inertia about the foot tip J1", sec, "0.1247", j_foot, "kg m^2", reason=f"{links}, knee at its stance stop"),
-        _row("leg centre of mass r_m1 x", sec, "0.227", com_unit[0], "m", reason=f"{links}, leg-unit frame (eq. 25)"),
-        _row("leg centre of mass r_m1 y", sec, "0.059", com_unit[1], "m", reason=f"{links}, leg-unit frame (eq. 25)"),
+        judge("leg mass m_l", sec, "1.576", m, "kg", within="by construction, as m_ts"),
+        judge("leg inertia about the foot tip J1", sec, "0.1247", j_foot, "kg m^2", reason=f"{links}, knee at its stance stop"),
+        judge("leg centre of mass r_m1 x", sec, "0.227", com_unit[0], "m", reason=f"{links}, leg-unit frame (eq. 25)"),
+        judge("leg centre of mass r_m1 y", sec, "0.059", com_unit[1], "m", reason=f"{links}, leg-unit frame (eq. 25)"),
         _input("cylinder tube mass m1", sec, "0.257", cyl.tube_mass_kg, "kg", "params.cylinder.tube_mass_kg"),
         _input("cylinder tube inertia J1", sec, "5.3e-4", cyl.tube_inertia_kg_m2, "kg m^2", "about its own centre"),
         _input("cylinder tube centre l_m1", sec, "0.069", cyl.tube_com_m, "m", "params.cylinder.tube_com_m"),
@@ -513,18 +433,18 @@ def _claim_rows(params: Params, results) -> list[Row]:
     for n, fig in ((1, "Fig. 19"), (2, "Fig. 20"), (3, "Fig. 21")):
         r = paper[n]
         p = _mean_pressure_MPa(r) if r.feasible else math.nan
-        out.append(_row(f"stage {n} pressure", f"Sec. 7, {fig}", "0.15", p, "MPa", tol=tol(0.15),
+        out.append(judge(f"stage {n} pressure", f"Sec. 7, {fig}", "0.15", p, "MPa", tol=tol(0.15),
                         within=f"{within}: our optimiser sits on the valve's 0.15 MPa minimum; any pressure above it finishes the stroke",
                         reason=r.reason or "the optimiser's mean pressure"))
     for n, fig, tf in ((1, "Fig. 19", 0.08), (2, "Fig. 20", 0.1)):
         c = claims[(n, f"0.15 MPa, {tf:g} s")]
-        out.append(_row(f"stage {n} control time", f"Sec. 7, {fig}", f"{tf:g}", stroke(n, 0.15).t_s, "s", tol=tol(tf),
+        out.append(judge(f"stage {n} control time", f"Sec. 7, {fig}", f"{tf:g}", stroke(n, 0.15).t_s, "s", tol=tol(tf),
                         within=f"{within}: {c.ours}", reason=f"{c.ours}: {c.reason}"))
     c = claims[(1, "0.1 MPa if 0.1 s")]
     out += [
-        _row("stage 1 pressure for a 0.1 s stroke", "Sec. 7, Fig. 19", "0.1", p_for(1, 0.1), "MPa", tol=tol(0.1), within=within,
+        judge("stage 1 pressure for a 0.1 s stroke", "Sec. 7, Fig. 19", "0.1", p_for(1, 0.1), "MPa", tol=tol(0.1), within=within,
              reason="the constant pressure whose stroke takes 0.1 s (no valve bounds); the valve does not act below 0.15 MPa"),
-        _row("stage 1 time at 0.1 MPa", "Sec. 7, Fig. 19", "0.1", stroke(1, 0.1).t_s, "s", tol=tol(0.1), within=within,
+        judge("stage 1 time at 0.1 MPa", "Sec. 7, Fig. 19", "0.1", stroke(1, 0.1).t_s, "s", tol=tol(0.1), within=within,
              reason=f"{c.ours}; {c.reason}"),
     ]
     r4 = paper[4]
@@ -533,16 +453,16 @@ def _claim_rows(params: Params, results) -> list[Row]:
     c6 = claims[(4, "0.6 MPa in 0.1 s (not smooth)")]
     span = f"{r4.as_dict()['p_min_MPa']:.2f}-{r4.as_dict()['p_max_MPa']:.2f}" if r4.feasible else "?"
     out += [
-        _row("stage 4 pressure", "Sec. 7, Fig. 22", "0.5", p4, "MPa", tol=tol(0.5),
+        judge("stage 4 pressure", "Sec. 7, Fig. 22", "0.5", p4, "MPa", tol=tol(0.5),
              within=f"{within}: the optimiser's time-mean pressure for a 0.3 s push (it ranges {span} MPa; "
                     f"a constant one would be {p_for(4, 0.3):.3g} MPa)",
              reason=f"the optimiser's time-mean pressure for a 0.3 s push (ranging {span} MPa)"),
-        _row("stage 4 control time", "Sec. 7, Fig. 22", "0.3", stroke(4, 0.5).t_s, "s", tol=tol(0.3), within=within,
+        judge("stage 4 control time", "Sec. 7, Fig. 22", "0.3", stroke(4, 0.5).t_s, "s", tol=tol(0.3), within=within,
              reason=f"{c4.ours}: {c4.reason}; with the paper's lumped bodies "
                     f"{gait.constant_stroke(gait.stage(4, params, 'paper'), 0.5 * MPA).t_s:.3g} s"),
-        _row("stage 4 pressure for a 0.1 s stroke", "Sec. 7, Fig. 22", "0.6", p_for(4, 0.1), "MPa", tol=tol(0.6), within=within,
+        judge("stage 4 pressure for a 0.1 s stroke", "Sec. 7, Fig. 22", "0.6", p_for(4, 0.1), "MPa", tol=tol(0.6), within=within,
              reason=f"a 0.1 s push needs a constant {p_for(4, 0.1):.3g} MPa, beyond the valve's 0.8 MPa"),
-        _row("stage 4 time at 0.6 MPa", "Sec. 7, Fig. 22", "0.1", stroke(4, 0.6).t_s, "s", tol=tol(0.1), within=within,
+        judge("stage 4 time at 0.6 MPa", "Sec. 7, Fig. 22", "0.1", stroke(4, 0.6).t_s, "s", tol=tol(0.1), within=within,
              reason=f"{c6.ours}: {c6.reason}"),
     ]
     return out
@@ -560,30 +480,30 @@ def _conclusion_rows(params: Params, results, walk: dict | None, walk_reason: st
     sec = "Sec. 7, conclusion 3"
     rt = params.supply.gas_constant_J_kg_K * params.supply.temperature_K
     out = [
-        _row("whole machine mass", "Sec. 7, conclusion 1", "30", whole, "kg",
+        judge("whole machine mass", "Sec. 7, conclusion 1", "30", whole, "kg",
              reason="Sec. 7 lists 30 kg as the body m_b beside the legs; we take that reading, so the machine is "
                     f"30 + 6 x {(whole - params.trunk.mass_kg) / 6:.3f} kg"),
-        _row("gas pressure stages needed", "Sec. 7, conclusion 2", "2", len(levels), "1",
+        judge("gas pressure stages needed", "Sec. 7, conclusion 2", "2", len(levels), "1",
              within="our optimised stage means, rounded to 0.05 MPa: " + ", ".join(f"{x:.2f}" for x in levels) + " MPa",
              reason="our optimised stage means, rounded to 0.05 MPa: " + ", ".join(f"{x:.2f}" for x in levels) + " MPa"),
-        _row("pressure sum 0.15 x 3 x 3 + 0.5", sec, "1.85", pr.pressure_sum_MPa, "MPa", within="the paper's arithmetic (gas.paper_range)"),
-        _row("gas per step, paper's own count", sec, "0.04", units.gas_per_step_MPa_L, "MPa L",
+        judge("pressure sum 0.15 x 3 x 3 + 0.5", sec, "1.85", pr.pressure_sum_MPa, "MPa", within="the paper's arithmetic (gas.paper_range)"),
+        judge("gas per step, paper's own count", sec, "0.04", units.gas_per_step_MPa_L, "MPa L",
              error=f"1.85 MPa x (pi/4) d^2 is a force ({pr.force_N:.0f} N); with the 50 mm stroke the same count is "
                    f"{units.gas_per_step_MPa_L:.4f} MPa L"),
-        _row("gas per step, corrected", sec, "0.04", full.gas_per_step_MPa_L, "MPa L",
+        judge("gas per step, corrected", sec, "0.04", full.gas_per_step_MPa_L, "MPa L",
              error="the count leaves out 2 of the 3 stance legs' pushes, uses gauge pressure and no dead volume "
                    "(gas.corrected_range)"),
         _input("cylinder bore", sec, "32", params.cylinder.bore_m * 1e3, "mm", "params.cylinder.bore_m"),
         _input("bottle volume", sec, "8", params.supply.bottle_volume_m3 * 1e3, "L", "params.supply.bottle_volume_m3"),
         _input("bottle pressure", sec, "15", params.supply.bottle_pressure_Pa / MPA, "MPa", "params.supply.bottle_pressure_Pa"),
-        _row("steps per bottle, paper's arithmetic", sec, "3000", pr.steps, "1",
+        judge("steps per bottle, paper's arithmetic", sec, "3000", pr.steps, "1",
              within="120 MPa L / 0.04 MPa L: the arithmetic follows from the printed gas per step"),
-        _row("steps per bottle, corrected", sec, "3000", full.steps, "1",
+        judge("steps per bottle, corrected", sec, "3000", full.steps, "1",
              error="with the corrected gas per step and the bottle emptied only to the regulator's need"),
-        _row("step length", sec, "0.2", gas.push_step_length(params), "m", tol=0.01, kind="paper rounding",
+        judge("step length", sec, "0.2", gas.push_step_length(params), "m", tol=0.01, kind="paper rounding",
              within="the kinematic push is 0.1956 m; the paper rounds it", reason="the kinematic push is 0.1956 m"),
-        _row("cruising range, paper's arithmetic", sec, "600", pr.range_m, "m", within="3000 steps x 0.2 m (gas.paper_range)"),
-        _row("cruising range, corrected", sec, "600", full.range_m, "m",
+        judge("cruising range, paper's arithmetic", sec, "600", pr.range_m, "m", within="3000 steps x 0.2 m (gas.paper_range)"),
+        judge("cruising range, corrected", sec, "600", full.range_m, "m",
              error="every correction of the count lowers it (table below; gas.corrected_range)"),
     ]
     tol = STAGE_RTOL
@@ -604,12 +524,12 @@ def _conclusion_rows(params: Params, results, walk: dict | None, walk_reason: st
                "step": f"{base}: the trunk's mean advance per step" + ("; the landing tripod is short of the ground" if note else ""),
                "range": f"{base}: " + (note or "the usable gas over the gas per metre walked")}
     out += [
-        _row("gas per step, simulated walk", sec, "0.04", sim["gas"], "MPa L", tol=tol * 0.04, reason=why["gas"],
+        judge("gas per step, simulated walk", sec, "0.04", sim["gas"], "MPa L", tol=tol * 0.04, reason=why["gas"],
              within=why["gas"]),
-        _row("steps per bottle, simulated walk", sec, "3000", sim["steps"], "1", tol=tol * 3000, reason=why["steps"],
+        judge("steps per bottle, simulated walk", sec, "3000", sim["steps"], "1", tol=tol * 3000, reason=why["steps"],
              within=why["steps"]),
-        _row("step length, simulated walk", sec, "0.2", sim["step"], "m", tol=tol * 0.2, reason=why["step"], within=why["step"]),
-        _row("cruising range, simulated walk", sec, "600", sim["range"], "m", tol=tol * 600, reason=why["range"],
+        judge("step length, simulated walk", sec, "0.2", sim["step"], "m", tol=tol * 0.2, reason=why["step"], within=why["step"]),
+        judge("cruising range, simulated walk", sec, "600", sim["range"], "m", tol=tol * 600, reason=why["range"],
              within=why["range"]),
     ]
     return out, list(cr.lines)

@@ -1,63 +1,32 @@
 """The paper's Sec. 6 numbers (Figs. 9-18) beside ours, each with a verdict and its reason.
 
-Verdicts: ``match`` (within half a unit of the paper's last printed digit), ``paper rounding``
-(within what the paper's rounded parameters or plot reading explain; the tolerance is in the row),
-``paper error`` (the paper's number is wrong, the reason says how), ``not reproduced``.
+Verdicts (:mod:`phr_sim.verdict`): ``match`` (within half a unit of the paper's last printed digit),
+``paper rounding`` (within what the paper's rounded parameters or plot reading explain; the
+tolerance is in the row), ``paper error`` (the paper's number is wrong, the reason says how),
+``not reproduced``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import numpy as np
 
 from phr_sim import kinematics
 from phr_sim.params import Params
+from phr_sim.verdict import Row, judge
 
 DEFAULT = Params()
 #: The time at which the paper's Figs. 12-15 appear to end (their end values match ours there).
 PAPER_CURVE_END_S = 0.095
 
 
-@dataclass(frozen=True)
-class Row:
-    """One number of the paper, ours beside it, and the verdict."""
-
-    quantity: str
-    figure: str
-    paper: float
-    ours: float
-    unit: str
-    tolerance: float
-    verdict: str
-    reason: str
-
-    @property
-    def difference(self) -> float:
-        return self.ours - self.paper
-
-
-def _decimals(text: str) -> int:
-    return len(text.split(".")[1]) if "." in text else 0
-
-
-def _row(quantity, figure, paper: str, ours: float, unit: str, rounding: float = 0.0, reason: str = "", error: str = "") -> Row:
-    """Verdict for ``ours`` against the paper's printed ``paper`` (a string, to know its digits).
-
-    A whole number the paper prints for a quantity it elsewhere gives to decimals (the shank's
-    "-60 deg") is a design value, not a measurement: it is judged to one decimal.
-    """
-    value = float(paper)
-    half_digit = 0.5 * 10.0 ** (-max(_decimals(paper), 1))
-    diff = abs(ours - value)
-    if diff <= half_digit + 1e-12:
-        return Row(quantity, figure, value, ours, unit, half_digit, "match", f"within half a unit of the last printed digit ({half_digit:g} {unit})")
-    if error:
-        return Row(quantity, figure, value, ours, unit, half_digit, "paper error", error)
-    if diff <= rounding:
-        return Row(quantity, figure, value, ours, unit, rounding, "paper rounding", reason)
-    return Row(quantity, figure, value, ours, unit, max(rounding, half_digit), "not reproduced", reason)
+def _row(quantity, section, paper: str, ours: float, unit: str, rounding: float = 0.0, reason: str = "", error: str = "") -> Row:
+    """Verdict for ``ours`` against the paper's printed ``paper`` (:func:`phr_sim.verdict.judge`):
+    ``match`` within half a printed digit, ``paper rounding`` within ``rounding``. A whole number the
+    paper prints for a quantity it elsewhere gives to decimals (the shank's "-60 deg") is a design
+    value, not a measurement: it is judged to one decimal."""
+    return judge(quantity, section, paper, ours, unit, tol=rounding or None, kind="paper rounding",
+                 reason=reason, error=error, matched="match")
 
 
 def _at(t: np.ndarray, y: np.ndarray, when: float) -> float:
