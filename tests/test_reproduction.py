@@ -7,6 +7,7 @@ import argparse
 import json
 import math
 import re
+import subprocess
 from collections import Counter
 from pathlib import Path
 
@@ -17,7 +18,21 @@ from phr_sim.params import Params
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PAPER = ROOT.parent / "shared" / "reference" / "paper.txt"
+PAPER_IN_SHARED = Path("shared") / "reference" / "paper.txt"
+
+
+def _paper() -> Path:
+    """The paper: in the ``shared/`` beside this checkout (developers and CI), or beside the
+    repository this checkout was cloned from (a local clone, such as shared/tools/fresh-check's)."""
+    candidates = [ROOT.parent / PAPER_IN_SHARED]
+    origin = subprocess.run(["git", "-C", str(ROOT), "config", "--get", "remote.origin.url"],
+                            capture_output=True, text=True, timeout=10).stdout.strip()
+    if origin and Path(origin).is_dir():
+        candidates.append(Path(origin).resolve().parent / PAPER_IN_SHARED)
+    for path in candidates:
+        if path.exists():
+            return path
+    raise AssertionError(f"the paper is needed to check the claims list; looked at {[str(p) for p in candidates]}")
 #: The number of numeric claims extracted once from Secs. 6-7 of paper.txt (reproduction.CLAIMS).
 #: Removing a claim means changing this number too: none drops out silently.
 N_CLAIMS = 135
@@ -60,9 +75,7 @@ def test_every_sec6_row_is_in_the_report(built):
 
 
 def test_claims_are_printed_in_the_paper():
-    if not PAPER.exists():
-        pytest.skip("shared/reference/paper.txt not available")
-    text = PAPER.read_text(encoding="utf-8")
+    text = _paper().read_text(encoding="utf-8")
     body = text[text.index("6. The Kinematics Analysis"):text.index("8. Conclusion")]
     for c in reproduction.CLAIMS:
         if c.printed in body:

@@ -73,11 +73,12 @@ def test_every_valve_command_is_one_the_valve_can_make(run_dir):
                 assert t[b] - t[a] >= P.valve.min_action_time_s - FRAME_S - 1e-9, (cyl["name"][j], t[a], t[b])
 
 
-@pytest.mark.skipif(shutil.which("rerun") is None and not os.path.exists(os.path.join(os.path.dirname(sys.executable), "rerun")),
-                    reason="the rerun CLI ships with rerun-sdk")
 def test_rrd_verifies(run_dir):
+    """`rerun rrd verify` accepts the recording (the rerun CLI ships with rerun-sdk, a dependency)."""
     out, _ = run_dir
-    exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
+    exe = os.path.join(os.path.dirname(sys.executable), "rerun")
+    exe = exe if os.path.exists(exe) else shutil.which("rerun")
+    assert exe, "the rerun CLI of rerun-sdk is missing"
     proc = subprocess.run([exe, "rrd", "verify", str(out / "run.rrd")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
