@@ -90,7 +90,7 @@ class _Frames:
         self.t.append(t)
         self.pos.append(np.array(p, dtype=float))
         self.quat.append(np.array(q, dtype=float))
-        self.ext.append(np.array(twin.data.qpos[pn._qadr], dtype=float))
+        self.ext.append(np.array(twin.data.qpos[pn.stroke_qpos], dtype=float))
         self.drawn.append(drawn)
         self._debit(drawn)
         if self.inner is not None:

@@ -202,8 +202,8 @@ class Pneumatics:
             valve.ChamberSim(side, self._travel(side, ext[cyl]), p, model=model, p_abs_Pa=float(ctrl[i]) + self.p_atm)
             for i, (cyl, side) in enumerate(zip(self._cyl, self._side))
         ]
-        self._qadr = np.array([twin._qadr[f"{c}_stroke"] for c in self._cyl])
-        self._vadr = np.array([twin._vadr[f"{c}_stroke"] for c in self._cyl])
+        self.stroke_qpos = np.array([twin.qpos_adr[f"{c}_stroke"] for c in self._cyl])
+        self.stroke_qvel = np.array([twin.qvel_adr[f"{c}_stroke"] for c in self._cyl])
         self.commands = np.zeros(len(self.names))
 
     def _travel(self, side: str, extension: float) -> float:
@@ -212,8 +212,8 @@ class Pneumatics:
     def step(self, program: Program, t: float, dt: float) -> None:
         """Advance every chamber over ``dt`` under the program's command at ``t``; set ``ctrl``."""
         d = self.twin.data
-        ext = d.qpos[self._qadr]
-        rate = d.qvel[self._vadr]
+        ext = d.qpos[self.stroke_qpos]
+        rate = d.qvel[self.stroke_qvel]
         ctrl = d.ctrl
         p_max = self.twin.params.valve.p_max_Pa
         for i, sim in enumerate(self.sims):
@@ -272,7 +272,7 @@ def watchdog(twin: Twin) -> None:
         raise UnstableSimulation(f"the loop of cylinder {name} opened at t = {twin.time:.4f} s", value=f"{worst * 1e3:.3g} mm",
                                  allowed=f"<= {PIN_LIMIT_M * 1e3:g} mm", hint="soften the stops or lower the pressures")
     if twin.rig == "free":
-        z = float(twin.data.qpos[twin._root_q + 2])
+        z = float(twin.data.qpos[twin.root_qpos + 2])
         if z < 0.0:
             raise UnstableSimulation(f"the trunk went below the ground at t = {twin.time:.4f} s", value=f"z = {z:.3f} m", allowed=">= 0 m")
 
@@ -324,7 +324,7 @@ def _stage_twin(number: int, params: Params) -> tuple[Twin, str, tuple[str, ...]
     held = "thigh" if number in (1, 3) else "shank"
     twin.lock(f"lf_{held}")
     for name in twin.actuators:
-        twin.data.ctrl[twin._act[name]] = 0.0
+        twin.data.ctrl[twin.actuator_index[name]] = 0.0
     return twin, "shank" if number in (1, 3) else "thigh", ("lf",)
 
 
@@ -374,7 +374,7 @@ def stage_replay(result: gait.StageResult, params: Params = DEFAULT, *, chamber:
     ts, th, ext_v = [], [], []
     stroke_end = 0.0 if result.stage.direction * float(kinematics.length_gradient(joint, result.stage.theta_start, params)) < 0 else params.cylinder.stroke_m
     index = [twin.joints.index(n) for n in names]
-    stroke_q, stroke_v, hinge_q = twin._stroke_q[index], twin._stroke_v[index], twin._hinge_q[index]
+    stroke_q, stroke_v, hinge_q = twin.stroke_qpos[index], twin.stroke_qvel[index], twin.hinge_qpos[index]
 
     def on_step(t):
         q, v = twin.data.qpos, twin.data.qvel

@@ -67,14 +67,14 @@ class Twin:
         self.legs = tuple(leg for leg in mjcf.LEGS if mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, f"{leg}_thigh") >= 0)
         self.joints = tuple(f"{leg}_{j}" for leg in self.legs for j in mjcf.JOINTS)
         self.actuators = tuple(mujoco.mj_id2name(m, _OBJ.mjOBJ_ACTUATOR, i) for i in range(m.nu))
-        self._act = {name: i for i, name in enumerate(self.actuators)}
+        self.actuator_index = {name: i for i, name in enumerate(self.actuators)}
         jid = {mujoco.mj_id2name(m, _OBJ.mjOBJ_JOINT, i): i for i in range(m.njnt)}
-        self._qadr = {name: int(m.jnt_qposadr[i]) for name, i in jid.items() if name}
-        self._vadr = {name: int(m.jnt_dofadr[i]) for name, i in jid.items() if name}
-        self._hinge_q = np.array([self._qadr[j] for j in self.joints])
-        self._hinge_v = np.array([self._vadr[j] for j in self.joints])
-        self._stroke_q = np.array([self._qadr[f"{j}_stroke"] for j in self.joints])
-        self._stroke_v = np.array([self._vadr[f"{j}_stroke"] for j in self.joints])
+        self.qpos_adr = {name: int(m.jnt_qposadr[i]) for name, i in jid.items() if name}
+        self.qvel_adr = {name: int(m.jnt_dofadr[i]) for name, i in jid.items() if name}
+        self.hinge_qpos = np.array([self.qpos_adr[j] for j in self.joints])
+        self.hinge_qvel = np.array([self.qvel_adr[j] for j in self.joints])
+        self.stroke_qpos = np.array([self.qpos_adr[f"{j}_stroke"] for j in self.joints])
+        self.stroke_qvel = np.array([self.qvel_adr[f"{j}_stroke"] for j in self.joints])
         self._base = np.array([mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{j}_cyl_base") for j in self.joints])
         self._end = np.array([mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{j}_cyl_end") for j in self.joints])
         self._rod_end = np.array([mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{j}_rod_end") for j in self.joints])
@@ -83,9 +83,9 @@ class Twin:
         self._hip_site = {leg: mujoco.mj_name2id(m, _OBJ.mjOBJ_SITE, f"{leg}_hip") for leg in self.legs}
         self._eq = {mujoco.mj_id2name(m, _OBJ.mjOBJ_EQUALITY, i): i for i in range(m.neq)}
         self._trunk = mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, "trunk")
-        self._root_q = self._qadr.get("root")
-        self._root_v = self._vadr.get("root")
-        self._slide_v = [self._vadr.get(f"root_{axis}") for axis in "xyz"]  # the stance rig's trunk
+        self.root_qpos = self.qpos_adr.get("root")
+        self.root_qvel = self.qvel_adr.get("root")
+        self._slide_v = [self.qvel_adr.get(f"root_{axis}") for axis in "xyz"]  # the stance rig's trunk
         self._p_max = self.params.valve.p_max_Pa
         self._fresh = False
         self.reset()
@@ -156,9 +156,9 @@ class Twin:
     def trace(self, joint: str, duration: float) -> tuple[np.ndarray, np.ndarray]:
         """Advance by ``duration`` seconds, one step at a time: times (s) and angles (rad) of ``joint``,
         now and after every step."""
-        if joint not in self._qadr:
+        if joint not in self.qpos_adr:
             raise ParameterError("unknown joint", value=joint, allowed="e.g. lf_thigh, lf_shank_stroke")
-        adr = self._qadr[joint]
+        adr = self.qpos_adr[joint]
         n = max(0, round(duration / self.timestep))
         t, q = np.empty(n + 1), np.empty(n + 1)
         t[0], q[0] = self.time, self.data.qpos[adr]
@@ -181,16 +181,16 @@ class Twin:
         for name, p in items:
             if p is None or not np.isfinite(p):
                 raise ParameterError("pressure must be a finite number", value=p)
-            if name in self._act:
+            if name in self.actuator_index:
                 pairs = [(name, float(p))]
-            elif f"{name}_cap" in self._act:
+            elif f"{name}_cap" in self.actuator_index:
                 pairs = [(f"{name}_cap", max(float(p), 0.0)), (f"{name}_rod", max(-float(p), 0.0))]
             else:
                 raise ParameterError("unknown actuator or cylinder", value=name, allowed="e.g. lf_thigh_cap, lf_thigh")
             for act, value in pairs:
                 if not (-1e-9 <= value <= self._p_max * (1 + 1e-12)):
                     raise ParameterError(f"pressure of {act} out of range", value=value, allowed=f"[0, {self._p_max:g}] Pa")
-                ctrl[self._act[act]] = min(max(value, 0.0), self._p_max)
+                ctrl[self.actuator_index[act]] = min(max(value, 0.0), self._p_max)
         self._fresh = False
 
     def set_pressures(self, pressures: dict[str, float]) -> None:
@@ -199,12 +199,12 @@ class Twin:
 
     def pressures(self) -> dict[str, float]:
         """The commanded pressures (``ctrl``), Pa."""
-        return {name: float(self.data.ctrl[i]) for name, i in self._act.items()}
+        return {name: float(self.data.ctrl[i]) for name, i in self.actuator_index.items()}
 
     def chamber_pressures(self) -> dict[str, float]:
         """The chambers' pressures (the lag's activation; the command itself with ``lag=False``), Pa."""
         src = self.data.act if self.lag else self.data.ctrl
-        return {name: float(src[i]) for name, i in self._act.items()}
+        return {name: float(src[i]) for name, i in self.actuator_index.items()}
 
     def lock(self, joint: str, value: float | None = None) -> None:
         """Hold ``joint`` (``lf_thigh``, ``lf_shank`` or a stroke ``lf_thigh_stroke``) at ``value``.
@@ -215,7 +215,7 @@ class Twin:
         eq = self._eq.get(f"{joint}_lock")
         if eq is None:
             raise ParameterError("no lock for that joint", value=joint, allowed="a link joint or a stroke, e.g. lf_thigh, lf_shank_stroke")
-        adr = self._qadr[joint]
+        adr = self.qpos_adr[joint]
         target = float(self.data.qpos[adr]) if value is None else float(value)
         self.model.eq_data[eq, 0] = target - float(self.model.qpos0[adr])
         self.data.eq_active[eq] = 1
@@ -234,35 +234,35 @@ class Twin:
             raise ParameterError("leg not in this model", value=leg, allowed=", ".join(self.legs))
         for key, value in mjcf.leg_pose(l_thigh, l_shank, self.params).items():
             name = f"{leg}_{key}"
-            self.data.qpos[self._qadr[name]] = value
-            self.data.qvel[self._vadr[name]] = 0.0
+            self.data.qpos[self.qpos_adr[name]] = value
+            self.data.qvel[self.qvel_adr[name]] = 0.0
         self._fresh = False
 
     def set_trunk(self, pos=None, quat=None) -> None:
         """Place the free trunk (world position, quaternion w x y z); its velocity is zeroed."""
-        if self._root_q is None:
+        if self.root_qpos is None:
             raise ParameterError("the trunk is welded in this rig", value=self.rig, allowed="rig='free'")
         if pos is not None:
-            self.data.qpos[self._root_q : self._root_q + 3] = pos
+            self.data.qpos[self.root_qpos : self.root_qpos + 3] = pos
         if quat is not None:
-            self.data.qpos[self._root_q + 3 : self._root_q + 7] = np.asarray(quat, float) / np.linalg.norm(quat)
-        self.data.qvel[self._root_v : self._root_v + 6] = 0.0
+            self.data.qpos[self.root_qpos + 3 : self.root_qpos + 7] = np.asarray(quat, float) / np.linalg.norm(quat)
+        self.data.qvel[self.root_qvel : self.root_qvel + 6] = 0.0
         self._fresh = False
 
     # ----- readings -----
 
     def joint_angles(self) -> dict[str, float]:
         """Thigh and knee angles (rad), the paper's signed angles."""
-        q = self.data.qpos[self._hinge_q]
+        q = self.data.qpos[self.hinge_qpos]
         return dict(zip(self.joints, q.tolist()))
 
     def joint_velocities(self) -> dict[str, float]:
         """Thigh and knee angular rates (rad/s)."""
-        return dict(zip(self.joints, self.data.qvel[self._hinge_v].tolist()))
+        return dict(zip(self.joints, self.data.qvel[self.hinge_qvel].tolist()))
 
     def extensions(self) -> dict[str, float]:
         """Each cylinder's stroke: extension beyond the retracted length (m), the slide's ``qpos``."""
-        return dict(zip(self.joints, self.data.qpos[self._stroke_q].tolist()))
+        return dict(zip(self.joints, self.data.qpos[self.stroke_qpos].tolist()))
 
     def cylinder_lengths(self) -> dict[str, float]:
         """Pin-to-pin lengths |O3 - O2| (m), from the sites on the parent link and the driven link."""
@@ -272,11 +272,11 @@ class Twin:
 
     def cylinder_velocities(self) -> dict[str, float]:
         """Each cylinder's rate of extension (m/s), the slide's ``qvel``."""
-        return dict(zip(self.joints, self.data.qvel[self._stroke_v].tolist()))
+        return dict(zip(self.joints, self.data.qvel[self.stroke_qvel].tolist()))
 
     def tube_angles(self) -> dict[str, float]:
         """Each cylinder's direction theta2 (rad) in its parent's paper frame, the tube hinge's ``qpos``."""
-        return {j: float(self.data.qpos[self._qadr[f"{j}_tube"]]) for j in self.joints}
+        return {j: float(self.data.qpos[self.qpos_adr[f"{j}_tube"]]) for j in self.joints}
 
     def pin_errors(self) -> dict[str, float]:
         """Distance (m) between each rod's end and its pin on the driven link: the loop's violation."""
@@ -287,7 +287,7 @@ class Twin:
     def actuator_forces(self) -> dict[str, float]:
         """Each chamber's force on its rod along the stroke (N): + extends, - retracts."""
         self.forward()
-        return {name: float(self.data.actuator_force[i]) for name, i in self._act.items()}
+        return {name: float(self.data.actuator_force[i]) for name, i in self.actuator_index.items()}
 
     def foot_contacts(self) -> dict[str, float]:
         """The floor's normal force on each foot (N); 0 for a foot in the air."""
@@ -321,10 +321,10 @@ class Twin:
 
     def trunk_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """The trunk's linear velocity (world frame, m/s) and angular velocity (trunk frame, rad/s)."""
-        if self._root_v is None:
+        if self.root_qvel is None:
             lin = [0.0 if adr is None else float(self.data.qvel[adr]) for adr in self._slide_v]
             return np.array(lin), np.zeros(3)
-        v = self.data.qvel[self._root_v : self._root_v + 6]
+        v = self.data.qvel[self.root_qvel : self.root_qvel + 6]
         return v[:3].copy(), v[3:].copy()
 
     def energy(self) -> tuple[float, float]:

@@ -127,13 +127,13 @@ def test_watchdog_catches_an_open_loop_and_a_sunk_trunk():
 
     twin = Twin(rig="free", lag=False)
     replay.watchdog(twin)  # home is sound
-    twin.data.qpos[twin._qadr["lf_thigh_stroke"]] -= 0.01  # the rod 10 mm off its pin
-    twin._fresh = False  # the state was written directly, as a crash would leave it
+    twin.data.qpos[twin.qpos_adr["lf_thigh_stroke"]] -= 0.01  # the rod 10 mm off its pin
+    twin.forward(force=True)  # the state was written directly, as a crash would leave it
     with pytest.raises(UnstableSimulation, match="lf_thigh"):
         replay.watchdog(twin)
     twin.reset()
-    twin.data.qpos[twin._root_q + 2] = -0.1
-    twin._fresh = False
+    twin.data.qpos[twin.root_qpos + 2] = -0.1
+    twin.forward(force=True)
     with pytest.raises(UnstableSimulation, match="below the ground"):
         replay.watchdog(twin)
 

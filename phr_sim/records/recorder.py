@@ -31,16 +31,16 @@ class TwinRecorder:
                 log.scene(twin.model, t)
             self._scene_done = True
         names = list(twin.joints)
-        pos = d.qpos[twin._hinge_q]
-        vel = d.qvel[twin._hinge_v]
-        effort = d.qfrc_constraint[twin._hinge_v]
+        pos = d.qpos[twin.hinge_qpos]
+        vel = d.qvel[twin.hinge_qvel]
+        effort = d.qfrc_constraint[twin.hinge_qvel]
         chambers = list(pneumatics.names)
-        ext = d.qpos[pneumatics._qadr] + twin.params.cylinder.length_min_m
-        rate = d.qvel[pneumatics._vadr]
+        ext = d.qpos[pneumatics.stroke_qpos] + twin.params.cylinder.length_min_m
+        rate = d.qvel[pneumatics.stroke_qvel]
         mujoco_force = d.actuator_force
         pressure = pneumatics.gauge()
         gas = pneumatics.drawn_kg()
-        root = twin._root_q
+        root = twin.root_qpos
         if root is None:
             tpos, tquat = twin.trunk_pose()
         else:  # the free joint's coordinates are the trunk's pose: no extra mj_forward per frame
