@@ -14,7 +14,13 @@ import traceback
 from typing import Any, Callable
 
 from phr_sim import params as params_mod
-from phr_sim.errors import Infeasible, ParameterError, PhrError, RecordError, UnstableSimulation
+from phr_sim.errors import (
+    Infeasible,
+    ParameterError,
+    PhrError,
+    RecordError,
+    UnstableSimulation,
+)
 
 EXIT_CODES = {ParameterError: 2, RecordError: 2, Infeasible: 3, UnstableSimulation: 4}
 
@@ -73,7 +79,7 @@ def _fmt(x: float) -> str:
 
 
 def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
-    from phr_sim import kinematics
+    from phr_sim.robot import kinematics
 
     if args.length_mm is not None or args.joint is not None:
         if args.length_mm is None or args.joint is None:
@@ -97,7 +103,7 @@ def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
         else:
             _print_table(["quantity", "value"], [[k, _fmt(v) if isinstance(v, float) else v] for k, v in result.items()])
         return 0
-    from phr_sim import sec6
+    from phr_sim.analysis import sec6
 
     table = sec6.rows(robot)
     if args.json:
@@ -114,22 +120,23 @@ def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
 
 
 def cmd_optimise(args: argparse.Namespace, robot: params_mod.Params) -> int:
-    from phr_sim import gait
+    from phr_sim.analysis import claims as analysis_claims
+    from phr_sim.optimal import stages as optimal_stages
 
     numbers = [1, 2, 3, 4] if args.stage == "all" else [int(args.stage)]
     if args.plot:
-        from phr_sim import plots
+        from phr_sim.report import figures as report_figures
 
-        plots.check_output_dir(args.plot)
+        report_figures.check_output_dir(args.plot)
     results = [
-        gait.optimise(n, args.formulation, args.actuation, tf=args.tf,
+        optimal_stages.optimise(n, args.formulation, args.actuation, tf=args.tf,
                       p_min=None if args.p_min is None else args.p_min * 1e6,
                       p_max=None if args.p_max is None else args.p_max * 1e6,
                       nodes=args.nodes, omega_limit=args.omega_limit, params=robot, inertia=args.inertia)
         for n in numbers
     ]
-    claims = gait.paper_comparison(robot, args.inertia) if args.stage == "all" else []
-    files = plots.stage_figures(results, args.plot) if args.plot else []
+    claims = analysis_claims.paper_comparison(robot, args.inertia) if args.stage == "all" else []
+    files = report_figures.stage_figures(results, args.plot) if args.plot else []
     if args.json:
         print(json.dumps({"stages": [r.as_dict() for r in results],
                           "paper": [vars(c) for c in claims], "figures": files}, indent=2))
@@ -189,9 +196,12 @@ def cmd_run(args: argparse.Namespace, robot: params_mod.Params) -> int:
 
 
 def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
-    from phr_sim import gait, replay
+    from phr_sim.optimal import stages as optimal_stages
+    from phr_sim.pneumatics import program as pneumatics_program
     from phr_sim.records import McapLog, check_writable
     from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin import stage as twin_stage
+    from phr_sim.twin import walk as twin_walk
 
     if (args.stage is None) == (not args.gait):
         raise ParameterError("choose one of --stage N and --gait", hint="e.g. phr replay --stage 4, or phr replay --gait --steps 4")
@@ -204,9 +214,9 @@ def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
             text = open(args.schedule, encoding="utf-8").read()
         except OSError as exc:
             raise ParameterError(f"cannot read schedule {args.schedule!r}: {exc.strerror}") from None
-        program = replay.Program.from_csv(text, robot)
+        program = pneumatics_program.Program.from_csv(text, robot)
     numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
-    results = {n: gait.optimise(n, params=robot) for n in numbers}
+    results = {n: optimal_stages.optimise(n, params=robot) for n in numbers}
     infeasible = [r for r in results.values() if not r.feasible]
     if infeasible:
         raise Infeasible(f"stage {infeasible[0].stage.number} has no solution to replay: {infeasible[0].reason}")
@@ -219,10 +229,10 @@ def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
     recorder = TwinRecorder(mcap, rrd) if (mcap or rrd) else None
     try:
         if args.stage is not None:
-            rep = replay.stage_replay(results[args.stage], robot, chamber=args.chamber, recorder=recorder, program=program)
+            rep = twin_stage.stage_replay(results[args.stage], robot, chamber=args.chamber, recorder=recorder, program=program)
             data = {"stage": args.stage, "replay": rep.metrics()}
         else:
-            g = replay.gait_replay(results, args.steps, robot, chamber=args.chamber, recorder=recorder, program=program)
+            g = twin_walk.gait_replay(results, args.steps, robot, chamber=args.chamber, recorder=recorder, program=program)
             data = {"gait": g.metrics()}
     finally:
         for log in (mcap, rrd):
@@ -241,7 +251,8 @@ def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
 
 
 def cmd_view(args: argparse.Namespace, robot: params_mod.Params) -> int:
-    from phr_sim.twin import Twin, view
+    from phr_sim.twin.twin import Twin
+    from phr_sim.twin.viewer import view
 
     view(Twin(robot, rig=args.rig))
     return 0
@@ -277,11 +288,11 @@ def _opt(x, fmt=".4g"):
 
 
 def cmd_walk(args: argparse.Namespace, params: params_mod.Params) -> int:
-    from phr_sim import cruise as cruise_mod
+    from phr_sim.analysis import cruise as analysis_cruise
     from phr_sim.records import jsonable
 
-    steps = args.steps if args.steps is not None else (cruise_mod.STEPS_RANGE[1] if args.until_empty else 10)
-    r = cruise_mod.walk(steps, params, args.chamber, args.mcap, argv=["phr", *sys.argv[1:]], until_empty=args.until_empty)
+    steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
+    r = analysis_cruise.walk(steps, params, args.chamber, args.mcap, argv=["phr", *sys.argv[1:]], until_empty=args.until_empty)
     d = r.as_dict()
     if args.json:
         print(json.dumps(jsonable(d), indent=2))
@@ -304,22 +315,24 @@ def cmd_walk(args: argparse.Namespace, params: params_mod.Params) -> int:
 
 
 def cmd_cruise(args: argparse.Namespace, params: params_mod.Params) -> int:
-    from phr_sim import cruise as cruise_mod
+    from phr_sim.analysis import acceptance
+    from phr_sim.analysis import cruise as analysis_cruise
     from phr_sim.records import jsonable
+    from phr_sim.report import figures as report_figures
 
     if args.plot:
         from pathlib import Path
 
-        from phr_sim.plots import check_output_dir
+        from phr_sim.report.figures import check_output_dir
 
         check_output_dir(Path(args.plot).parent)
-    results = cruise_mod.stages(params)
-    out = cruise_mod.cruise(params, args.steps, chamber=args.chamber, results=results)
+    results = analysis_cruise.stages(params)
+    out = analysis_cruise.cruise(params, args.steps, chamber=args.chamber, results=results)
     if args.sensitivity:
-        sens = cruise_mod.sensitivity(params, results=results)
+        sens = analysis_cruise.sensitivity(params, results=results)
         out["sensitivity"] = sens
         if args.plot:
-            out["figure"] = cruise_mod.plot_range_vs_mass(sens["mass"], args.plot)
+            out["figure"] = report_figures.plot_range_vs_mass(sens["mass"], args.plot)
     if args.json:
         print(json.dumps(jsonable(out), indent=2))
         return 0
@@ -349,7 +362,7 @@ def cmd_cruise(args: argparse.Namespace, params: params_mod.Params) -> int:
           f"{g['analytic_holds_per_step_kg'] * 1e3:.3f} g")
     ratios = [(k, cmpd[f"range_simulated_to_{k}"]) for k in ("corrected", "as_applied")]
     print("simulated range / analytic: " + ", ".join(f"{k.replace('_', ' ')} {_opt(r, '.2f')}" for k, r in ratios)
-          + f" (agreement: within {cruise_mod.RANGE_TOLERANCE:.0%})")
+          + f" (agreement: within {acceptance.RANGE_TOLERANCE:.0%})")
     print(f"\nsimulated gas at the kinematic step: {cmpd['range_at_kinematic_step_with_simulated_gas_m']:.1f} m")
     if cmpd["note"]:
         print(cmpd["note"])
@@ -425,9 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     rep.set_defaults(run=cmd_replay)
     _add_cruise_parsers(subs, _common)
-    from phr_sim import reproduction
+    from phr_sim.report import paper_report
 
-    reproduction.add_parser(subs, _common)
+    paper_report.add_parser(subs, _common)
     viewer = subs.add_parser("view", help="MuJoCo's viewer on the twin (needs a display)")
     viewer.add_argument("--params", metavar="FILE", help="TOML parameter file")
     viewer.add_argument("--rig", choices=["free", "single_leg"], default="free")

@@ -40,3 +40,7 @@ class UnstableSimulation(PhrError):
 
 class RecordError(PhrError):
     """A log or recording cannot be written or read."""
+
+
+class NoDisplay(PhrError, RuntimeError):
+    """The viewer needs a display (``DISPLAY`` or ``WAYLAND_DISPLAY``) and there is none."""

@@ -343,11 +343,18 @@ class Params:
         raise ParameterError("unknown joint", value=joint, allowed="'thigh' or 'shank'")
 
 
+
 def reach(pendulum: Pendulum) -> tuple[float, float]:
     """The cylinder lengths the pendulum can take, ``| |r1| - |r2| |`` to ``|r1| + |r2|`` (eq. 2)."""
     a = math.hypot(*pendulum.r1_m)
     b = math.hypot(*pendulum.r2_m)
     return abs(a - b), a + b
+
+
+#: The paper's robot: the default of every ``params`` argument.
+DEFAULT = Params()
+#: Pa per MPa, for the edges where pressures are printed or read in MPa.
+MPA = 1e6
 
 
 # Units a key may carry at the edge, converted to the SI unit of the field's own suffix.

@@ -12,14 +12,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from phr_sim import gait, params as params_mod, plots, replay
+from phr_sim import params as params_mod
+from phr_sim.analysis.acceptance import GAIT_DISTANCE_PER_STEP_M, GAIT_HEADING_DEG
+from phr_sim.gait import layout
+from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import Params
 from phr_sim.records import McapLog, check_writable, exit_on_signal, run_metadata
 from phr_sim.records.recorder import TwinRecorder
-
-#: Acceptance of the gait: distance of 4 steps and heading drift (issue targets).
-GAIT_DISTANCE_PER_STEP_M = (0.15, 0.25)
-GAIT_HEADING_DEG = 5.0
+from phr_sim.report import figures
+from phr_sim.twin import stage as twin_stage
+from phr_sim.twin import walk
 
 
 @dataclass
@@ -28,7 +30,7 @@ class RunResult:
 
     stages: list = field(default_factory=list)
     replays: dict = field(default_factory=dict)
-    gait: replay.GaitReplay | None = None
+    gait: walk.GaitReplay | None = None
     files: dict = field(default_factory=dict)
     levels_Pa: tuple = ()
     interrupted: bool = False
@@ -64,19 +66,19 @@ def run(
 ) -> RunResult:
     """The whole chain on ``params`` (the paper's robot by default); files go to ``out_dir``."""
     params = params or Params()
-    out = plots.check_output_dir(out_dir)
+    out = figures.check_output_dir(out_dir)
     paths = {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "report": out / "report.md"}
     for key in ("mcap", "rrd", "report"):
         check_writable(paths[key])
     result = RunResult()
     try:
         progress(f"optimising the four stages ({formulation}, {actuation})")
-        result.stages = [gait.optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)]
+        result.stages = [optimal_stages.optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)]
         feasible = {r.stage.number: r for r in result.stages if r.feasible}
-        result.levels_Pa = replay.valve_levels(list(feasible.values()), params)
+        result.levels_Pa = layout.valve_levels(list(feasible.values()), params)
         for n, r in feasible.items():
             progress(f"replaying stage {n} ({r.stage.name}) in MuJoCo")
-            result.replays[n] = replay.stage_replay(r, params, chamber=chamber, levels=result.levels_Pa)
+            result.replays[n] = twin_stage.stage_replay(r, params, chamber=chamber, levels=result.levels_Pa)
         if len(feasible) == 4:
             progress(f"walking {steps} steps of the tripod gait")
             meta = run_metadata(params_mod.as_dict(params), argv if argv is not None else sys.argv)
@@ -89,7 +91,7 @@ def run(
                 try:
                     with exit_on_signal(mcap, *( [rerun_log] if rerun_log else [])):
                         recorder = TwinRecorder(mcap, rerun_log)
-                        result.gait = replay.gait_replay(feasible, steps, params, chamber=chamber,
+                        result.gait = walk.gait_replay(feasible, steps, params, chamber=chamber,
                                                          levels=result.levels_Pa, recorder=recorder)
                 finally:
                     if rerun_log is not None:
@@ -101,9 +103,9 @@ def run(
         result.interrupted = True
         raise
     finally:
-        from phr_sim import report
+        from phr_sim.report import run_report
 
-        report.write(result, out, paths["report"], params)
+        run_report.write(result, out, paths["report"], params)
         result.files["report"] = str(paths["report"])
         progress(f"wrote {paths['report']}")
     return result

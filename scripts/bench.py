@@ -26,7 +26,7 @@ def timed(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> float:
 
 
 def bench_kinematics() -> None:
-    from phr_sim import kinematics
+    from phr_sim.robot import kinematics
 
     kinematics.parallel_pendulum("thigh", 0.22)
     scalar = timed(lambda: kinematics.parallel_pendulum("thigh", 0.22, 0.5, 10.0), repeat=7, number=2000)
@@ -42,21 +42,23 @@ def bench_run() -> None:
     """The main job and the cost of its records: the gait replay with and without MCAP + Rerun."""
     import tempfile
 
-    from phr_sim import gait, pipeline, replay
+    from phr_sim import pipeline
+    from phr_sim.optimal import stages as optimal_stages
     from phr_sim.records import McapLog, RerunLog
     from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin import walk as twin_walk
 
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         pipeline.run(tmp, progress=lambda message: None)
         total = time.perf_counter() - start
-        results = {n: gait.optimise(n) for n in (1, 2, 3, 4)}
-        bare = timed(lambda: replay.gait_replay(results, 4), repeat=3)
+        results = {n: optimal_stages.optimise(n) for n in (1, 2, 3, 4)}
+        bare = timed(lambda: twin_walk.gait_replay(results, 4), repeat=3)
 
         def logged():
             with McapLog(f"{tmp}/b.mcap") as mcap:
                 rrd = RerunLog(f"{tmp}/b.rrd")
-                replay.gait_replay(results, 4, recorder=TwinRecorder(mcap, rrd))
+                twin_walk.gait_replay(results, 4, recorder=TwinRecorder(mcap, rrd))
                 rrd.close()
 
         with_logs = timed(logged, repeat=3)
@@ -71,7 +73,8 @@ def bench_walk(steps: int = 100) -> None:
     paper's robot and the closed-gait design; baseline: the same walk with the first-order lag."""
     from pathlib import Path
 
-    from phr_sim import cruise, params
+    from phr_sim import params
+    from phr_sim.analysis import cruise
 
     design = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
     print(f"phr walk --steps {steps} (one core; wall time of the walk, target <= 60 s)")

@@ -3,7 +3,7 @@
 Run ``python scripts/bench_gpm.py``. For each of the four gait stages (formulation ``paper``, with the
 final time and pressure bounds that :func:`phr_sim.gait.optimise` picks) it prints
 
-* the GPM's NLP build time (``gait._ocp`` + ``gpm.transcribe``, fresh) and the median solve time of
+* the GPM's NLP build time (``stages._ocp`` + ``gpm.transcribe``, fresh) and the median solve time of
   the prebuilt transcription at N = 20 LG points, with IPOPT's iteration count;
 * a trapezoidal-collocation baseline built here with ``casadi.nlpsol('ipopt')`` on the same
   dynamics, bounds, cost (int p^2 dt, trapezoidal quadrature), boundary conditions, scaling, guess
@@ -28,9 +28,11 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from phr_sim import gait, gpm
+from phr_sim import params
+from phr_sim.optimal import gpm, stages
+from phr_sim.robot import strokes
 
-MPA = gait.MPA
+MPA = params.MPA
 NODES = 20
 REPEAT_GPM = 20
 BUILD_REPEAT = 3
@@ -42,14 +44,14 @@ REPLAY_TOL = dict(method="DOP853", rtol=1e-12, atol=1e-12)
 
 
 # ----- replays ---------------------------------------------------------------------------------
-def replay_gpm(st: gait.Stage, sol: gpm.Solution) -> np.ndarray:
+def replay_gpm(st: strokes.Stage, sol: gpm.Solution) -> np.ndarray:
     """Terminal state under the GPM's polynomial control sol.control(t)."""
     out = solve_ivp(lambda t, x: st.model.rhs(x, MPA * float(np.asarray(sol.control(t)).ravel()[0])),
                     (0.0, sol.tf), [st.theta_start, 0.0], **REPLAY_TOL)
     return out.y[:, -1]
 
 
-def replay_linear(st: gait.Stage, t_nodes: np.ndarray, u_MPa: np.ndarray) -> np.ndarray:
+def replay_linear(st: strokes.Stage, t_nodes: np.ndarray, u_MPa: np.ndarray) -> np.ndarray:
     """Terminal state under the piecewise-linear control through (t_k, u_k), interval by interval."""
     x = np.array([st.theta_start, 0.0])
     for k in range(len(t_nodes) - 1):
@@ -65,14 +67,14 @@ class Trapezoid:
     """Trapezoidal collocation of a stage's ``paper`` problem with N intervals and a fixed tf.
 
     w = [X_0 .. X_N (column by column), U_0 .. U_N], scaled like the GPM (``x_scale``, ``u_scale``
-    of ``gait._ocp``); defects X_{k+1} - X_k - h/2 (f_k + f_{k+1}) = 0 divided by x_scale;
+    of ``stages._ocp``); defects X_{k+1} - X_k - h/2 (f_k + f_{k+1}) = 0 divided by x_scale;
     J = sum h/2 (u_k^2 + u_{k+1}^2) with u in MPa (the GPM's cost), divided by a cost scale
     passed as a parameter (|J| at the guess, as the GPM does).
     """
 
-    def __init__(self, st: gait.Stage, n: int, tf: float, p_bounds_Pa: tuple[float, float]):
+    def __init__(self, st: strokes.Stage, n: int, tf: float, p_bounds_Pa: tuple[float, float]):
         t_start = time.perf_counter()
-        ocp = gait._ocp(st, "paper", tf, p_bounds_Pa[0], p_bounds_Pa[1], None)
+        ocp = stages._ocp(st, "paper", tf, p_bounds_Pa[0], p_bounds_Pa[1], None)
         self.st, self.n, self.tf, self.ocp = st, n, tf, ocp
         self.xs = np.asarray(ocp.x_scale, float)
         self.us = float(ocp.u_scale[0])
@@ -138,19 +140,19 @@ def bench_gpm() -> None:
     t_bench = time.perf_counter()
     rows = []
     print(f"gait stages, formulation 'paper', GPM with N = {NODES} LG points "
-          f"(median of {REPEAT_GPM} prebuilt solves; build = gait._ocp + gpm.transcribe, median of {BUILD_REPEAT})")
+          f"(median of {REPEAT_GPM} prebuilt solves; build = stages._ocp + gpm.transcribe, median of {BUILD_REPEAT})")
     print(f"  {'stage':<16} {'tf [s]':>8} {'p [MPa]':>10} {'build':>9} {'solve':>9} {'ipopt':>9} {'iter':>5}"
           f" {'|d theta(tf)|':>14} {'|d omega(tf)|':>14} {'u range [MPa]':>17}")
     for number in (1, 2, 3, 4):
-        r = gait.optimise(number, "paper")
+        r = stages.optimise(number, "paper")
         st = r.stage
         tf, bounds = float(r.tf_s), tuple(float(v) for v in r.p_bounds_Pa)
         builds = []
         for _ in range(BUILD_REPEAT):
             t0 = time.perf_counter()
-            tr = gpm.transcribe(gait._ocp(st, "paper", st.claim.tf_s, 0.0, MPA, None), NODES)
+            tr = gpm.transcribe(stages._ocp(st, "paper", st.claim.tf_s, 0.0, MPA, None), NODES)
             builds.append(time.perf_counter() - t0)
-        tr = gait.transcription(st, "paper", NODES)   # the prebuilt one gait.optimise uses
+        tr = stages.transcription(st, "paper", NODES)   # the prebuilt one stages.optimise uses
         sol, wall, ipopt = _median_gpm_solve(tr, tf, bounds)
         xr = replay_gpm(st, sol)
         e_th, e_om = abs(xr[0] - st.theta_end), abs(xr[1] - sol.x[1, -1])
@@ -170,7 +172,7 @@ def bench_gpm() -> None:
     print(f"  target: one stage <= {TARGET_STAGE_S * 1e3:.0f} ms median solve: slowest is stage {worst['number']} "
           f"at {worst['wall'] * 1e3:.1f} ms -> {'met' if ok1 else 'NOT met'}")
     print(f"  target: four stages <= {TARGET_TOTAL_S * 1e3:.0f} ms: {tot_wall * 1e3:.1f} ms -> {'met' if ok4 else 'NOT met'}")
-    pinned = [r["number"] for r in rows if r["tf"] >= 0.999999 * gait.optimise(r["number"]).window.slowest.t_s]
+    pinned = [r["number"] for r in rows if r["tf"] >= 0.999999 * stages.optimise(r["number"]).window.slowest.t_s]
     if pinned:
         print(f"  note: stage(s) {pinned} are solved at the window edge tf = slowest p_min stroke, so the only feasible"
               " control is p = p_min throughout; there the theta(tf) error also reflects how exactly tf was located")

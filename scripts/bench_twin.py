@@ -18,11 +18,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from phr_sim import analytic, mjcf  # noqa: E402
-from phr_sim.twin import Twin  # noqa: E402
+from phr_sim.robot import statics, strokes
+from phr_sim.robot.actions import ACTIONS, action
+from phr_sim.twin import model as twin_model
+from phr_sim.twin.twin import Twin
 
 
-def _rate(options: mjcf.Options, sim_seconds: float, repeat: int = 5) -> float:
+def _rate(options: twin_model.Options, sim_seconds: float, repeat: int = 5) -> float:
     """Best-of-``repeat`` steps per second of one core (process time) for the hexapod holding ``home``."""
     twin = Twin(options=options)
     m, d = twin.model, twin.data
@@ -39,12 +41,12 @@ def _rate(options: mjcf.Options, sim_seconds: float, repeat: int = 5) -> float:
 
 def bench_twin() -> None:
     """Steps/s and real-time factor of the full hexapod (42 dof, 12 pinned cylinders, 6 feet on the floor)."""
-    default = mjcf.Options()
+    default = twin_model.Options()
     rows = [("default", default)]
     # the defaults before the speed pass: implicitfast, islands on (the same trajectory to 1e-15 rad)
-    rows.append(("previous", mjcf.Options(integrator="implicitfast", islands=True)))
-    rows.append(("dt 1 ms", mjcf.Options(timestep_s=0.001)))
-    rows.append(("dt 2 ms", mjcf.Options(timestep_s=0.002)))
+    rows.append(("previous", twin_model.Options(integrator="implicitfast", islands=True)))
+    rows.append(("dt 1 ms", twin_model.Options(timestep_s=0.001)))
+    rows.append(("dt 2 ms", twin_model.Options(timestep_s=0.002)))
     print("twin (hexapod standing at home, one core, no logging)")
     for label, opts in rows:
         rate = _rate(opts, 2.0)
@@ -55,9 +57,11 @@ def bench_twin() -> None:
 
 # ----- timestep study -----
 
-def twin_swing(stage: str, p: float, duration: float, options: mjcf.Options):
-    """A swing stage (``analytic.SWING_STAGES``) on the single-leg rig, lag off, the parent (or the knee) locked."""
-    joint, chamber, lt, ls = analytic.SWING_STAGES[stage]
+def twin_swing(stage: str, p: float, duration: float, options: twin_model.Options):
+    """A swing action (:data:`phr_sim.robot.actions.ACTIONS`) on the single-leg rig, lag off, the parent (or the knee) locked."""
+    act = action(stage)
+    joint, chamber = act.joint, act.drive
+    lt, ls = act.start_lengths()
     twin = Twin(rig="single_leg", lag=False, options=options)
     twin.set_leg("lf", lt, ls)
     twin.lock("lf_thigh" if joint == "shank" else "lf_shank")
@@ -69,15 +73,15 @@ def timestep_study(p: float = 0.15e6, steps=(0.002, 0.001, 0.0005, 0.00025, 0.00
     """Each swing stage at constant ``p`` for each timestep: the end angle (at ``t_end``, the valve's
     minimum action time), the angle just before the stop (``0.9 t_stop``), the time the stop is
     reached, and the RMS error against the analytic model until the stop."""
-    for stage in analytic.SWING_STAGES:
-        ana, th0, stop = analytic.swing(stage, p)
+    for stage in (a.name for a in ACTIONS if a.tripod == "swing"):
+        ana, th0, stop = strokes.swing(stage, p)
         t_stop = ana.t_stop
         span = abs(stop - th0)
         print(f"{stage}: {p / 1e6:g} MPa, analytic stop at {t_stop * 1e3:.2f} ms, swing {math.degrees(span):.3f} deg")
         print("   dt ms  end angle (d)         0.9 t_stop angle (d)    stop reached ms  RMS vs analytic")
         prev = None
         for dt in steps:
-            t, th = twin_swing(stage, p, t_end, mjcf.Options(timestep_s=dt))
+            t, th = twin_swing(stage, p, t_end, twin_model.Options(timestep_s=dt))
             end = float(th[-1])
             before = float(np.interp(0.9 * t_stop, t, th))
             crossed = np.nonzero(np.sign(th - stop) != np.sign(th0 - stop))[0]
@@ -95,22 +99,22 @@ def timestep_study(p: float = 0.15e6, steps=(0.002, 0.001, 0.0005, 0.00025, 0.00
 
 def stance_study(pressures=(0.5e6, 0.8e6), steps=(0.0005, 0.00025, 0.000125)) -> None:
     """The constant-pressure stance push on the stance rig against ``dynamics.stance_model`` (one leg's
-    share of the tripod, ``mjcf.stance_trunk_mass``): RMS angle error until the analytic stop."""
+    share of the tripod, ``statics.stance_trunk_mass``): RMS angle error until the analytic stop."""
     import dataclasses
 
-    from phr_sim import dynamics, kinematics
     from phr_sim.params import Params
+    from phr_sim.robot import dynamics, kinematics
 
     P = Params()
-    share = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=mjcf.stance_trunk_mass(P)))
+    share = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=statics.stance_trunk_mass(P)))
     model = dynamics.stance_model(share, legs=1, carried_legs=0)
     th0 = float(kinematics.joint_angle("thigh", P.cylinder.length_max_m))
     stop = float(kinematics.joint_angle("thigh", P.cylinder.length_min_m))
     for p in pressures:
-        ana = analytic.integrate_constant_pressure(model, [th0, 0.0], p, 2.0, stop)
+        ana = strokes.integrate_stroke(model, [th0, 0.0], p, 2.0, stop)
         print(f"stance push: {p / 1e6:g} MPa rod side, analytic stop at {ana.t_stop * 1e3:.2f} ms, swing {math.degrees(stop - th0):.3f} deg")
         for dt in steps:
-            twin = Twin(rig="stance", lag=False, options=mjcf.Options(timestep_s=dt))
+            twin = Twin(rig="stance", lag=False, options=twin_model.Options(timestep_s=dt))
             twin.set_pressure("lf_thigh_rod", p)
             t, th = twin.trace("lf_thigh", ana.t_stop + 0.002)
             inside = t <= ana.t_stop

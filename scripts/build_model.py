@@ -15,12 +15,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from phr_sim import mjcf  # noqa: E402
+from phr_sim.twin import model
 
 
 def outputs() -> dict[str, str]:
     """The files this script writes, by name, with their text."""
-    return {"phr.xml": mjcf.robot_xml(), "scene.xml": mjcf.scene_xml()}
+    return {"phr.xml": model.robot_xml(), "scene.xml": model.scene_xml()}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,7 +17,8 @@ import sys
 import tomllib
 from pathlib import Path
 
-from phr_sim import cruise, params
+from phr_sim import params
+from phr_sim.analysis import cruise
 
 DESIGN = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
 PAPER = params.Params()

@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, fsolve
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-from phr_sim.gpm import OCP, solve, transcribe  # noqa: E402
+from phr_sim.optimal.gpm import OCP, solve, transcribe
 
 NODES = (4, 6, 8, 10, 12, 16, 20, 24, 32)
 FLOOR = 1e-16   # errors of exactly 0 are plotted here

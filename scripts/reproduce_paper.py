@@ -17,22 +17,22 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from phr_sim import params as params_mod  # noqa: E402
-from phr_sim import reproduction  # noqa: E402
+from phr_sim.report import paper_report
 
 
 def stale(committed: Path, params) -> list[str]:
     """What differs between ``committed`` (a folder holding reproduction.md) and a fresh build."""
     with tempfile.TemporaryDirectory() as tmp:
-        report = reproduction.build(tmp, params)
-        fresh = reproduction.markdown(report) + "\n"
-        names = sorted(p.name for p in (Path(tmp) / reproduction.FIG_DIR).iterdir())
+        report = paper_report.build(tmp, params)
+        fresh = paper_report.markdown(report) + "\n"
+        names = sorted(p.name for p in (Path(tmp) / paper_report.FIG_DIR).iterdir())
     problems = []
-    md = committed / reproduction.MARKDOWN
+    md = committed / paper_report.MARKDOWN
     if not md.exists() or md.read_text(encoding="utf-8") != fresh:
         problems.append(f"{md} differs from a fresh build")
-    have = sorted(p.name for p in (committed / reproduction.FIG_DIR).glob("*")) if (committed / reproduction.FIG_DIR).is_dir() else []
+    have = sorted(p.name for p in (committed / paper_report.FIG_DIR).glob("*")) if (committed / paper_report.FIG_DIR).is_dir() else []
     if have != names:
-        problems.append(f"{committed / reproduction.FIG_DIR} holds {have}, a fresh build {names}")
+        problems.append(f"{committed / paper_report.FIG_DIR} holds {have}, a fresh build {names}")
     return problems
 
 
@@ -49,7 +49,7 @@ def main(argv=None) -> int:
         for p in problems:
             print(p, file=sys.stderr)
         return 1 if problems else 0
-    return reproduction.cmd_paper(args, robot)
+    return paper_report.cmd_paper(args, robot)
 
 
 if __name__ == "__main__":

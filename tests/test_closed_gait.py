@@ -16,7 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from phr_sim import cruise, gait, kinematics, mjcf, params, replay
+from phr_sim import params
+from phr_sim.analysis import acceptance, cruise
+from phr_sim.optimal import stages
+from phr_sim.robot import actions, kinematics, statics
 
 DESIGN = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
 P = params.load(DESIGN)
@@ -43,7 +46,7 @@ def test_the_push_arc_straddles_the_vertical_and_the_gait_closes():
     assert start[0] == pytest.approx(-end[0], abs=0.5e-3)  # 103.4 mm ahead, 103.4 mm behind
     assert abs(start[0]) == pytest.approx(0.1034, abs=0.5e-3)
     assert start[1] == pytest.approx(end[1], abs=0.5e-3)  # the body ends a push where it started
-    assert replay.landing_time(P) < 0.02  # nothing to wait for: the landing tripod meets the ground
+    assert statics.landing_time(P) < 0.02  # nothing to wait for: the landing tripod meets the ground
     p_start, p_end = _push_ends(PAPER)
     assert p_end[1] - p_start[1] == pytest.approx(-0.067, abs=0.5e-3)  # the paper's mounting: a 67 mm rise
 
@@ -51,20 +54,20 @@ def test_the_push_arc_straddles_the_vertical_and_the_gait_closes():
 def test_the_tripod_loads_its_feet_equally_at_mid_push():
     # Feet under their hips (mid-push): statics of the three-foot support with the centre of mass
     # over the middle hips. Equal loads need the middle hip as far out as the other two together.
-    legs = replay.TRIPOD_A
-    hips = np.array([mjcf.hip_position(leg, P)[:2] for leg in legs])
+    legs = actions.TRIPOD_A
+    hips = np.array([kinematics.hip_position(leg, P)[:2] for leg in legs])
     a = np.vstack([np.ones(3), hips[:, 0], hips[:, 1]])
     loads = np.linalg.solve(a, [1.0, P.trunk.com_forward_m, 0.0])
     assert loads == pytest.approx([1 / 3] * 3, abs=1e-12)
-    hips_paper = np.array([mjcf.hip_position(leg, PAPER)[:2] for leg in legs])
+    hips_paper = np.array([kinematics.hip_position(leg, PAPER)[:2] for leg in legs])
     paper = np.linalg.solve(np.vstack([np.ones(3), hips_paper[:, 0], hips_paper[:, 1]]), [1.0, 0.0, 0.0])
     assert max(paper) == pytest.approx(0.5)  # the paper's rectangle puts half the weight on the middle foot
 
 
 def test_the_push_is_optimised_at_the_designs_time():
-    r = gait.optimise(4, params=P)
+    r = stages.optimise(4, params=P)
     assert r.feasible and r.tf_s == pytest.approx(0.7) and r.note == ""
-    assert gait.optimise(4, params=PAPER).tf_s == pytest.approx(0.3)
+    assert stages.optimise(4, params=PAPER).tf_s == pytest.approx(0.3)
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +93,7 @@ def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
     out = cruise.cruise(P, 10, results=results, walk_result=walk10)
     cmp = out["comparison"]
     assert cmp["within_20_percent_as_applied"] is True
-    assert abs(cmp["range_simulated_to_as_applied"] - 1.0) <= cruise.RANGE_TOLERANCE
+    assert abs(cmp["range_simulated_to_as_applied"] - 1.0) <= acceptance.RANGE_TOLERANCE
     g = cmp["gas"]
     # the knees' holding charge, counted, against what the simulated holds drew
     assert g["analytic_holds_per_step_kg"] == pytest.approx(g["simulated_holds_per_step_kg"], rel=0.2)

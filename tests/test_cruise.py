@@ -9,10 +9,16 @@ import math
 import numpy as np
 import pytest
 
-from phr_sim import cli, cruise, gas, replay
-from phr_sim.records import jsonable
+from phr_sim import cli
+from phr_sim.analysis import acceptance
+from phr_sim.analysis import cruise as analysis_cruise
 from phr_sim.errors import ParameterError, RecordError
 from phr_sim.params import Params
+from phr_sim.pneumatics import supply as pneumatics_supply
+from phr_sim.records import jsonable
+from phr_sim.report import figures
+from phr_sim.robot.actions import ACTION_NAMES
+from phr_sim.twin import walk as twin_walk
 
 P = Params()
 WALK_KEYS = {"steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg", "gas_per_m_kg", "range_m"}
@@ -20,17 +26,17 @@ WALK_KEYS = {"steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_k
 
 @pytest.fixture(scope="module")
 def results():
-    return cruise.stages(P)
+    return analysis_cruise.stages(P)
 
 
 @pytest.fixture(scope="module")
 def walk4(results):
-    return cruise.walk(4, P, results=results)
+    return analysis_cruise.walk(4, P, results=results)
 
 
 @pytest.fixture(scope="module")
 def cruised(results, walk4):
-    return cruise.cruise(P, 4, results=results, walk_result=walk4)
+    return analysis_cruise.cruise(P, 4, results=results, walk_result=walk4)
 
 
 # ----- the bottle's account -----
@@ -44,12 +50,12 @@ def test_mass_balance_bottle_loss_equals_chamber_draws(walk4):
     assert walk4.bottle["loss_kg"] == pytest.approx(total, rel=1e-9)
     assert walk4.gas_kg == pytest.approx(total, rel=1e-12)
     assert len(walk4.gas_by_chamber_kg) == 24  # 12 cylinders x 2 chambers
-    cruise.check_mass_balance(walk4)
+    analysis_cruise.check_mass_balance(walk4)
     # the check can fail: a bottle that lost 1 ppm more than the chambers drew is refused
-    assert cruise.mass_balance(total * (1 + 1e-6), list(walk4.gas_by_chamber_kg.values())) > 1e-9
-    broken = cruise.WalkResult(**{**walk4.__dict__, "balance_rel_error": 1e-6})
+    assert analysis_cruise.mass_balance(total * (1 + 1e-6), list(walk4.gas_by_chamber_kg.values())) > 1e-9
+    broken = analysis_cruise.WalkResult(**{**walk4.__dict__, "balance_rel_error": 1e-6})
     with pytest.raises(ParameterError):
-        cruise.check_mass_balance(broken)
+        analysis_cruise.check_mass_balance(broken)
 
 
 def test_bottle_pressure_falls_by_the_drawn_mass(walk4):
@@ -62,8 +68,8 @@ def test_bottle_pressure_falls_by_the_drawn_mass(walk4):
 
 
 def test_walk_is_gait_replay(results, walk4):
-    # walk() is replay.gait_replay with a bottle recorder: the same walk, the same gas (1e-12)
-    g = replay.gait_replay(results, 4, P)
+    # walk() is walk.gait_replay with a bottle recorder: the same walk, the same gas (1e-12)
+    g = twin_walk.gait_replay(results, 4, P)
     assert walk4.steps == g.steps == 4
     assert walk4.gas_kg == pytest.approx(g.gas_kg, rel=1e-12)
     assert walk4.distance_m == pytest.approx(g.distance_m, rel=1e-12, abs=1e-12)
@@ -78,7 +84,7 @@ def test_walk_json_keys_and_range_rule(walk4):
     assert WALK_KEYS <= set(d)
     json.dumps(jsonable(d))  # serialisable
     assert d["distance_m"] == pytest.approx(sum(d["step_displacement_m"]), rel=1e-12)
-    tiny = walk4.distance_m <= 0 or walk4.distance_m / walk4.steps < cruise.MIN_STEP_FRACTION * walk4.kinematic_step_m
+    tiny = walk4.distance_m <= 0 or walk4.distance_m / walk4.steps < acceptance.MIN_STEP_FRACTION * walk4.kinematic_step_m
     if tiny:
         assert d["range_m"] is None and d["gas_per_m_kg"] is None and "no range" in d["note"]
     else:
@@ -89,7 +95,7 @@ def test_walk_json_keys_and_range_rule(walk4):
 
 def test_a_walk_past_the_bottles_mass_reports_no_end_pressure(results):
     tiny = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.01e-3))  # 1.7 g
-    r = cruise.walk(1, tiny, results=results)
+    r = analysis_cruise.walk(1, tiny, results=results)
     assert r.bottle["loss_kg"] > r.bottle["m0_kg"] and r.bottle["p_end_isothermal_MPa"] is None
     assert r.bottle_empty["isothermal"]["steps"] < 1.0  # the floor is passed within the first step
 
@@ -98,14 +104,14 @@ def test_gas_roles_add_up(walk4):
     # every frame's draw is attributed to one stroke or one hold; the parts sum to the whole (1e-12)
     assert math.fsum(walk4.gas_by_role_kg.values()) == pytest.approx(walk4.gas_per_step_kg, rel=1e-12)
     assert math.fsum(walk4.gas_by_kind_kg.values()) == pytest.approx(walk4.gas_per_step_kg, rel=1e-12)
-    assert set(cruise.ACTIONS) <= set(walk4.gas_by_role_kg)
+    assert set(ACTION_NAMES) <= set(walk4.gas_by_role_kg)
     assert all(0.0 <= f <= 1.0 for f in walk4.strokes_at_stop.values())
 
 
 @pytest.mark.parametrize("bad", [0, 1001, 2.5, True])
 def test_walk_refuses_bad_steps(bad):
     with pytest.raises(ParameterError):
-        cruise.walk(bad, P)
+        analysis_cruise.walk(bad, P)
 
 
 # ----- the range three ways -----
@@ -121,10 +127,10 @@ def test_corrected_below_paper_and_fed_with_optimised_stages(cruised, results):
     c = cruised["corrected"]
     assert c["range_adiabatic_m"] < c["range_m"] < cruised["paper"]["range_m"]
     # the optimised stage means, not Sec. 7's 0.15/0.5 MPa (the push's time mean is 0.538 MPa)
-    assert c["stage_pressures_MPa"] == pytest.approx([m / 1e6 for m in cruise.stage_means_Pa(results)], rel=1e-12)
+    assert c["stage_pressures_MPa"] == pytest.approx([m / 1e6 for m in analysis_cruise.stage_means_Pa(results)], rel=1e-12)
     assert c["stage_pressures_MPa"][3] != pytest.approx(0.5, abs=1e-3)
-    assert c["step_length_m"] == pytest.approx(gas.push_step_length(P), rel=1e-12)
-    assert c["range_m"] == pytest.approx(gas.cruising_range(cruise.stage_means_Pa(results), c["step_length_m"], P),
+    assert c["step_length_m"] == pytest.approx(pneumatics_supply.push_step_length(P), rel=1e-12)
+    assert c["range_m"] == pytest.approx(pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), c["step_length_m"], P),
                                          rel=1e-12)
     assert c["corrections"][0]["range_m"] == 600.0 and len(c["corrections"]) == 9
 
@@ -144,20 +150,20 @@ def test_gas_comparison_explains_a_difference(cruised):
 
 
 def test_range_falls_with_body_mass(results):
-    m = cruise.range_vs_mass([20.0, 30.0, 40.0], P, results)
+    m = analysis_cruise.range_vs_mass([20.0, 30.0, 40.0], P, results)
     # the push needs more pressure for more mass, so each step costs more gas
     assert np.all(np.diff(m["push_mean_Pa"]) > 0)
     assert np.all(np.diff(m["range_isothermal_m"]) < 0)
     assert np.all(m["range_adiabatic_m"] < m["range_isothermal_m"])
     # at 30 kg it is the corrected range itself
     assert m["range_isothermal_m"][1] == pytest.approx(
-        gas.cruising_range(cruise.stage_means_Pa(results), None, P), rel=1e-9)
+        pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), None, P), rel=1e-9)
 
 
 def test_range_falls_with_bore_and_rises_with_bottle_pressure(results):
-    b = cruise.range_vs_bore([0.025, 0.032, 0.040], P)
+    b = analysis_cruise.range_vs_bore([0.025, 0.032, 0.040], P)
     assert np.all(np.diff(b["range_isothermal_m"]) < 0)
-    s = cruise.range_vs_supply(P, results)
+    s = analysis_cruise.range_vs_supply(P, results)
     assert np.all(np.diff(s["bottle_range_isothermal_m"]) > 0)
     assert np.all(np.diff(s["regulator_range_isothermal_m"]) < 0)  # a higher floor leaves more gas behind
 
@@ -165,7 +171,7 @@ def test_range_falls_with_bore_and_rises_with_bottle_pressure(results):
 def test_plot_writes_png(tmp_path, results):
     m = {"mass_kg": np.array([20.0, 30.0]), "push_mean_Pa": np.array([4e5, 5e5]),
          "range_isothermal_m": np.array([130.0, 120.0]), "range_adiabatic_m": np.array([120.0, 110.0])}
-    out = cruise.plot_range_vs_mass(m, tmp_path / "r.png")
+    out = figures.plot_range_vs_mass(m, tmp_path / "r.png")
     assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.endswith("r.png")
 
 
@@ -203,6 +209,6 @@ def test_walk_writes_mcap(tmp_path, results):
     from phr_sim.records import read_mcap
 
     path = tmp_path / "w.mcap"
-    w = cruise.walk(1, P, mcap_path=path, results=results)
+    w = analysis_cruise.walk(1, P, mcap_path=path, results=results)
     assert w.files["mcap"] == str(path) and path.stat().st_size > 0
     assert read_mcap(path) is not None

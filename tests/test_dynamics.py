@@ -3,22 +3,22 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from phr_sim import dynamics as d
-from phr_sim import kinematics as k
 from phr_sim.errors import ParameterError
 from phr_sim.params import Params
+from phr_sim.robot import dynamics, kinematics
 
 P = Params()
-THIGH_RETRACTED, THIGH_EXTENDED = k.angle_range("thigh")
-SHANK_LIFTED, SHANK_STANCE = k.angle_range("shank")
+THIGH_RETRACTED, THIGH_EXTENDED = kinematics.angle_range("thigh")
+SHANK_LIFTED, SHANK_STANCE = kinematics.angle_range("shank")
 
 MODELS = {
-    "shank swing": (lambda inertia: d.swing_model("shank", chamber="rod", parent_angle=THIGH_RETRACTED, inertia=inertia), SHANK_STANCE),
-    "thigh swing": (lambda inertia: d.swing_model("thigh", inertia=inertia), THIGH_RETRACTED),
-    "stance": (lambda inertia: d.stance_model(inertia=inertia), THIGH_EXTENDED),
+    "shank swing": (lambda inertia: dynamics.swing_model("shank", chamber="rod", parent_angle=THIGH_RETRACTED, inertia=inertia), SHANK_STANCE),
+    "thigh swing": (lambda inertia: dynamics.swing_model("thigh", inertia=inertia), THIGH_RETRACTED),
+    "stance": (lambda inertia: dynamics.stance_model(inertia=inertia), THIGH_EXTENDED),
 }
 
 
@@ -45,24 +45,24 @@ def test_work_of_the_cylinder_equals_energy_gained(name):
     gained = float(model.energy(sol.y[:, -1])) - float(model.energy(sol.y[:, 0]))
     dl = float(model.length(sol.y[0, -1])) - float(model.length(sol.y[0, 0]))
     legs = 3 if name == "stance" else 1
-    work = legs * float(d.cylinder_force(p, model.chamber)) * dl
+    work = legs * float(dynamics.cylinder_force(p, model.chamber)) * dl
     assert gained == pytest.approx(work, rel=1e-8)
 
 
 @given(st.floats(THIGH_EXTENDED, THIGH_RETRACTED), st.floats(-1e4, 1e4))
 def test_generalised_force_is_virtual_work(theta, force):
     """Q = F dl/dtheta; eq. (40) as printed is the same lever arm with the paper's clockwise sign."""
-    model = d.swing_model("thigh", chamber="cap")
+    model = dynamics.swing_model("thigh", chamber="cap")
     pressure = force / P.cylinder.cap_area_m2
     q = float(model.generalized_force(theta, pressure))
-    assert q == pytest.approx(force * float(k.length_gradient("thigh", theta)), rel=1e-12, abs=1e-9)
-    assert q == pytest.approx(-float(d.paper_torque("thigh", theta, force)), rel=1e-12, abs=1e-9)
+    assert q == pytest.approx(force * float(kinematics.length_gradient("thigh", theta)), rel=1e-12, abs=1e-9)
+    assert q == pytest.approx(-float(dynamics.paper_torque("thigh", theta, force)), rel=1e-12, abs=1e-9)
 
 
 def test_shank_lift_drive_dwarfs_gravity():
     """notes.md: stage 1 has about 16-19 N m of drive at 0.15 MPa against 1-1.5 N m of gravity
     (cap-side area); through the rod-side annulus the drive is 14-17 N m."""
-    model = d.swing_model("shank", chamber="rod", parent_angle=THIGH_RETRACTED)
+    model = dynamics.swing_model("shank", chamber="rod", parent_angle=THIGH_RETRACTED)
     thetas = np.linspace(SHANK_LIFTED, SHANK_STANCE, 21)
     drive = np.array([-float(model.generalized_force(t, 0.15e6)) for t in thetas])
     gravity = np.array([float(model.gravity(t)) for t in thetas])
@@ -75,7 +75,7 @@ def test_shank_lift_drive_dwarfs_gravity():
 def test_stance_needs_more_than_the_minimum_pressure():
     """The push starts at the extended stop: at 0.15 MPa three rod chambers cannot lift the body,
     at 0.5 MPa they can (the paper's 0.5 MPa stage 4)."""
-    model = d.stance_model()
+    model = dynamics.stance_model()
     gravity = float(model.gravity(THIGH_EXTENDED))
     assert float(model.generalized_force(THIGH_EXTENDED, 0.15e6)) < -gravity
     assert float(model.generalized_force(THIGH_EXTENDED, 0.5e6)) > -gravity
@@ -90,17 +90,17 @@ def test_link_and_paper_inertias_are_close():
 
 
 def test_chamber_pressures_split_the_net_force():
-    cap, rod = d.chamber_pressures(np.array([0.3e6, -0.2e6]))
-    force = d.cylinder_force(cap, "cap") + d.cylinder_force(rod, "rod")
-    assert force == pytest.approx(d.cylinder_force(np.array([0.3e6, -0.2e6]), "net"), rel=1e-12)
+    cap, rod = dynamics.chamber_pressures(np.array([0.3e6, -0.2e6]))
+    force = dynamics.cylinder_force(cap, "cap") + dynamics.cylinder_force(rod, "rod")
+    assert force == pytest.approx(dynamics.cylinder_force(np.array([0.3e6, -0.2e6]), "net"), rel=1e-12)
 
 
 def test_bad_options():
     with pytest.raises(ParameterError, match="chamber"):
-        d.swing_model("thigh", chamber="both")
+        dynamics.swing_model("thigh", chamber="both")
     with pytest.raises(ParameterError, match="inertia"):
-        d.stance_model(inertia="guess")
+        dynamics.stance_model(inertia="guess")
     with pytest.raises(ParameterError, match="stance legs"):
-        d.stance_model(legs=0)
+        dynamics.stance_model(legs=0)
     with pytest.raises(ParameterError, match="unknown joint"):
-        d.swing_model("hip")
+        dynamics.swing_model("hip")

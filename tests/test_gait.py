@@ -6,15 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from phr_sim import gait, kinematics
+from phr_sim import params
 from phr_sim.errors import ParameterError
+from phr_sim.optimal import stages
+from phr_sim.robot import kinematics, strokes
 
 PMIN, PMAX = 0.15e6, 0.8e6
 
 
 @pytest.mark.parametrize("number", [1, 2, 3, 4])
 def test_paper_formulation_reaches_the_stop_and_replays(number):
-    r = gait.optimise(number)
+    r = stages.optimise(number)
     assert r.feasible
     st = r.stage
     assert r.theta_end() == pytest.approx(st.theta_end, abs=1e-9)  # terminal constraint (eq. 55)
@@ -24,7 +26,7 @@ def test_paper_formulation_reaches_the_stop_and_replays(number):
     assert np.all(r.samples["p_Pa"] >= PMIN - 1.0) and np.all(r.samples["p_Pa"] <= PMAX + 1.0)
     # independent check: scipy under the polynomial control hits the optimiser's terminal angle
     # to 1e-6 rad (smooth case); the piecewise-linear control is reported, not required
-    x_poly = gait.replay_analytic(r, "polynomial")
+    x_poly = stages.replay_analytic(r, "polynomial")
     assert abs(x_poly[0] - r.theta_end()) < 1e-6
     assert abs(x_poly[1] - r.omega_end()) < 1e-5 * max(1.0, abs(r.omega_end()))
     assert r.arrival_speed() > 0.0  # the stroke ends on the stop, moving
@@ -34,69 +36,69 @@ def test_swing_stages_need_only_the_minimum_pressure():
     """Stages 1-3 at the paper's time moved just inside the window (0.1 % shorter than the slowest
     stroke): within 5 % of 0.15 MPa throughout (the 0.1 % of time costs up to 4.5 % at single nodes)."""
     for number in (1, 2, 3):
-        r = gait.optimise(number)
+        r = stages.optimise(number)
         assert np.all(r.samples["p_Pa"] >= PMIN - 1.0) and np.allclose(r.samples["p_Pa"], PMIN, rtol=5e-2)
         assert "outside the feasible window" in r.note  # the paper's tf cannot be met
 
 
 def test_stage4_at_the_papers_time_averages_half_a_megapascal():
-    r = gait.optimise(4)
+    r = stages.optimise(4)
     assert r.tf_s == 0.3 and r.note == ""
     assert r.as_dict()["p_mean_MPa"] == pytest.approx(0.52, abs=0.03)  # the paper: 0.5 MPa
 
 
 def test_rest_to_rest_single_is_infeasible_with_reason():
     for number in (1, 2, 3, 4):
-        r = gait.optimise(number, "rest-to-rest", "single")
+        r = stages.optimise(number, "rest-to-rest", "single")
         assert not r.feasible and "cannot stop the stroke" in r.reason
 
 
 @pytest.mark.parametrize("number", [1, 3, 4])
 def test_rest_to_rest_double_ends_at_rest(number):
-    r = gait.optimise(number, "rest-to-rest", "double")
+    r = stages.optimise(number, "rest-to-rest", "double")
     assert r.feasible
     assert abs(r.omega_end()) < 1e-8 and r.theta_end() == pytest.approx(r.stage.theta_end, abs=1e-9)
-    x = gait.replay_analytic(r)
+    x = stages.replay_analytic(r)
     assert abs(x[0] - r.stage.theta_end) < 1e-6 and abs(x[1]) < 1e-4
 
 
 def test_rest_to_rest_below_the_minimum_time_is_infeasible():
-    st = gait.stage(4)
-    t_min = gait.min_rest_time(st, (-PMAX * st.brake_ratio(gait.DEFAULT), PMAX))
-    assert math.isfinite(t_min) and t_min > gait.constant_stroke(st, PMAX).t_s
-    r = gait.optimise(4, "rest-to-rest", "double", tf=0.9 * t_min)
+    st = strokes.stage(4)
+    t_min = stages.min_rest_time(st, (-PMAX * st.brake_ratio(params.DEFAULT), PMAX))
+    assert math.isfinite(t_min) and t_min > strokes.constant_stroke(st, PMAX).t_s
+    r = stages.optimise(4, "rest-to-rest", "double", tf=0.9 * t_min)
     assert not r.feasible and "outside the feasible window" in r.reason
-    assert gait.optimise(4, "rest-to-rest", "double", tf=1.2 * t_min).feasible
+    assert stages.optimise(4, "rest-to-rest", "double", tf=1.2 * t_min).feasible
 
 
 @pytest.mark.parametrize("number", [1, 2, 3, 4])
 def test_min_time_is_the_fastest_constant_stroke(number):
-    r = gait.optimise(number, "min-time")
+    r = stages.optimise(number, "min-time")
     # bang-bang at p_max: the GPM's tf matches the integrated stroke within 1e-3 relative
     assert r.tf_s == pytest.approx(r.window.fastest.t_s, rel=1e-3)
 
 
 def test_windows_bracket_and_order():
     for number in (1, 2, 3, 4):
-        st = gait.stage(number)
-        w = gait.window(st, PMIN, PMAX)
+        st = strokes.stage(number)
+        w = strokes.window(st, PMIN, PMAX)
         assert w.fastest.t_s < w.slowest.t_s
-    assert math.isinf(gait.window(gait.stage(4), PMIN, PMAX).slowest.t_s)  # 0.15 MPa cannot lift the body
+    assert math.isinf(strokes.window(strokes.stage(4), PMIN, PMAX).slowest.t_s)  # 0.15 MPa cannot lift the body
 
 
 def test_requested_tf_outside_the_window_is_infeasible():
-    r = gait.optimise(1, tf=0.08)
+    r = stages.optimise(1, tf=0.08)
     assert not r.feasible and "outside the feasible window" in r.reason
 
 
 def test_omega_bound_of_sec7_excludes_one_sided_swings():
-    r = gait.optimise(1, omega_limit=10.0)
+    r = stages.optimise(1, omega_limit=10.0)
     assert not r.feasible
 
 
 def test_boundary_values_come_from_the_kinematics():
-    assert gait.stage(1).theta_start == pytest.approx(kinematics.stance_knee_angle())
-    assert math.degrees(gait.stage(2).theta_end) == pytest.approx(-85.557, abs=1e-3)
+    assert strokes.stage(1).theta_start == pytest.approx(kinematics.stance_knee_angle())
+    assert math.degrees(strokes.stage(2).theta_end) == pytest.approx(-85.557, abs=1e-3)
 
 
 @pytest.mark.parametrize("kwargs", [dict(number=5), dict(number=1, formulation="fast"), dict(number=1, actuation="triple"),
@@ -104,13 +106,13 @@ def test_boundary_values_come_from_the_kinematics():
                                     dict(number=1, p_min=0.5e6, p_max=0.4e6)])
 def test_bad_arguments(kwargs):
     with pytest.raises(ParameterError):
-        gait.optimise(**kwargs)
+        stages.optimise(**kwargs)
 
 
 def test_mean_pressure_is_the_time_average_of_the_optimised_pressure():
     # Gauss quadrature of the control polynomial against a dense trapezoid of the same polynomial;
     # the node values' plain mean is not a time average (the nodes crowd towards both ends).
-    r = gait.optimise(4)
+    r = stages.optimise(4)
     t = np.linspace(0.0, r.tf_s, 20001)
     dense = np.trapezoid(r.pressure(t), t) / r.tf_s
     assert r.mean_pressure_Pa == pytest.approx(dense, rel=1e-8)

@@ -8,16 +8,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from phr_sim import gas
 from phr_sim.errors import ParameterError
 from phr_sim.params import Params
+from phr_sim.pneumatics import supply as pneumatics_supply
 
 P = Params()
 RT = P.supply.gas_constant_J_kg_K * P.supply.temperature_K
 
 
 def test_paper_range_reproduces_3000_steps_and_600_m_exactly():
-    pr = gas.paper_range()
+    pr = pneumatics_supply.paper_range()
     # Exact: the paper's arithmetic, 120 MPa L / 0.04 MPa L = 3000 and 3000 x 0.2 m = 600 m.
     assert pr.steps == 3000.0
     assert pr.range_m == 600.0
@@ -31,17 +31,17 @@ def test_paper_range_reproduces_3000_steps_and_600_m_exactly():
 
 def test_swept_volume_is_0_0402_L():
     # (pi/4) 32^2 mm^2 x 50 mm = 40212.39 mm^3 = 0.0402 L as notes.md prints it (4 digits).
-    v = gas.swept_volume("cap")
+    v = pneumatics_supply.swept_volume("cap")
     assert v == pytest.approx(math.pi / 4 * 0.032**2 * 0.050, rel=1e-12)
     assert round(v * 1e3, 4) == 0.0402
     # Rod side: the annulus, (pi/4)(32^2 - 12^2) mm^2 x 50 mm = 0.03456 L.
-    assert gas.swept_volume("rod") == pytest.approx(math.pi / 4 * (0.032**2 - 0.012**2) * 0.050, rel=1e-12)
+    assert pneumatics_supply.swept_volume("rod") == pytest.approx(math.pi / 4 * (0.032**2 - 0.012**2) * 0.050, rel=1e-12)
     with pytest.raises(ParameterError):
-        gas.swept_volume("piston")
+        pneumatics_supply.swept_volume("piston")
 
 
 def test_units_line_is_1_85_MPa_times_0_0402_L():
-    units = gas.corrected_range().line("units")
+    units = pneumatics_supply.corrected_range().line("units")
     # 1.85 MPa x 0.04021 L = 0.07439 MPa L; printed to the paper's 3 digits, 0.0744.
     assert units.gas_per_step_MPa_L == pytest.approx(1.85 * 0.04021238596594935, rel=1e-12)
     assert round(units.gas_per_step_MPa_L, 4) == 0.0744
@@ -52,27 +52,27 @@ def test_stroke_gas_mass_by_hand():
     # Cap stroke at 0.5 MPa, full correction: (0.601325 MPa x (40.2124 + 8) mL - 0.101325 x 8) / RT
     # = (28.9907 - 0.8106) J / 87007 J/kg = 3.2388e-4 kg. Tolerance 1e-12: arithmetic only.
     pv = (0.601325e6 * (40.21238596594935e-6 + 8e-6) - 101325.0 * 8e-6)
-    assert gas.stroke_mass("cap", 0.5e6) == pytest.approx(pv / RT, rel=1e-12)
+    assert pneumatics_supply.stroke_mass("cap", 0.5e6) == pytest.approx(pv / RT, rel=1e-12)
     # The paper's way: gauge pressure, no dead volume: 0.5 MPa x 40.2124 mL.
-    assert gas.stroke_pv("cap", 0.5e6, absolute=False, dead_volume=False) == pytest.approx(
+    assert pneumatics_supply.stroke_pv("cap", 0.5e6, absolute=False, dead_volume=False) == pytest.approx(
         0.5e6 * 40.21238596594935e-6, rel=1e-12)
     with pytest.raises(ParameterError, match="p_max_MPa"):
-        gas.stroke_mass("cap", 0.9e6)
+        pneumatics_supply.stroke_mass("cap", 0.9e6)
     with pytest.raises(ParameterError):
-        gas.stroke_mass("cap", 0.1e6)
+        pneumatics_supply.stroke_mass("cap", 0.1e6)
 
 
 def test_charge_mass_by_hand():
     # A cap chamber on its stop (40.2124 + 8 mL) from 0.2 to 0.55 MPa gauge: 0.35 MPa x 48.2124 mL / RT.
-    assert gas.charge_mass("cap", 0.2e6, 0.55e6) == pytest.approx(0.35e6 * 48.21238596594935e-6 / RT, rel=1e-12)
-    assert gas.charge_mass("cap", 0.55e6, 0.2e6) == 0.0  # venting down draws nothing
-    assert gas.charge_mass("rod", 0.0, 0.2e6) == pytest.approx(0.2e6 * (gas.swept_volume("rod") + 8e-6) / RT, rel=1e-12)
+    assert pneumatics_supply.charge_mass("cap", 0.2e6, 0.55e6) == pytest.approx(0.35e6 * 48.21238596594935e-6 / RT, rel=1e-12)
+    assert pneumatics_supply.charge_mass("cap", 0.55e6, 0.2e6) == 0.0  # venting down draws nothing
+    assert pneumatics_supply.charge_mass("rod", 0.0, 0.2e6) == pytest.approx(0.2e6 * (pneumatics_supply.swept_volume("rod") + 8e-6) / RT, rel=1e-12)
     with pytest.raises(ParameterError, match="finite gauge pressures"):
-        gas.charge_mass("cap", -1.0, 0.2e6)
+        pneumatics_supply.charge_mass("cap", -1.0, 0.2e6)
 
 
 def test_tripod_step_fires_the_right_chambers():
-    strokes = gas.tripod_step()
+    strokes = pneumatics_supply.tripod_step()
     # Sec. 2: shank retracts (rod side), thigh extends (cap), shank extends (cap), thigh retracts
     # (rod) for the push; three legs each (the push on the three stance legs).
     assert [(s.action, s.joint, s.side, s.legs) for s in strokes] == [
@@ -82,24 +82,24 @@ def test_tripod_step_fires_the_right_chambers():
         ("thigh_push", "thigh", "rod", 3),
     ]
     assert [s.p_gauge_Pa for s in strokes] == [0.15e6, 0.15e6, 0.15e6, 0.5e6]
-    assert gas.step_mass(strokes) == pytest.approx(
-        3 * sum(gas.stroke_mass(s.side, s.p_gauge_Pa) for s in strokes), rel=1e-14)
+    assert pneumatics_supply.step_mass(strokes) == pytest.approx(
+        3 * sum(pneumatics_supply.stroke_mass(s.side, s.p_gauge_Pa) for s in strokes), rel=1e-14)
     # By hand (MPa mL = J): 3 x [(0.251325 x 42.5575 - 0.8106) + 2 (0.251325 x 48.2124 - 0.8106)
     # + (0.601325 x 42.5575 - 0.8106)] = 171.8347 J = 0.17183 MPa L = 1.97495 g.
-    assert gas.step_pv(strokes) == pytest.approx(171.83467362810347, rel=1e-12)
-    assert gas.step_mass(strokes) == pytest.approx(1.9749541028242752e-3, rel=1e-12)
+    assert pneumatics_supply.step_pv(strokes) == pytest.approx(171.83467362810347, rel=1e-12)
+    assert pneumatics_supply.step_mass(strokes) == pytest.approx(1.9749541028242752e-3, rel=1e-12)
     with pytest.raises(ParameterError):
-        gas.tripod_step((0.15e6, 0.5e6))
+        pneumatics_supply.tripod_step((0.15e6, 0.5e6))
 
 
 def test_push_step_length_is_the_kinematic_hip_travel():
     # The hip moves from x = 259.9 to 64.2 mm over the stance foot: 195.6 mm (the brief's 0.1956 m;
     # 5e-5 m is half its last digit).
-    assert gas.push_step_length() == pytest.approx(0.1956, abs=5e-5)
+    assert pneumatics_supply.push_step_length() == pytest.approx(0.1956, abs=5e-5)
 
 
 def test_bottle_budget_by_hand_and_isothermal_above_adiabatic():
-    b = gas.bottle_budget()
+    b = pneumatics_supply.bottle_budget()
     # m0 = 15.101325 MPa x 8 L / (296.8 x 293.15) = 1.38852 kg; floor 1.301325 MPa abs
     # (0.101325 + 1 regulator + 0.2 dropout); isothermal left 0.11965 kg; adiabatic
     # 1.38852 x (1.301325 / 15.101325)^(1/1.4) = 0.24105 kg.
@@ -109,23 +109,23 @@ def test_bottle_budget_by_hand_and_isothermal_above_adiabatic():
     assert b.left_adiabatic_kg == pytest.approx(0.24104701603031675, rel=1e-12)
     assert b.usable_isothermal_kg > b.usable_adiabatic_kg
     # Without the floor both would empty to atmosphere, and the isothermal bound still leads.
-    b0 = gas.bottle_budget(floor=False)
+    b0 = pneumatics_supply.bottle_budget(floor=False)
     assert b0.usable_isothermal_kg > b0.usable_adiabatic_kg > b.usable_isothermal_kg - 1.0
 
 
 def test_bottle_pressure_meets_the_floor_at_the_usable_mass():
-    b = gas.bottle_budget()
+    b = pneumatics_supply.bottle_budget()
     floor_gauge = b.floor_abs_Pa - P.supply.atmosphere_Pa
     # The debit model and the budget are the same gas law: 1e-9 relative (rounding).
-    assert gas.bottle_pressure(b.usable_isothermal_kg) == pytest.approx(floor_gauge, rel=1e-9)
-    assert gas.bottle_pressure(b.usable_adiabatic_kg, discharge="adiabatic") == pytest.approx(floor_gauge, rel=1e-9)
-    assert gas.bottle_pressure(0.0) == pytest.approx(15e6, rel=1e-12)
-    p = gas.bottle_pressure(np.linspace(0, 1.0, 5))
+    assert pneumatics_supply.bottle_pressure(b.usable_isothermal_kg) == pytest.approx(floor_gauge, rel=1e-9)
+    assert pneumatics_supply.bottle_pressure(b.usable_adiabatic_kg, discharge="adiabatic") == pytest.approx(floor_gauge, rel=1e-9)
+    assert pneumatics_supply.bottle_pressure(0.0) == pytest.approx(15e6, rel=1e-12)
+    p = pneumatics_supply.bottle_pressure(np.linspace(0, 1.0, 5))
     assert np.all(np.diff(p) < 0)
     with pytest.raises(ParameterError):
-        gas.bottle_pressure(2.0)
+        pneumatics_supply.bottle_pressure(2.0)
     with pytest.raises(ParameterError):
-        gas.bottle_pressure(0.1, discharge="magic")
+        pneumatics_supply.bottle_pressure(0.1, discharge="magic")
 
 
 # Documented direction of each line relative to the one before it, at the default inputs
@@ -143,7 +143,7 @@ DIRECTIONS = {
 
 
 def test_corrected_range_lines_move_in_the_documented_direction():
-    cr = gas.corrected_range()
+    cr = pneumatics_supply.corrected_range()
     keys = [c.key for c in cr.lines]
     assert keys == ["paper", *DIRECTIONS]
     assert cr.lines[0].range_m == 600.0
@@ -166,50 +166,50 @@ def test_corrected_range_lines_move_in_the_documented_direction():
 
 
 def test_corrected_range_inputs():
-    base = gas.corrected_range()
+    base = pneumatics_supply.corrected_range()
     # Range is proportional to the step length.
-    half = gas.corrected_range(step_length_m=base.lines[-1].step_length_m / 2)
+    half = pneumatics_supply.corrected_range(step_length_m=base.lines[-1].step_length_m / 2)
     assert half.range_m == pytest.approx(base.range_m / 2, rel=1e-12)
     # Higher stage pressures use more gas.
-    high = gas.corrected_range(stage_pressures=(0.3e6, 0.3e6, 0.3e6, 0.8e6))
+    high = pneumatics_supply.corrected_range(stage_pressures=(0.3e6, 0.3e6, 0.3e6, 0.8e6))
     assert high.range_m < base.range_m
     with pytest.raises(ParameterError):
-        gas.corrected_range(step_length_m=-0.1)
-    for fn, arg in ((gas.cruising_range, ()), (gas.range_vs_bottle_pressure, ([15e6],)), (gas.range_vs_bore, ([0.032],))):
+        pneumatics_supply.corrected_range(step_length_m=-0.1)
+    for fn, arg in ((pneumatics_supply.cruising_range, ()), (pneumatics_supply.range_vs_bottle_pressure, ([15e6],)), (pneumatics_supply.range_vs_bore, ([0.032],))):
         with pytest.raises(ParameterError, match="step length must be positive"):
             fn(*arg, step_length_m=0.0)
-    assert gas.cruising_range() == pytest.approx(base.line("mass_isothermal").range_m, rel=1e-12)
-    assert gas.cruising_range(discharge="adiabatic") == pytest.approx(base.line("mass_adiabatic").range_m, rel=1e-12)
+    assert pneumatics_supply.cruising_range() == pytest.approx(base.line("mass_isothermal").range_m, rel=1e-12)
+    assert pneumatics_supply.cruising_range(discharge="adiabatic") == pytest.approx(base.line("mass_adiabatic").range_m, rel=1e-12)
 
 
 def test_sensitivities():
     bores = np.array([0.025, 0.032, 0.040])
-    r = gas.range_vs_bore(bores)
+    r = pneumatics_supply.range_vs_bore(bores)
     assert np.all(np.diff(r) < 0)  # a bigger bore sweeps more gas at the same pressures
-    assert r[1] == pytest.approx(gas.cruising_range(), rel=1e-12)
-    rb = gas.range_vs_bottle_pressure([10e6, 15e6, 20e6, 30e6])
-    assert np.all(np.diff(rb) > 0) and rb[1] == pytest.approx(gas.cruising_range(), rel=1e-12)
-    rr = gas.range_vs_regulator([0.6e6, 0.8e6, 1.0e6])
-    assert np.all(np.diff(rr) < 0) and rr[2] == pytest.approx(gas.cruising_range(), rel=1e-12)
+    assert r[1] == pytest.approx(pneumatics_supply.cruising_range(), rel=1e-12)
+    rb = pneumatics_supply.range_vs_bottle_pressure([10e6, 15e6, 20e6, 30e6])
+    assert np.all(np.diff(rb) > 0) and rb[1] == pytest.approx(pneumatics_supply.cruising_range(), rel=1e-12)
+    rr = pneumatics_supply.range_vs_regulator([0.6e6, 0.8e6, 1.0e6])
+    assert np.all(np.diff(rr) < 0) and rr[2] == pytest.approx(pneumatics_supply.cruising_range(), rel=1e-12)
     with pytest.raises(ParameterError):
-        gas.range_vs_regulator([0.4e6])
+        pneumatics_supply.range_vs_regulator([0.4e6])
     # Isothermal range: the usable mass is linear in the fill pressure.
-    usable = [gas.bottle_budget(replace(P, supply=replace(P.supply, bottle_pressure_Pa=p))).usable_isothermal_kg
+    usable = [pneumatics_supply.bottle_budget(replace(P, supply=replace(P.supply, bottle_pressure_Pa=p))).usable_isothermal_kg
               for p in (10e6, 20e6)]
     assert rb[2] / rb[0] == pytest.approx(usable[1] / usable[0], rel=1e-12)
 
 
 def test_chamber_model_draws_what_stroke_mass_counts_when_isothermal():
-    """valve.ChamberSim (n = 1) against gas.stroke_mass: a cap stroke 0 -> 50 mm at 0.5 m/s with the
+    """chamber.ChamberSim (n = 1) against supply.stroke_mass: a cap stroke 0 -> 50 mm at 0.5 m/s with the
     valve open at 0.5 MPa, then held 0.2 s on the stop, draws (p_abs (Vs + Vd) - p_atm Vd) / RT."""
-    from phr_sim import valve
+    from phr_sim.pneumatics import chamber as pneumatics_chamber
 
     params = replace(P, chamber=replace(P.chamber, polytropic_index=1.0))
-    sim = valve.ChamberSim("cap", 0.0, params)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params)
     dt = 1e-3
     for k in range(300):
         x = min(0.5 * k * dt, 0.05)
         sim.step(x, 0.5 if x < 0.05 else 0.0, 0.5e6, True, dt)
     # After 0.2 s at the stop the chamber sits at its level to well under 1e-9 (the laminar
     # stretch decays at 1400 1/s): the two counts agree to 1e-9 relative.
-    assert sim.m_drawn == pytest.approx(gas.stroke_mass("cap", 0.5e6, params), rel=1e-9)
+    assert sim.m_drawn == pytest.approx(pneumatics_supply.stroke_mass("cap", 0.5e6, params), rel=1e-9)

@@ -18,12 +18,11 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, fsolve
 
-from phr_sim import gpm
 from phr_sim.errors import Infeasible, ParameterError
-from phr_sim.gpm import OCP, differentiation_matrix, lg_nodes, solve, transcribe
+from phr_sim.optimal import gpm as optimal_gpm
+from phr_sim.optimal.gpm import OCP, differentiation_matrix, lg_nodes, solve, transcribe
 
 
-# --------------------------------------------------------------------------------------------
 # Problems
 # --------------------------------------------------------------------------------------------
 def _di(x, u, t):
@@ -216,10 +215,10 @@ def test_prebuilt_transcription_new_x0():
 def test_solve_caches_the_transcription():
     """solve() on structurally equal problems builds once: the cache holds one entry for both
     calls, and the second problem's x0 is honoured (J = 4 tanh 1 to 1e-9)."""
-    gpm._CACHE.clear()
+    optimal_gpm._CACHE.clear()
     solve(RICCATI, nodes=9)
     sol = solve(OCP(dynamics=_scalar, n_x=1, n_u=1, tf=1.0, x0=[2.0], running_cost=_lq), nodes=9)
-    assert len(gpm._CACHE) == 1
+    assert len(optimal_gpm._CACHE) == 1
     assert abs(sol.objective - 4 * math.tanh(1.0)) < 1e-9
 
 

@@ -17,9 +17,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from phr_sim import kinematics, mjcf, so2
 from phr_sim.errors import ParameterError
 from phr_sim.params import Params
+from phr_sim.robot import actions, kinematics, so2, statics
+from phr_sim.robot import mass as robot_mass
+from phr_sim.twin import model as twin_model
 
 ROOT = Path(__file__).resolve().parents[1]
 P = Params()
@@ -27,7 +29,7 @@ EXACT = 1e-12
 
 
 def _compile(params: Params = P, **kw) -> mujoco.MjModel:
-    return mjcf.build(params, **kw).compile()
+    return twin_model.build(params, **kw).compile()
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +54,8 @@ def _site_in(m, site: str, body: str) -> np.ndarray:
 
 def test_committed_files_are_up_to_date():
     """models/phr.xml and models/scene.xml are exactly what mjcf.py writes for the default Params."""
-    assert (ROOT / "models" / "phr.xml").read_text(encoding="utf-8") == mjcf.robot_xml(), "run python scripts/build_model.py"
-    assert (ROOT / "models" / "scene.xml").read_text(encoding="utf-8") == mjcf.scene_xml(), "run python scripts/build_model.py"
+    assert (ROOT / "models" / "phr.xml").read_text(encoding="utf-8") == twin_model.robot_xml(), "run python scripts/build_model.py"
+    assert (ROOT / "models" / "scene.xml").read_text(encoding="utf-8") == twin_model.scene_xml(), "run python scripts/build_model.py"
 
 
 def test_build_script_check_flags_a_stale_file(tmp_path):
@@ -70,8 +72,8 @@ def test_build_script_check_flags_a_stale_file(tmp_path):
 def test_committed_scene_compiles_to_the_twins_model():
     """The committed scene equals the spec the twin compiles, to the XML's 6 digits."""
     from_file = mujoco.MjModel.from_xml_path(str(ROOT / "models" / "scene.xml"))
-    spec = mjcf.build()
-    mjcf.add_scene(spec)
+    spec = twin_model.build()
+    twin_model.add_scene(spec)
     ours = spec.compile()
     for name in ("nq", "nv", "nu", "na", "nbody", "njnt", "ngeom", "nsite", "neq", "nsensor", "nkey"):
         assert getattr(from_file, name) == getattr(ours, name), name
@@ -100,10 +102,10 @@ def test_frames_hinge_qpos_is_the_papers_angle(model):
     mujoco.mj_kinematics(model, d)
     hip = d.site("lf_hip").xpos
     trunk = d.body("trunk").xpos
-    np.testing.assert_allclose(hip - trunk, mjcf.hip_position("lf"), atol=EXACT)
-    knee = mjcf.from_mj(d.site("lf_knee").xpos - hip)
+    np.testing.assert_allclose(hip - trunk, kinematics.hip_position("lf"), atol=EXACT)
+    knee = twin_model.from_mj(d.site("lf_knee").xpos - hip)
     np.testing.assert_allclose(knee, so2.apply(so2.R(th_t), [P.thigh.length_m, 0.0]), atol=EXACT)
-    foot = mjcf.from_mj(d.site("lf_foot").xpos - hip)
+    foot = twin_model.from_mj(d.site("lf_foot").xpos - hip)
     np.testing.assert_allclose(foot, kinematics.foot_position(th_t, th_s), atol=EXACT)
     # The paper's start-of-step foot, [-63.5, -507.1] mm (notes.md): in front of the hip, i.e. at +x.
     assert d.site("lf_foot").xpos[0] > hip[0] and d.site("lf_foot").xpos[2] < hip[2] - 0.5
@@ -126,22 +128,22 @@ def test_frames_identity_at_zero_and_the_walk_direction(model):
 # ----- pivots and lengths -----
 
 
-@pytest.mark.parametrize("leg", mjcf.LEGS)
+@pytest.mark.parametrize("leg", actions.LEGS)
 def test_pivots_and_lengths_are_the_parameters(model, leg):
     tp, sp = P.thigh_pendulum, P.shank_pendulum
-    hip = np.array(mjcf.hip_position(leg))
+    hip = np.array(kinematics.hip_position(leg))
     np.testing.assert_allclose(model.body(f"{leg}_thigh").pos, hip, atol=EXACT)
     np.testing.assert_allclose(_site_in(model, f"{leg}_hip", "trunk"), hip, atol=EXACT)
     # thigh cylinder: O2 on the trunk at hip + r2, O3 on the thigh at r1
-    np.testing.assert_allclose(_site_in(model, f"{leg}_thigh_cyl_base", "trunk"), hip + mjcf.to_mj(tp.r2_m), atol=EXACT)
-    np.testing.assert_allclose(_site_in(model, f"{leg}_thigh_cyl_end", f"{leg}_thigh"), mjcf.to_mj(tp.r1_m), atol=EXACT)
+    np.testing.assert_allclose(_site_in(model, f"{leg}_thigh_cyl_base", "trunk"), hip + twin_model.to_mj(tp.r2_m), atol=EXACT)
+    np.testing.assert_allclose(_site_in(model, f"{leg}_thigh_cyl_end", f"{leg}_thigh"), twin_model.to_mj(tp.r1_m), atol=EXACT)
     # knee at the thigh's length; shank cylinder: O2 on the thigh at knee + r2, O3 on the shank at r1
-    knee = np.array(mjcf.to_mj((P.thigh.length_m, 0.0)))
+    knee = np.array(twin_model.to_mj((P.thigh.length_m, 0.0)))
     np.testing.assert_allclose(model.body(f"{leg}_shank").pos, knee, atol=EXACT)
-    np.testing.assert_allclose(_site_in(model, f"{leg}_shank_cyl_base", f"{leg}_thigh"), knee + mjcf.to_mj(sp.r2_m), atol=EXACT)
-    np.testing.assert_allclose(_site_in(model, f"{leg}_shank_cyl_end", f"{leg}_shank"), mjcf.to_mj(sp.r1_m), atol=EXACT)
+    np.testing.assert_allclose(_site_in(model, f"{leg}_shank_cyl_base", f"{leg}_thigh"), knee + twin_model.to_mj(sp.r2_m), atol=EXACT)
+    np.testing.assert_allclose(_site_in(model, f"{leg}_shank_cyl_end", f"{leg}_shank"), twin_model.to_mj(sp.r1_m), atol=EXACT)
     # foot tip at the shank's length; the foot sphere centred on it
-    tip = mjcf.to_mj((P.shank.length_m, 0.0))
+    tip = twin_model.to_mj((P.shank.length_m, 0.0))
     np.testing.assert_allclose(_site_in(model, f"{leg}_foot", f"{leg}_shank"), tip, atol=EXACT)
     foot = _id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot")
     np.testing.assert_allclose(model.geom_pos[foot], tip, atol=EXACT)
@@ -163,31 +165,31 @@ def test_pivots_and_lengths_are_the_parameters(model, leg):
 
 def test_tube_reference_points_from_o2_to_o3_at_home(model):
     """The tube hinge's ref is theta2 at home: the tube's axis (-x) points O2 -> O3 there."""
-    for joint in mjcf.JOINTS:
+    for joint in actions.JOINTS:
         theta2 = float(kinematics.parallel_pendulum(joint, P.cylinder.length_max_m).theta2)
         j = model.joint(f"lf_{joint}_tube")
         assert abs(model.qpos0[j.qposadr[0]] - theta2) < EXACT
         q = model.body(f"lf_{joint}_tube").quat
         R = np.zeros(9)
         mujoco.mju_quat2Mat(R, q)
-        np.testing.assert_allclose(mjcf.from_mj(R.reshape(3, 3) @ [-1.0, 0, 0]), [math.cos(theta2), math.sin(theta2)], atol=EXACT)
+        np.testing.assert_allclose(twin_model.from_mj(R.reshape(3, 3) @ [-1.0, 0, 0]), [math.cos(theta2), math.sin(theta2)], atol=EXACT)
 
 
 # ----- masses, inertias, areas -----
 
 
-@pytest.mark.parametrize("leg", mjcf.LEGS)
+@pytest.mark.parametrize("leg", actions.LEGS)
 def test_masses_and_inertias_are_the_parameters(model, leg):
     cyl = P.cylinder
     for body, link in ((f"{leg}_thigh", P.thigh), (f"{leg}_shank", P.shank)):
         b = model.body(body)
         assert abs(b.mass[0] - link.mass_kg) < EXACT
-        np.testing.assert_allclose(b.ipos, mjcf.to_mj(link.com_m), atol=EXACT)
+        np.testing.assert_allclose(b.ipos, twin_model.to_mj(link.com_m), atol=EXACT)
         np.testing.assert_allclose(b.iquat, [1, 0, 0, 0], atol=EXACT)
         assert abs(b.inertia[1] - link.inertia_kg_m2) < EXACT  # the planar one, about the hinge axis y
         assert abs(b.inertia[2] - link.inertia_kg_m2) < EXACT  # slender rod: the same about z
         assert 0 < b.inertia[0] < 0.05 * link.inertia_kg_m2  # small about the link's own axis
-    for joint in mjcf.JOINTS:
+    for joint in actions.JOINTS:
         tube, rod = model.body(f"{leg}_{joint}_tube"), model.body(f"{leg}_{joint}_rod")
         assert abs(tube.mass[0] - cyl.tube_mass_kg) < EXACT and abs(rod.mass[0] - cyl.rod_mass_kg) < EXACT
         assert abs(tube.inertia[1] - cyl.tube_inertia_kg_m2) < EXACT and abs(rod.inertia[1] - cyl.rod_inertia_kg_m2) < EXACT
@@ -210,8 +212,8 @@ def test_trunk_mass_and_box_inertia(model):
 def test_actuators_are_the_piston_areas_and_the_lag(model):
     cyl, valve = P.cylinder, P.valve
     assert model.nu == 24 and model.na == 24
-    for leg in mjcf.LEGS:
-        for joint in mjcf.JOINTS:
+    for leg in actions.LEGS:
+        for joint in actions.JOINTS:
             stroke = model.joint(f"{leg}_{joint}_stroke").id
             for chamber, area in (("cap", cyl.cap_area_m2), ("rod", -cyl.rod_area_m2)):
                 a = model.actuator(f"{leg}_{joint}_{chamber}")
@@ -220,7 +222,7 @@ def test_actuators_are_the_piston_areas_and_the_lag(model):
                 np.testing.assert_array_equal(a.ctrlrange, [0.0, valve.p_max_Pa])
                 assert a.dyntype[0] == mujoco.mjtDyn.mjDYN_FILTEREXACT and a.dynprm[0] == valve.lag_time_constant_s
     assert abs(cyl.cap_area_m2 - math.pi * 0.032**2 / 4) < EXACT  # 8.04 cm^2: the 32 mm bore
-    rk4 = _compile(options=mjcf.Options(integrator="rk4"))  # filterexact is not exact under RK4
+    rk4 = _compile(options=twin_model.Options(integrator="rk4"))  # filterexact is not exact under RK4
     assert set(rk4.actuator_dyntype.tolist()) == {int(mujoco.mjtDyn.mjDYN_FILTER)}
     no_lag = _compile(lag=False)
     assert no_lag.na == 0 and set(no_lag.actuator_dyntype.tolist()) == {int(mujoco.mjtDyn.mjDYN_NONE)}
@@ -238,8 +240,8 @@ def test_only_feet_collide_and_visuals_are_visual(model):
 
 
 def test_pins_connect_the_rod_end_to_the_driven_link(model):
-    for leg in mjcf.LEGS:
-        for joint in mjcf.JOINTS:
+    for leg in actions.LEGS:
+        for joint in actions.JOINTS:
             eq = model.equality(f"{leg}_{joint}_pin")
             assert eq.type[0] == mujoco.mjtEq.mjEQ_CONNECT and model.eq_objtype[eq.id] == mujoco.mjtObj.mjOBJ_SITE
             assert eq.obj1id[0] == model.site(f"{leg}_{joint}_rod_end").id
@@ -250,8 +252,8 @@ def test_pins_connect_the_rod_end_to_the_driven_link(model):
 
 
 def test_cushion_and_options_reach_the_model():
-    stop = mjcf.Soft(timeconst_s=0.005, dampratio=0.7, dmin=0.9, dmax=0.95, width=0.002)
-    opts = mjcf.Options(timestep_s=0.00025, integrator="rk4", cushion=mjcf.Cushion(stop=stop, margin_m=0.001))
+    stop = twin_model.Soft(timeconst_s=0.005, dampratio=0.7, dmin=0.9, dmax=0.95, width=0.002)
+    opts = twin_model.Options(timestep_s=0.00025, integrator="rk4", cushion=twin_model.Cushion(stop=stop, margin_m=0.001))
     m = _compile(options=opts)
     j = m.joint("lf_thigh_stroke")
     np.testing.assert_allclose(j.solref, [0.005, 0.7])
@@ -259,7 +261,7 @@ def test_cushion_and_options_reach_the_model():
     assert j.margin[0] == 0.001
     assert m.opt.timestep == 0.00025 and m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     with pytest.raises(ParameterError):
-        mjcf.Options(integrator="verlet")
+        twin_model.Options(integrator="verlet")
 
 
 def test_other_parameters_change_the_model():
@@ -292,7 +294,7 @@ def test_home_keyframe_is_the_start_of_step_stance(model):
     key = model.key("home")
     q = key.qpos
     lt, ls = P.cylinder.length_max_m, P.cylinder.length_max_m
-    for leg in mjcf.LEGS:
+    for leg in actions.LEGS:
         adr = lambda name: model.jnt_qposadr[model.joint(f"{leg}_{name}").id]  # noqa: E731
         assert abs(q[adr("thigh")] - math.radians(-85.557)) < 1e-5  # Sec. 6: -85.56 deg at 248 mm
         assert abs(q[adr("shank")] - math.radians(-60.145)) < 1e-5  # the stance stop, 248 mm
@@ -302,10 +304,10 @@ def test_home_keyframe_is_the_start_of_step_stance(model):
     d = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, d, key.id)
     mujoco.mj_kinematics(model, d)
-    for leg in mjcf.LEGS:
+    for leg in actions.LEGS:
         # the feet touch the floor: sphere centre one radius up (to round-off)
         assert abs(d.site(f"{leg}_foot").xpos[2] - P.foot.radius_m) < 1e-12
-        for joint in mjcf.JOINTS:
+        for joint in actions.JOINTS:
             assert np.linalg.norm(d.site(f"{leg}_{joint}_rod_end").xpos - d.site(f"{leg}_{joint}_cyl_end").xpos) < 1e-12
     np.testing.assert_allclose(key.act, key.ctrl)
     assert key.ctrl.max() <= P.valve.p_max_Pa
@@ -313,8 +315,8 @@ def test_home_keyframe_is_the_start_of_step_stance(model):
 
 def test_holding_pressures_hold_with_margin():
     """The knee's cap pressure covers the static need of the most loaded (rear) leg 1.5 times over."""
-    hold = mjcf.holding_pressures(P)
-    loads = mjcf.foot_loads(P)
+    hold = statics.holding_pressures(P)
+    loads = statics.foot_loads(P)
     W = (P.trunk.mass_kg + 6 * 1.876) * P.gravity_m_s2
     assert abs(sum(loads.values()) - W) < 1e-9
     assert loads["lr"] > loads["lm"] > loads["lf"]  # the feet stand 260 mm ahead of the hips
@@ -330,7 +332,7 @@ def test_holding_pressures_hold_with_margin():
     assert max(hold.values()) <= P.valve.p_max_Pa
     heavy = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=150.0))
     with pytest.raises(ParameterError):
-        mjcf.holding_pressures(heavy)
+        statics.holding_pressures(heavy)
 
 
 def test_stance_rig_is_the_stance_models_mechanism():
@@ -339,7 +341,7 @@ def test_stance_rig_is_the_stance_models_mechanism():
     m = _compile(rig="stance")
     O = mujoco.mjtObj
     trunk = _id(m, O.mjOBJ_BODY, "trunk")
-    assert m.body_mass[trunk] == pytest.approx((P.trunk.mass_kg + 3 * mjcf._leg_mass(P)) / 3, rel=EXACT)
+    assert m.body_mass[trunk] == pytest.approx((P.trunk.mass_kg + 3 * robot_mass.leg_mass(P)) / 3, rel=EXACT)
     slides = [j for j in range(m.njnt) if m.jnt_bodyid[j] == trunk]
     assert [mujoco.mj_id2name(m, O.mjOBJ_JOINT, j) for j in slides] == ["root_x", "root_z"]
     assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE for j in slides)
@@ -359,11 +361,11 @@ def test_stance_rig_is_the_stance_models_mechanism():
     assert not any(m.eq_active0[_id(m, O.mjOBJ_EQUALITY, n)] for n in ("lf_thigh_lock", "lf_thigh_stroke_lock", "lf_shank_stroke_lock"))
     assert m.geom_contype[_id(m, O.mjOBJ_GEOM, "lf_foot")] == 0
     with pytest.raises(ParameterError):
-        mjcf.build(rig="stance", legs=("lf", "lm"))
+        twin_model.build(rig="stance", legs=("lf", "lm"))
 
 
 def test_islands_off_by_default():
     """The robot is one constraint island: finding islands each step is switched off unless asked for."""
     flag = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     assert _compile().opt.disableflags & flag
-    assert not _compile(options=mjcf.Options(islands=True)).opt.disableflags & flag
+    assert not _compile(options=twin_model.Options(islands=True)).opt.disableflags & flag

@@ -277,11 +277,11 @@ def test_schemas_are_readable_by_foxglove():
 def test_foxglove_layout_refers_to_what_the_log_writes():
     """docs/foxglove_layout.json cannot be opened in Foxglove here; check what can be checked:
     its panel tree, and that every plotted path is a field of a topic we write, with an index
-    inside the twin's joint/chamber order (mjcf.LEGS x JOINTS x CHAMBERS)."""
-    from phr_sim import mjcf
+    inside the twin's joint/chamber order (actions.LEGS x JOINTS x CHAMBERS)."""
+    from phr_sim.robot import actions
 
-    joints = [f"{leg}_{j}" for leg in mjcf.LEGS for j in mjcf.JOINTS]
-    chambers = [f"{n}_{c}" for n in joints for c in mjcf.CHAMBERS]
+    joints = [f"{leg}_{j}" for leg in actions.LEGS for j in actions.JOINTS]
+    chambers = [f"{n}_{c}" for n in joints for c in actions.CHAMBERS]
     assert joints == JOINTS and chambers == CHAMBERS
     layout = json.loads((REPO / "docs" / "foxglove_layout.json").read_text())
     ids = set()
@@ -651,8 +651,9 @@ def test_real_hexapod_scene_logs_to_both(tmp_path):
     if xml.exists():
         model = mujoco.MjModel.from_xml_path(str(xml))
     else:
-        from phr_sim import mjcf
-        model = mjcf.build().compile()
+        from phr_sim.twin import model as twin_model
+
+        model = twin_model.build().compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     n_prims = len(rmcap.geoms_of(model))

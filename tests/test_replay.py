@@ -5,25 +5,30 @@ import math
 import numpy as np
 import pytest
 
-from phr_sim import gait, replay
 from phr_sim.errors import ParameterError
+from phr_sim.gait import layout as gait_layout
+from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import Params
+from phr_sim.pneumatics import program as pneumatics_program
+from phr_sim.robot import actions, statics, strokes
+from phr_sim.twin import chambers, loop, walk
+from phr_sim.twin import stage as twin_stage
 
 P = Params()
 
 
 @pytest.fixture(scope="module")
 def stages():
-    return {n: gait.optimise(n) for n in (1, 2, 3, 4)}
+    return {n: optimal_stages.optimise(n) for n in (1, 2, 3, 4)}
 
 
 @pytest.fixture(scope="module")
 def replays(stages):
-    return {n: replay.stage_replay(r) for n, r in stages.items()}
+    return {n: twin_stage.stage_replay(r) for n, r in stages.items()}
 
 
 def test_levels_cover_the_stages_within_the_valve(stages):
-    levels = replay.valve_levels(list(stages.values()))
+    levels = gait_layout.valve_levels(list(stages.values()))
     assert all(P.valve.p_min_Pa <= lv <= P.valve.p_max_Pa for lv in levels)
     assert min(levels) == pytest.approx(P.valve.p_min_Pa + 0.05e6)  # 0.1505 MPa rounds up to 0.2
     assert max(levels) == P.valve.p_max_Pa  # stage 4 starts at 0.8 MPa
@@ -31,7 +36,7 @@ def test_levels_cover_the_stages_within_the_valve(stages):
 
 @pytest.mark.parametrize("number", [1, 2, 3, 4])
 def test_shaped_command_obeys_the_valve(stages, number):
-    sched = replay.shaped(stages[number], replay.valve_levels(list(stages.values())))
+    sched = gait_layout.shaped(stages[number], gait_layout.valve_levels(list(stages.values())))
     active = sched.levels[sched.levels > 0]
     assert np.all((active >= P.valve.p_min_Pa) & (active <= P.valve.p_max_Pa))
     assert np.all(sched.durations >= P.valve.min_action_time_s - 1e-12)
@@ -70,45 +75,45 @@ def test_stage3_lags_the_prediction_and_says_why(replays):
 def test_every_stroke_reaches_its_stop(replays, number):
     m = replays[number].metrics()
     assert math.isfinite(m["t_stop_s"]) and m["impact_speed_m_s"] > 0.0
-    assert replays[number].theta[-1] == pytest.approx(gait.stage(number).theta_end, abs=math.radians(0.5))
+    assert replays[number].theta[-1] == pytest.approx(strokes.stage(number).theta_end, abs=math.radians(0.5))
 
 
 def test_chamber_model_choice_changes_the_arrival(stages):
-    iso = replay.stage_replay(stages[3], chamber="iso6358")
-    lag = replay.stage_replay(stages[3], chamber="lag")
+    iso = twin_stage.stage_replay(stages[3], chamber="iso6358")
+    lag = twin_stage.stage_replay(stages[3], chamber="lag")
     assert iso.t_stop_s != lag.t_stop_s
 
 
 def test_layout_lands_the_swinging_tripod_as_the_push_ends(stages):
-    lay = replay.gait_layout(stages)
+    lay = gait_layout.gait_layout(stages)
     w = lay.windows
     lift, swing, lower, push = (w[a] for a in ("shank_lift", "thigh_swing", "shank_lower", "thigh_push"))
     assert lift[0] == 0.0 and swing[0] == lift[1] and lower[0] >= swing[1]
     # the push waits for the trunk to come down on the tripod that landed short (notes.md) ...
-    assert push[0] == pytest.approx(math.ceil(replay.landing_time(P) / replay.FRAME_S - 1e-9) * replay.FRAME_S)
+    assert push[0] == pytest.approx(math.ceil(statics.landing_time(P) / gait_layout.FRAME_S - 1e-9) * gait_layout.FRAME_S)
     # ... and the other tripod's feet touch down when it ends, not while it still moves the body
     assert lower[1] == pytest.approx(push[1]) and lay.step_s == pytest.approx(push[1])
-    program = replay.gait_program(lay, 1)
+    program = gait_layout.gait_program(lay, 1)
     assert program.level("rf_shank_cap", lower[0] + 1e-6) > 0.0 and program.level("rf_shank_cap", swing[1] + 1e-6) == 0.0
 
 
 def test_stance_slip_reads_the_stance_feet_over_their_push(stages):
-    lay = replay.gait_layout(stages)
-    legs = replay.TRIPOD_A + replay.TRIPOD_B
-    t = np.arange(0.0, 2 * lay.step_s + 1e-9, replay.FRAME_S)
+    lay = gait_layout.gait_layout(stages)
+    legs = actions.TRIPOD_A + actions.TRIPOD_B
+    t = np.arange(0.0, 2 * lay.step_s + 1e-9, gait_layout.FRAME_S)
     feet = np.zeros((t.size, len(legs), 3))
-    assert replay.stance_slip_m(t, feet, legs, lay, 2) == 0.0  # planted
+    assert walk.stance_slip_m(t, feet, legs, lay, 2) == 0.0  # planted
     w0, w1 = lay.windows["thigh_push"]
     swing = (t > w0) & (t < w1)
     feet[swing, legs.index("rf"), 0] = 0.3  # a swinging foot in step 0 moves: not a slip
-    assert replay.stance_slip_m(t, feet, legs, lay, 2) == 0.0
+    assert walk.stance_slip_m(t, feet, legs, lay, 2) == 0.0
     hop = (t > lay.step_s + w0) & (t < lay.step_s + 0.5 * (w0 + w1))
     feet[hop, legs.index("rf"), 0] = -0.05  # in step 1 rf stands, hops 50 mm back and comes down
-    assert replay.stance_slip_m(t, feet, legs, lay, 2) == pytest.approx(0.05)
+    assert walk.stance_slip_m(t, feet, legs, lay, 2) == pytest.approx(0.05)
 
 
 def test_gait_walks_and_the_gait_does_not_close(stages):
-    g = replay.gait_replay(stages, 2)
+    g = walk.gait_replay(stages, 2)
     m = g.metrics()
     assert m["steps"] == 2 and all(math.isfinite(v) for v in m.values() if isinstance(v, float))
     assert m["distance_m"] > 0.0  # forward is +x
@@ -119,56 +124,56 @@ def test_gait_walks_and_the_gait_does_not_close(stages):
 
 def test_pneumatics_mass_balance(stages):
     """Every chamber's stored gas change equals what entered minus what left (1e-9 relative)."""
-    from phr_sim.twin import Twin
+    from phr_sim.twin.twin import Twin
 
     twin = Twin(rig="free", lag=False)
-    pn = replay.Pneumatics(twin)
+    pn = chambers.Pneumatics(twin)
     m0 = [s.m for s in pn.sims]
-    layout = replay.gait_layout(stages)
-    replay._run(twin, pn, replay.gait_program(layout, 1), layout.step_s, None, None, None)
+    layout = gait_layout.gait_layout(stages)
+    loop.run(twin, pn, gait_layout.gait_program(layout, 1), layout.step_s, None, None, None)
     for s, start in zip(pn.sims, m0):
         assert s.m - start == pytest.approx(s.m_in - s.m_out, rel=1e-9, abs=1e-15)
 
 
 def test_schedule_csv():
-    prog = replay.Program.from_csv("time_s,lf_shank_rod_MPa\n0,0.3\n0.1,0\n")
+    prog = pneumatics_program.Program.from_csv("time_s,lf_shank_rod_MPa\n0,0.3\n0.1,0\n")
     assert prog.level("lf_shank_rod", 0.05) == pytest.approx(0.3e6) and prog.level("lf_shank_rod", 0.2) == 0.0
     for bad, fragment in [("t,lf_MPa\n0,1\n", "header"), ("time_s,lf_shank_rod_MPa\n0,0.9\n", "out of range"),
                           ("time_s,lf_shank_rod_MPa\n0.1,0.3\n0.1,0.3\n", "increase"), ("time_s,lf_shank_rod\n0,0.3\n", "unknown"),
                           ("time_s,lf_shank_rod_MPa\n0,x\n", "not a number"), ("time_s,lf_shank_rod_MPa\n0,nan\n", "out of range")]:
         with pytest.raises(ParameterError, match=fragment):
-            replay.Program.from_csv(bad)
+            pneumatics_program.Program.from_csv(bad)
 
 
 def test_replay_refuses_infeasible_and_unknown_actuators(stages):
     with pytest.raises(ParameterError):
-        replay.stage_replay(gait.optimise(1, "rest-to-rest"))
-    prog = replay.Program()
+        twin_stage.stage_replay(optimal_stages.optimise(1, "rest-to-rest"))
+    prog = pneumatics_program.Program()
     prog.hold("rr_thigh_cap", 0.0, 0.3e6)
     with pytest.raises(ParameterError, match="does not have"):
-        replay.stage_replay(stages[1], program=prog)
+        twin_stage.stage_replay(stages[1], program=prog)
 
 
 def test_watchdog_catches_an_open_loop_and_a_sunk_trunk():
     from phr_sim.errors import UnstableSimulation
-    from phr_sim.twin import Twin
+    from phr_sim.twin.twin import Twin
 
     twin = Twin(rig="free", lag=False)
-    replay.watchdog(twin)  # home is sound
+    loop.watchdog(twin)  # home is sound
     twin.data.qpos[twin.qpos_adr["lf_thigh_stroke"]] -= 0.01  # the rod 10 mm off its pin
     twin.forward(force=True)  # the state was written directly, as a crash would leave it
     with pytest.raises(UnstableSimulation, match="lf_thigh"):
-        replay.watchdog(twin)
+        loop.watchdog(twin)
     twin.reset()
     twin.data.qpos[twin.root_qpos + 2] = -0.1
     twin.forward(force=True)
     with pytest.raises(UnstableSimulation, match="below the ground"):
-        replay.watchdog(twin)
+        loop.watchdog(twin)
 
 
 def test_nan_state_is_unstable():
     from phr_sim.errors import UnstableSimulation
-    from phr_sim.twin import Twin
+    from phr_sim.twin.twin import Twin
 
     twin = Twin(rig="free", lag=False)
     twin.data.qvel[0] = float("nan")
@@ -181,10 +186,10 @@ def test_double_acting_replay_brakes_and_the_valve_cannot_time_it():
     negative part of the signed pressure (converted by the area ratio). Stage 1's whole stroke
     takes 80 ms while a valve level holds at least 100 ms, so the shaped brake (0.15 MPa from the
     start) stops the shank far short: the double-acting optimum cannot be applied by this valve."""
-    r = gait.optimise(1, "rest-to-rest", "double")
-    brake = replay.braking(r, replay.valve_levels([r]))
+    r = optimal_stages.optimise(1, "rest-to-rest", "double")
+    brake = gait_layout.braking(r, gait_layout.valve_levels([r]))
     assert brake is not None and np.max(brake.levels) >= P.valve.p_min_Pa
-    assert replay.braking(gait.optimise(1), replay.valve_levels([r])) is None  # one-sided: no brake
-    m = replay.stage_replay(r).metrics()
+    assert gait_layout.braking(optimal_stages.optimise(1), gait_layout.valve_levels([r])) is None  # one-sided: no brake
+    m = twin_stage.stage_replay(r).metrics()
     assert abs(m["theta_end_error_deg"]) > 0.5 * m["range_deg"]
     assert math.isnan(m["t_stop_s"])  # it never reaches its stop

@@ -13,8 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from phr_sim import reproduction, sec6
+from phr_sim.analysis import claims as analysis_claims
+from phr_sim.analysis import paper as analysis_paper
+from phr_sim.analysis import sec6
 from phr_sim.params import Params
+from phr_sim.report import paper_report
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -33,7 +36,7 @@ def _paper() -> Path:
         if path.exists():
             return path
     raise AssertionError(f"the paper is needed to check the claims list; looked at {[str(p) for p in candidates]}")
-#: The number of numeric claims extracted once from Secs. 6-7 of paper.txt (reproduction.CLAIMS).
+#: The number of numeric claims extracted once from Secs. 6-7 of paper.txt (claims.CLAIMS_PAPER).
 #: Removing a claim means changing this number too: none drops out silently.
 N_CLAIMS = 135
 
@@ -41,8 +44,8 @@ N_CLAIMS = 135
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    report = reproduction.build(out, Params())
-    reproduction.write_markdown(report)
+    report = paper_report.build(out, Params())
+    paper_report.write_markdown(report)
     return out, report
 
 
@@ -51,10 +54,10 @@ def _key(quantity, section, unit, paper):
 
 
 def test_claims_are_the_frozen_list():
-    assert len(reproduction.CLAIMS) == N_CLAIMS
-    keys = [(c.quantity, c.section) for c in reproduction.CLAIMS]
+    assert len(analysis_claims.CLAIMS_PAPER) == N_CLAIMS
+    keys = [(c.quantity, c.section) for c in analysis_claims.CLAIMS_PAPER]
     assert len(set(keys)) == len(keys), "a claim is listed twice"
-    for c in reproduction.CLAIMS:
+    for c in analysis_claims.CLAIMS_PAPER:
         assert math.isfinite(float(c.printed)) and c.unit
         assert c.section.startswith(("Sec. 6", "Sec. 7"))
 
@@ -62,7 +65,7 @@ def test_claims_are_the_frozen_list():
 def test_every_claim_has_exactly_one_row(built):
     _, report = built
     rows = Counter(_key(r.quantity, r.section, r.unit, r.paper) for r in report.rows)
-    claims = Counter(_key(c.quantity, c.section, c.unit, c.printed) for c in reproduction.CLAIMS)
+    claims = Counter(_key(c.quantity, c.section, c.unit, c.printed) for c in analysis_claims.CLAIMS_PAPER)
     assert rows == claims, f"missing: {claims - rows}; extra: {rows - claims}"
     assert len(report.rows) == N_CLAIMS
 
@@ -77,7 +80,7 @@ def test_every_sec6_row_is_in_the_report(built):
 def test_claims_are_printed_in_the_paper():
     text = _paper().read_text(encoding="utf-8")
     body = text[text.index("6. The Kinematics Analysis"):text.index("8. Conclusion")]
-    for c in reproduction.CLAIMS:
+    for c in analysis_claims.CLAIMS_PAPER:
         if c.printed in body:
             continue
         m = re.search(r"\((\d*\.?\d+) pi\)", c.quantity)
@@ -93,7 +96,7 @@ def test_claims_are_printed_in_the_paper():
 def test_verdicts_keep_their_tolerances(built):
     _, report = built
     for r in report.rows:
-        assert r.verdict in reproduction.VERDICTS, r
+        assert r.verdict in analysis_paper.VERDICTS, r
         assert r.reason, r
         assert math.isfinite(r.tolerance) and r.tolerance >= 0.0, r
         if r.verdict == "reproduced":
@@ -102,7 +105,7 @@ def test_verdicts_keep_their_tolerances(built):
             assert r.within(), f"{r.quantity}: 'paper rounding' outside its tolerance"
     counts = report.counts()
     assert sum(counts.values()) == len(report.rows)
-    assert all(counts[v] > 0 for v in reproduction.VERDICTS)
+    assert all(counts[v] > 0 for v in analysis_paper.VERDICTS)
 
 
 def test_known_verdicts(built):
@@ -120,7 +123,7 @@ def test_known_verdicts(built):
 
 def test_json_shape(built):
     out, report = built
-    data = reproduction.as_json(report)
+    data = analysis_paper.as_json(report)
     text = json.dumps(data, allow_nan=False)
     assert json.loads(text)["rows"][0].keys() >= {"quantity", "section", "paper", "ours", "unit", "verdict", "reason"}
     assert len(data["rows"]) == N_CLAIMS
@@ -135,7 +138,7 @@ def test_figures_have_the_paper_numbers(built):
     out, report = built
     for n in range(9, 23):
         assert f"Fig. {n}" in report.figures, n
-    md = (out / reproduction.MARKDOWN).read_text(encoding="utf-8")
+    md = (out / paper_report.MARKDOWN).read_text(encoding="utf-8")
     for key, path in report.figures.items():
         rel = Path(path).relative_to(out).as_posix()
         assert f"]({rel})" in md, key
@@ -145,12 +148,12 @@ def test_figures_have_the_paper_numbers(built):
 def test_committed_copy_is_not_stale(built):
     """docs/reproduction.md is what `phr paper --out docs` writes (regenerate it: python scripts/reproduce_paper.py)."""
     out, _ = built
-    fresh = (out / reproduction.MARKDOWN).read_text(encoding="utf-8")
-    committed = DOCS / reproduction.MARKDOWN
+    fresh = (out / paper_report.MARKDOWN).read_text(encoding="utf-8")
+    committed = DOCS / paper_report.MARKDOWN
     assert committed.exists(), "docs/reproduction.md is missing: run python scripts/reproduce_paper.py"
     assert committed.read_text(encoding="utf-8") == fresh, "docs/reproduction.md is stale: run python scripts/reproduce_paper.py"
-    names = sorted(p.name for p in (out / reproduction.FIG_DIR).iterdir())
-    assert sorted(p.name for p in (DOCS / reproduction.FIG_DIR).iterdir()) == names
+    names = sorted(p.name for p in (out / paper_report.FIG_DIR).iterdir())
+    assert sorted(p.name for p in (DOCS / paper_report.FIG_DIR).iterdir()) == names
 
 
 def test_add_parser_registers_paper(tmp_path):
@@ -161,16 +164,16 @@ def test_add_parser_registers_paper(tmp_path):
         sub.add_argument("--params")
         sub.add_argument("--json", action="store_true")
 
-    reproduction.add_parser(subs, common)
+    paper_report.add_parser(subs, common)
     args = parser.parse_args(["paper", "--out", str(tmp_path), "--json"])
-    assert args.run is reproduction.cmd_paper and args.json and args.out == str(tmp_path)
+    assert args.run is paper_report.cmd_paper and args.json and args.out == str(tmp_path)
 
 
 def test_without_simulation_the_simulated_rows_say_so(tmp_path, capsys):
     args = argparse.Namespace(out=str(tmp_path), json=True, no_sim=True, params=None)
-    assert reproduction.cmd_paper(args, Params()) == 0
+    assert paper_report.cmd_paper(args, Params()) == 0
     data = json.loads(capsys.readouterr().out)
     sim = [r for r in data["rows"] if r["quantity"].endswith("simulated walk")]
     assert len(sim) == 4
     assert all(r["verdict"] == "not reproduced" and r["ours"] is None for r in sim)
-    assert (tmp_path / reproduction.MARKDOWN).is_file()
+    assert (tmp_path / paper_report.MARKDOWN).is_file()

@@ -1,9 +1,10 @@
 """Matrix operators (eqs. 1, 4): exact identities, so tolerances are a few ulps."""
 
 import numpy as np
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
-from phr_sim import so2
+from phr_sim.robot import so2
 
 angles = st.floats(-10.0, 10.0, allow_nan=False)
 

@@ -14,10 +14,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from phr_sim import analytic, dynamics, kinematics, mjcf
-from phr_sim.errors import ParameterError, UnstableSimulation
+from phr_sim.errors import NoDisplay, ParameterError, UnstableSimulation
 from phr_sim.params import Params
-from phr_sim.twin import NoDisplay, Twin, view
+from phr_sim.robot import actions, dynamics, kinematics, mass, statics, strokes
+from phr_sim.robot.actions import ACTIONS, action
+from phr_sim.twin import model as twin_model
+from phr_sim.twin.twin import Twin
+from phr_sim.twin.viewer import view
 
 P = Params()
 LO, HI, STROKE = P.cylinder.length_min_m, P.cylinder.length_max_m, P.cylinder.stroke_m
@@ -28,7 +31,7 @@ def _trunk_frame(twin: Twin, v: np.ndarray) -> np.ndarray:
     _, quat = twin.trunk_pose()
     R = np.zeros(9)
     mujoco.mju_quat2Mat(R, quat)
-    return mjcf.from_mj(R.reshape(3, 3).T @ v)
+    return twin_model.from_mj(R.reshape(3, 3).T @ v)
 
 
 def _servo(twin: Twin, targets: dict[str, float], ramp_steps: int = 40, settle_steps: int = 120) -> None:
@@ -68,7 +71,7 @@ def sweep():
                     angles=twin.joint_angles(),
                     tubes=twin.tube_angles(),
                     lengths=twin.cylinder_lengths(),
-                    foot=mjcf.from_mj(twin.foot_positions()["lf"] - twin.hip_positions()["lf"]),
+                    foot=twin_model.from_mj(twin.foot_positions()["lf"] - twin.hip_positions()["lf"]),
                     foot_kin=kinematics.foot_position(
                         kinematics.joint_angle("thigh", np.clip(lt, LO, HI)), kinematics.joint_angle("shank", np.clip(ls, LO, HI))
                     ),
@@ -149,7 +152,7 @@ def test_loop_closes_under_the_full_pressure():
     flow limit will slow it), and rests 5 um deep under the full load.
     """
     p_max = P.valve.p_max_Pa
-    tc = mjcf.Options().cushion.stop.timeconst_s
+    tc = twin_model.Options().cushion.stop.timeconst_s
     twin = Twin(lag=False)
     twin.set_pressure({f"{j}_cap": p_max for j in twin.joints})
     worst = 0.0
@@ -214,11 +217,13 @@ def test_ten_seconds_of_stance_without_drift(stance_10s):
 # ----- dynamics -----
 
 
-STAGES = analytic.SWING_STAGES
+SWING_ACTIONS = [a.name for a in ACTIONS if a.tripod == "swing"]
 
 
 def _swing(stage: str, p: float, duration: float, **kw):
-    joint, chamber, lt, ls = STAGES[stage]
+    act = action(stage)
+    joint, chamber = act.joint, act.drive
+    lt, ls = act.start_lengths()
     twin = Twin(rig="single_leg", lag=False, **kw)
     twin.set_leg("lf", lt, ls)
     twin.lock("lf_thigh" if joint == "shank" else "lf_shank")  # the parent held / the knee locked
@@ -226,14 +231,14 @@ def _swing(stage: str, p: float, duration: float, **kw):
     return (*twin.trace(f"lf_{joint}", duration), twin)
 
 
-@pytest.mark.parametrize("stage", list(STAGES))
+@pytest.mark.parametrize("stage", SWING_ACTIONS)
 def test_swing_matches_the_analytic_model(stage):
     """Constant 0.15 MPa swing, lag off, parent held: RMS angle error <= 1 % of the swing range until the
     analytic model reaches the stop (brief). At 0.5 ms it is 0.3-0.7 %: semi-implicit Euler runs half a
     step ahead, an error of omega dt / 2 (docs/twin.md); the models themselves agree to 0.15 % at 0.125 ms.
     """
     p = 0.15e6
-    ana, th0, stop = analytic.swing(stage, p)
+    ana, th0, stop = strokes.swing(stage, p)
     t_stop = ana.t_stop
     t, th, twin = _swing(stage, p, t_stop + 0.03)
     inside = t <= t_stop
@@ -252,19 +257,19 @@ def test_stance_stroke_matches_the_analytic_model(p):
 
     The rig is one stance leg of the tripod: foot pinned, knee locked on its stance stop (the analytic
     model locks it), trunk translating without rotating, carrying a third of the trunk and of the
-    three swinging legs (``mjcf.stance_trunk_mass``). Its analytic counterpart ``legs=1,
+    three swinging legs (``statics.stance_trunk_mass``). Its analytic counterpart ``legs=1,
     carried_legs=0`` with that trunk mass has the tripod model's equation of motion exactly (both
     checked here). What remains is semi-implicit Euler's half-step lead (omega dt / 2): the error is
     first order in dt (0.018 / 0.029 % at 0.125 ms); the pins and the lock give micrometres.
     """
-    share = mjcf.stance_trunk_mass(P)
-    assert share == pytest.approx((P.trunk.mass_kg + 3 * dynamics.carried_mass(P)) / 3, rel=1e-12)
+    share = statics.stance_trunk_mass(P)
+    assert share == pytest.approx((P.trunk.mass_kg + 3 * mass.carried_mass(P)) / 3, rel=1e-12)
     one = dynamics.stance_model(dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=share)), legs=1, carried_legs=0)
     tripod = dynamics.stance_model(P)
     th0, stop = float(kinematics.joint_angle("thigh", HI)), float(kinematics.joint_angle("thigh", LO))
     for x in ([th0, 0.0], [0.5 * (th0 + stop), 3.0]):
         np.testing.assert_allclose(one.rhs(x, p), tripod.rhs(x, p), rtol=1e-12)
-    ana = analytic.integrate_constant_pressure(one, [th0, 0.0], p, 2.0, stop)
+    ana = strokes.integrate_stroke(one, [th0, 0.0], p, 2.0, stop)
     assert ana.t_stop is not None
     twin = Twin(rig="stance", lag=False)
     assert twin.model.body_mass[twin._trunk] == pytest.approx(share, rel=1e-12)
@@ -286,7 +291,7 @@ def test_stance_stroke_matches_the_analytic_model(p):
     # the trunk rose as eq. (12) says (67.0 mm), within 0.5 mm: 2 ms after the slam the rod is still
     # sinking into the stop's cushion (0.17 / 0.26 mm more rise at 0.5 / 0.8 MPa)
     rise = kinematics.body_state(stop, 0, 0, kinematics.stance_knee_angle()).p[1] - kinematics.body_state(th0, 0, 0, kinematics.stance_knee_angle()).p[1]
-    assert abs(twin.trunk_pose()[0][2] - mjcf.hip_height(P) - rise) < 5e-4
+    assert abs(twin.trunk_pose()[0][2] - kinematics.hip_height(P) - rise) < 5e-4
 
 
 def test_free_swing_conserves_energy():
@@ -361,12 +366,12 @@ def test_reset_and_readings():
     twin.reset()
     assert twin.time == 0.0
     pos, quat = twin.trunk_pose()
-    assert pos[2] == pytest.approx(mjcf.hip_height(P), abs=1e-12)
+    assert pos[2] == pytest.approx(kinematics.hip_height(P), abs=1e-12)
     np.testing.assert_allclose(quat, [1, 0, 0, 0])
-    assert set(twin.joint_angles()) == {f"{leg}_{j}" for leg in mjcf.LEGS for j in mjcf.JOINTS}
+    assert set(twin.joint_angles()) == {f"{leg}_{j}" for leg in actions.LEGS for j in actions.JOINTS}
     assert twin.chamber_pressures() == twin.pressures()  # home starts with the chambers at their commands
     contacts = twin.foot_contacts()
-    assert set(contacts) == set(mjcf.LEGS)
+    assert set(contacts) == set(actions.LEGS)
     with pytest.raises(ParameterError):
         twin.reset("nope")
 

@@ -11,9 +11,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from phr_sim import valve
 from phr_sim.errors import ParameterError
 from phr_sim.params import Params
+from phr_sim.pneumatics import chamber as pneumatics_chamber
+from phr_sim.pneumatics import flow
+from phr_sim.pneumatics import supply as pneumatics_supply
+from phr_sim.pneumatics import valve as pneumatics_valve
 
 P = Params()
 R, T_S, P_ATM = P.supply.gas_constant_J_kg_K, P.supply.temperature_K, P.supply.atmosphere_Pa
@@ -30,45 +33,45 @@ def test_choked_flow_matches_iso6358_by_hand():
     # C = 1e-8 m^3/(s Pa), p_up = 600 kPa abs, b = 0.3: choked for p_down = 150 kPa (r = 0.25).
     # qm = C p_up rho_0 = 1e-8 * 6e5 * 1.185 = 7.11e-3 kg/s at T_up = T0; at 330 K times
     # sqrt(293.15 / 330) = 0.9425143677 -> 6.701277154e-3. Tolerance 1e-12: pure arithmetic.
-    assert valve.mass_flow(600e3, 150e3, 293.15) == pytest.approx(7.11e-3, rel=1e-12)
-    assert valve.mass_flow(600e3, 150e3, 330.0) == pytest.approx(6.701277154393781e-3, rel=1e-12)
+    assert flow.mass_flow(600e3, 150e3, 293.15) == pytest.approx(7.11e-3, rel=1e-12)
+    assert flow.mass_flow(600e3, 150e3, 330.0) == pytest.approx(6.701277154393781e-3, rel=1e-12)
     # Every p_down below b p_up gives the same (choked) flow.
-    assert valve.mass_flow(600e3, 0.0, 293.15) == pytest.approx(7.11e-3, rel=1e-12)
+    assert flow.mass_flow(600e3, 0.0, 293.15) == pytest.approx(7.11e-3, rel=1e-12)
 
 
 def test_subsonic_flow_matches_iso6358_by_hand():
     # p_down = 450 kPa: r = 0.75, (r - b) / (1 - b) = 0.642857, sqrt(1 - 0.413265) = 0.7659861
     # -> 7.11e-3 * 0.7659861 = 5.446161e-3 kg/s.
-    assert valve.mass_flow(600e3, 450e3, 293.15) == pytest.approx(5.446161117554946e-3, rel=1e-12)
+    assert flow.mass_flow(600e3, 450e3, 293.15) == pytest.approx(5.446161117554946e-3, rel=1e-12)
     # p_up = 300 kPa at 250 K, p_down = 200 kPa: k = 1e-8 * 3e5 * 1.185 * sqrt(293.15/250)
     # = 3.5556e-3 * 1.0828666; r = 2/3 -> s = 0.5238095, sqrt(1 - s^2) = 0.8518354 -> 3.279218e-3.
-    assert valve.mass_flow(300e3, 200e3, 250.0) == pytest.approx(3.27921766180127e-3, rel=1e-12)
+    assert flow.mass_flow(300e3, 200e3, 250.0) == pytest.approx(3.27921766180127e-3, rel=1e-12)
 
 
 def test_flow_continuous_at_critical_and_laminar_ratios():
     b = P.valve.critical_ratio
     p_up = 700e3
     eps = 1e-9
-    lo, at, hi = valve.mass_flow(p_up, p_up * b * np.array([1 - eps, 1.0, 1 + eps]), T_S)
+    lo, at, hi = flow.mass_flow(p_up, p_up * b * np.array([1 - eps, 1.0, 1 + eps]), T_S)
     # The subsonic factor is 1 - O(eps^2) at r = b, so the two sides agree to rounding.
     assert hi == pytest.approx(lo, rel=1e-12) and at == pytest.approx(lo, rel=1e-12)
-    r = valve.LAMINAR_RATIO
-    lo, hi = valve.mass_flow(p_up, p_up * r * np.array([1 - 1e-12, 1 + 1e-12]), T_S)
+    r = flow.LAMINAR_RATIO
+    lo, hi = flow.mass_flow(p_up, p_up * r * np.array([1 - 1e-12, 1 + 1e-12]), T_S)
     # Slope there is about 53 qm_choked per unit r: a 1e-12 step moves it by ~1e-9 relative.
     assert hi == pytest.approx(lo, rel=1e-6)
-    assert valve.mass_flow(p_up, p_up, T_S) == 0.0
-    assert valve.mass_flow(p_up, 2 * p_up, T_S) == 0.0
+    assert flow.mass_flow(p_up, p_up, T_S) == 0.0
+    assert flow.mass_flow(p_up, 2 * p_up, T_S) == 0.0
 
 
 def test_fast_flow_path_equals_vectorised_formula():
-    M = valve._model(P)
+    M = pneumatics_chamber._model(P)
     rng = np.random.default_rng(1)
     p_up = rng.uniform(1e5, 1e6, 200)
-    r = np.concatenate((rng.uniform(0, 1, 190), [P.valve.critical_ratio, valve.LAMINAR_RATIO, 0.9995, 0, 1e-3,
+    r = np.concatenate((rng.uniform(0, 1, 190), [P.valve.critical_ratio, flow.LAMINAR_RATIO, 0.9995, 0, 1e-3,
                                                     0.29999, 0.30001, 0.998, 0.9999, 0.99999]))
     T = rng.uniform(200, 350, 200)
-    ref = valve.mass_flow(p_up, p_up * r, T)
-    fast = np.array([valve._qm(M, a, a * rr, tt) for a, rr, tt in zip(p_up, r, T)])
+    ref = flow.mass_flow(p_up, p_up * r, T)
+    fast = np.array([pneumatics_chamber._qm(M, a, a * rr, tt) for a, rr, tt in zip(p_up, r, T)])
     np.testing.assert_allclose(fast, ref, rtol=1e-13, atol=0.0)
 
 
@@ -81,7 +84,7 @@ def piston(t):
     return 0.02 * (1 - math.cos(w * t)), 0.02 * w * math.sin(w * t)
 
 
-def cycle(sim: valve.ChamberSim, dt=1e-3, T=0.6):
+def cycle(sim: pneumatics_chamber.ChamberSim, dt=1e-3, T=0.6):
     """Fill at 0.5 MPa for 0.15 s, exhaust 0.15 s, fill at 0.15 MPa, exhaust; piston moving."""
     states = []
     for k in range(int(round(T / dt))):
@@ -97,7 +100,7 @@ def cycle(sim: valve.ChamberSim, dt=1e-3, T=0.6):
 @pytest.mark.parametrize("n", [1.0, 1.2, 1.4])
 def test_mass_balance_closes_over_fill_exhaust_cycle(n):
     params = with_n(n)
-    sim = valve.ChamberSim("cap", 0.0, params)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params)
     m0 = sim.m
     states = cycle(sim)
     for s in states:
@@ -113,18 +116,18 @@ def test_mass_balance_closes_over_fill_exhaust_cycle(n):
 
 
 def test_pure_step_equals_chamber_sim():
-    sim = valve.ChamberSim("rod", 0.01)
-    s = valve.chamber_at_rest("rod", 0.01)
+    sim = pneumatics_chamber.ChamberSim("rod", 0.01)
+    s = pneumatics_chamber.chamber_at_rest("rod", 0.01)
     for k in range(50):
         x, xd = 0.01 + 0.3 * k * 1e-3, 0.3
         sim.step(x, xd, 0.5e6, k < 30, 1e-3)
-        s = valve.chamber_step(s, x, xd, 0.5e6, k < 30, 1e-3)
+        s = pneumatics_chamber.chamber_step(s, x, xd, 0.5e6, k < 30, 1e-3)
     assert sim.state == s
 
 
 def test_isothermal_limit_keeps_pv_equal_mrt():
     params = with_n(1.0)
-    sim = valve.ChamberSim("cap", 0.0, params)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params)
     for s in cycle(sim):
         # n = 1: p V - m R T is a linear invariant of the integrated system, kept to rounding
         # (a relative 1e-10 after 600 steps; a wrong temperature in either flow term breaks it).
@@ -139,12 +142,12 @@ def test_closed_chamber_follows_p_v_to_the_n(n):
     params = with_n(n)
     x0, x1, T = 0.04, 0.005, 0.05
     v = (x1 - x0) / T
-    sim = valve.ChamberSim("cap", x0, params, p_abs_Pa=300e3)
+    sim = pneumatics_chamber.ChamberSim("cap", x0, params, p_abs_Pa=300e3)
     A, Vd = sim.A, sim.Vd
     invariant = 300e3 * (A * x0 + Vd) ** n
     dt = 1e-3
     for k in range(50):
-        sim.step(x0 + v * k * dt, v, 0.0, valve.CLOSED, dt)
+        sim.step(x0 + v * k * dt, v, 0.0, pneumatics_valve.CLOSED, dt)
         V = A * (x0 + v * (k + 1) * dt) + Vd
         # ChamberSim integrates w = p V^n itself: exact to rounding.
         assert sim.p * V**n == pytest.approx(invariant, rel=1e-12)
@@ -152,11 +155,11 @@ def test_closed_chamber_follows_p_v_to_the_n(n):
 
     # The pure right-hand side (dp/dt form), integrated independently by scipy, agrees:
     # 1e-8 relative, set by solve_ivp's rtol 1e-10 over the run.
-    s0 = valve.chamber_at_rest("cap", x0, params, p_abs_Pa=300e3)
+    s0 = pneumatics_chamber.chamber_at_rest("cap", x0, params, p_abs_Pa=300e3)
 
     def f(t, y):
         s = replace(s0, p_abs_Pa=y[0])
-        return [valve.chamber_derivatives(s, x0 + v * t, v, 0.0, valve.CLOSED, params).dp_dt]
+        return [pneumatics_chamber.chamber_derivatives(s, x0 + v * t, v, 0.0, pneumatics_valve.CLOSED, params).dp_dt]
 
     sol = solve_ivp(f, (0, T), [300e3], method="DOP853", rtol=1e-10, atol=1e-6)
     assert sol.y[0, -1] * (A * x1 + Vd) ** n == pytest.approx(invariant, rel=1e-8)
@@ -166,18 +169,18 @@ def test_chamber_sim_matches_independent_ode_solution():
     """ChamberSim at the replay's 1 ms step against scipy's DOP853 on chamber_derivatives."""
     x0, vel, t_open, T = 0.0, 0.2, 0.12, 0.25
     dt = 1e-3
-    s0 = valve.chamber_at_rest("cap", x0)
+    s0 = pneumatics_chamber.chamber_at_rest("cap", x0)
 
     def f(t, y, is_open):
         s = replace(s0, p_abs_Pa=y[0], m_kg=y[1])
-        r = valve.chamber_derivatives(s, x0 + vel * t, vel, 0.5e6, is_open)
+        r = pneumatics_chamber.chamber_derivatives(s, x0 + vel * t, vel, 0.5e6, is_open)
         return [r.dp_dt, r.dm_dt]
 
     a = solve_ivp(f, (0, t_open), [s0.p_abs_Pa, s0.m_kg], args=(True,), method="DOP853", rtol=1e-12,
                   atol=1e-14, dense_output=True)
     b = solve_ivp(f, (t_open, T), a.y[:, -1], args=(False,), method="DOP853", rtol=1e-12, atol=1e-14,
                   dense_output=True)
-    sim = valve.ChamberSim("cap", x0)
+    sim = pneumatics_chamber.ChamberSim("cap", x0)
     worst = 0.0
     for k in range(int(round(T / dt))):
         t = k * dt
@@ -193,7 +196,7 @@ def test_chamber_sim_matches_independent_ode_solution():
 
 
 def test_fill_reaches_the_supply_level_and_exhaust_the_atmosphere():
-    sim = valve.ChamberSim("rod", 0.05)
+    sim = pneumatics_chamber.ChamberSim("rod", 0.05)
     for _ in range(200):
         sim.step(0.05, 0.0, 0.5e6, True, 1e-3)
     assert sim.p == pytest.approx(0.5e6 + P_ATM, rel=1e-9)
@@ -204,7 +207,7 @@ def test_fill_reaches_the_supply_level_and_exhaust_the_atmosphere():
 
 def test_command_below_p_min_exhausts():
     # Sec. 7: the valve does not act below 0.15 MPa: an "open" command at 0.1 MPa vents.
-    sim = valve.ChamberSim("cap", 0.02, p_abs_Pa=400e3)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.02, p_abs_Pa=400e3)
     for _ in range(300):
         sim.step(0.02, 0.0, 0.1e6, True, 1e-3)
     assert sim.p == pytest.approx(P_ATM, rel=1e-9)
@@ -212,24 +215,24 @@ def test_command_below_p_min_exhausts():
 
 
 def test_supply_above_regulator_is_refused():
-    sim = valve.ChamberSim("cap", 0.0)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0)
     with pytest.raises(ParameterError, match="regulator"):
         sim.step(0.0, 0.0, 1.5e6, True, 1e-3)
 
 
 def test_reverse_flow_is_not_credited_to_the_supply():
-    sim = valve.ChamberSim("cap", 0.04, p_abs_Pa=0.5e6 + P_ATM)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.04, p_abs_Pa=0.5e6 + P_ATM)
     for _ in range(100):  # compress the chamber against its 0.15 MPa supply
         sim.step(0.04 - 0.0003 * _, -0.3, 0.15e6, True, 1e-3)
     assert sim.m_out > 0 and sim.m_drawn == 0.0
 
 
 def test_supply_account_sums_the_chambers():
-    sims = [valve.ChamberSim("cap", 0.0), valve.ChamberSim("rod", 0.0)]
+    sims = [pneumatics_chamber.ChamberSim("cap", 0.0), pneumatics_chamber.ChamberSim("rod", 0.0)]
     for _ in range(50):
         for s in sims:
             s.step(0.0, 0.0, 0.5e6, True, 1e-3)
-    acc = valve.SupplyAccount.of(sims)
+    acc = pneumatics_supply.SupplyAccount.of(sims)
     assert acc.drawn_kg == pytest.approx(sum(s.m_drawn for s in sims), rel=1e-15)
     assert acc.debit(1e-3).drawn_kg == pytest.approx(acc.drawn_kg + 1e-3, rel=1e-15)
     with pytest.raises(ParameterError):
@@ -238,13 +241,13 @@ def test_supply_account_sums_the_chambers():
 
 def test_bad_chamber_inputs():
     with pytest.raises(ParameterError):
-        valve.chamber_at_rest("middle")
+        pneumatics_chamber.chamber_at_rest("middle")
     with pytest.raises(ParameterError):
-        valve.ChamberSim("cap", model="magic")
+        pneumatics_chamber.ChamberSim("cap", model="magic")
     with pytest.raises(ParameterError):
-        valve.chamber_at_rest("cap", params=replace(P, chamber=replace(P.chamber, dead_volume_m3=0.0)))
+        pneumatics_chamber.chamber_at_rest("cap", params=replace(P, chamber=replace(P.chamber, dead_volume_m3=0.0)))
     with pytest.raises(ParameterError):
-        valve.chamber_step(valve.chamber_at_rest("cap"), 0.0, 0.0, 0.5e6, True, -1e-3)
+        pneumatics_chamber.chamber_step(pneumatics_chamber.chamber_at_rest("cap"), 0.0, 0.0, 0.5e6, True, -1e-3)
 
 
 # ----- the lag model -----
@@ -254,23 +257,23 @@ def test_lag_step_is_the_exact_exponential():
     tau, p0, pc = 0.01, 1e5, 6e5
     # Two half steps equal one full step (exact solution, not an Euler step), and the value is
     # p_c + (p0 - p_c) e^(-dt/tau): 1e-12 relative, rounding only.
-    half = valve.lag_step(valve.lag_step(p0, pc, 0.005, tau), pc, 0.005, tau)
-    full = valve.lag_step(p0, pc, 0.01, tau)
+    half = pneumatics_chamber.lag_step(pneumatics_chamber.lag_step(p0, pc, 0.005, tau), pc, 0.005, tau)
+    full = pneumatics_chamber.lag_step(p0, pc, 0.01, tau)
     assert half == pytest.approx(full, rel=1e-12)
     assert full == pytest.approx(pc + (p0 - pc) * math.exp(-1.0), rel=1e-12)
-    np.testing.assert_allclose(valve.lag_step(np.array([p0, pc]), pc, 0.01, tau), [full, pc], rtol=1e-12)
+    np.testing.assert_allclose(pneumatics_chamber.lag_step(np.array([p0, pc]), pc, 0.01, tau), [full, pc], rtol=1e-12)
 
 
 def test_lag_chamber_has_the_same_interface_and_accounts():
-    sim = valve.ChamberSim("cap", 0.0, model="lag")
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0, model="lag")
     m0 = sim.m
     states = cycle(sim)
     for s in states:
         assert abs((s.m_kg - m0) - (s.m_in_kg - s.m_out_kg)) <= 1e-9 * max(s.m_in_kg, s.m_kg)
     # After 0.15 s open (15 time constants) the lag is at its level to e^-15 = 3e-7.
     assert states[149].p_abs_Pa == pytest.approx(0.5e6 + P_ATM, rel=1e-6)
-    s = valve.lag_chamber_step(valve.chamber_at_rest("cap"), 0.0, 0.0, 0.5e6, True, 1e-3)
-    assert s.p_abs_Pa == pytest.approx(float(valve.lag_step(P_ATM, 0.5e6 + P_ATM, 1e-3, 0.01)), rel=1e-15)
+    s = pneumatics_chamber.lag_chamber_step(pneumatics_chamber.chamber_at_rest("cap"), 0.0, 0.0, 0.5e6, True, 1e-3)
+    assert s.p_abs_Pa == pytest.approx(float(pneumatics_chamber.lag_step(P_ATM, 0.5e6 + P_ATM, 1e-3, 0.01)), rel=1e-15)
 
 
 # ----- shaping a desired pressure -----
@@ -283,7 +286,7 @@ def test_valid_schedule_is_reproduced_exactly():
     for (ta, pa), (tb, _) in zip(knots, knots[1:] + [(1.0, None)]):
         t += [ta + 1e-9 if ta > 0 else ta, tb]
         p += [pa, pa]
-    s = valve.shape(np.array(t), np.array(p))
+    s = pneumatics_valve.shape(np.array(t), np.array(p))
     np.testing.assert_array_equal(s.levels, [0.0, 0.5e6, 0.15e6, 0.0, 0.5e6])
     # Switches at the middle of each 1 ns ramp: within 1e-9 s of the knots.
     np.testing.assert_allclose(s.switch_times, [0.0, 0.2, 0.35, 0.6, 0.8, 1.0], atol=1e-9)
@@ -294,7 +297,7 @@ def test_valid_schedule_is_reproduced_exactly():
 def test_short_pulse_is_held_for_the_minimum_action_time():
     t = np.linspace(0.0, 1.0, 1001)
     p = np.where(t < 0.03, 0.5e6, 0.0)
-    s = valve.shape(t, p)
+    s = pneumatics_valve.shape(t, p)
     # The 0.03 s pulse becomes 0.1 s at the level nearest its mean over [0, 0.1] (0.15 MPa).
     assert s.levels[0] == 0.15e6 and s.switch_times[1] == pytest.approx(0.1, abs=1e-12)
     assert {c.kind for c in s.changes} >= {"held"}
@@ -303,7 +306,7 @@ def test_short_pulse_is_held_for_the_minimum_action_time():
 def test_clipped_and_exhausted_are_recorded():
     t = np.linspace(0.0, 1.0, 201)
     p = np.where(t < 0.5, 0.7e6, 0.05e6)
-    s = valve.shape(t, p, levels=(0.15e6, 0.5e6))
+    s = pneumatics_valve.shape(t, p, levels=(0.15e6, 0.5e6))
     kinds = {c.kind for c in s.changes}
     assert "clipped" in kinds and "exhausted" in kinds
     clipped = [c for c in s.changes if c.kind == "clipped"]
@@ -313,15 +316,15 @@ def test_clipped_and_exhausted_are_recorded():
 def test_rounding_up_never_applies_less_than_desired_below_the_top_level():
     t = np.linspace(0.0, 1.0, 101)
     p = np.full_like(t, 0.2e6)
-    s_near = valve.shape(t, p, levels=(0.15e6, 0.5e6))
-    s_up = valve.shape(t, p, levels=(0.15e6, 0.5e6), rounding="up")
+    s_near = pneumatics_valve.shape(t, p, levels=(0.15e6, 0.5e6))
+    s_up = pneumatics_valve.shape(t, p, levels=(0.15e6, 0.5e6), rounding="up")
     assert s_near.levels.tolist() == [0.15e6] and s_up.levels.tolist() == [0.5e6]
     with pytest.raises(ParameterError):
-        valve.shape(t, p, rounding="sideways")
+        pneumatics_valve.shape(t, p, rounding="sideways")
 
 
 def test_command_evaluation():
-    s = valve.shape(np.array([0.5, 0.7, 1.0]), np.array([0.5e6, 0.5e6, 0.5e6]))
+    s = pneumatics_valve.shape(np.array([0.5, 0.7, 1.0]), np.array([0.5e6, 0.5e6, 0.5e6]))
     np.testing.assert_array_equal(s.command([0.0, 0.5, 0.75, 1.0, 1.5]), [0.0, 0.5e6, 0.5e6, 0.5e6, 0.0])
     np.testing.assert_array_equal(s.active([0.0, 0.6]), [False, True])
 
@@ -341,12 +344,12 @@ def test_command_evaluation():
 )
 def test_bad_traces_are_refused(t, p, match):
     with pytest.raises(ParameterError, match=match):
-        valve.shape(np.array(t), np.array(p))
+        pneumatics_valve.shape(np.array(t), np.array(p))
 
 
 def test_too_high_pressure_names_value_range_and_hint():
     with pytest.raises(ParameterError) as e:
-        valve.shape([0.0, 0.1], [0.9e6, 0.9e6])
+        pneumatics_valve.shape([0.0, 0.1], [0.9e6, 0.9e6])
     text = str(e.value)
     assert "900000" in text and "800000" in text and "150000" in text
     assert "use a valve with a higher rating: set [valve] p_max_MPa in a parameter file" in text
@@ -355,7 +358,7 @@ def test_too_high_pressure_names_value_range_and_hint():
 @pytest.mark.parametrize("levels", [(0.1e6,), (0.15e6, 0.9e6), (), (0.3e6, 0.3e6), (float("nan"),)])
 def test_bad_levels_are_refused(levels):
     with pytest.raises(ParameterError):
-        valve.shape([0.0, 0.1], [0.2e6, 0.2e6], levels=levels)
+        pneumatics_valve.shape([0.0, 0.1], [0.2e6, 0.2e6], levels=levels)
 
 
 # Random desired traces: piecewise constant with ramps, or smooth, within 0-0.8 MPa.
@@ -389,7 +392,7 @@ def traces(draw):
     return t, p
 
 
-def _fine_integral(t, p, s: valve.Schedule, a_start, a_end):
+def _fine_integral(t, p, s: pneumatics_valve.Schedule, a_start, a_end):
     """Independent check: int |p - cmd| and int p over [a_start, a_end] on a fine grid that holds
     every sample and switch time (so the only error is where p crosses the command inside a grid
     interval, at most |dp/dt| h^2 / 4 each)."""
@@ -406,7 +409,7 @@ def _fine_integral(t, p, s: valve.Schedule, a_start, a_end):
 @given(traces(), _levels, st.sampled_from(["nearest", "up"]))
 def test_shaped_command_obeys_every_constraint(trace, levels, rounding):
     t, p = trace
-    s = valve.shape(t, p, levels=levels, rounding=rounding)
+    s = pneumatics_valve.shape(t, p, levels=levels, rounding=rounding)
     v = P.valve
     cand = (0.0,) + tuple(levels)
     # Limits: every level a supply level in [p_min, p_max], or exhaust.
@@ -425,7 +428,7 @@ def test_shaped_command_obeys_every_constraint(trace, levels, rounding):
     # they hold the whole difference between desired and applied.
     prev_end = t[0]
     for c in s.changes:
-        assert c.kind in valve.CHANGE_KINDS
+        assert c.kind in pneumatics_valve.CHANGE_KINDS
         assert prev_end <= c.t_start < c.t_end <= t[-1]
         prev_end = c.t_end
         assert s.command(0.5 * (c.t_start + c.t_end)) == c.applied

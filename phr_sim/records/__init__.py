@@ -8,9 +8,9 @@ Rerun SDK is imported only when ``RerunLog`` is first used. See docs/records.md.
 from __future__ import annotations
 
 from phr_sim.records.mcap import (
+    TOPICS,
     Interrupted,
     McapLog,
-    TOPICS,
     body_local_poses,
     check_increasing,
     check_writable,

@@ -10,7 +10,11 @@ import numpy as np
 
 #: Unit vectors e1, e2 of the plane.
 E1 = np.array([1.0, 0.0])
+
+
 E2 = np.array([0.0, 1.0])
+
+
 #: S(1), the skew operator: ``S(w) = w S(1)``, ``dR/dt = R S(omega)`` (eq. 6).
 S1 = np.array([[0.0, -1.0], [1.0, 0.0]])
 

@@ -1,10 +1,10 @@
 """Cruising ability: the walk's gas from the chamber model, the bottle, and the range three ways.
 
 * :func:`walk`: ``steps`` steps of the tripod gait in MuJoCo through the valve and the chamber
-  model (:func:`replay.gait_replay`), every chamber's draw debited from one bottle frame by frame; the range is the
+  model (:func:`walk.gait_replay`), every chamber's draw debited from one bottle frame by frame; the range is the
   bottle's usable mass over the gas drawn per metre actually walked.
-* :func:`cruise`: the paper's figure (:func:`gas.paper_range`, its arithmetic as printed), the
-  corrected analytic count (:func:`gas.corrected_range`) fed with the *optimised* stage
+* :func:`cruise`: the paper's figure (:func:`supply.paper_range`, its arithmetic as printed), the
+  corrected analytic count (:func:`supply.corrected_range`) fed with the *optimised* stage
   pressures and the kinematic step length, and the simulated walk, compared per step and per
   chamber kind.
 * :func:`sensitivity`: the corrected analytic range against body mass (stage 4 re-optimised per
@@ -24,25 +24,25 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from phr_sim import gait, gas, replay
+from phr_sim.analysis import acceptance
+from phr_sim.analysis.acceptance import (
+    BALANCE_RTOL,
+    GAS_TOLERANCE,
+    MIN_STEP_FRACTION,
+    RANGE_TOLERANCE,
+)
 from phr_sim.errors import ParameterError
-from phr_sim.params import Params
+from phr_sim.gait import layout as gait_layout
+from phr_sim.optimal import stages as optimal_stages
+from phr_sim.params import DEFAULT, Params
+from phr_sim.pneumatics import chamber as pneumatics_chamber
+from phr_sim.pneumatics import supply as pneumatics_supply
+from phr_sim.robot import actions, statics
+from phr_sim.twin import walk as twin_walk
 
-DEFAULT = Params()
 STEPS_RANGE = (1, 1000)
-#: A walk whose mean step is below this fraction of the kinematic step length gives no range:
-#: the gas per metre of a robot that stays in place is not a property of its gait.
-MIN_STEP_FRACTION = 0.1
-#: Analytic and simulated gas per step "agree" within this fraction (the acceptance target).
-GAS_TOLERANCE = 0.05
-#: Simulated and analytic ranges "agree" within this fraction (the acceptance target).
-RANGE_TOLERANCE = 0.2
-#: Mass balance tolerance (relative) between the bottle's loss and the chambers' draws.
-BALANCE_RTOL = 1e-9
-ACTIONS = tuple(replay.ACTIONS.values())
-#: The chamber each action fills (gas.TRIPOD_ACTIONS: retracting strokes fill the rod side).
-ACTION_CHAMBER = {"shank_lift": "shank_rod", "thigh_swing": "thigh_cap", "shank_lower": "shank_cap",
-                  "thigh_push": "thigh_rod"}
+
+
 KINDS = ("thigh_cap", "thigh_rod", "shank_cap", "shank_rod")
 
 
@@ -50,12 +50,9 @@ def _mpa(x):
     return None if x is None else x / 1e6
 
 
-# ----- the stages and the walk's valve program -----
-
-
-def stages(params: Params = DEFAULT) -> dict[int, gait.StageResult]:
-    """The four optimised stages (``gait.optimise``, paper formulation); all must be feasible."""
-    res = {n: gait.optimise(n, params=params) for n in (1, 2, 3, 4)}
+def stages(params: Params = DEFAULT) -> dict[int, optimal_stages.StageResult]:
+    """The four optimised stages (``stages.optimise``, paper formulation); all must be feasible."""
+    res = {n: optimal_stages.optimise(n, params=params) for n in (1, 2, 3, 4)}
     bad = [n for n, r in res.items() if not r.feasible]
     if bad:
         raise ParameterError("the gait needs all four stages feasible", value=bad,
@@ -63,12 +60,9 @@ def stages(params: Params = DEFAULT) -> dict[int, gait.StageResult]:
     return res
 
 
-def stage_means_Pa(results: dict[int, gait.StageResult]) -> tuple[float, float, float, float]:
+def stage_means_Pa(results: dict[int, optimal_stages.StageResult]) -> tuple[float, float, float, float]:
     """The time-averaged optimised driving pressure of each stage (gauge Pa), stages 1-4."""
     return tuple(results[n].mean_pressure_Pa for n in (1, 2, 3, 4))
-
-
-# ----- the walk -----
 
 
 class _Frames:
@@ -199,15 +193,15 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
     stops the walk there (``steps`` is then the most it may take).
     """
     steps = _check_steps(steps)
-    if chamber not in replay.CHAMBER_MODELS:
-        raise ParameterError("unknown chamber model", value=chamber, allowed=", ".join(replay.CHAMBER_MODELS))
+    if chamber not in pneumatics_chamber.CHAMBER_MODELS:
+        raise ParameterError("unknown chamber model", value=chamber, allowed=", ".join(pneumatics_chamber.CHAMBER_MODELS))
     if mcap_path is not None:
         from phr_sim.records import check_writable
 
         check_writable(mcap_path)
     results = stages(params) if results is None else results
-    tm = replay.gait_layout(results, params)
-    budget = gas.bottle_budget(params)
+    tm = gait_layout.gait_layout(results, params)
+    budget = pneumatics_supply.bottle_budget(params)
     floors = {"isothermal": budget.left_isothermal_kg, "adiabatic": budget.left_adiabatic_kg}
 
     wall0 = time.perf_counter()
@@ -225,7 +219,7 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
             inner = TwinRecorder(log)
             files["mcap"] = str(mcap_path)
         rec = _Frames(inner, budget.m0_kg, floors, tm.step_s)
-        g = replay.gait_replay(results, steps, params, chamber=chamber, layout=tm, recorder=rec,
+        g = twin_walk.gait_replay(results, steps, params, chamber=chamber, layout=tm, recorder=rec,
                                stop=rec.is_empty if until_empty else None)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
@@ -233,10 +227,10 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
 
 
 def _p_end(loss_kg: float, budget, params: Params, discharge: str) -> float | None:
-    return float(gas.bottle_pressure(loss_kg, params, discharge=discharge)) / 1e6 if loss_kg < budget.m0_kg else None
+    return float(pneumatics_supply.bottle_pressure(loss_kg, params, discharge=discharge)) / 1e6 if loss_kg < budget.m0_kg else None
 
 
-def _evaluate(rec: _Frames, g, tm: replay.GaitLayout, chamber: str, budget, params: Params, wall: float,
+def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget, params: Params, wall: float,
               files: dict) -> WalkResult:
     steps = g.steps
     disp = np.asarray(g.step_displacement_m)
@@ -249,7 +243,7 @@ def _evaluate(rec: _Frames, g, tm: replay.GaitLayout, chamber: str, budget, para
     balance = mass_balance(loss, by_chamber.values())
     t = np.array([0.0] + rec.t)
     per_step = total / steps
-    kin_step = gas.push_step_length(params)
+    kin_step = pneumatics_supply.push_step_length(params)
 
     # per chamber kind, and per role (the action whose window the draw falls in, or a hold)
     drawn = np.vstack([np.zeros(len(names))] + rec.drawn)  # (frames, chambers), from t = 0
@@ -263,11 +257,11 @@ def _evaluate(rec: _Frames, g, tm: replay.GaitLayout, chamber: str, budget, para
     for i, name in enumerate(names):
         leg, kind = name.split("_", 1)
         kinds[kind] = kinds.get(kind, 0.0) + float(np.sum(d[:, i]))
-        in_a = leg in replay.TRIPOD_A
+        in_a = leg in actions.TRIPOD_A
         stance = stance_a == in_a
         role = np.full(len(mid), "hold:" + kind, dtype=object)
         for action, (a, b) in tm.windows.items():
-            if ACTION_CHAMBER[action] != kind:
+            if actions.action(action).chamber != kind:
                 continue
             sel = (tau >= a) & (tau < b) & (stance if action == "thigh_push" else ~stance)
             role[sel] = action
@@ -285,7 +279,7 @@ def _evaluate(rec: _Frames, g, tm: replay.GaitLayout, chamber: str, budget, para
     stroke = params.cylinder.stroke_m
     at_stop = {}
     for action, (a, b) in tm.windows.items():
-        joint, side = ACTION_CHAMBER[action].split("_")
+        joint, side = actions.action(action).chamber.split("_")
         target = stroke if side == "cap" else 0.0
         hits = n = 0
         for s in range(steps):
@@ -296,7 +290,7 @@ def _evaluate(rec: _Frames, g, tm: replay.GaitLayout, chamber: str, budget, para
                 leg, kind = name.split("_", 1)
                 if kind != f"{joint}_cap":
                     continue
-                stance = (leg in replay.TRIPOD_A) == in_a_stance
+                stance = (leg in actions.TRIPOD_A) == in_a_stance
                 if stance != (action == "thigh_push"):
                     continue
                 n += 1
@@ -315,7 +309,7 @@ def _evaluate(rec: _Frames, g, tm: replay.GaitLayout, chamber: str, budget, para
         "floor_MPa_abs": budget.floor_abs_Pa / 1e6,
         "fraction_used_isothermal": loss / budget.usable_isothermal_kg,
     }
-    short = replay.short_landing(params)
+    short = acceptance.short_landing(params)
     note = short
     if distance <= 0.0 or distance / steps < MIN_STEP_FRACTION * kin_step:
         gpm_, rng, rng_ad = None, None, None
@@ -348,43 +342,40 @@ def _empty_at(hit, start_pos, step_s: float) -> dict | None:
     return {"t_s": t, "steps": t / step_s, "distance_m": float(pos[0] - start_pos[0])}
 
 
-# ----- the range three ways -----
-
-
 def _stroke_kind_mass(strokes, params):
-    """Analytic gas per step by chamber kind (kg), from gas.tripod_step strokes."""
+    """Analytic gas per step by chamber kind (kg), from supply.tripod_step strokes."""
     out = {}
     for s_ in strokes:
         kind = f"{s_.joint}_{s_.side}"
-        out[kind] = out.get(kind, 0.0) + s_.legs * gas.stroke_mass(s_.side, s_.p_gauge_Pa, params)
+        out[kind] = out.get(kind, 0.0) + s_.legs * pneumatics_supply.stroke_mass(s_.side, s_.p_gauge_Pa, params)
     return out
 
 
-def holding_charge(layout: replay.GaitLayout, params: Params = DEFAULT) -> tuple[float, float]:
+def holding_charge(layout: gait_layout.GaitLayout, params: Params = DEFAULT) -> tuple[float, float]:
     """The stance knees' holding pressure (gauge Pa) and the gas per step (kg) that raises the three
     landing knees' cap chambers to it from the last level of the shank-lower stroke
-    (:func:`replay.gait_program`). The program's other holds sit at or below the level their
+    (:func:`layout.gait_program`). The program's other holds sit at or below the level their
     chamber was filled at, so they draw nothing while their pistons stay on their stops."""
-    hold = max(replay.tripod_holds(params)[f"{leg}_shank_cap"] for leg in replay.TRIPOD_A)
+    hold = max(statics.tripod_holds(params)[f"{leg}_shank_cap"] for leg in actions.TRIPOD_A)
     lowered = float(layout.schedules[3].levels[-1])
-    return hold, len(replay.TRIPOD_A) * gas.charge_mass("cap", lowered, hold, params)
+    return hold, len(actions.TRIPOD_A) * pneumatics_supply.charge_mass("cap", lowered, hold, params)
 
 
 def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
     """Analytic gas per step (optimised stage means, and the valve's applied levels) against the
     simulated one, per action and per chamber kind, with the reasons when they differ by > 5 %."""
     means = stage_means_Pa(results)
-    strokes = gas.tripod_step(means, params)
-    analytic = gas.step_mass(strokes, params)
-    tm = replay.gait_layout(results, params, sim.levels_Pa)
+    strokes = pneumatics_supply.tripod_step(means, params)
+    analytic = pneumatics_supply.step_mass(strokes, params)
+    tm = gait_layout.gait_layout(results, params, sim.levels_Pa)
     # each stroke at the highest level its shaped schedule applies (an upper bound of one fill)
-    applied = tuple(max(tm.stage_levels_Pa[a]) for a in ACTIONS)
-    analytic_applied = gas.step_mass(gas.tripod_step(applied, params), params)
+    applied = tuple(max(tm.stage_levels_Pa[a]) for a in actions.ACTION_NAMES)
+    analytic_applied = pneumatics_supply.step_mass(pneumatics_supply.tripod_step(applied, params), params)
     per_action = {}
     for s_ in strokes:
         per_action[s_.action] = {
-            "analytic_kg": s_.legs * gas.stroke_mass(s_.side, s_.p_gauge_Pa, params),
-            "analytic_at_applied_level_kg": s_.legs * gas.stroke_mass(s_.side, applied[ACTIONS.index(s_.action)], params),
+            "analytic_kg": s_.legs * pneumatics_supply.stroke_mass(s_.side, s_.p_gauge_Pa, params),
+            "analytic_at_applied_level_kg": s_.legs * pneumatics_supply.stroke_mass(s_.side, applied[actions.ACTION_NAMES.index(s_.action)], params),
             "simulated_kg": sim.gas_by_role_kg.get(s_.action, 0.0),
             "stage_mean_MPa": s_.p_gauge_Pa / 1e6,
             "applied_levels_MPa": [x / 1e6 for x in tm.stage_levels_Pa[s_.action]],
@@ -399,7 +390,7 @@ def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
         reasons.append(
             f"valve levels: the optimised stage means ({', '.join(f'{m / 1e6:.3f}' for m in means)} MPa) are applied "
             f"at the regulator levels rounded up to 0.05 MPa over each 0.1 s window "
-            f"({', '.join('/'.join(f'{x / 1e6:.2f}' for x in tm.stage_levels_Pa[a]) for a in ACTIONS)} MPa): "
+            f"({', '.join('/'.join(f'{x / 1e6:.2f}' for x in tm.stage_levels_Pa[a]) for a in actions.ACTION_NAMES)} MPa): "
             f"the strokes alone, at their highest level, take {analytic_applied * 1e3:.3f} g instead of "
             f"{analytic * 1e3:.3f} g")
         reasons.append(
@@ -440,10 +431,10 @@ def cruise(params: Params = DEFAULT, steps: int = 10, *, chamber: str = "iso6358
     their comparison."""
     steps = _check_steps(steps)
     results = stages(params) if results is None else results
-    pr = gas.paper_range(params)
+    pr = pneumatics_supply.paper_range(params)
     means = stage_means_Pa(results)
-    step_m = gas.push_step_length(params)
-    cr = gas.corrected_range(means, step_m, params)
+    step_m = pneumatics_supply.push_step_length(params)
+    cr = pneumatics_supply.corrected_range(means, step_m, params)
     adiab = cr.line("mass_adiabatic")
     sim = walk(steps, params, chamber, results=results) if walk_result is None else walk_result
     cmp_gas = compare_gas(sim, results, params)
@@ -460,7 +451,7 @@ def cruise(params: Params = DEFAULT, steps: int = 10, *, chamber: str = "iso6358
             "step_length_m": pr.step_length_m, "range_m": pr.range_m, "text": pr.text,
         },
         "corrected": {
-            "label": "the count corrected (gas.corrected_range) with the optimised stage means and the kinematic step",
+            "label": "the count corrected (supply.corrected_range) with the optimised stage means and the kinematic step",
             "stage_pressures_MPa": [m / 1e6 for m in means],
             "gas_per_step_kg": cr.lines[-1].gas_per_step_kg,
             "gas_per_step_MPa_L": cr.lines[-1].gas_per_step_MPa_L,
@@ -496,12 +487,9 @@ def cruise(params: Params = DEFAULT, steps: int = 10, *, chamber: str = "iso6358
     }
 
 
-# ----- sensitivities (the optimiser redoes the stages the input changes) -----
-
-
 def _range(means, step_m, params):
-    return (gas.cruising_range(means, step_m, params, discharge="isothermal"),
-            gas.cruising_range(means, step_m, params, discharge="adiabatic"))
+    return (pneumatics_supply.cruising_range(means, step_m, params, discharge="isothermal"),
+            pneumatics_supply.cruising_range(means, step_m, params, discharge="adiabatic"))
 
 
 def range_vs_mass(masses_kg, params: Params = DEFAULT, results=None) -> dict:
@@ -509,11 +497,11 @@ def range_vs_mass(masses_kg, params: Params = DEFAULT, results=None) -> dict:
     stages 1-3 (the swinging leg) unchanged. Infeasible pushes give NaN."""
     results = stages(params) if results is None else results
     base = stage_means_Pa(results)
-    step_m = gas.push_step_length(params)
+    step_m = pneumatics_supply.push_step_length(params)
     p4, iso, ad, notes = [], [], [], []
     for m in np.atleast_1d(np.asarray(masses_kg, dtype=float)):
         p = replace(params, trunk=replace(params.trunk, mass_kg=float(m)))
-        r4 = gait.optimise(4, params=p)
+        r4 = optimal_stages.optimise(4, params=p)
         if not r4.feasible:
             p4.append(math.nan), iso.append(math.nan), ad.append(math.nan), notes.append(r4.reason)
             continue
@@ -527,13 +515,13 @@ def range_vs_mass(masses_kg, params: Params = DEFAULT, results=None) -> dict:
 def range_vs_bore(bores_m, params: Params = DEFAULT) -> dict:
     """Analytic range vs bore (rod scaled with it): all four stages re-optimised per bore (the same
     torque needs less pressure on a larger piston), the step length kept."""
-    step_m = gas.push_step_length(params)
+    step_m = pneumatics_supply.push_step_length(params)
     ratio = params.cylinder.rod_diameter_m / params.cylinder.bore_m
     bores = np.atleast_1d(np.asarray(bores_m, dtype=float))
     means_out, iso, ad, notes = [], [], [], []
     for d in bores:
         p = replace(params, cylinder=replace(params.cylinder, bore_m=float(d), rod_diameter_m=float(d) * ratio))
-        res = {n: gait.optimise(n, params=p) for n in (1, 2, 3, 4)}
+        res = {n: optimal_stages.optimise(n, params=p) for n in (1, 2, 3, 4)}
         bad = [n for n, r in res.items() if not r.feasible]
         if bad:
             means_out.append([math.nan] * 4), iso.append(math.nan), ad.append(math.nan)
@@ -553,9 +541,9 @@ def range_vs_supply(params: Params = DEFAULT, results=None, bottle_Pa=(10e6, 15e
     stages do not depend on either)."""
     results = stages(params) if results is None else results
     means = stage_means_Pa(results)
-    step_m = gas.push_step_length(params)
+    step_m = pneumatics_supply.push_step_length(params)
     out = {"bottle_Pa": np.array(bottle_Pa, dtype=float), "regulator_Pa": np.array(regulator_Pa, dtype=float)}
-    for key, fn, vals in (("bottle", gas.range_vs_bottle_pressure, bottle_Pa), ("regulator", gas.range_vs_regulator, regulator_Pa)):
+    for key, fn, vals in (("bottle", pneumatics_supply.range_vs_bottle_pressure, bottle_Pa), ("regulator", pneumatics_supply.range_vs_regulator, regulator_Pa)):
         for discharge in ("isothermal", "adiabatic"):
             out[f"{key}_range_{discharge}_m"] = fn(vals, means, step_m, params, discharge=discharge)
     return out
@@ -567,34 +555,3 @@ def sensitivity(params: Params = DEFAULT, *, masses_kg=(20.0, 25.0, 30.0, 35.0, 
     results = stages(params) if results is None else results
     return {"mass": range_vs_mass(masses_kg, params, results), "bore": range_vs_bore(bores_m, params),
             "supply": range_vs_supply(params, results, **supply)}
-
-
-def plot_range_vs_mass(mass: dict, path, paper_m: float | None = 600.0) -> str:
-    """Range against trunk mass (isothermal and adiabatic bottle) as a PNG at ``path``."""
-    from phr_sim import plots  # noqa: F401 - sets the headless backend
-
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    m = mass["mass_kg"]
-    ax.plot(m, mass["range_isothermal_m"], "o-", label="corrected, isothermal bottle")
-    ax.plot(m, mass["range_adiabatic_m"], "s--", label="corrected, adiabatic bottle")
-    ax.fill_between(m, mass["range_adiabatic_m"], mass["range_isothermal_m"], alpha=0.15,
-                    label="a real discharge lies between")
-    ax2 = ax.twinx()
-    ax2.plot(m, np.asarray(mass["push_mean_Pa"]) / 1e6, ":", color="grey", label="push mean pressure (right axis)")
-    ax2.set_ylabel("optimised push (stage 4) mean pressure (MPa)")
-    ax.set_xlabel("trunk mass (kg)")
-    ax.set_ylabel("range on one 8 L x 15 MPa bottle (m)")
-    title = "Cruising range vs body mass (stage 4 re-optimised per mass)"
-    if paper_m is not None:
-        title += f"\nthe paper's arithmetic gives {paper_m:.0f} m at 30 kg (off this scale)"
-    ax.set_title(title, fontsize=10)
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right")
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)

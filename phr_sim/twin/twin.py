@@ -16,23 +16,24 @@ forces that go with them always belong to the same instant. Nothing here prints 
 
 from __future__ import annotations
 
-import os
-
 import mujoco
 import numpy as np
 
-from phr_sim import mjcf
-from phr_sim.errors import ParameterError, PhrError, UnstableSimulation
+from phr_sim.errors import ParameterError, UnstableSimulation
 from phr_sim.params import Params
+from phr_sim.robot import actions
+from phr_sim.twin import model as twin_model
 
 _OBJ = mujoco.mjtObj
+
+
 _W = mujoco.mjtWarning
+
+
 _WATCHED = tuple(int(w) for w in (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWARN_BADQACC, _W.mjWARN_CNSTRFULL, _W.mjWARN_CONTACTFULL))
+
+
 _WATCHED_INDEX = np.array(_WATCHED)
-
-
-class NoDisplay(PhrError, RuntimeError):
-    """The viewer needs a display (``DISPLAY`` or ``WAYLAND_DISPLAY``) and there is none."""
 
 
 class Twin:
@@ -43,7 +44,7 @@ class Twin:
     swing of one joint with its parent held can be compared with the analytic model.
     ``rig="stance"``: ``dynamics.stance_model``'s mechanism, one leg's foot pinned to the world, its
     knee locked on the stance stop, the trunk (one stance leg's share of the tripod's load) on x and
-    z slides (``mjcf.build``); ``unlock()`` with no joint also releases that knee.
+    z slides (``model.build``); ``unlock()`` with no joint also releases that knee.
     """
 
     def __init__(
@@ -53,20 +54,20 @@ class Twin:
         lag: bool = True,
         *,
         legs: tuple[str, ...] | None = None,
-        options: mjcf.Options | None = None,
+        options: twin_model.Options | None = None,
     ):
         self.params = Params() if params is None else params
         self.rig = rig
         self.lag = lag
-        self.options = mjcf.Options() if options is None else options
-        spec = mjcf.build(self.params, rig=rig, lag=lag, legs=legs, options=self.options)
-        mjcf.add_scene(spec)
+        self.options = twin_model.Options() if options is None else options
+        spec = twin_model.build(self.params, rig=rig, lag=lag, legs=legs, options=self.options)
+        twin_model.add_scene(spec)
         self.spec = spec
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.legs = tuple(leg for leg in mjcf.LEGS if mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, f"{leg}_thigh") >= 0)
-        self.joints = tuple(f"{leg}_{j}" for leg in self.legs for j in mjcf.JOINTS)
+        self.legs = tuple(leg for leg in actions.LEGS if mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, f"{leg}_thigh") >= 0)
+        self.joints = tuple(f"{leg}_{j}" for leg in self.legs for j in actions.JOINTS)
         self.actuators = tuple(mujoco.mj_id2name(m, _OBJ.mjOBJ_ACTUATOR, i) for i in range(m.nu))
         self.actuator_index = {name: i for i, name in enumerate(self.actuators)}
         jid = {mujoco.mj_id2name(m, _OBJ.mjOBJ_JOINT, i): i for i in range(m.njnt)}
@@ -140,7 +141,7 @@ class Twin:
             raise UnstableSimulation(
                 "the MuJoCo simulation went unstable",
                 value=f"t = {t0:.4f} s + {n} steps, warnings {self._warning_names() or 'none'}",
-                hint="lower the timestep or soften the stops (mjcf.Options)",
+                hint="lower the timestep or soften the stops (model.Options)",
             )
 
     def _warnings(self) -> tuple[int, ...]:
@@ -228,7 +229,7 @@ class Twin:
         """Put ``leg`` in the loop-closed pose of cylinder lengths ``l_thigh``, ``l_shank`` (m), at rest."""
         if leg not in self.legs:
             raise ParameterError("leg not in this model", value=leg, allowed=", ".join(self.legs))
-        for key, value in mjcf.leg_pose(l_thigh, l_shank, self.params).items():
+        for key, value in twin_model.leg_pose(l_thigh, l_shank, self.params).items():
             name = f"{leg}_{key}"
             self.data.qpos[self.qpos_adr[name]] = value
             self.data.qvel[self.qvel_adr[name]] = 0.0
@@ -330,27 +331,3 @@ class Twin:
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
         return float(d.energy[1]), float(d.energy[0])
-
-
-def view(twin: Twin, callback=None) -> None:
-    """Run ``twin`` in MuJoCo's passive viewer in real time until the window closes.
-
-    ``callback(twin)`` is called before every step (to command pressures). Raises :class:`NoDisplay`
-    where there is no display.
-    """
-    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise NoDisplay("the viewer needs a display and none is set", value="DISPLAY and WAYLAND_DISPLAY unset", hint="run headless commands instead")
-    import time
-
-    import mujoco.viewer
-
-    with mujoco.viewer.launch_passive(twin.model, twin.data) as viewer:
-        start = time.perf_counter() - twin.time
-        while viewer.is_running():
-            if callback is not None:
-                callback(twin)
-            twin.step()
-            viewer.sync()
-            lead = twin.time - (time.perf_counter() - start)
-            if lead > 0:
-                time.sleep(lead)

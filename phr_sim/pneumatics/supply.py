@@ -19,34 +19,48 @@ end on the cylinder's stop well within the valve's 0.1 s). Isothermal at the sup
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from phr_sim import kinematics
 from phr_sim.errors import ParameterError
-from phr_sim.params import Params
+from phr_sim.params import DEFAULT, Params
+from phr_sim.pneumatics.chamber import ChamberSim
+from phr_sim.robot import kinematics
+from phr_sim.robot.actions import ACTIONS, TRIPOD_A
 
-DEFAULT = Params()
+
+@dataclass(frozen=True)
+class SupplyAccount:
+    """Gas drawn from the regulator (kg), to debit a bottle (``gas.bottle_pressure``)."""
+
+    drawn_kg: float = 0.0
+    regulator_Pa: float = field(default=DEFAULT.supply.regulator_Pa)
+
+    def debit(self, kg: float) -> "SupplyAccount":
+        if not (math.isfinite(kg) and kg >= 0.0):
+            raise ParameterError("gas drawn must be a non-negative mass", value=kg, allowed=">= 0 kg")
+        return SupplyAccount(self.drawn_kg + kg, self.regulator_Pa)
+
+    @staticmethod
+    def of(chambers, params: Params = DEFAULT) -> "SupplyAccount":
+        """The account of all ``chambers`` (ChamberSim or ChamberState): the sum of their draws."""
+        total = 0.0
+        for c in chambers:
+            total += c.m_drawn if isinstance(c, ChamberSim) else c.m_drawn_kg
+        return SupplyAccount(total, params.supply.regulator_Pa)
+
 
 # Sec. 7, conclusion (1): 0.15 MPa for each swing stroke (stages 1-3), 0.5 MPa for the push
 # (stage 4). Inputs, not parameters: the optimiser's stage pressures replace them.
 DEFAULT_STAGE_PRESSURES_PA = (0.15e6, 0.15e6, 0.15e6, 0.5e6)
+
+
 # Sec. 6 conclusion (4) and Sec. 7 conclusion (3), as printed.
 PAPER_STEP_LENGTH_M = 0.2
-PAPER_GAS_PER_STEP_MPA_L = 0.04
 
-# One step of the tripod gait (Sec. 2, Fig. 3; notes.md): while tripod A pushes the body
-# (stage 4), tripod B lifts, swings and places (stages 1-3). Each action fires one cylinder per
-# leg of its tripod; the chamber it fills follows from the direction of the stroke in
-# kinematics.sec6_motions (extending fills the cap side, retracting the rod side).
-TRIPOD_ACTIONS = (
-    # (action in kinematics.sec6_motions, stage index into the stage pressures, legs firing)
-    ("shank_lift", 0, 3),   # swing tripod: shank cylinder retracts, foot leaves the ground
-    ("thigh_swing", 1, 3),  # swing tripod: thigh cylinder extends, leg steps forward
-    ("shank_lower", 2, 3),  # swing tripod: shank cylinder extends, foot back on the ground
-    ("thigh_push", 3, 3),   # stance tripod: thigh cylinder retracts, body moves forward
-)
+
+PAPER_GAS_PER_STEP_MPA_L = 0.04
 
 
 def _pa_to_mpa_l(pv_J: float) -> float:
@@ -56,9 +70,6 @@ def _pa_to_mpa_l(pv_J: float) -> float:
 
 def _rt(params: Params) -> float:
     return params.supply.gas_constant_J_kg_K * params.supply.temperature_K
-
-
-# ----- strokes and steps -----
 
 
 def swept_volume(side: str, params: Params = DEFAULT) -> float:
@@ -127,18 +138,14 @@ class GaitStroke:
 
 
 def tripod_step(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, params: Params = DEFAULT) -> tuple[GaitStroke, ...]:
-    """The strokes of one tripod step (:data:`TRIPOD_ACTIONS`) at the four stage pressures
-    (shank lift, thigh swing, shank lower, thigh push; gauge Pa)."""
+    """The strokes of one tripod step (:data:`phr_sim.robot.actions.ACTIONS`: each fires one
+    cylinder per leg of its tripod) at the four stage pressures (shank lift, thigh swing, shank
+    lower, thigh push; gauge Pa)."""
     pressures = tuple(stage_pressures)
     if len(pressures) != 4:
         raise ParameterError("four stage pressures are needed (stages 1-4)", value=pressures)
-    motions = kinematics.sec6_motions(samples=2, params=params)
-    out = []
-    for action, stage, legs in TRIPOD_ACTIONS:
-        mo = motions[action]
-        side = "cap" if mo.stroke.l[-1] > mo.stroke.l[0] else "rod"
-        out.append(GaitStroke(action, mo.joint, side, legs, _check_pressure(pressures[stage], params)))
-    return tuple(out)
+    return tuple(GaitStroke(a.name, a.joint, a.drive, len(TRIPOD_A), _check_pressure(pressures[a.stage - 1], params))
+                 for a in ACTIONS)
 
 
 def step_pv(strokes, params: Params = DEFAULT, *, absolute: bool = True, dead_volume: bool = True) -> float:
@@ -160,9 +167,6 @@ def push_step_length(params: Params = DEFAULT) -> float:
     zero = np.zeros_like(theta)
     hip = kinematics.body_state(theta, zero, zero, kinematics.stance_knee_angle(params), params=params).p
     return float(abs(hip[0, -1] - hip[0, 0]))
-
-
-# ----- the bottle -----
 
 
 def _step_length(step_length_m: float | None, params: Params) -> float:
@@ -246,9 +250,6 @@ def bottle_pressure(drawn_kg, params: Params = DEFAULT, *, discharge: str = "iso
     else:
         raise ParameterError("unknown discharge", value=discharge, allowed="'isothermal' or 'adiabatic'")
     return p_abs - s.atmosphere_Pa
-
-
-# ----- the paper's figure and its corrections -----
 
 
 @dataclass(frozen=True)
@@ -396,9 +397,6 @@ def cruising_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: fl
     budget = bottle_budget(params, dropout_Pa=dropout_Pa)
     usable = budget.usable_isothermal_kg if discharge == "isothermal" else budget.usable_adiabatic_kg
     return usable / step_mass(tripod_step(stage_pressures, params), params) * L
-
-
-# ----- sensitivities (fixed stage pressures; the range vs body mass needs the optimiser) -----
 
 
 def range_vs_bore(bores_m, stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,

@@ -27,158 +27,28 @@ from functools import lru_cache
 from typing import Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
-from phr_sim import dynamics, gpm, kinematics
 from phr_sim.errors import Infeasible, ParameterError
-from phr_sim.params import Params
+from phr_sim.optimal import gpm
+from phr_sim.params import DEFAULT, MPA, Params
+from phr_sim.robot import kinematics
+from phr_sim.robot.statics import static_pressure
+from phr_sim.robot.strokes import (
+    Stage,
+    Window,
+    _stroke,
+    integrate_stroke,
+    stage,
+    window,
+)
 
-DEFAULT = Params()
 Formulation = Literal["paper", "rest-to-rest", "min-time"]
+
+
 Actuation = Literal["single", "double"]
+
+
 FORMULATIONS = ("paper", "rest-to-rest", "min-time")
-MPA = 1e6
-
-
-@dataclass(frozen=True)
-class PaperClaim:
-    """What Sec. 7 says a stage needs."""
-
-    p_MPa: float
-    tf_s: float
-    text: str
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One gait stage: its joint model, boundary angles and chambers."""
-
-    number: int
-    name: str
-    joint: str
-    model: dynamics.JointModel
-    theta_start: float
-    theta_end: float
-    drive: str  # the chamber that drives the stroke: "cap" or "rod"
-    claim: PaperClaim
-
-    @property
-    def direction(self) -> float:
-        return math.copysign(1.0, self.theta_end - self.theta_start)
-
-    @property
-    def range_rad(self) -> float:
-        return abs(self.theta_end - self.theta_start)
-
-    def brake_ratio(self, params: Params) -> float:
-        """Braking force per unit driving-equivalent pressure: A_brake / A_drive."""
-        cyl = params.cylinder
-        return cyl.cap_area_m2 / cyl.rod_area_m2 if self.drive == "rod" else cyl.rod_area_m2 / cyl.cap_area_m2
-
-
-# Sec. 7: Fig. 19 "0.15 MPa ... only needs 0.08 s"; Fig. 20 "0.15 MPa and control time is 0.1 s";
-# Fig. 21 "also 0.15 MPa"; Fig. 22 "0.5 MPa, and control time is 0.3 s".
-CLAIMS = {
-    1: PaperClaim(0.15, 0.08, "0.15 MPa, 0.08 s (0.1 MPa if 0.1 s)"),
-    2: PaperClaim(0.15, 0.1, "0.15 MPa, 0.1 s"),
-    3: PaperClaim(0.15, 0.1, "0.15 MPa, 0.1 s"),
-    4: PaperClaim(0.5, 0.3, "0.5 MPa, 0.3 s (0.6 MPa in 0.1 s not smooth)"),
-}
-
-
-@lru_cache(maxsize=32)
-def stage(number: int, params: Params = DEFAULT, inertia: str = "links") -> Stage:
-    """Stage ``number`` (1-4) of the tripod gait's swing and push."""
-    if number not in (1, 2, 3, 4):
-        raise ParameterError("unknown stage", value=number, allowed="1, 2, 3 or 4")
-    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params)
-    shank_lifted, shank_stance = kinematics.angle_range("shank", params)
-    if number == 1:
-        model = dynamics.swing_model("shank", params, chamber="rod", parent_angle=thigh_retracted, inertia=inertia)
-        return Stage(1, "shank lift", "shank", model, shank_stance, shank_lifted, "rod", CLAIMS[1])
-    if number == 2:
-        model = dynamics.swing_model("thigh", params, chamber="cap", knee_angle=shank_lifted, inertia=inertia)
-        return Stage(2, "thigh swing", "thigh", model, thigh_retracted, thigh_extended, "cap", CLAIMS[2])
-    if number == 3:
-        model = dynamics.swing_model("shank", params, chamber="cap", parent_angle=thigh_extended, inertia=inertia)
-        return Stage(3, "shank lower", "shank", model, shank_lifted, shank_stance, "cap", CLAIMS[3])
-    model = dynamics.stance_model(params, chamber="rod", inertia=inertia)
-    return Stage(4, "body moving", "thigh", model, thigh_extended, thigh_retracted, "rod", CLAIMS[4])
-
-
-# ----- constant-pressure strokes and the feasibility window -----
-
-
-@dataclass(frozen=True)
-class Stroke:
-    """A constant-pressure stroke from rest: time to the end angle (inf if never) and speed there."""
-
-    p_Pa: float
-    t_s: float
-    omega_end: float
-
-
-def constant_stroke(st: Stage, p_Pa: float, horizon_s: float = 3.0) -> Stroke:
-    """Integrate the stage at constant pressure until it reaches its end angle (the stop)."""
-
-    def reached(t, x):
-        return (x[0] - st.theta_end) * st.direction
-
-    def stalled(t, x):
-        return x[1] * st.direction + 1e-9 if t > 1e-6 else 1.0
-
-    reached.terminal = True
-    stalled.terminal = True
-    stalled.direction = -1
-    sol = solve_ivp(lambda t, x: st.model.rhs(x, p_Pa), (0.0, horizon_s), [st.theta_start, 0.0],
-                    events=(reached, stalled), rtol=1e-10, atol=1e-12, max_step=horizon_s / 50)
-    if len(sol.t_events[0]):
-        return Stroke(p_Pa, float(sol.t_events[0][0]), float(sol.y_events[0][0][1]))
-    return Stroke(p_Pa, math.inf, math.nan)
-
-
-@dataclass(frozen=True)
-class Window:
-    """The final times a one-sided constant pressure in [p_min, p_max] can give."""
-
-    fastest: Stroke  # at p_max
-    slowest: Stroke  # at p_min; t_s = inf when p_min cannot finish the stroke
-
-
-@lru_cache(maxsize=128, typed=True)
-def _stroke(st: Stage, p_Pa: float) -> Stroke:
-    """:func:`constant_stroke` with the default horizon, integrated once per stage and pressure."""
-    return constant_stroke(st, p_Pa)
-
-
-@lru_cache(maxsize=64, typed=True)
-def window(st: Stage, p_min: float, p_max: float) -> Window:
-    """Fastest and slowest constant-pressure strokes of the stage (Sec. 7 bounds); cached."""
-    return Window(_stroke(st, p_max), _stroke(st, p_min))
-
-
-def pressure_for_time(st: Stage, tf: float, p_min: float, p_max: float) -> float:
-    """The constant pressure whose stroke takes ``tf`` (bisection on the monotone stroke time)."""
-    win = window(st, p_min, p_max)
-    if tf >= win.slowest.t_s:
-        return p_min
-    if tf <= win.fastest.t_s:
-        return p_max
-    lo = p_min
-    if math.isinf(win.slowest.t_s):
-        lo = brentq(lambda p: 1.0 if math.isinf(constant_stroke(st, p).t_s) else -1.0, p_min, p_max, xtol=100.0)
-        lo += 2.0
-    return brentq(lambda p: constant_stroke(st, p).t_s - tf, lo, p_max, xtol=10.0)
-
-
-def holding_pressure(st: Stage, theta) -> np.ndarray:
-    """The driving-chamber pressure that balances gravity at ``theta`` (negative: gravity drives)."""
-    theta = np.atleast_1d(np.asarray(theta, float))
-    return np.array([-float(st.model.gravity(t)) / float(st.model.generalized_force(t, 1.0)) for t in theta])
-
-
-# ----- optimisation -----
 
 
 @dataclass(frozen=True)
@@ -274,10 +144,10 @@ def _infeasible(st, formulation, actuation, reason, tf, bounds, win, note="") ->
 
 
 def _guess_from_stroke(st: Stage, p_Pa: float, tf: float):
-    sol = solve_ivp(lambda t, x: st.model.rhs(x, p_Pa), (0.0, tf), [st.theta_start, 0.0], dense_output=True, rtol=1e-9, atol=1e-11)
+    run = integrate_stroke(st.model, [st.theta_start, 0.0], p_Pa, tf, rtol=1e-9, atol=1e-11)
 
     def guess(t):
-        x = sol.sol(np.clip(t, 0.0, tf))
+        x = run.state(np.clip(t, 0.0, tf))
         return x, np.full((1,) + np.shape(t), p_Pa / MPA)
 
     return guess
@@ -322,7 +192,7 @@ def optimise(
     note = ""
 
     if formulation == "rest-to-rest" and not double:
-        hold_end = float(holding_pressure(st, st.theta_end)[0])
+        hold_end = float(static_pressure(st, st.theta_end)[0])
         reason = (
             f"a one-sided pressure >= {p_min / MPA:g} MPa cannot stop the stroke: at the end angle "
             f"{math.degrees(st.theta_end):.2f} deg gravity is balanced by {hold_end / MPA:.3f} MPa, so the "
@@ -389,46 +259,6 @@ def min_rest_time(st: Stage, bounds: tuple[float, float], nodes: int = 20, omega
         return math.inf
 
 
-@dataclass(frozen=True)
-class Claim:
-    """One of the paper's stage claims beside what our model gives."""
-
-    stage: int
-    claim: str
-    ours: str
-    verdict: str
-    reason: str
-
-
-def paper_comparison(params: Params = DEFAULT, inertia: str = "links") -> list[Claim]:
-    """Sec. 7's stage results (0.15 MPa / 0.08 s, ..., 0.5 MPa / 0.3 s) beside constant-pressure strokes."""
-    out = []
-    for number in (1, 2, 3, 4):
-        st = stage(number, params, inertia)
-        claim = st.claim
-        stroke = constant_stroke(st, claim.p_MPa * MPA)
-        t = stroke.t_s
-        close = math.isfinite(t) and abs(t - claim.tf_s) <= 0.1 * claim.tf_s
-        out.append(Claim(
-            number, f"{claim.p_MPa:g} MPa, {claim.tf_s:g} s",
-            f"a constant {claim.p_MPa:g} MPa stroke reaches the stop in {t:.4g} s at {abs(stroke.omega_end):.3g} rad/s",
-            "reproduced" if close else "not reproduced",
-            "within 10 % of the paper's time" if close else
-            f"the stroke ends on its stop at {t:.3g} s; to take {claim.tf_s:g} s the pressure would have to be below the valve's {params.valve.p_min_Pa / MPA:g} MPa" if t < claim.tf_s else
-            f"our stage is {t / claim.tf_s:.2f} x slower (inertia='{inertia}')",
-        ))
-    fastest = constant_stroke(stage(4, params, inertia), params.valve.p_max_Pa).t_s
-    extra = [(1, 0.1e6, 0.1, "0.1 MPa if 0.1 s"), (4, 0.6e6, 0.1, "0.6 MPa in 0.1 s (not smooth)")]
-    for number, p, tf, text in extra:
-        st = stage(number, params, inertia)
-        t = constant_stroke(st, p).t_s
-        out.append(Claim(number, text, f"a constant {p / MPA:g} MPa stroke takes {t:.4g} s",
-                         "reproduced" if math.isfinite(t) and abs(t - tf) <= 0.1 * tf else "not reproduced",
-                         "below the valve's minimum it does not act at all" if p < params.valve.p_min_Pa else
-                         f"{t / tf:.2g} x the claimed time: even {params.valve.p_max_Pa / MPA:g} MPa needs {fastest:.3g} s"))
-    return out
-
-
 def replay_analytic(result: StageResult, interpolation: str = "polynomial") -> np.ndarray:
     """Integrate the stage under the solution's control with scipy: the terminal state [theta, omega].
 
@@ -442,6 +272,6 @@ def replay_analytic(result: StageResult, interpolation: str = "polynomial") -> n
     if interpolation not in ("polynomial", "linear"):
         raise ParameterError("unknown interpolation", value=interpolation, allowed="'polynomial' or 'linear'")
     model = result.stage.model
-    out = solve_ivp(lambda t, x: model.rhs(x, MPA * float(np.asarray(control(t)).ravel()[0])), (0.0, sol.tf),
-                    [result.stage.theta_start, 0.0], method="DOP853", rtol=1e-12, atol=1e-12)
-    return out.y[:, -1]
+    run = integrate_stroke(model, [result.stage.theta_start, 0.0], lambda t: MPA * float(np.asarray(control(t)).ravel()[0]),
+                           sol.tf, method="DOP853", rtol=1e-12, atol=1e-12)
+    return run.sol.y[:, -1]

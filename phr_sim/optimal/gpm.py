@@ -47,7 +47,10 @@ __all__ = [
     "ParameterError",
 ]
 
+
 _BIG = 1e19            # |bound| >= this counts as infinite (IPOPT's nlp_lower/upper_bound_inf)
+
+
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -767,6 +770,8 @@ def transcribe(ocp: OCP, nodes: int, options: SolverOptions | None = None) -> Tr
 
 
 _CACHE: "OrderedDict[tuple, Transcription]" = OrderedDict()
+
+
 _CACHE_SIZE = 32
 
 

@@ -26,12 +26,14 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from phr_sim import kinematics, so2
 from phr_sim.errors import ParameterError
-from phr_sim.params import Params
+from phr_sim.params import DEFAULT, Params
+from phr_sim.robot import kinematics, so2
+from phr_sim.robot.mass import carried_mass
 
-DEFAULT = Params()
 Chamber = Literal["cap", "rod", "net"]
+
+
 Inertia = Literal["links", "paper"]
 
 
@@ -219,12 +221,6 @@ def swing_model(
                 *_shank_cylinder_on_thigh(world, knee, origin, params),
             ]
     return _assemble(f"{joint}_swing", joint, theta, rocker + cylinder, l, chamber, params)
-
-
-def carried_mass(params: Params = DEFAULT) -> float:
-    """The mass of one leg with both cylinders: what each swinging leg adds to the trunk in stance."""
-    cyl = params.cylinder
-    return params.thigh.mass_kg + params.shank.mass_kg + 2.0 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
 
 
 def stance_model(

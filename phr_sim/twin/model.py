@@ -25,30 +25,27 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from phr_sim import kinematics
 from phr_sim.errors import ParameterError
-from phr_sim.params import Params
+from phr_sim.params import DEFAULT, Params
+from phr_sim.robot import kinematics
+from phr_sim.robot.actions import CHAMBERS, JOINTS, LEGS
+from phr_sim.robot.kinematics import hip_height, hip_position, home_lengths
+from phr_sim.robot.statics import holding_pressures, stance_trunk_mass
 
-LEGS = ("lf", "lm", "lr", "rf", "rm", "rr")
-JOINTS = ("thigh", "shank")
-CHAMBERS = ("cap", "rod")
 RIGS = ("free", "single_leg", "stance")
+
 
 # Not in the paper, not (yet) in params.py: the twin's own choices, each with where it belongs.
 # -> params.Link.radius_m: the links' tube radius; sets the axial inertia m r^2 / 2 and the look.
 LINK_RADIUS_M = 0.015
+
+
 # -> params.Cylinder.tube_outer_radius_m: the tube's outer radius (bore / 2 + 4 mm wall).
 TUBE_WALL_M = 0.004
+
+
 # -> params.Trunk (rig setting): height of the hips when the trunk is welded for the single-leg rig.
 SINGLE_LEG_HIP_HEIGHT_M = 1.0
-# -> a stance-rig setting: the tripod the stance rig's one leg stands for (docs/twin.md): 3 stance
-# legs carrying the 3 swinging ones, as dynamics.stance_model's default.
-STANCE_LEGS = 3
-STANCE_CARRIED_LEGS = 3
-# -> params.Valve or a stance section: holding pressure = this factor x the static need.
-HOLD_MARGIN = 1.5
-# Holding pressures are rounded up to this step (a regulator's resolution).
-HOLD_STEP_PA = 0.01e6
 
 
 @dataclass(frozen=True)
@@ -146,13 +143,11 @@ _INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
 
+
 _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+
+
 _JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE, "auto": mujoco.mjtJacobian.mjJAC_AUTO}
-
-DEFAULT = Params()
-
-
-# ----- geometry in the paper's plane, mapped to MuJoCo -----
 
 
 def to_mj(v) -> list[float]:
@@ -187,32 +182,6 @@ def leg_pose(l_thigh: float, l_shank: float, params: Params = DEFAULT) -> dict[s
     return out
 
 
-def home_lengths(params: Params = DEFAULT) -> tuple[float, float]:
-    """The start-of-step stance: thigh cylinder extended (-85.557 deg), knee on its stance stop."""
-    return params.cylinder.length_max_m, params.cylinder.length_max_m
-
-
-def hip_height(params: Params = DEFAULT) -> float:
-    """Height of the hips (the trunk frame) over the floor in ``home``: the foot sphere on the floor.
-
-    The foot tip of :func:`kinematics.foot_position` is the foot sphere's centre (site
-    ``{leg}_foot``); it stands one foot radius above the floor.
-    """
-    lt, ls = home_lengths(params)
-    foot = kinematics.foot_position(kinematics.joint_angle("thigh", lt, params), kinematics.joint_angle("shank", ls, params), params)
-    return float(-foot[1]) + params.foot.radius_m
-
-
-def hip_position(leg: str, params: Params = DEFAULT) -> list[float]:
-    """The hip of ``leg`` in the trunk frame: x = +pitch (front), 0, -pitch (rear); y = +-half width."""
-    if leg not in LEGS:
-        raise ParameterError("unknown leg", value=leg, allowed=", ".join(LEGS))
-    x = {"f": 1.0, "m": 0.0, "r": -1.0}[leg[1]] * params.trunk.hip_pitch_m
-    half = params.trunk.middle_hip_half_width_m if leg[1] == "m" else params.trunk.hip_half_width_m
-    y = (1.0 if leg[0] == "l" else -1.0) * half
-    return [x, y, 0.0]
-
-
 def link_inertia(mass: float, planar: float) -> list[float]:
     """Diagonal inertia of a link in its frame (x along the link, y the hinge axis).
 
@@ -226,98 +195,6 @@ def link_inertia(mass: float, planar: float) -> list[float]:
 def cylinder_part_inertia(mass: float, planar: float, radius: float) -> list[float]:
     """Diagonal inertia of a tube or rod in its frame (x along the cylinder axis), as :func:`link_inertia`."""
     return [mass * radius**2 / 2.0, planar, planar]
-
-
-# ----- static holding pressures of the home pose -----
-
-
-def foot_loads(params: Params = DEFAULT, total_mass: float | None = None, com_x: float | None = None) -> dict[str, float]:
-    """Vertical foot loads (N) in ``home``: a rigid trunk on six equally compliant legs.
-
-    Per side the loads are linear in the foot's x, ``N_i = a + b (x_i - x_c)``, with the side's half
-    weight and no moment about the centre of mass at ``x_c = com_x`` (trunk frame; default the
-    robot's, the trunk's ``com_forward_m`` weighted by its share of the mass). In ``home`` the feet
-    stand 260 mm in front of the hips, so the rear legs carry more than the front ones.
-    """
-    if total_mass is None:
-        total_mass = params.trunk.mass_kg + 6 * _leg_mass(params)
-    if com_x is None:
-        com_x = params.trunk.mass_kg * params.trunk.com_forward_m / total_mass
-    lt, ls = home_lengths(params)
-    foot = kinematics.foot_position(kinematics.joint_angle("thigh", lt, params), kinematics.joint_angle("shank", ls, params), params)
-    half = total_mass * params.gravity_m_s2 / 2.0
-    out = {}
-    for side in "lr":
-        legs = [side + p for p in "fmr"]
-        u = np.array([hip_position(leg, params)[0] - foot[0] - com_x for leg in legs])
-        A = np.array([[len(u), u.sum()], [u.sum(), (u * u).sum()]])
-        a, b = np.linalg.solve(A, [half, 0.0])
-        out.update({leg: float(a + b * ui) for leg, ui in zip(legs, u)})
-    return out
-
-
-def _leg_mass(params: Params) -> float:
-    cyl = params.cylinder
-    return params.thigh.mass_kg + params.shank.mass_kg + 2 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
-
-
-def stance_trunk_mass(params: Params = DEFAULT, legs: int = STANCE_LEGS, carried_legs: int = STANCE_CARRIED_LEGS) -> float:
-    """The stance rig's trunk mass: one stance leg's share of the trunk and the carried (swinging) legs.
-
-    ``dynamics.stance_model`` moves ``legs`` stance legs alike under a trunk that does not rotate,
-    so its equation of motion is ``legs`` times that of one leg under ``1 / legs`` of the load:
-    ``(trunk + carried_legs x leg) / legs`` = 11.876 kg for the tripod (30 kg + 3 x 1.876 kg) / 3.
-    """
-    return (params.trunk.mass_kg + carried_legs * _leg_mass(params)) / legs
-
-
-def holding_pressures(params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
-    """Gauge pressures (Pa) per actuator that hold ``home``: each cylinder pressed onto its extended stop.
-
-    For each joint the foot load ``N`` and the links' weights give a joint torque ``tau``; along the
-    stroke that is the load ``F = tau / (dl/dtheta)`` (virtual work). The extended stop can only
-    push back (retract), so the cap chamber must supply ``max(0, -F)``. The knee's load retracts its
-    cylinder (about 260 N on a rear leg): its cap pressure is ``HOLD_MARGIN`` times that, rounded up,
-    the same on every knee. The thigh's load presses its cylinder onto the stop by itself; it gets
-    the valve's minimum pressure as a preload. Rod chambers are vented.
-    """
-    loads = foot_loads(params) if loads is None else loads
-    g = params.gravity_m_s2
-    lt, ls = home_lengths(params)
-    th_t = float(kinematics.joint_angle("thigh", lt, params))
-    th_s = float(kinematics.joint_angle("shank", ls, params))
-    knee = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.length_m
-    shank_dir = np.array([math.cos(th_t + th_s), math.sin(th_t + th_s)])
-    foot = knee + params.shank.length_m * shank_dir
-    shank_com = knee + params.shank.com_m[0] * shank_dir
-    thigh_com = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.com_m[0]
-    area = params.cylinder.cap_area_m2
-    need = {"thigh": 0.0, "shank": 0.0}
-    for N in loads.values():
-        tau_knee = (foot[0] - knee[0]) * N - (shank_com[0] - knee[0]) * params.shank.mass_kg * g
-        tau_hip = foot[0] * N - (shank_com[0] * params.shank.mass_kg + thigh_com[0] * params.thigh.mass_kg) * g
-        for joint, tau, th in (("shank", tau_knee, th_s), ("thigh", tau_hip, th_t)):
-            load = tau / float(kinematics.length_gradient(joint, th, params))
-            need[joint] = max(need[joint], -load)
-    out = {}
-    p_min, p_max = params.valve.p_min_Pa, params.valve.p_max_Pa
-    for joint in JOINTS:
-        p = HOLD_MARGIN * need[joint] / area
-        p = max(p_min, math.ceil(p / HOLD_STEP_PA - 1e-9) * HOLD_STEP_PA)
-        if p > p_max:
-            raise ParameterError(
-                f"holding the {joint} in home needs more than the valve's maximum pressure",
-                value=f"{p / 1e6:.3f} MPa",
-                allowed=f"<= {p_max / 1e6:g} MPa",
-                hint="lighten the trunk or move the cylinder pivots",
-            )
-        for leg in LEGS:
-            out[f"{leg}_{joint}_cap"] = p
-            out[f"{leg}_{joint}_rod"] = 0.0
-    return out
-
-
-# ----- the spec -----
 
 
 def _defaults(spec: mujoco.MjSpec, params: Params, opts: Options, lag: bool) -> dict[str, mujoco.MjsDefault]:
@@ -627,8 +504,6 @@ def _home_key(spec, params, legs, z0, home, lag, pressures=True) -> None:
     act = ctrl.copy() if lag else np.zeros(0)
     spec.add_key(name="home", qpos=qpos.tolist(), ctrl=ctrl.tolist(), act=act.tolist())
 
-
-# ----- the scene -----
 
 FLOOR_SIZE_M = 10.0
 

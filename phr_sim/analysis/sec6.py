@@ -9,13 +9,13 @@ tolerance is in the row), ``paper error`` (the paper's number is wrong, the reas
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
-from phr_sim import kinematics
-from phr_sim.params import Params
-from phr_sim.verdict import Row, judge
+from phr_sim.analysis.verdict import Row, judge
+from phr_sim.params import DEFAULT, Params
+from phr_sim.robot import kinematics
 
-DEFAULT = Params()
 #: The time at which the paper's Figs. 12-15 appear to end (their end values match ours there).
 PAPER_CURVE_END_S = 0.095
 

@@ -14,11 +14,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from phr_sim import so2
 from phr_sim.errors import OutOfReach, ParameterError
-from phr_sim.params import Params
+from phr_sim.params import DEFAULT, Params
+from phr_sim.robot import so2
+from phr_sim.robot.actions import ACTIONS, LEGS
 
-DEFAULT = Params()
 # Lengths may sit this far outside the stroke (rounding of an integrated or measured length).
 _LENGTH_TOL = 1e-9
 
@@ -41,6 +41,8 @@ class PendulumState:
 # The pendulum's formulas are written once on components, for two backends: ``math`` on plain
 # floats (a scalar call costs a few microseconds) and numpy on arrays.
 _SCALAR = SimpleNamespace(cos=math.cos, sin=math.sin, atan2=math.atan2, acos=math.acos, clip=lambda x, lo, hi: min(max(x, lo), hi))
+
+
 _ARRAY = SimpleNamespace(cos=np.cos, sin=np.sin, atan2=np.arctan2, acos=np.arccos, clip=np.clip)
 
 
@@ -180,9 +182,6 @@ def cylinder_inclination(theta2) -> np.ndarray:
     return np.arctan(np.tan(theta2))
 
 
-# ----- Sec. 3.2: the leg and the body over the stance foot (eqs. 12-16) -----
-
-
 @dataclass(frozen=True)
 class BodyState:
     """The hip (thigh joint O0) relative to the stance foot tip: position, velocity, acceleration."""
@@ -252,9 +251,6 @@ def hip_over_foot_vector(theta_shank, params: Params = DEFAULT) -> np.ndarray:
     return params.thigh.length_m * so2.apply(so2.R(-th1), so2.E1) + np.array([params.shank.length_m, 0.0])
 
 
-# ----- Sec. 6: the stroke profile and the motions of Figs. 9-18 -----
-
-
 @dataclass(frozen=True)
 class Stroke:
     """A constant-acceleration stroke from rest: ``l(t)``, ``v(t)``, ``a(t)`` sampled at ``t``."""
@@ -298,20 +294,39 @@ def sec6_motions(samples: int = 201, params: Params = DEFAULT) -> dict[str, Moti
     ``shank_lift`` (248 -> 198 mm), ``thigh_swing`` (198 -> 248), ``shank_lower`` (198 -> 248) and
     ``thigh_push`` (248 -> 198, the body moving over the stance foot).
     """
-    lo, hi = params.cylinder.length_min_m, params.cylinder.length_max_m
-    plan = {
-        "shank_lift": ("shank", hi, lo),
-        "thigh_swing": ("thigh", lo, hi),
-        "shank_lower": ("shank", lo, hi),
-        "thigh_push": ("thigh", hi, lo),
-    }
     out = {}
-    for name, (joint, start, end) in plan.items():
-        s = stroke(start, end, samples, params)
-        out[name] = Motion(name, joint, s, parallel_pendulum(joint, s.l, s.v, s.a, params))
+    for act in ACTIONS:
+        s = stroke(*act.stroke_lengths(params=params), samples, params)
+        out[act.name] = Motion(act.name, act.joint, s, parallel_pendulum(act.joint, s.l, s.v, s.a, params))
     return out
 
 
 def stance_knee_angle(params: Params = DEFAULT) -> float:
     """The knee angle in stance: the shank cylinder extended onto its stop (Sec. 6: -60 deg)."""
     return float(joint_angle("shank", params.cylinder.length_max_m, params))
+
+
+def home_lengths(params: Params = DEFAULT) -> tuple[float, float]:
+    """The start-of-step stance: thigh cylinder extended (-85.557 deg), knee on its stance stop."""
+    return params.cylinder.length_max_m, params.cylinder.length_max_m
+
+
+def hip_height(params: Params = DEFAULT) -> float:
+    """Height of the hips (the trunk frame) over the floor in ``home``: the foot sphere on the floor.
+
+    The foot tip of :func:`foot_position` is the foot sphere's centre (site
+    ``{leg}_foot``); it stands one foot radius above the floor.
+    """
+    lt, ls = home_lengths(params)
+    foot = foot_position(joint_angle("thigh", lt, params), joint_angle("shank", ls, params), params)
+    return float(-foot[1]) + params.foot.radius_m
+
+
+def hip_position(leg: str, params: Params = DEFAULT) -> list[float]:
+    """The hip of ``leg`` in the trunk frame: x = +pitch (front), 0, -pitch (rear); y = +-half width."""
+    if leg not in LEGS:
+        raise ParameterError("unknown leg", value=leg, allowed=", ".join(LEGS))
+    x = {"f": 1.0, "m": 0.0, "r": -1.0}[leg[1]] * params.trunk.hip_pitch_m
+    half = params.trunk.middle_hip_half_width_m if leg[1] == "m" else params.trunk.hip_half_width_m
+    y = (1.0 if leg[0] == "l" else -1.0) * half
+    return [x, y, 0.0]

@@ -13,6 +13,40 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from phr_sim.errors import RecordError  # noqa: E402
+from phr_sim.robot import kinematics  # noqa: E402
+
+
+def plot_range_vs_mass(mass: dict, path, paper_m: float | None = 600.0) -> str:
+    """Range against trunk mass (isothermal and adiabatic bottle) as a PNG at ``path``."""
+
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    m = mass["mass_kg"]
+    ax.plot(m, mass["range_isothermal_m"], "o-", label="corrected, isothermal bottle")
+    ax.plot(m, mass["range_adiabatic_m"], "s--", label="corrected, adiabatic bottle")
+    ax.fill_between(m, mass["range_adiabatic_m"], mass["range_isothermal_m"], alpha=0.15,
+                    label="a real discharge lies between")
+    ax2 = ax.twinx()
+    ax2.plot(m, np.asarray(mass["push_mean_Pa"]) / 1e6, ":", color="grey", label="push mean pressure (right axis)")
+    ax2.set_ylabel("optimised push (stage 4) mean pressure (MPa)")
+    ax.set_xlabel("trunk mass (kg)")
+    ax.set_ylabel("range on one 8 L x 15 MPa bottle (m)")
+    title = "Cruising range vs body mass (stage 4 re-optimised per mass)"
+    if paper_m is not None:
+        title += f"\nthe paper's arithmetic gives {paper_m:.0f} m at 30 kg (off this scale)"
+    ax.set_title(title, fontsize=10)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return str(path)
+
+
+
 
 PAPER_FIGURE = {1: "Fig. 19", 2: "Fig. 20", 3: "Fig. 21", 4: "Fig. 22"}
 
@@ -67,8 +101,6 @@ def stage_figures(results, out_dir: str | os.PathLike) -> list[str]:
 
 def _swing_sequence(params):
     """The three swing actions one after another (Sec. 6): time, thigh and shank pendulum states."""
-    from phr_sim import kinematics
-
     motions = kinematics.sec6_motions(201, params)
     thigh_retracted, _ = kinematics.angle_range("thigh", params)
     shank_lifted, shank_stance = kinematics.angle_range("shank", params)
@@ -86,7 +118,6 @@ def kinematics_figures(out_dir: str | os.PathLike, params=None, overlay: dict | 
     ``overlay`` maps a figure number to extra curves ``[(label, x, y), ...]`` (e.g. the MuJoCo
     twin's) drawn dashed over ours.
     """
-    from phr_sim import kinematics
     from phr_sim.params import Params
 
     params = params or Params()

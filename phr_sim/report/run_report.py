@@ -6,18 +6,23 @@ import math
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from phr_sim import gait, gas, pipeline, plots, replay  # noqa: E402
+from phr_sim import pipeline
+from phr_sim.analysis import acceptance
+from phr_sim.optimal import stages
 from phr_sim.params import Params  # noqa: E402
+from phr_sim.pneumatics import supply
+from phr_sim.report import figures as report_figures
+from phr_sim.robot import statics
+
+matplotlib.use("Agg")
 
 
-def _stage_figure(r: gait.StageResult, rep, out: Path) -> str:
+def _stage_figure(r: stages.StageResult, rep, out: Path) -> str:
     fig, (a, b) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
-    fig.suptitle(f"{plots.PAPER_FIGURE[r.stage.number]}: stage {r.stage.number}, {r.stage.name}: optimiser vs MuJoCo")
+    fig.suptitle(f"{report_figures.PAPER_FIGURE[r.stage.number]}: stage {r.stage.number}, {r.stage.name}: optimiser vs MuJoCo")
     a.plot(rep.t, np.degrees(rep.theta_pred), label="optimiser (prediction)")
     a.plot(rep.t, np.degrees(rep.theta), "--", label="MuJoCo twin (open loop)")
     a.axvline(r.tf_s, color="grey", ls=":", lw=0.8)
@@ -62,9 +67,9 @@ def _gait_figure(g, out: Path) -> str:
 
 def _gait_verdict(m: dict, params: Params) -> str:
     """What the push geometry means for the walk: a rise the landing tripod cannot follow, or none."""
-    rise = replay.push_rise_m(params)
-    step = gas.push_step_length(params)
-    short = replay.short_landing(params)
+    rise = statics.push_rise_m(params)
+    step = supply.push_step_length(params)
+    short = acceptance.short_landing(params)
     if short:
         return (f"What limits the walk: {short} The trunk drops onto the landing tripod at every swap "
                 f"({_f(m['trunk_drop_mm'], 3)} mm at {_f(m['touchdown_speed_m_s'], 3)} m/s), the landings roll it (up to "
@@ -90,7 +95,7 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -
     lines += [f"Valve supply levels: {', '.join(f'{lv / 1e6:g}' for lv in result.levels_Pa) or '-'} MPa "
               f"(each stage's pressure averaged over {params.valve.min_action_time_s:g} s windows, rounded up to 0.05 MPa).", ""]
     lines += ["## Stages: the paper, the optimiser, the twin", "",
-              f"Pass: the twin's angle at the optimiser's tf within {100 * replay.STAGE_TOLERANCE:g} % of the stage's range.", "",
+              f"Pass: the twin's angle at the optimiser's tf within {100 * acceptance.STAGE_TOLERANCE:g} % of the stage's range.", "",
               "| stage | paper | optimiser tf (s) | p mean (MPa) | arrival (m/s) | twin end error (deg) | RMS (deg) | twin t stop (s) | impact (m/s) | pass |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     figures = []
@@ -128,13 +133,13 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -
         lines += ["Not walked (a stage is infeasible or the run was interrupted).", ""]
     else:
         m = g.metrics()
-        lo, hi = pipeline.GAIT_DISTANCE_PER_STEP_M
+        lo, hi = acceptance.GAIT_DISTANCE_PER_STEP_M
         lines += [
             "| quantity | value |", "|---|---|",
             f"| steps | {m['steps']} |",
             f"| distance (m) | {_f(m['distance_m'])} (target {lo * g.steps:g}-{hi * g.steps:g}) |",
-            f"| step length (m) | {_f(m['step_length_m'])} (kinematic push: {gas.push_step_length(params):.3f}) |",
-            f"| heading drift (deg) | {_f(m['heading_drift_deg'], 3)} (target within {pipeline.GAIT_HEADING_DEG:g}) |",
+            f"| step length (m) | {_f(m['step_length_m'])} (kinematic push: {supply.push_step_length(params):.3f}) |",
+            f"| heading drift (deg) | {_f(m['heading_drift_deg'], 3)} (target within {acceptance.GAIT_HEADING_DEG:g}) |",
             f"| lateral drift (m) | {_f(m['lateral_drift_m'], 3)} |",
             f"| max pitch / roll (deg) | {_f(m['pitch_max_deg'], 3)} / {_f(m['roll_max_deg'], 3)} |",
             f"| foot slip (mm) | {_f(m['foot_slip_mm'], 3)} |",

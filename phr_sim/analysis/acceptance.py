@@ -1,0 +1,52 @@
+"""TODO module docstring"""
+
+from __future__ import annotations
+
+from phr_sim.params import DEFAULT, Params
+from phr_sim.robot.statics import push_rise_m
+
+#: Acceptance of a stage replay: the MuJoCo end angle within this fraction of the stage's range.
+STAGE_TOLERANCE = 0.02
+
+
+#: A push rise above this leaves the landing tripod short of the ground (m): more than a foot radius.
+CLOSES_M = 0.015
+
+
+def short_landing(params: Params = DEFAULT) -> str:
+    """Why the landing tripod misses the ground, in one sentence; "" when the gait closes."""
+    rise = push_rise_m(params)
+    if rise <= CLOSES_M:
+        return ""
+    return (f"A push raises the hips {rise * 1e3:.0f} mm, so the landing tripod, placed in the push's start pose, "
+            "is that much short of the ground (notes.md); models/closed_gait.toml is a mounting whose gait closes "
+            "(docs/closed-gait.md).")
+
+
+#: A walk whose mean step is below this fraction of the kinematic step length gives no range:
+#: the gas per metre of a robot that stays in place is not a property of its gait.
+MIN_STEP_FRACTION = 0.1
+
+
+#: Analytic and simulated gas per step "agree" within this fraction (the acceptance target).
+GAS_TOLERANCE = 0.05
+
+
+#: Simulated and analytic ranges "agree" within this fraction (the acceptance target).
+RANGE_TOLERANCE = 0.2
+
+
+#: Mass balance tolerance (relative) between the bottle's loss and the chambers' draws.
+BALANCE_RTOL = 1e-9
+
+
+#: Acceptance of the gait: distance of 4 steps and heading drift (issue targets).
+GAIT_DISTANCE_PER_STEP_M = (0.15, 0.25)
+
+
+GAIT_HEADING_DEG = 5.0
+
+
+#: Relative tolerance for the Sec. 7 stage results and the range: the paper reads its pressures and
+#: times off optimiser plots; claims.paper_comparison uses the same 10 %.
+STAGE_RTOL = 0.10

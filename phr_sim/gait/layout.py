@@ -1,0 +1,207 @@
+"""Open-loop replay of the optimised pressures in MuJoCo: the paper's ADAMS check, automated.
+
+The optimiser's pressure traces go through the valve (:func:`phr_sim.valve.shape`: levels, limits,
+the 0.1 s minimum action time) into a chamber model (:class:`phr_sim.valve.ChamberSim`, ISO 6358 or
+the first-order lag) whose pressure MuJoCo's cylinder actuators apply. Nothing closes a loop: what
+the twin does with the commands is the result.
+
+Two experiments:
+
+* :func:`stage_replay`: one stage on the single-leg rig (trunk welded; the parent joint locked,
+  as the analytic swing model holds it) or, for stage 4, on the free hexapod with one tripod
+  pushing and the other carried, lifted; MuJoCo against the optimiser's predicted angle.
+* :func:`gait_replay`: the tripod gait on the free hexapod: while tripod A (lf, rm, lr) pushes the
+  body (stage 4), tripod B (rf, lm, rr) lifts, swings and places (stages 1-3), then they swap.
+  With the paper's geometry the landing tripod is short of the ground (notes.md); the trunk's drop
+  and the touchdown speed are measured, not hidden.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from phr_sim.optimal import stages
+from phr_sim.params import DEFAULT, Params
+from phr_sim.pneumatics import valve as pneumatics_valve
+from phr_sim.pneumatics.program import Program
+from phr_sim.robot import kinematics
+from phr_sim.robot.actions import action, tripods
+from phr_sim.robot.statics import landing_time, tripod_holds
+
+#: Simulation time between two recorded frames (s): 100 Hz, ten frames per valve action.
+FRAME_S = 0.01
+
+
+def valve_levels(results, params: Params = DEFAULT) -> tuple[float, ...]:
+    """The supply levels the optimised stages need: each stage's pressure averaged over every
+    minimum-action window, rounded up to 0.05 MPa (the duplex regulators of Sec. 2)."""
+    step = 0.05e6
+    window = params.valve.min_action_time_s
+    out = set()
+    for r in results:
+        if not r.feasible:
+            continue
+        edges = np.arange(0.0, r.tf_s + 1e-12, window)
+        edges = np.append(edges[edges < r.tf_s - 1e-9], r.tf_s)
+        for a, b in zip(edges[:-1], edges[1:]):
+            t = np.linspace(a, b, 21)
+            mean = float(np.clip(np.mean(r.pressure(t)), params.valve.p_min_Pa, params.valve.p_max_Pa))
+            out.add(min(math.ceil(mean / step - 1e-9) * step, params.valve.p_max_Pa))
+    return tuple(sorted(out)) or params.valve.levels_Pa
+
+
+def _trace(result, params: Params) -> tuple[np.ndarray, np.ndarray]:
+    tf = result.tf_s
+    t = np.linspace(0.0, max(tf, params.valve.min_action_time_s), 201)
+    return t, result.pressure(np.minimum(t, tf))
+
+
+def shaped(result, levels, params: Params = DEFAULT) -> pneumatics_valve.Schedule:
+    """The valve schedule of a stage's driving chamber: its optimised pressure (the positive part
+    of a double-acting one), held to the minimum action time."""
+    t, p = _trace(result, params)
+    return pneumatics_valve.shape(t, np.clip(p, 0.0, params.valve.p_max_Pa), levels, params, rounding="up")
+
+
+def brake_side(result) -> str:
+    """The chamber opposite the stage's driving one."""
+    return "cap" if result.stage.drive == "rod" else "rod"
+
+
+def braking(result, levels, params: Params = DEFAULT) -> pneumatics_valve.Schedule | None:
+    """The braking chamber's schedule of a double-acting stage (None for one-sided actuation): the
+    negative part of the signed pressure, which is in driving-chamber equivalent, converted to the
+    braking chamber's own pressure by the ratio of the piston areas."""
+    if result.actuation != "double":
+        return None
+    t, p = _trace(result, params)
+    ratio = result.stage.brake_ratio(params)
+    return pneumatics_valve.shape(t, np.clip(-p / ratio, 0.0, params.valve.p_max_Pa), levels, params, rounding="up")
+
+
+@dataclass(frozen=True)
+class GaitLayout:
+    """Where the four actions sit in one step of :func:`gait_program`, and their valve schedules."""
+
+    step_s: float
+    windows: dict  # action -> (start, end) within the step, s
+    schedules: dict  # stage number -> valve.Schedule of the driving chamber
+    brakes: dict  # stage number -> valve.Schedule of the braking chamber, or None (one-sided)
+    levels_Pa: tuple
+
+    @property
+    def stage_levels_Pa(self) -> dict:
+        """Action -> the levels its shaped schedule applies (gauge Pa)."""
+        return {action(n).name: tuple(float(x) for x in s.levels) for n, s in self.schedules.items()}
+
+
+def gait_layout(results: dict[int, stages.StageResult], params: Params = DEFAULT, levels=None) -> GaitLayout:
+    """The step's timing: each swing stage gets a slot of at least the valve's minimum action time;
+    the push waits until the trunk has come down on the new tripod (:func:`landing_time`), and the
+    shank lower ends with the push (not before it), so the swinging tripod touches down as the
+    stance tripod stops moving the body."""
+    levels = valve_levels(list(results.values()), params) if levels is None else tuple(levels)
+    sched = {n: shaped(results[n], levels, params) for n in (1, 2, 3, 4)}
+    slot = [max(float(sched[n].switch_times[-1]), params.valve.min_action_time_s) for n in (1, 2, 3)]
+    push = float(sched[4].switch_times[-1])
+    wait = max(slot[0], math.ceil(landing_time(params) / FRAME_S - 1e-9) * FRAME_S)  # on a frame
+    lower = max(slot[0] + slot[1], wait + push - slot[2])
+    windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
+               "shank_lower": (lower, lower + slot[2]), "thigh_push": (wait, wait + push)}
+    brakes = {n: braking(results[n], levels, params) for n in (1, 2, 3, 4)}
+    return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels)
+
+
+def gait_program(layout: GaitLayout, steps: int, params: Params = DEFAULT) -> Program:
+    """The valve program of ``steps`` tripod steps laid out by :func:`gait_layout`.
+
+    A step starts with the swinging tripod lifting its shanks (stage 1): the trunk comes down onto
+    the other tripod, which landed at the end of the step before (short of the ground with the
+    paper's mounting: its gait does not close, notes.md). Only when it has landed does that tripod
+    push (stage 4), while the swinging tripod swings its thighs (stage 2) and then lowers its shanks
+    (stage 3) to touch down as the push ends. In its slot each valve
+    stays open and holds the piston on its stop. Stance knees hold on their stops
+    (:func:`tripod_holds`); a swinging leg keeps the chamber of its last stroke pressurised at the
+    lowest supply level.
+    """
+    sched, brakes, levels, t_step = layout.schedules, layout.brakes, layout.levels_Pa, layout.step_s
+    (s2_off, _), (s3_off, _), (wait, push_end) = (layout.windows[a] for a in ("thigh_swing", "shank_lower", "thigh_push"))
+    push = push_end - wait
+    holds = tripod_holds(params)
+    swing_hold = min(levels)
+    program = Program()
+
+    def brake(actuator: str, t: float, n: int) -> None:
+        if brakes[n] is not None:
+            program.schedule(actuator, t, brakes[n], then=0.0)
+
+    for k in range(steps):
+        t0 = k * t_step
+        stance, swing = tripods(k)
+        s1, s2, s3 = t0, t0 + s2_off, t0 + s3_off
+        for leg in stance:
+            program.hold(f"{leg}_thigh_cap", t0, swing_hold)
+            program.hold(f"{leg}_thigh_rod", t0, 0.0)
+            program.hold(f"{leg}_shank_cap", t0, holds[f"{leg}_shank_cap"])
+            program.hold(f"{leg}_shank_rod", t0, 0.0)
+            program.hold(f"{leg}_thigh_cap", t0 + wait, 0.0)
+            program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4])
+            brake(f"{leg}_thigh_cap", t0 + wait, 4)
+            program.hold(f"{leg}_thigh_rod", t0 + wait + push, swing_hold)
+        for leg in swing:
+            program.hold(f"{leg}_shank_cap", s1, 0.0)
+            program.schedule(f"{leg}_shank_rod", s1, sched[1])
+            brake(f"{leg}_shank_cap", s1, 1)
+            program.hold(f"{leg}_thigh_rod", s1, swing_hold)
+            program.hold(f"{leg}_thigh_cap", s1, 0.0)
+            program.hold(f"{leg}_shank_rod", s1 + sched[1].switch_times[-1], swing_hold)
+            program.hold(f"{leg}_thigh_rod", s2, 0.0)
+            program.schedule(f"{leg}_thigh_cap", s2, sched[2])
+            brake(f"{leg}_thigh_rod", s2, 2)
+            program.hold(f"{leg}_thigh_cap", s2 + sched[2].switch_times[-1], swing_hold)
+            program.hold(f"{leg}_shank_rod", s3, 0.0)
+            program.schedule(f"{leg}_shank_cap", s3, sched[3])
+            brake(f"{leg}_shank_rod", s3, 3)
+            program.hold(f"{leg}_shank_cap", s3 + sched[3].switch_times[-1], holds[f"{leg}_shank_cap"])
+    return program
+
+
+def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, params: Params = DEFAULT) -> Callable[[float], dict]:
+    """The optimiser's prediction of every joint during the gait of :func:`gait_program`.
+
+    Each joint follows its stage's optimised trajectory from the start of its window, rests at the
+    stage's end angle after it, and at the start angle before. The first step's swinging tripod
+    starts from ``home`` with its thigh extended, where the prediction of its backward return
+    does not apply.
+    """
+    t_step, w = layout.step_s, layout.windows
+
+    def state(n: int, tau: float) -> tuple[float, float]:
+        r = results[n]
+        if tau <= 0.0:
+            return r.stage.theta_start, 0.0
+        x = r.solution.state(min(tau, r.tf_s))
+        return (float(x[0]), float(x[1]) if tau < r.tf_s else 0.0)
+
+    knee = kinematics.stance_knee_angle(params)
+
+    def predict(t: float) -> dict:
+        k = int(t // t_step)
+        tau = t - k * t_step
+        stance, swing = tripods(k)
+        out = {}
+        for leg in stance:
+            out[f"{leg}_thigh"] = state(4, tau - w["thigh_push"][0])
+            out[f"{leg}_shank"] = (knee, 0.0)
+        lower = w["shank_lower"][0]
+        shank = state(1, tau) if tau < lower else state(3, tau - lower)
+        for leg in swing:
+            out[f"{leg}_thigh"] = state(2, tau - w["thigh_swing"][0])
+            out[f"{leg}_shank"] = shank
+        return out
+
+    return predict

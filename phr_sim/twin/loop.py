@@ -1,0 +1,66 @@
+"""TODO module docstring"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Protocol
+
+from phr_sim.errors import ParameterError, UnstableSimulation
+from phr_sim.gait.layout import FRAME_S
+from phr_sim.pneumatics.program import Program
+from phr_sim.twin.chambers import Pneumatics
+from phr_sim.twin.twin import Twin
+
+
+class Recorder(Protocol):
+    """What a replay calls once per frame (e.g. an MCAP or Rerun writer, or a list)."""
+
+    def frame(self, t: float, twin: Twin, pneumatics: Pneumatics, prediction: dict[str, tuple[float, float]]) -> None: ...
+
+
+def run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: Callable[[float], None] | None,
+         recorder: Recorder | None, predict: Callable[[float], dict] | None, stop: Callable[[], bool] | None = None,
+         on_frame: Callable[[float], None] | None = None) -> None:
+    """Step chambers and physics for ``duration``: ``on_step`` after every physics step; every
+    :data:`FRAME_S`, ``on_frame``, the watchdog, the recorder, then ``stop`` (which ends the run)."""
+    dt = twin.timestep
+    steps = int(math.ceil(duration / dt - 1e-6))
+    every = max(1, int(round(FRAME_S / dt)))
+    for k in range(steps):
+        t = k * dt
+        pn.step(program, t, dt)
+        twin.step()
+        if on_step is not None:
+            on_step(t + dt)
+        if (k + 1) % every == 0:
+            if on_frame is not None:
+                on_frame(t + dt)
+            watchdog(twin)
+            if recorder is not None:
+                recorder.frame(t + dt, twin, pn, predict(t + dt) if predict else {})
+            if stop is not None and stop():
+                break
+
+
+#: Largest loop-closure violation (a cylinder's rod end off its pin) a trustworthy state has (m).
+PIN_LIMIT_M = 1e-3
+
+
+def check_actuators(program: Program, twin: Twin) -> None:
+    unknown = sorted(set(program.times) - set(twin.actuators))
+    if unknown:
+        raise ParameterError("the schedule names actuators the rig does not have", value=unknown, allowed=", ".join(twin.actuators))
+
+
+def watchdog(twin: Twin) -> None:
+    """:class:`UnstableSimulation` when a cylinder's loop opens beyond :data:`PIN_LIMIT_M` or the
+    trunk is below the ground; NaN and MuJoCo's warnings are caught by :meth:`Twin.step`."""
+    errors = twin.pin_errors()
+    name, worst = max(errors.items(), key=lambda kv: kv[1])
+    if not worst <= PIN_LIMIT_M:
+        raise UnstableSimulation(f"the loop of cylinder {name} opened at t = {twin.time:.4f} s", value=f"{worst * 1e3:.3g} mm",
+                                 allowed=f"<= {PIN_LIMIT_M * 1e3:g} mm", hint="soften the stops or lower the pressures")
+    if twin.rig == "free":
+        z = float(twin.data.qpos[twin.root_qpos + 2])
+        if z < 0.0:
+            raise UnstableSimulation(f"the trunk went below the ground at t = {twin.time:.4f} s", value=f"z = {z:.3f} m", allowed=">= 0 m")

@@ -1,0 +1,155 @@
+"""TODO module docstring"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from phr_sim.analysis.acceptance import STAGE_TOLERANCE
+from phr_sim.errors import ParameterError
+from phr_sim.gait.layout import brake_side, braking, shaped, valve_levels
+from phr_sim.optimal import stages
+from phr_sim.params import DEFAULT, Params
+from phr_sim.pneumatics import valve
+from phr_sim.pneumatics.program import Program
+from phr_sim.robot import kinematics
+from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B
+from phr_sim.robot.statics import tripod_holds
+from phr_sim.twin.chambers import Pneumatics
+from phr_sim.twin.loop import Recorder, check_actuators, run
+from phr_sim.twin.twin import Twin
+
+
+@dataclass(frozen=True)
+class StageReplay:
+    """MuJoCo against the optimiser for one stage, after valve shaping."""
+
+    stage: int
+    joint: str
+    t: np.ndarray
+    theta: np.ndarray  # MuJoCo
+    theta_pred: np.ndarray  # the optimiser, held at its end angle after tf
+    schedule: valve.Schedule
+    tf_s: float
+    theta_end_error_deg: float  # at tf
+    range_deg: float
+    rms_error_deg: float  # over [0, tf]
+    t_stop_s: float  # when the stroke reaches its stop (nan if it does not)
+    impact_speed_m_s: float  # the rod's speed arriving at the stop
+
+    @property
+    def ok(self) -> bool:
+        """The twin's angle at the optimiser's tf within :data:`STAGE_TOLERANCE` of the stage's range."""
+        return abs(self.theta_end_error_deg) <= STAGE_TOLERANCE * self.range_deg
+
+    def metrics(self) -> dict:
+        return {
+            "theta_end_error_deg": self.theta_end_error_deg,
+            "range_deg": self.range_deg,
+            "rms_error_deg": self.rms_error_deg,
+            "t_stop_s": self.t_stop_s,
+            "impact_speed_m_s": self.impact_speed_m_s,
+            "within_2_percent": self.ok,
+        }
+
+
+def _stage_twin(number: int, params: Params) -> tuple[Twin, str, tuple[str, ...]]:
+    """The rig of a stage, posed at the stage's start, and the cylinder that drives it."""
+    lo, hi = params.cylinder.length_min_m, params.cylinder.length_max_m
+    if number == 4:
+        twin = Twin(params, rig="free", lag=False)
+        for leg in TRIPOD_B:
+            twin.set_leg(leg, hi, lo)
+            twin.lock(f"{leg}_thigh")
+            twin.lock(f"{leg}_shank")
+        return twin, "thigh", TRIPOD_A
+    twin = Twin(params, rig="single_leg", lag=False, legs=("lf",))
+    start = {1: (lo, hi), 2: (lo, lo), 3: (hi, lo)}[number]
+    twin.set_leg("lf", *start)
+    held = "thigh" if number in (1, 3) else "shank"
+    twin.lock(f"lf_{held}")
+    return twin, "shank" if number in (1, 3) else "thigh", ("lf",)
+
+
+def stage_replay(result: stages.StageResult, params: Params = DEFAULT, *, chamber: str = "iso6358", levels=None,
+                 extra_s: float = 0.05, recorder: Recorder | None = None, program: Program | None = None) -> StageReplay:
+    """Replay stage ``result`` open loop in MuJoCo through the valve and the chamber model.
+
+    ``program`` replaces the shaped optimiser pressures by a user's schedule (e.g. a valve
+    controller's log, :meth:`Program.from_csv`), on the rig's actuators; the comparison is still
+    with the optimiser's prediction.
+    """
+    if not result.feasible:
+        raise ParameterError("an infeasible stage cannot be replayed", value=result.stage.number, hint=result.reason)
+    number = result.stage.number
+    levels = valve_levels([result], params) if levels is None else levels
+    sched = shaped(result, levels, params)
+    twin, joint, legs = _stage_twin(number, params)
+    if number == 4:
+        # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
+        # knee cap chambers at the home keyframe's holding pressures) before the push starts.
+        holds = tripod_holds(params)
+        settle = Program()
+        for leg in TRIPOD_A:
+            for side in ("thigh_cap", "shank_cap"):
+                settle.hold(f"{leg}_{side}", 0.0, holds[f"{leg}_{side}"])
+        pn = Pneumatics(twin, chamber)
+        run(twin, pn, settle, 0.3, None, None, None)
+        twin.data.time = 0.0
+    else:
+        pn = Pneumatics(twin, chamber)
+    if program is None:
+        program = Program()
+        brake = braking(result, levels, params)
+        for leg in legs:
+            program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
+            if brake is not None:
+                program.schedule(f"{leg}_{joint}_{brake_side(result)}", 0.0, brake, then=0.0)
+            if number == 4:
+                program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
+    check_actuators(program, twin)
+    duration = max(result.tf_s, sched.switch_times[-1], program.end()) + extra_s
+    # On three stance legs the analytic model's one angle is their common angle: we compare the
+    # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).
+    names = [f"{leg}_{joint}" for leg in legs]
+    ts, rows = [], []
+    stroke_end = 0.0 if result.stage.direction * float(kinematics.length_gradient(joint, result.stage.theta_start, params)) < 0 else params.cylinder.stroke_m
+    index = [twin.joints.index(n) for n in names]
+    stroke_q, stroke_v, hinge_q = twin.stroke_qpos[index], twin.stroke_qvel[index], twin.hinge_qpos[index]
+
+    def on_step(t):  # every physics step: only copy, the means are taken once at the end
+        q, v = twin.data.qpos, twin.data.qvel
+        ts.append(t)
+        rows.append(np.concatenate((q[hinge_q], q[stroke_q], v[stroke_v])))
+
+    def predict(t):
+        x = result.solution.state(min(t, result.tf_s))
+        return {n: (float(x[0]), float(x[1])) for n in names}
+
+    on_step(0.0)
+    run(twin, pn, program, duration, on_step, recorder, predict)
+    t = np.array(ts)
+    # per step: the mean hinge angle, stroke and stroke speed of the driven legs
+    theta, stroke, speed = np.array(rows).reshape(len(rows), 3, len(index)).mean(axis=2).T
+    ev = np.column_stack((stroke, speed))
+    pred = np.where(t <= result.tf_s, result.solution.state(np.minimum(t, result.tf_s))[0], result.stage.theta_end)
+    inside = t <= result.tf_s
+    err = np.degrees(theta - pred)
+    # The stop is reached when the rod comes within 1 mm of it; the impact speed is the rod's
+    # fastest speed over the last 2 mm before the stop (the cushion brakes inside that).
+    gap = np.abs(ev[:, 0] - stroke_end)
+    at_stop = np.nonzero(gap < 1e-3)[0]
+    if at_stop.size:
+        k = int(at_stop[0])
+        t_stop = float(t[k])
+        approach = np.nonzero(gap[: k + 1] < 2e-3)[0]
+        impact = float(np.max(np.abs(ev[approach, 1])))
+    else:
+        t_stop, impact = math.nan, math.nan
+    return StageReplay(
+        number, joint, t, theta, pred, sched, result.tf_s,
+        float(np.interp(result.tf_s, t, err)), math.degrees(result.stage.range_rad),
+        float(np.sqrt(np.mean(err[inside] ** 2))), t_stop, impact,
+    )
