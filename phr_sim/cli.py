@@ -78,13 +78,13 @@ def _fmt(x: float) -> str:
 # ----- phr kinematics -----
 
 
-def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
+def cmd_kinematics(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.robot import kinematics
 
     if args.length_mm is not None or args.joint is not None:
         if args.length_mm is None or args.joint is None:
             raise ParameterError("--joint and --length-mm go together", hint="e.g. --joint thigh --length-mm 223")
-        state = kinematics.parallel_pendulum(args.joint, args.length_mm * 1e-3, args.rate_mm_s * 1e-3, args.accel_mm_s2 * 1e-3, robot)
+        state = kinematics.parallel_pendulum(args.joint, args.length_mm * 1e-3, args.rate_mm_s * 1e-3, args.accel_mm_s2 * 1e-3, params=params)
         result = {
             "joint": args.joint,
             "length_mm": args.length_mm,
@@ -105,7 +105,7 @@ def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
         return 0
     from phr_sim.analysis import sec6
 
-    table = sec6.rows(robot)
+    table = sec6.rows(params=params)
     if args.json:
         print(json.dumps({"rows": [r.as_dict() for r in table]}, indent=2))
     else:
@@ -119,7 +119,7 @@ def cmd_kinematics(args: argparse.Namespace, robot: params_mod.Params) -> int:
 # ----- phr optimise -----
 
 
-def cmd_optimise(args: argparse.Namespace, robot: params_mod.Params) -> int:
+def cmd_optimise(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.analysis import claims as analysis_claims
     from phr_sim.optimal import stages as optimal_stages
 
@@ -132,10 +132,10 @@ def cmd_optimise(args: argparse.Namespace, robot: params_mod.Params) -> int:
         optimal_stages.optimise(n, args.formulation, args.actuation, tf=args.tf,
                       p_min=None if args.p_min is None else args.p_min * 1e6,
                       p_max=None if args.p_max is None else args.p_max * 1e6,
-                      nodes=args.nodes, omega_limit=args.omega_limit, params=robot, inertia=args.inertia)
+                      nodes=args.nodes, omega_limit=args.omega_limit, params=params, inertia=args.inertia)
         for n in numbers
     ]
-    claims = analysis_claims.paper_comparison(robot, args.inertia) if args.stage == "all" else []
+    claims = analysis_claims.paper_comparison(params=params, inertia=args.inertia) if args.stage == "all" else []
     files = report_figures.stage_figures(results, args.plot) if args.plot else []
     if args.json:
         print(json.dumps({"stages": [r.as_dict() for r in results],
@@ -164,10 +164,10 @@ def cmd_optimise(args: argparse.Namespace, robot: params_mod.Params) -> int:
 # ----- phr run -----
 
 
-def cmd_run(args: argparse.Namespace, robot: params_mod.Params) -> int:
+def cmd_run(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim import pipeline
 
-    result = pipeline.run(args.out, robot, steps=args.steps, formulation=args.formulation, actuation=args.actuation,
+    result = pipeline.run(args.out, params=params, steps=args.steps, formulation=args.formulation, actuation=args.actuation,
                           chamber=args.chamber, nodes=args.nodes, rrd=not args.no_rrd, argv=["phr", *sys.argv[1:]])
     data = result.as_dict()
     if args.json:
@@ -195,7 +195,7 @@ def cmd_run(args: argparse.Namespace, robot: params_mod.Params) -> int:
 # ----- phr replay -----
 
 
-def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
+def cmd_replay(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.pneumatics import program as pneumatics_program
     from phr_sim.records import McapLog, check_writable
@@ -214,9 +214,9 @@ def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
             text = open(args.schedule, encoding="utf-8").read()
         except OSError as exc:
             raise ParameterError(f"cannot read schedule {args.schedule!r}: {exc.strerror}") from None
-        program = pneumatics_program.Program.from_csv(text, robot)
+        program = pneumatics_program.Program.from_csv(text, params=params)
     numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
-    results = {n: optimal_stages.optimise(n, params=robot) for n in numbers}
+    results = {n: optimal_stages.optimise(n, params=params) for n in numbers}
     infeasible = [r for r in results.values() if not r.feasible]
     if infeasible:
         raise Infeasible(f"stage {infeasible[0].stage.number} has no solution to replay: {infeasible[0].reason}")
@@ -229,10 +229,10 @@ def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
     recorder = TwinRecorder(mcap, rrd) if (mcap or rrd) else None
     try:
         if args.stage is not None:
-            rep = twin_stage.stage_replay(results[args.stage], robot, chamber=args.chamber, recorder=recorder, program=program)
+            rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
             data = {"stage": args.stage, "replay": rep.metrics()}
         else:
-            g = twin_walk.gait_replay(results, args.steps, robot, chamber=args.chamber, recorder=recorder, program=program)
+            g = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
             data = {"gait": g.metrics()}
     finally:
         for log in (mcap, rrd):
@@ -250,11 +250,11 @@ def cmd_replay(args: argparse.Namespace, robot: params_mod.Params) -> int:
 # ----- phr view -----
 
 
-def cmd_view(args: argparse.Namespace, robot: params_mod.Params) -> int:
+def cmd_view(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.twin.twin import Twin
     from phr_sim.twin.viewer import view
 
-    view(Twin(robot, rig=args.rig))
+    view(Twin(params=params, rig=args.rig))
     return 0
 
 
@@ -287,12 +287,12 @@ def _opt(x, fmt=".4g"):
     return "-" if x is None else format(x, fmt)
 
 
-def cmd_walk(args: argparse.Namespace, params: params_mod.Params) -> int:
+def cmd_walk(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.analysis import cruise as analysis_cruise
     from phr_sim.records import jsonable
 
     steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
-    r = analysis_cruise.walk(steps, params, args.chamber, args.mcap, argv=["phr", *sys.argv[1:]], until_empty=args.until_empty)
+    r = analysis_cruise.walk(steps, params=params, chamber=args.chamber, mcap_path=args.mcap, argv=["phr", *sys.argv[1:]], until_empty=args.until_empty)
     d = r.as_dict()
     if args.json:
         print(json.dumps(jsonable(d), indent=2))
@@ -314,7 +314,7 @@ def cmd_walk(args: argparse.Namespace, params: params_mod.Params) -> int:
     return 0
 
 
-def cmd_cruise(args: argparse.Namespace, params: params_mod.Params) -> int:
+def cmd_cruise(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.analysis import acceptance
     from phr_sim.analysis import cruise as analysis_cruise
     from phr_sim.records import jsonable
@@ -326,10 +326,10 @@ def cmd_cruise(args: argparse.Namespace, params: params_mod.Params) -> int:
         from phr_sim.report.figures import check_output_dir
 
         check_output_dir(Path(args.plot).parent)
-    results = analysis_cruise.stages(params)
-    out = analysis_cruise.cruise(params, args.steps, chamber=args.chamber, results=results)
+    results = analysis_cruise.stages(params=params)
+    out = analysis_cruise.cruise(params=params, steps=args.steps, chamber=args.chamber, results=results)
     if args.sensitivity:
-        sens = analysis_cruise.sensitivity(params, results=results)
+        sens = analysis_cruise.sensitivity(params=params, results=results)
         out["sensitivity"] = sens
         if args.plot:
             out["figure"] = report_figures.plot_range_vs_mass(sens["mass"], args.plot)
@@ -452,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         robot = params_mod.load(args.params)
-        return args.run(args, robot)
+        return args.run(args, params=robot)
     except KeyboardInterrupt:
         print("phr: interrupted", file=sys.stderr)
         return 130

@@ -53,8 +53,7 @@ def _progress_stderr(message: str) -> None:
 
 def run(
     out_dir: str | Path,
-    params: Params | None = None,
-    *,
+    *, params: Params | None = None,
     steps: int = 4,
     formulation: str = "paper",
     actuation: str = "single",
@@ -75,13 +74,13 @@ def run(
         progress(f"optimising the four stages ({formulation}, {actuation})")
         result.stages = [optimal_stages.optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)]
         feasible = {r.stage.number: r for r in result.stages if r.feasible}
-        result.levels_Pa = layout.valve_levels(list(feasible.values()), params)
+        result.levels_Pa = layout.valve_levels(list(feasible.values()), params=params)
         for n, r in feasible.items():
             progress(f"replaying stage {n} ({r.stage.name}) in MuJoCo")
-            result.replays[n] = twin_stage.stage_replay(r, params, chamber=chamber, levels=result.levels_Pa)
+            result.replays[n] = twin_stage.stage_replay(r, params=params, chamber=chamber, levels=result.levels_Pa)
         if len(feasible) == 4:
             progress(f"walking {steps} steps of the tripod gait")
-            meta = run_metadata(params_mod.as_dict(params), argv if argv is not None else sys.argv)
+            meta = run_metadata(params=params_mod.as_dict(params), argv=argv if argv is not None else sys.argv)
             with McapLog(paths["mcap"], metadata=meta) as mcap:
                 rerun_log = None
                 if rrd:
@@ -91,7 +90,7 @@ def run(
                 try:
                     with exit_on_signal(mcap, *( [rerun_log] if rerun_log else [])):
                         recorder = TwinRecorder(mcap, rerun_log)
-                        result.gait = walk.gait_replay(feasible, steps, params, chamber=chamber,
+                        result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,
                                                          levels=result.levels_Pa, recorder=recorder)
                 finally:
                     if rerun_log is not None:
@@ -105,7 +104,7 @@ def run(
     finally:
         from phr_sim.report import run_report
 
-        run_report.write(result, out, paths["report"], params)
+        run_report.write(result, out, paths["report"], params=params)
         result.files["report"] = str(paths["report"])
         progress(f"wrote {paths['report']}")
     return result

@@ -79,11 +79,11 @@ def bench_walk(steps: int = 100) -> None:
     design = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
     print(f"phr walk --steps {steps} (one core; wall time of the walk, target <= 60 s)")
     for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(design))):
-        results = cruise.stages(p)
+        results = cruise.stages(params=p)
         walks = {}
         for chamber in ("iso6358", "lag"):
             start = time.perf_counter()
-            w = cruise.walk(steps, p, chamber, results=results)
+            w = cruise.walk(steps, params=p, chamber=chamber, results=results)
             walks[chamber] = (time.perf_counter() - start, w)
         wall, w = walks["iso6358"]
         simulated = steps * w.step_time_s

@@ -106,8 +106,8 @@ def stance_study(pressures=(0.5e6, 0.8e6), steps=(0.0005, 0.00025, 0.000125)) ->
     from phr_sim.robot import dynamics, kinematics
 
     P = Params()
-    share = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=statics.stance_trunk_mass(P)))
-    model = dynamics.stance_model(share, legs=1, carried_legs=0)
+    share = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=statics.stance_trunk_mass(params=P)))
+    model = dynamics.stance_model(params=share, legs=1, carried_legs=0)
     th0 = float(kinematics.joint_angle("thigh", P.cylinder.length_max_m))
     stop = float(kinematics.joint_angle("thigh", P.cylinder.length_min_m))
     for p in pressures:

@@ -71,7 +71,7 @@ def perturbed(table: dict, change: dict) -> dict:
 
 
 def row(name: str, table: dict, steps: int, chamber: str = "iso6358") -> dict:
-    r = cruise.walk(steps, params.with_overrides(params.Params(), table), chamber)
+    r = cruise.walk(steps, params=params.with_overrides(params.Params(), table), chamber=chamber)
     d = r.as_dict()
     disp = d["step_displacement_m"]
     return {"design": name, "distance_m": d["distance_m"], "mean_step_m": d["step_length_m"],

@@ -23,7 +23,7 @@ from phr_sim.report import paper_report
 def stale(committed: Path, params) -> list[str]:
     """What differs between ``committed`` (a folder holding reproduction.md) and a fresh build."""
     with tempfile.TemporaryDirectory() as tmp:
-        report = paper_report.build(tmp, params)
+        report = paper_report.build(tmp, params=params)
         fresh = paper_report.markdown(report) + "\n"
         names = sorted(p.name for p in (Path(tmp) / paper_report.FIG_DIR).iterdir())
     problems = []
@@ -49,7 +49,7 @@ def main(argv=None) -> int:
         for p in problems:
             print(p, file=sys.stderr)
         return 1 if problems else 0
-    return paper_report.cmd_paper(args, robot)
+    return paper_report.cmd_paper(args, params=robot)
 
 
 if __name__ == "__main__":

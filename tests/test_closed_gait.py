@@ -28,9 +28,9 @@ PAPER = params.Params()
 
 def _push_ends(p: params.Params) -> tuple[np.ndarray, np.ndarray]:
     """The stance foot relative to its hip at the start and at the end of a push (m)."""
-    retracted, extended = kinematics.angle_range("thigh", p)
-    knee = kinematics.stance_knee_angle(p)
-    return kinematics.foot_position(extended, knee, p), kinematics.foot_position(retracted, knee, p)
+    retracted, extended = kinematics.angle_range("thigh", params=p)
+    knee = kinematics.stance_knee_angle(params=p)
+    return kinematics.foot_position(extended, knee, params=p), kinematics.foot_position(retracted, knee, params=p)
 
 
 def test_the_thigh_pivot_is_the_papers_turned_about_the_hip():
@@ -46,7 +46,7 @@ def test_the_push_arc_straddles_the_vertical_and_the_gait_closes():
     assert start[0] == pytest.approx(-end[0], abs=0.5e-3)  # 103.4 mm ahead, 103.4 mm behind
     assert abs(start[0]) == pytest.approx(0.1034, abs=0.5e-3)
     assert start[1] == pytest.approx(end[1], abs=0.5e-3)  # the body ends a push where it started
-    assert statics.landing_time(P) < 0.02  # nothing to wait for: the landing tripod meets the ground
+    assert statics.landing_time(params=P) < 0.02  # nothing to wait for: the landing tripod meets the ground
     p_start, p_end = _push_ends(PAPER)
     assert p_end[1] - p_start[1] == pytest.approx(-0.067, abs=0.5e-3)  # the paper's mounting: a 67 mm rise
 
@@ -55,11 +55,11 @@ def test_the_tripod_loads_its_feet_equally_at_mid_push():
     # Feet under their hips (mid-push): statics of the three-foot support with the centre of mass
     # over the middle hips. Equal loads need the middle hip as far out as the other two together.
     legs = actions.TRIPOD_A
-    hips = np.array([kinematics.hip_position(leg, P)[:2] for leg in legs])
+    hips = np.array([kinematics.hip_position(leg, params=P)[:2] for leg in legs])
     a = np.vstack([np.ones(3), hips[:, 0], hips[:, 1]])
     loads = np.linalg.solve(a, [1.0, P.trunk.com_forward_m, 0.0])
     assert loads == pytest.approx([1 / 3] * 3, abs=1e-12)
-    hips_paper = np.array([kinematics.hip_position(leg, PAPER)[:2] for leg in legs])
+    hips_paper = np.array([kinematics.hip_position(leg, params=PAPER)[:2] for leg in legs])
     paper = np.linalg.solve(np.vstack([np.ones(3), hips_paper[:, 0], hips_paper[:, 1]]), [1.0, 0.0, 0.0])
     assert max(paper) == pytest.approx(0.5)  # the paper's rectangle puts half the weight on the middle foot
 
@@ -72,12 +72,12 @@ def test_the_push_is_optimised_at_the_designs_time():
 
 @pytest.fixture(scope="module")
 def results():
-    return cruise.stages(P)
+    return cruise.stages(params=P)
 
 
 @pytest.fixture(scope="module")
 def walk10(results):
-    return cruise.walk(10, P, results=results)
+    return cruise.walk(10, params=P, results=results)
 
 
 def test_ten_steps_walk_1_6_to_2_4_m(walk10):
@@ -90,7 +90,7 @@ def test_ten_steps_walk_1_6_to_2_4_m(walk10):
 
 
 def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
-    out = cruise.cruise(P, 10, results=results, walk_result=walk10)
+    out = cruise.cruise(params=P, steps=10, results=results, walk_result=walk10)
     cmp = out["comparison"]
     assert cmp["within_20_percent_as_applied"] is True
     assert abs(cmp["range_simulated_to_as_applied"] - 1.0) <= acceptance.RANGE_TOLERANCE
@@ -106,7 +106,7 @@ def test_walk_until_the_bottle_is_empty_meets_the_extrapolated_range(results):
     # A 0.5 L bottle (79 g usable) empties in about 35 steps: the distance walked to each floor and
     # the range extrapolated from the gas per metre must agree (they measure the same thing).
     small = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.5e-3))
-    r = cruise.walk(100, small, results=results, until_empty=True)
+    r = cruise.walk(100, params=small, results=results, until_empty=True)
     iso, adiabatic = r.bottle_empty["isothermal"], r.bottle_empty["adiabatic"]
     assert 20 < adiabatic["steps"] < iso["steps"] < r.steps < 100  # stopped at the end of the step
     assert r.steps == math.ceil(iso["steps"])

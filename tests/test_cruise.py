@@ -26,17 +26,17 @@ WALK_KEYS = {"steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_k
 
 @pytest.fixture(scope="module")
 def results():
-    return analysis_cruise.stages(P)
+    return analysis_cruise.stages(params=P)
 
 
 @pytest.fixture(scope="module")
 def walk4(results):
-    return analysis_cruise.walk(4, P, results=results)
+    return analysis_cruise.walk(4, params=P, results=results)
 
 
 @pytest.fixture(scope="module")
 def cruised(results, walk4):
-    return analysis_cruise.cruise(P, 4, results=results, walk_result=walk4)
+    return analysis_cruise.cruise(params=P, steps=4, results=results, walk_result=walk4)
 
 
 # ----- the bottle's account -----
@@ -69,7 +69,7 @@ def test_bottle_pressure_falls_by_the_drawn_mass(walk4):
 
 def test_walk_is_gait_replay(results, walk4):
     # walk() is walk.gait_replay with a bottle recorder: the same walk, the same gas (1e-12)
-    g = twin_walk.gait_replay(results, 4, P)
+    g = twin_walk.gait_replay(results, 4, params=P)
     assert walk4.steps == g.steps == 4
     assert walk4.gas_kg == pytest.approx(g.gas_kg, rel=1e-12)
     assert walk4.distance_m == pytest.approx(g.distance_m, rel=1e-12, abs=1e-12)
@@ -95,7 +95,7 @@ def test_walk_json_keys_and_range_rule(walk4):
 
 def test_a_walk_past_the_bottles_mass_reports_no_end_pressure(results):
     tiny = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.01e-3))  # 1.7 g
-    r = analysis_cruise.walk(1, tiny, results=results)
+    r = analysis_cruise.walk(1, params=tiny, results=results)
     assert r.bottle["loss_kg"] > r.bottle["m0_kg"] and r.bottle["p_end_isothermal_MPa"] is None
     assert r.bottle_empty["isothermal"]["steps"] < 1.0  # the floor is passed within the first step
 
@@ -111,7 +111,7 @@ def test_gas_roles_add_up(walk4):
 @pytest.mark.parametrize("bad", [0, 1001, 2.5, True])
 def test_walk_refuses_bad_steps(bad):
     with pytest.raises(ParameterError):
-        analysis_cruise.walk(bad, P)
+        analysis_cruise.walk(bad, params=P)
 
 
 # ----- the range three ways -----
@@ -129,8 +129,8 @@ def test_corrected_below_paper_and_fed_with_optimised_stages(cruised, results):
     # the optimised stage means, not Sec. 7's 0.15/0.5 MPa (the push's time mean is 0.538 MPa)
     assert c["stage_pressures_MPa"] == pytest.approx([m / 1e6 for m in analysis_cruise.stage_means_Pa(results)], rel=1e-12)
     assert c["stage_pressures_MPa"][3] != pytest.approx(0.5, abs=1e-3)
-    assert c["step_length_m"] == pytest.approx(pneumatics_supply.push_step_length(P), rel=1e-12)
-    assert c["range_m"] == pytest.approx(pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), c["step_length_m"], P),
+    assert c["step_length_m"] == pytest.approx(pneumatics_supply.push_step_length(params=P), rel=1e-12)
+    assert c["range_m"] == pytest.approx(pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), c["step_length_m"], params=P),
                                          rel=1e-12)
     assert c["corrections"][0]["range_m"] == 600.0 and len(c["corrections"]) == 9
 
@@ -150,20 +150,20 @@ def test_gas_comparison_explains_a_difference(cruised):
 
 
 def test_range_falls_with_body_mass(results):
-    m = analysis_cruise.range_vs_mass([20.0, 30.0, 40.0], P, results)
+    m = analysis_cruise.range_vs_mass([20.0, 30.0, 40.0], params=P, results=results)
     # the push needs more pressure for more mass, so each step costs more gas
     assert np.all(np.diff(m["push_mean_Pa"]) > 0)
     assert np.all(np.diff(m["range_isothermal_m"]) < 0)
     assert np.all(m["range_adiabatic_m"] < m["range_isothermal_m"])
     # at 30 kg it is the corrected range itself
     assert m["range_isothermal_m"][1] == pytest.approx(
-        pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), None, P), rel=1e-9)
+        pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), None, params=P), rel=1e-9)
 
 
 def test_range_falls_with_bore_and_rises_with_bottle_pressure(results):
-    b = analysis_cruise.range_vs_bore([0.025, 0.032, 0.040], P)
+    b = analysis_cruise.range_vs_bore_reoptimised([0.025, 0.032, 0.040], params=P)
     assert np.all(np.diff(b["range_isothermal_m"]) < 0)
-    s = analysis_cruise.range_vs_supply(P, results)
+    s = analysis_cruise.range_vs_supply(params=P, results=results)
     assert np.all(np.diff(s["bottle_range_isothermal_m"]) > 0)
     assert np.all(np.diff(s["regulator_range_isothermal_m"]) < 0)  # a higher floor leaves more gas behind
 
@@ -184,7 +184,7 @@ def _parser():
 
 def test_cli_walk_json(capsys):
     args = _parser().parse_args(["walk", "--steps", "1", "--json"])
-    assert args.run(args, P) == 0
+    assert args.run(args, params=P) == 0
     d = json.loads(capsys.readouterr().out)
     assert WALK_KEYS <= set(d) and d["steps"] == 1
     assert d["bottle_empty"] == {"isothermal": None, "adiabatic": None}  # one step leaves the bottle nearly full
@@ -202,13 +202,13 @@ def test_cli_refuses_bad_options(argv):
 def test_cli_mcap_checked_before_work(tmp_path):
     args = _parser().parse_args(["walk", "--steps", "1", "--mcap", str(tmp_path / "missing" / "w.mcap")])
     with pytest.raises(RecordError):
-        args.run(args, P)
+        args.run(args, params=P)
 
 
 def test_walk_writes_mcap(tmp_path, results):
     from phr_sim.records import read_mcap
 
     path = tmp_path / "w.mcap"
-    w = analysis_cruise.walk(1, P, mcap_path=path, results=results)
+    w = analysis_cruise.walk(1, params=P, mcap_path=path, results=results)
     assert w.files["mcap"] == str(path) and path.stat().st_size > 0
     assert read_mcap(path) is not None

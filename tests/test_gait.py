@@ -64,7 +64,7 @@ def test_rest_to_rest_double_ends_at_rest(number):
 
 def test_rest_to_rest_below_the_minimum_time_is_infeasible():
     st = strokes.stage(4)
-    t_min = stages.min_rest_time(st, (-PMAX * st.brake_ratio(params.DEFAULT), PMAX))
+    t_min = stages.min_rest_time(st, (-PMAX * st.brake_ratio(params=params.DEFAULT), PMAX))
     assert math.isfinite(t_min) and t_min > strokes.constant_stroke(st, PMAX).t_s
     r = stages.optimise(4, "rest-to-rest", "double", tf=0.9 * t_min)
     assert not r.feasible and "outside the feasible window" in r.reason

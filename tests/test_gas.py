@@ -194,7 +194,7 @@ def test_sensitivities():
     with pytest.raises(ParameterError):
         pneumatics_supply.range_vs_regulator([0.4e6])
     # Isothermal range: the usable mass is linear in the fill pressure.
-    usable = [pneumatics_supply.bottle_budget(replace(P, supply=replace(P.supply, bottle_pressure_Pa=p))).usable_isothermal_kg
+    usable = [pneumatics_supply.bottle_budget(params=replace(P, supply=replace(P.supply, bottle_pressure_Pa=p))).usable_isothermal_kg
               for p in (10e6, 20e6)]
     assert rb[2] / rb[0] == pytest.approx(usable[1] / usable[0], rel=1e-12)
 
@@ -205,11 +205,11 @@ def test_chamber_model_draws_what_stroke_mass_counts_when_isothermal():
     from phr_sim.pneumatics import chamber as pneumatics_chamber
 
     params = replace(P, chamber=replace(P.chamber, polytropic_index=1.0))
-    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params=params)
     dt = 1e-3
     for k in range(300):
         x = min(0.5 * k * dt, 0.05)
         sim.step(x, 0.5 if x < 0.05 else 0.0, 0.5e6, True, dt)
     # After 0.2 s at the stop the chamber sits at its level to well under 1e-9 (the laminar
     # stretch decays at 1400 1/s): the two counts agree to 1e-9 relative.
-    assert sim.m_drawn == pytest.approx(pneumatics_supply.stroke_mass("cap", 0.5e6, params), rel=1e-9)
+    assert sim.m_drawn == pytest.approx(pneumatics_supply.stroke_mass("cap", 0.5e6, params=params), rel=1e-9)

@@ -29,7 +29,7 @@ EXACT = 1e-12
 
 
 def _compile(params: Params = P, **kw) -> mujoco.MjModel:
-    return twin_model.build(params, **kw).compile()
+    return twin_model.build(params=params, **kw).compile()
 
 
 @pytest.fixture(scope="module")
@@ -315,8 +315,8 @@ def test_home_keyframe_is_the_start_of_step_stance(model):
 
 def test_holding_pressures_hold_with_margin():
     """The knee's cap pressure covers the static need of the most loaded (rear) leg 1.5 times over."""
-    hold = statics.holding_pressures(P)
-    loads = statics.foot_loads(P)
+    hold = statics.holding_pressures(params=P)
+    loads = statics.foot_loads(params=P)
     W = (P.trunk.mass_kg + 6 * 1.876) * P.gravity_m_s2
     assert abs(sum(loads.values()) - W) < 1e-9
     assert loads["lr"] > loads["lm"] > loads["lf"]  # the feet stand 260 mm ahead of the hips
@@ -332,7 +332,7 @@ def test_holding_pressures_hold_with_margin():
     assert max(hold.values()) <= P.valve.p_max_Pa
     heavy = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=150.0))
     with pytest.raises(ParameterError):
-        statics.holding_pressures(heavy)
+        statics.holding_pressures(params=heavy)
 
 
 def test_stance_rig_is_the_stance_models_mechanism():
@@ -341,7 +341,7 @@ def test_stance_rig_is_the_stance_models_mechanism():
     m = _compile(rig="stance")
     O = mujoco.mjtObj
     trunk = _id(m, O.mjOBJ_BODY, "trunk")
-    assert m.body_mass[trunk] == pytest.approx((P.trunk.mass_kg + 3 * robot_mass.leg_mass(P)) / 3, rel=EXACT)
+    assert m.body_mass[trunk] == pytest.approx((P.trunk.mass_kg + 3 * robot_mass.leg_mass(params=P)) / 3, rel=EXACT)
     slides = [j for j in range(m.njnt) if m.jnt_bodyid[j] == trunk]
     assert [mujoco.mj_id2name(m, O.mjOBJ_JOINT, j) for j in slides] == ["root_x", "root_z"]
     assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE for j in slides)

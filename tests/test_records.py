@@ -459,14 +459,14 @@ def test_check_writable_fails_before_work_with_path_and_reason(tmp_path):
 
 
 def test_run_metadata_has_version_argv_commit_and_fails_quietly_without_git(monkeypatch):
-    meta = run_metadata({"a": np.float64(1.5), "b": {"c": np.arange(2)}}, ["phr", "walk", "--json"])
+    meta = run_metadata(params={"a": np.float64(1.5), "b": {"c": np.arange(2)}}, argv=["phr", "walk", "--json"])
     assert meta["params"] == {"a": 1.5, "b": {"c": [0, 1]}}
     assert meta["argv"] == ["phr", "walk", "--json"]
     assert isinstance(meta["version"], str) and meta["version"]
     assert meta["git_commit"] is None or (len(meta["git_commit"]) == 40 and int(meta["git_commit"], 16) >= 0)
     json.dumps(meta)  # storable as it is
     monkeypatch.setenv("PATH", "")
-    assert run_metadata({}, [])["git_commit"] is None
+    assert run_metadata(params={}, argv=[])["git_commit"] is None
 
 
 # --------------------------------------------------------------------------------------------
@@ -474,7 +474,7 @@ def test_run_metadata_has_version_argv_commit_and_fails_quietly_without_git(monk
 # --------------------------------------------------------------------------------------------
 
 def test_same_inputs_give_byte_identical_files(tmp_path, tiny):
-    meta = run_metadata({"seed": 1}, ["phr", "replay"])
+    meta = run_metadata(params={"seed": 1}, argv=["phr", "replay"])
     frames = _frames(300)
     a = _write(tmp_path / "a.mcap", frames, tiny, mujoco.MjData(tiny), meta).read_bytes()
     b = _write(tmp_path / "b.mcap", frames, tiny, mujoco.MjData(tiny), meta).read_bytes()

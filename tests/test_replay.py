@@ -90,7 +90,7 @@ def test_layout_lands_the_swinging_tripod_as_the_push_ends(stages):
     lift, swing, lower, push = (w[a] for a in ("shank_lift", "thigh_swing", "shank_lower", "thigh_push"))
     assert lift[0] == 0.0 and swing[0] == lift[1] and lower[0] >= swing[1]
     # the push waits for the trunk to come down on the tripod that landed short (notes.md) ...
-    assert push[0] == pytest.approx(math.ceil(statics.landing_time(P) / gait_layout.FRAME_S - 1e-9) * gait_layout.FRAME_S)
+    assert push[0] == pytest.approx(math.ceil(statics.landing_time(params=P) / gait_layout.FRAME_S - 1e-9) * gait_layout.FRAME_S)
     # ... and the other tripod's feet touch down when it ends, not while it still moves the body
     assert lower[1] == pytest.approx(push[1]) and lay.step_s == pytest.approx(push[1])
     program = gait_layout.gait_program(lay, 1)

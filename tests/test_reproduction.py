@@ -44,7 +44,7 @@ N_CLAIMS = 135
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    report = paper_report.build(out, Params())
+    report = paper_report.build(out, params=Params())
     paper_report.write_markdown(report)
     return out, report
 
@@ -73,7 +73,7 @@ def test_every_claim_has_exactly_one_row(built):
 def test_every_sec6_row_is_in_the_report(built):
     _, report = built
     have = {(r.quantity, r.paper, r.ours) for r in report.rows}
-    for r in sec6.rows(Params()):
+    for r in sec6.rows(params=Params()):
         assert (r.quantity, r.paper, r.ours) in have, r.quantity
 
 
@@ -171,7 +171,7 @@ def test_add_parser_registers_paper(tmp_path):
 
 def test_without_simulation_the_simulated_rows_say_so(tmp_path, capsys):
     args = argparse.Namespace(out=str(tmp_path), json=True, no_sim=True, params=None)
-    assert paper_report.cmd_paper(args, Params()) == 0
+    assert paper_report.cmd_paper(args, params=Params()) == 0
     data = json.loads(capsys.readouterr().out)
     sim = [r for r in data["rows"] if r["quantity"].endswith("simulated walk")]
     assert len(sim) == 4

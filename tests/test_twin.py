@@ -262,10 +262,10 @@ def test_stance_stroke_matches_the_analytic_model(p):
     checked here). What remains is semi-implicit Euler's half-step lead (omega dt / 2): the error is
     first order in dt (0.018 / 0.029 % at 0.125 ms); the pins and the lock give micrometres.
     """
-    share = statics.stance_trunk_mass(P)
-    assert share == pytest.approx((P.trunk.mass_kg + 3 * mass.carried_mass(P)) / 3, rel=1e-12)
-    one = dynamics.stance_model(dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=share)), legs=1, carried_legs=0)
-    tripod = dynamics.stance_model(P)
+    share = statics.stance_trunk_mass(params=P)
+    assert share == pytest.approx((P.trunk.mass_kg + 3 * mass.carried_mass(params=P)) / 3, rel=1e-12)
+    one = dynamics.stance_model(params=dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=share)), legs=1, carried_legs=0)
+    tripod = dynamics.stance_model(params=P)
     th0, stop = float(kinematics.joint_angle("thigh", HI)), float(kinematics.joint_angle("thigh", LO))
     for x in ([th0, 0.0], [0.5 * (th0 + stop), 3.0]):
         np.testing.assert_allclose(one.rhs(x, p), tripod.rhs(x, p), rtol=1e-12)
@@ -291,7 +291,7 @@ def test_stance_stroke_matches_the_analytic_model(p):
     # the trunk rose as eq. (12) says (67.0 mm), within 0.5 mm: 2 ms after the slam the rod is still
     # sinking into the stop's cushion (0.17 / 0.26 mm more rise at 0.5 / 0.8 MPa)
     rise = kinematics.body_state(stop, 0, 0, kinematics.stance_knee_angle()).p[1] - kinematics.body_state(th0, 0, 0, kinematics.stance_knee_angle()).p[1]
-    assert abs(twin.trunk_pose()[0][2] - kinematics.hip_height(P) - rise) < 5e-4
+    assert abs(twin.trunk_pose()[0][2] - kinematics.hip_height(params=P) - rise) < 5e-4
 
 
 def test_free_swing_conserves_energy():
@@ -366,7 +366,7 @@ def test_reset_and_readings():
     twin.reset()
     assert twin.time == 0.0
     pos, quat = twin.trunk_pose()
-    assert pos[2] == pytest.approx(kinematics.hip_height(P), abs=1e-12)
+    assert pos[2] == pytest.approx(kinematics.hip_height(params=P), abs=1e-12)
     np.testing.assert_allclose(quat, [1, 0, 0, 0])
     assert set(twin.joint_angles()) == {f"{leg}_{j}" for leg in actions.LEGS for j in actions.JOINTS}
     assert twin.chamber_pressures() == twin.pressures()  # home starts with the chambers at their commands

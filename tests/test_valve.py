@@ -64,7 +64,7 @@ def test_flow_continuous_at_critical_and_laminar_ratios():
 
 
 def test_fast_flow_path_equals_vectorised_formula():
-    M = pneumatics_chamber._model(P)
+    M = pneumatics_chamber._model(params=P)
     rng = np.random.default_rng(1)
     p_up = rng.uniform(1e5, 1e6, 200)
     r = np.concatenate((rng.uniform(0, 1, 190), [P.valve.critical_ratio, flow.LAMINAR_RATIO, 0.9995, 0, 1e-3,
@@ -100,7 +100,7 @@ def cycle(sim: pneumatics_chamber.ChamberSim, dt=1e-3, T=0.6):
 @pytest.mark.parametrize("n", [1.0, 1.2, 1.4])
 def test_mass_balance_closes_over_fill_exhaust_cycle(n):
     params = with_n(n)
-    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params=params)
     m0 = sim.m
     states = cycle(sim)
     for s in states:
@@ -127,14 +127,14 @@ def test_pure_step_equals_chamber_sim():
 
 def test_isothermal_limit_keeps_pv_equal_mrt():
     params = with_n(1.0)
-    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params)
+    sim = pneumatics_chamber.ChamberSim("cap", 0.0, params=params)
     for s in cycle(sim):
         # n = 1: p V - m R T is a linear invariant of the integrated system, kept to rounding
         # (a relative 1e-10 after 600 steps; a wrong temperature in either flow term breaks it).
         # The cycle's positions are not x + xdot dt of the step before, so this also checks that
         # the gas follows such a jump at constant pV.
         assert s.p_abs_Pa * s.volume() == pytest.approx(s.m_kg * R * T_S, rel=1e-10)
-        assert s.temperature_K(params) == pytest.approx(T_S, rel=1e-10)
+        assert s.temperature_K(params=params) == pytest.approx(T_S, rel=1e-10)
 
 
 @pytest.mark.parametrize("n", [1.2, 1.4])
@@ -142,7 +142,7 @@ def test_closed_chamber_follows_p_v_to_the_n(n):
     params = with_n(n)
     x0, x1, T = 0.04, 0.005, 0.05
     v = (x1 - x0) / T
-    sim = pneumatics_chamber.ChamberSim("cap", x0, params, p_abs_Pa=300e3)
+    sim = pneumatics_chamber.ChamberSim("cap", x0, params=params, p_abs_Pa=300e3)
     A, Vd = sim.A, sim.Vd
     invariant = 300e3 * (A * x0 + Vd) ** n
     dt = 1e-3
@@ -155,11 +155,11 @@ def test_closed_chamber_follows_p_v_to_the_n(n):
 
     # The pure right-hand side (dp/dt form), integrated independently by scipy, agrees:
     # 1e-8 relative, set by solve_ivp's rtol 1e-10 over the run.
-    s0 = pneumatics_chamber.chamber_at_rest("cap", x0, params, p_abs_Pa=300e3)
+    s0 = pneumatics_chamber.chamber_at_rest("cap", x0, params=params, p_abs_Pa=300e3)
 
     def f(t, y):
         s = replace(s0, p_abs_Pa=y[0])
-        return [pneumatics_chamber.chamber_derivatives(s, x0 + v * t, v, 0.0, pneumatics_valve.CLOSED, params).dp_dt]
+        return [pneumatics_chamber.chamber_derivatives(s, x0 + v * t, v, 0.0, pneumatics_valve.CLOSED, params=params).dp_dt]
 
     sol = solve_ivp(f, (0, T), [300e3], method="DOP853", rtol=1e-10, atol=1e-6)
     assert sol.y[0, -1] * (A * x1 + Vd) ** n == pytest.approx(invariant, rel=1e-8)

@@ -13,9 +13,9 @@ STAGE_TOLERANCE = 0.02
 CLOSES_M = 0.015
 
 
-def short_landing(params: Params = DEFAULT) -> str:
+def short_landing(*, params: Params = DEFAULT) -> str:
     """Why the landing tripod misses the ground, in one sentence; "" when the gait closes."""
-    rise = push_rise_m(params)
+    rise = push_rise_m(params=params)
     if rise <= CLOSES_M:
         return ""
     return (f"A push raises the hips {rise * 1e3:.0f} mm, so the landing tripod, placed in the push's start pose, "

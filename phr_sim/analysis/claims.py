@@ -22,11 +22,11 @@ class StageClaimCheck:
     reason: str
 
 
-def paper_comparison(params: Params = DEFAULT, inertia: str = "links") -> list[StageClaimCheck]:
+def paper_comparison(*, params: Params = DEFAULT, inertia: str = "links") -> list[StageClaimCheck]:
     """Sec. 7's stage results (0.15 MPa / 0.08 s, ..., 0.5 MPa / 0.3 s) beside constant-pressure strokes."""
     out = []
     for number in (1, 2, 3, 4):
-        st = stage(number, params, inertia)
+        st = stage(number, params=params, inertia=inertia)
         claim = st.claim
         stroke = constant_stroke(st, claim.p_MPa * MPA)
         t = stroke.t_s
@@ -39,10 +39,10 @@ def paper_comparison(params: Params = DEFAULT, inertia: str = "links") -> list[S
             f"the stroke ends on its stop at {t:.3g} s; to take {claim.tf_s:g} s the pressure would have to be below the valve's {params.valve.p_min_Pa / MPA:g} MPa" if t < claim.tf_s else
             f"our stage is {t / claim.tf_s:.2f} x slower (inertia='{inertia}')",
         ))
-    fastest = constant_stroke(stage(4, params, inertia), params.valve.p_max_Pa).t_s
+    fastest = constant_stroke(stage(4, params=params, inertia=inertia), params.valve.p_max_Pa).t_s
     extra = [(1, 0.1e6, 0.1, "0.1 MPa if 0.1 s"), (4, 0.6e6, 0.1, "0.6 MPa in 0.1 s (not smooth)")]
     for number, p, tf, text in extra:
-        st = stage(number, params, inertia)
+        st = stage(number, params=params, inertia=inertia)
         t = constant_stroke(st, p).t_s
         out.append(StageClaimCheck(number, text, f"a constant {p / MPA:g} MPa stroke takes {t:.4g} s",
                          "reproduced" if math.isfinite(t) and abs(t - tf) <= 0.1 * tf else "not reproduced",

@@ -50,7 +50,7 @@ def _mpa(x):
     return None if x is None else x / 1e6
 
 
-def stages(params: Params = DEFAULT) -> dict[int, optimal_stages.StageResult]:
+def stages(*, params: Params = DEFAULT) -> dict[int, optimal_stages.StageResult]:
     """The four optimised stages (``stages.optimise``, paper formulation); all must be feasible."""
     res = {n: optimal_stages.optimise(n, params=params) for n in (1, 2, 3, 4)}
     bad = [n for n, r in res.items() if not r.feasible]
@@ -184,7 +184,7 @@ def _check_steps(steps) -> int:
     return int(steps)
 
 
-def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_path=None, *,
+def walk(steps: int, *, params: Params = DEFAULT, chamber: str = "iso6358", mcap_path=None,
          results: dict | None = None, argv=None, until_empty: bool = False) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
 
@@ -199,9 +199,9 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
         from phr_sim.records import check_writable
 
         check_writable(mcap_path)
-    results = stages(params) if results is None else results
-    tm = gait_layout.gait_layout(results, params)
-    budget = pneumatics_supply.bottle_budget(params)
+    results = stages(params=params) if results is None else results
+    tm = gait_layout.gait_layout(results, params=params)
+    budget = pneumatics_supply.bottle_budget(params=params)
     floors = {"isothermal": budget.left_isothermal_kg, "adiabatic": budget.left_adiabatic_kg}
 
     wall0 = time.perf_counter()
@@ -213,24 +213,24 @@ def walk(steps: int, params: Params = DEFAULT, chamber: str = "iso6358", mcap_pa
             from phr_sim.records import McapLog, exit_on_signal, run_metadata
             from phr_sim.records.recorder import TwinRecorder
 
-            meta = run_metadata(params_mod.as_dict(params), argv if argv is not None else ["phr", "walk"])
+            meta = run_metadata(params=params_mod.as_dict(params), argv=argv if argv is not None else ["phr", "walk"])
             log = stack.enter_context(McapLog(mcap_path, metadata=meta))
             stack.enter_context(exit_on_signal(log))
             inner = TwinRecorder(log)
             files["mcap"] = str(mcap_path)
         rec = _Frames(inner, budget.m0_kg, floors, tm.step_s)
-        g = twin_walk.gait_replay(results, steps, params, chamber=chamber, layout=tm, recorder=rec,
+        g = twin_walk.gait_replay(results, steps, params=params, chamber=chamber, layout=tm, recorder=rec,
                                stop=rec.is_empty if until_empty else None)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
-    return _evaluate(rec, g, tm, chamber, budget, params, wall, files)
+    return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=files)
 
 
-def _p_end(loss_kg: float, budget, params: Params, discharge: str) -> float | None:
-    return float(pneumatics_supply.bottle_pressure(loss_kg, params, discharge=discharge)) / 1e6 if loss_kg < budget.m0_kg else None
+def _p_end(loss_kg: float, budget, *, params: Params, discharge: str) -> float | None:
+    return float(pneumatics_supply.bottle_pressure(loss_kg, params=params, discharge=discharge)) / 1e6 if loss_kg < budget.m0_kg else None
 
 
-def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget, params: Params, wall: float,
+def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget, *, params: Params, wall: float,
               files: dict) -> WalkResult:
     steps = g.steps
     disp = np.asarray(g.step_displacement_m)
@@ -243,7 +243,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
     balance = mass_balance(loss, by_chamber.values())
     t = np.array([0.0] + rec.t)
     per_step = total / steps
-    kin_step = pneumatics_supply.push_step_length(params)
+    kin_step = pneumatics_supply.push_step_length(params=params)
 
     # per chamber kind, and per role (the action whose window the draw falls in, or a hold)
     drawn = np.vstack([np.zeros(len(names))] + rec.drawn)  # (frames, chambers), from t = 0
@@ -302,14 +302,14 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         "loss_kg": loss,
         "left_kg": rec.bottle_kg,
         # None once the walk has drawn more than the bottle holds (the model's regulator keeps supplying)
-        "p_end_isothermal_MPa": _p_end(loss, budget, params, "isothermal"),
-        "p_end_adiabatic_MPa": _p_end(loss, budget, params, "adiabatic"),
+        "p_end_isothermal_MPa": _p_end(loss, budget, params=params, discharge="isothermal"),
+        "p_end_adiabatic_MPa": _p_end(loss, budget, params=params, discharge="adiabatic"),
         "usable_isothermal_kg": budget.usable_isothermal_kg,
         "usable_adiabatic_kg": budget.usable_adiabatic_kg,
         "floor_MPa_abs": budget.floor_abs_Pa / 1e6,
         "fraction_used_isothermal": loss / budget.usable_isothermal_kg,
     }
-    short = acceptance.short_landing(params)
+    short = acceptance.short_landing(params=params)
     note = short
     if distance <= 0.0 or distance / steps < MIN_STEP_FRACTION * kin_step:
         gpm_, rng, rng_ad = None, None, None
@@ -342,40 +342,40 @@ def _empty_at(hit, start_pos, step_s: float) -> dict | None:
     return {"t_s": t, "steps": t / step_s, "distance_m": float(pos[0] - start_pos[0])}
 
 
-def _stroke_kind_mass(strokes, params):
+def _stroke_kind_mass(strokes, *, params):
     """Analytic gas per step by chamber kind (kg), from supply.tripod_step strokes."""
     out = {}
     for s_ in strokes:
         kind = f"{s_.joint}_{s_.side}"
-        out[kind] = out.get(kind, 0.0) + s_.legs * pneumatics_supply.stroke_mass(s_.side, s_.p_gauge_Pa, params)
+        out[kind] = out.get(kind, 0.0) + s_.legs * pneumatics_supply.stroke_mass(s_.side, s_.p_gauge_Pa, params=params)
     return out
 
 
-def holding_charge(layout: gait_layout.GaitLayout, params: Params = DEFAULT) -> tuple[float, float]:
+def holding_charge(layout: gait_layout.GaitLayout, *, params: Params = DEFAULT) -> tuple[float, float]:
     """The stance knees' holding pressure (gauge Pa) and the gas per step (kg) that raises the three
     landing knees' cap chambers to it from the last level of the shank-lower stroke
     (:func:`layout.gait_program`). The program's other holds sit at or below the level their
     chamber was filled at, so they draw nothing while their pistons stay on their stops."""
-    hold = max(statics.tripod_holds(params)[f"{leg}_shank_cap"] for leg in actions.TRIPOD_A)
+    hold = max(statics.tripod_holds(params=params)[f"{leg}_shank_cap"] for leg in actions.TRIPOD_A)
     lowered = float(layout.schedules[3].levels[-1])
-    return hold, len(actions.TRIPOD_A) * pneumatics_supply.charge_mass("cap", lowered, hold, params)
+    return hold, len(actions.TRIPOD_A) * pneumatics_supply.charge_mass("cap", lowered, hold, params=params)
 
 
-def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
+def compare_gas(sim: WalkResult, results, *, params: Params = DEFAULT) -> dict:
     """Analytic gas per step (optimised stage means, and the valve's applied levels) against the
     simulated one, per action and per chamber kind, with the reasons when they differ by > 5 %."""
     means = stage_means_Pa(results)
-    strokes = pneumatics_supply.tripod_step(means, params)
-    analytic = pneumatics_supply.step_mass(strokes, params)
-    tm = gait_layout.gait_layout(results, params, sim.levels_Pa)
+    strokes = pneumatics_supply.tripod_step(means, params=params)
+    analytic = pneumatics_supply.step_mass(strokes, params=params)
+    tm = gait_layout.gait_layout(results, params=params, levels=sim.levels_Pa)
     # each stroke at the highest level its shaped schedule applies (an upper bound of one fill)
     applied = tuple(max(tm.stage_levels_Pa[a]) for a in actions.ACTION_NAMES)
-    analytic_applied = pneumatics_supply.step_mass(pneumatics_supply.tripod_step(applied, params), params)
+    analytic_applied = pneumatics_supply.step_mass(pneumatics_supply.tripod_step(applied, params=params), params=params)
     per_action = {}
     for s_ in strokes:
         per_action[s_.action] = {
-            "analytic_kg": s_.legs * pneumatics_supply.stroke_mass(s_.side, s_.p_gauge_Pa, params),
-            "analytic_at_applied_level_kg": s_.legs * pneumatics_supply.stroke_mass(s_.side, applied[actions.ACTION_NAMES.index(s_.action)], params),
+            "analytic_kg": s_.legs * pneumatics_supply.stroke_mass(s_.side, s_.p_gauge_Pa, params=params),
+            "analytic_at_applied_level_kg": s_.legs * pneumatics_supply.stroke_mass(s_.side, applied[actions.ACTION_NAMES.index(s_.action)], params=params),
             "simulated_kg": sim.gas_by_role_kg.get(s_.action, 0.0),
             "stage_mean_MPa": s_.p_gauge_Pa / 1e6,
             "applied_levels_MPa": [x / 1e6 for x in tm.stage_levels_Pa[s_.action]],
@@ -383,7 +383,7 @@ def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
         }
     holds = {r: v for r, v in sim.gas_by_role_kg.items() if r.startswith("hold:") or r == "unattributed"}
     hold_total = sum(holds.values())
-    knee_hold, knee_charge = holding_charge(tm, params)
+    knee_hold, knee_charge = holding_charge(tm, params=params)
     ratio = sim.gas_per_step_kg / analytic
     reasons = []
     if abs(ratio - 1.0) > GAS_TOLERANCE:
@@ -406,7 +406,7 @@ def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
                 + ", ".join(f"{a} {100 * (1 - f):.0f} % of strokes" for a, f in short.items()))
         reasons.append("chamber gas temperature: the simulation's fills are polytropic (n = "
                        f"{params.chamber.polytropic_index:g}), the count isothermal")
-    kinds_analytic = _stroke_kind_mass(strokes, params)
+    kinds_analytic = _stroke_kind_mass(strokes, params=params)
     return {
         "analytic_per_step_kg": analytic,
         "analytic_at_applied_levels_per_step_kg": analytic_applied,
@@ -425,19 +425,19 @@ def compare_gas(sim: WalkResult, results, params: Params = DEFAULT) -> dict:
     }
 
 
-def cruise(params: Params = DEFAULT, steps: int = 10, *, chamber: str = "iso6358", results=None,
+def cruise(*, params: Params = DEFAULT, steps: int = 10, chamber: str = "iso6358", results=None,
            walk_result: WalkResult | None = None) -> dict:
     """The range three ways (paper, corrected analytic with the optimised stages, simulated) and
     their comparison."""
     steps = _check_steps(steps)
-    results = stages(params) if results is None else results
-    pr = pneumatics_supply.paper_range(params)
+    results = stages(params=params) if results is None else results
+    pr = pneumatics_supply.paper_range(params=params)
     means = stage_means_Pa(results)
-    step_m = pneumatics_supply.push_step_length(params)
-    cr = pneumatics_supply.corrected_range(means, step_m, params)
+    step_m = pneumatics_supply.push_step_length(params=params)
+    cr = pneumatics_supply.corrected_range(means, step_m, params=params)
     adiab = cr.line("mass_adiabatic")
-    sim = walk(steps, params, chamber, results=results) if walk_result is None else walk_result
-    cmp_gas = compare_gas(sim, results, params)
+    sim = walk(steps, params=params, chamber=chamber, results=results) if walk_result is None else walk_result
+    cmp_gas = compare_gas(sim, results, params=params)
     # the simulated range, and the range the simulated gas would give at the kinematic step
     sim_at_kin = sim.bottle["usable_isothermal_kg"] / sim.gas_per_step_kg * step_m
     ratio = None if sim.range_m is None else sim.range_m / cr.range_m
@@ -487,17 +487,17 @@ def cruise(params: Params = DEFAULT, steps: int = 10, *, chamber: str = "iso6358
     }
 
 
-def _range(means, step_m, params):
-    return (pneumatics_supply.cruising_range(means, step_m, params, discharge="isothermal"),
-            pneumatics_supply.cruising_range(means, step_m, params, discharge="adiabatic"))
+def _range(means, step_m, *, params):
+    return (pneumatics_supply.cruising_range(means, step_m, params=params, discharge="isothermal"),
+            pneumatics_supply.cruising_range(means, step_m, params=params, discharge="adiabatic"))
 
 
-def range_vs_mass(masses_kg, params: Params = DEFAULT, results=None) -> dict:
+def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
     """Analytic range vs trunk mass: stage 4 re-optimised per mass (its mean pressure changes),
     stages 1-3 (the swinging leg) unchanged. Infeasible pushes give NaN."""
-    results = stages(params) if results is None else results
+    results = stages(params=params) if results is None else results
     base = stage_means_Pa(results)
-    step_m = pneumatics_supply.push_step_length(params)
+    step_m = pneumatics_supply.push_step_length(params=params)
     p4, iso, ad, notes = [], [], [], []
     for m in np.atleast_1d(np.asarray(masses_kg, dtype=float)):
         p = replace(params, trunk=replace(params.trunk, mass_kg=float(m)))
@@ -506,16 +506,16 @@ def range_vs_mass(masses_kg, params: Params = DEFAULT, results=None) -> dict:
             p4.append(math.nan), iso.append(math.nan), ad.append(math.nan), notes.append(r4.reason)
             continue
         means = (*base[:3], r4.mean_pressure_Pa)
-        a, b = _range(means, step_m, p)
+        a, b = _range(means, step_m, params=p)
         p4.append(means[3]), iso.append(a), ad.append(b), notes.append(r4.note)
     return {"mass_kg": np.atleast_1d(np.asarray(masses_kg, dtype=float)), "push_mean_Pa": np.array(p4),
             "range_isothermal_m": np.array(iso), "range_adiabatic_m": np.array(ad), "notes": notes}
 
 
-def range_vs_bore(bores_m, params: Params = DEFAULT) -> dict:
+def range_vs_bore_reoptimised(bores_m, *, params: Params = DEFAULT) -> dict:
     """Analytic range vs bore (rod scaled with it): all four stages re-optimised per bore (the same
     torque needs less pressure on a larger piston), the step length kept."""
-    step_m = pneumatics_supply.push_step_length(params)
+    step_m = pneumatics_supply.push_step_length(params=params)
     ratio = params.cylinder.rod_diameter_m / params.cylinder.bore_m
     bores = np.atleast_1d(np.asarray(bores_m, dtype=float))
     means_out, iso, ad, notes = [], [], [], []
@@ -528,30 +528,30 @@ def range_vs_bore(bores_m, params: Params = DEFAULT) -> dict:
             notes.append("; ".join(f"stage {n}: {res[n].reason}" for n in bad))
             continue
         means = stage_means_Pa(res)
-        a, b = _range(means, step_m, p)
+        a, b = _range(means, step_m, params=p)
         means_out.append(list(means)), iso.append(a), ad.append(b)
         notes.append("; ".join(f"stage {n}: {res[n].note}" for n in (1, 2, 3, 4) if res[n].note))
     return {"bore_m": bores, "stage_means_Pa": np.array(means_out), "range_isothermal_m": np.array(iso),
             "range_adiabatic_m": np.array(ad), "notes": notes}
 
 
-def range_vs_supply(params: Params = DEFAULT, results=None, bottle_Pa=(10e6, 15e6, 20e6, 30e6),
+def range_vs_supply(*, params: Params = DEFAULT, results=None, bottle_Pa=(10e6, 15e6, 20e6, 30e6),
                     regulator_Pa=(0.8e6, 1.0e6, 1.5e6)) -> dict:
     """Analytic range vs the bottle's fill pressure and the regulator's outlet (the optimised
     stages do not depend on either)."""
-    results = stages(params) if results is None else results
+    results = stages(params=params) if results is None else results
     means = stage_means_Pa(results)
-    step_m = pneumatics_supply.push_step_length(params)
+    step_m = pneumatics_supply.push_step_length(params=params)
     out = {"bottle_Pa": np.array(bottle_Pa, dtype=float), "regulator_Pa": np.array(regulator_Pa, dtype=float)}
     for key, fn, vals in (("bottle", pneumatics_supply.range_vs_bottle_pressure, bottle_Pa), ("regulator", pneumatics_supply.range_vs_regulator, regulator_Pa)):
         for discharge in ("isothermal", "adiabatic"):
-            out[f"{key}_range_{discharge}_m"] = fn(vals, means, step_m, params, discharge=discharge)
+            out[f"{key}_range_{discharge}_m"] = fn(vals, means, step_m, params=params, discharge=discharge)
     return out
 
 
-def sensitivity(params: Params = DEFAULT, *, masses_kg=(20.0, 25.0, 30.0, 35.0, 40.0),
+def sensitivity(*, params: Params = DEFAULT, masses_kg=(20.0, 25.0, 30.0, 35.0, 40.0),
                 bores_m=(0.025, 0.028, 0.032, 0.036, 0.040), results=None, **supply) -> dict:
-    """The three sensitivity tables as arrays (``range_vs_mass``, ``range_vs_bore``, ``range_vs_supply``)."""
-    results = stages(params) if results is None else results
-    return {"mass": range_vs_mass(masses_kg, params, results), "bore": range_vs_bore(bores_m, params),
-            "supply": range_vs_supply(params, results, **supply)}
+    """The three sensitivity tables as arrays (``range_vs_mass``, ``range_vs_bore_reoptimised``, ``range_vs_supply``)."""
+    results = stages(params=params) if results is None else results
+    return {"mass": range_vs_mass(masses_kg, params=params, results=results), "bore": range_vs_bore_reoptimised(bores_m, params=params),
+            "supply": range_vs_supply(params=params, results=results, **supply)}

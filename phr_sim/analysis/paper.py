@@ -88,7 +88,7 @@ def _from_sec6(r: Row) -> Row:
     return Row(r.quantity, section, r.paper, r.ours, r.unit, r.tolerance, verdict, r.reason)
 
 
-def _parameter_rows(params: Params) -> list[Row]:
+def _parameter_rows(*, params: Params) -> list[Row]:
     mm = lambda x: 1e3 * x  # noqa: E731
     tp, sp, cyl = params.thigh_pendulum, params.shank_pendulum, params.cylinder
     out = []
@@ -100,7 +100,7 @@ def _parameter_rows(params: Params) -> list[Row]:
                 out.append(_input(f"{joint} {vec} {axis}", _P6, printed, mm(x), "mm", f"params.{joint}_pendulum.{vec}_m"))
         if joint == "thigh":
             out.append(_input("thigh length", _P6, "250", mm(params.thigh.length_m), "mm", "params.thigh.length_m"))
-    rf = kinematics.hip_over_foot_vector(kinematics.stance_knee_angle(params), params) * 1e3
+    rf = kinematics.hip_over_foot_vector(kinematics.stance_knee_angle(params=params), params=params) * 1e3
     why = "the stance knee from the rounded shank pivots is -60.145 deg, not -60: r_f turns by 0.145 deg"
     out += [
         judge("hip in the leg-unit frame r_f x", _P6, "463", rf[0], "mm", tol=1.0, kind="paper rounding", within=why, reason=why),
@@ -116,15 +116,15 @@ def _parameter_rows(params: Params) -> list[Row]:
     return out
 
 
-def _sec6_extra_rows(params: Params) -> list[Row]:
-    push = kinematics.sec6_motions(2001, params)["thigh_push"]
+def _sec6_extra_rows(*, params: Params) -> list[Row]:
+    push = kinematics.sec6_motions(2001, params=params)["thigh_push"]
     ps = push.pendulum
-    body = kinematics.body_state(ps.theta1, ps.omega1, ps.alpha1, kinematics.stance_knee_angle(params), params=params)
+    body = kinematics.body_state(ps.theta1, ps.omega1, ps.alpha1, kinematics.stance_knee_angle(params=params), params=params)
     vx, vy = float(np.max(np.abs(body.v[0]))), float(np.max(np.abs(body.v[1])))
     ratio = vx / vy
     steps = supply.tripod_step(params=params)
     swing = sum(1 for a in actions.ACTIONS if a.tripod == "swing")
-    L = supply.push_step_length(params)
+    L = supply.push_step_length(params=params)
     return [
         judge("body velocity ratio x / y", "Sec. 6, Fig. 17", "10", ratio, "1", tol=1.0, kind="paper rounding",
              within="the paper's 10 is its own 4.48 / 0.461 = 9.7, rounded; ours from our maxima",
@@ -140,17 +140,17 @@ def _sec6_extra_rows(params: Params) -> list[Row]:
     ]
 
 
-def _stage_results(params: Params) -> dict[tuple[str, str], dict[int, stages.StageResult]]:
+def _stage_results(*, params: Params) -> dict[tuple[str, str], dict[int, stages.StageResult]]:
     return {(f, a): {n: stages.optimise(n, f, a, params=params) for n in (1, 2, 3, 4)} for f, a in FORMULATIONS}
 
 
-def _stage7_rows(params: Params, results) -> list[Row]:
+def _stage7_rows(*, params: Params, results) -> list[Row]:
     deg = math.degrees
     paper = results[("paper", "single")]
     rest = results[("rest-to-rest", "double")]
     out = []
-    lifted, stance = kinematics.angle_range("shank", params)
-    retracted, extended = kinematics.angle_range("thigh", params)
+    lifted, stance = kinematics.angle_range("shank", params=params)
+    retracted, extended = kinematics.angle_range("thigh", params=params)
     txt = "the text repeats Sec. 6's rounded values; ours from the kinematics"
     out += [
         judge("stage 1 start angle (text)", _S7B, "60", -deg(stance), "deg", tol=0.2, kind="paper rounding",
@@ -191,11 +191,11 @@ def _stage7_rows(params: Params, results) -> list[Row]:
     return out
 
 
-def _body_rows(params: Params) -> list[Row]:
+def _body_rows(*, params: Params) -> list[Row]:
     sec = "Sec. 7, bodies"
-    lifted, stance = kinematics.angle_range("shank", params)
-    m, j_hip, com, _, _ = leg_body(lifted, params)
-    _, _, _, j_foot, com_unit = leg_body(stance, params)
+    lifted, stance = kinematics.angle_range("shank", params=params)
+    m, j_hip, com, _, _ = leg_body(lifted, params=params)
+    _, _, _, j_foot, com_unit = leg_body(stance, params=params)
     sh, cyl = params.shank, params.cylinder
     j_knee = sh.inertia_kg_m2 + sh.mass_kg * float(np.dot(sh.com_m, sh.com_m))
     links = "our links (thigh a uniform 0.4606 kg rod, the paper's shank, the shank cylinder's parts)"
@@ -225,11 +225,11 @@ def _body_rows(params: Params) -> list[Row]:
     ]
 
 
-def _claim_rows(params: Params, results) -> list[Row]:
+def _claim_rows(*, params: Params, results) -> list[Row]:
     """The stage results of Sec. 7 (Figs. 19-22) beside our model (claims.paper_comparison's strokes)."""
     paper = results[("paper", "single")]
-    claims = {(c.stage, c.claim): c for c in analysis_claims.paper_comparison(params)}
-    st = {n: robot_strokes.stage(n, params) for n in (1, 2, 3, 4)}
+    claims = {(c.stage, c.claim): c for c in analysis_claims.paper_comparison(params=params)}
+    st = {n: robot_strokes.stage(n, params=params) for n in (1, 2, 3, 4)}
     stroke = lambda n, p: robot_strokes.constant_stroke(st[n], p * MPA)  # noqa: E731
     p_for = lambda n, tf: robot_strokes.pressure_for_time(st[n], tf, 1e3, 20 * MPA) / MPA  # noqa: E731 - no valve bounds
     tol = lambda x: STAGE_RTOL * x  # noqa: E731
@@ -264,7 +264,7 @@ def _claim_rows(params: Params, results) -> list[Row]:
              reason=f"the optimiser's time-mean pressure for a 0.3 s push (ranging {span} MPa)"),
         judge("stage 4 control time", "Sec. 7, Fig. 22", "0.3", stroke(4, 0.5).t_s, "s", tol=tol(0.3), within=within,
              reason=f"{c4.ours}: {c4.reason}; with the paper's lumped bodies "
-                    f"{robot_strokes.constant_stroke(robot_strokes.stage(4, params, 'paper'), 0.5 * MPA).t_s:.3g} s"),
+                    f"{robot_strokes.constant_stroke(robot_strokes.stage(4, params=params, inertia='paper'), 0.5 * MPA).t_s:.3g} s"),
         judge("stage 4 pressure for a 0.1 s stroke", "Sec. 7, Fig. 22", "0.6", p_for(4, 0.1), "MPa", tol=tol(0.6), within=within,
              reason=f"a 0.1 s push needs a constant {p_for(4, 0.1):.3g} MPa, beyond the valve's 0.8 MPa"),
         judge("stage 4 time at 0.6 MPa", "Sec. 7, Fig. 22", "0.1", stroke(4, 0.6).t_s, "s", tol=tol(0.1), within=within,
@@ -273,13 +273,13 @@ def _claim_rows(params: Params, results) -> list[Row]:
     return out
 
 
-def _conclusion_rows(params: Params, results, walk: dict | None, walk_reason: str) -> tuple[list[Row], list]:
+def _conclusion_rows(*, params: Params, results, walk: dict | None, walk_reason: str) -> tuple[list[Row], list]:
     paper = results[("paper", "single")]
-    whole = params.trunk.mass_kg + 6 * leg_body(kinematics.stance_knee_angle(params), params)[0] \
+    whole = params.trunk.mass_kg + 6 * leg_body(kinematics.stance_knee_angle(params=params), params=params)[0] \
         + 6 * (params.cylinder.tube_mass_kg + params.cylinder.rod_mass_kg)
     step = 0.05
     levels = sorted({round(paper[n].mean_pressure_Pa / MPA / step) * step for n in (1, 2, 3, 4) if paper[n].feasible})
-    pr = supply.paper_range(params)
+    pr = supply.paper_range(params=params)
     cr = supply.corrected_range(params=params)
     units, full = cr.line("units"), cr.line("mass_isothermal")
     sec = "Sec. 7, conclusion 3"
@@ -305,14 +305,14 @@ def _conclusion_rows(params: Params, results, walk: dict | None, walk_reason: st
              within="120 MPa L / 0.04 MPa L: the arithmetic follows from the printed gas per step"),
         judge("steps per bottle, corrected", sec, "3000", full.steps, "1",
              error="with the corrected gas per step and the bottle emptied only to the regulator's need"),
-        judge("step length", sec, "0.2", supply.push_step_length(params), "m", tol=0.01, kind="paper rounding",
+        judge("step length", sec, "0.2", supply.push_step_length(params=params), "m", tol=0.01, kind="paper rounding",
              within="the kinematic push is 0.1956 m; the paper rounds it", reason="the kinematic push is 0.1956 m"),
         judge("cruising range, paper's arithmetic", sec, "600", pr.range_m, "m", within="3000 steps x 0.2 m (supply.paper_range)"),
         judge("cruising range, corrected", sec, "600", full.range_m, "m",
              error="every correction of the count lowers it (table below; supply.corrected_range)"),
     ]
     tol = STAGE_RTOL
-    budget = supply.bottle_budget(params)
+    budget = supply.bottle_budget(params=params)
     if walk is None:
         sim = {"gas": math.nan, "steps": math.nan, "step": math.nan, "range": math.nan}
         why = {k: walk_reason for k in sim}
@@ -321,7 +321,7 @@ def _conclusion_rows(params: Params, results, walk: dict | None, walk_reason: st
         sim = {"gas": per_step * rt / 1e3,  # m R T in J (= Pa m^3) -> MPa L
                "steps": budget.usable_isothermal_kg / per_step, "step": walk["step_length_m"],
                "range": math.nan if walk["range_m"] is None else walk["range_m"]}
-        short = acceptance.short_landing(params)
+        short = acceptance.short_landing(params=params)
         base = f"{walk['steps']} steps of the tripod gait in MuJoCo (cruise.walk)"
         range_why = ("no range: the mean step is below a tenth of the kinematic one" if walk["range_m"] is None
                      else "the usable gas over the gas per metre walked")
@@ -341,10 +341,10 @@ def _conclusion_rows(params: Params, results, walk: dict | None, walk_reason: st
     return out, list(cr.lines)
 
 
-def _walk(params: Params, results) -> tuple[dict | None, str]:
+def _walk(*, params: Params, results) -> tuple[dict | None, str]:
     """The simulated walk of :mod:`phr_sim.cruise`, or None and why it failed."""
     try:
-        return cruise.walk(SIM_STEPS, params, results=results).as_dict(), ""
+        return cruise.walk(SIM_STEPS, params=params, results=results).as_dict(), ""
     except PhrError as exc:
         return None, f"the simulated walk failed: {exc}"
 

@@ -33,12 +33,12 @@ def _at(t: np.ndarray, y: np.ndarray, when: float) -> float:
     return float(np.interp(when, t, y))
 
 
-def rows(params: Params = DEFAULT) -> list[Row]:
+def rows(*, params: Params = DEFAULT) -> list[Row]:
     """Every number of Sec. 6 (and the Sec. 7 boundary magnitudes) against our kinematics."""
     deg = math.degrees
-    motions = kinematics.sec6_motions(2001, params)
+    motions = kinematics.sec6_motions(2001, params=params)
     lift, swing, lower, push = (motions[k] for k in ("shank_lift", "thigh_swing", "shank_lower", "thigh_push"))
-    knee = kinematics.stance_knee_angle(params)
+    knee = kinematics.stance_knee_angle(params=params)
     incl = kinematics.cylinder_inclination
     end = PAPER_CURVE_END_S
     late = f"the paper's curve ends early: at t = {end} s ours is {{:.4g}}; full-stroke value shown"
@@ -104,7 +104,7 @@ def rows(params: Params = DEFAULT) -> list[Row]:
             out.append(_row(name, fig, paper, pend_end(m, attr), "rad/s^2", 0.0, late.format(pend_late(m, attr))))
         else:
             out.append(_row(name, fig, paper, float(getattr(m.pendulum, attr)[0]), "rad/s^2", 0.1, "the shank's pivots are rounded (its angles are off by 0.13 deg)"))
-    foot = kinematics.foot_position(th.theta1, knee, params) * 1e3
+    foot = kinematics.foot_position(th.theta1, knee, params=params) * 1e3
     y_sign = "the paper prints this y as positive; the foot is below the hip (its own end point has y < 0)"
     plot = "read off a plot; the paper's own angles (-62.2, -60 deg) give ours within 1 mm"
     off = "inconsistent with the paper's own joint angles, which give ours"

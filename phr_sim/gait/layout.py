@@ -36,7 +36,7 @@ from phr_sim.robot.statics import landing_time, tripod_holds
 FRAME_S = 0.01
 
 
-def valve_levels(results, params: Params = DEFAULT) -> tuple[float, ...]:
+def valve_levels(results, *, params: Params = DEFAULT) -> tuple[float, ...]:
     """The supply levels the optimised stages need: each stage's pressure averaged over every
     minimum-action window, rounded up to 0.05 MPa (the duplex regulators of Sec. 2)."""
     step = 0.05e6
@@ -54,17 +54,17 @@ def valve_levels(results, params: Params = DEFAULT) -> tuple[float, ...]:
     return tuple(sorted(out)) or params.valve.levels_Pa
 
 
-def _trace(result, params: Params) -> tuple[np.ndarray, np.ndarray]:
+def _trace(result, *, params: Params) -> tuple[np.ndarray, np.ndarray]:
     tf = result.tf_s
     t = np.linspace(0.0, max(tf, params.valve.min_action_time_s), 201)
     return t, result.pressure(np.minimum(t, tf))
 
 
-def shaped(result, levels, params: Params = DEFAULT) -> pneumatics_valve.Schedule:
+def shaped(result, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Schedule:
     """The valve schedule of a stage's driving chamber: its optimised pressure (the positive part
     of a double-acting one), held to the minimum action time."""
-    t, p = _trace(result, params)
-    return pneumatics_valve.shape(t, np.clip(p, 0.0, params.valve.p_max_Pa), levels, params, rounding="up")
+    t, p = _trace(result, params=params)
+    return pneumatics_valve.shape(t, np.clip(p, 0.0, params.valve.p_max_Pa), levels, params=params, rounding="up")
 
 
 def brake_side(result) -> str:
@@ -72,15 +72,15 @@ def brake_side(result) -> str:
     return "cap" if result.stage.drive == "rod" else "rod"
 
 
-def braking(result, levels, params: Params = DEFAULT) -> pneumatics_valve.Schedule | None:
+def braking(result, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Schedule | None:
     """The braking chamber's schedule of a double-acting stage (None for one-sided actuation): the
     negative part of the signed pressure, which is in driving-chamber equivalent, converted to the
     braking chamber's own pressure by the ratio of the piston areas."""
     if result.actuation != "double":
         return None
-    t, p = _trace(result, params)
-    ratio = result.stage.brake_ratio(params)
-    return pneumatics_valve.shape(t, np.clip(-p / ratio, 0.0, params.valve.p_max_Pa), levels, params, rounding="up")
+    t, p = _trace(result, params=params)
+    ratio = result.stage.brake_ratio(params=params)
+    return pneumatics_valve.shape(t, np.clip(-p / ratio, 0.0, params.valve.p_max_Pa), levels, params=params, rounding="up")
 
 
 @dataclass(frozen=True)
@@ -99,24 +99,24 @@ class GaitLayout:
         return {action(n).name: tuple(float(x) for x in s.levels) for n, s in self.schedules.items()}
 
 
-def gait_layout(results: dict[int, stages.StageResult], params: Params = DEFAULT, levels=None) -> GaitLayout:
+def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFAULT, levels=None) -> GaitLayout:
     """The step's timing: each swing stage gets a slot of at least the valve's minimum action time;
     the push waits until the trunk has come down on the new tripod (:func:`landing_time`), and the
     shank lower ends with the push (not before it), so the swinging tripod touches down as the
     stance tripod stops moving the body."""
-    levels = valve_levels(list(results.values()), params) if levels is None else tuple(levels)
-    sched = {n: shaped(results[n], levels, params) for n in (1, 2, 3, 4)}
+    levels = valve_levels(list(results.values()), params=params) if levels is None else tuple(levels)
+    sched = {n: shaped(results[n], levels, params=params) for n in (1, 2, 3, 4)}
     slot = [max(float(sched[n].switch_times[-1]), params.valve.min_action_time_s) for n in (1, 2, 3)]
     push = float(sched[4].switch_times[-1])
-    wait = max(slot[0], math.ceil(landing_time(params) / FRAME_S - 1e-9) * FRAME_S)  # on a frame
+    wait = max(slot[0], math.ceil(landing_time(params=params) / FRAME_S - 1e-9) * FRAME_S)  # on a frame
     lower = max(slot[0] + slot[1], wait + push - slot[2])
     windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
                "shank_lower": (lower, lower + slot[2]), "thigh_push": (wait, wait + push)}
-    brakes = {n: braking(results[n], levels, params) for n in (1, 2, 3, 4)}
+    brakes = {n: braking(results[n], levels, params=params) for n in (1, 2, 3, 4)}
     return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels)
 
 
-def gait_program(layout: GaitLayout, steps: int, params: Params = DEFAULT) -> Program:
+def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) -> Program:
     """The valve program of ``steps`` tripod steps laid out by :func:`gait_layout`.
 
     A step starts with the swinging tripod lifting its shanks (stage 1): the trunk comes down onto
@@ -131,7 +131,7 @@ def gait_program(layout: GaitLayout, steps: int, params: Params = DEFAULT) -> Pr
     sched, brakes, levels, t_step = layout.schedules, layout.brakes, layout.levels_Pa, layout.step_s
     (s2_off, _), (s3_off, _), (wait, push_end) = (layout.windows[a] for a in ("thigh_swing", "shank_lower", "thigh_push"))
     push = push_end - wait
-    holds = tripod_holds(params)
+    holds = tripod_holds(params=params)
     swing_hold = min(levels)
     program = Program()
 
@@ -170,7 +170,7 @@ def gait_program(layout: GaitLayout, steps: int, params: Params = DEFAULT) -> Pr
     return program
 
 
-def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, params: Params = DEFAULT) -> Callable[[float], dict]:
+def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, *, params: Params = DEFAULT) -> Callable[[float], dict]:
     """The optimiser's prediction of every joint during the gait of :func:`gait_program`.
 
     Each joint follows its stage's optimised trajectory from the start of its window, rests at the
@@ -187,7 +187,7 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
         x = r.solution.state(min(tau, r.tf_s))
         return (float(x[0]), float(x[1]) if tau < r.tf_s else 0.0)
 
-    knee = kinematics.stance_knee_angle(params)
+    knee = kinematics.stance_knee_angle(params=params)
 
     def predict(t: float) -> dict:
         k = int(t // t_step)

@@ -185,10 +185,10 @@ def optimise(
         )
     if tf is not None and not (math.isfinite(tf) and 0.0 < tf <= 10.0):
         raise ParameterError("tf out of range", value=tf, allowed="(0, 10] s")
-    st = stage(number, params, inertia)
+    st = stage(number, params=params, inertia=inertia)
     win = window(st, p_min, p_max)
     double = actuation == "double"
-    bounds = (-p_max * st.brake_ratio(params), p_max) if double else (p_min, p_max)
+    bounds = (-p_max * st.brake_ratio(params=params), p_max) if double else (p_min, p_max)
     note = ""
 
     if formulation == "rest-to-rest" and not double:

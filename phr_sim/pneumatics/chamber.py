@@ -53,19 +53,19 @@ class ChamberState:
     dead_volume_m3: float
     x_m: float = 0.0
 
-    def p_gauge_Pa(self, params: Params = DEFAULT) -> float:
+    def p_gauge_Pa(self, *, params: Params = DEFAULT) -> float:
         return self.p_abs_Pa - params.supply.atmosphere_Pa
 
     def volume(self, x: float | None = None) -> float:
         """The chamber's volume at travel ``x`` (default: its own ``x_m``)."""
         return self.area_m2 * max(self.x_m if x is None else x, 0.0) + self.dead_volume_m3
 
-    def temperature_K(self, params: Params = DEFAULT) -> float:
+    def temperature_K(self, *, params: Params = DEFAULT) -> float:
         """The gas temperature ``p V / (m R)``."""
         return self.p_abs_Pa * self.volume() / (self.m_kg * params.supply.gas_constant_J_kg_K)
 
 
-def chamber_area(side: str, params: Params = DEFAULT) -> float:
+def chamber_area(side: str, *, params: Params = DEFAULT) -> float:
     """Piston area of the ``cap`` (full bore) or ``rod`` (annulus) side."""
     if side == "cap":
         return params.cylinder.cap_area_m2
@@ -74,13 +74,13 @@ def chamber_area(side: str, params: Params = DEFAULT) -> float:
     raise ParameterError("unknown chamber side", value=side, allowed="'cap' or 'rod'")
 
 
-def chamber_at_rest(side: str, x: float = 0.0, params: Params = DEFAULT, p_abs_Pa: float | None = None) -> ChamberState:
+def chamber_at_rest(side: str, x: float = 0.0, *, params: Params = DEFAULT, p_abs_Pa: float | None = None) -> ChamberState:
     """A chamber at ``p_abs_Pa`` (default: atmosphere) and the supply temperature, piston at ``x``.
 
     ``x`` is the piston's travel from the chamber's closed end: ``l - l_min`` for the cap side,
     ``l_max - l`` for the rod side.
     """
-    area = chamber_area(side, params)
+    area = chamber_area(side, params=params)
     dead = params.chamber.dead_volume_m3
     if dead <= 0.0:
         raise ParameterError(
@@ -114,7 +114,7 @@ class _Model:
 
     __slots__ = ("C", "b", "g_lam", "k_lam", "n", "R", "T_s", "p_atm", "p_min", "p_reg", "slope")
 
-    def __init__(self, params: Params):
+    def __init__(self, *, params: Params):
         v, sup = params.valve, params.supply
         self.C, self.b = v.sonic_conductance_m3_s_Pa, v.critical_ratio
         s_lam = (LAMINAR_RATIO - self.b) / (1.0 - self.b)
@@ -130,11 +130,11 @@ class _Model:
 _MODELS: dict[int, tuple[Params, _Model]] = {}
 
 
-def _model(params: Params) -> _Model:
+def _model(*, params: Params) -> _Model:
     hit = _MODELS.get(id(params))
     if hit is not None and hit[0] is params:
         return hit[1]
-    m = _Model(params)
+    m = _Model(params=params)
     if len(_MODELS) > 64:
         _MODELS.clear()
     _MODELS[id(params)] = (params, m)
@@ -181,7 +181,7 @@ def _flows(M: _Model, port: int, p_port: float, p: float, T_ch: float) -> tuple[
 
 
 def chamber_derivatives(state: ChamberState, x: float, xdot: float, supply_p: float, command_open,
-                        params: Params = DEFAULT) -> ChamberRates:
+                        *, params: Params = DEFAULT) -> ChamberRates:
     """The chamber's right-hand side at piston travel ``x`` (m) and speed ``xdot`` (m/s).
 
     ``state``'s pressure and mass are taken at ``x`` (its ``x_m`` is not used: an ODE solver
@@ -201,7 +201,7 @@ def chamber_derivatives(state: ChamberState, x: float, xdot: float, supply_p: fl
     Flow back from a chamber above its supply level goes to the relieving regulator: counted in
     ``qm_out``, never credited to the supply.
     """
-    M = _model(params)
+    M = _model(params=params)
     V = state.area_m2 * max(x, 0.0) + state.dead_volume_m3
     dV = state.area_m2 * xdot if x > 0.0 or xdot > 0.0 else 0.0
     p = state.p_abs_Pa
@@ -289,9 +289,9 @@ def _check_dt(dt: float) -> float:
 
 
 def chamber_step(state: ChamberState, x: float, xdot: float, supply_p: float, command_open, dt: float,
-                 params: Params = DEFAULT) -> ChamberState:
+                 *, params: Params = DEFAULT) -> ChamberState:
     """The chamber after ``dt`` with the piston moving from ``x`` at constant ``xdot`` (ISO 6358 model)."""
-    M = _model(params)
+    M = _model(params=params)
     dt = _check_dt(dt)
     port, p_port = _port(M, float(supply_p), command_open)
     x, xdot = float(x), float(xdot)
@@ -307,13 +307,13 @@ def lag_step(p, p_cmd, dt, tau):
 
 
 def lag_chamber_step(state: ChamberState, x: float, xdot: float, supply_p: float, command_open, dt: float,
-                     params: Params = DEFAULT) -> ChamberState:
+                     *, params: Params = DEFAULT) -> ChamberState:
     """:func:`chamber_step`'s interface with the lag model: the pressure follows the port's
     pressure with ``params.valve.lag_time_constant_s`` (a blocked port holds it), whatever the
     piston does. The gas is isothermal, ``m = p V / (R T_s)`` at the new volume; a gain is
     ``m_in`` (``m_drawn`` when the port leads to the supply), a loss ``m_out``.
     """
-    M = _model(params)
+    M = _model(params=params)
     dt = _check_dt(dt)
     port, p_port = _port(M, float(supply_p), command_open)
     p = state.p_abs_Pa if port == 0 else float(lag_step(state.p_abs_Pa, p_port, dt, params.valve.lag_time_constant_s))
@@ -337,12 +337,12 @@ class ChamberSim:
 
     __slots__ = ("_M", "_params", "model", "A", "Vd", "x", "p", "m", "m_in", "m_out", "m_drawn", "substeps")
 
-    def __init__(self, side: str, x: float = 0.0, params: Params = DEFAULT, *, model: str = "iso6358",
+    def __init__(self, side: str, x: float = 0.0, *, params: Params = DEFAULT, model: str = "iso6358",
                  p_abs_Pa: float | None = None):
         if model not in ("iso6358", "lag"):
             raise ParameterError("unknown chamber model", value=model, allowed="'iso6358' or 'lag'")
-        s = chamber_at_rest(side, x, params, p_abs_Pa)
-        self._M, self._params, self.model = _model(params), params, model
+        s = chamber_at_rest(side, x, params=params, p_abs_Pa=p_abs_Pa)
+        self._M, self._params, self.model = _model(params=params), params, model
         self.A, self.Vd, self.x = s.area_m2, s.dead_volume_m3, s.x_m
         self.p, self.m = s.p_abs_Pa, s.m_kg
         self.m_in = self.m_out = self.m_drawn = 0.0
@@ -356,7 +356,7 @@ class ChamberSim:
         if not dt > 0.0:
             _check_dt(dt)
         if self.model == "lag":
-            s = lag_chamber_step(self.state, x, xdot, supply_p, command_open, dt, self._params)
+            s = lag_chamber_step(self.state, x, xdot, supply_p, command_open, dt, params=self._params)
             self.p, self.m, self.m_in, self.m_out, self.m_drawn = s.p_abs_Pa, s.m_kg, s.m_in_kg, s.m_out_kg, s.m_drawn_kg
             self.x = s.x_m
             self.substeps += 1

@@ -26,7 +26,7 @@ P_ANR_PA = 100e3
 LAMINAR_RATIO = 0.999  # a numerical regularisation, not a property of the valve
 
 
-def mass_flow(p_up_abs, p_down_abs, T_up_K, params: Params = DEFAULT) -> np.ndarray:
+def mass_flow(p_up_abs, p_down_abs, T_up_K, *, params: Params = DEFAULT) -> np.ndarray:
     """ISO 6358 mass flow (kg/s) through the valve from ``p_up_abs`` to ``p_down_abs`` (Pa abs).
 
     ``qm = C p_up rho_0 sqrt(T0 / T_up)`` when choked (``p_down / p_up <= b``), times

@@ -50,7 +50,7 @@ class Program:
         return max((times[-1] for times in self.times.values() if times), default=0.0)
 
     @staticmethod
-    def from_csv(text: str, params: Params = DEFAULT) -> "Program":
+    def from_csv(text: str, *, params: Params = DEFAULT) -> "Program":
         """A program from a CSV table (a valve controller's log): a header ``time_s,<actuator>_MPa,...``,
         then one row per switching instant, times increasing, gauge pressures in MPa, 0 = exhaust.
 

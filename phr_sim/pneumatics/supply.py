@@ -43,7 +43,7 @@ class SupplyAccount:
         return SupplyAccount(self.drawn_kg + kg, self.regulator_Pa)
 
     @staticmethod
-    def of(chambers, params: Params = DEFAULT) -> "SupplyAccount":
+    def of(chambers, *, params: Params = DEFAULT) -> "SupplyAccount":
         """The account of all ``chambers`` (ChamberSim or ChamberState): the sum of their draws."""
         total = 0.0
         for c in chambers:
@@ -68,11 +68,11 @@ def _pa_to_mpa_l(pv_J: float) -> float:
     return pv_J / 1000.0
 
 
-def _rt(params: Params) -> float:
+def _rt(*, params: Params) -> float:
     return params.supply.gas_constant_J_kg_K * params.supply.temperature_K
 
 
-def swept_volume(side: str, params: Params = DEFAULT) -> float:
+def swept_volume(side: str, *, params: Params = DEFAULT) -> float:
     """The volume one stroke sweeps (m^3): the piston area of ``side`` times the stroke."""
     if side == "cap":
         area = params.cylinder.cap_area_m2
@@ -83,7 +83,7 @@ def swept_volume(side: str, params: Params = DEFAULT) -> float:
     return area * params.cylinder.stroke_m
 
 
-def _check_pressure(p_gauge: float, params: Params) -> float:
+def _check_pressure(p_gauge: float, *, params: Params) -> float:
     p = float(p_gauge)
     v = params.valve
     if not (math.isfinite(p) and v.p_min_Pa <= p <= v.p_max_Pa):
@@ -96,33 +96,33 @@ def _check_pressure(p_gauge: float, params: Params) -> float:
     return p
 
 
-def stroke_pv(side: str, p_gauge: float, params: Params = DEFAULT, *, absolute: bool = True,
+def stroke_pv(side: str, p_gauge: float, *, params: Params = DEFAULT, absolute: bool = True,
               dead_volume: bool = True) -> float:
     """``m R T`` of one stroke (J = Pa m^3): ``p_abs (Vs + Vd) - p_atm Vd`` (module docstring).
 
     ``absolute=False`` counts gauge pressure (the paper's way), ``dead_volume=False`` leaves the
     dead volume out.
     """
-    p = _check_pressure(p_gauge, params)
+    p = _check_pressure(p_gauge, params=params)
     p_atm = params.supply.atmosphere_Pa if absolute else 0.0
     vd = params.chamber.dead_volume_m3 if dead_volume else 0.0
-    return (p + p_atm) * (swept_volume(side, params) + vd) - p_atm * vd
+    return (p + p_atm) * (swept_volume(side, params=params) + vd) - p_atm * vd
 
 
-def stroke_mass(side: str, p_gauge: float, params: Params = DEFAULT, *, absolute: bool = True,
+def stroke_mass(side: str, p_gauge: float, *, params: Params = DEFAULT, absolute: bool = True,
                 dead_volume: bool = True) -> float:
     """Gas mass (kg) one stroke of the ``side`` chamber draws at gauge pressure ``p_gauge``."""
-    return stroke_pv(side, p_gauge, params, absolute=absolute, dead_volume=dead_volume) / _rt(params)
+    return stroke_pv(side, p_gauge, params=params, absolute=absolute, dead_volume=dead_volume) / _rt(params=params)
 
 
-def charge_mass(side: str, p_from_gauge: float, p_to_gauge: float, params: Params = DEFAULT) -> float:
+def charge_mass(side: str, p_from_gauge: float, p_to_gauge: float, *, params: Params = DEFAULT) -> float:
     """Gas mass (kg) that raises a chamber at the end of its stroke (swept plus dead volume) from
     one gauge pressure to a higher one; 0 if ``p_to_gauge`` is not higher (a relieving regulator
     vents the excess, which the bottle does not get back)."""
     lo, hi = (float(p) for p in (p_from_gauge, p_to_gauge))
     if not all(math.isfinite(p) and p >= 0.0 for p in (lo, hi)):
         raise ParameterError("chamber pressures must be finite gauge pressures >= 0", value=(lo, hi), allowed="[0, inf) Pa")
-    return max(0.0, hi - lo) * (swept_volume(side, params) + params.chamber.dead_volume_m3) / _rt(params)
+    return max(0.0, hi - lo) * (swept_volume(side, params=params) + params.chamber.dead_volume_m3) / _rt(params=params)
 
 
 @dataclass(frozen=True)
@@ -137,42 +137,42 @@ class GaitStroke:
     p_gauge_Pa: float
 
 
-def tripod_step(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, params: Params = DEFAULT) -> tuple[GaitStroke, ...]:
+def tripod_step(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, *, params: Params = DEFAULT) -> tuple[GaitStroke, ...]:
     """The strokes of one tripod step (:data:`phr_sim.robot.actions.ACTIONS`: each fires one
     cylinder per leg of its tripod) at the four stage pressures (shank lift, thigh swing, shank
     lower, thigh push; gauge Pa)."""
     pressures = tuple(stage_pressures)
     if len(pressures) != 4:
         raise ParameterError("four stage pressures are needed (stages 1-4)", value=pressures)
-    return tuple(GaitStroke(a.name, a.joint, a.drive, len(TRIPOD_A), _check_pressure(pressures[a.stage - 1], params))
+    return tuple(GaitStroke(a.name, a.joint, a.drive, len(TRIPOD_A), _check_pressure(pressures[a.stage - 1], params=params))
                  for a in ACTIONS)
 
 
-def step_pv(strokes, params: Params = DEFAULT, *, absolute: bool = True, dead_volume: bool = True) -> float:
+def step_pv(strokes, *, params: Params = DEFAULT, absolute: bool = True, dead_volume: bool = True) -> float:
     """``m R T`` of one step (J): the sum over its strokes, each times the legs that fire it."""
-    return sum(s.legs * stroke_pv(s.side, s.p_gauge_Pa, params, absolute=absolute, dead_volume=dead_volume)
+    return sum(s.legs * stroke_pv(s.side, s.p_gauge_Pa, params=params, absolute=absolute, dead_volume=dead_volume)
                for s in strokes)
 
 
-def step_mass(strokes, params: Params = DEFAULT, *, absolute: bool = True, dead_volume: bool = True) -> float:
+def step_mass(strokes, *, params: Params = DEFAULT, absolute: bool = True, dead_volume: bool = True) -> float:
     """Gas mass (kg) of one step."""
-    return step_pv(strokes, params, absolute=absolute, dead_volume=dead_volume) / _rt(params)
+    return step_pv(strokes, params=params, absolute=absolute, dead_volume=dead_volume) / _rt(params=params)
 
 
-def push_step_length(params: Params = DEFAULT) -> float:
+def push_step_length(*, params: Params = DEFAULT) -> float:
     """The body's advance in one step: the hip's horizontal travel over the stance foot during the
     push (thigh cylinder 248 -> 198 mm, knee on its stance stop), from kinematics.body_state."""
     push = kinematics.sec6_motions(samples=2, params=params)["thigh_push"]
     theta = push.pendulum.theta1
     zero = np.zeros_like(theta)
-    hip = kinematics.body_state(theta, zero, zero, kinematics.stance_knee_angle(params), params=params).p
+    hip = kinematics.body_state(theta, zero, zero, kinematics.stance_knee_angle(params=params), params=params).p
     return float(abs(hip[0, -1] - hip[0, 0]))
 
 
-def _step_length(step_length_m: float | None, params: Params) -> float:
+def _step_length(step_length_m: float | None, *, params: Params) -> float:
     """The given step length (m), checked, or the kinematic one when None."""
     if step_length_m is None:
-        return push_step_length(params)
+        return push_step_length(params=params)
     L = float(step_length_m)
     if not (math.isfinite(L) and L > 0.0):
         raise ParameterError("step length must be positive", value=step_length_m, allowed="> 0 m")
@@ -206,7 +206,7 @@ class BottleBudget:
         return self.m0_kg - self.left_adiabatic_kg
 
 
-def bottle_budget(params: Params = DEFAULT, *, dropout_Pa: float | None = None,
+def bottle_budget(*, params: Params = DEFAULT, dropout_Pa: float | None = None,
                   floor: bool = True) -> BottleBudget:
     """The bottle of ``params.supply``; ``floor=False`` lets it empty to atmosphere."""
     s = params.supply
@@ -221,7 +221,7 @@ def bottle_budget(params: Params = DEFAULT, *, dropout_Pa: float | None = None,
             value=s.bottle_pressure_Pa,
             allowed=f"> {p_floor - s.atmosphere_Pa:g} Pa gauge",
         )
-    rt = _rt(params)
+    rt = _rt(params=params)
     m0 = p0 * s.bottle_volume_m3 / rt
     return BottleBudget(
         volume_m3=s.bottle_volume_m3,
@@ -233,18 +233,18 @@ def bottle_budget(params: Params = DEFAULT, *, dropout_Pa: float | None = None,
     )
 
 
-def bottle_pressure(drawn_kg, params: Params = DEFAULT, *, discharge: str = "isothermal"):
+def bottle_pressure(drawn_kg, *, params: Params = DEFAULT, discharge: str = "isothermal"):
     """The bottle's gauge pressure after ``drawn_kg`` has left it (vectorised): isothermal
     ``p = m R T / V`` or adiabatic ``p = p0 (m / m0)^gamma`` (the bounds of a real discharge)."""
     s = params.supply
     drawn = np.asarray(drawn_kg, dtype=float)
-    b = bottle_budget(params, floor=False)
+    b = bottle_budget(params=params, floor=False)
     if np.any(~np.isfinite(drawn)) or np.any(drawn < 0.0) or np.any(drawn >= b.m0_kg):
         raise ParameterError("gas drawn must lie in [0, the bottle's mass)", value=drawn_kg,
                              allowed=f"[0, {b.m0_kg:.6g}) kg")
     m = b.m0_kg - drawn
     if discharge == "isothermal":
-        p_abs = m * _rt(params) / s.bottle_volume_m3
+        p_abs = m * _rt(params=params) / s.bottle_volume_m3
     elif discharge == "adiabatic":
         p_abs = b.p0_abs_Pa * (m / b.m0_kg) ** s.heat_capacity_ratio
     else:
@@ -266,7 +266,7 @@ class PaperRange:
     text: str
 
 
-def paper_range(params: Params = DEFAULT) -> PaperRange:
+def paper_range(*, params: Params = DEFAULT) -> PaperRange:
     """The paper's own arithmetic, reproduced exactly as printed (3000 steps, 600 m)."""
     p_sum = 0.15 * 3 * 3 + 0.5
     force = p_sum * 1e6 * params.cylinder.cap_area_m2
@@ -326,7 +326,7 @@ class CorrectedRange:
 
 
 def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,
-                    params: Params = DEFAULT, *, dropout_Pa: float | None = None) -> CorrectedRange:
+                    *, params: Params = DEFAULT, dropout_Pa: float | None = None) -> CorrectedRange:
     """The paper's count, corrected one step at a time (``docs/cruising.md``).
 
     ``stage_pressures``: gauge Pa of stages 1-4 (default Sec. 7's 0.15, 0.15, 0.15, 0.5 MPa).
@@ -347,10 +347,10 @@ def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: f
        isothermally (equal to 7 by construction: pV at one temperature is mass).
     9. ``mass_adiabatic``: the bottle discharging adiabatically (its gas cools, more is left).
     """
-    rt = _rt(params)
-    strokes = tripod_step(stage_pressures, params)
-    L = _step_length(step_length_m, params)
-    budget = bottle_budget(params, dropout_Pa=dropout_Pa)
+    rt = _rt(params=params)
+    strokes = tripod_step(stage_pressures, params=params)
+    L = _step_length(step_length_m, params=params)
+    budget = bottle_budget(params=params, dropout_Pa=dropout_Pa)
     s = params.supply
     bottle_gauge_pv = s.bottle_volume_m3 * s.bottle_pressure_Pa
     bottle_floor_pv = s.bottle_volume_m3 * (budget.p0_abs_Pa - budget.floor_abs_Pa)
@@ -362,23 +362,23 @@ def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: f
         lines.append(Correction(key, what, steps * step, gas_pv / rt, _pa_to_mpa_l(gas_pv), _pa_to_mpa_l(bottle_pv),
                                 steps, step))
 
-    pr = paper_range(params)
+    pr = paper_range(params=params)
     add("paper", "the paper's arithmetic, as printed", pr.gas_per_step_MPa_L * 1e3, pr.bottle_MPa_L * 1e3,
         pr.step_length_m)
 
     p = [g.p_gauge_Pa for g in strokes]
     paper_sum = 3.0 * (p[0] + p[1] + p[2]) + p[3]
-    v_cap = swept_volume("cap", params)
+    v_cap = swept_volume("cap", params=params)
     add("units", "a swept volume (pi/4) d^2 x stroke instead of an area", paper_sum * v_cap, bottle_gauge_pv,
         PAPER_STEP_LENGTH_M)
     add("step_length", "the kinematic step length (hip travel of one push)", paper_sum * v_cap, bottle_gauge_pv, L)
     add("all_cylinders", "every cylinder that fires (3 legs per action), rod-side annulus on retracting strokes",
-        step_pv(strokes, params, absolute=False, dead_volume=False), bottle_gauge_pv, L)
+        step_pv(strokes, params=params, absolute=False, dead_volume=False), bottle_gauge_pv, L)
     add("absolute", "absolute instead of gauge pressure",
-        step_pv(strokes, params, absolute=True, dead_volume=False), bottle_gauge_pv, L)
+        step_pv(strokes, params=params, absolute=True, dead_volume=False), bottle_gauge_pv, L)
     add("regulator_floor", "the bottle empties only to the regulator's need (outlet + dropout)",
-        step_pv(strokes, params, absolute=True, dead_volume=False), bottle_floor_pv, L)
-    full_pv = step_pv(strokes, params, absolute=True, dead_volume=True)
+        step_pv(strokes, params=params, absolute=True, dead_volume=False), bottle_floor_pv, L)
+    full_pv = step_pv(strokes, params=params, absolute=True, dead_volume=True)
     add("dead_volume", "each stroke also charges the chamber's dead volume", full_pv, bottle_floor_pv, L)
     add("mass_isothermal", "as nitrogen mass, bottle discharging isothermally", full_pv,
         budget.usable_isothermal_kg * rt, L)
@@ -388,50 +388,50 @@ def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: f
 
 
 def cruising_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,
-                   params: Params = DEFAULT, *, discharge: str = "isothermal",
+                   *, params: Params = DEFAULT, discharge: str = "isothermal",
                    dropout_Pa: float | None = None) -> float:
     """The fully corrected range (m) for one bottle, under ``isothermal`` or ``adiabatic`` discharge."""
     if discharge not in ("isothermal", "adiabatic"):
         raise ParameterError("unknown discharge", value=discharge, allowed="'isothermal' or 'adiabatic'")
-    L = _step_length(step_length_m, params)
-    budget = bottle_budget(params, dropout_Pa=dropout_Pa)
+    L = _step_length(step_length_m, params=params)
+    budget = bottle_budget(params=params, dropout_Pa=dropout_Pa)
     usable = budget.usable_isothermal_kg if discharge == "isothermal" else budget.usable_adiabatic_kg
-    return usable / step_mass(tripod_step(stage_pressures, params), params) * L
+    return usable / step_mass(tripod_step(stage_pressures, params=params), params=params) * L
 
 
 def range_vs_bore(bores_m, stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,
-                  params: Params = DEFAULT, *, discharge: str = "isothermal",
+                  *, params: Params = DEFAULT, discharge: str = "isothermal",
                   dropout_Pa: float | None = None) -> np.ndarray:
     """Range (m) for each bore, the rod diameter scaled with it (the params' rod/bore ratio, as
     ISO 15552 roughly does) and the dead volume kept; the step length stays that of ``params``."""
-    L = _step_length(step_length_m, params)
+    L = _step_length(step_length_m, params=params)
     ratio = params.cylinder.rod_diameter_m / params.cylinder.bore_m
     out = []
     for d in np.atleast_1d(np.asarray(bores_m, dtype=float)):
         cyl = replace(params.cylinder, bore_m=float(d), rod_diameter_m=float(d) * ratio)
-        out.append(cruising_range(stage_pressures, L, replace(params, cylinder=cyl), discharge=discharge,
+        out.append(cruising_range(stage_pressures, L, params=replace(params, cylinder=cyl), discharge=discharge,
                                   dropout_Pa=dropout_Pa))
     return np.array(out)
 
 
 def range_vs_bottle_pressure(pressures_Pa, stage_pressures=DEFAULT_STAGE_PRESSURES_PA,
-                             step_length_m: float | None = None, params: Params = DEFAULT, *,
+                             step_length_m: float | None = None, *, params: Params = DEFAULT,
                              discharge: str = "isothermal", dropout_Pa: float | None = None) -> np.ndarray:
     """Range (m) for each bottle fill pressure (gauge Pa); ideal gas (Z = 1) throughout."""
-    L = _step_length(step_length_m, params)
+    L = _step_length(step_length_m, params=params)
     return np.array([
-        cruising_range(stage_pressures, L, replace(params, supply=replace(params.supply, bottle_pressure_Pa=float(p))),
+        cruising_range(stage_pressures, L, params=replace(params, supply=replace(params.supply, bottle_pressure_Pa=float(p))),
                        discharge=discharge, dropout_Pa=dropout_Pa)
         for p in np.atleast_1d(np.asarray(pressures_Pa, dtype=float))
     ])
 
 
 def range_vs_regulator(pressures_Pa, stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,
-                       params: Params = DEFAULT, *, discharge: str = "isothermal",
+                       *, params: Params = DEFAULT, discharge: str = "isothermal",
                        dropout_Pa: float | None = None) -> np.ndarray:
     """Range (m) for each regulator outlet pressure (gauge Pa), which sets the bottle's floor.
     Each must be at least the highest stage pressure (the stages are fed from it)."""
-    L = _step_length(step_length_m, params)
+    L = _step_length(step_length_m, params=params)
     top = max(stage_pressures)
     out = []
     for p in np.atleast_1d(np.asarray(pressures_Pa, dtype=float)):
@@ -439,6 +439,6 @@ def range_vs_regulator(pressures_Pa, stage_pressures=DEFAULT_STAGE_PRESSURES_PA,
             raise ParameterError("regulator outlet below the highest stage pressure", value=float(p),
                                  allowed=f">= {top:g} Pa gauge")
         out.append(cruising_range(stage_pressures, L,
-                                  replace(params, supply=replace(params.supply, regulator_Pa=float(p))),
+                                  params=replace(params, supply=replace(params.supply, regulator_Pa=float(p))),
                                   discharge=discharge, dropout_Pa=dropout_Pa))
     return np.array(out)

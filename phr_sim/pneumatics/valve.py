@@ -89,7 +89,7 @@ class Schedule:
         return self.command(t) > 0.0
 
 
-def _check_levels(levels, params: Params) -> np.ndarray:
+def _check_levels(levels, *, params: Params) -> np.ndarray:
     v = params.valve
     try:
         lv = np.array(sorted(float(x) for x in levels), dtype=float)
@@ -125,7 +125,7 @@ def _check_levels(levels, params: Params) -> np.ndarray:
     return lv
 
 
-def _check_trace(t, p, params: Params) -> tuple[np.ndarray, np.ndarray]:
+def _check_trace(t, p, *, params: Params) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(t, dtype=float)
     p = np.asarray(p, dtype=float)
     if t.ndim != 1 or p.shape != t.shape or t.size < 2:
@@ -214,7 +214,7 @@ def _next(bounds: np.ndarray, s: float, t_end: float) -> float:
     return float(bounds[j]) if j < bounds.size else t_end
 
 
-def shape(t, p_desired, levels=None, params: Params = DEFAULT, *, rounding: str = "nearest") -> Schedule:
+def shape(t, p_desired, levels=None, *, params: Params = DEFAULT, rounding: str = "nearest") -> Schedule:
     """The valve command that comes closest to the desired gauge pressure ``p_desired(t)``.
 
     The desired trace is the piecewise-linear function through the samples. The candidates are
@@ -237,8 +237,8 @@ def shape(t, p_desired, levels=None, params: Params = DEFAULT, *, rounding: str 
     """
     if rounding not in ("nearest", "up"):
         raise ParameterError("unknown rounding", value=rounding, allowed="'nearest' or 'up'")
-    t, p = _check_trace(t, p_desired, params)
-    lv = _check_levels(params.valve.levels_Pa if levels is None else levels, params)
+    t, p = _check_trace(t, p_desired, params=params)
+    lv = _check_levels(params.valve.levels_Pa if levels is None else levels, params=params)
     cand = np.concatenate(([0.0], lv))
     t_min = params.valve.min_action_time_s
     tr = _Trace(t, p)

@@ -297,7 +297,7 @@ def _git(*args: str, timeout: float) -> str | None:
     return out.stdout.strip()
 
 
-def run_metadata(params: dict | None, argv: Sequence[str], *, timeout: float = 2.0) -> dict:
+def run_metadata(*, params: dict | None, argv: Sequence[str], timeout: float = 2.0) -> dict:
     """The ``phr`` metadata of a run: parameters, command line, versions and git commit.
 
     ``params`` is the nested parameter dict (dataclasses and numpy values are converted);

@@ -99,11 +99,11 @@ def stage_figures(results, out_dir: str | os.PathLike) -> list[str]:
     return files
 
 
-def _swing_sequence(params):
+def _swing_sequence(*, params):
     """The three swing actions one after another (Sec. 6): time, thigh and shank pendulum states."""
-    motions = kinematics.sec6_motions(201, params)
-    thigh_retracted, _ = kinematics.angle_range("thigh", params)
-    shank_lifted, shank_stance = kinematics.angle_range("shank", params)
+    motions = kinematics.sec6_motions(201, params=params)
+    thigh_retracted, _ = kinematics.angle_range("thigh", params=params)
+    shank_lifted, shank_stance = kinematics.angle_range("shank", params=params)
     parts, offset = [], 0.0
     for name in ("shank_lift", "thigh_swing", "shank_lower"):
         m = motions[name]
@@ -112,7 +112,7 @@ def _swing_sequence(params):
     return parts, motions
 
 
-def kinematics_figures(out_dir: str | os.PathLike, params=None, overlay: dict | None = None) -> dict[str, str]:
+def kinematics_figures(out_dir: str | os.PathLike, *, params=None, overlay: dict | None = None) -> dict[str, str]:
     """Figs. 9-18 of the paper from the analytic kinematics under the Sec. 6 stroke profile.
 
     ``overlay`` maps a figure number to extra curves ``[(label, x, y), ...]`` (e.g. the MuJoCo
@@ -123,9 +123,9 @@ def kinematics_figures(out_dir: str | os.PathLike, params=None, overlay: dict | 
     params = params or Params()
     out = check_output_dir(out_dir)
     overlay = overlay or {}
-    parts, motions = _swing_sequence(params)
-    knee_stance = kinematics.stance_knee_angle(params)
-    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params)
+    parts, motions = _swing_sequence(params=params)
+    knee_stance = kinematics.stance_knee_angle(params=params)
+    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params=params)
     files: dict[str, str] = {}
     colors = {"shank_lift": "black", "thigh_swing": "tab:blue", "shank_lower": "tab:red"}
 
@@ -147,11 +147,11 @@ def kinematics_figures(out_dir: str | os.PathLike, params=None, overlay: dict | 
     for name, _, m in parts:
         if m.joint == "shank":
             thigh = thigh_retracted if name == "shank_lift" else thigh_extended
-            foot = kinematics.foot_position(thigh, m.pendulum.theta1, params) * 1e3
-            knee = kinematics.knee_position(thigh, params)[:, None] * 1e3
+            foot = kinematics.foot_position(thigh, m.pendulum.theta1, params=params) * 1e3
+            knee = kinematics.knee_position(thigh, params=params)[:, None] * 1e3
         else:
-            foot = kinematics.foot_position(m.pendulum.theta1, kinematics.angle_range("shank", params)[0], params) * 1e3
-            knee = kinematics.knee_position(m.pendulum.theta1, params) * 1e3
+            foot = kinematics.foot_position(m.pendulum.theta1, kinematics.angle_range("shank", params=params)[0], params=params) * 1e3
+            knee = kinematics.knee_position(m.pendulum.theta1, params=params) * 1e3
         ax.plot(foot[0], foot[1], color=colors[name], label=f"foot, {name.replace('_', ' ')}")
         style = dict(ls="", marker="o") if m.joint == "shank" else dict(ls=":")
         ax.plot(knee[0, :1] if m.joint == "shank" else knee[0], knee[1, :1] if m.joint == "shank" else knee[1],

@@ -164,7 +164,7 @@ def _range_figure(corrections, walk: dict | None, out: Path) -> str:
     return str(path)
 
 
-def build(out_dir: str | os.PathLike, params: Params = DEFAULT, simulate: bool = True) -> Report:
+def build(out_dir: str | os.PathLike, *, params: Params = DEFAULT, simulate: bool = True) -> Report:
     """Every row and figure of the report; figures go to ``out_dir/reproduction/``.
 
     ``simulate=False`` leaves MuJoCo out (no twin overlays, replays or simulated walk).
@@ -173,11 +173,11 @@ def build(out_dir: str | os.PathLike, params: Params = DEFAULT, simulate: bool =
     fig_dir = report_figures.check_output_dir(out / FIG_DIR)
     for old in fig_dir.glob("*.png"):
         old.unlink()
-    results = _stage_results(params)
-    walk, walk_reason = (_walk(params, results[("paper", "single")]) if simulate else (None, "no simulated walk (simulate=False)"))
-    rows = _parameter_rows(params) + [_from_sec6(r) for r in sec6.rows(params)] + _sec6_extra_rows(params)
-    rows += _stage7_rows(params, results) + _body_rows(params) + _claim_rows(params, results)
-    conclusion, corrections = _conclusion_rows(params, results, walk, walk_reason)
+    results = _stage_results(params=params)
+    walk, walk_reason = (_walk(params=params, results=results[("paper", "single")]) if simulate else (None, "no simulated walk (simulate=False)"))
+    rows = _parameter_rows(params=params) + [_from_sec6(r) for r in sec6.rows(params=params)] + _sec6_extra_rows(params=params)
+    rows += _stage7_rows(params=params, results=results) + _body_rows(params=params) + _claim_rows(params=params, results=results)
+    conclusion, corrections = _conclusion_rows(params=params, results=results, walk=walk, walk_reason=walk_reason)
     rows += conclusion
     order = {c.quantity + "|" + c.section: i for i, c in enumerate(CLAIMS_PAPER)}
     rows.sort(key=lambda r: order.get(r.quantity + "|" + r.section, len(order)))
@@ -185,7 +185,7 @@ def build(out_dir: str | os.PathLike, params: Params = DEFAULT, simulate: bool =
     overlay, replays = None, {}
     if simulate:
 
-        sweeps = kinematic_sweeps(params)
+        sweeps = kinematic_sweeps(params=params)
         overlay = _overlay(sweeps)
         for name, s in sweeps.items():
             report.twin_tracking.append((name, float(np.degrees(np.max(np.abs(s["theta"] - s["ref"].theta1)))),
@@ -195,7 +195,7 @@ def build(out_dir: str | os.PathLike, params: Params = DEFAULT, simulate: bool =
                 if not r.feasible:
                     continue
                 try:
-                    rep = twin_stage.stage_replay(r, params)
+                    rep = twin_stage.stage_replay(r, params=params)
                 except PhrError as exc:
                     report.notes.append(f"stage {n} ({key[0]}, {key[1]}): no replay ({exc})")
                     continue
@@ -203,7 +203,7 @@ def build(out_dir: str | os.PathLike, params: Params = DEFAULT, simulate: bool =
                 report.replays.append({"stage": n, "formulation": key[0], "actuation": key[1], "tf_s": r.tf_s,
                                        "p_mean_MPa": r.mean_pressure_Pa / MPA, "omega_end_rad_s": r.omega_end(),
                                        **rep.metrics()})
-    report.figures.update(report_figures.kinematics_figures(fig_dir, params, overlay=overlay))
+    report.figures.update(report_figures.kinematics_figures(fig_dir, params=params, overlay=overlay))
     report.figures.update(_stage_figures(results, replays, fig_dir))
     report.figures["Sec. 7, conclusion 3"] = _range_figure(corrections, walk, fig_dir)
     return report
@@ -354,9 +354,9 @@ def add_parser(subs, common) -> None:
     sub.set_defaults(run=cmd_paper)
 
 
-def cmd_paper(args, params: Params) -> int:
+def cmd_paper(args, *, params: Params) -> int:
     t0 = time.perf_counter()
-    report = build(args.out, params, simulate=not getattr(args, "no_sim", False))
+    report = build(args.out, params=params, simulate=not getattr(args, "no_sim", False))
     path = write_markdown(report)
     if getattr(args, "json", False):
         print(json.dumps({**as_json(report), "markdown": path}, indent=2))

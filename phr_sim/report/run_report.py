@@ -65,11 +65,11 @@ def _gait_figure(g, out: Path) -> str:
     return path.name
 
 
-def _gait_verdict(m: dict, params: Params) -> str:
+def _gait_verdict(m: dict, *, params: Params) -> str:
     """What the push geometry means for the walk: a rise the landing tripod cannot follow, or none."""
-    rise = statics.push_rise_m(params)
-    step = supply.push_step_length(params)
-    short = acceptance.short_landing(params)
+    rise = statics.push_rise_m(params=params)
+    step = supply.push_step_length(params=params)
+    short = acceptance.short_landing(params=params)
     if short:
         return (f"What limits the walk: {short} The trunk drops onto the landing tripod at every swap "
                 f"({_f(m['trunk_drop_mm'], 3)} mm at {_f(m['touchdown_speed_m_s'], 3)} m/s), the landings roll it (up to "
@@ -87,7 +87,7 @@ def _f(x, digits=4) -> str:
     return f"{x:.{digits}g}"
 
 
-def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -> None:
+def write(result: "pipeline.RunResult", out: Path, path: Path, *, params: Params) -> None:
     """Write ``report.md`` (and its PNG figures) for what ``result`` holds so far."""
     lines = ["# phr run report", ""]
     if result.interrupted:
@@ -138,7 +138,7 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -
             "| quantity | value |", "|---|---|",
             f"| steps | {m['steps']} |",
             f"| distance (m) | {_f(m['distance_m'])} (target {lo * g.steps:g}-{hi * g.steps:g}) |",
-            f"| step length (m) | {_f(m['step_length_m'])} (kinematic push: {supply.push_step_length(params):.3f}) |",
+            f"| step length (m) | {_f(m['step_length_m'])} (kinematic push: {supply.push_step_length(params=params):.3f}) |",
             f"| heading drift (deg) | {_f(m['heading_drift_deg'], 3)} (target within {acceptance.GAIT_HEADING_DEG:g}) |",
             f"| lateral drift (m) | {_f(m['lateral_drift_m'], 3)} |",
             f"| max pitch / roll (deg) | {_f(m['pitch_max_deg'], 3)} / {_f(m['roll_max_deg'], 3)} |",
@@ -146,7 +146,7 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, params: Params) -
             f"| trunk drop at the tripod swap (mm) | {_f(m['trunk_drop_mm'], 3)} |",
             f"| touchdown speed (m/s) | {_f(m['touchdown_speed_m_s'], 3)} |",
             f"| gas drawn (g) | {_f(1e3 * m['gas_kg'], 4)} |",
-            f"| pass | {'yes' if pipeline.gait_ok(result) else 'no'} |", "", _gait_verdict(m, params), "",
+            f"| pass | {'yes' if pipeline.gait_ok(result) else 'no'} |", "", _gait_verdict(m, params=params), "",
         ]
         figures.append(("Gait", _gait_figure(g, out)))
     lines += ["## Figures", ""] + [f"### {title}\n\n![{title}]({name})\n" for title, name in figures]

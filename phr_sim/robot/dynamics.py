@@ -68,7 +68,7 @@ class JointModel:
         return np.asarray(self.f(np.asarray(x, float), float(p))).ravel()
 
 
-def cylinder_force(p, chamber: Chamber = "cap", params: Params = DEFAULT):
+def cylinder_force(p, chamber: Chamber = "cap", *, params: Params = DEFAULT):
     """The cylinder's push force for gauge pressure ``p`` (Sec. 4.3: ``F = pi d^2 p / 4``).
 
     ``"rod"`` pressure acts on the annulus and pulls (negative force); ``"net"`` is the signed
@@ -82,7 +82,7 @@ def cylinder_force(p, chamber: Chamber = "cap", params: Params = DEFAULT):
     raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
 
 
-def chamber_pressures(p_net, params: Params = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+def chamber_pressures(p_net, *, params: Params = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
     """Split a signed cap-equivalent net pressure into (cap, rod) gauge pressures, one of them 0."""
     p_net = np.asarray(p_net, float)
     ratio = params.cylinder.cap_area_m2 / params.cylinder.rod_area_m2
@@ -97,7 +97,7 @@ def _vec(v) -> ca.DM:
     return ca.DM(list(v))
 
 
-def _cylinder_parts(prefix: str, pivot: ca.SX, pin: ca.SX, params: Params) -> tuple[list[Part], ca.SX]:
+def _cylinder_parts(prefix: str, pivot: ca.SX, pin: ca.SX, *, params: Params) -> tuple[list[Part], ca.SX]:
     """Tube (hinged at O2 = ``pivot``) and rod (pinned at O3 = ``pin``); returns the parts and ``l``."""
     cyl = params.cylinder
     n = pin - pivot  # eq. (5): l R2 e1 = O3 - O2
@@ -120,7 +120,7 @@ def _assemble(
     parts: list[Part],
     length: ca.SX,
     chamber: Chamber,
-    params: Params,
+    *, params: Params,
     cylinders: int = 1,
 ) -> JointModel:
     """Lagrange's equation for ``parts`` driven by ``cylinders`` cylinders of pin-to-pin ``length`` (eq. 22)."""
@@ -134,7 +134,7 @@ def _assemble(
         dphi = ca.jacobian(part.angle, theta)
         M += part.mass * ca.dot(dc, dc) + part.inertia * dphi**2
         V += part.mass * g * part.com[1]
-    force = cylinders * cylinder_force(p, chamber, params)
+    force = cylinders * cylinder_force(p, chamber, params=params)
     Q = force * ca.jacobian(length, theta)
     dM = ca.jacobian(M, theta)
     dV = ca.jacobian(V, theta)
@@ -161,21 +161,20 @@ def _check(inertia: str, chamber: str) -> None:
         raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
 
 
-def _shank_cylinder_on_thigh(theta_thigh, knee: float, origin: ca.SX, params: Params) -> list[Part]:
+def _shank_cylinder_on_thigh(theta_thigh, knee: float, origin: ca.SX, *, params: Params) -> list[Part]:
     """The shank's cylinder with the knee locked at ``knee``: rigid with the thigh."""
     pend = params.shank_pendulum
     R0 = _R(theta_thigh)
     knee_pos = origin + R0 @ _vec((params.thigh.length_m, 0.0))
     pivot = knee_pos + R0 @ _vec(pend.r2_m)
     pin = knee_pos + R0 @ _R(knee) @ _vec(pend.r1_m)
-    parts, _ = _cylinder_parts("shank_cyl", pivot, pin, params)
+    parts, _ = _cylinder_parts("shank_cyl", pivot, pin, params=params)
     return parts
 
 
 def swing_model(
     joint: str,
-    params: Params = DEFAULT,
-    *,
+    *, params: Params = DEFAULT,
     chamber: Chamber = "cap",
     parent_angle: float = 0.0,
     knee_angle: float | None = None,
@@ -198,7 +197,7 @@ def swing_model(
     Rp = _R(parent_angle)
     pivot = Rp @ _vec(pend.r2_m)
     pin = Rp @ _R(theta) @ _vec(pend.r1_m)
-    cylinder, l = _cylinder_parts(f"{joint}_cyl", pivot, pin, params)
+    cylinder, l = _cylinder_parts(f"{joint}_cyl", pivot, pin, params=params)
     world = parent_angle + theta
     if joint == "shank":
         if inertia == "paper":
@@ -208,7 +207,7 @@ def swing_model(
         else:
             rocker = [_link_part("shank", params.shank, origin, world)]
     else:
-        knee = kinematics.angle_range("shank", params)[0] if knee_angle is None else float(knee_angle)
+        knee = kinematics.angle_range("shank", params=params)[0] if knee_angle is None else float(knee_angle)
         if inertia == "paper":
             lumped = params.paper
             j_com = lumped.leg_inertia_hip_kg_m2 - lumped.leg_mass_kg * float(np.dot(lumped.leg_com_hip_m, lumped.leg_com_hip_m))
@@ -218,14 +217,13 @@ def swing_model(
             rocker = [
                 _link_part("thigh", params.thigh, origin, world),
                 _link_part("shank", params.shank, knee_pos, world + knee),
-                *_shank_cylinder_on_thigh(world, knee, origin, params),
+                *_shank_cylinder_on_thigh(world, knee, origin, params=params),
             ]
-    return _assemble(f"{joint}_swing", joint, theta, rocker + cylinder, l, chamber, params)
+    return _assemble(f"{joint}_swing", joint, theta, rocker + cylinder, l, chamber, params=params)
 
 
 def stance_model(
-    params: Params = DEFAULT,
-    *,
+    *, params: Params = DEFAULT,
     chamber: Chamber = "rod",
     legs: int = 3,
     knee_angle: float | None = None,
@@ -244,7 +242,7 @@ def stance_model(
     _check(inertia, chamber)
     if not (isinstance(legs, int) and 1 <= legs <= 6):
         raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
-    knee = kinematics.stance_knee_angle(params) if knee_angle is None else float(knee_angle)
+    knee = kinematics.stance_knee_angle(params=params) if knee_angle is None else float(knee_angle)
     carried = (0 if inertia == "paper" else legs) if carried_legs is None else carried_legs
     if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
         raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
@@ -252,10 +250,10 @@ def stance_model(
     R0 = _R(theta)
     leg_vec = _vec((params.thigh.length_m, 0.0)) + _R(knee) @ _vec((params.shank.length_m, 0.0))
     hip = -R0 @ leg_vec  # eq. (12), the stance foot at the origin
-    trunk_mass = params.trunk.mass_kg + carried * carried_mass(params)
+    trunk_mass = params.trunk.mass_kg + carried * carried_mass(params=params)
     trunk = Part("trunk", trunk_mass, 0.0, hip + _vec((0.0, params.trunk.com_height_m)), ca.SX(0))
     pend = params.thigh_pendulum
-    cylinder, l = _cylinder_parts("thigh_cyl", hip + _vec(pend.r2_m), hip + R0 @ _vec(pend.r1_m), params)
+    cylinder, l = _cylinder_parts("thigh_cyl", hip + _vec(pend.r2_m), hip + R0 @ _vec(pend.r1_m), params=params)
     if inertia == "paper":
         lumped = params.paper
         unit_angle = np.pi + theta + knee  # eq. (25), signed angles
@@ -266,14 +264,14 @@ def stance_model(
         leg = [
             _link_part("thigh", params.thigh, hip, theta),
             _link_part("shank", params.shank, knee_pos, theta + knee),
-            *_shank_cylinder_on_thigh(theta, knee, hip, params),
+            *_shank_cylinder_on_thigh(theta, knee, hip, params=params),
         ]
     # The stance legs move alike (the trunk does not rotate): one leg's parts, ``legs`` times heavier.
     parts = [trunk] + [Part(p.name, legs * p.mass, legs * p.inertia, p.com, p.angle) for p in leg + cylinder]
-    return _assemble("stance", "thigh", theta, parts, l, chamber, params, cylinders=legs)
+    return _assemble("stance", "thigh", theta, parts, l, chamber, params=params, cylinders=legs)
 
 
-def paper_torque(joint: str, theta, force, params: Params = DEFAULT) -> np.ndarray:
+def paper_torque(joint: str, theta, force, *, params: Params = DEFAULT) -> np.ndarray:
     """The joint torque of eq. (40), ``tau = F/l (R0 r1)^T (n1 e2 - n2 e1)``, as printed.
 
     With our counter-clockwise angles this is ``-F dl/dtheta``: eqs. (36)-(40) measure angles and

@@ -59,12 +59,12 @@ def _backend(*xs):
     return _ARRAY, np.broadcast_arrays(*arrays)
 
 
-def _vectors(joint: str, params: Params) -> tuple[tuple[float, float], tuple[float, float], int]:
+def _vectors(joint: str, *, params: Params) -> tuple[tuple[float, float], tuple[float, float], int]:
     pendulum = params.pendulum(joint)
     return pendulum.r1_m, pendulum.r2_m, pendulum.branch
 
 
-def _check_range(l, params: Params, m) -> None:
+def _check_range(l, *, params: Params, m) -> None:
     lo, hi = params.cylinder.length_min_m - _LENGTH_TOL, params.cylinder.length_max_m + _LENGTH_TOL
     if m is _SCALAR:
         bad = not lo <= l <= hi
@@ -81,10 +81,10 @@ def _check_range(l, params: Params, m) -> None:
         )
 
 
-def check_length(l, params: Params = DEFAULT) -> np.ndarray:
+def check_length(l, *, params: Params = DEFAULT) -> np.ndarray:
     """``l`` as an array, or :class:`OutOfReach` when it leaves the cylinder's stroke."""
     m, (l,) = _backend(l)
-    _check_range(l, params, m)
+    _check_range(l, params=params, m=m)
     return np.asarray(l)
 
 
@@ -103,7 +103,7 @@ def rocker_angle(r1, r2, l, branch: int, m=_ARRAY):
     return math.pi - (math.pi - theta) % (2.0 * math.pi)
 
 
-def parallel_pendulum(joint: str, l, v=0.0, a=0.0, params: Params = DEFAULT) -> PendulumState:
+def parallel_pendulum(joint: str, l, v=0.0, a=0.0, *, params: Params = DEFAULT) -> PendulumState:
     """Rocker and push-rod state for cylinder length ``l``, rate ``v``, acceleration ``a`` (eqs. 4-11).
 
     Where a printed equation differs from the derivative of the one before it, the derivative is
@@ -111,8 +111,8 @@ def parallel_pendulum(joint: str, l, v=0.0, a=0.0, params: Params = DEFAULT) -> 
     ``- omega1^2 r2^T R1 r1`` (``docs/paper-errata.md``). Plain numbers give plain floats.
     """
     m, (l, v, a) = _backend(l, v, a)
-    _check_range(l, params, m)
-    r1, r2, branch = _vectors(joint, params)
+    _check_range(l, params=params, m=m)
+    r1, r2, branch = _vectors(joint, params=params)
     (a1, b1), (a2, b2) = r1, r2
     theta1 = rocker_angle(r1, r2, l, branch, m)
     c, s = m.cos(theta1), m.sin(theta1)
@@ -129,26 +129,26 @@ def parallel_pendulum(joint: str, l, v=0.0, a=0.0, params: Params = DEFAULT) -> 
     return PendulumState(l, v, a, theta1, omega1, alpha1, theta2, omega2, alpha2)
 
 
-def joint_angle(joint: str, l, params: Params = DEFAULT) -> np.ndarray:
+def joint_angle(joint: str, l, *, params: Params = DEFAULT) -> np.ndarray:
     """The joint (rocker) angle for cylinder length ``l`` on the paper's branch (eqs. 2-4)."""
     m, (l,) = _backend(l)
-    _check_range(l, params, m)
-    r1, r2, branch = _vectors(joint, params)
+    _check_range(l, params=params, m=m)
+    r1, r2, branch = _vectors(joint, params=params)
     return rocker_angle(r1, r2, l, branch, m)
 
 
-def angle_range(joint: str, params: Params = DEFAULT) -> tuple[float, float]:
+def angle_range(joint: str, *, params: Params = DEFAULT) -> tuple[float, float]:
     """The joint angles at the retracted and extended ends of the stroke, in that order."""
     cyl = params.cylinder
-    return float(joint_angle(joint, cyl.length_min_m, params)), float(joint_angle(joint, cyl.length_max_m, params))
+    return float(joint_angle(joint, cyl.length_min_m, params=params)), float(joint_angle(joint, cyl.length_max_m, params=params))
 
 
-def cylinder_length(joint: str, theta, params: Params = DEFAULT) -> np.ndarray:
+def cylinder_length(joint: str, theta, *, params: Params = DEFAULT) -> np.ndarray:
     """The cylinder length ``|R(theta) r1 - r2|`` (eq. 2): the inverse of :func:`joint_angle`."""
     _, (theta,) = _backend(theta)
     theta = np.asarray(theta)
-    r1, r2 = (np.array(v) for v in _vectors(joint, params)[:2])
-    lo, hi = sorted(angle_range(joint, params))
+    r1, r2 = (np.array(v) for v in _vectors(joint, params=params)[:2])
+    lo, hi = sorted(angle_range(joint, params=params))
     tol = 1e-9
     bad = (theta < lo - tol) | (theta > hi + tol)
     if np.any(bad):
@@ -162,10 +162,10 @@ def cylinder_length(joint: str, theta, params: Params = DEFAULT) -> np.ndarray:
     return np.hypot(n[0], n[1])
 
 
-def length_gradient(joint: str, theta, params: Params = DEFAULT) -> np.ndarray:
+def length_gradient(joint: str, theta, *, params: Params = DEFAULT) -> np.ndarray:
     """``dl/dtheta = (R r1)^T S(1) r2 / l``, the cylinder's lever arm: joint torque = F dl/dtheta."""
     theta = np.asarray(theta, dtype=float)
-    r1, r2 = (np.array(v) for v in _vectors(joint, params)[:2])
+    r1, r2 = (np.array(v) for v in _vectors(joint, params=params)[:2])
     R1r1 = so2.apply(so2.R(theta), r1)
     n = R1r1 - r2.reshape((2,) + (1,) * theta.ndim)
     l = np.hypot(n[0], n[1])
@@ -191,35 +191,35 @@ class BodyState:
     a: np.ndarray  # eq. (16)
 
 
-def _leg_vectors(params: Params, shape) -> tuple[np.ndarray, np.ndarray]:
+def _leg_vectors(*, params: Params, shape) -> tuple[np.ndarray, np.ndarray]:
     ones = np.ones(shape)
     r01 = np.array([params.thigh.length_m * ones, 0.0 * ones])  # knee O1 in the thigh frame
     r12 = np.array([params.shank.length_m * ones, 0.0 * ones])  # foot O2 in the shank frame
     return r01, r12
 
 
-def foot_position(theta_thigh, theta_shank, params: Params = DEFAULT) -> np.ndarray:
+def foot_position(theta_thigh, theta_shank, *, params: Params = DEFAULT) -> np.ndarray:
     """The foot tip relative to the hip, ``R0 (r01 + R1 r12)`` (the leg part of eq. 12)."""
     theta0, theta1 = np.broadcast_arrays(np.asarray(theta_thigh, float), np.asarray(theta_shank, float))
-    r01, r12 = _leg_vectors(params, theta0.shape)
+    r01, r12 = _leg_vectors(params=params, shape=theta0.shape)
     return so2.apply(so2.R(theta0), r01 + so2.apply(so2.R(theta1), r12))
 
 
-def knee_position(theta_thigh, params: Params = DEFAULT) -> np.ndarray:
+def knee_position(theta_thigh, *, params: Params = DEFAULT) -> np.ndarray:
     """The knee (shank joint) relative to the hip, ``R0 r01``."""
     theta0 = np.asarray(theta_thigh, float)
-    r01, _ = _leg_vectors(params, theta0.shape)
+    r01, _ = _leg_vectors(params=params, shape=theta0.shape)
     return so2.apply(so2.R(theta0), r01)
 
 
-def body_state(theta0, omega0, alpha0, theta1, omega1=0.0, alpha1=0.0, params: Params = DEFAULT) -> BodyState:
+def body_state(theta0, omega0, alpha0, theta1, omega1=0.0, alpha1=0.0, *, params: Params = DEFAULT) -> BodyState:
     """The hip relative to the stance foot (eqs. 12, 14, 16), the foot fixed at the origin.
 
     Eq. (12) with ``r_I2 = 0`` and ``r_B0 = 0``: ``p_B = -R0 (r01 + R1 r12)``; its derivatives are
     eqs. (14) and (16) with ``dR/dt = omega R S(1)``.
     """
     th0, w0, a0, th1, w1, a1 = np.broadcast_arrays(*(np.asarray(x, float) for x in (theta0, omega0, alpha0, theta1, omega1, alpha1)))
-    r01, r12 = _leg_vectors(params, th0.shape)
+    r01, r12 = _leg_vectors(params=params, shape=th0.shape)
     R0, R1 = so2.R(th0), so2.R(th1)
     R1r12 = so2.apply(R1, r12)
     u = r01 + R1r12  # r01 + R1 r12
@@ -245,7 +245,7 @@ def leg_unit_angle(theta_thigh, theta_shank) -> np.ndarray:
     return so2.wrap(np.pi + np.asarray(theta_thigh, float) + np.asarray(theta_shank, float))
 
 
-def hip_over_foot_vector(theta_shank, params: Params = DEFAULT) -> np.ndarray:
+def hip_over_foot_vector(theta_shank, *, params: Params = DEFAULT) -> np.ndarray:
     """``r_f``, the hip in the leg unit's frame (Sec. 6: [463; 216.5] mm at the stance knee)."""
     th1 = np.asarray(theta_shank, float)
     return params.thigh.length_m * so2.apply(so2.R(-th1), so2.E1) + np.array([params.shank.length_m, 0.0])
@@ -261,7 +261,7 @@ class Stroke:
     a: np.ndarray
 
 
-def stroke(l_start: float, l_end: float, samples: int = 201, params: Params = DEFAULT) -> Stroke:
+def stroke(l_start: float, l_end: float, samples: int = 201, *, params: Params = DEFAULT) -> Stroke:
     """The Sec. 6 stroke: from rest at ``l_start`` with constant acceleration to ``l_end``.
 
     The acceleration is the profile's (10 m/s^2); the duration follows, ``sqrt(2 |dl| / a)``, which
@@ -269,7 +269,7 @@ def stroke(l_start: float, l_end: float, samples: int = 201, params: Params = DE
     """
     if samples < 2:
         raise ParameterError("a stroke needs at least 2 samples", value=samples, allowed=">= 2")
-    check_length(np.array([l_start, l_end]), params)
+    check_length(np.array([l_start, l_end]), params=params)
     acc = params.stroke_profile.acceleration_m_s2 * np.sign(l_end - l_start)
     duration = np.sqrt(2.0 * abs(l_end - l_start) / params.stroke_profile.acceleration_m_s2)
     t = np.linspace(0.0, duration, samples)
@@ -288,7 +288,7 @@ class Motion:
     pendulum: PendulumState
 
 
-def sec6_motions(samples: int = 201, params: Params = DEFAULT) -> dict[str, Motion]:
+def sec6_motions(samples: int = 201, *, params: Params = DEFAULT) -> dict[str, Motion]:
     """The four actions of one step (Sec. 2, Fig. 3) under the Sec. 6 stroke profile.
 
     ``shank_lift`` (248 -> 198 mm), ``thigh_swing`` (198 -> 248), ``shank_lower`` (198 -> 248) and
@@ -296,33 +296,33 @@ def sec6_motions(samples: int = 201, params: Params = DEFAULT) -> dict[str, Moti
     """
     out = {}
     for act in ACTIONS:
-        s = stroke(*act.stroke_lengths(params=params), samples, params)
-        out[act.name] = Motion(act.name, act.joint, s, parallel_pendulum(act.joint, s.l, s.v, s.a, params))
+        s = stroke(*act.stroke_lengths(params=params), samples, params=params)
+        out[act.name] = Motion(act.name, act.joint, s, parallel_pendulum(act.joint, s.l, s.v, s.a, params=params))
     return out
 
 
-def stance_knee_angle(params: Params = DEFAULT) -> float:
+def stance_knee_angle(*, params: Params = DEFAULT) -> float:
     """The knee angle in stance: the shank cylinder extended onto its stop (Sec. 6: -60 deg)."""
-    return float(joint_angle("shank", params.cylinder.length_max_m, params))
+    return float(joint_angle("shank", params.cylinder.length_max_m, params=params))
 
 
-def home_lengths(params: Params = DEFAULT) -> tuple[float, float]:
+def home_lengths(*, params: Params = DEFAULT) -> tuple[float, float]:
     """The start-of-step stance: thigh cylinder extended (-85.557 deg), knee on its stance stop."""
     return params.cylinder.length_max_m, params.cylinder.length_max_m
 
 
-def hip_height(params: Params = DEFAULT) -> float:
+def hip_height(*, params: Params = DEFAULT) -> float:
     """Height of the hips (the trunk frame) over the floor in ``home``: the foot sphere on the floor.
 
     The foot tip of :func:`foot_position` is the foot sphere's centre (site
     ``{leg}_foot``); it stands one foot radius above the floor.
     """
-    lt, ls = home_lengths(params)
-    foot = foot_position(joint_angle("thigh", lt, params), joint_angle("shank", ls, params), params)
+    lt, ls = home_lengths(params=params)
+    foot = foot_position(joint_angle("thigh", lt, params=params), joint_angle("shank", ls, params=params), params=params)
     return float(-foot[1]) + params.foot.radius_m
 
 
-def hip_position(leg: str, params: Params = DEFAULT) -> list[float]:
+def hip_position(leg: str, *, params: Params = DEFAULT) -> list[float]:
     """The hip of ``leg`` in the trunk frame: x = +pitch (front), 0, -pitch (rear); y = +-half width."""
     if leg not in LEGS:
         raise ParameterError("unknown leg", value=leg, allowed=", ".join(LEGS))

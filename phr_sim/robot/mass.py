@@ -9,18 +9,18 @@ import numpy as np
 from phr_sim.params import DEFAULT, Params
 
 
-def carried_mass(params: Params = DEFAULT) -> float:
+def carried_mass(*, params: Params = DEFAULT) -> float:
     """The mass of one leg with both cylinders: what each swinging leg adds to the trunk in stance."""
     cyl = params.cylinder
     return params.thigh.mass_kg + params.shank.mass_kg + 2.0 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
 
 
-def leg_mass(params: Params) -> float:
+def leg_mass(*, params: Params) -> float:
     cyl = params.cylinder
     return params.thigh.mass_kg + params.shank.mass_kg + 2 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
 
 
-def leg_body(knee: float, params: Params):
+def leg_body(knee: float, *, params: Params):
     """Thigh + shank + shank cylinder as one rigid body with the knee at ``knee``: mass, inertia about
     the hip, centre in the thigh frame, inertia about the foot tip, centre in the leg-unit frame."""
     cyl, pend = params.cylinder, params.shank_pendulum

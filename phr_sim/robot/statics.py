@@ -38,7 +38,7 @@ HOLD_MARGIN = 1.5
 HOLD_STEP_PA = 0.01e6
 
 
-def foot_loads(params: Params = DEFAULT, total_mass: float | None = None, com_x: float | None = None) -> dict[str, float]:
+def foot_loads(*, params: Params = DEFAULT, total_mass: float | None = None, com_x: float | None = None) -> dict[str, float]:
     """Vertical foot loads (N) in ``home``: a rigid trunk on six equally compliant legs.
 
     Per side the loads are linear in the foot's x, ``N_i = a + b (x_i - x_c)``, with the side's half
@@ -47,33 +47,33 @@ def foot_loads(params: Params = DEFAULT, total_mass: float | None = None, com_x:
     stand 260 mm in front of the hips, so the rear legs carry more than the front ones.
     """
     if total_mass is None:
-        total_mass = params.trunk.mass_kg + 6 * leg_mass(params)
+        total_mass = params.trunk.mass_kg + 6 * leg_mass(params=params)
     if com_x is None:
         com_x = params.trunk.mass_kg * params.trunk.com_forward_m / total_mass
-    lt, ls = home_lengths(params)
-    foot = kinematics.foot_position(kinematics.joint_angle("thigh", lt, params), kinematics.joint_angle("shank", ls, params), params)
+    lt, ls = home_lengths(params=params)
+    foot = kinematics.foot_position(kinematics.joint_angle("thigh", lt, params=params), kinematics.joint_angle("shank", ls, params=params), params=params)
     half = total_mass * params.gravity_m_s2 / 2.0
     out = {}
     for side in "lr":
         legs = [side + p for p in "fmr"]
-        u = np.array([hip_position(leg, params)[0] - foot[0] - com_x for leg in legs])
+        u = np.array([hip_position(leg, params=params)[0] - foot[0] - com_x for leg in legs])
         A = np.array([[len(u), u.sum()], [u.sum(), (u * u).sum()]])
         a, b = np.linalg.solve(A, [half, 0.0])
         out.update({leg: float(a + b * ui) for leg, ui in zip(legs, u)})
     return out
 
 
-def stance_trunk_mass(params: Params = DEFAULT, legs: int = STANCE_LEGS, carried_legs: int = STANCE_CARRIED_LEGS) -> float:
+def stance_trunk_mass(*, params: Params = DEFAULT, legs: int = STANCE_LEGS, carried_legs: int = STANCE_CARRIED_LEGS) -> float:
     """The stance rig's trunk mass: one stance leg's share of the trunk and the carried (swinging) legs.
 
     ``dynamics.stance_model`` moves ``legs`` stance legs alike under a trunk that does not rotate,
     so its equation of motion is ``legs`` times that of one leg under ``1 / legs`` of the load:
     ``(trunk + carried_legs x leg) / legs`` = 11.876 kg for the tripod (30 kg + 3 x 1.876 kg) / 3.
     """
-    return (params.trunk.mass_kg + carried_legs * leg_mass(params)) / legs
+    return (params.trunk.mass_kg + carried_legs * leg_mass(params=params)) / legs
 
 
-def holding_pressures(params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
+def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
     """Gauge pressures (Pa) per actuator that hold ``home``: each cylinder pressed onto its extended stop.
 
     For each joint the foot load ``N`` and the links' weights give a joint torque ``tau``; along the
@@ -83,11 +83,11 @@ def holding_pressures(params: Params = DEFAULT, loads: dict[str, float] | None =
     the same on every knee. The thigh's load presses its cylinder onto the stop by itself; it gets
     the valve's minimum pressure as a preload. Rod chambers are vented.
     """
-    loads = foot_loads(params) if loads is None else loads
+    loads = foot_loads(params=params) if loads is None else loads
     g = params.gravity_m_s2
-    lt, ls = home_lengths(params)
-    th_t = float(kinematics.joint_angle("thigh", lt, params))
-    th_s = float(kinematics.joint_angle("shank", ls, params))
+    lt, ls = home_lengths(params=params)
+    th_t = float(kinematics.joint_angle("thigh", lt, params=params))
+    th_s = float(kinematics.joint_angle("shank", ls, params=params))
     knee = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.length_m
     shank_dir = np.array([math.cos(th_t + th_s), math.sin(th_t + th_s)])
     foot = knee + params.shank.length_m * shank_dir
@@ -99,7 +99,7 @@ def holding_pressures(params: Params = DEFAULT, loads: dict[str, float] | None =
         tau_knee = (foot[0] - knee[0]) * N - (shank_com[0] - knee[0]) * params.shank.mass_kg * g
         tau_hip = foot[0] * N - (shank_com[0] * params.shank.mass_kg + thigh_com[0] * params.thigh.mass_kg) * g
         for joint, tau, th in (("shank", tau_knee, th_s), ("thigh", tau_hip, th_t)):
-            load = tau / float(kinematics.length_gradient(joint, th, params))
+            load = tau / float(kinematics.length_gradient(joint, th, params=params))
             need[joint] = max(need[joint], -load)
     out = {}
     p_min, p_max = params.valve.p_min_Pa, params.valve.p_max_Pa
@@ -119,24 +119,24 @@ def holding_pressures(params: Params = DEFAULT, loads: dict[str, float] | None =
     return out
 
 
-def tripod_holds(params: Params = DEFAULT) -> dict[str, float]:
+def tripod_holds(*, params: Params = DEFAULT) -> dict[str, float]:
     """Holding pressures for a leg of a tripod in stance: the home keyframe's rule (1.5 times the
     static need) for a foot carrying half the robot's weight. On three legs the most loaded foot
     carries up to that (195 of 405 N at the start of a push); the six-leg home pressures let the
     knees fold."""
-    weight = (params.trunk.mass_kg + 6 * robot_mass.carried_mass(params)) * params.gravity_m_s2
-    return holding_pressures(params, loads={leg: 0.5 * weight for leg in actions.LEGS})
+    weight = (params.trunk.mass_kg + 6 * robot_mass.carried_mass(params=params)) * params.gravity_m_s2
+    return holding_pressures(params=params, loads={leg: 0.5 * weight for leg in actions.LEGS})
 
 
-def push_rise_m(params: Params = DEFAULT) -> float:
+def push_rise_m(*, params: Params = DEFAULT) -> float:
     """How far a push raises the hips over the stance foot, knee on its stance stop (m): 67 mm with
     the paper's mounting (notes.md), about 0 with a push arc that straddles the vertical."""
-    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params)
-    knee = kinematics.stance_knee_angle(params)
-    return float(kinematics.foot_position(thigh_extended, knee, params)[1] - kinematics.foot_position(thigh_retracted, knee, params)[1])
+    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params=params)
+    knee = kinematics.stance_knee_angle(params=params)
+    return float(kinematics.foot_position(thigh_extended, knee, params=params)[1] - kinematics.foot_position(thigh_retracted, knee, params=params)[1])
 
 
-def landing_time(params: Params = DEFAULT) -> float:
+def landing_time(*, params: Params = DEFAULT) -> float:
     """How long the trunk takes to come down onto a tripod that landed short: free fall over the
     push's rise (:func:`push_rise_m`), with 20 % to settle."""
-    return 1.2 * math.sqrt(2.0 * max(push_rise_m(params), 0.0) / params.gravity_m_s2)
+    return 1.2 * math.sqrt(2.0 * max(push_rise_m(params=params), 0.0) / params.gravity_m_s2)

@@ -57,7 +57,7 @@ class Stage:
     def range_rad(self) -> float:
         return abs(self.theta_end - self.theta_start)
 
-    def brake_ratio(self, params: Params) -> float:
+    def brake_ratio(self, *, params: Params) -> float:
         """Braking force per unit driving-equivalent pressure: A_brake / A_drive."""
         cyl = params.cylinder
         return cyl.cap_area_m2 / cyl.rod_area_m2 if self.drive == "rod" else cyl.rod_area_m2 / cyl.cap_area_m2
@@ -74,21 +74,21 @@ STAGE_CLAIMS = {
 
 
 @lru_cache(maxsize=32)
-def stage(number: int, params: Params = DEFAULT, inertia: str = "links") -> Stage:
+def stage(number: int, *, params: Params = DEFAULT, inertia: str = "links") -> Stage:
     """Stage ``number`` (1-4) of the tripod gait's swing and push."""
     if number not in (1, 2, 3, 4):
         raise ParameterError("unknown stage", value=number, allowed="1, 2, 3 or 4")
     act = action(number)
     l_thigh, l_shank = act.start_lengths(params=params)
-    theta_thigh = float(kinematics.joint_angle("thigh", l_thigh, params))
-    theta_shank = float(kinematics.joint_angle("shank", l_shank, params))
+    theta_thigh = float(kinematics.joint_angle("thigh", l_thigh, params=params))
+    theta_shank = float(kinematics.joint_angle("shank", l_shank, params=params))
     if act.tripod == "stance":
-        model = dynamics.stance_model(params, chamber=act.drive, inertia=inertia)
+        model = dynamics.stance_model(params=params, chamber=act.drive, inertia=inertia)
     elif act.joint == "shank":
-        model = dynamics.swing_model("shank", params, chamber=act.drive, parent_angle=theta_thigh, inertia=inertia)
+        model = dynamics.swing_model("shank", params=params, chamber=act.drive, parent_angle=theta_thigh, inertia=inertia)
     else:
-        model = dynamics.swing_model("thigh", params, chamber=act.drive, knee_angle=theta_shank, inertia=inertia)
-    start, end = (float(kinematics.joint_angle(act.joint, length, params)) for length in act.stroke_lengths(params=params))
+        model = dynamics.swing_model("thigh", params=params, chamber=act.drive, knee_angle=theta_shank, inertia=inertia)
+    start, end = (float(kinematics.joint_angle(act.joint, length, params=params)) for length in act.stroke_lengths(params=params))
     return Stage(number, act.title, act.joint, model, start, end, act.drive, STAGE_CLAIMS[number])
 
 
@@ -217,5 +217,5 @@ def pressure_for_time(st: Stage, tf: float, p_min: float, p_max: float) -> float
 def swing(name: str, p: float, t_end: float = 1.0, *, params: Params = DEFAULT) -> tuple[IntegratedStroke, float, float]:
     """A swing action (``shank_lift``, ``thigh_swing``, ``shank_lower``) at constant ``p`` until its
     stop: the :class:`IntegratedStroke`, the start and the stop angle."""
-    st = stage(action(name).stage, params)
+    st = stage(action(name).stage, params=params)
     return integrate_stroke(st.model, [st.theta_start, 0.0], p, t_end, st.theta_end), st.theta_start, st.theta_end

@@ -40,7 +40,7 @@ class Pneumatics:
         travel = self._offset + self._sign * twin.data.qpos[self.stroke_qpos]
         ctrl = twin.data.ctrl
         self.sims = [
-            pneumatics_chamber.ChamberSim("cap" if c else "rod", float(x), p, model=model, p_abs_Pa=float(ctrl[i]) + self.p_atm)
+            pneumatics_chamber.ChamberSim("cap" if c else "rod", float(x), params=p, model=model, p_abs_Pa=float(ctrl[i]) + self.p_atm)
             for i, (c, x) in enumerate(zip(cap, travel))
         ]
         self.commands = np.zeros(len(self.names))

@@ -166,7 +166,7 @@ def quat_y(theta: float) -> list[float]:
     return [math.cos(theta / 2.0), 0.0, math.sin(theta / 2.0), 0.0]
 
 
-def leg_pose(l_thigh: float, l_shank: float, params: Params = DEFAULT) -> dict[str, float]:
+def leg_pose(l_thigh: float, l_shank: float, *, params: Params = DEFAULT) -> dict[str, float]:
     """The six ``qpos`` of one leg whose cylinders have pin-to-pin lengths ``l_thigh``, ``l_shank``.
 
     Keys are the joint names without the leg prefix: ``thigh``, ``shank`` (the paper's joint
@@ -197,7 +197,7 @@ def cylinder_part_inertia(mass: float, planar: float, radius: float) -> list[flo
     return [mass * radius**2 / 2.0, planar, planar]
 
 
-def _defaults(spec: mujoco.MjSpec, params: Params, opts: Options, lag: bool) -> dict[str, mujoco.MjsDefault]:
+def _defaults(spec: mujoco.MjSpec, *, params: Params, opts: Options, lag: bool) -> dict[str, mujoco.MjsDefault]:
     cyl = params.cylinder
     main = spec.add_default("phr", spec.default)
     main.joint.axis = [0.0, 1.0, 0.0]
@@ -285,7 +285,7 @@ def _cylinder(
     joint: str,
     joint_origin: list[float],
     theta2_ref: float,
-    params: Params,
+    *, params: Params,
     c: dict,
 ) -> None:
     """Tube hinged at O2 on ``parent``, rod sliding in it; sites at O2 (parent) and the rod's end."""
@@ -316,9 +316,9 @@ def _cylinder(
     rod.add_site(name=f"{name}_rod_end", pos=[0.0, 0.0, 0.0])
 
 
-def _leg(trunk: mujoco.MjsBody, leg: str, params: Params, c: dict, theta2: dict[str, float]) -> None:
+def _leg(trunk: mujoco.MjsBody, leg: str, *, params: Params, c: dict, theta2: dict[str, float]) -> None:
     th, sh = params.thigh, params.shank
-    hip = hip_position(leg, params)
+    hip = hip_position(leg, params=params)
     trunk.add_site(name=f"{leg}_hip", pos=hip)
     thigh = trunk.add_body(name=f"{leg}_thigh", pos=hip)
     _inertial(thigh, th.mass_kg, to_mj(th.com_m), link_inertia(th.mass_kg, th.inertia_kg_m2))
@@ -343,13 +343,12 @@ def _leg(trunk: mujoco.MjsBody, leg: str, params: Params, c: dict, theta2: dict[
     # The foot tip (kinematics.foot_position) is the sphere's centre; the site's sphere, a little
     # larger than the foot, holds the touch sensor's contacts.
     shank.add_site(name=f"{leg}_foot", pos=tip, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1.25 * params.foot.radius_m, 0.0, 0.0])
-    _cylinder(thigh, leg, "shank", knee, theta2["shank"], params, c)
-    _cylinder(trunk, leg, "thigh", hip, theta2["thigh"], params, c)
+    _cylinder(thigh, leg, "shank", knee, theta2["shank"], params=params, c=c)
+    _cylinder(trunk, leg, "thigh", hip, theta2["thigh"], params=params, c=c)
 
 
 def build(
-    params: Params = DEFAULT,
-    *,
+    *, params: Params = DEFAULT,
     rig: str = "free",
     lag: bool = True,
     legs: tuple[str, ...] | None = None,
@@ -380,7 +379,7 @@ def build(
 
     spec = mujoco.MjSpec()
     spec.modelname = {"free": "phr", "single_leg": "phr_single_leg", "stance": "phr_stance"}[rig]
-    spec.comment = header_comment(params, rig)
+    spec.comment = header_comment(params=params, rig=rig)
     spec.compiler.degree = False
     spec.compiler.autolimits = True
     spec.option.timestep = opts.timestep_s
@@ -390,13 +389,13 @@ def build(
     if not opts.islands:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     spec.option.gravity = [0.0, 0.0, -params.gravity_m_s2]
-    c = _defaults(spec, params, opts, lag)
+    c = _defaults(spec, params=params, opts=opts, lag=lag)
     _materials(spec)
 
-    lt, ls = home_lengths(params)
-    home = leg_pose(lt, ls, params)
+    lt, ls = home_lengths(params=params)
+    home = leg_pose(lt, ls, params=params)
     theta2 = {j: home[f"{j}_tube"] for j in JOINTS}
-    z0 = SINGLE_LEG_HIP_HEIGHT_M if rig == "single_leg" else hip_height(params)
+    z0 = SINGLE_LEG_HIP_HEIGHT_M if rig == "single_leg" else hip_height(params=params)
     trunk = spec.worldbody.add_body(name="trunk", pos=[0.0, 0.0, z0], childclass="phr")
     if rig == "free":
         trunk.add_freejoint(name="root")
@@ -406,12 +405,12 @@ def build(
             trunk.add_joint(name=f"root_{axis}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=vec)
     tr = params.trunk
     a, b, h = tr.size_m
-    m = stance_trunk_mass(params) if rig == "stance" else tr.mass_kg
+    m = stance_trunk_mass(params=params) if rig == "stance" else tr.mass_kg
     _inertial(trunk, m, [tr.com_forward_m, 0.0, tr.com_height_m], [m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0])
     trunk.add_geom(name="trunk", type=mujoco.mjtGeom.mjGEOM_BOX, size=[a / 2.0, b / 2.0, h / 2.0], material="trunk", default=c["visual"])
     trunk.add_site(name="imu", pos=[0.0, 0.0, 0.0])
     for leg in legs:
-        _leg(trunk, leg, params, c, theta2)
+        _leg(trunk, leg, params=params, c=c, theta2=theta2)
 
     for leg in legs:
         for joint in JOINTS:
@@ -421,7 +420,7 @@ def build(
                 name1=f"{n}_rod_end", name2=f"{n}_cyl_end", default=c["phr"],
             )
     if rig == "stance":
-        _stance_pivot(spec, legs[0], params, z0, home)
+        _stance_pivot(spec, legs[0], params=params, z0=z0, home=home)
     for leg in legs:
         for joint in JOINTS:
             n = f"{leg}_{joint}"
@@ -442,21 +441,21 @@ def build(
     _sensors(spec, legs)
 
     if rig == "free":
-        _home_key(spec, params, legs, z0, home, lag)
+        _home_key(spec, params=params, legs=legs, z0=z0, home=home, lag=lag)
     else:
-        _home_key(spec, params, legs, None, home, lag, pressures=False)
+        _home_key(spec, params=params, legs=legs, z0=None, home=home, lag=lag, pressures=False)
     return spec
 
 
-def _stance_pivot(spec: mujoco.MjSpec, leg: str, params: Params, z0: float, home: dict[str, float]) -> None:
+def _stance_pivot(spec: mujoco.MjSpec, leg: str, *, params: Params, z0: float, home: dict[str, float]) -> None:
     """The stance rig's foot: pinned at its home position (site ``{leg}_foot_pivot`` on the world).
 
     The pin is a connect between the foot site and the pivot, with the cylinder pins' softness: a
     hinge at a fixed point, as the stance model's foot. The foot geom is taken off the floor's
     contacts: the pinned sphere turns about its centre, and floor friction would brake it.
     """
-    foot = kinematics.foot_position(home["thigh"], home["shank"], params)
-    hip = hip_position(leg, params)
+    foot = kinematics.foot_position(home["thigh"], home["shank"], params=params)
+    hip = hip_position(leg, params=params)
     pivot = [h + f for h, f in zip(hip, to_mj(foot))]
     pivot[2] += z0
     spec.worldbody.add_site(name=f"{leg}_foot_pivot", pos=pivot, group=4, size=[0.005, 0.0, 0.0])
@@ -485,7 +484,7 @@ def _sensors(spec: mujoco.MjSpec, legs) -> None:
     spec.add_sensor(name="trunk_angvel", type=S.mjSENS_FRAMEANGVEL, objtype=O.mjOBJ_SITE, objname="imu")
 
 
-def _home_key(spec, params, legs, z0, home, lag, pressures=True) -> None:
+def _home_key(spec, *, params, legs, z0, home, lag, pressures=True) -> None:
     """The ``home`` keyframe: every leg at the start-of-step stance, the holding pressures applied."""
     model = spec.compile()
     qpos = model.qpos0.copy()
@@ -498,7 +497,7 @@ def _home_key(spec, params, legs, z0, home, lag, pressures=True) -> None:
             qpos[model.jnt_qposadr[jid]] = value
     ctrl = np.zeros(model.nu)
     if pressures:
-        hold = holding_pressures(params)
+        hold = holding_pressures(params=params)
         for i in range(model.nu):
             ctrl[i] = hold[mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i)]
     act = ctrl.copy() if lag else np.zeros(0)
@@ -556,9 +555,9 @@ def scene_xml() -> str:
 """
 
 
-def robot_xml(params: Params = DEFAULT, **kw) -> str:
+def robot_xml(*, params: Params = DEFAULT, **kw) -> str:
     """``models/phr.xml``: :func:`build` written as MJCF (MuJoCo writes 6 significant digits)."""
-    xml = build(params, **kw).to_xml()
+    xml = build(params=params, **kw).to_xml()
     # MuJoCo's writer leaves out attributes at their default (state autolimits, as Menagerie does)
     # and sizes the keyframes explicitly (the compiler counts them itself).
     xml = xml.replace('<compiler angle="radian"/>', '<compiler angle="radian" autolimits="true"/>', 1)
@@ -572,12 +571,12 @@ _RIG_TITLES = {
 }
 
 
-def header_comment(params: Params, rig: str) -> str:
+def header_comment(*, params: Params, rig: str) -> str:
     cyl = params.cylinder
-    lt, ls = home_lengths(params)
+    lt, ls = home_lengths(params=params)
     hold = ""
     if rig == "free":
-        p = holding_pressures(params)
+        p = holding_pressures(params=params)
         hold = (
             f"\n  ctrl = act = holding pressures: cap {p['lf_shank_cap'] / 1e6:g} MPa on the knees (the load retracts"
             f"\n  them), cap {p['lf_thigh_cap'] / 1e6:g} MPa on the thighs (the load presses them onto the stop), rods vented."
@@ -608,5 +607,5 @@ def header_comment(params: Params, rig: str) -> str:
   from O3; trunk {params.trunk.mass_kg:g} kg; bore {cyl.bore_m * 1e3:g} mm (conclusion 3); pressures 0.15-0.8 MPa.
   Not in the paper (params.py gives the reasons): thigh mass, rod diameter, hip layout, trunk box,
   foot, valve lag; the axial inertias (m r^2 / 2) and the soft-constraint settings (mjcf.py).
-  home: thigh cylinders at {lt * 1e3:g} mm, knee cylinders at {ls * 1e3:g} mm, trunk {hip_height(params) * 1e3:.1f} mm up;{hold}
+  home: thigh cylinders at {lt * 1e3:g} mm, knee cylinders at {ls * 1e3:g} mm, trunk {hip_height(params=params) * 1e3:.1f} mm up;{hold}
 """

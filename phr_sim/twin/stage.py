@@ -55,17 +55,17 @@ class StageReplay:
         }
 
 
-def _stage_twin(number: int, params: Params) -> tuple[Twin, str, tuple[str, ...]]:
+def _stage_twin(number: int, *, params: Params) -> tuple[Twin, str, tuple[str, ...]]:
     """The rig of a stage, posed at the stage's start, and the cylinder that drives it."""
     lo, hi = params.cylinder.length_min_m, params.cylinder.length_max_m
     if number == 4:
-        twin = Twin(params, rig="free", lag=False)
+        twin = Twin(params=params, rig="free", lag=False)
         for leg in TRIPOD_B:
             twin.set_leg(leg, hi, lo)
             twin.lock(f"{leg}_thigh")
             twin.lock(f"{leg}_shank")
         return twin, "thigh", TRIPOD_A
-    twin = Twin(params, rig="single_leg", lag=False, legs=("lf",))
+    twin = Twin(params=params, rig="single_leg", lag=False, legs=("lf",))
     start = {1: (lo, hi), 2: (lo, lo), 3: (hi, lo)}[number]
     twin.set_leg("lf", *start)
     held = "thigh" if number in (1, 3) else "shank"
@@ -73,7 +73,7 @@ def _stage_twin(number: int, params: Params) -> tuple[Twin, str, tuple[str, ...]
     return twin, "shank" if number in (1, 3) else "thigh", ("lf",)
 
 
-def stage_replay(result: stages.StageResult, params: Params = DEFAULT, *, chamber: str = "iso6358", levels=None,
+def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chamber: str = "iso6358", levels=None,
                  extra_s: float = 0.05, recorder: Recorder | None = None, program: Program | None = None) -> StageReplay:
     """Replay stage ``result`` open loop in MuJoCo through the valve and the chamber model.
 
@@ -84,13 +84,13 @@ def stage_replay(result: stages.StageResult, params: Params = DEFAULT, *, chambe
     if not result.feasible:
         raise ParameterError("an infeasible stage cannot be replayed", value=result.stage.number, hint=result.reason)
     number = result.stage.number
-    levels = valve_levels([result], params) if levels is None else levels
-    sched = shaped(result, levels, params)
-    twin, joint, legs = _stage_twin(number, params)
+    levels = valve_levels([result], params=params) if levels is None else levels
+    sched = shaped(result, levels, params=params)
+    twin, joint, legs = _stage_twin(number, params=params)
     if number == 4:
         # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
         # knee cap chambers at the home keyframe's holding pressures) before the push starts.
-        holds = tripod_holds(params)
+        holds = tripod_holds(params=params)
         settle = Program()
         for leg in TRIPOD_A:
             for side in ("thigh_cap", "shank_cap"):
@@ -102,7 +102,7 @@ def stage_replay(result: stages.StageResult, params: Params = DEFAULT, *, chambe
         pn = Pneumatics(twin, chamber)
     if program is None:
         program = Program()
-        brake = braking(result, levels, params)
+        brake = braking(result, levels, params=params)
         for leg in legs:
             program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
             if brake is not None:
@@ -115,7 +115,7 @@ def stage_replay(result: stages.StageResult, params: Params = DEFAULT, *, chambe
     # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).
     names = [f"{leg}_{joint}" for leg in legs]
     ts, rows = [], []
-    stroke_end = 0.0 if result.stage.direction * float(kinematics.length_gradient(joint, result.stage.theta_start, params)) < 0 else params.cylinder.stroke_m
+    stroke_end = 0.0 if result.stage.direction * float(kinematics.length_gradient(joint, result.stage.theta_start, params=params)) < 0 else params.cylinder.stroke_m
     index = [twin.joints.index(n) for n in names]
     stroke_q, stroke_v, hinge_q = twin.stroke_qpos[index], twin.stroke_qvel[index], twin.hinge_qpos[index]
 

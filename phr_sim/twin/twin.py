@@ -49,10 +49,9 @@ class Twin:
 
     def __init__(
         self,
-        params: Params | None = None,
+        *, params: Params | None = None,
         rig: str = "free",
         lag: bool = True,
-        *,
         legs: tuple[str, ...] | None = None,
         options: twin_model.Options | None = None,
     ):
@@ -60,7 +59,7 @@ class Twin:
         self.rig = rig
         self.lag = lag
         self.options = twin_model.Options() if options is None else options
-        spec = twin_model.build(self.params, rig=rig, lag=lag, legs=legs, options=self.options)
+        spec = twin_model.build(params=self.params, rig=rig, lag=lag, legs=legs, options=self.options)
         twin_model.add_scene(spec)
         self.spec = spec
         self.model = spec.compile()
@@ -229,7 +228,7 @@ class Twin:
         """Put ``leg`` in the loop-closed pose of cylinder lengths ``l_thigh``, ``l_shank`` (m), at rest."""
         if leg not in self.legs:
             raise ParameterError("leg not in this model", value=leg, allowed=", ".join(self.legs))
-        for key, value in twin_model.leg_pose(l_thigh, l_shank, self.params).items():
+        for key, value in twin_model.leg_pose(l_thigh, l_shank, params=self.params).items():
             name = f"{leg}_{key}"
             self.data.qpos[self.qpos_adr[name]] = value
             self.data.qvel[self.qvel_adr[name]] = 0.0

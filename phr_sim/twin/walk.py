@@ -86,7 +86,7 @@ def stance_slip_m(t: np.ndarray, feet: np.ndarray, legs: tuple[str, ...], layout
     return slip
 
 
-def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, params: Params = DEFAULT, *,
+def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, params: Params = DEFAULT,
                 chamber: str = "iso6358", levels=None, layout: GaitLayout | None = None,
                 recorder: Recorder | None = None, stop: Callable[[], bool] | None = None,
                 program: Program | None = None) -> GaitReplay:
@@ -101,10 +101,10 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, params: 
     missing = [n for n in (1, 2, 3, 4) if n not in results or not results[n].feasible]
     if missing:
         raise ParameterError("the gait needs all four stages feasible", value=missing)
-    layout = gait_layout(results, params, levels) if layout is None else layout
+    layout = gait_layout(results, params=params, levels=levels) if layout is None else layout
     t_step = layout.step_s
-    program = gait_program(layout, steps, params) if program is None else program
-    twin = Twin(params, rig="free", lag=False)
+    program = gait_program(layout, steps, params=params) if program is None else program
+    twin = Twin(params=params, rig="free", lag=False)
     check_actuators(program, twin)
     pn = Pneumatics(twin, chamber)
     legs = twin.legs
@@ -119,7 +119,7 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, params: 
         foot_log.append([f[leg] for leg in legs])
 
     sample(0.0)
-    run(twin, pn, program, steps * t_step, None, recorder, gait_prediction(results, layout, params), stop, on_frame=sample)
+    run(twin, pn, program, steps * t_step, None, recorder, gait_prediction(results, layout, params=params), stop, on_frame=sample)
     if twin.time > ts[-1] + 1e-9:
         sample(twin.time)
     t = np.array(ts)
