@@ -7,6 +7,7 @@ problem, 4 an unstable simulation, 130 interrupted. Anything else is a bug and s
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -196,6 +197,7 @@ def cmd_run(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
 
 def cmd_replay(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    from phr_sim.analysis import acceptance
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.pneumatics import program as pneumatics_program
     from phr_sim.records import McapLog, check_writable
@@ -230,7 +232,7 @@ def cmd_replay(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     try:
         if args.stage is not None:
             rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
-            data = {"stage": args.stage, "replay": rep.metrics()}
+            data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}
         else:
             g = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
             data = {"gait": g.metrics()}
@@ -292,7 +294,19 @@ def cmd_walk(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.records import jsonable
 
     steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
-    r = analysis_cruise.walk(steps, params=params, chamber=args.chamber, mcap_path=args.mcap, argv=["phr", *sys.argv[1:]], until_empty=args.until_empty)
+    with contextlib.ExitStack() as stack:
+        recorder, files = None, {}
+        if args.mcap:
+            from phr_sim.records import McapLog, check_writable, exit_on_signal, run_metadata
+            from phr_sim.records.recorder import TwinRecorder
+
+            check_writable(args.mcap)
+            meta = run_metadata(params=params_mod.as_dict(params), argv=["phr", *sys.argv[1:]])
+            log = stack.enter_context(McapLog(args.mcap, metadata=meta))
+            stack.enter_context(exit_on_signal(log))
+            recorder, files = TwinRecorder(log), {"mcap": str(args.mcap)}
+        r = analysis_cruise.walk(steps, params=params, chamber=args.chamber, recorder=recorder, files=files,
+                                 until_empty=args.until_empty)
     d = r.as_dict()
     if args.json:
         print(json.dumps(jsonable(d), indent=2))

@@ -8,12 +8,11 @@ calls live in :mod:`phr_sim.gait`, :mod:`phr_sim.valve` and :mod:`phr_sim.replay
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 from phr_sim import params as params_mod
-from phr_sim.analysis.acceptance import GAIT_DISTANCE_PER_STEP_M, GAIT_HEADING_DEG
+from phr_sim.analysis.run_result import RunResult
 from phr_sim.gait import layout
 from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import Params
@@ -22,29 +21,6 @@ from phr_sim.records.recorder import TwinRecorder
 from phr_sim.report import figures
 from phr_sim.twin import stage as twin_stage
 from phr_sim.twin import walk
-
-
-@dataclass
-class RunResult:
-    """What ``phr run`` found; :meth:`as_dict` is its ``--json``."""
-
-    stages: list = field(default_factory=list)
-    replays: dict = field(default_factory=dict)
-    gait: walk.GaitReplay | None = None
-    files: dict = field(default_factory=dict)
-    levels_Pa: tuple = ()
-    interrupted: bool = False
-
-    def as_dict(self) -> dict:
-        stages = []
-        for r in self.stages:
-            d = r.as_dict()
-            rep = self.replays.get(r.stage.number)
-            d["replay"] = rep.metrics() if rep is not None else None
-            stages.append(d)
-        g = self.gait.metrics() if self.gait is not None else None
-        return {"stages": stages, "levels_MPa": [lv / 1e6 for lv in self.levels_Pa], "gait": g,
-                "files": self.files, "interrupted": self.interrupted}
 
 
 def _progress_stderr(message: str) -> None:
@@ -108,16 +84,3 @@ def run(
         result.files["report"] = str(paths["report"])
         progress(f"wrote {paths['report']}")
     return result
-
-
-def stage_ok(result: RunResult, number: int) -> bool:
-    rep = result.replays.get(number)
-    return rep is not None and rep.ok
-
-
-def gait_ok(result: RunResult) -> bool:
-    g = result.gait
-    if g is None or g.steps == 0:
-        return False
-    lo, hi = GAIT_DISTANCE_PER_STEP_M
-    return lo * g.steps <= g.distance_m <= hi * g.steps and abs(g.heading_drift_deg) <= GAIT_HEADING_DEG

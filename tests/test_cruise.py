@@ -206,9 +206,11 @@ def test_cli_mcap_checked_before_work(tmp_path):
 
 
 def test_walk_writes_mcap(tmp_path, results):
-    from phr_sim.records import read_mcap
+    from phr_sim.records import McapLog, read_mcap
+    from phr_sim.records.recorder import TwinRecorder
 
     path = tmp_path / "w.mcap"
-    w = analysis_cruise.walk(1, params=P, mcap_path=path, results=results)
+    with McapLog(path) as log:
+        w = analysis_cruise.walk(1, params=P, recorder=TwinRecorder(log), files={"mcap": str(path)}, results=results)
     assert w.files["mcap"] == str(path) and path.stat().st_size > 0
     assert read_mcap(path) is not None

@@ -17,7 +17,6 @@ Pure apart from the logs passed in (``mcap_path``) and the figure path given to 
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -39,6 +38,7 @@ from phr_sim.pneumatics import chamber as pneumatics_chamber
 from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.robot import actions, statics
 from phr_sim.twin import walk as twin_walk
+from phr_sim.twin.loop import Recorder
 
 STEPS_RANGE = (1, 1000)
 
@@ -184,46 +184,31 @@ def _check_steps(steps) -> int:
     return int(steps)
 
 
-def walk(steps: int, *, params: Params = DEFAULT, chamber: str = "iso6358", mcap_path=None,
-         results: dict | None = None, argv=None, until_empty: bool = False) -> WalkResult:
+def walk(steps: int, *, params: Params = DEFAULT, chamber: str = "iso6358", recorder: Recorder | None = None,
+         results: dict | None = None, until_empty: bool = False, files: dict | None = None) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
 
     The bottle's account records where it reaches the regulator's floor (``bottle_empty``, for an
     isothermal and an adiabatic discharge: the range walked, not extrapolated); ``until_empty``
-    stops the walk there (``steps`` is then the most it may take).
+    stops the walk there (``steps`` is then the most it may take). ``recorder`` (e.g. a
+    :class:`phr_sim.records.recorder.TwinRecorder` writing MCAP) sees every frame; ``files`` names
+    what it writes, for the result.
     """
     steps = _check_steps(steps)
     if chamber not in pneumatics_chamber.CHAMBER_MODELS:
         raise ParameterError("unknown chamber model", value=chamber, allowed=", ".join(pneumatics_chamber.CHAMBER_MODELS))
-    if mcap_path is not None:
-        from phr_sim.records import check_writable
-
-        check_writable(mcap_path)
     results = stages(params=params) if results is None else results
     tm = gait_layout.gait_layout(results, params=params)
     budget = pneumatics_supply.bottle_budget(params=params)
     floors = {"isothermal": budget.left_isothermal_kg, "adiabatic": budget.left_adiabatic_kg}
 
     wall0 = time.perf_counter()
-    files = {}
-    with contextlib.ExitStack() as stack:
-        inner = None
-        if mcap_path is not None:
-            from phr_sim import params as params_mod
-            from phr_sim.records import McapLog, exit_on_signal, run_metadata
-            from phr_sim.records.recorder import TwinRecorder
-
-            meta = run_metadata(params=params_mod.as_dict(params), argv=argv if argv is not None else ["phr", "walk"])
-            log = stack.enter_context(McapLog(mcap_path, metadata=meta))
-            stack.enter_context(exit_on_signal(log))
-            inner = TwinRecorder(log)
-            files["mcap"] = str(mcap_path)
-        rec = _Frames(inner, budget.m0_kg, floors, tm.step_s)
-        g = twin_walk.gait_replay(results, steps, params=params, chamber=chamber, layout=tm, recorder=rec,
-                               stop=rec.is_empty if until_empty else None)
+    rec = _Frames(recorder, budget.m0_kg, floors, tm.step_s)
+    g = twin_walk.gait_replay(results, steps, params=params, chamber=chamber, layout=tm, recorder=rec,
+                              stop=rec.is_empty if until_empty else None)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
-    return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=files)
+    return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))
 
 
 def _p_end(loss_kg: float, budget, *, params: Params, discharge: str) -> float | None:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from phr_sim.analysis import sec6
+from phr_sim.analysis import acceptance, sec6
 from phr_sim.analysis.claims import CLAIMS_PAPER, SECTION_ORDER
 from phr_sim.analysis.paper import (
     FORMULATIONS,
@@ -202,7 +202,7 @@ def build(out_dir: str | os.PathLike, *, params: Params = DEFAULT, simulate: boo
                 replays[(key, n)] = rep
                 report.replays.append({"stage": n, "formulation": key[0], "actuation": key[1], "tf_s": r.tf_s,
                                        "p_mean_MPa": r.mean_pressure_Pa / MPA, "omega_end_rad_s": r.omega_end(),
-                                       **rep.metrics()})
+                                       **acceptance.stage_metrics(rep)})
     report.figures.update(report_figures.kinematics_figures(fig_dir, params=params, overlay=overlay))
     report.figures.update(_stage_figures(results, replays, fig_dir))
     report.figures["Sec. 7, conclusion 3"] = _range_figure(corrections, walk, fig_dir)

@@ -9,8 +9,8 @@ import matplotlib
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from phr_sim import pipeline
 from phr_sim.analysis import acceptance
+from phr_sim.analysis.run_result import RunResult
 from phr_sim.optimal import stages
 from phr_sim.params import Params  # noqa: E402
 from phr_sim.pneumatics import supply
@@ -87,7 +87,7 @@ def _f(x, digits=4) -> str:
     return f"{x:.{digits}g}"
 
 
-def write(result: "pipeline.RunResult", out: Path, path: Path, *, params: Params) -> None:
+def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
     """Write ``report.md`` (and its PNG figures) for what ``result`` holds so far."""
     lines = ["# phr run report", ""]
     if result.interrupted:
@@ -109,7 +109,7 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, *, params: Params
         lines.append(
             f"| {r.stage.number} {r.stage.name} | {r.stage.claim.text} | {_f(r.tf_s)} | {_f(d['p_mean_MPa'], 3)} | {_f(d['arrival_speed_m_s'], 3)} | "
             f"{_f(m['theta_end_error_deg'], 3)} of {_f(m['range_deg'], 4)} | {_f(m['rms_error_deg'], 3)} | {_f(m['t_stop_s'], 3)} | "
-            f"{_f(m['impact_speed_m_s'], 3)} | {'yes' if pipeline.stage_ok(result, r.stage.number) else 'no'} |")
+            f"{_f(m['impact_speed_m_s'], 3)} | {'yes' if result.stage_passes(r.stage.number) else 'no'} |")
         figures.append((f"Stage {r.stage.number}", _stage_figure(r, rep, out)))
     notes = [r for r in result.stages if r.note]
     if notes:
@@ -122,7 +122,7 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, *, params: Params
                 "tests/test_twin.py agrees with it to 0.1 %)",
     }
     for r in result.stages:
-        if r.stage.number in result.replays and not pipeline.stage_ok(result, r.stage.number):
+        if r.stage.number in result.replays and not result.stage_passes(r.stage.number):
             lines.append(f"- Stage {r.stage.number} misses the tolerance: "
                          f"{causes['push' if r.stage.number == 4 else 'swing']}.")
     lines += ["", "Where the twin leads the prediction, the command was rounded up to a supply level and held for "
@@ -146,7 +146,7 @@ def write(result: "pipeline.RunResult", out: Path, path: Path, *, params: Params
             f"| trunk drop at the tripod swap (mm) | {_f(m['trunk_drop_mm'], 3)} |",
             f"| touchdown speed (m/s) | {_f(m['touchdown_speed_m_s'], 3)} |",
             f"| gas drawn (g) | {_f(1e3 * m['gas_kg'], 4)} |",
-            f"| pass | {'yes' if pipeline.gait_ok(result) else 'no'} |", "", _gait_verdict(m, params=params), "",
+            f"| pass | {'yes' if result.gait_passes() else 'no'} |", "", _gait_verdict(m, params=params), "",
         ]
         figures.append(("Gait", _gait_figure(g, out)))
     lines += ["## Figures", ""] + [f"### {title}\n\n![{title}]({name})\n" for title, name in figures]

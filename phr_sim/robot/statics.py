@@ -11,9 +11,9 @@ from phr_sim.params import DEFAULT, Params
 from phr_sim.robot import actions, kinematics
 from phr_sim.robot import mass as robot_mass
 from phr_sim.robot.actions import JOINTS, LEGS
-from phr_sim.robot.strokes import Stage
 from phr_sim.robot.kinematics import hip_position, home_lengths
 from phr_sim.robot.mass import leg_mass
+from phr_sim.robot.strokes import Stage
 
 
 def static_pressure(st: Stage, theta) -> np.ndarray:

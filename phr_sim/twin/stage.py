@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from phr_sim.analysis.acceptance import STAGE_TOLERANCE
 from phr_sim.errors import ParameterError
 from phr_sim.gait.layout import brake_side, braking, shaped, valve_levels
 from phr_sim.optimal import stages
@@ -39,11 +38,6 @@ class StageReplay:
     t_stop_s: float  # when the stroke reaches its stop (nan if it does not)
     impact_speed_m_s: float  # the rod's speed arriving at the stop
 
-    @property
-    def ok(self) -> bool:
-        """The twin's angle at the optimiser's tf within :data:`STAGE_TOLERANCE` of the stage's range."""
-        return abs(self.theta_end_error_deg) <= STAGE_TOLERANCE * self.range_deg
-
     def metrics(self) -> dict:
         return {
             "theta_end_error_deg": self.theta_end_error_deg,
@@ -51,7 +45,6 @@ class StageReplay:
             "rms_error_deg": self.rms_error_deg,
             "t_stop_s": self.t_stop_s,
             "impact_speed_m_s": self.impact_speed_m_s,
-            "within_2_percent": self.ok,
         }
 
 
