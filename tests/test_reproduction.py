@@ -157,21 +157,18 @@ def test_committed_copy_is_not_stale(built):
 
 
 def test_add_parser_registers_paper(tmp_path):
-    parser = argparse.ArgumentParser(prog="phr")
-    subs = parser.add_subparsers(dest="command", required=True)
+    from phr_sim.cli import build_parser
+    from phr_sim.cli import paper as cli_paper
 
-    def common(sub):
-        sub.add_argument("--params")
-        sub.add_argument("--json", action="store_true")
-
-    paper_report.add_parser(subs, common)
-    args = parser.parse_args(["paper", "--out", str(tmp_path), "--json"])
-    assert args.run is paper_report.cmd_paper and args.json and args.out == str(tmp_path)
+    args = build_parser().parse_args(["paper", "--out", str(tmp_path), "--json"])
+    assert args.run is cli_paper.command and args.json and args.out == str(tmp_path)
 
 
 def test_without_simulation_the_simulated_rows_say_so(tmp_path, capsys):
     args = argparse.Namespace(out=str(tmp_path), json=True, no_sim=True, params=None)
-    assert paper_report.cmd_paper(args, params=Params()) == 0
+    from phr_sim.cli import paper as cli_paper
+
+    assert cli_paper.command(args, params=Params()) == 0
     data = json.loads(capsys.readouterr().out)
     sim = [r for r in data["rows"] if r["quantity"].endswith("simulated walk")]
     assert len(sim) == 4

@@ -342,29 +342,3 @@ def write_markdown(report: Report, path: str | os.PathLike | None = None) -> str
     path = Path(report.out_dir) / MARKDOWN if path is None else Path(path)
     path.write_text(markdown(report) + "\n", encoding="utf-8")
     return str(path)
-
-
-def add_parser(subs, common) -> None:
-    """Register ``phr paper`` on an argparse subparsers object; ``common(sub)`` adds --params/--json."""
-    sub = subs.add_parser("paper", help="regenerate every figure and number of the paper (Secs. 6-7) beside ours, with verdicts")
-    common(sub)
-    sub.add_argument("--out", default="out/paper", metavar="DIR",
-                     help="folder for reproduction.md and its figures in DIR/reproduction/ (default ./out/paper)")
-    sub.add_argument("--no-sim", action="store_true", help="leave MuJoCo out: no twin overlays, replays or simulated walk")
-    sub.set_defaults(run=cmd_paper)
-
-
-def cmd_paper(args, *, params: Params) -> int:
-    t0 = time.perf_counter()
-    report = build(args.out, params=params, simulate=not getattr(args, "no_sim", False))
-    path = write_markdown(report)
-    if getattr(args, "json", False):
-        print(json.dumps({**as_json(report), "markdown": path}, indent=2))
-        return 0
-    print(f"{len(report.rows)} rows: " + ", ".join(f"{n} {v}" for v, n in report.counts().items()))
-    for r in report.rows:
-        if r.verdict != "reproduced":
-            print(f"  {r.verdict:15s} {r.section:22s} {r.quantity}: paper {_num(r.paper)}, ours {_num(r.ours)} {r.unit}")
-    print(f"wrote {path} and {len(report.figures)} figures in {Path(report.out_dir) / FIG_DIR} "
-          f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
-    return 0

@@ -1,0 +1,64 @@
+"""The ``phr`` command: it parses, calls the library, and prints a table or ``--json``.
+
+Each command lives in its own module (``phr_sim.cli.<command>``) with ``add_parser(subs)`` and
+``command(args, *, params)``; the heavy modules (CasADi, MuJoCo, SciPy, matplotlib) are imported
+inside ``command``, so ``phr --help`` and every bad-input exit stay fast.
+
+Errors of phr-sim become one line on stderr and an exit code: 2 bad input, 3 an infeasible
+problem, 4 an unstable simulation, 5 a solver that did not converge, 130 interrupted (143 on
+SIGTERM). Anything else is a bug and says so (70).
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+
+from phr_sim import __version__
+from phr_sim import params as params_mod
+from phr_sim.cli import cruise, kinematics, optimise, paper, replay, run, view, walk
+from phr_sim.cli.common import HelpFormatter, Parser
+from phr_sim.errors import (
+    Infeasible,
+    ParameterError,
+    PhrError,
+    RecordError,
+    UnstableSimulation,
+)
+
+EXIT_CODES = {ParameterError: 2, RecordError: 2, Infeasible: 3, UnstableSimulation: 4}
+#: The commands in the order ``phr --help`` lists them.
+COMMANDS = (run, kinematics, optimise, replay, walk, cruise, paper, view)
+
+
+def build_parser() -> Parser:
+    """The ``phr`` parser with every command registered."""
+    parser = Parser(prog="phr", description="Digital twin of a pneumatic hexapod robot (PHR): optimise the valve "
+                                            "input of each gait stage, replay it in MuJoCo, walk, count the gas.",
+                    epilog="Run 'phr COMMAND --help' for a command's options and examples.",
+                    formatter_class=HelpFormatter)
+    parser.add_argument("--version", action="version", version=f"phr-sim {__version__}")
+    subs = parser.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
+    for module in COMMANDS:
+        module.add_parser(subs)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``phr`` on ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    try:
+        args = build_parser().parse_args(argv)
+        return args.run(args, params=params_mod.load(args.params))
+    except KeyboardInterrupt:
+        print("phr: interrupted", file=sys.stderr)
+        return 130
+    except SystemExit as exc:  # --help, --version, or a signal that closed the logs (exit_on_signal)
+        return exc.code if isinstance(exc.code, int) else 0
+    except PhrError as exc:
+        print(f"phr: error: {exc}", file=sys.stderr)
+        return next((code for kind, code in EXIT_CODES.items() if isinstance(exc, kind)), 2)
+    except Exception:
+        traceback.print_exc()
+        print("phr: internal error: this is a bug in phr-sim; please report it with the command line and the traceback above",
+              file=sys.stderr)
+        return 70

@@ -1,0 +1,76 @@
+"""``phr optimise``: the minimum-pressure input of each gait stage (Sec. 7), by the Gauss pseudospectral method."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from phr_sim import params as params_mod
+from phr_sim.cli.common import (
+    HelpFormatter,
+    add_common,
+    finite_float,
+    fmt,
+    int_in,
+    print_table,
+)
+
+
+def add_parser(subs) -> None:
+    """Register ``phr optimise`` on the subparsers ``subs``."""
+    p = subs.add_parser("optimise", help="minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method", description="Minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method.",
+                          epilog="examples:\n  phr optimise\n  phr optimise --stage 4 --formulation min-time --p-max 0.5\n  phr optimise --stage 2 --tf 0.1 --plot figs", formatter_class=HelpFormatter)
+    add_common(p)
+    p.add_argument("--stage", choices=["1", "2", "3", "4", "all"], default="all")
+    p.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time"], default="paper")
+    p.add_argument("--actuation", choices=["single", "double"], default="single")
+    p.add_argument("--tf", type=finite_float("--tf", 1e-3, 10.0), help="final time, s (default: the paper's, moved into the feasible window)")
+    p.add_argument("--p-min", type=finite_float("--p-min", 0.0, 100.0), metavar="MPA", help="lowest valve pressure, MPa (default 0.15)")
+    p.add_argument("--p-max", type=finite_float("--p-max", 0.0, 100.0), metavar="MPA", help="highest valve pressure, MPa (default 0.8)")
+    p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20, help="Legendre-Gauss points (3-200)")
+    p.add_argument("--omega-limit", type=finite_float("--omega-limit", 1e-3, 1e3), metavar="RAD_S", help="|omega| bound of Sec. 7 (off by default: it excludes every one-sided swing)")
+    p.add_argument("--inertia", choices=["links", "paper"], default="links", help="the twin's links or the paper's lumped Sec. 7 bodies")
+    p.add_argument("--plot", metavar="DIR", help="write the equivalents of Figs. 19-22 as PNG files into DIR")
+    p.set_defaults(run=command)
+
+
+def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    from phr_sim.analysis import claims as analysis_claims
+    from phr_sim.optimal import stages as optimal_stages
+
+    numbers = [1, 2, 3, 4] if args.stage == "all" else [int(args.stage)]
+    if args.plot:
+        from phr_sim.report import figures as report_figures
+
+        report_figures.check_output_dir(args.plot)
+    results = [
+        optimal_stages.optimise(n, args.formulation, args.actuation, tf=args.tf,
+                      p_min=None if args.p_min is None else args.p_min * 1e6,
+                      p_max=None if args.p_max is None else args.p_max * 1e6,
+                      nodes=args.nodes, omega_limit=args.omega_limit, params=params, inertia=args.inertia)
+        for n in numbers
+    ]
+    claims = analysis_claims.paper_comparison(params=params, inertia=args.inertia) if args.stage == "all" else []
+    files = report_figures.stage_figures(results, args.plot) if args.plot else []
+    if args.json:
+        print(json.dumps({"stages": [r.as_dict() for r in results],
+                          "paper": [vars(c) for c in claims], "figures": files}, indent=2))
+    else:
+        rows = []
+        for r in results:
+            d = r.as_dict()
+            if r.feasible:
+                rows.append([d["stage"], d["joint"], "yes", fmt(d["tf_s"]), fmt(d["p_min_MPa"]), fmt(d["p_max_MPa"]),
+                             fmt(d["p_mean_MPa"]), fmt(d["theta_end_deg"]), fmt(d["omega_end_rad_s"]),
+                             fmt(d["arrival_speed_m_s"]), d["iterations"], d["note"]])
+            else:
+                rows.append([d["stage"], d["joint"], "NO", fmt(d["tf_s"]), "", "", "", "", "", "", 0, d["reason"]])
+        print(f"formulation {args.formulation}, actuation {args.actuation}, {args.nodes} nodes")
+        print_table(["stage", "joint", "feasible", "tf_s", "p_min_MPa", "p_max_MPa", "p_mean_MPa", "theta_end_deg",
+                      "omega_end_rad_s", "arrival_m_s", "iter", "reason / note"], rows)
+        if claims:
+            print("\nthe paper's stage claims (Sec. 7)")
+            print_table(["stage", "paper", "ours", "verdict", "reason"], [[c.stage, c.claim, c.ours, c.verdict, c.reason] for c in claims])
+        for f in files:
+            print(f"wrote {f}")
+    return 0 if all(r.feasible for r in results) else 3

@@ -1,0 +1,78 @@
+"""``phr replay``: one stage or the tripod gait replayed open loop in MuJoCo, from the optimiser or a valve log."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from phr_sim import params as params_mod
+from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_table
+from phr_sim.errors import Infeasible, ParameterError
+
+
+def add_parser(subs) -> None:
+    """Register ``phr replay`` on the subparsers ``subs``."""
+    p = subs.add_parser("replay", help="replay one stage or the gait open loop in MuJoCo, from the optimiser or a schedule file", description="Replay one stage or the gait open loop in MuJoCo, from the optimiser or a schedule file.",
+                          epilog="examples:\n  phr replay --stage 4\n  phr replay --gait --steps 4 --mcap gait.mcap\n  phr replay --stage 2 --schedule valve_log.csv", formatter_class=HelpFormatter)
+    add_common(p)
+    p.add_argument("--stage", type=int_in("--stage", 1, 4), help="replay stage 1-4 on its rig")
+    p.add_argument("--gait", action="store_true", help="replay the tripod gait on the free hexapod")
+    p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4)
+    p.add_argument("--schedule", metavar="FILE", help="CSV: time_s,<actuator>_MPa,... (a valve controller's log), instead of the optimiser's pressures")
+    p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
+    p.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
+    p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
+    p.set_defaults(run=command)
+
+
+def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    from phr_sim.analysis import acceptance
+    from phr_sim.optimal import stages as optimal_stages
+    from phr_sim.pneumatics import program as pneumatics_program
+    from phr_sim.records import McapLog, check_writable
+    from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin import stage as twin_stage
+    from phr_sim.twin import walk as twin_walk
+
+    if (args.stage is None) == (not args.gait):
+        raise ParameterError("choose one of --stage N and --gait", hint="e.g. phr replay --stage 4, or phr replay --gait --steps 4")
+    for path in (args.mcap, args.rrd):
+        if path:
+            check_writable(path)
+    program = None
+    if args.schedule:
+        try:
+            text = open(args.schedule, encoding="utf-8").read()
+        except OSError as exc:
+            raise ParameterError(f"cannot read schedule {args.schedule!r}: {exc.strerror}") from None
+        program = pneumatics_program.Program.from_csv(text, params=params)
+    numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
+    results = {n: optimal_stages.optimise(n, params=params) for n in numbers}
+    infeasible = [r for r in results.values() if not r.feasible]
+    if infeasible:
+        raise Infeasible(f"stage {infeasible[0].stage.number} has no solution to replay: {infeasible[0].reason}")
+    mcap = McapLog(args.mcap) if args.mcap else None
+    rrd = None
+    if args.rrd:
+        from phr_sim.records import RerunLog
+
+        rrd = RerunLog(args.rrd)
+    recorder = TwinRecorder(mcap, rrd) if (mcap or rrd) else None
+    try:
+        if args.stage is not None:
+            rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
+            data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}
+        else:
+            g = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
+            data = {"gait": g.metrics()}
+    finally:
+        for log in (mcap, rrd):
+            if log is not None:
+                log.close()
+    data["files"] = {k: v for k, v in (("mcap", args.mcap), ("rrd", args.rrd)) if v}
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        body = data.get("replay") or data.get("gait")
+        print_table(["quantity", "value"], [[k, fmt(v) if isinstance(v, float) else v] for k, v in body.items()])
+    return 0

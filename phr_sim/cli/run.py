@@ -1,0 +1,54 @@
+"""``phr run``: the main job (optimise, replay in MuJoCo, log, report; :mod:`phr_sim.pipeline`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from phr_sim import params as params_mod
+from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_table
+
+
+def add_parser(subs) -> None:
+    """Register ``phr run`` on the subparsers ``subs``."""
+    p = subs.add_parser("run", help="the main job: optimise, shape through the valve, replay in MuJoCo, log, report", description="The main job: optimise, shape through the valve, replay in MuJoCo, log, report.",
+                          epilog="examples:\n  phr run\n  phr run --out out --steps 10\n  phr run --params models/closed_gait.toml --json", formatter_class=HelpFormatter)
+    add_common(p)
+    p.add_argument("--out", default="out", metavar="DIR", help="folder for run.mcap, run.rrd, report.md and figures (default ./out)")
+    p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4, help="steps of tripod gait (default 4)")
+    p.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time"], default="paper")
+    p.add_argument("--actuation", choices=["single", "double"], default="single")
+    p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358", help="chamber model between valve and cylinder")
+    p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20)
+    p.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
+    p.set_defaults(run=command)
+
+
+def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    from phr_sim import pipeline
+
+    result = pipeline.run(args.out, params=params, steps=args.steps, formulation=args.formulation, actuation=args.actuation,
+                          chamber=args.chamber, nodes=args.nodes, rrd=not args.no_rrd, argv=["phr", *sys.argv[1:]])
+    data = result.as_dict()
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        rows = []
+        for s in data["stages"]:
+            rep = s["replay"] or {}
+            rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", fmt(s["tf_s"]),
+                         fmt(s["p_mean_MPa"]) if s["p_mean_MPa"] is not None else "",
+                         fmt(rep.get("theta_end_error_deg", math.nan)), fmt(rep.get("range_deg", math.nan)),
+                         fmt(rep.get("impact_speed_m_s", math.nan)), "yes" if rep.get("within_2_percent") else "no"])
+        print_table(["stage", "joint", "feasible", "tf_s", "p_mean_MPa", "twin_end_error_deg", "range_deg",
+                      "impact_m_s", "within_2%"], rows)
+        g = data["gait"]
+        if g:
+            print(f"\ngait: {g['steps']} steps, {g['distance_m']:.3f} m, heading drift {g['heading_drift_deg']:.2f} deg, "
+                  f"lateral {g['lateral_drift_m'] * 1e3:.1f} mm, trunk drop {g['trunk_drop_mm']:.1f} mm, "
+                  f"touchdown {g['touchdown_speed_m_s']:.2f} m/s, gas {g['gas_kg'] * 1e3:.2f} g")
+        for key, path in data["files"].items():
+            print(f"{key}: {path}")
+    return 0 if all(s["feasible"] for s in data["stages"]) else 3

@@ -1,0 +1,70 @@
+"""``phr walk``: N steps of the tripod gait in MuJoCo with the chamber model, one bottle debited."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+
+from phr_sim import params as params_mod
+from phr_sim.cli.common import HelpFormatter, add_common, int_in, opt, print_table
+
+
+def add_parser(subs) -> None:
+    """Register ``phr walk`` on the subparsers ``subs``."""
+    p = subs.add_parser("walk", help="walk N steps of the tripod gait with the chamber model; gas, bottle, range", description="Walk N steps of the tripod gait with the chamber model; gas, bottle, range.",
+                          epilog="examples:\n  phr walk --steps 10\n  phr walk --steps 10 --params closed_gait\n  phr walk --until-empty --params models/closed_gait.toml", formatter_class=HelpFormatter)
+    add_common(p)
+    p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=None,
+                   help="steps (1-1000; default 10, or 1000 with --until-empty)")
+    p.add_argument("--until-empty", action="store_true",
+                   help="walk until the bottle reaches the regulator's floor (both discharge bounds): the range walked")
+    p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358",
+                   help="chamber model between valve and cylinder")
+    p.add_argument("--mcap", metavar="FILE", help="write the walk as an MCAP log (Foxglove)")
+    p.set_defaults(run=command)
+
+
+def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    from phr_sim.analysis import cruise as analysis_cruise
+    from phr_sim.records import jsonable
+
+    steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
+    with contextlib.ExitStack() as stack:
+        recorder, files = None, {}
+        if args.mcap:
+            from phr_sim.records import (
+                McapLog,
+                check_writable,
+                exit_on_signal,
+                run_metadata,
+            )
+            from phr_sim.records.recorder import TwinRecorder
+
+            check_writable(args.mcap)
+            meta = run_metadata(params=params_mod.as_dict(params), argv=["phr", *sys.argv[1:]])
+            log = stack.enter_context(McapLog(args.mcap, metadata=meta))
+            stack.enter_context(exit_on_signal(log))
+            recorder, files = TwinRecorder(log), {"mcap": str(args.mcap)}
+        r = analysis_cruise.walk(steps, params=params, chamber=args.chamber, recorder=recorder, files=files,
+                                 until_empty=args.until_empty)
+    d = r.as_dict()
+    if args.json:
+        print(json.dumps(jsonable(d), indent=2))
+        return 0
+    print_table(["quantity", "value"], [
+        ["steps", d["steps"]], ["distance_m", opt(d["distance_m"])], ["step_length_m", opt(d["step_length_m"])],
+        ["heading_drift_deg", opt(d["heading_drift_deg"])], ["gas_kg", opt(d["gas_kg"])],
+        ["gas_per_step_kg", opt(d["gas_per_step_kg"])], ["gas_per_m_kg", opt(d["gas_per_m_kg"])],
+        ["range_m (isothermal)", opt(d["range_m"])], ["range_m (adiabatic)", opt(d["range_adiabatic_m"])],
+        ["bottle loss_kg", opt(d["bottle"]["loss_kg"])], ["mass balance (rel.)", opt(d["mass_balance_rel_error"], ".2e")],
+        *[[f"bottle empty ({k})", "not reached" if e is None else f"{e['distance_m']:.2f} m in {e['steps']:.1f} steps"]
+          for k, e in d["bottle_empty"].items()],
+        ["wall_s", opt(d["wall_s"], ".3g")],
+    ])
+    if d["note"]:
+        print("\n" + d["note"])
+    for k, v in d["files"].items():
+        print(f"{k}: {v}")
+    return 0
