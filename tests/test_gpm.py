@@ -20,7 +20,8 @@ from scipy.optimize import brentq, fsolve
 
 from phr_sim.errors import Infeasible, ParameterError
 from phr_sim.optimal import gpm as optimal_gpm
-from phr_sim.optimal.gpm import OCP, differentiation_matrix, lg_nodes, solve, transcribe
+from phr_sim.optimal.gpm import OCP, solve, transcribe
+from phr_sim.optimal.nodes import differentiation_matrix, lg_nodes
 
 
 # Problems

@@ -30,6 +30,7 @@ import numpy as np
 
 from phr_sim.errors import Infeasible, ParameterError
 from phr_sim.optimal import gpm
+from phr_sim.optimal.nodes import lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import kinematics
 from phr_sim.robot.statics import static_pressure
@@ -81,7 +82,7 @@ class StageResult:
         node values ``samples["p_Pa"]``: the Legendre-Gauss nodes crowd towards both ends."""
         if self.solution is None:
             return math.nan
-        _, w = gpm.lg_nodes(self.solution.u.shape[1])
+        _, w = lg_nodes(self.solution.u.shape[1])
         return float(MPA * 0.5 * np.dot(w, self.solution.u[0]))
 
     def theta_end(self) -> float:
