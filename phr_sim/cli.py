@@ -16,13 +16,14 @@ from typing import Any, Callable
 from phr_sim import params as params_mod
 from phr_sim.errors import (
     Infeasible,
+    NotConverged,
     ParameterError,
     PhrError,
     RecordError,
     UnstableSimulation,
 )
 
-EXIT_CODES = {ParameterError: 2, RecordError: 2, Infeasible: 3, UnstableSimulation: 4}
+EXIT_CODES = {ParameterError: 2, RecordError: 2, Infeasible: 3, UnstableSimulation: 4, NotConverged: 5}
 
 
 class _Parser(argparse.ArgumentParser):

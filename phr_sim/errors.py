@@ -34,6 +34,17 @@ class Infeasible(PhrError):
         super().__init__(message, **kw)
 
 
+class NotConverged(PhrError):
+    """An optimal-control solve stopped without converging and without proving infeasibility
+    (iteration limit, restoration failure, ...); ``status`` is the solver's last status,
+    ``attempts`` what was tried, ``binding`` the bounds active at the last iterate."""
+
+    def __init__(self, message: str, *, status: str | None = None, binding: str | None = None,
+                 attempts: tuple[str, ...] = (), **kw):
+        self.status, self.binding, self.attempts = status, binding, tuple(attempts)
+        super().__init__(message, **kw)
+
+
 class UnstableSimulation(PhrError):
     """The simulation produced NaN, warnings, or a state that breaks its constraints."""
 

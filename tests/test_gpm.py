@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, fsolve
 
-from phr_sim.errors import Infeasible, ParameterError
+from phr_sim.errors import Infeasible, NotConverged, ParameterError
 from phr_sim.optimal import gpm as optimal_gpm
 from phr_sim.optimal.gpm import OCP, solve, transcribe
 from phr_sim.optimal.nodes import differentiation_matrix, lg_nodes
@@ -371,8 +371,7 @@ def test_infeasible_raises_with_status_and_binding():
     with pytest.raises(Infeasible) as info:
         solve(INFEASIBLE, nodes=10)
     e = info.value
-    assert e.status in ("Infeasible_Problem_Detected", "Restoration_Failed",
-                        "Maximum_Iterations_Exceeded")
+    assert e.status == "Infeasible_Problem_Detected"
     assert "u[0] at u_ub" in e.binding and "all nodes" in e.binding
     assert "terminal x[0]" in e.binding
     assert "\n" not in str(e)
@@ -381,10 +380,13 @@ def test_infeasible_raises_with_status_and_binding():
 
 
 def test_not_converged_is_reported():
-    """max_iter = 1 on a nonlinear problem: not a success; raises, or returns success False."""
-    with pytest.raises(Infeasible) as info:
+    """max_iter = 1 on a nonlinear problem: not a success; raises NotConverged (not Infeasible:
+    IPOPT proved nothing) naming every rung of the retry ladder, or returns success False."""
+    with pytest.raises(NotConverged) as info:
         solve(PENDULUM, nodes=10, max_iter=1)
     assert info.value.status == "Maximum_Iterations_Exceeded"
+    assert not isinstance(info.value, Infeasible)
+    assert len(info.value.attempts) == 4 and "integrated guess" in str(info.value)
     assert not solve(PENDULUM, nodes=10, max_iter=1, raise_on_failure=False).success
 
 
@@ -430,13 +432,13 @@ def test_bad_node_count(nodes):
        tf=st.floats(0.3, 3), free_v=st.booleans())
 def test_random_problems_solve_or_raise(a, b, umax, vmax, tf, free_v):
     """Random double-integrator transfers with bounds: either a finite solution inside the
-    bounds (1e-6 relative, IPOPT's bound relaxation is 1e-8) or Infeasible - never NaN,
-    never another exception."""
+    bounds (1e-6 relative, IPOPT's bound relaxation is 1e-8) or Infeasible/NotConverged - never
+    NaN, never another exception."""
     ocp = double_integrator(x0=[a, 0.0], xf=[b, None if free_v else 0.0], tf=tf,
                             u_lb=[-umax], u_ub=[umax], x_lb=[-2.0, -vmax], x_ub=[2.0, vmax])
     try:
         sol = solve(ocp, nodes=8)
-    except Infeasible as e:
+    except (Infeasible, NotConverged) as e:
         assert isinstance(e.status, str) and e.status
         return
     assert np.all(np.isfinite(sol.x)) and np.all(np.isfinite(sol.u))

@@ -32,17 +32,28 @@ from typing import Any, Callable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from phr_sim.errors import Infeasible, ParameterError
-from phr_sim.optimal.nodes import Barycentric, differentiation_matrix, gauss_costates, lg_nodes
+from phr_sim.errors import Infeasible, NotConverged, ParameterError
+from phr_sim.optimal.nodes import Barycentric, Mesh, differentiation_matrix, gauss_costates, integration_matrix, lg_nodes
 
 __all__ = [
     "OCP",
+    "Phase",
+    "Link",
+    "Problem",
+    "ProblemSolution",
+    "MeshTranscription",
+    "Mesh",
+    "transcribe_problem",
+    "solve_problem",
+    "phase_of",
+    "build_count",
     "SolverOptions",
     "Solution",
     "Transcription",
     "transcribe",
     "solve",
     "Infeasible",
+    "NotConverged",
     "ParameterError",
 ]
 
@@ -56,33 +67,42 @@ _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 # --------------------------------------------------------------------------------------------
 # Problem and options
 # --------------------------------------------------------------------------------------------
-def _vec(name: str, value, n: int, *, allow_none_items: bool, default=None) -> tuple | None:
+def _vec(name: str, value, n: int, *, allow_none_items: bool, default=None, owner: str = "OCP") -> tuple | None:
     """``value`` as a tuple of n floats (or None items); ParameterError naming ``name`` if not."""
     if value is None:
         return default
     if np.ndim(value) == 0:
-        raise ParameterError(f"OCP.{name} must be a list of {n} numbers", value=value,
+        raise ParameterError(f"{owner}.{name} must be a list of {n} numbers", value=value,
                              allowed=f"length {n}")
     items = list(value)
     if len(items) != n:
-        raise ParameterError(f"OCP.{name} has the wrong length", value=value, allowed=f"length {n}")
+        raise ParameterError(f"{owner}.{name} has the wrong length", value=value, allowed=f"length {n}")
     out = []
     for i, item in enumerate(items):
         if item is None:
             if not allow_none_items:
-                raise ParameterError(f"OCP.{name}[{i}] must be a number", value=item,
+                raise ParameterError(f"{owner}.{name}[{i}] must be a number", value=item,
                                      allowed="a float (+-inf allowed)")
             out.append(None)
             continue
         try:
             v = float(item)
         except (TypeError, ValueError):
-            raise ParameterError(f"OCP.{name}[{i}] must be a number", value=item,
+            raise ParameterError(f"{owner}.{name}[{i}] must be a number", value=item,
                                  allowed="a float") from None
         if math.isnan(v):
-            raise ParameterError(f"OCP.{name}[{i}] is NaN", value=v, allowed="a float, not NaN")
+            raise ParameterError(f"{owner}.{name}[{i}] is NaN", value=v, allowed="a float, not NaN")
         out.append(v)
     return tuple(out)
+
+
+def _flags(name: str, value, n) -> tuple[bool, ...]:
+    """``value`` as n booleans (empty: none set); ParameterError naming ``name`` if not."""
+    items = tuple(value or ())
+    if items and (not isinstance(n, (int, np.integer)) or len(items) != n
+                  or not all(isinstance(v, (bool, np.bool_)) for v in items)):
+        raise ParameterError(f"{name} must be {n} booleans", value=items, allowed=f"length {n}, True/False")
+    return tuple(bool(v) for v in items)
 
 
 def _finite(v: float) -> bool:
@@ -118,7 +138,8 @@ class OCP:
     ``x0``/``xf`` items that are None are free. Bounds are lists (``+-inf`` allowed) or None.
     ``x_scale``/``u_scale`` are the typical magnitudes of each state/control (default: the
     largest finite bound magnitude, else 1); ``cost_scale`` the typical magnitude of J
-    (default: chosen at solve time from the guess).
+    (default: chosen at solve time from the guess). ``u_periodic`` flags angle controls: the
+    solution's control interpolation unwraps them (no 2 pi jump between nodes).
     """
 
     dynamics: Callable[..., Any]
@@ -137,9 +158,11 @@ class OCP:
     x_scale: Sequence[float] | None = None
     u_scale: Sequence[float] | None = None
     cost_scale: float | None = None
+    u_periodic: Sequence[bool] = ()
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        set_("u_periodic", _flags("OCP.u_periodic", self.u_periodic, self.n_u))
         for name in ("n_x", "n_u"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (1 if name == "n_x" else 0):
@@ -278,12 +301,18 @@ class SolverOptions:
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class Solution:
-    """Result of a transcription solve.
+    """Result of a transcription solve (one phase).
 
     ``t`` (nodes+2,) holds t0, the n LG times and tf; ``x`` (n_x, nodes+2) the states there
     (X_0, X_1..X_n, X_f); ``u`` (n_u, nodes) the controls at the LG times; ``costate``
     (n_x, nodes) the costate at the LG times (``costate_times``), ``costate_t0``/``costate_tf``
     at the ends. ``objective`` is J in the user's units.
+
+    On a mesh of K intervals (``mesh``) each interval contributes its start state and its LG
+    points: ``t`` is [t_start_1, t_1.., t_start_2, .., t_start_K, .., tf], ``x`` likewise, ``u``,
+    ``costate`` and ``tau`` (the LG points in the phase's normalised time) hold every LG point,
+    ``nodes`` their total. ``parameters`` holds the static parameters where the problem has
+    any; controls flagged in ``u_periodic`` (angles) are unwrapped before interpolation.
     """
 
     objective: float
@@ -306,6 +335,9 @@ class Solution:
     _lam_x: np.ndarray = field(repr=False, default=None)
     _lam_g: np.ndarray = field(repr=False, default=None)
     _cost_scale: float = field(repr=False, default=1.0)
+    mesh: Mesh | None = None
+    parameters: np.ndarray | None = None
+    u_periodic: tuple[bool, ...] = ()
 
     def _tau_of(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float)
@@ -319,7 +351,9 @@ class Solution:
         makes X(1) = X_f to within the constraint tolerance. Scalar t gives (n_x,), an array of
         shape S gives (n_x, *S).
         """
-        return self._state_interpolant(self._tau_of(t))
+        if self.mesh is None or self.mesh.intervals == 1:
+            return self._state_interpolant(self._tau_of(t))
+        return self._piecewise(self._tau_of(t), 0)
 
     def control(self, t) -> np.ndarray:
         """u(t) from the Lagrange polynomial through the n LG points, eq. (50).
@@ -327,13 +361,15 @@ class Solution:
         Between the LG points this polynomial may leave the control bounds; outside
         [t_1, t_n] it is extrapolated. See :meth:`control_linear` for a hardware replay.
         """
-        return self._control_interpolant(self._tau_of(t))
+        if self.mesh is None or self.mesh.intervals == 1:
+            return self._control_interpolant(self._tau_of(t))
+        return self._piecewise(self._tau_of(t), 1)
 
     def control_linear(self, t) -> np.ndarray:
         """u(t) piecewise linear through (t_k, U_k) at the LG times, held constant outside them."""
         t = np.asarray(t, dtype=float)
         tk = self.t[1:-1]
-        out = np.stack([np.interp(t.ravel(), tk, uj) for uj in self.u]) if self.u.size else \
+        out = np.stack([np.interp(t.ravel(), tk, uj) for uj in self._u_smooth]) if self.u.size else \
             np.zeros((0, t.size))
         return out.reshape((self.u.shape[0],) + t.shape)
 
@@ -349,7 +385,43 @@ class Solution:
 
     @cached_property
     def _control_interpolant(self) -> Barycentric:
-        return Barycentric(self.tau, self.u)
+        return Barycentric(self.tau, self._u_smooth)
+
+    @cached_property
+    def _u_smooth(self) -> np.ndarray:
+        """``u`` with the periodic (angle) rows unwrapped along time, so no 2 pi jump is interpolated."""
+        if not any(self.u_periodic):
+            return self.u
+        out = self.u.copy()
+        for j, periodic in enumerate(self.u_periodic):
+            if periodic:
+                out[j] = np.unwrap(out[j])
+        return out
+
+    @cached_property
+    def _pieces(self) -> list[tuple[Barycentric, Barycentric]]:
+        """Per mesh interval: the state polynomial over [-1, its LG points] and the control
+        polynomial over its LG points, both in the interval's local tau (eqs. 48, 50)."""
+        out, col, k = [], 0, 0
+        for n in self.mesh.nodes:
+            tau_loc, _ = lg_nodes(n)
+            out.append((Barycentric(np.concatenate(([-1.0], tau_loc)), self.x[:, col:col + n + 1]),
+                        Barycentric(tau_loc, self._u_smooth[:, k:k + n])))
+            col, k = col + n + 1, k + n
+        return out
+
+    def _piecewise(self, tau: np.ndarray, which: int) -> np.ndarray:
+        """State (which = 0) or control (1) at global tau, each point from its mesh interval."""
+        b = np.asarray(self.mesh.boundaries)
+        flat = np.ravel(tau)
+        idx = np.clip(np.searchsorted(b, flat, side="right") - 1, 0, len(b) - 2)
+        m = self.x.shape[0] if which == 0 else self.u.shape[0]
+        out = np.empty((m, flat.size))
+        for k in np.unique(idx):
+            sel = idx == k
+            local = 2.0 * (flat[sel] - b[k]) / (b[k + 1] - b[k]) - 1.0
+            out[:, sel] = self._pieces[k][which](local)
+        return out.reshape((m,) + np.shape(tau))
 
 
 # --------------------------------------------------------------------------------------------
@@ -450,7 +522,9 @@ class Transcription:
         self._warm_solver = None
         self._nlp = nlp
         self._J = ca.Function("J", [w, p], [J])
+        self._g = ca.Function("g", [w, p], [g])
         self._layout = (nX, nU)
+        _BUILDS[0] += 1
         self.build_time = time.perf_counter() - t_start
 
     # ---- layout helpers ------------------------------------------------------------------
@@ -547,7 +621,9 @@ class Transcription:
         ``guess``: None (linear from x0 to xf, controls mid-bound), a callable t -> (x, u) or a
         previous :class:`Solution` (interpolated onto these nodes in normalised time; with the
         same node count its multipliers also warm-start IPOPT). Raises :class:`Infeasible` when
-        IPOPT fails, unless ``raise_on_failure`` is False (then ``success`` is False).
+        IPOPT reports local infeasibility and :class:`NotConverged` when it stops otherwise
+        (one attempt, no retries: :func:`solve` retries), unless ``raise_on_failure`` is False
+        (then ``success`` is False).
         """
         changes = {k: v for k, v in dict(x0=x0, xf=xf, x_lb=x_lb, x_ub=x_ub, u_lb=u_lb, u_ub=u_ub,
                                           t0=t0, tf=tf, cost_scale=cost_scale).items() if v is not None}
@@ -572,8 +648,8 @@ class Transcription:
         try:
             res = solver(**args)
         except RuntimeError as exc:   # an evaluation error inside CasADi/IPOPT
-            raise Infeasible("optimal-control problem not solved: CasADi/IPOPT error",
-                             status="casadi_error", value=str(exc).splitlines()[-1][:200]) from exc
+            raise NotConverged("optimal-control problem not solved: CasADi/IPOPT error",
+                               status="casadi_error", value=str(exc).splitlines()[-1][:200]) from exc
         solve_time = time.perf_counter() - t_start
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -586,17 +662,9 @@ class Transcription:
         finite = bool(np.all(np.isfinite(w_opt)) and np.isfinite(float(res["f"])))
         success = status in _SUCCESS and finite
         if not success and raise_on_failure:
-            infeasible = (not finite) or viol > self.options.feasibility_tol
-            binding = self._binding(ocp, w_opt, g_val, lbw, ubw)
-            what = "infeasible" if infeasible else "not solved"
-            if status == "Invalid_Number_Detected":
-                what = "not solved (NaN or inf in the dynamics or cost)"
-            raise Infeasible(
-                f"optimal-control problem {what}: IPOPT {status} after {iterations} iterations"
-                + (f", binding: {binding}" if binding else "") + "; max scaled constraint violation",
-                status=status, binding=binding, value=float(f"{viol:.3g}") if finite else "NaN",
-                allowed=f"<= {self.options.feasibility_tol:g}",
-                hint="check boundary values against bounds and tf, or raise SolverOptions.max_iter")
+            binding = self._binding(ocp, w_opt, g_val, lbw, ubw) if finite else None
+            raise _failure(status, iterations, binding, viol if finite else math.nan,
+                           self.options.feasibility_tol, ("the given guess" if guess is not None else "the linear guess",))
         return self._solution(ocp, w_opt, res, scale, success, status, iterations, solve_time, viol)
 
     def _auto_cost_scale(self, w0: np.ndarray, t0: float) -> float:
@@ -662,8 +730,28 @@ class Transcription:
             costate=lam_c, costate_times=tk, costate_t0=lam_t0, costate_tf=lam_tf,
             success=success, status=status, iterations=iterations, solve_time=solve_time,
             max_violation=viol, nodes=n, tau=self.tau.copy(),
-            _lam_x=np.asarray(res["lam_x"], float).ravel(), _lam_g=lam_g, _cost_scale=scale)
+            _lam_x=np.asarray(res["lam_x"], float).ravel(), _lam_g=lam_g, _cost_scale=scale,
+            mesh=Mesh((-1.0, 1.0), (n,)), u_periodic=ocp.u_periodic)
         return sol
+
+
+def _failure(status: str, iterations: int, binding: str | None, viol: float, feas_tol: float,
+             attempts: Sequence[str]) -> Infeasible | NotConverged:
+    """The exception for a failed solve: :class:`Infeasible` only where IPOPT proved local
+    infeasibility (``Infeasible_Problem_Detected``), :class:`NotConverged` otherwise."""
+    tried = "; tried " + ", ".join(attempts) if attempts else ""
+    common = dict(status=status, binding=binding, value=float(f"{viol:.3g}") if math.isfinite(viol) else "NaN",
+                  allowed=f"<= {feas_tol:g}")
+    where = f"IPOPT {status} after {iterations} iterations" + (f", binding: {binding}" if binding else "")
+    if status == "Infeasible_Problem_Detected":
+        exc = Infeasible(f"optimal-control problem infeasible: {where}{tried}; max scaled constraint violation",
+                         hint="check boundary values against bounds and tf", **common)
+        exc.attempts = tuple(attempts)
+        return exc
+    what = "not solved (NaN or inf in the dynamics or cost)" if status == "Invalid_Number_Detected" else "not converged"
+    return NotConverged(f"optimal-control problem {what}: {where}{tried}; max scaled constraint violation",
+                        attempts=tuple(attempts), hint="raise SolverOptions.max_iter, refine the mesh or give a guess",
+                        **common)
 
 
 def _mid(lo: float, hi: float) -> float:
@@ -675,6 +763,746 @@ def _mid(lo: float, hi: float) -> float:
     if _finite(hi):
         return hi
     return 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# Phases, static parameters, path and event constraints, meshes
+# --------------------------------------------------------------------------------------------
+def _time_range(owner: str, name: str, value) -> tuple[float, float]:
+    """A fixed time (as lo == hi) or a range (lo, hi), finite lo, lo <= hi."""
+    items = tuple(value) if isinstance(value, (tuple, list)) else (value, value)
+    try:
+        lo, hi = (float(v) for v in items)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{owner}.{name} must be a number or (lo, hi)", value=value) from None
+    if math.isnan(lo) or math.isnan(hi) or not math.isfinite(lo) or not lo <= hi:
+        raise ParameterError(f"{owner}.{name} must be a finite number or (lo, hi) with lo <= hi", value=value,
+                             allowed="lo finite, lo <= hi <= inf")
+    return lo, hi
+
+
+def _callable_or_none(owner: str, name: str, value) -> None:
+    if value is not None and not callable(value):
+        raise ParameterError(f"{owner}.{name} must be callable or None", value=value)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a multi-phase problem: x' = f(x, u, p, t) on [t0, tf] (eqs. 43-44 with the
+    static parameters p of the :class:`Problem`).
+
+    ``dynamics(x, u, p, t)``, ``running_cost(x, u, p, t)`` (the integrand g) and
+    ``terminal_cost(x0, xf, t0, tf, p)`` (Phi) as in :class:`OCP`, with p appended. ``t0`` and
+    ``tf`` are numbers (fixed) or ``(lo, hi)`` (free); ``duration`` bounds tf - t0.
+    ``path(x, u, p, t)`` returns ``n_path`` components kept in ``[path_lb, path_ub]`` at every
+    collocation point (default ``(-inf, 0]``); ``events(x0, xf, t0, tf, p)`` returns
+    ``n_events`` components kept in ``[event_lb, event_ub]`` (default ``= 0``). ``mesh`` is the
+    initial mesh (default: one interval of the ``nodes`` given to :func:`solve_problem`).
+    """
+
+    dynamics: Callable[..., Any]
+    n_x: int
+    n_u: int
+    t0: float | tuple[float, float] = 0.0
+    tf: float | tuple[float, float] = 1.0
+    duration: tuple[float, float] = (0.0, math.inf)
+    x0: Sequence[float | None] | None = None
+    xf: Sequence[float | None] | None = None
+    x_lb: Sequence[float] | None = None
+    x_ub: Sequence[float] | None = None
+    u_lb: Sequence[float] | None = None
+    u_ub: Sequence[float] | None = None
+    running_cost: Callable[..., Any] | None = None
+    terminal_cost: Callable[..., Any] | None = None
+    path: Callable[..., Any] | None = None
+    n_path: int = 0
+    path_lb: Sequence[float] | None = None
+    path_ub: Sequence[float] | None = None
+    events: Callable[..., Any] | None = None
+    n_events: int = 0
+    event_lb: Sequence[float] | None = None
+    event_ub: Sequence[float] | None = None
+    x_scale: Sequence[float] | None = None
+    u_scale: Sequence[float] | None = None
+    u_periodic: Sequence[bool] = ()
+    mesh: Mesh | None = None
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        own = "Phase"
+        for name, least in (("n_x", 1), ("n_u", 0), ("n_path", 0), ("n_events", 0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
+                raise ParameterError(f"Phase.{name} must be an integer", value=v, allowed=f">= {least}")
+            set_(name, int(v))
+        if not callable(self.dynamics):
+            raise ParameterError("Phase.dynamics must be callable (x, u, p, t) -> n_x expressions",
+                                 value=self.dynamics)
+        for name in ("running_cost", "terminal_cost", "path", "events"):
+            _callable_or_none(own, name, getattr(self, name))
+        for fn, n, name in ((self.path, self.n_path, "path"), (self.events, self.n_events, "events")):
+            if (fn is None) != (n == 0):
+                raise ParameterError(f"Phase.{name} and Phase.n_{name} go together", value=(fn, n),
+                                     allowed=f"a callable with n_{name} >= 1, or None with 0")
+        set_("t0", _time_range(own, "t0", self.t0))
+        set_("tf", _time_range(own, "tf", self.tf))
+        d = _time_range(own, "duration", self.duration)
+        if d[0] < 0.0:
+            raise ParameterError("Phase.duration must be non-negative", value=self.duration, allowed="0 <= lo <= hi")
+        set_("duration", d)
+        if self.tf[1] < self.t0[0] + d[0] or self.tf[0] > self.t0[1] + d[1]:
+            raise ParameterError("Phase tf cannot follow t0 by the allowed duration", value=(self.t0, self.tf, d),
+                                 allowed="t0 + duration overlapping tf")
+        n_x, n_u, inf = self.n_x, self.n_u, math.inf
+        set_("x0", _vec("x0", self.x0, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
+        set_("xf", _vec("xf", self.xf, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
+        for name, n, lo_default, hi_default in (("x", n_x, -inf, inf), ("u", n_u, -inf, inf),
+                                                 ("path", self.n_path, -inf, 0.0), ("event", self.n_events, 0.0, 0.0)):
+            lo = _vec(f"{name}_lb", getattr(self, f"{name}_lb"), n, allow_none_items=False,
+                      default=(lo_default,) * n, owner=own)
+            hi = _vec(f"{name}_ub", getattr(self, f"{name}_ub"), n, allow_none_items=False,
+                      default=(hi_default,) * n, owner=own)
+            for i, (a, b) in enumerate(zip(lo, hi)):
+                if a > b or a == inf or b == -inf:
+                    raise ParameterError(f"Phase.{name}_lb[{i}] exceeds Phase.{name}_ub[{i}]", value=(a, b),
+                                         allowed="lb <= ub, lb < inf, ub > -inf")
+            set_(f"{name}_lb", lo)
+            set_(f"{name}_ub", hi)
+        for name in ("x0", "xf"):
+            for i, v in enumerate(getattr(self, name)):
+                if v is not None and not self.x_lb[i] <= v <= self.x_ub[i]:
+                    raise ParameterError(f"Phase.{name}[{i}] lies outside the state bounds", value=v,
+                                         allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
+        for name, n in (("x_scale", n_x), ("u_scale", n_u)):
+            v = _vec(name, getattr(self, name), n, allow_none_items=False, owner=own)
+            if v is not None and not all(0.0 < s < inf for s in v):
+                raise ParameterError(f"Phase.{name} must be positive and finite", value=v, allowed="0 < scale < inf")
+            set_(name, v)
+        set_("u_periodic", _flags("Phase.u_periodic", self.u_periodic, n_u))
+        if self.mesh is not None and not isinstance(self.mesh, Mesh):
+            raise ParameterError("Phase.mesh must be a Mesh or None", value=type(self.mesh).__name__)
+
+    @property
+    def scales(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """x_scale, u_scale (given, else from the bounds) and the phase's time scale."""
+        xs = np.asarray(self.x_scale, float) if self.x_scale is not None else _scale_from_bounds(self.x_lb, self.x_ub)
+        us = np.asarray(self.u_scale, float) if self.u_scale is not None else _scale_from_bounds(self.u_lb, self.u_ub)
+        ts = max([abs(v) for v in (*self.t0, *self.tf) if _finite(v)], default=0.0)
+        return xs, us, ts if ts > 0.0 else 1.0
+
+
+@dataclass(frozen=True)
+class Link:
+    """Phase ``b`` starts where phase ``a`` ends: x0_b[i] = xf_a[i] for i in ``states`` (all
+    when None) and, where ``time``, t0_b = tf_a (the linkage constraints of a multi-phase problem)."""
+
+    a: int
+    b: int
+    states: tuple[int, ...] | None = None
+    time: bool = True
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A multi-phase optimal-control problem solved as one NLP: J = sum over phases of
+    Phi_i + int g_i, the phases joined by ``links`` (default: each phase continues the previous
+    one in every state and in time; pass ``()`` for none), ``n_p`` static parameters p in
+    ``[p_lb, p_ub]`` seen by every phase's callables. ``p_scale`` and ``p_guess`` default to
+    the bound magnitudes and the mid-bound; ``cost_scale`` as in :class:`OCP`."""
+
+    phases: Sequence[Phase]
+    n_p: int = 0
+    p_lb: Sequence[float] | None = None
+    p_ub: Sequence[float] | None = None
+    p_scale: Sequence[float] | None = None
+    p_guess: Sequence[float] | None = None
+    links: Sequence[Link] | None = None
+    cost_scale: float | None = None
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        phases = tuple(self.phases)
+        if not phases or not all(isinstance(ph, Phase) for ph in phases):
+            raise ParameterError("Problem.phases must be a non-empty list of Phase", value=self.phases)
+        set_("phases", phases)
+        if isinstance(self.n_p, bool) or not isinstance(self.n_p, (int, np.integer)) or self.n_p < 0:
+            raise ParameterError("Problem.n_p must be an integer", value=self.n_p, allowed=">= 0")
+        n_p, inf = int(self.n_p), math.inf
+        set_("n_p", n_p)
+        set_("p_lb", _vec("p_lb", self.p_lb, n_p, allow_none_items=False, default=(-inf,) * n_p, owner="Problem"))
+        set_("p_ub", _vec("p_ub", self.p_ub, n_p, allow_none_items=False, default=(inf,) * n_p, owner="Problem"))
+        for i, (a, b) in enumerate(zip(self.p_lb, self.p_ub)):
+            if a > b or a == inf or b == -inf:
+                raise ParameterError(f"Problem.p_lb[{i}] exceeds Problem.p_ub[{i}]", value=(a, b), allowed="lb <= ub")
+        ps = _vec("p_scale", self.p_scale, n_p, allow_none_items=False, owner="Problem")
+        if ps is not None and not all(0.0 < s < inf for s in ps):
+            raise ParameterError("Problem.p_scale must be positive and finite", value=ps, allowed="0 < scale < inf")
+        set_("p_scale", ps)
+        pg = _vec("p_guess", self.p_guess, n_p, allow_none_items=False, owner="Problem")
+        set_("p_guess", pg if pg is not None else tuple(_mid(a, b) for a, b in zip(self.p_lb, self.p_ub)))
+        if self.links is None:
+            links = tuple(Link(i, i + 1) for i in range(len(phases) - 1))
+        else:
+            links = tuple(self.links)
+        for ln in links:
+            if not isinstance(ln, Link) or not (0 <= ln.a < len(phases) and 0 <= ln.b < len(phases)) or ln.a == ln.b:
+                raise ParameterError("Problem.links must join two different phases", value=ln,
+                                     allowed=f"Link(a, b) with a != b in [0, {len(phases) - 1}]")
+            idx = range(phases[ln.a].n_x) if ln.states is None else ln.states
+            if any(not (0 <= i < phases[ln.a].n_x and i < phases[ln.b].n_x) for i in idx):
+                raise ParameterError("Problem.links names a state one of its phases lacks", value=ln,
+                                     allowed=f"indices below {min(phases[ln.a].n_x, phases[ln.b].n_x)}")
+        set_("links", links)
+        if not any(ph.running_cost is not None or ph.terminal_cost is not None for ph in phases):
+            raise ParameterError("Problem has no cost", allowed="running_cost and/or terminal_cost in a phase")
+        if self.cost_scale is not None and not 0.0 < float(self.cost_scale) < inf:
+            raise ParameterError("Problem.cost_scale must be positive and finite", value=self.cost_scale,
+                                 allowed="0 < cost_scale < inf")
+        for i, ph in enumerate(phases):
+            _phase_functions(ph, n_p, i)     # checks the callables' output sizes
+
+    @property
+    def p_scales(self) -> np.ndarray:
+        return np.asarray(self.p_scale, float) if self.p_scale is not None else _scale_from_bounds(self.p_lb, self.p_ub)
+
+
+def _phase_functions(ph: Phase, n_p: int, index: int = 0) -> tuple[dict, type]:
+    """CasADi Functions f, g (x, u, p, t), phi and e (x0, xf, t0, tf, p), c (x, u, p, t) of a
+    phase, SX where the callables allow it, MX otherwise."""
+    last = None
+    for sym in (ca.SX, ca.MX):
+        try:
+            x, u, p, t = sym.sym("x", ph.n_x), sym.sym("u", ph.n_u), sym.sym("p", n_p), sym.sym("t")
+            x0, xf, t0, tf = sym.sym("x0", ph.n_x), sym.sym("xf", ph.n_x), sym.sym("t0"), sym.sym("tf")
+            what = f"phases[{index}]"
+            fx = _as_column(ph.dynamics(x, u, p, t), ph.n_x, f"{what}.dynamics")
+            gx = _as_column(ph.running_cost(x, u, p, t), 1, f"{what}.running_cost") if ph.running_cost else sym(1, 1)
+            phi = (_as_column(ph.terminal_cost(x0, xf, t0, tf, p), 1, f"{what}.terminal_cost")
+                   if ph.terminal_cost else sym(1, 1))
+            cx = _as_column(ph.path(x, u, p, t), ph.n_path, f"{what}.path") if ph.path else sym(0, 1)
+            ex = _as_column(ph.events(x0, xf, t0, tf, p), ph.n_events, f"{what}.events") if ph.events else sym(0, 1)
+            return ({"f": ca.Function("f", [x, u, p, t], [fx]), "g": ca.Function("g", [x, u, p, t], [gx]),
+                     "c": ca.Function("c", [x, u, p, t], [cx]),
+                     "phi": ca.Function("phi", [x0, xf, t0, tf, p], [phi]),
+                     "e": ca.Function("e", [x0, xf, t0, tf, p], [ex])}, sym)
+        except ParameterError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the callable may not take SX; try MX
+            last = exc
+    raise ParameterError("Phase callables cannot be evaluated on CasADi symbols",
+                         value=repr(last), hint="write them with casadi/operator arithmetic")
+
+
+def _mesh_taus(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Global tau of the state columns (each interval's start and LG points, then +1) and of the LG points."""
+    cols, lg = [], []
+    for lo, hi, n in zip(mesh.boundaries, mesh.boundaries[1:], mesh.nodes):
+        tau, _ = lg_nodes(n)
+        g = lo + 0.5 * (hi - lo) * (tau + 1.0)
+        cols.extend([lo, *g])
+        lg.extend(g)
+    cols.append(1.0)
+    return np.asarray(cols), np.asarray(lg)
+
+
+_BUILDS = [0]
+
+
+def build_count() -> int:
+    """How many NLPs (:class:`Transcription` or :class:`MeshTranscription`) this process has built."""
+    return _BUILDS[0]
+
+
+@dataclass(frozen=True, eq=False)
+class ProblemSolution:
+    """Result of a multi-phase solve: the total ``objective``, one :class:`Solution` per phase
+    (``phases[i].objective`` is that phase's share, ``phases[i].mesh`` its final mesh), the
+    static ``parameters``, IPOPT's ``status`` and ``iterations`` of the successful attempt and
+    the ``attempts`` made (guess: status)."""
+
+    objective: float
+    phases: tuple[Solution, ...]
+    parameters: np.ndarray
+    success: bool
+    status: str
+    iterations: int
+    solve_time: float
+    max_violation: float
+    attempts: tuple[str, ...]
+
+
+class MeshTranscription:
+    """The NLP of a :class:`Problem` on one mesh per phase, ready to solve.
+
+    Per phase and mesh interval k (global tau in [b_k, b_k+1], n_k LG points), the state is the
+    Lagrange polynomial through the interval's start and its LG points (eq. 48), collocated
+    with eq. (52)'s matrix (eq. 53); the quadrature of eq. (55) carries the state to the next
+    interval's start (state continuity at the boundaries) or to X_f. dt/dtau_local is
+    (tf - t0)/2 (b_k+1 - b_k)/2. Path constraints hold at every LG point, event constraints on
+    (X_0, X_f, t0, tf, p), the duration tf - t0 in its bounds, links tie phases. Decision
+    vector (scaled): per phase [X columns, U, X_f, t0, tf], then p. Bounds, boundary values,
+    times and the parameters' bounds are NLP bounds, the cost scale and the mesh boundaries NLP
+    parameters: the NLP depends only on the structure (callables, sizes, scales, node counts).
+    """
+
+    def __init__(self, problem: Problem, meshes: Sequence[Mesh], options: SolverOptions | None = None):
+        options = SolverOptions() if options is None else options
+        if not isinstance(options, SolverOptions):
+            raise ParameterError("options must be a SolverOptions", value=options)
+        meshes = tuple(meshes)
+        if len(meshes) != len(problem.phases) or not all(isinstance(m, Mesh) for m in meshes):
+            raise ParameterError("one Mesh per phase needed", value=len(meshes), allowed=len(problem.phases))
+        t_start = time.perf_counter()
+        self.problem, self.meshes, self.options = problem, meshes, options
+        funcs = [_phase_functions(ph, problem.n_p, i) for i, ph in enumerate(problem.phases)]
+        sym = ca.MX if any(s is ca.MX for _, s in funcs) else ca.SX
+        self.funcs = [f for f, _ in funcs]
+        self.scales = [ph.scales for ph in problem.phases]
+        self.p_scale = problem.p_scales
+        n_p = problem.n_p
+        # layout
+        self._layout, offset = [], 0
+        for ph, m in zip(problem.phases, meshes):
+            ncol, nlg = m.total_nodes + m.intervals, m.total_nodes
+            sizes = dict(X=ph.n_x * ncol, U=ph.n_u * nlg, Xf=ph.n_x, t0=1, tf=1)
+            lay = {}
+            for k, v in sizes.items():
+                lay[k] = (offset, offset + v)
+                offset += v
+            lay["ncol"], lay["nlg"] = ncol, nlg
+            self._layout.append(lay)
+        self._p_slice = (offset, offset + n_p)
+        self.n_w = offset + n_p
+        n_P = 1 + sum(m.intervals + 1 for m in meshes)
+        w, P = sym.sym("w", self.n_w), sym.sym("P", n_P)
+        pvar = w[offset:offset + n_p] * ca.DM(self.p_scale) if n_p else sym(0, 1)
+        g_rows, self._rows, J_total, J_phase, Pk = [], [], 0, [], 1
+        row = 0
+        ends = []
+        for i, (ph, m, lay, fn, (xs_np, us_np, ts)) in enumerate(zip(problem.phases, meshes, self._layout,
+                                                                     self.funcs, self.scales)):
+            nx, nu = ph.n_x, ph.n_u
+            xs, us = ca.DM(xs_np), ca.DM(us_np)
+            X = ca.reshape(w[slice(*lay["X"])], nx, lay["ncol"]) * ca.repmat(xs, 1, lay["ncol"])
+            U = (ca.reshape(w[slice(*lay["U"])], nu, lay["nlg"]) * ca.repmat(us, 1, lay["nlg"])
+                 if nu else sym(0, lay["nlg"]))
+            Xf = w[slice(*lay["Xf"])] * xs
+            t0, tf = w[lay["t0"][0]] * ts, w[lay["tf"][0]] * ts
+            b = P[Pk:Pk + m.intervals + 1]
+            Pk += m.intervals + 1
+            J_i, col, uc, rows_i, path = 0, 0, 0, [], []
+            for k, n in enumerate(m.nodes):
+                tau, wk = lg_nodes(n)
+                D = ca.DM(differentiation_matrix(n))
+                half = (tf - t0) / 2.0 * (b[k + 1] - b[k]) / 2.0
+                tk = t0 + (tf - t0) * (b[k] + (b[k + 1] - b[k]) * (ca.DM(tau).T + 1.0) / 2.0 + 1.0) / 2.0
+                Xk, Uk = X[:, col:col + n + 1], U[:, uc:uc + n]
+                end = X[:, col + n + 1] if k + 1 < m.intervals else Xf
+                F = fn["f"].map(n)(Xk[:, 1:], Uk, pvar, tk)
+                coll = (ca.mtimes(Xk, D.T) - half * F) / ca.repmat(xs, 1, n)            # eq. (53)
+                quad = (end - Xk[:, 0] - half * ca.mtimes(F, ca.DM(wk))) / xs           # eq. (55)
+                g_rows += [ca.vec(coll), quad]
+                rows_i.append((row, row + nx * n, row + nx * n + nx))
+                row += nx * n + nx
+                if ph.running_cost is not None:
+                    J_i = J_i + half * ca.mtimes(fn["g"].map(n)(Xk[:, 1:], Uk, pvar, tk), ca.DM(wk))  # eq. (56)
+                if ph.n_path:
+                    path.append(fn["c"].map(n)(Xk[:, 1:], Uk, pvar, tk))
+                col, uc = col + n + 1, uc + n
+            X0 = X[:, 0]
+            if ph.terminal_cost is not None:
+                J_i = J_i + fn["phi"](X0, Xf, t0, tf, pvar)
+            J_phase.append(J_i)
+            J_total = J_total + J_i
+            cs = _scale_from_bounds(ph.path_lb, ph.path_ub)
+            es = _scale_from_bounds(ph.event_lb, ph.event_ub)
+            extra = {}
+            if ph.n_path:
+                Cm = ca.horzcat(*path) / ca.repmat(ca.DM(cs), 1, lay["nlg"])
+                g_rows.append(ca.vec(Cm))
+                extra["path"] = (row, row + ph.n_path * lay["nlg"])
+                row += ph.n_path * lay["nlg"]
+            if ph.n_events:
+                g_rows.append(fn["e"](X0, Xf, t0, tf, pvar) / ca.DM(es))
+                extra["events"] = (row, row + ph.n_events)
+                row += ph.n_events
+            g_rows.append((tf - t0) / ts)
+            extra["duration"] = (row, row + 1)
+            row += 1
+            self._rows.append((rows_i, extra, cs, es))
+            ends.append((X0, Xf, t0, tf))
+        self._link_rows = (row, row)
+        for ln in problem.links:
+            idx = list(range(problem.phases[ln.a].n_x)) if ln.states is None else list(ln.states)
+            xs_a = self.scales[ln.a][0]
+            if idx:
+                g_rows.append((ends[ln.b][0][idx] - ends[ln.a][1][idx]) / ca.DM(xs_a[idx]))
+                row += len(idx)
+            if ln.time:
+                g_rows.append((ends[ln.b][2] - ends[ln.a][3]) / max(self.scales[ln.a][2], self.scales[ln.b][2]))
+                row += 1
+        self._link_rows = (self._link_rows[0], row)
+        g = ca.vertcat(*g_rows)
+        self.n_g = row
+        nlp = {"x": w, "p": P, "f": J_total / P[0], "g": g}
+        self._nlp = nlp
+        self._solvers: dict[str, Any] = {"default": ca.nlpsol("gpm_mesh", "ipopt", nlp, options.casadi_options())}
+        self._J = ca.Function("J", [w, P], [J_total])
+        self._J_phase = ca.Function("Jp", [w, P], [ca.vertcat(*[sym(1, 1) if isinstance(j, int) else j
+                                                                   for j in J_phase])])
+        self._f_num = [fn["f"] for fn in self.funcs]
+        _BUILDS[0] += 1
+        self.build_time = time.perf_counter() - t_start
+
+    # ---- bounds ---------------------------------------------------------------------------
+    def _bounds(self, problem: Problem):
+        lbw, ubw = np.empty(self.n_w), np.empty(self.n_w)
+        lbg, ubg = np.zeros(self.n_g), np.zeros(self.n_g)
+        for ph, lay, (xs, us, ts), (rows_i, extra, cs, es) in zip(problem.phases, self._layout, self.scales, self._rows):
+            xl, xu = np.array(ph.x_lb), np.array(ph.x_ub)
+            Xl, Xu = np.tile(xl[:, None], (1, lay["ncol"])), np.tile(xu[:, None], (1, lay["ncol"]))
+            Xfl, Xfu = xl.copy(), xu.copy()
+            for i, v in enumerate(ph.x0):
+                if v is not None:
+                    Xl[i, 0] = Xu[i, 0] = v
+            for i, v in enumerate(ph.xf):
+                if v is not None:
+                    Xfl[i] = Xfu[i] = v
+            for arr, X, Xf_, t, in ((lbw, Xl, Xfl, 0), (ubw, Xu, Xfu, 1)):
+                arr[slice(*lay["X"])] = (X / xs[:, None]).ravel(order="F")
+                arr[slice(*lay["U"])] = np.tile(np.array(ph.u_lb if t == 0 else ph.u_ub) / us, lay["nlg"])
+                arr[slice(*lay["Xf"])] = Xf_ / xs
+                arr[lay["t0"][0]] = ph.t0[t] / ts
+                arr[lay["tf"][0]] = ph.tf[t] / ts
+            if "path" in extra:
+                a, b = extra["path"]
+                lbg[a:b] = np.tile(np.array(ph.path_lb) / cs, lay["nlg"])
+                ubg[a:b] = np.tile(np.array(ph.path_ub) / cs, lay["nlg"])
+            if "events" in extra:
+                a, b = extra["events"]
+                lbg[a:b], ubg[a:b] = np.array(ph.event_lb) / es, np.array(ph.event_ub) / es
+            a, _ = extra["duration"]
+            lbg[a], ubg[a] = ph.duration[0] / ts, ph.duration[1] / ts
+        a, b = self._p_slice
+        lbw[a:b] = np.array(problem.p_lb) / self.p_scale
+        ubw[a:b] = np.array(problem.p_ub) / self.p_scale
+        return lbw, ubw, lbg, ubg
+
+    # ---- guesses --------------------------------------------------------------------------
+    def _times_guess(self, problem: Problem, prev_tf: float | None, ph: Phase) -> tuple[float, float]:
+        lo, hi = ph.t0
+        t0 = lo if lo == hi else (float(np.clip(prev_tf, lo, hi)) if prev_tf is not None else _mid(lo, hi))
+        lo, hi = ph.tf
+        lo, hi = max(lo, t0 + ph.duration[0]), min(hi, t0 + ph.duration[1])
+        if lo >= hi:
+            return t0, lo
+        tf = 0.5 * (lo + hi) if _finite(hi) else t0 + 2.0 * max(lo - t0, 1.0)
+        return t0, tf
+
+    def _phase_guess(self, problem: Problem, i: int, kind: str, user, prev) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """X columns (with X_f last) and U for phase i under guess ``kind``: 'linear' (x0 -> xf,
+        controls mid-bound), 'integrated' (the dynamics integrated from x0 under those controls,
+        RK4, the fixed end components then met by a linear correction: dynamically consistent
+        up to that correction) or 'given' (``user``: callable t -> (x, u) or a Solution)."""
+        ph, m = problem.phases[i], self.meshes[i]
+        p = np.asarray(problem.p_guess, float)
+        prev_tf, prev_x = prev if prev is not None else (None, None)
+        if isinstance(user, Solution) and kind == "given":
+            t0, tf = user.t0, user.tf
+        else:
+            t0, tf = self._times_guess(problem, prev_tf, ph)
+        tau_cols, tau_lg = _mesh_taus(m)
+        t_cols = t0 + (tf - t0) * (tau_cols + 1.0) / 2.0
+        t_lg = t0 + (tf - t0) * (tau_lg + 1.0) / 2.0
+        nx, nu = ph.n_x, ph.n_u
+        if kind == "given":
+            if isinstance(user, Solution):
+                s = user.t0 + (t_cols - t0) / (tf - t0) * (user.tf - user.t0)
+                X = user.state(s)
+                X[:, -1] = user.x_f
+                U = user.control(user.t0 + (t_lg - t0) / (tf - t0) * (user.tf - user.t0))
+            else:
+                X = np.column_stack([np.reshape(np.asarray(user(float(t))[0], float), nx) for t in t_cols])
+                U = (np.column_stack([np.reshape(np.asarray(user(float(t))[1], float), nu) for t in t_lg])
+                     if nu else np.zeros((0, t_lg.size)))
+        else:
+            a = np.array([v if v is not None else (prev_x[j] if prev_x is not None and j < prev_x.size else
+                          ph.xf[j] if ph.xf[j] is not None else _mid(ph.x_lb[j], ph.x_ub[j]))
+                          for j, v in enumerate(ph.x0)])
+            bvec = np.array([v if v is not None else a[j] for j, v in enumerate(ph.xf)])
+            u_mid = np.array([_mid(lo, hi) for lo, hi in zip(ph.u_lb, ph.u_ub)])
+            U = np.tile(u_mid[:, None], (1, t_lg.size))
+            s = (t_cols - t0) / (tf - t0)
+            X = a[:, None] + (bvec - a)[:, None] * s[None, :]
+            if kind == "integrated":
+                Xi = _rk4(self._f_num[i], a, u_mid, p, t_cols)
+                if Xi is not None:
+                    fixed = np.array([v is not None for v in ph.xf])
+                    corr = np.where(fixed, bvec - Xi[:, -1], 0.0)
+                    X = Xi + corr[:, None] * s[None, :]
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
+            raise ParameterError("guess contains NaN or inf", value="non-finite guess")
+        X = np.clip(X, np.array(ph.x_lb)[:, None], np.array(ph.x_ub)[:, None])
+        if nu:
+            U = np.clip(U, np.array(ph.u_lb)[:, None], np.array(ph.u_ub)[:, None])
+        return X, U, t0, tf
+
+    def _pack(self, parts, p: np.ndarray) -> np.ndarray:
+        w = np.empty(self.n_w)
+        for (X, U, t0, tf), lay, (xs, us, ts) in zip(parts, self._layout, self.scales):
+            w[slice(*lay["X"])] = (X[:, :-1] / xs[:, None]).ravel(order="F")
+            w[slice(*lay["U"])] = (U / us[:, None]).ravel(order="F") if U.size else []
+            w[slice(*lay["Xf"])] = X[:, -1] / xs
+            w[lay["t0"][0]], w[lay["tf"][0]] = t0 / ts, tf / ts
+        a, b = self._p_slice
+        w[a:b] = p / self.p_scale
+        return w
+
+    def _guess(self, problem: Problem, kind: str, guess) -> np.ndarray:
+        if isinstance(guess, ProblemSolution):
+            users, p = guess.phases, guess.parameters
+        elif isinstance(guess, Solution):
+            users, p = (guess,), (guess.parameters if guess.parameters is not None else None)
+        elif guess is None or callable(guess):
+            users, p = (guess,) * len(problem.phases), None
+        elif isinstance(guess, (list, tuple)):
+            users, p = tuple(guess), None
+        else:
+            raise ParameterError("guess must be None, a callable t -> (x, u), a Solution, a ProblemSolution "
+                                 "or one of these per phase", value=type(guess).__name__)
+        if len(users) != len(problem.phases):
+            raise ParameterError("guess needs one entry per phase", value=len(users), allowed=len(problem.phases))
+        p = np.asarray(problem.p_guess if p is None or not len(p) else p, float)
+        p = np.clip(p, problem.p_lb, problem.p_ub) if p.size else p
+        parts, prev = [], None
+        for i in range(len(problem.phases)):
+            k = "integrated" if kind == "given" and users[i] is None else kind
+            X, U, t0, tf = self._phase_guess(problem, i, k, users[i], prev)
+            parts.append((X, U, t0, tf))
+            prev = (tf, X[:, -1])
+        return self._pack(parts, p)
+
+    def _cost_scale(self, problem: Problem, w0: np.ndarray, P: np.ndarray) -> float:
+        if problem.cost_scale is not None:
+            return float(problem.cost_scale)
+        for w in (w0, w0 + 1.0):
+            P1 = P.copy()
+            P1[0] = 1.0
+            j = abs(float(self._J(w, P1)))
+            if math.isfinite(j) and j > 1e-300:
+                return j
+        return 1.0
+
+    # ---- solve ----------------------------------------------------------------------------
+    def solve(self, problem: Problem | None = None, guess=None, *, raise_on_failure: bool = True) -> ProblemSolution:
+        """Solve with the numbers of ``problem`` (structurally equal to the built one: other bounds,
+        boundary values, times, parameter bounds; default the built problem); nothing is rebuilt.
+
+        Retry ladder, until one converges: the given ``guess`` (if any), the integrated
+        (dynamically consistent) guess, the linear guess, then the integrated guess with IPOPT's
+        adaptive barrier update. Raises :class:`Infeasible` where IPOPT reported local
+        infeasibility, :class:`NotConverged` where every attempt stopped otherwise.
+        """
+        problem = self.problem if problem is None else problem
+        if _problem_key(problem, self.meshes, self.options) != _problem_key(self.problem, self.meshes, self.options):
+            raise ParameterError("problem differs in structure from the transcription's",
+                                 hint="build a MeshTranscription for it (solve_problem caches one per structure)")
+        return self._ladder(problem, guess, raise_on_failure)
+
+    def _ladder(self, problem: Problem, guess, raise_on_failure: bool) -> ProblemSolution:
+        lbw, ubw, lbg, ubg = self._bounds(problem)
+        P = np.concatenate([[1.0], *[np.asarray(m.boundaries) for m in self.meshes]])
+        rungs = ([("given", "default")] if guess is not None else []) + [
+            ("integrated", "default"), ("linear", "default"), ("integrated", "adaptive")]
+        attempts, best = [], None
+        for kind, solver_name in rungs:
+            w0 = self._guess(problem, kind, guess)
+            P[0] = self._cost_scale(problem, w0, P)
+            res, stats, dt = self._run(solver_name, dict(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, p=P))
+            status = str(stats.get("return_status", "unknown"))
+            w = np.asarray(res["x"], float).ravel()
+            finite = bool(np.all(np.isfinite(w)) and np.isfinite(float(res["f"])))
+            ok = status in _SUCCESS and finite
+            label = f"{kind} guess" + (" with the adaptive barrier" if solver_name == "adaptive" else "")
+            attempts.append(f"{label}: {status}")
+            best = (w, res, P.copy(), status, int(stats.get("iter_count", 0)), dt, finite)
+            if ok:
+                break
+        w, res, P_used, status, iterations, dt, finite = best
+        g = np.asarray(res["g"], float).ravel()
+        viol = max(float(np.max(np.maximum(lbg - g, 0.0), initial=0.0)), float(np.max(np.maximum(g - ubg, 0.0), initial=0.0)),
+                   float(np.max(np.maximum(lbw - w, 0.0), initial=0.0)), float(np.max(np.maximum(w - ubw, 0.0), initial=0.0)))
+        success = status in _SUCCESS and finite
+        if not success and raise_on_failure:
+            infeasible = any(a.endswith("Infeasible_Problem_Detected") for a in attempts)
+            raise _failure("Infeasible_Problem_Detected" if infeasible else status, iterations, None,
+                           viol if finite else math.nan, self.options.feasibility_tol, attempts)
+        return self._solution(problem, w, res, P_used, success, status, iterations, dt, viol, tuple(attempts))
+
+    def _run(self, name: str, args: dict):
+        if name not in self._solvers:
+            opts = self.options.casadi_options()
+            opts["ipopt"] = {**opts["ipopt"], "mu_strategy": "adaptive", "max_iter": 3 * self.options.max_iter}
+            self._solvers[name] = ca.nlpsol("gpm_mesh_" + name, "ipopt", self._nlp, opts)
+        solver = self._solvers[name]
+        t_start = time.perf_counter()
+        try:
+            res = solver(**args)
+        except RuntimeError as exc:   # an evaluation error inside CasADi/IPOPT
+            raise NotConverged("optimal-control problem not solved: CasADi/IPOPT error",
+                               status="casadi_error", value=str(exc).splitlines()[-1][:200]) from exc
+        return res, solver.stats(), time.perf_counter() - t_start
+
+    def _solution(self, problem, w, res, P, success, status, iterations, dt, viol, attempts) -> ProblemSolution:
+        lam_g = np.asarray(res["lam_g"], float).ravel()
+        a, b = self._p_slice
+        p = w[a:b] * self.p_scale
+        scale = float(P[0])
+        J_phase = np.asarray(self._J_phase(w, P), float).ravel()
+        P1 = P.copy()
+        P1[0] = 1.0
+        sols = []
+        for i, (ph, m, lay, (xs, us, ts), (rows_i, _, _, _)) in enumerate(
+                zip(problem.phases, self.meshes, self._layout, self.scales, self._rows)):
+            nx, nu = ph.n_x, ph.n_u
+            X = w[slice(*lay["X"])].reshape((nx, lay["ncol"]), order="F") * xs[:, None]
+            U = w[slice(*lay["U"])].reshape((nu, lay["nlg"]), order="F") * us[:, None]
+            Xf = w[slice(*lay["Xf"])] * xs
+            t0, tf = float(w[lay["t0"][0]] * ts), float(w[lay["tf"][0]] * ts)
+            tau_cols, tau_lg = _mesh_taus(m)
+            lams, lam_t0, lam_tf = [], None, None
+            for k, ((r0, r1, r2), n) in enumerate(zip(rows_i, m.nodes)):
+                _, wk = lg_nodes(n)
+                lam, l0, lf = gauss_costates(lam_g[r0:r2], differentiation_matrix(n), wk, nx, n, scale, xs)
+                lams.append(lam)
+                lam_t0 = l0 if k == 0 else lam_t0
+                lam_tf = lf
+            sols.append(Solution(
+                objective=float(J_phase[i]), t0=t0, tf=tf, t=t0 + (tf - t0) * (tau_cols + 1.0) / 2.0,
+                x=np.column_stack([X, Xf]), u=U, costate=np.hstack(lams),
+                costate_times=t0 + (tf - t0) * (tau_lg + 1.0) / 2.0, costate_t0=lam_t0, costate_tf=lam_tf,
+                success=success, status=status, iterations=iterations, solve_time=dt, max_violation=viol,
+                nodes=m.total_nodes, tau=tau_lg, mesh=m, parameters=p, u_periodic=ph.u_periodic))
+        return ProblemSolution(objective=float(self._J(w, P1)), phases=tuple(sols), parameters=p, success=success,
+                               status=status, iterations=iterations, solve_time=dt, max_violation=viol,
+                               attempts=attempts)
+
+
+def _rk4(f: ca.Function, x0: np.ndarray, u: np.ndarray, p: np.ndarray, t: np.ndarray, sub: int = 4) -> np.ndarray | None:
+    """x(t) from x0 under the constant control u (classical RK4, ``sub`` steps between
+    consecutive times of the increasing ``t``); None where it leaves the finite numbers."""
+    out = np.empty((x0.size, t.size))
+    x = np.asarray(x0, float).copy()
+    out[:, 0] = x
+
+    def rhs(tt, xx):
+        return np.asarray(f(xx, u, p, tt), float).ravel()
+
+    with np.errstate(all="ignore"):
+        for j in range(1, t.size):
+            h = (t[j] - t[j - 1]) / sub
+            tt = t[j - 1]
+            for _ in range(sub):
+                k1 = rhs(tt, x)
+                k2 = rhs(tt + h / 2, x + h / 2 * k1)
+                k3 = rhs(tt + h / 2, x + h / 2 * k2)
+                k4 = rhs(tt + h, x + h * k3)
+                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                tt += h
+            if not np.all(np.isfinite(x)) or np.max(np.abs(x), initial=0.0) > 1e12:
+                return None
+            out[:, j] = x
+    return out
+
+
+def _problem_key(problem: Problem, meshes: Sequence[Mesh], options: SolverOptions | None) -> tuple:
+    """What fixes a MeshTranscription: callables, sizes, scales, links, node counts (not the
+    bounds, boundary values, times, parameter bounds or mesh boundaries)."""
+    phases = tuple((ph.dynamics, ph.running_cost, ph.terminal_cost, ph.path, ph.n_path, ph.events, ph.n_events,
+                    ph.n_x, ph.n_u, tuple(ph.scales[0]), tuple(ph.scales[1]), ph.scales[2]) for ph in problem.phases)
+    return (phases, problem.n_p, tuple(problem.p_scales), problem.links,
+            tuple(m.nodes for m in meshes), options or SolverOptions())
+
+
+_MESH_CACHE: "OrderedDict[tuple, MeshTranscription]" = OrderedDict()
+
+
+def transcribe_problem(problem: Problem, meshes: Sequence[Mesh], options: SolverOptions | None = None) -> MeshTranscription:
+    """The NLP of ``problem`` on ``meshes`` (one per phase), cached by structure (the last 32)."""
+    if not isinstance(problem, Problem):
+        raise ParameterError("transcribe_problem needs a Problem", value=type(problem).__name__)
+    key = _problem_key(problem, meshes, options)
+    tr = _MESH_CACHE.get(key)
+    if tr is None:
+        tr = MeshTranscription(problem, meshes, options)
+        _MESH_CACHE[key] = tr
+        while len(_MESH_CACHE) > _CACHE_SIZE:
+            _MESH_CACHE.popitem(last=False)
+    else:
+        _MESH_CACHE.move_to_end(key)
+        tr.meshes = tuple(meshes)     # same node counts; the boundaries are NLP parameters
+    return tr
+
+
+def solve_problem(problem: Problem, nodes: int = 10, guess=None, *, mesh_tol: float | None = None,
+                  mesh_max_iter: int = 10, min_nodes: int = 3, max_nodes: int = 14,
+                  options: SolverOptions | None = None, raise_on_failure: bool = True) -> ProblemSolution:
+    """Solve ``problem`` on each phase's initial mesh (``Phase.mesh``, else one interval of
+    ``nodes`` LG points) and, with ``mesh_tol``, refine the meshes (:func:`phr_sim.optimal.mesh.refine`)
+    until every interval's error estimate (:func:`phr_sim.optimal.mesh.interval_errors`) is at
+    most ``mesh_tol`` or ``mesh_max_iter`` refinements are done; ``Solution.mesh`` reports the
+    final mesh, its errors, the iterations and whether it converged."""
+    from phr_sim.optimal import mesh as mesh_mod
+
+    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or not 1 <= nodes <= 400:
+        raise ParameterError("nodes out of range", value=nodes, allowed="integer in [1, 400]")
+    if mesh_tol is not None and not (isinstance(mesh_tol, (int, float)) and 0.0 < mesh_tol < 1.0):
+        raise ParameterError("mesh_tol out of range", value=mesh_tol, allowed="(0, 1)")
+    if not (isinstance(mesh_max_iter, int) and mesh_max_iter >= 0):
+        raise ParameterError("mesh_max_iter out of range", value=mesh_max_iter, allowed="integer >= 0")
+    if not (isinstance(min_nodes, int) and isinstance(max_nodes, int) and 1 <= min_nodes <= max_nodes <= 400):
+        raise ParameterError("min_nodes/max_nodes out of range", value=(min_nodes, max_nodes),
+                             allowed="1 <= min_nodes <= max_nodes <= 400")
+    meshes = tuple(ph.mesh if ph.mesh is not None else Mesh((-1.0, 1.0), (int(nodes),)) for ph in problem.phases)
+    sol = transcribe_problem(problem, meshes, options).solve(problem, guess, raise_on_failure=raise_on_failure)
+    if mesh_tol is None or not sol.success:
+        return sol
+    iteration = 0
+    while True:
+        errors = [mesh_mod.interval_errors(ph_sol, f) for ph_sol, f in
+                  zip(sol.phases, transcribe_problem(problem, meshes, options)._f_num)]
+        converged = all(max(e) <= mesh_tol for e in errors)
+        if converged or iteration >= mesh_max_iter:
+            break
+        meshes = tuple(mesh_mod.refine(m, e, mesh_tol, min_nodes, max_nodes) for m, e in zip(meshes, errors))
+        sol = transcribe_problem(problem, meshes, options).solve(problem, sol, raise_on_failure=raise_on_failure)
+        iteration += 1
+        if not sol.success:
+            return sol
+    phases = tuple(replace(s, mesh=replace(m, errors=tuple(e), iterations=iteration, tol=float(mesh_tol),
+                                           converged=converged))
+                   for s, m, e in zip(sol.phases, meshes, errors))
+    return replace(sol, phases=phases)
+
+
+@dataclass(frozen=True)
+class _DropP:
+    """An OCP callable seen as a Phase callable: the trailing static-parameter argument is dropped."""
+
+    fn: Callable[..., Any]
+
+    def __call__(self, *args):
+        return self.fn(*args[:-1])
+
+
+def phase_of(ocp: OCP) -> Phase:
+    """The single :class:`Phase` (no static parameters) equal to ``ocp``, with its scales."""
+    xs, us, _ = _scales(ocp)
+    return Phase(dynamics=_DropP(ocp.dynamics), n_x=ocp.n_x, n_u=ocp.n_u, t0=ocp.t0, tf=ocp.tf,
+                 x0=ocp.x0, xf=ocp.xf, x_lb=ocp.x_lb, x_ub=ocp.x_ub, u_lb=ocp.u_lb, u_ub=ocp.u_ub,
+                 running_cost=_DropP(ocp.running_cost) if ocp.running_cost else None,
+                 terminal_cost=_DropP(ocp.terminal_cost) if ocp.terminal_cost else None,
+                 x_scale=tuple(xs), u_scale=tuple(us), u_periodic=ocp.u_periodic)
 
 
 # --------------------------------------------------------------------------------------------
@@ -701,11 +1529,18 @@ def _structure_key(ocp: OCP, nodes: int, options: SolverOptions | None) -> tuple
 
 
 def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | None = None,
-          raise_on_failure: bool = True, tf_guess: float | None = None, **ipopt_tols) -> Solution:
+          raise_on_failure: bool = True, tf_guess: float | None = None, mesh_tol: float | None = None,
+          mesh_max_iter: int = 10, **ipopt_tols) -> Solution:
     """Transcribe (cached by problem structure and node count) and solve ``ocp``.
 
+    Without ``mesh_tol``: one interval of ``nodes`` LG points, as :meth:`Transcription.solve`;
+    where that attempt fails, the retry ladder of :meth:`MeshTranscription.solve` (integrated
+    guess, linear guess, adaptive barrier) runs on the same single-interval NLP. With
+    ``mesh_tol``: mesh refinement from one interval of ``nodes`` points
+    (:func:`solve_problem`); the returned Solution's ``mesh`` describes the final mesh.
     ``ipopt_tols`` may name SolverOptions fields (``tol=1e-8``, ``max_iter=100``) as a
-    shorthand for ``options=SolverOptions(...)``.
+    shorthand for ``options=SolverOptions(...)``. Raises :class:`Infeasible` where IPOPT
+    reported local infeasibility, :class:`NotConverged` where it stopped otherwise.
     """
     if ipopt_tols:
         bad = set(ipopt_tols) - set(SolverOptions.__dataclass_fields__)
@@ -715,6 +1550,11 @@ def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | Non
         options = replace(options or SolverOptions(), **ipopt_tols)
     if not isinstance(ocp, OCP):
         raise ParameterError("solve needs an OCP", value=type(ocp).__name__)
+    if mesh_tol is not None:
+        res = solve_problem(Problem((phase_of(ocp),), cost_scale=ocp.cost_scale), nodes, guess,
+                            mesh_tol=mesh_tol, mesh_max_iter=mesh_max_iter, options=options,
+                            raise_on_failure=raise_on_failure)
+        return res.phases[0]
     key = _structure_key(ocp, nodes, options)
     tr = _CACHE.get(key)
     if tr is None:
@@ -724,4 +1564,22 @@ def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | Non
             _CACHE.popitem(last=False)
     else:
         _CACHE.move_to_end(key)
-    return tr._solve(ocp, guess, tf_guess, raise_on_failure)
+    first = tr._solve(ocp, guess, tf_guess, raise_on_failure=False)
+    if first.success:
+        return first
+    label = f"{'the given' if guess is not None else 'the linear'} guess: {first.status}"
+    try:
+        res = solve_problem(Problem((phase_of(ocp),), cost_scale=ocp.cost_scale), nodes, guess,
+                            options=options, raise_on_failure=raise_on_failure)
+    except (Infeasible, NotConverged) as exc:
+        infeasible = isinstance(exc, Infeasible) or first.status == "Infeasible_Problem_Detected"
+        lbw, ubw = tr._bounds(ocp)
+        w = tr._pack(first.x[:, :-1], first.u, first.x_f, first.tf)
+        finite = bool(np.all(np.isfinite(w)))
+        g = np.asarray(tr._g(w, [ocp.t0, 1.0]), float).ravel() if finite else None
+        raise _failure("Infeasible_Problem_Detected" if infeasible else exc.status, first.iterations,
+                       tr._binding(ocp, w, g, lbw, ubw) if finite else None, first.max_violation,
+                       tr.options.feasibility_tol, (label, *exc.attempts)) from None
+    if res.success:
+        return replace(res.phases[0], objective=res.objective)
+    return first

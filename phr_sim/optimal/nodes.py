@@ -5,9 +5,12 @@ interpolation (eqs. 48, 50) and the Gauss pseudospectral costate map. Pure NumPy
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["lg_nodes", "differentiation_matrix", "Barycentric", "gauss_costates"]
+__all__ = ["lg_nodes", "differentiation_matrix", "integration_matrix", "Barycentric", "gauss_costates", "Mesh"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -89,3 +92,76 @@ def gauss_costates(lam_g: np.ndarray, D: np.ndarray, w: np.ndarray, nx: int, n: 
     lam = -(mu / w[None, :] + nu[:, None])
     lam_t0 = mu @ D[:, 0] - nu
     return lam, lam_t0, -nu
+
+
+def integration_matrix(nodes: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """I (len(at), len(nodes)) with I_jl = int_{-1}^{at_j} L_l(s) ds, L_l the Lagrange basis over
+    ``nodes``: ``I @ f(nodes)`` integrates the interpolating polynomial of f from -1 to each
+    ``at_j``. Built in the Legendre basis (well conditioned at Gauss points)."""
+    nodes = np.asarray(nodes, dtype=float)
+    m = nodes.size
+    vander = np.polynomial.legendre.legvander(nodes, m - 1)          # f(nodes) = V c
+    coeff_of_values = np.linalg.inv(vander)                          # c = V^-1 f
+    out = np.empty((np.size(at), m))
+    for col in range(m):
+        c = np.polynomial.legendre.legint(coeff_of_values[:, col], lbnd=-1.0)
+        out[:, col] = np.polynomial.legendre.legval(np.asarray(at, dtype=float), c)
+    return out
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A mesh of one phase in normalised time tau in [-1, 1] (eq. 45): interval k spans
+    ``boundaries[k]..boundaries[k+1]`` and carries ``nodes[k]`` LG points. After a refinement,
+    ``errors`` holds each interval's relative error estimate, ``iterations`` the refinement
+    iterations done, ``tol`` the target and ``converged`` whether every error met it."""
+
+    boundaries: tuple[float, ...]
+    nodes: tuple[int, ...]
+    errors: tuple[float, ...] | None = None
+    iterations: int = 0
+    tol: float | None = None
+    converged: bool | None = None
+
+    def __post_init__(self) -> None:
+        from phr_sim.errors import ParameterError
+        b = tuple(float(v) for v in self.boundaries)
+        n = tuple(int(v) for v in self.nodes)
+        if len(b) != len(n) + 1 or not n:
+            raise ParameterError("Mesh needs one more boundary than intervals", value=(len(b), len(n)),
+                                 allowed="len(boundaries) == len(nodes) + 1 >= 2")
+        if b[0] != -1.0 or b[-1] != 1.0 or any(not hi > lo for lo, hi in zip(b, b[1:])):
+            raise ParameterError("Mesh boundaries must rise from -1 to 1", value=b,
+                                 allowed="-1 = b_0 < b_1 < ... < b_K = 1")
+        if any(not 1 <= k <= 400 for k in self.nodes) or any(k != v for k, v in zip(n, self.nodes)):
+            raise ParameterError("Mesh node counts out of range", value=self.nodes, allowed="integers in [1, 400]")
+        object.__setattr__(self, "boundaries", b)
+        object.__setattr__(self, "nodes", n)
+
+    @classmethod
+    def uniform(cls, intervals: int, nodes: int) -> "Mesh":
+        """``intervals`` equal intervals of ``nodes`` LG points each."""
+        return cls(tuple(np.linspace(-1.0, 1.0, int(intervals) + 1)), (int(nodes),) * int(intervals))
+
+    @property
+    def intervals(self) -> int:
+        return len(self.nodes)
+
+    @property
+    def total_nodes(self) -> int:
+        return int(sum(self.nodes))
+
+    @property
+    def max_error(self) -> float:
+        """The largest interval error estimate (NaN before any estimate)."""
+        return max(self.errors) if self.errors else math.nan
+
+    def local_tau(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per interval: its LG points in global tau, its Gauss weights scaled to global tau, and its
+        differentiation matrix (eq. 52) in local tau."""
+        out = []
+        for lo, hi, n in zip(self.boundaries, self.boundaries[1:], self.nodes):
+            tau, w = lg_nodes(n)
+            half = 0.5 * (hi - lo)
+            out.append((lo + half * (tau + 1.0), half * w, differentiation_matrix(n)))
+        return out

@@ -28,7 +28,7 @@ from typing import Literal
 
 import numpy as np
 
-from phr_sim.errors import Infeasible, ParameterError
+from phr_sim.errors import Infeasible, NotConverged, ParameterError
 from phr_sim.optimal import gpm
 from phr_sim.optimal.nodes import lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
@@ -229,7 +229,7 @@ def optimise(
     tr = transcription(st, formulation, nodes, omega_limit)
     try:
         sol = tr.solve(guess, tf=tf_arg, u_lb=[bounds[0] / MPA], u_ub=[bounds[1] / MPA], tf_guess=tf_guess)
-    except Infeasible as exc:
+    except (Infeasible, NotConverged) as exc:
         reason = f"the optimiser found no solution ({exc.status}"
         reason += f"; binding: {exc.binding})" if exc.binding else ")"
         if omega_limit is not None:
@@ -256,7 +256,7 @@ def min_rest_time(st: Stage, bounds: tuple[float, float], nodes: int = 20, omega
     ocp = replace(ocp, running_cost=None, terminal_cost=lambda x0, xf, t0, tf_: tf_)
     try:
         return float(gpm.solve(ocp, nodes=nodes, tf_guess=2.0 * fastest).tf)
-    except Infeasible:
+    except (Infeasible, NotConverged):
         return math.inf
 
 
