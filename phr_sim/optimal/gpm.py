@@ -1469,12 +1469,15 @@ def solve_problem(problem: Problem, nodes: int = 10, guess=None, *, mesh_tol: fl
         return sol
     iteration = 0
     while True:
-        errors = [mesh_mod.interval_errors(ph_sol, f) for ph_sol, f in
-                  zip(sol.phases, transcribe_problem(problem, meshes, options)._f_num)]
+        funcs = transcribe_problem(problem, meshes, options).funcs
+        estimates = [mesh_mod.interval_errors(ph_sol, ph, fn["f"], fn["c"] if ph.n_path else None)
+                     for ph_sol, ph, fn in zip(sol.phases, problem.phases, funcs)]
+        errors = [e for e, _ in estimates]
         converged = all(max(e) <= mesh_tol for e in errors)
         if converged or iteration >= mesh_max_iter:
             break
-        meshes = tuple(mesh_mod.refine(m, e, mesh_tol, min_nodes, max_nodes) for m, e in zip(meshes, errors))
+        meshes = tuple(mesh_mod.refine(m, e, mesh_tol, min_nodes, max_nodes, smooth)
+                       for m, (e, smooth) in zip(meshes, estimates))
         sol = transcribe_problem(problem, meshes, options).solve(problem, sol, raise_on_failure=raise_on_failure)
         iteration += 1
         if not sol.success:
