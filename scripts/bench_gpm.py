@@ -1,6 +1,9 @@
 """Benchmark of the gait-stage optimiser: the Gauss pseudospectral NLP against trapezoidal collocation.
 
-Run ``python scripts/bench_gpm.py``. For each of the four gait stages (formulation ``paper``, with the
+Run ``python scripts/bench_gpm.py``; ``python scripts/bench_gpm.py --textbook`` instead prints the
+textbook problems of tests/test_mesh.py (known optima) on one interval and refined to a mesh
+tolerance, the build time against the re-solve time after a parameter change, and rockit on five
+of the problems when it is installed (the ``bench`` extra). For each of the four gait stages (formulation ``paper``, with the
 final time and pressure bounds that :func:`phr_sim.gait.optimise` picks) it prints
 
 * the GPM's NLP build time (``stages._ocp`` + ``gpm.transcribe``, fresh) and the median solve time of
@@ -247,8 +250,185 @@ def bench_gpm() -> None:
     print(f"total benchmark time {time.perf_counter() - t_bench:.1f} s")
 
 
+# ----- textbook problems: one interval against mesh refinement, build once, rockit ---------------
+TEXTBOOK_NODES = (10, 20, 40)
+MESH_TOL = 1e-7
+RESOLVE_REPEAT = 20
+ROCKIT_N = (40, 160)
+
+
+def _timed(fn, repeat: int = 1):
+    """(result of the last call, median wall time of ``repeat`` calls)."""
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, statistics.median(times)
+
+
+def bench_textbook() -> None:
+    """Accuracy and time of each textbook problem (tests/test_mesh.py's BENCHMARK, known optima) on
+    one interval of 10/20/40 LG points and refined to MESH_TOL from one interval of 10 points."""
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    from tests.test_mesh import BENCHMARK
+
+    print(f"textbook problems: relative objective error |J - J*| / |J*| and wall time (solve() from the default"
+          f" guess, fresh build included; mesh: mesh_tol = {MESH_TOL:g} from 1 x 10 nodes)")
+    head = "".join(f" {'N=' + str(n):>18}" for n in TEXTBOOK_NODES)
+    print(f"  {'problem':<42}{head} {'refined':>18} {'intervals/nodes/iter':>21}")
+    for name, (ocp, j) in BENCHMARK.items():
+        cells = []
+        for n in TEXTBOOK_NODES:
+            gpm._CACHE.clear()
+            sol, dt = _timed(lambda: gpm.solve(ocp, nodes=n))
+            cells.append(f" {abs(sol.objective - j) / abs(j):9.1e} {dt * 1e3:6.1f} ms")
+        gpm._MESH_CACHE.clear()
+        sol, dt = _timed(lambda: gpm.solve(ocp, nodes=10, mesh_tol=MESH_TOL))
+        m = sol.mesh
+        cells.append(f" {abs(sol.objective - j) / abs(j):9.1e} {dt * 1e3:6.1f} ms")
+        print(f"  {name:<42}{''.join(cells)} {m.intervals:>9}/{m.total_nodes}/{m.iterations}"
+              + ("" if m.converged else " (not converged)"))
+
+
+def bench_build_once() -> None:
+    """Build against re-solve: a static parameter (fixed by its bounds) changed between solves."""
+    ph = gpm.Phase(dynamics=lambda x, u, p, t: [x[1], u[0] + p[0]], n_x=2, n_u=1, tf=1.0,
+                   x0=[0.0, 0.0], xf=[1.0, 0.0], running_cost=lambda x, u, p, t: u[0] ** 2)
+    print()
+    print(f"build once: x'' = u + p, p fixed by its bounds, min int u^2 (J = 12 + p^2); median of {RESOLVE_REPEAT}")
+    print(f"  {'mesh':<18} {'build':>9} {'re-solve':>9} {'ratio':>6} {'builds during re-solves':>24}")
+    for mesh in (gpm.Mesh((-1.0, 1.0), (20,)), gpm.Mesh.uniform(4, 10), gpm.Mesh.uniform(16, 6)):
+        base = gpm.Problem([ph], n_p=1, p_lb=[0.0], p_ub=[0.0], p_scale=[1.0])
+        _, build = _timed(lambda: gpm.MeshTranscription(base, [mesh]), 3)
+        tr = gpm.transcribe_problem(base, [mesh])
+        before = gpm.build_count()
+        values = iter(np.linspace(-2.0, 2.0, RESOLVE_REPEAT))
+
+        def resolve():
+            c = float(next(values))
+            sol = tr.solve(gpm.Problem([ph], n_p=1, p_lb=[c], p_ub=[c], p_scale=[1.0]))
+            assert abs(sol.objective - 12 - c ** 2) < 1e-8 * (12 + c ** 2)
+            return sol
+
+        _, dt = _timed(resolve, RESOLVE_REPEAT)
+        label = f"{mesh.intervals} x {mesh.nodes[0]}"
+        print(f"  {label:<18} {build * 1e3:6.1f} ms {dt * 1e3:6.2f} ms {build / dt:5.0f}x {gpm.build_count() - before:>24}")
+
+
+def _rockit_problems():
+    """The rockit forms of five textbook problems: (name, builder(N) -> (ocp, objective expr), J*)."""
+    from rockit import FreeTime, MultipleShooting, Ocp
+
+    def di(ocp):
+        x, v, u = ocp.state(), ocp.state(), ocp.control()
+        ocp.set_der(x, v)
+        ocp.set_der(v, u)
+        return x, v, u
+
+    def min_time(n):
+        ocp = Ocp(T=FreeTime(1.0))
+        x, v, u = di(ocp)
+        ocp.subject_to(-1 <= (u <= 1))
+        for e, a, b in ((x, 1, 0), (v, 0, 0)):
+            ocp.subject_to(ocp.at_t0(e) == a)
+            ocp.subject_to(ocp.at_tf(e) == b)
+        ocp.add_objective(ocp.T)
+        return ocp, ocp.T
+
+    def bryson(n):
+        ocp = Ocp(T=1.0)
+        x, v, u = di(ocp)
+        ocp.subject_to(x <= 1 / 9)
+        for e, a, b in ((x, 0, 0), (v, 1, -1)):
+            ocp.subject_to(ocp.at_t0(e) == a)
+            ocp.subject_to(ocp.at_tf(e) == b)
+        j = ocp.integral(0.5 * u ** 2)
+        ocp.add_objective(j)
+        return ocp, j
+
+    def brach(n):
+        ocp = Ocp(T=FreeTime(0.5))
+        x, y, v, th = ocp.state(), ocp.state(), ocp.state(), ocp.control()
+        ocp.set_der(x, v * ca.sin(th))
+        ocp.set_der(y, v * ca.cos(th))
+        ocp.set_der(v, 9.81 * ca.cos(th))
+        ocp.subject_to(-0.5 <= (th <= math.pi))
+        ocp.set_initial(th, 0.5)
+        for e in (x, y, v):
+            ocp.subject_to(ocp.at_t0(e) == 0)
+        ocp.subject_to(ocp.at_tf(x) == 1.0)
+        ocp.subject_to(ocp.at_tf(y) == 0.65)
+        ocp.add_objective(ocp.T)
+        return ocp, ocp.T
+
+    def garg(n):
+        ocp = Ocp(T=2.0)
+        y, u = ocp.state(), ocp.control()
+        ocp.set_der(y, 2.5 * (-y + y * u - u ** 2))
+        ocp.subject_to(ocp.at_t0(y) == 1)
+        ocp.add_objective(-ocp.at_tf(y))
+        return ocp, -ocp.at_tf(y)
+
+    def singular(n):
+        ocp = Ocp(T=2.0)
+        x, u = ocp.state(), ocp.control()
+        ocp.set_der(x, u)
+        ocp.subject_to(-1 <= (u <= 1))
+        ocp.subject_to(ocp.at_t0(x) == 1)
+        j = ocp.integral(x ** 2)
+        ocp.add_objective(j)
+        return ocp, j
+
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    from tests.test_mesh import BENCHMARK
+    names = ("min-time double integrator", "Bryson-Denham", "brachistochrone", "Garg et al. 2010", "singular arc")
+    return MultipleShooting, [(nm, b, BENCHMARK[nm][1]) for nm, b in zip(names, (min_time, bryson, brach, garg, singular))]
+
+
+def bench_rockit() -> None:
+    """rockit (multiple shooting, RK4, N control intervals, the same IPOPT tolerance) on five textbook
+    problems, one run each, against this solver refined to MESH_TOL."""
+    print()
+    try:
+        import rockit  # noqa: F401
+    except ImportError:
+        print("rockit: not installed (pip install 'phr-sim[bench]' or rockit-meco); comparison skipped")
+        return
+    MultipleShooting, problems = _rockit_problems()
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    from tests.test_mesh import BENCHMARK
+    print(f"rockit {rockit.__version__ if hasattr(rockit, '__version__') else ''}: MultipleShooting(N, M=1, intg='rk'),"
+          " IPOPT tol 1e-10, one run, build + solve; this solver: mesh_tol = 1e-7, one run, build + solve")
+    head = "".join(f" {'rockit N=' + str(n):>22}" for n in ROCKIT_N)
+    print(f"  {'problem':<30}{head} {'gpm refined':>22}")
+    for name, builder, j in problems:
+        cells = []
+        for n in ROCKIT_N:
+            def run():
+                ocp, jexpr = builder(n)
+                ocp.method(MultipleShooting(N=n, M=1, intg="rk"))
+                ocp.solver("ipopt", {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10}})
+                return ocp.solve().value(jexpr)
+            try:
+                val, dt = _timed(run)
+                cells.append(f" {abs(val - j) / abs(j):9.1e} {dt * 1e3:8.1f} ms")
+            except Exception as exc:  # noqa: BLE001 - report a failed rockit solve and go on
+                cells.append(f" {'failed: ' + type(exc).__name__:>22}")
+        gpm._MESH_CACHE.clear()
+        sol, dt = _timed(lambda: gpm.solve(BENCHMARK[name][0], nodes=10, mesh_tol=MESH_TOL))
+        cells.append(f" {abs(sol.objective - j) / abs(j):9.1e} {dt * 1e3:8.1f} ms")
+        print(f"  {name:<30}{''.join(cells)}")
+
+
 def main(argv: list[str]) -> int:
-    bench_gpm()
+    """``bench_gpm.py`` runs the stage benchmark, ``--textbook`` the textbook/mesh/build/rockit one."""
+    if "--textbook" in argv:
+        bench_textbook()
+        bench_build_once()
+        bench_rockit()
+    else:
+        bench_gpm()
     return 0
 
 

@@ -22,6 +22,7 @@ pseudospectral costate mapping (Benson 2006; Garg et al. 2010), see :func:`phr_s
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections import OrderedDict
@@ -1150,9 +1151,24 @@ class MeshTranscription:
         self._J = ca.Function("J", [w, P], [J_total])
         self._J_phase = ca.Function("Jp", [w, P], [ca.vertcat(*[sym(1, 1) if isinstance(j, int) else j
                                                                    for j in J_phase])])
-        self._f_num = [fn["f"] for fn in self.funcs]
+        self._grids = [[(lg_nodes(n)[1], differentiation_matrix(n)) for n in m.nodes] for m in meshes]
+        self._taus = [_mesh_taus(m) for m in meshes]
+        self._sims = [_simulator(fn["f"], ph.n_x, ph.n_u, n_p, lay["ncol"]) for fn, ph, lay in
+                      zip(self.funcs, problem.phases, self._layout)]
         _BUILDS[0] += 1
         self.build_time = time.perf_counter() - t_start
+
+    def remeshed(self, meshes: Sequence[Mesh]) -> "MeshTranscription":
+        """The same NLP on meshes with the same node counts but other interval boundaries (NLP
+        parameters): nothing is rebuilt, the solver objects are shared."""
+        meshes = tuple(meshes)
+        if tuple(m.nodes for m in meshes) != tuple(m.nodes for m in self.meshes):
+            raise ParameterError("remeshed keeps the node counts", value=[m.nodes for m in meshes],
+                                 allowed=[m.nodes for m in self.meshes])
+        out = copy.copy(self)
+        out.meshes = meshes
+        out._taus = [_mesh_taus(m) for m in meshes]
+        return out
 
     # ---- bounds ---------------------------------------------------------------------------
     def _bounds(self, problem: Problem):
@@ -1211,7 +1227,7 @@ class MeshTranscription:
             t0, tf = user.t0, user.tf
         else:
             t0, tf = self._times_guess(problem, prev_tf, ph)
-        tau_cols, tau_lg = _mesh_taus(m)
+        tau_cols, tau_lg = self._taus[i]
         t_cols = t0 + (tf - t0) * (tau_cols + 1.0) / 2.0
         t_lg = t0 + (tf - t0) * (tau_lg + 1.0) / 2.0
         nx, nu = ph.n_x, ph.n_u
@@ -1235,7 +1251,7 @@ class MeshTranscription:
             s = (t_cols - t0) / (tf - t0)
             X = a[:, None] + (bvec - a)[:, None] * s[None, :]
             if kind == "integrated":
-                Xi = _rk4(self._f_num[i], a, u_mid, p, t_cols)
+                Xi = _integrate(self._sims[i], a, u_mid, p, t_cols)
                 if Xi is not None:
                     fixed = np.array([v is not None for v in ph.xf])
                     corr = np.where(fixed, bvec - Xi[:, -1], 0.0)
@@ -1369,11 +1385,10 @@ class MeshTranscription:
             U = w[slice(*lay["U"])].reshape((nu, lay["nlg"]), order="F") * us[:, None]
             Xf = w[slice(*lay["Xf"])] * xs
             t0, tf = float(w[lay["t0"][0]] * ts), float(w[lay["tf"][0]] * ts)
-            tau_cols, tau_lg = _mesh_taus(m)
+            tau_cols, tau_lg = self._taus[i]
             lams, lam_t0, lam_tf = [], None, None
-            for k, ((r0, r1, r2), n) in enumerate(zip(rows_i, m.nodes)):
-                _, wk = lg_nodes(n)
-                lam, l0, lf = gauss_costates(lam_g[r0:r2], differentiation_matrix(n), wk, nx, n, scale, xs)
+            for k, ((r0, r1, r2), n, (wk, Dk)) in enumerate(zip(rows_i, m.nodes, self._grids[i])):
+                lam, l0, lf = gauss_costates(lam_g[r0:r2], Dk, wk, nx, n, scale, xs)
                 lams.append(lam)
                 lam_t0 = l0 if k == 0 else lam_t0
                 lam_tf = lf
@@ -1388,31 +1403,29 @@ class MeshTranscription:
                                attempts=attempts)
 
 
-def _rk4(f: ca.Function, x0: np.ndarray, u: np.ndarray, p: np.ndarray, t: np.ndarray, sub: int = 4) -> np.ndarray | None:
-    """x(t) from x0 under the constant control u (classical RK4, ``sub`` steps between
-    consecutive times of the increasing ``t``); None where it leaves the finite numbers."""
-    out = np.empty((x0.size, t.size))
-    x = np.asarray(x0, float).copy()
-    out[:, 0] = x
+def _simulator(f: ca.Function, n_x: int, n_u: int, n_p: int, steps: int, sub: int = 4) -> ca.Function:
+    """x_{j+1} from x_j over ``steps`` steps of given lengths h_j from times t_j under a constant
+    control u: classical RK4 with ``sub`` sub-steps per step, one CasADi call (``mapaccum``)."""
+    x, u, p, t, h = ca.SX.sym("x", n_x), ca.SX.sym("u", n_u), ca.SX.sym("p", n_p), ca.SX.sym("t"), ca.SX.sym("h")
+    y, tt, dt = x, t, h / sub
+    for _ in range(sub):
+        k1 = f(y, u, p, tt)
+        k2 = f(y + dt / 2 * k1, u, p, tt + dt / 2)
+        k3 = f(y + dt / 2 * k2, u, p, tt + dt / 2)
+        k4 = f(y + dt * k3, u, p, tt + dt)
+        y, tt = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), tt + dt
+    return ca.Function("rk4", [x, u, p, t, h], [y]).mapaccum(steps)
 
-    def rhs(tt, xx):
-        return np.asarray(f(xx, u, p, tt), float).ravel()
 
+def _integrate(sim: ca.Function, x0: np.ndarray, u: np.ndarray, p: np.ndarray, t: np.ndarray) -> np.ndarray | None:
+    """x at the increasing times ``t`` from x0 under the constant control u (:func:`_simulator`);
+    None where the trajectory leaves the finite numbers or exceeds 1e12."""
     with np.errstate(all="ignore"):
-        for j in range(1, t.size):
-            h = (t[j] - t[j - 1]) / sub
-            tt = t[j - 1]
-            for _ in range(sub):
-                k1 = rhs(tt, x)
-                k2 = rhs(tt + h / 2, x + h / 2 * k1)
-                k3 = rhs(tt + h / 2, x + h / 2 * k2)
-                k4 = rhs(tt + h, x + h * k3)
-                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-                tt += h
-            if not np.all(np.isfinite(x)) or np.max(np.abs(x), initial=0.0) > 1e12:
-                return None
-            out[:, j] = x
-    return out
+        X = np.asarray(sim(x0, u, p, t[:-1].reshape(1, -1), np.diff(t).reshape(1, -1)), float)
+    X = np.column_stack([np.asarray(x0, float), X])
+    if not np.all(np.isfinite(X)) or np.max(np.abs(X), initial=0.0) > 1e12:
+        return None
+    return X
 
 
 def _problem_key(problem: Problem, meshes: Sequence[Mesh], options: SolverOptions | None) -> tuple:
@@ -1440,7 +1453,8 @@ def transcribe_problem(problem: Problem, meshes: Sequence[Mesh], options: Solver
             _MESH_CACHE.popitem(last=False)
     else:
         _MESH_CACHE.move_to_end(key)
-        tr.meshes = tuple(meshes)     # same node counts; the boundaries are NLP parameters
+        if tr.meshes != tuple(meshes):
+            tr = tr.remeshed(meshes)
     return tr
 
 
