@@ -302,7 +302,7 @@ def test_integrated_guess_is_dynamically_consistent():
     ph = Phase(dynamics=lambda x, u, p, t: [1.0 + 0 * u[0]], n_x=1, n_u=1, tf=2.0, x0=[0.0],
                u_lb=[-1.0], u_ub=[1.0], running_cost=_u2_p)
     tr = transcribe_problem(Problem([ph]), [Mesh.uniform(2, 5)])
-    X, U, t0, tf = tr._phase_guess(tr.problem, 0, "integrated", None, None)
+    X, _, t0, tf = tr._phase_guess(tr.problem, 0, "integrated", None, None)
     t = t0 + (tf - t0) * (gpm._mesh_taus(tr.meshes[0])[0] + 1) / 2
     assert np.max(np.abs(X[0] - t)) < 1e-12
 

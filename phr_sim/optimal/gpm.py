@@ -34,7 +34,7 @@ import casadi as ca
 import numpy as np
 
 from phr_sim.errors import Infeasible, NotConverged, ParameterError
-from phr_sim.optimal.nodes import Barycentric, Mesh, differentiation_matrix, gauss_costates, integration_matrix, lg_nodes
+from phr_sim.optimal.nodes import Barycentric, Mesh, differentiation_matrix, gauss_costates, lg_nodes
 
 __all__ = [
     "OCP",
@@ -1174,7 +1174,7 @@ class MeshTranscription:
     def _bounds(self, problem: Problem):
         lbw, ubw = np.empty(self.n_w), np.empty(self.n_w)
         lbg, ubg = np.zeros(self.n_g), np.zeros(self.n_g)
-        for ph, lay, (xs, us, ts), (rows_i, extra, cs, es) in zip(problem.phases, self._layout, self.scales, self._rows):
+        for ph, lay, (xs, us, ts), (_, extra, cs, es) in zip(problem.phases, self._layout, self.scales, self._rows):
             xl, xu = np.array(ph.x_lb), np.array(ph.x_ub)
             Xl, Xu = np.tile(xl[:, None], (1, lay["ncol"])), np.tile(xu[:, None], (1, lay["ncol"]))
             Xfl, Xfu = xl.copy(), xu.copy()
@@ -1220,7 +1220,7 @@ class MeshTranscription:
         controls mid-bound), 'integrated' (the dynamics integrated from x0 under those controls,
         RK4, the fixed end components then met by a linear correction: dynamically consistent
         up to that correction) or 'given' (``user``: callable t -> (x, u) or a Solution)."""
-        ph, m = problem.phases[i], self.meshes[i]
+        ph = problem.phases[i]
         p = np.asarray(problem.p_guess, float)
         prev_tf, prev_x = prev if prev is not None else (None, None)
         if isinstance(user, Solution) and kind == "given":
@@ -1387,7 +1387,7 @@ class MeshTranscription:
             t0, tf = float(w[lay["t0"][0]] * ts), float(w[lay["tf"][0]] * ts)
             tau_cols, tau_lg = self._taus[i]
             lams, lam_t0, lam_tf = [], None, None
-            for k, ((r0, r1, r2), n, (wk, Dk)) in enumerate(zip(rows_i, m.nodes, self._grids[i])):
+            for k, ((r0, _, r2), n, (wk, Dk)) in enumerate(zip(rows_i, m.nodes, self._grids[i])):
                 lam, l0, lf = gauss_costates(lam_g[r0:r2], Dk, wk, nx, n, scale, xs)
                 lams.append(lam)
                 lam_t0 = l0 if k == 0 else lam_t0
@@ -1554,7 +1554,8 @@ def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | Non
     where that attempt fails, the retry ladder of :meth:`MeshTranscription.solve` (integrated
     guess, linear guess, adaptive barrier) runs on the same single-interval NLP. With
     ``mesh_tol``: mesh refinement from one interval of ``nodes`` points
-    (:func:`solve_problem`); the returned Solution's ``mesh`` describes the final mesh.
+    (:func:`solve_problem`; ``tf_guess`` is not used there, the free-tf guess is the mid-range);
+    the returned Solution's ``mesh`` describes the final mesh.
     ``ipopt_tols`` may name SolverOptions fields (``tol=1e-8``, ``max_iter=100``) as a
     shorthand for ``options=SolverOptions(...)``. Raises :class:`Infeasible` where IPOPT
     reported local infeasibility, :class:`NotConverged` where it stopped otherwise.
@@ -1597,6 +1598,4 @@ def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | Non
         raise _failure("Infeasible_Problem_Detected" if infeasible else exc.status, first.iterations,
                        tr._binding(ocp, w, g, lbw, ubw) if finite else None, first.max_violation,
                        tr.options.feasibility_tol, (label, *exc.attempts)) from None
-    if res.success:
-        return replace(res.phases[0], objective=res.objective)
-    return first
+    return res.phases[0] if res.success else first

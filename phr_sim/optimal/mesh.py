@@ -57,9 +57,7 @@ def interval_errors(sol, phase, dynamics: ca.Function,
         at = np.concatenate((tau, [1.0]))
         state, control = sol._pieces[k]
         half = 0.5 * (sol.tf - sol.t0) * 0.5 * (b[k + 1] - b[k])
-
-        def times(tt):
-            return sol.t0 + (sol.tf - sol.t0) * 0.5 * (b[k] + 0.5 * (b[k + 1] - b[k]) * (tt + 1.0) + 1.0)
+        times = _time_map(sol.t0, sol.tf, b[k], b[k + 1])
 
         X = state(tau)                                   # (n_x, M)
         U = control(tau) if sol.u.shape[0] else np.zeros((0, m))
@@ -86,6 +84,11 @@ def interval_errors(sol, phase, dynamics: ca.Function,
         smooth.append(e == d)
         col += n + 1
     return tuple(errors), tuple(smooth)
+
+
+def _time_map(t0: float, tf: float, lo: float, hi: float) -> Callable[[np.ndarray], np.ndarray]:
+    """t of the local tau of the interval [lo, hi] (global tau) of a phase on [t0, tf] (eq. 45 twice)."""
+    return lambda tau: t0 + (tf - t0) * 0.5 * (lo + 0.5 * (hi - lo) * (np.asarray(tau) + 1.0) + 1.0)
 
 
 def refine(mesh: Mesh, errors, tol: float, min_nodes: int = 3, max_nodes: int = 14, smooth=None) -> Mesh:
