@@ -22,6 +22,7 @@ free, so its error is against the NLP's own omega(tf).
 
 from __future__ import annotations
 
+import importlib.metadata
 import math
 import statistics
 import sys
@@ -398,7 +399,7 @@ def bench_rockit() -> None:
     MultipleShooting, problems = _rockit_problems()
     sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
     from tests.test_mesh import BENCHMARK
-    print(f"rockit {rockit.__version__ if hasattr(rockit, '__version__') else ''}: MultipleShooting(N, M=1, intg='rk'),"
+    print(f"rockit {importlib.metadata.version('rockit-meco')}: MultipleShooting(N, M=1, intg='rk'),"
           " IPOPT tol 1e-10, one run, build + solve; this solver: mesh_tol = 1e-7, one run, build + solve")
     head = "".join(f" {'rockit N=' + str(n):>22}" for n in ROCKIT_N)
     print(f"  {'problem':<30}{head} {'gpm refined':>22}")
