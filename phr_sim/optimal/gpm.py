@@ -871,8 +871,8 @@ class Phase:
             set_(f"{name}_ub", hi)
         for name in ("x0", "xf"):
             for i, v in enumerate(getattr(self, name)):
-                if v is not None and not self.x_lb[i] <= v <= self.x_ub[i]:
-                    raise ParameterError(f"Phase.{name}[{i}] lies outside the state bounds", value=v,
+                if v is not None and not (math.isfinite(v) and self.x_lb[i] <= v <= self.x_ub[i]):
+                    raise ParameterError(f"Phase.{name}[{i}] must be finite and inside the state bounds", value=v,
                                          allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
         for name, n in (("x_scale", n_x), ("u_scale", n_u)):
             v = _vec(name, getattr(self, name), n, allow_none_items=False, owner=own)

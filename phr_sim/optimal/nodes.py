@@ -1,6 +1,7 @@
 """Grid mathematics of the Legendre-Gauss pseudospectral method (paper Sec. 5): the LG points and
 Gauss weights (eqs. 49, 55, 56), the differentiation matrix (eq. 52), barycentric Lagrange
-interpolation (eqs. 48, 50) and the Gauss pseudospectral costate map. Pure NumPy, no CasADi.
+interpolation (eqs. 48, 50), the integration matrix of the mesh error estimate, the Gauss
+pseudospectral costate map and the :class:`Mesh` of intervals. Pure NumPy, no CasADi.
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from phr_sim.errors import ParameterError
 
 __all__ = ["lg_nodes", "differentiation_matrix", "integration_matrix", "Barycentric", "gauss_costates", "Mesh"]
 
@@ -124,7 +127,6 @@ class Mesh:
     converged: bool | None = None
 
     def __post_init__(self) -> None:
-        from phr_sim.errors import ParameterError
         b = tuple(float(v) for v in self.boundaries)
         n = tuple(int(v) for v in self.nodes)
         if len(b) != len(n) + 1 or not n:
@@ -155,13 +157,3 @@ class Mesh:
     def max_error(self) -> float:
         """The largest interval error estimate (NaN before any estimate)."""
         return max(self.errors) if self.errors else math.nan
-
-    def local_tau(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Per interval: its LG points in global tau, its Gauss weights scaled to global tau, and its
-        differentiation matrix (eq. 52) in local tau."""
-        out = []
-        for lo, hi, n in zip(self.boundaries, self.boundaries[1:], self.nodes):
-            tau, w = lg_nodes(n)
-            half = 0.5 * (hi - lo)
-            out.append((lo + half * (tau + 1.0), half * w, differentiation_matrix(n)))
-        return out
