@@ -15,6 +15,15 @@ eq. (55), and the cost is the Gauss quadrature of eq. (56). The resulting NLP is
 final time or guess (:meth:`Transcription.solve`); :func:`solve` is the one-shot form with a
 cache.
 
+The general form is a :class:`Problem`: several :class:`Phase` objects, each with its own
+dynamics f(x, u, p, t), costs, bounds, fixed or free times and duration, path constraints
+c(x, u, p, t) at the collocation points and event constraints on (x0, xf, t0, tf, p), joined
+by :class:`Link` constraints on states and times, with static parameters p, transcribed on a
+mesh of LG intervals per phase (:class:`MeshTranscription`, built per structure) and solved as
+one NLP by :func:`solve_problem`, which refines the meshes (:mod:`phr_sim.optimal.mesh`) to a
+tolerance. ``solve(ocp, mesh_tol=...)`` is the single-phase shorthand. Failures raise
+:class:`Infeasible` (IPOPT proved local infeasibility) or :class:`NotConverged` (any other stop).
+
 Costate convention: H = g + lambda^T f, lambda' = -dH/dx, lambda(tf) = dPhi/dx(tf) + nu for
 the fixed terminal components. The NLP multipliers are mapped onto it with the Gauss
 pseudospectral costate mapping (Benson 2006; Garg et al. 2010), see :func:`phr_sim.optimal.nodes.gauss_costates`.
