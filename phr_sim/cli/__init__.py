@@ -20,13 +20,14 @@ from phr_sim.cli import cruise, kinematics, optimise, paper, replay, run, view, 
 from phr_sim.cli.common import HelpFormatter, Parser
 from phr_sim.errors import (
     Infeasible,
+    NotConverged,
     ParameterError,
     PhrError,
     RecordError,
     UnstableSimulation,
 )
 
-EXIT_CODES = {ParameterError: 2, RecordError: 2, Infeasible: 3, UnstableSimulation: 4}
+EXIT_CODES = {ParameterError: 2, RecordError: 2, Infeasible: 3, UnstableSimulation: 4, NotConverged: 5}
 #: The commands in the order ``phr --help`` lists them.
 COMMANDS = (run, kinematics, optimise, replay, walk, cruise, paper, view)
 
