@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 
 class PhrError(Exception):
     """Base class: ``message`` plus optional ``value``, ``allowed`` and ``hint``."""
@@ -55,3 +57,13 @@ class RecordError(PhrError):
 
 class NoDisplay(PhrError, RuntimeError):
     """The viewer needs a display (``DISPLAY`` or ``WAYLAND_DISPLAY``) and there is none."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived while logs were open (:func:`phr_sim.records.exit_on_signal`);
+    ``exit_code`` is 128 + the signal number. A ``KeyboardInterrupt``, so it stops any loop."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        self.exit_code = 128 + signum
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")

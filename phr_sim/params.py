@@ -73,8 +73,10 @@ class Cylinder(_Checked):
     # Sec. 6: thigh cylinder starts at 198 mm and the shank's at 248 mm = 198 + 50, so both cylinders
     # run between the same pin-to-pin lengths 198 mm (retracted) and 248 mm (extended).
     length_min_m: float = _p(0.198, 0.0, 2.0, open_lo=True)
+    # Not in the paper: the tube's wall, so its outer radius is bore / 2 + this.
+    tube_wall_m: float = _p(0.004, 0.0, 0.1)
     # Sec. 7, "m1, J1, l_m1": the tube (the heavier part). J is about the part's own centre of mass
-    # (J < m l_m^2; notes.md); l_m is the distance of that centre from the tube's pin O2.
+    # (J < m l_m^2; docs/paper-errata.md); l_m is the distance of that centre from the tube's pin O2.
     tube_mass_kg: float = _p(0.257, 0.0, 100.0)
     tube_inertia_kg_m2: float = _p(5.3e-4, 0.0, 10.0)
     tube_com_m: float = _p(0.069, 0.0, 2.0)
@@ -145,6 +147,8 @@ class Link(_Checked):
     com_m: tuple[float, float] = _p((0.0, 0.0), -5.0, 5.0)
     # Moment of inertia about the centre of mass, about the joint axis (the planar one).
     inertia_kg_m2: float = _p(1e-3, 0.0, 100.0, open_lo=True)
+    # Not in the paper: the link's tube radius; sets the axial inertia m r^2 / 2 and the look.
+    radius_m: float = _p(0.015, 0.0, 0.5, open_lo=True)
 
 
 # Sec. 6: "the length of thigh is 250 mm"; the paper gives no mass for the thigh alone. The leg
@@ -207,6 +211,8 @@ class Trunk(_Checked):
     # stance feet, which stand 260 mm ahead of their hips at the start of a push and 64 mm at its
     # end: 160 mm is the middle. With 0 the front foot carries a fifth of the weight and slides.
     com_forward_m: float = _p(0.16, -1.0, 1.0)
+    # Not in the paper: the height of the hips when the trunk is welded for the single-leg rig.
+    rig_hip_height_m: float = _p(1.0, 0.0, 10.0, open_lo=True)
 
 
 @dataclass(frozen=True)
@@ -237,6 +243,13 @@ class Valve(_Checked):
     levels_Pa: tuple[float, ...] = _p((0.15e6, 0.5e6), 0.0, 10e6, open_lo=True)
     # Not in the paper: time constant of the simple first-order chamber model.
     lag_time_constant_s: float = _p(0.010, 0.0, 10.0, open_lo=True)
+    # Not in the paper: the regulators are set in steps of this (the optimised stages' levels are
+    # rounded up to it).
+    level_step_Pa: float = _p(0.05e6, 0.0, 10e6, open_lo=True)
+    # Not in the paper: a stance cylinder's holding pressure is this factor times its static need,
+    # rounded up to hold_step_Pa (a regulator's resolution).
+    hold_margin: float = _p(1.5, 1.0, 10.0)
+    hold_step_Pa: float = _p(0.01e6, 0.0, 10e6, open_lo=True)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -334,6 +347,11 @@ class Params:
                     hint="shorten cylinder.stroke_m or move the pivots",
                 )
 
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "Params":
+        """:func:`load`: the paper's robot with a TOML file (or a packaged design's name) applied."""
+        return load(path)
+
     def pendulum(self, joint: str) -> Pendulum:
         """The parallel pendulum of ``joint`` ('thigh' or 'shank')."""
         if joint == "thigh":
@@ -421,11 +439,33 @@ def with_overrides(base: Params, overrides: dict[str, Any]) -> Params:
     return replace(base, **changes)
 
 
+#: The design files that come with the package (``phr_sim/designs/NAME.toml``), loadable by name.
+DESIGNS_DIR = Path(__file__).parent / "designs"
+
+
+def designs() -> tuple[str, ...]:
+    """The names of the design files that come with the package (e.g. ``closed_gait``)."""
+    return tuple(sorted(p.stem for p in DESIGNS_DIR.glob("*.toml")))
+
+
+def design_path(name: str | Path) -> Path:
+    """The file ``name`` names: a path as given, or a bare name (no folder, no suffix) of a design
+    that comes with the package (:func:`designs`)."""
+    path = Path(name)
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return path
+    if str(name) in designs():
+        return DESIGNS_DIR / f"{name}.toml"
+    raise ParameterError("no such parameter file or design", value=str(name),
+                         allowed="a TOML file's path or one of: " + ", ".join(designs()))
+
+
 def load(path: str | Path | None = None) -> Params:
-    """The paper's robot, with the TOML file at ``path`` applied when given."""
+    """The paper's robot, with the TOML file at ``path`` applied when given; ``path`` may also be
+    the name of a design that comes with the package (``"closed_gait"``, :func:`designs`)."""
     if path is None:
         return Params()
-    path = Path(path)
+    path = design_path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

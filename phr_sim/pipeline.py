@@ -2,7 +2,7 @@
 stage and N steps of gait in MuJoCo, record the gait to MCAP and Rerun, and write a report.
 
 This is an edge module: it writes files and reports progress through a callback; the numerics it
-calls live in :mod:`phr_sim.gait`, :mod:`phr_sim.valve` and :mod:`phr_sim.replay`.
+calls live in :mod:`phr_sim.optimal.stages`, :mod:`phr_sim.pneumatics.valve` and :mod:`phr_sim.twin.stage`.
 """
 
 from __future__ import annotations

@@ -71,19 +71,19 @@ def bench_run() -> None:
 def bench_walk(steps: int = 100) -> None:
     """A 100-step walk with the chamber model (stages optimised beforehand, not timed), for the
     paper's robot and the closed-gait design; baseline: the same walk with the first-order lag."""
-    from pathlib import Path
 
     from phr_sim import params
     from phr_sim.analysis import cruise
+    from phr_sim.optimal import stages as optimal_stages
 
-    design = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
+    design = params.design_path("closed_gait")
     print(f"phr walk --steps {steps} (one core; wall time of the walk, target <= 60 s)")
     for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(design))):
-        results = cruise.stages(params=p)
+        results = optimal_stages.optimise_gait(p)
         walks = {}
         for chamber in ("iso6358", "lag"):
             start = time.perf_counter()
-            w = cruise.walk(steps, params=p, chamber=chamber, results=results)
+            w = cruise.walk(results, steps, params=p, chamber=chamber)
             walks[chamber] = (time.perf_counter() - start, w)
         wall, w = walks["iso6358"]
         simulated = steps * w.step_time_s

@@ -4,7 +4,7 @@ Run ``python scripts/bench_gpm.py``; ``python scripts/bench_gpm.py --textbook`` 
 textbook problems of tests/test_mesh.py (known optima) on one interval and refined to a mesh
 tolerance, the build time against the re-solve time after a parameter change, and rockit on five
 of the problems when it is installed (the ``bench`` extra). For each of the four gait stages (formulation ``paper``, with the
-final time and pressure bounds that :func:`phr_sim.gait.optimise` picks) it prints
+final time and pressure bounds that :func:`phr_sim.optimal.stages.optimise` picks) it prints
 
 * the GPM's NLP build time (``stages._ocp`` + ``gpm.transcribe``, fresh) and the median solve time of
   the prebuilt transcription at N = 20 LG points, with IPOPT's iteration count;

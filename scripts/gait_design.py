@@ -1,6 +1,6 @@
 """Which design changes make the tripod gait walk: the closed-gait design with each change undone.
 
-Walks ``--steps`` steps (MuJoCo + ISO 6358 chambers) of ``models/closed_gait.toml`` and of the same
+Walks ``--steps`` steps (MuJoCo + ISO 6358 chambers) of ``phr_sim/designs/closed_gait.toml`` and of the same
 file with one of its changes set back to the paper's robot, then the paper's robot itself, and
 prints one row each (``--robustness``: the design and the design without its longer hip pitch
 under floor friction, payload and chamber-model changes): distance, mean step, the shortest step, heading drift, gas per step and the
@@ -15,12 +15,11 @@ import argparse
 import json
 import sys
 import tomllib
-from pathlib import Path
 
 from phr_sim import params
 from phr_sim.analysis import cruise
 
-DESIGN = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
+DESIGN = params.design_path("closed_gait")
 PAPER = params.Params()
 
 
@@ -71,7 +70,7 @@ def perturbed(table: dict, change: dict) -> dict:
 
 
 def row(name: str, table: dict, steps: int, chamber: str = "iso6358") -> dict:
-    r = cruise.walk(steps, params=params.with_overrides(params.Params(), table), chamber=chamber)
+    r = cruise.walk(None, steps, params=params.with_overrides(params.Params(), table), chamber=chamber)
     d = r.as_dict()
     disp = d["step_displacement_m"]
     return {"design": name, "distance_m": d["distance_m"], "mean_step_m": d["step_length_m"],

@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from phr_sim import params as params_mod  # noqa: E402
-from phr_sim.report import paper_report
+from phr_sim.cli import paper as cli_paper  # noqa: E402
+from phr_sim.report import paper_report  # noqa: E402
 
 
 def stale(committed: Path, params) -> list[str]:
@@ -49,7 +50,7 @@ def main(argv=None) -> int:
         for p in problems:
             print(p, file=sys.stderr)
         return 1 if problems else 0
-    return paper_report.cmd_paper(args, params=robot)
+    return cli_paper.command(args, params=robot)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
-"""The closed-gait design (models/closed_gait.toml): its geometry closes the gait, and it walks.
+"""The closed-gait design (phr_sim/designs/closed_gait.toml): its geometry closes the gait, and it walks.
 
-The paper's robot cannot close its tripod gait on flat ground (notes.md): the push raises the
+The paper's robot cannot close its tripod gait on flat ground (docs/paper-errata.md): the push raises the
 body 67 mm. The design file turns the thigh cylinder's trunk pivot so the push arc straddles the
 vertical, loads the tripod's feet equally, lengthens the support and slows the push
 (docs/closed-gait.md). These tests hold the file to what its comments claim and check the
@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,9 +18,10 @@ import pytest
 from phr_sim import params
 from phr_sim.analysis import acceptance, cruise
 from phr_sim.optimal import stages
+from phr_sim.optimal.stages import optimise_gait
 from phr_sim.robot import actions, kinematics, statics
 
-DESIGN = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
+DESIGN = params.design_path("closed_gait")
 P = params.load(DESIGN)
 PAPER = params.Params()
 
@@ -72,7 +72,7 @@ def test_the_push_is_optimised_at_the_designs_time():
 
 @pytest.fixture(scope="module")
 def results():
-    return cruise.stages(params=P)
+    return optimise_gait(P)
 
 
 @pytest.fixture(scope="module")

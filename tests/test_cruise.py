@@ -13,6 +13,7 @@ from phr_sim import cli
 from phr_sim.analysis import acceptance
 from phr_sim.analysis import cruise as analysis_cruise
 from phr_sim.errors import ParameterError, RecordError
+from phr_sim.optimal.stages import optimise_gait
 from phr_sim.params import Params
 from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.records import jsonable
@@ -26,7 +27,7 @@ WALK_KEYS = {"steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_k
 
 @pytest.fixture(scope="module")
 def results():
-    return analysis_cruise.stages(params=P)
+    return optimise_gait(P)
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +91,7 @@ def test_walk_json_keys_and_range_rule(walk4):
     else:
         assert d["range_m"] == pytest.approx(walk4.bottle["usable_isothermal_kg"] / (walk4.gas_kg / walk4.distance_m))
     # the paper's mounting does not close the gait, and the walk says so and where to look
-    assert "raises the hips 67 mm" in d["note"] and "models/closed_gait.toml" in d["note"]
+    assert "raises the hips 67 mm" in d["note"] and "phr_sim/designs/closed_gait.toml" in d["note"]
 
 
 def test_a_walk_past_the_bottles_mass_reports_no_end_pressure(results):

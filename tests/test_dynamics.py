@@ -60,7 +60,7 @@ def test_generalised_force_is_virtual_work(theta, force):
 
 
 def test_shank_lift_drive_dwarfs_gravity():
-    """notes.md: stage 1 has about 16-19 N m of drive at 0.15 MPa against 1-1.5 N m of gravity
+    """docs/paper-errata.md: stage 1 has about 16-19 N m of drive at 0.15 MPa against 1-1.5 N m of gravity
     (cap-side area); through the rod-side annulus the drive is 14-17 N m."""
     model = dynamics.swing_model("shank", chamber="rod", parent_angle=THIGH_RETRACTED)
     thetas = np.linspace(SHANK_LIFTED, SHANK_STANCE, 21)

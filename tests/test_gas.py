@@ -30,7 +30,7 @@ def test_paper_range_reproduces_3000_steps_and_600_m_exactly():
 
 
 def test_swept_volume_is_0_0402_L():
-    # (pi/4) 32^2 mm^2 x 50 mm = 40212.39 mm^3 = 0.0402 L as notes.md prints it (4 digits).
+    # (pi/4) 32^2 mm^2 x 50 mm = 40212.39 mm^3 = 0.0402 L as docs/paper-errata.md prints it (4 digits).
     v = pneumatics_supply.swept_volume("cap")
     assert v == pytest.approx(math.pi / 4 * 0.032**2 * 0.050, rel=1e-12)
     assert round(v * 1e3, 4) == 0.0402

@@ -26,7 +26,7 @@ deg = math.degrees
         ("thigh", 0.198, -62.2, 0.005),
         ("thigh", 0.248, -85.56, 0.005),
         # the shank's pivots are rounded in the paper: our angles sit 0.13-0.15 deg from its printed
-        # values (notes.md); we pin our computed values to 1e-3 deg and the paper's within 0.2 deg
+        # values (docs/paper-errata.md); we pin our computed values to 1e-3 deg and the paper's within 0.2 deg
         ("shank", 0.248, -60.0, 0.2),
         ("shank", 0.198, -79.64, 0.2),
     ],
@@ -45,7 +45,7 @@ def test_computed_shank_angles_pinned():
     [
         ("thigh", 0.198, 31.42, 0.005),  # Fig. 11, two decimals
         ("thigh", 0.248, 33.92, 0.005),
-        ("shank", 0.248, -25.15, 0.06),  # rounded shank pivots: 0.05 deg off (notes.md: -25.20)
+        ("shank", 0.248, -25.15, 0.06),  # rounded shank pivots: 0.05 deg off (docs/paper-errata.md: -25.20)
         ("shank", 0.198, -32.03, 0.06),
     ],
 )
@@ -59,7 +59,7 @@ def test_start_of_stroke_accelerations_of_fig14_15():
     # from rest only l a / den survives: the paper's values reproduce to its two decimals (thigh)
     assert m["thigh_swing"].pendulum.alpha1[0] == pytest.approx(-86.99, abs=0.005)
     assert m["thigh_swing"].pendulum.alpha2[0] == pytest.approx(22.45, abs=0.005)
-    # shank: rounded pivots, 0.1 % (notes.md: -73.1 and 64.9)
+    # shank: rounded pivots, 0.1 % (docs/paper-errata.md: -73.1 and 64.9)
     assert m["shank_lift"].pendulum.alpha1[0] == pytest.approx(-73.17, rel=2e-3)
     assert m["shank_lower"].pendulum.alpha1[0] == pytest.approx(64.88, rel=2e-3)
 
@@ -87,7 +87,7 @@ def test_stroke_profile():
 def test_foot_and_hip_points_of_figs_9_and_16():
     knee = kinematics.stance_knee_angle()
     foot = kinematics.foot_position(kinematics.joint_angle("thigh", L_MIN), knee) * 1e3
-    # notes.md: 250 R(-62.2) e1 + 338 R(-122.2) e1 = [-63.5, -507.1] with the paper's round -60 deg;
+    # docs/paper-errata.md: 250 R(-62.2) e1 + 338 R(-122.2) e1 = [-63.5, -507.1] with the paper's round -60 deg;
     # with our -60.145 deg knee the foot moves 0.8 mm: 1 mm tolerance; Fig. 9 reads [-65, (-)506]
     assert foot == pytest.approx([-64.24, -506.70], abs=0.01)
     assert foot == pytest.approx([-65, -506], abs=1.5)

@@ -20,7 +20,15 @@ import pytest
 
 from phr_sim.errors import Infeasible, NotConverged, ParameterError
 from phr_sim.optimal import gpm, mesh
-from phr_sim.optimal.gpm import OCP, Link, Phase, Problem, solve, solve_problem, transcribe_problem
+from phr_sim.optimal.gpm import (
+    OCP,
+    Link,
+    Phase,
+    Problem,
+    solve,
+    solve_problem,
+    transcribe_problem,
+)
 from phr_sim.optimal.nodes import Mesh, integration_matrix, lg_nodes
 
 

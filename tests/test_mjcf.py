@@ -107,7 +107,7 @@ def test_frames_hinge_qpos_is_the_papers_angle(model):
     np.testing.assert_allclose(knee, so2.apply(so2.R(th_t), [P.thigh.length_m, 0.0]), atol=EXACT)
     foot = twin_model.from_mj(d.site("lf_foot").xpos - hip)
     np.testing.assert_allclose(foot, kinematics.foot_position(th_t, th_s), atol=EXACT)
-    # The paper's start-of-step foot, [-63.5, -507.1] mm (notes.md): in front of the hip, i.e. at +x.
+    # The paper's start-of-step foot, [-63.5, -507.1] mm (docs/paper-errata.md): in front of the hip, i.e. at +x.
     assert d.site("lf_foot").xpos[0] > hip[0] and d.site("lf_foot").xpos[2] < hip[2] - 0.5
 
 

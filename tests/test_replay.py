@@ -89,7 +89,7 @@ def test_layout_lands_the_swinging_tripod_as_the_push_ends(stages):
     w = lay.windows
     lift, swing, lower, push = (w[a] for a in ("shank_lift", "thigh_swing", "shank_lower", "thigh_push"))
     assert lift[0] == 0.0 and swing[0] == lift[1] and lower[0] >= swing[1]
-    # the push waits for the trunk to come down on the tripod that landed short (notes.md) ...
+    # the push waits for the trunk to come down on the tripod that landed short (docs/paper-errata.md) ...
     assert push[0] == pytest.approx(math.ceil(statics.landing_time(params=P) / gait_layout.FRAME_S - 1e-9) * gait_layout.FRAME_S)
     # ... and the other tripod's feet touch down when it ends, not while it still moves the body
     assert lower[1] == pytest.approx(push[1]) and lay.step_s == pytest.approx(push[1])
@@ -117,7 +117,7 @@ def test_gait_walks_and_the_gait_does_not_close(stages):
     m = g.metrics()
     assert m["steps"] == 2 and all(math.isfinite(v) for v in m.values() if isinstance(v, float))
     assert m["distance_m"] > 0.0  # forward is +x
-    assert m["trunk_drop_mm"] > 5.0  # the landing tripod is short of the ground (notes.md)
+    assert m["trunk_drop_mm"] > 5.0  # the landing tripod is short of the ground (docs/paper-errata.md)
     assert m["gas_kg"] > 0.0
     assert sum(g.gas_by_chamber_kg.values()) == pytest.approx(m["gas_kg"], rel=1e-12)
 

@@ -117,7 +117,7 @@ def test_known_verdicts(built):
     assert by[("cruising range, corrected", "Sec. 7, conclusion 3")].ours < 200.0
     assert by[("thigh angle, end of swing", "Sec. 6, Fig. 10")].verdict == "reproduced"
     assert by[("stage 4 time at 0.6 MPa", "Sec. 7, Fig. 22")].verdict == "not reproduced"
-    for n in (1, 2, 3, 4):  # one-sided strokes cannot end at rest (notes.md)
+    for n in (1, 2, 3, 4):  # one-sided strokes cannot end at rest (docs/paper-errata.md)
         assert by[(f"stage {n} final angular velocity", "Sec. 7, stage boundaries")].verdict == "not reproduced"
 
 

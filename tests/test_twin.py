@@ -263,7 +263,7 @@ def test_stance_stroke_matches_the_analytic_model(p):
     first order in dt (0.018 / 0.029 % at 0.125 ms); the pins and the lock give micrometres.
     """
     share = statics.stance_trunk_mass(params=P)
-    assert share == pytest.approx((P.trunk.mass_kg + 3 * mass.carried_mass(params=P)) / 3, rel=1e-12)
+    assert share == pytest.approx((P.trunk.mass_kg + 3 * mass.leg_mass(params=P)) / 3, rel=1e-12)
     one = dynamics.stance_model(params=dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=share)), legs=1, carried_legs=0)
     tripod = dynamics.stance_model(params=P)
     th0, stop = float(kinematics.joint_angle("thigh", HI)), float(kinematics.joint_angle("thigh", LO))

@@ -1,1 +1,1 @@
-"""TODO package docstring"""
+"""Analysis: verdicts against the paper and the acceptance limits, gas and range, the reproduction."""

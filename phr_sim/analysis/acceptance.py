@@ -1,4 +1,4 @@
-"""TODO module docstring"""
+"""Every pass/fail limit of phr-sim in one place, and the verdicts that use them."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ def short_landing(*, params: Params = DEFAULT) -> str:
     if rise <= CLOSES_M:
         return ""
     return (f"A push raises the hips {rise * 1e3:.0f} mm, so the landing tripod, placed in the push's start pose, "
-            "is that much short of the ground (notes.md); models/closed_gait.toml is a mounting whose gait closes "
+            "is that much short of the ground (docs/paper-errata.md); phr_sim/designs/closed_gait.toml is a mounting whose gait closes "
             "(docs/closed-gait.md).")
 
 

@@ -1,4 +1,6 @@
-"""TODO module docstring"""
+"""The paper's claims, as printed: every number phr paper checks (Secs. 6-7), and Sec. 7's stage
+claims beside constant-pressure strokes.
+"""
 
 from __future__ import annotations
 

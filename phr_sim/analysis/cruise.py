@@ -50,16 +50,6 @@ def _mpa(x):
     return None if x is None else x / 1e6
 
 
-def stages(*, params: Params = DEFAULT) -> dict[int, optimal_stages.StageResult]:
-    """The four optimised stages (``stages.optimise``, paper formulation); all must be feasible."""
-    res = {n: optimal_stages.optimise(n, params=params) for n in (1, 2, 3, 4)}
-    bad = [n for n, r in res.items() if not r.feasible]
-    if bad:
-        raise ParameterError("the gait needs all four stages feasible", value=bad,
-                             hint="; ".join(res[n].reason for n in bad))
-    return res
-
-
 def stage_means_Pa(results: dict[int, optimal_stages.StageResult]) -> tuple[float, float, float, float]:
     """The time-averaged optimised driving pressure of each stage (gauge Pa), stages 1-4."""
     return tuple(results[n].mean_pressure_Pa for n in (1, 2, 3, 4))
@@ -184,9 +174,13 @@ def _check_steps(steps) -> int:
     return int(steps)
 
 
-def walk(steps: int, *, params: Params = DEFAULT, chamber: str = "iso6358", recorder: Recorder | None = None,
-         results: dict | None = None, until_empty: bool = False, files: dict | None = None) -> WalkResult:
+def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int = 10, *, params: Params = DEFAULT,
+         chamber: str = "iso6358", recorder: Recorder | None = None, until_empty: bool = False,
+         files: dict | None = None) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
+
+    ``stages`` are the four optimised stages (:func:`phr_sim.optimal.stages.optimise_gait`,
+    optimised here when not given).
 
     The bottle's account records where it reaches the regulator's floor (``bottle_empty``, for an
     isothermal and an adiabatic discharge: the range walked, not extrapolated); ``until_empty``
@@ -197,7 +191,7 @@ def walk(steps: int, *, params: Params = DEFAULT, chamber: str = "iso6358", reco
     steps = _check_steps(steps)
     if chamber not in pneumatics_chamber.CHAMBER_MODELS:
         raise ParameterError("unknown chamber model", value=chamber, allowed=", ".join(pneumatics_chamber.CHAMBER_MODELS))
-    results = stages(params=params) if results is None else results
+    results = optimal_stages.optimise_gait(params) if stages is None else stages
     tm = gait_layout.gait_layout(results, params=params)
     budget = pneumatics_supply.bottle_budget(params=params)
     floors = {"isothermal": budget.left_isothermal_kg, "adiabatic": budget.left_adiabatic_kg}
@@ -415,13 +409,13 @@ def cruise(*, params: Params = DEFAULT, steps: int = 10, chamber: str = "iso6358
     """The range three ways (paper, corrected analytic with the optimised stages, simulated) and
     their comparison."""
     steps = _check_steps(steps)
-    results = stages(params=params) if results is None else results
+    results = optimal_stages.optimise_gait(params) if results is None else results
     pr = pneumatics_supply.paper_range(params=params)
     means = stage_means_Pa(results)
     step_m = pneumatics_supply.push_step_length(params=params)
     cr = pneumatics_supply.corrected_range(means, step_m, params=params)
     adiab = cr.line("mass_adiabatic")
-    sim = walk(steps, params=params, chamber=chamber, results=results) if walk_result is None else walk_result
+    sim = walk(results, steps, params=params, chamber=chamber) if walk_result is None else walk_result
     cmp_gas = compare_gas(sim, results, params=params)
     # the simulated range, and the range the simulated gas would give at the kinematic step
     sim_at_kin = sim.bottle["usable_isothermal_kg"] / sim.gas_per_step_kg * step_m
@@ -480,7 +474,7 @@ def _range(means, step_m, *, params):
 def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
     """Analytic range vs trunk mass: stage 4 re-optimised per mass (its mean pressure changes),
     stages 1-3 (the swinging leg) unchanged. Infeasible pushes give NaN."""
-    results = stages(params=params) if results is None else results
+    results = optimal_stages.optimise_gait(params) if results is None else results
     base = stage_means_Pa(results)
     step_m = pneumatics_supply.push_step_length(params=params)
     p4, iso, ad, notes = [], [], [], []
@@ -524,7 +518,7 @@ def range_vs_supply(*, params: Params = DEFAULT, results=None, bottle_Pa=(10e6, 
                     regulator_Pa=(0.8e6, 1.0e6, 1.5e6)) -> dict:
     """Analytic range vs the bottle's fill pressure and the regulator's outlet (the optimised
     stages do not depend on either)."""
-    results = stages(params=params) if results is None else results
+    results = optimal_stages.optimise_gait(params) if results is None else results
     means = stage_means_Pa(results)
     step_m = pneumatics_supply.push_step_length(params=params)
     out = {"bottle_Pa": np.array(bottle_Pa, dtype=float), "regulator_Pa": np.array(regulator_Pa, dtype=float)}
@@ -537,6 +531,6 @@ def range_vs_supply(*, params: Params = DEFAULT, results=None, bottle_Pa=(10e6, 
 def sensitivity(*, params: Params = DEFAULT, masses_kg=(20.0, 25.0, 30.0, 35.0, 40.0),
                 bores_m=(0.025, 0.028, 0.032, 0.036, 0.040), results=None, **supply) -> dict:
     """The three sensitivity tables as arrays (``range_vs_mass``, ``range_vs_bore_reoptimised``, ``range_vs_supply``)."""
-    results = stages(params=params) if results is None else results
+    results = optimal_stages.optimise_gait(params) if results is None else results
     return {"mass": range_vs_mass(masses_kg, params=params, results=results), "bore": range_vs_bore_reoptimised(bores_m, params=params),
             "supply": range_vs_supply(params=params, results=results, **supply)}

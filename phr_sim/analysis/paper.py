@@ -2,15 +2,15 @@
 
 ``phr paper [--out DIR] [--json]`` (and ``scripts/reproduce_paper.py``) call :func:`build`, which
 
-* takes the Sec. 6 rows of :func:`phr_sim.sec6.rows` (``match`` becomes ``reproduced``) and adds
+* takes the Sec. 6 rows of :func:`phr_sim.analysis.sec6.rows` (``match`` becomes ``reproduced``) and adds
   the rest: the Sec. 6 parameters, the Sec. 7 stage boundaries, bounds and results
-  (:mod:`phr_sim.gait`), the lumped masses and inertias against our links, the gas count and the
-  range (:mod:`phr_sim.gas`; the simulated walk from :mod:`phr_sim.cruise`);
-* draws Figs. 9-18 with :func:`phr_sim.plots.kinematics_figures`, the MuJoCo twin's curves
+  (:mod:`phr_sim.optimal.stages`), the lumped masses and inertias against our links, the gas count and the
+  range (:mod:`phr_sim.pneumatics.supply`; the simulated walk from :mod:`phr_sim.analysis.cruise`);
+* draws Figs. 9-18 with :func:`phr_sim.report.figures.kinematics_figures`, the MuJoCo twin's curves
   overlaid (the single-leg rig, each cylinder's stroke driven along the Sec. 6 profile ``l(t)`` and
   the joint following through the closed loop), and Figs. 19-22: each stage optimised in the
   ``paper`` formulation and in the feasible ones, replayed open loop in MuJoCo
-  (:func:`phr_sim.replay.stage_replay`);
+  (:func:`phr_sim.twin.stage.stage_replay`);
 * :func:`write_markdown` writes ``DIR/reproduction.md`` with the figures in ``DIR/reproduction/``;
   :func:`as_json` is the ``--json`` object.
 
@@ -39,7 +39,8 @@ from phr_sim.params import MPA, Params
 from phr_sim.pneumatics import supply
 from phr_sim.robot import actions, kinematics, statics
 from phr_sim.robot import strokes as robot_strokes
-from phr_sim.robot.mass import leg_body
+from phr_sim.robot.mass import leg_body, machine_mass
+from phr_sim.robot.statics import round_pressure
 
 VERDICTS = ("reproduced", "paper rounding", "paper error", "not reproduced")
 
@@ -275,10 +276,9 @@ def _claim_rows(*, params: Params, results) -> list[Row]:
 
 def _conclusion_rows(*, params: Params, results, walk: dict | None, walk_reason: str) -> tuple[list[Row], list]:
     paper = results[("paper", "single")]
-    whole = params.trunk.mass_kg + 6 * leg_body(kinematics.stance_knee_angle(params=params), params=params)[0] \
-        + 6 * (params.cylinder.tube_mass_kg + params.cylinder.rod_mass_kg)
-    step = 0.05
-    levels = sorted({round(paper[n].mean_pressure_Pa / MPA / step) * step for n in (1, 2, 3, 4) if paper[n].feasible})
+    whole = machine_mass(params=params)
+    step = params.valve.level_step_Pa / MPA
+    levels = sorted({round_pressure(paper[n].mean_pressure_Pa / MPA, step, "nearest") for n in (1, 2, 3, 4) if paper[n].feasible})
     pr = supply.paper_range(params=params)
     cr = supply.corrected_range(params=params)
     units, full = cr.line("units"), cr.line("mass_isothermal")
@@ -342,9 +342,9 @@ def _conclusion_rows(*, params: Params, results, walk: dict | None, walk_reason:
 
 
 def _walk(*, params: Params, results) -> tuple[dict | None, str]:
-    """The simulated walk of :mod:`phr_sim.cruise`, or None and why it failed."""
+    """The simulated walk of :mod:`phr_sim.analysis.cruise`, or None and why it failed."""
     try:
-        return cruise.walk(SIM_STEPS, params=params, results=results).as_dict(), ""
+        return cruise.walk(results, SIM_STEPS, params=params).as_dict(), ""
     except PhrError as exc:
         return None, f"the simulated walk failed: {exc}"
 

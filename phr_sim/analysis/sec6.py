@@ -1,6 +1,6 @@
 """The paper's Sec. 6 numbers (Figs. 9-18) beside ours, each with a verdict and its reason.
 
-Verdicts (:mod:`phr_sim.verdict`): ``match`` (within half a unit of the paper's last printed digit),
+Verdicts (:mod:`phr_sim.analysis.verdict`): ``match`` (within half a unit of the paper's last printed digit),
 ``paper rounding`` (within what the paper's rounded parameters or plot reading explain; the
 tolerance is in the row), ``paper error`` (the paper's number is wrong, the reason says how),
 ``not reproduced``.
@@ -21,7 +21,7 @@ PAPER_CURVE_END_S = 0.095
 
 
 def _row(quantity, section, paper: str, ours: float, unit: str, rounding: float = 0.0, reason: str = "", error: str = "") -> Row:
-    """Verdict for ``ours`` against the paper's printed ``paper`` (:func:`phr_sim.verdict.judge`):
+    """Verdict for ``ours`` against the paper's printed ``paper`` (:func:`phr_sim.analysis.verdict.judge`):
     ``match`` within half a printed digit, ``paper rounding`` within ``rounding``. A whole number the
     paper prints for a quantity it elsewhere gives to decimals (the shank's "-60 deg") is a design
     value, not a measurement: it is judged to one decimal."""

@@ -24,6 +24,7 @@ def add_parser(subs) -> None:
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.analysis import acceptance
     from phr_sim.analysis import cruise as analysis_cruise
+    from phr_sim.optimal import stages as optimal_stages
     from phr_sim.records import jsonable
     from phr_sim.report import figures as report_figures
 
@@ -33,7 +34,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         from phr_sim.report.figures import check_output_dir
 
         check_output_dir(Path(args.plot).parent)
-    results = analysis_cruise.stages(params=params)
+    results = optimal_stages.optimise_gait(params)
     out = analysis_cruise.cruise(params=params, steps=args.steps, chamber=args.chamber, results=results)
     if args.sensitivity:
         sens = analysis_cruise.sensitivity(params=params, results=results)

@@ -24,13 +24,8 @@ def add_parser(subs) -> None:
 
 
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
-    from phr_sim.report.paper_report import (
-        FIG_DIR,
-        _num,
-        as_json,
-        build,
-        write_markdown,
-    )
+    from phr_sim.analysis.paper import as_json
+    from phr_sim.report.paper_report import FIG_DIR, build, number_text, write_markdown
 
     t0 = time.perf_counter()
     report = build(args.out, params=params, simulate=not getattr(args, "no_sim", False))
@@ -41,7 +36,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     print(f"{len(report.rows)} rows: " + ", ".join(f"{n} {v}" for v, n in report.counts().items()))
     for r in report.rows:
         if r.verdict != "reproduced":
-            print(f"  {r.verdict:15s} {r.section:22s} {r.quantity}: paper {_num(r.paper)}, ours {_num(r.ours)} {r.unit}")
+            print(f"  {r.verdict:15s} {r.section:22s} {r.quantity}: paper {number_text(r.paper)}, ours {number_text(r.ours)} {r.unit}")
     print(f"wrote {path} and {len(report.figures)} figures in {Path(report.out_dir) / FIG_DIR} "
           f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0

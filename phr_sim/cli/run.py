@@ -14,7 +14,7 @@ from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_tab
 def add_parser(subs) -> None:
     """Register ``phr run`` on the subparsers ``subs``."""
     p = subs.add_parser("run", help="the main job: optimise, shape through the valve, replay in MuJoCo, log, report", description="The main job: optimise, shape through the valve, replay in MuJoCo, log, report.",
-                          epilog="examples:\n  phr run\n  phr run --out out --steps 10\n  phr run --params models/closed_gait.toml --json", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr run\n  phr run --out out --steps 10\n  phr run --params phr_sim/designs/closed_gait.toml --json", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--out", default="out", metavar="DIR", help="folder for run.mcap, run.rrd, report.md and figures (default ./out)")
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4, help="steps of tripod gait (default 4)")

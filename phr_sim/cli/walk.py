@@ -14,7 +14,7 @@ from phr_sim.cli.common import HelpFormatter, add_common, int_in, opt, print_tab
 def add_parser(subs) -> None:
     """Register ``phr walk`` on the subparsers ``subs``."""
     p = subs.add_parser("walk", help="walk N steps of the tripod gait with the chamber model; gas, bottle, range", description="Walk N steps of the tripod gait with the chamber model; gas, bottle, range.",
-                          epilog="examples:\n  phr walk --steps 10\n  phr walk --steps 10 --params closed_gait\n  phr walk --until-empty --params models/closed_gait.toml", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr walk --steps 10\n  phr walk --steps 10 --params closed_gait\n  phr walk --until-empty --params phr_sim/designs/closed_gait.toml", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=None,
                    help="steps (1-1000; default 10, or 1000 with --until-empty)")
@@ -47,7 +47,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             log = stack.enter_context(McapLog(args.mcap, metadata=meta))
             stack.enter_context(exit_on_signal(log))
             recorder, files = TwinRecorder(log), {"mcap": str(args.mcap)}
-        r = analysis_cruise.walk(steps, params=params, chamber=args.chamber, recorder=recorder, files=files,
+        r = analysis_cruise.walk(None, steps, params=params, chamber=args.chamber, recorder=recorder, files=files,
                                  until_empty=args.until_empty)
     d = r.as_dict()
     if args.json:

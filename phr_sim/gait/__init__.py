@@ -1,1 +1,1 @@
-"""TODO package docstring"""
+"""The tripod gait: where the four actions sit in a step and the whole valve program of a walk."""

@@ -1,7 +1,7 @@
 """Open-loop replay of the optimised pressures in MuJoCo: the paper's ADAMS check, automated.
 
-The optimiser's pressure traces go through the valve (:func:`phr_sim.valve.shape`: levels, limits,
-the 0.1 s minimum action time) into a chamber model (:class:`phr_sim.valve.ChamberSim`, ISO 6358 or
+The optimiser's pressure traces go through the valve (:func:`phr_sim.pneumatics.valve.shape`: levels, limits,
+the 0.1 s minimum action time) into a chamber model (:class:`phr_sim.pneumatics.valve.ChamberSim`, ISO 6358 or
 the first-order lag) whose pressure MuJoCo's cylinder actuators apply. Nothing closes a loop: what
 the twin does with the commands is the result.
 
@@ -12,7 +12,7 @@ Two experiments:
   pushing and the other carried, lifted; MuJoCo against the optimiser's predicted angle.
 * :func:`gait_replay`: the tripod gait on the free hexapod: while tripod A (lf, rm, lr) pushes the
   body (stage 4), tripod B (rf, lm, rr) lifts, swings and places (stages 1-3), then they swap.
-  With the paper's geometry the landing tripod is short of the ground (notes.md); the trunk's drop
+  With the paper's geometry the landing tripod is short of the ground (docs/paper-errata.md); the trunk's drop
   and the touchdown speed are measured, not hidden.
 """
 
@@ -30,7 +30,7 @@ from phr_sim.pneumatics import valve as pneumatics_valve
 from phr_sim.pneumatics.program import Program
 from phr_sim.robot import kinematics
 from phr_sim.robot.actions import action, tripods
-from phr_sim.robot.statics import landing_time, tripod_holds
+from phr_sim.robot.statics import landing_time, round_pressure, tripod_holds
 
 #: Simulation time between two recorded frames (s): 100 Hz, ten frames per valve action.
 FRAME_S = 0.01
@@ -38,8 +38,7 @@ FRAME_S = 0.01
 
 def valve_levels(results, *, params: Params = DEFAULT) -> tuple[float, ...]:
     """The supply levels the optimised stages need: each stage's pressure averaged over every
-    minimum-action window, rounded up to 0.05 MPa (the duplex regulators of Sec. 2)."""
-    step = 0.05e6
+    minimum-action window, rounded up to ``valve.level_step_Pa`` (the duplex regulators of Sec. 2)."""
     window = params.valve.min_action_time_s
     out = set()
     for r in results:
@@ -50,7 +49,7 @@ def valve_levels(results, *, params: Params = DEFAULT) -> tuple[float, ...]:
         for a, b in zip(edges[:-1], edges[1:]):
             t = np.linspace(a, b, 21)
             mean = float(np.clip(np.mean(r.pressure(t)), params.valve.p_min_Pa, params.valve.p_max_Pa))
-            out.add(min(math.ceil(mean / step - 1e-9) * step, params.valve.p_max_Pa))
+            out.add(min(round_pressure(mean, params.valve.level_step_Pa), params.valve.p_max_Pa))
     return tuple(sorted(out)) or params.valve.levels_Pa
 
 
@@ -121,7 +120,7 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
 
     A step starts with the swinging tripod lifting its shanks (stage 1): the trunk comes down onto
     the other tripod, which landed at the end of the step before (short of the ground with the
-    paper's mounting: its gait does not close, notes.md). Only when it has landed does that tripod
+    paper's mounting: its gait does not close, docs/paper-errata.md). Only when it has landed does that tripod
     push (stage 4), while the swinging tripod swings its thighs (stage 2) and then lowers its shanks
     (stage 3) to touch down as the push ends. In its slot each valve
     stays open and holds the piston on its stop. Stance knees hold on their stops

@@ -43,7 +43,13 @@ import casadi as ca
 import numpy as np
 
 from phr_sim.errors import Infeasible, NotConverged, ParameterError
-from phr_sim.optimal.nodes import Barycentric, Mesh, differentiation_matrix, gauss_costates, lg_nodes
+from phr_sim.optimal.nodes import (
+    Barycentric,
+    Mesh,
+    differentiation_matrix,
+    gauss_costates,
+    lg_nodes,
+)
 
 __all__ = [
     "OCP",

@@ -1,4 +1,4 @@
-"""The four gait stages of Sec. 7 as optimal-control problems, solved with :mod:`phr_sim.gpm`.
+"""The four gait stages of Sec. 7 as optimal-control problems, solved with :mod:`phr_sim.optimal.gpm`.
 
 Stage 1 lifts the shank (its cylinder retracts: the rod-side chamber drives), stage 2 swings the
 thigh forward (extends: cap side), stage 3 lowers the shank (extends: cap side) and stage 4 moves the
@@ -240,6 +240,18 @@ def optimise(
     return StageResult(st, formulation, actuation, True, "", float(sol.tf), bounds, win, sol,
                        float(sol.objective), int(sol.iterations), float(sol.solve_time), note, samples)
 
+
+
+def optimise_gait(params: Params = DEFAULT, *, formulation: Formulation = "paper", actuation: Actuation = "single",
+                  nodes: int = 20) -> dict[int, StageResult]:
+    """The four stages of the gait optimised (:func:`optimise`), by stage number; all must be feasible
+    (:class:`ParameterError` names the ones that are not and why)."""
+    res = {n: optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)}
+    bad = [n for n, r in res.items() if not r.feasible]
+    if bad:
+        raise ParameterError("the gait needs all four stages feasible", value=bad,
+                             hint="; ".join(res[n].reason for n in bad))
+    return res
 
 @lru_cache(maxsize=64)
 def transcription(st: Stage, formulation: str, nodes: int = 20, omega_limit: float | None = None) -> gpm.Transcription:

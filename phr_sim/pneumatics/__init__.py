@@ -1,1 +1,3 @@
-"""TODO package docstring"""
+"""Pneumatics (Sec. 2): the ISO 6358 flow law, chamber models, valve schedules and programs, the
+supply (bottle, regulators, gas per stroke, range).
+"""

@@ -1,4 +1,6 @@
-"""TODO module docstring"""
+"""The ISO 6358 flow law of a valve port: mass flow from the upstream and downstream pressures,
+sonic conductance ``C`` and critical ratio ``b`` (ANR reference conditions).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""TODO module docstring"""
+"""A valve program: piecewise-constant gauge-pressure commands per actuator, built in time order
+or read from a valve controller's CSV log.
+"""
 
 from __future__ import annotations
 

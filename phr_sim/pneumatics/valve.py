@@ -1,4 +1,6 @@
-"""TODO module docstring"""
+"""Valve schedules: a desired pressure trace turned into what a solenoid valve can do (supply
+levels, the valve's range, the minimum action time of Sec. 6), with every change reported.
+"""
 
 from __future__ import annotations
 
@@ -212,6 +214,7 @@ def _next(bounds: np.ndarray, s: float, t_end: float) -> float:
     """The first of ``bounds`` after ``s``, else ``t_end``."""
     j = np.searchsorted(bounds, s, side="right")
     return float(bounds[j]) if j < bounds.size else t_end
+
 
 
 def shape(t, p_desired, levels=None, *, params: Params = DEFAULT, rounding: str = "nearest") -> Schedule:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from phr_sim.records.mcap import (
     TOPICS,
-    Interrupted,
     McapLog,
     body_local_poses,
     check_increasing,
@@ -24,7 +23,6 @@ from phr_sim.records.mcap import (
 )
 
 __all__ = [
-    "Interrupted",
     "McapLog",
     "RerunLog",
     "TOPICS",

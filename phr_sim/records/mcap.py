@@ -45,7 +45,7 @@ from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from phr_sim.errors import RecordError
+from phr_sim.errors import Interrupted, RecordError
 
 __all__ = [
     "CHUNK_SIZE",
@@ -165,15 +165,6 @@ def check_writable(path: str | os.PathLike) -> Path:
 # --------------------------------------------------------------------------------------------
 # Signals: finish the files, then exit 130 (SIGINT) or 143 (SIGTERM)
 # --------------------------------------------------------------------------------------------
-
-class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived; ``exit_code`` is 128 + the signal number."""
-
-    def __init__(self, signum: int):
-        self.signum = signum
-        self.exit_code = 128 + signum
-        super().__init__(f"interrupted by {signal.Signals(signum).name}")
-
 
 class _SignalState:
     depth = 0               # > 0 while a log is inside a write: signals are deferred

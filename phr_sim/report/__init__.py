@@ -1,1 +1,1 @@
-"""TODO package docstring"""
+"""Reports and figures: matplotlib lives here and nowhere else."""

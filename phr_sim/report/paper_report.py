@@ -1,13 +1,12 @@
-"""TODO module docstring"""
+"""``phr paper``'s report: every row of :mod:`phr_sim.analysis.paper` with the MuJoCo overlays,
+replays and figures, written as ``reproduction.md`` and PNG files.
+"""
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,6 @@ from phr_sim.analysis.paper import (
     _stage7_rows,
     _stage_results,
     _walk,
-    as_json,
 )
 from phr_sim.analysis.verdict import Row
 from phr_sim.errors import PhrError
@@ -209,7 +207,7 @@ def build(out_dir: str | os.PathLike, *, params: Params = DEFAULT, simulate: boo
     return report
 
 
-def _num(x: float, digits: int = 5) -> str:
+def number_text(x: float, digits: int = 5) -> str:
     if x is None or not math.isfinite(x):
         return "-"
     if x == 0:
@@ -219,10 +217,10 @@ def _num(x: float, digits: int = 5) -> str:
 
 def _tol(r: Row) -> str:
     if r.bound == "upper":
-        return f"<= paper + {_num(r.tolerance, 3)}" if r.tolerance else "<= paper"
+        return f"<= paper + {number_text(r.tolerance, 3)}" if r.tolerance else "<= paper"
     if r.bound == "lower":
-        return f">= paper - {_num(r.tolerance, 3)}" if r.tolerance else ">= paper"
-    return f"+-{_num(r.tolerance, 3)}"
+        return f">= paper - {number_text(r.tolerance, 3)}" if r.tolerance else ">= paper"
+    return f"+-{number_text(r.tolerance, 3)}"
 
 
 def _cell(text: str) -> str:
@@ -274,7 +272,7 @@ def markdown(report: Report) -> str:
         if sec in groups:
             lines += ["| quantity | paper | ours | diff | unit | tolerance | verdict | reason |", "|---|---|---|---|---|---|---|---|"]
             for r in groups[sec]:
-                lines.append(f"| {_cell(r.quantity)} | {_num(r.paper)} | {_num(r.ours)} | {_num(r.difference, 3)} | {r.unit} | "
+                lines.append(f"| {_cell(r.quantity)} | {number_text(r.paper)} | {number_text(r.ours)} | {number_text(r.difference, 3)} | {r.unit} | "
                              f"{_tol(r)} | {r.verdict} | {_cell(r.reason)} |")
             lines.append("")
     if report.notes:
@@ -293,7 +291,7 @@ def _section_notes(report: Report, sec: str) -> list[str]:
             "",
             "| action | joint angle (deg) | cylinder angle (deg) |",
             "|---|---|---|",
-            *(f"| {a.replace('_', ' ')} | {_num(j, 3)} | {_num(c, 3)} |" for a, j, c in report.twin_tracking),
+            *(f"| {a.replace('_', ' ')} | {number_text(j, 3)} | {number_text(c, 3)} |" for a, j, c in report.twin_tracking),
             "",
             "Figs. 14, 15 and 18 (accelerations) have no twin curve: a position-held stroke's constraint "
             "accelerations are not a kinematic check. Fig. 12 shows the hinges' own velocities; Figs. 13 and 17 "
@@ -312,9 +310,9 @@ def _section_notes(report: Report, sec: str) -> list[str]:
             "",
             "| stage | formulation | tf (s) | mean p (MPa) | optimiser omega(tf) (rad/s) | twin end error (deg) | twin RMS error (deg) | impact (m/s) |",
             "|---|---|---|---|---|---|---|---|",
-            *(f"| {d['stage']} | {d['formulation']}, {d['actuation']} | {_num(d['tf_s'], 4)} | {_num(d['p_mean_MPa'], 3)} | "
-              f"{_num(d['omega_end_rad_s'], 3)} | {_num(d['theta_end_error_deg'], 3)} | {_num(d['rms_error_deg'], 3)} | "
-              f"{_num(d['impact_speed_m_s'], 3)} |" for d in report.replays),
+            *(f"| {d['stage']} | {d['formulation']}, {d['actuation']} | {number_text(d['tf_s'], 4)} | {number_text(d['p_mean_MPa'], 3)} | "
+              f"{number_text(d['omega_end_rad_s'], 3)} | {number_text(d['theta_end_error_deg'], 3)} | {number_text(d['rms_error_deg'], 3)} | "
+              f"{number_text(d['impact_speed_m_s'], 3)} |" for d in report.replays),
             "",
         ]
     if sec == "Sec. 7, conclusion 3":
@@ -333,7 +331,7 @@ def _section_notes(report: Report, sec: str) -> list[str]:
             out += [f"Simulated walk (`cruise.walk`, {w['steps']} steps): {w['distance_m'] * 1e3:.1f} mm walked, "
                     f"{w['gas_kg'] * 1e3:.2f} g of nitrogen, {rng}.", ""]
         else:
-            out += ["No simulated walk: `phr_sim.cruise` is not available.", ""]
+            out += ["No simulated walk: `phr_sim.analysis.cruise` is not available.", ""]
     return out
 
 

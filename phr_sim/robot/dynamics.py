@@ -2,7 +2,7 @@
 
 Each model has one generalised coordinate, the driven joint's angle ``theta``. We write every
 moving part's centre of mass ``c_i(theta)`` and absolute angle ``phi_i(theta)`` with the matrix
-operators of :mod:`phr_sim.so2`, so that
+operators of :mod:`phr_sim.robot.so2`, so that
 
     T = 1/2 M(theta) omega^2,  M = sum_i m_i |dc_i/dtheta|^2 + J_i (dphi_i/dtheta)^2,
     V = g sum_i m_i e2^T c_i(theta),
@@ -29,7 +29,7 @@ import numpy as np
 from phr_sim.errors import ParameterError
 from phr_sim.params import DEFAULT, Params
 from phr_sim.robot import kinematics, so2
-from phr_sim.robot.mass import carried_mass
+from phr_sim.robot.mass import leg_mass
 
 Chamber = Literal["cap", "rod", "net"]
 
@@ -250,7 +250,7 @@ def stance_model(
     R0 = _R(theta)
     leg_vec = _vec((params.thigh.length_m, 0.0)) + _R(knee) @ _vec((params.shank.length_m, 0.0))
     hip = -R0 @ leg_vec  # eq. (12), the stance foot at the origin
-    trunk_mass = params.trunk.mass_kg + carried * carried_mass(params=params)
+    trunk_mass = params.trunk.mass_kg + carried * leg_mass(params=params)
     trunk = Part("trunk", trunk_mass, 0.0, hip + _vec((0.0, params.trunk.com_height_m)), ca.SX(0))
     pend = params.thigh_pendulum
     cylinder, l = _cylinder_parts("thigh_cyl", hip + _vec(pend.r2_m), hip + R0 @ _vec(pend.r1_m), params=params)

@@ -1,4 +1,4 @@
-"""TODO module docstring"""
+"""Masses of the legs: the one place a leg's mass and its lumped rigid body are summed (Sec. 7)."""
 
 from __future__ import annotations
 
@@ -9,15 +9,16 @@ import numpy as np
 from phr_sim.params import DEFAULT, Params
 
 
-def carried_mass(*, params: Params = DEFAULT) -> float:
-    """The mass of one leg with both cylinders: what each swinging leg adds to the trunk in stance."""
+def leg_mass(*, params: Params = DEFAULT) -> float:
+    """The mass of one leg with both its cylinders (kg): what each swinging leg adds to the trunk in
+    stance, and a sixth of the legs' share of the machine."""
     cyl = params.cylinder
     return params.thigh.mass_kg + params.shank.mass_kg + 2.0 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
 
 
-def leg_mass(*, params: Params) -> float:
-    cyl = params.cylinder
-    return params.thigh.mass_kg + params.shank.mass_kg + 2 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
+def machine_mass(*, params: Params = DEFAULT) -> float:
+    """The whole machine (kg): the trunk and six legs with their cylinders."""
+    return params.trunk.mass_kg + 6 * leg_mass(params=params)
 
 
 def leg_body(knee: float, *, params: Params):

@@ -1,4 +1,8 @@
-"""TODO module docstring"""
+"""The robot at rest: foot loads, the pressures that hold a pose, the push's rise (Secs. 4, 7).
+
+Each holding pressure is the static need of a cylinder (joint torque over the stroke's lever,
+by virtual work) times ``valve.hold_margin``, rounded up to a regulator step.
+"""
 
 from __future__ import annotations
 
@@ -9,10 +13,9 @@ import numpy as np
 from phr_sim.errors import ParameterError
 from phr_sim.params import DEFAULT, Params
 from phr_sim.robot import actions, kinematics
-from phr_sim.robot import mass as robot_mass
-from phr_sim.robot.actions import JOINTS, LEGS
+from phr_sim.robot.actions import JOINTS, LEGS, TRIPOD_A, TRIPOD_B
 from phr_sim.robot.kinematics import hip_position, home_lengths
-from phr_sim.robot.mass import leg_mass
+from phr_sim.robot.mass import leg_mass, machine_mass
 from phr_sim.robot.strokes import Stage
 
 
@@ -22,21 +25,20 @@ def static_pressure(st: Stage, theta) -> np.ndarray:
     return np.array([-float(st.model.gravity(t)) / float(st.model.generalized_force(t, 1.0)) for t in theta])
 
 
-# -> a stance-rig setting: the tripod the stance rig's one leg stands for (docs/twin.md): 3 stance
-# legs carrying the 3 swinging ones, as dynamics.stance_model's default.
-STANCE_LEGS = 3
+#: The stance rig's one leg stands for a tripod (docs/twin.md): 3 stance legs carrying the 3
+#: swinging ones, as dynamics.stance_model's default.
+STANCE_LEGS = len(TRIPOD_A)
+STANCE_CARRIED_LEGS = len(TRIPOD_B)
 
 
-STANCE_CARRIED_LEGS = 3
-
-
-# -> params.Valve or a stance section: holding pressure = this factor x the static need.
-HOLD_MARGIN = 1.5
-
-
-# Holding pressures are rounded up to this step (a regulator's resolution).
-HOLD_STEP_PA = 0.01e6
-
+def round_pressure(p_Pa: float, step_Pa: float, rounding: str = "up") -> float:
+    """``p_Pa`` on the grid of ``step_Pa``: the lowest grid value not below it (``"up"``, what a
+    regulator must be set to so the stroke gets at least ``p_Pa``) or the nearest one (``"nearest"``)."""
+    if rounding == "up":
+        return math.ceil(p_Pa / step_Pa - 1e-9) * step_Pa
+    if rounding == "nearest":
+        return round(p_Pa / step_Pa) * step_Pa
+    raise ParameterError("unknown rounding", value=rounding, allowed="'nearest' or 'up'")
 
 def foot_loads(*, params: Params = DEFAULT, total_mass: float | None = None, com_x: float | None = None) -> dict[str, float]:
     """Vertical foot loads (N) in ``home``: a rigid trunk on six equally compliant legs.
@@ -47,7 +49,7 @@ def foot_loads(*, params: Params = DEFAULT, total_mass: float | None = None, com
     stand 260 mm in front of the hips, so the rear legs carry more than the front ones.
     """
     if total_mass is None:
-        total_mass = params.trunk.mass_kg + 6 * leg_mass(params=params)
+        total_mass = machine_mass(params=params)
     if com_x is None:
         com_x = params.trunk.mass_kg * params.trunk.com_forward_m / total_mass
     lt, ls = home_lengths(params=params)
@@ -79,7 +81,7 @@ def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | Non
     For each joint the foot load ``N`` and the links' weights give a joint torque ``tau``; along the
     stroke that is the load ``F = tau / (dl/dtheta)`` (virtual work). The extended stop can only
     push back (retract), so the cap chamber must supply ``max(0, -F)``. The knee's load retracts its
-    cylinder (about 260 N on a rear leg): its cap pressure is ``HOLD_MARGIN`` times that, rounded up,
+    cylinder (about 260 N on a rear leg): its cap pressure is ``valve.hold_margin`` times that, rounded up,
     the same on every knee. The thigh's load presses its cylinder onto the stop by itself; it gets
     the valve's minimum pressure as a preload. Rod chambers are vented.
     """
@@ -104,8 +106,8 @@ def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | Non
     out = {}
     p_min, p_max = params.valve.p_min_Pa, params.valve.p_max_Pa
     for joint in JOINTS:
-        p = HOLD_MARGIN * need[joint] / area
-        p = max(p_min, math.ceil(p / HOLD_STEP_PA - 1e-9) * HOLD_STEP_PA)
+        p = params.valve.hold_margin * need[joint] / area
+        p = max(p_min, round_pressure(p, params.valve.hold_step_Pa))
         if p > p_max:
             raise ParameterError(
                 f"holding the {joint} in home needs more than the valve's maximum pressure",
@@ -124,13 +126,13 @@ def tripod_holds(*, params: Params = DEFAULT) -> dict[str, float]:
     static need) for a foot carrying half the robot's weight. On three legs the most loaded foot
     carries up to that (195 of 405 N at the start of a push); the six-leg home pressures let the
     knees fold."""
-    weight = (params.trunk.mass_kg + 6 * robot_mass.carried_mass(params=params)) * params.gravity_m_s2
+    weight = machine_mass(params=params) * params.gravity_m_s2
     return holding_pressures(params=params, loads={leg: 0.5 * weight for leg in actions.LEGS})
 
 
 def push_rise_m(*, params: Params = DEFAULT) -> float:
     """How far a push raises the hips over the stance foot, knee on its stance stop (m): 67 mm with
-    the paper's mounting (notes.md), about 0 with a push arc that straddles the vertical."""
+    the paper's mounting (docs/paper-errata.md), about 0 with a push arc that straddles the vertical."""
     thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params=params)
     knee = kinematics.stance_knee_angle(params=params)
     return float(kinematics.foot_position(thigh_extended, knee, params=params)[1] - kinematics.foot_position(thigh_retracted, knee, params=params)[1])

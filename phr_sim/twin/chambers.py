@@ -1,4 +1,6 @@
-"""TODO module docstring"""
+"""The chamber bank between the valve and MuJoCo: one chamber model per actuator, stepped with the
+twin, whose pressures MuJoCo's cylinder actuators apply.
+"""
 
 from __future__ import annotations
 

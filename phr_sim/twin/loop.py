@@ -1,4 +1,9 @@
-"""TODO module docstring"""
+"""The one stepping loop of the twin: chambers and physics advanced together, with named hooks.
+
+``on_step`` after every physics step; every :data:`FRAME_S`, ``on_frame``, the watchdog, the
+recorder (the :class:`Recorder` protocol, which the records package implements) and ``should
+stop`` (``stop``). Stage replays, walks and recorders all plug into :func:`run`.
+"""
 
 from __future__ import annotations
 

@@ -35,17 +35,6 @@ from phr_sim.robot.statics import holding_pressures, stance_trunk_mass
 RIGS = ("free", "single_leg", "stance")
 
 
-# Not in the paper, not (yet) in params.py: the twin's own choices, each with where it belongs.
-# -> params.Link.radius_m: the links' tube radius; sets the axial inertia m r^2 / 2 and the look.
-LINK_RADIUS_M = 0.015
-
-
-# -> params.Cylinder.tube_outer_radius_m: the tube's outer radius (bore / 2 + 4 mm wall).
-TUBE_WALL_M = 0.004
-
-
-# -> params.Trunk (rig setting): height of the hips when the trunk is welded for the single-leg rig.
-SINGLE_LEG_HIP_HEIGHT_M = 1.0
 
 
 @dataclass(frozen=True)
@@ -182,18 +171,13 @@ def leg_pose(l_thigh: float, l_shank: float, *, params: Params = DEFAULT) -> dic
     return out
 
 
-def link_inertia(mass: float, planar: float) -> list[float]:
-    """Diagonal inertia of a link in its frame (x along the link, y the hinge axis).
+def tube_inertia(mass: float, planar: float, radius: float) -> list[float]:
+    """Diagonal inertia of a link, tube or rod in its frame (x along its axis, y the hinge axis).
 
-    The paper gives only the planar one (about y, at the centre of mass). About the link's own axis
-    we take a tube of radius ``LINK_RADIUS_M``, ``m r^2 / 2``; about the third axis the planar one
-    (a slender rod). The triangle inequality holds for any such pair.
+    The paper gives only the planar one (about y, at the centre of mass). About the part's own
+    axis we take a tube of ``radius``, ``m r^2 / 2``; about the third axis the planar one (a
+    slender rod). The triangle inequality holds for any such pair.
     """
-    return [mass * LINK_RADIUS_M**2 / 2.0, planar, planar]
-
-
-def cylinder_part_inertia(mass: float, planar: float, radius: float) -> list[float]:
-    """Diagonal inertia of a tube or rod in its frame (x along the cylinder axis), as :func:`link_inertia`."""
     return [mass * radius**2 / 2.0, planar, planar]
 
 
@@ -294,11 +278,11 @@ def _cylinder(
     o2 = [a + b for a, b in zip(joint_origin, to_mj(pend.r2_m))]
     name = f"{leg}_{joint}"
     parent.add_site(name=f"{name}_cyl_base", pos=o2)
-    tube_radius = cyl.bore_m / 2.0 + TUBE_WALL_M
+    tube_radius = cyl.bore_m / 2.0 + cyl.tube_wall_m
     # The tube frame is turned by theta2 at home: its -x axis points from O2 to O3 there, and with
     # ref = theta2 the hinge's qpos is theta2 itself in every pose.
     tube = parent.add_body(name=f"{name}_tube", pos=o2, quat=quat_y(theta2_ref))
-    _inertial(tube, cyl.tube_mass_kg, [-cyl.tube_com_m, 0.0, 0.0], cylinder_part_inertia(cyl.tube_mass_kg, cyl.tube_inertia_kg_m2, tube_radius))
+    _inertial(tube, cyl.tube_mass_kg, [-cyl.tube_com_m, 0.0, 0.0], tube_inertia(cyl.tube_mass_kg, cyl.tube_inertia_kg_m2, tube_radius))
     tube.add_joint(name=f"{name}_tube", type=mujoco.mjtJoint.mjJNT_HINGE, ref=theta2_ref, default=c["cylinder_tube"])
     tube_len = 2.0 * cyl.tube_com_m
     tube.add_geom(
@@ -307,7 +291,7 @@ def _cylinder(
     )
     # The rod's frame sits at its pin O3 when the cylinder is retracted (slide qpos 0).
     rod = tube.add_body(name=f"{name}_rod", pos=[-cyl.length_min_m, 0.0, 0.0])
-    _inertial(rod, cyl.rod_mass_kg, [cyl.rod_com_m, 0.0, 0.0], cylinder_part_inertia(cyl.rod_mass_kg, cyl.rod_inertia_kg_m2, cyl.rod_diameter_m / 2.0))
+    _inertial(rod, cyl.rod_mass_kg, [cyl.rod_com_m, 0.0, 0.0], tube_inertia(cyl.rod_mass_kg, cyl.rod_inertia_kg_m2, cyl.rod_diameter_m / 2.0))
     rod.add_joint(name=f"{name}_stroke", default=c["cylinder_rod"])
     rod.add_geom(
         name=f"{name}_rod", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, 2.0 * cyl.rod_com_m, 0.0, 0.0],
@@ -321,22 +305,22 @@ def _leg(trunk: mujoco.MjsBody, leg: str, *, params: Params, c: dict, theta2: di
     hip = hip_position(leg, params=params)
     trunk.add_site(name=f"{leg}_hip", pos=hip)
     thigh = trunk.add_body(name=f"{leg}_thigh", pos=hip)
-    _inertial(thigh, th.mass_kg, to_mj(th.com_m), link_inertia(th.mass_kg, th.inertia_kg_m2))
+    _inertial(thigh, th.mass_kg, to_mj(th.com_m), tube_inertia(th.mass_kg, th.inertia_kg_m2, th.radius_m))
     thigh.add_joint(name=f"{leg}_thigh", type=mujoco.mjtJoint.mjJNT_HINGE, default=c["thigh"])
     thigh.add_geom(
         name=f"{leg}_thigh", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + to_mj((th.length_m, 0.0)),
-        size=[LINK_RADIUS_M, 0.0, 0.0], material="link", default=c["visual"],
+        size=[th.radius_m, 0.0, 0.0], material="link", default=c["visual"],
     )
     thigh.add_site(name=f"{leg}_thigh_cyl_end", pos=to_mj(params.thigh_pendulum.r1_m))
     knee = to_mj((th.length_m, 0.0))
     thigh.add_site(name=f"{leg}_knee", pos=knee)
     shank = thigh.add_body(name=f"{leg}_shank", pos=knee)
-    _inertial(shank, sh.mass_kg, to_mj(sh.com_m), link_inertia(sh.mass_kg, sh.inertia_kg_m2))
+    _inertial(shank, sh.mass_kg, to_mj(sh.com_m), tube_inertia(sh.mass_kg, sh.inertia_kg_m2, sh.radius_m))
     shank.add_joint(name=f"{leg}_shank", type=mujoco.mjtJoint.mjJNT_HINGE, default=c["shank"])
     tip = to_mj((sh.length_m, 0.0))
     shank.add_geom(
         name=f"{leg}_shank", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + tip,
-        size=[LINK_RADIUS_M * 0.8, 0.0, 0.0], material="link", default=c["visual"],
+        size=[sh.radius_m * 0.8, 0.0, 0.0], material="link", default=c["visual"],
     )
     shank.add_site(name=f"{leg}_shank_cyl_end", pos=to_mj(params.shank_pendulum.r1_m))
     shank.add_geom(name=f"{leg}_foot", pos=tip, material="foot", default=c["foot"])
@@ -358,7 +342,7 @@ def build(
 
     ``rig="free"``: the trunk on a free joint, all six legs, a ``home`` keyframe standing on the
     floor. ``rig="single_leg"``: the trunk welded to the world with its hips
-    ``SINGLE_LEG_HIP_HEIGHT_M`` up and only ``legs`` (default ``("lf",)``), for stage-by-stage
+    ``trunk.rig_hip_height_m`` up and only ``legs`` (default ``("lf",)``), for stage-by-stage
     checks. ``rig="stance"``: the analytic stance model's mechanism (``dynamics.stance_model``): one
     leg (default ``("lf",)``) whose foot tip is pinned to the world (connect ``{leg}_foot_pin`` to
     site ``{leg}_foot_pivot``, the foot's home position; the foot does not touch the floor), its knee
@@ -395,7 +379,7 @@ def build(
     lt, ls = home_lengths(params=params)
     home = leg_pose(lt, ls, params=params)
     theta2 = {j: home[f"{j}_tube"] for j in JOINTS}
-    z0 = SINGLE_LEG_HIP_HEIGHT_M if rig == "single_leg" else hip_height(params=params)
+    z0 = params.trunk.rig_hip_height_m if rig == "single_leg" else hip_height(params=params)
     trunk = spec.worldbody.add_body(name="trunk", pos=[0.0, 0.0, z0], childclass="phr")
     if rig == "free":
         trunk.add_freejoint(name="root")

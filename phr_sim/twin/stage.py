@@ -1,4 +1,9 @@
-"""TODO module docstring"""
+"""One gait stage replayed open loop on its MuJoCo rig, through the valve and the chamber model,
+against the optimiser's prediction (the paper's ADAMS check).
+
+Stages 1-3 run on the single-leg rig (trunk welded, the parent joint locked as the analytic swing
+model holds it); stage 4 on the free hexapod with one tripod pushing and the other carried.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""TODO module docstring"""
+"""The Sec. 6 kinematic sweeps in MuJoCo: each action's stroke held along ``l(t)`` on the single-leg
+rig, the joint following, against the analytic pendulum (Figs. 9-18's twin overlays).
+"""
 
 from __future__ import annotations
 

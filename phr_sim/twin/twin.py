@@ -1,4 +1,4 @@
-"""The MuJoCo twin: compiles :mod:`phr_sim.mjcf`'s model, maps names to indices, applies pressures, reads states.
+"""The MuJoCo twin: compiles :mod:`phr_sim.twin.model`'s model, maps names to indices, applies pressures, reads states.
 
     twin = Twin()                          # the hexapod on the floor, at the ``home`` keyframe
     twin.set_pressure("lf_thigh_rod", 0.5e6)

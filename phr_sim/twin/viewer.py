@@ -1,4 +1,4 @@
-"""TODO module docstring"""
+"""MuJoCo's interactive viewer on a twin, where a display exists."""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""TODO module docstring"""
+"""The tripod gait on the free hexapod, open loop from ``home``: :func:`gait_replay` and its metrics
+(distance, heading, drift, trunk drop, touchdown speed, foot slip, gas by chamber).
+"""
 
 from __future__ import annotations
 
