@@ -77,7 +77,7 @@ def results():
 
 @pytest.fixture(scope="module")
 def walk10(results):
-    return cruise.walk(10, params=P, results=results)
+    return cruise.walk(results, 10, params=P)
 
 
 def test_ten_steps_walk_1_6_to_2_4_m(walk10):
@@ -106,7 +106,7 @@ def test_walk_until_the_bottle_is_empty_meets_the_extrapolated_range(results):
     # A 0.5 L bottle (79 g usable) empties in about 35 steps: the distance walked to each floor and
     # the range extrapolated from the gas per metre must agree (they measure the same thing).
     small = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.5e-3))
-    r = cruise.walk(100, params=small, results=results, until_empty=True)
+    r = cruise.walk(results, 100, params=small, until_empty=True)
     iso, adiabatic = r.bottle_empty["isothermal"], r.bottle_empty["adiabatic"]
     assert 20 < adiabatic["steps"] < iso["steps"] < r.steps < 100  # stopped at the end of the step
     assert r.steps == math.ceil(iso["steps"])

@@ -32,7 +32,7 @@ def results():
 
 @pytest.fixture(scope="module")
 def walk4(results):
-    return analysis_cruise.walk(4, params=P, results=results)
+    return analysis_cruise.walk(results, 4, params=P)
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +96,7 @@ def test_walk_json_keys_and_range_rule(walk4):
 
 def test_a_walk_past_the_bottles_mass_reports_no_end_pressure(results):
     tiny = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.01e-3))  # 1.7 g
-    r = analysis_cruise.walk(1, params=tiny, results=results)
+    r = analysis_cruise.walk(results, 1, params=tiny)
     assert r.bottle["loss_kg"] > r.bottle["m0_kg"] and r.bottle["p_end_isothermal_MPa"] is None
     assert r.bottle_empty["isothermal"]["steps"] < 1.0  # the floor is passed within the first step
 
@@ -112,7 +112,7 @@ def test_gas_roles_add_up(walk4):
 @pytest.mark.parametrize("bad", [0, 1001, 2.5, True])
 def test_walk_refuses_bad_steps(bad):
     with pytest.raises(ParameterError):
-        analysis_cruise.walk(bad, params=P)
+        analysis_cruise.walk(None, bad, params=P)
 
 
 # ----- the range three ways -----
@@ -212,6 +212,6 @@ def test_walk_writes_mcap(tmp_path, results):
 
     path = tmp_path / "w.mcap"
     with McapLog(path) as log:
-        w = analysis_cruise.walk(1, params=P, recorder=TwinRecorder(log), files={"mcap": str(path)}, results=results)
+        w = analysis_cruise.walk(results, 1, params=P, recorder=TwinRecorder(log), files={"mcap": str(path)})
     assert w.files["mcap"] == str(path) and path.stat().st_size > 0
     assert read_mcap(path) is not None

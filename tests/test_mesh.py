@@ -22,7 +22,7 @@ from phr_sim.errors import Infeasible, NotConverged, ParameterError
 from phr_sim.optimal import gpm, mesh
 from phr_sim.optimal.gpm import (
     OCP,
-    Link,
+    PhaseLink,
     Phase,
     Problem,
     solve,
@@ -362,7 +362,7 @@ def test_phase_parameter_errors(kw):
 def test_problem_parameter_errors():
     """Bad Problem arguments: no phases, a link to a missing phase, p bounds crossed, bad mesh_tol."""
     ph = Phase(dynamics=_di_p, n_x=2, n_u=1, tf=1.0, running_cost=_u2_p)
-    for kw in (dict(phases=[]), dict(phases=[ph], links=[Link(0, 3)]), dict(phases=[ph], n_p=1, p_lb=[1.0], p_ub=[0.0])):
+    for kw in (dict(phases=[]), dict(phases=[ph], links=[PhaseLink(0, 3)]), dict(phases=[ph], n_p=1, p_lb=[1.0], p_ub=[0.0])):
         with pytest.raises(ParameterError, match="Problem"):
             Problem(**kw)
     with pytest.raises(ParameterError, match="mesh_tol"):

@@ -18,7 +18,7 @@ cache.
 The general form is a :class:`Problem`: several :class:`Phase` objects, each with its own
 dynamics f(x, u, p, t), costs, bounds, fixed or free times and duration, path constraints
 c(x, u, p, t) at the collocation points and event constraints on (x0, xf, t0, tf, p), joined
-by :class:`Link` constraints on states and times, with static parameters p, transcribed on a
+by :class:`PhaseLink` constraints on states and times, with static parameters p, transcribed on a
 mesh of LG intervals per phase (:class:`MeshTranscription`, built per structure) and solved as
 one NLP by :func:`solve_problem`, which refines the meshes (:mod:`phr_sim.optimal.mesh`) to a
 tolerance. ``solve(ocp, mesh_tol=...)`` is the single-phase shorthand. Failures raise
@@ -54,7 +54,7 @@ from phr_sim.optimal.nodes import (
 __all__ = [
     "OCP",
     "Phase",
-    "Link",
+    "PhaseLink",
     "Problem",
     "ProblemSolution",
     "MeshTranscription",
@@ -908,7 +908,7 @@ class Phase:
 
 
 @dataclass(frozen=True)
-class Link:
+class PhaseLink:
     """Phase ``b`` starts where phase ``a`` ends: x0_b[i] = xf_a[i] for i in ``states`` (all
     when None) and, where ``time``, t0_b = tf_a (the linkage constraints of a multi-phase problem)."""
 
@@ -932,7 +932,7 @@ class Problem:
     p_ub: Sequence[float] | None = None
     p_scale: Sequence[float] | None = None
     p_guess: Sequence[float] | None = None
-    links: Sequence[Link] | None = None
+    links: Sequence[PhaseLink] | None = None
     cost_scale: float | None = None
 
     def __post_init__(self) -> None:
@@ -957,13 +957,13 @@ class Problem:
         pg = _vec("p_guess", self.p_guess, n_p, allow_none_items=False, owner="Problem")
         set_("p_guess", pg if pg is not None else tuple(_mid(a, b) for a, b in zip(self.p_lb, self.p_ub)))
         if self.links is None:
-            links = tuple(Link(i, i + 1) for i in range(len(phases) - 1))
+            links = tuple(PhaseLink(i, i + 1) for i in range(len(phases) - 1))
         else:
             links = tuple(self.links)
         for ln in links:
-            if not isinstance(ln, Link) or not (0 <= ln.a < len(phases) and 0 <= ln.b < len(phases)) or ln.a == ln.b:
+            if not isinstance(ln, PhaseLink) or not (0 <= ln.a < len(phases) and 0 <= ln.b < len(phases)) or ln.a == ln.b:
                 raise ParameterError("Problem.links must join two different phases", value=ln,
-                                     allowed=f"Link(a, b) with a != b in [0, {len(phases) - 1}]")
+                                     allowed=f"PhaseLink(a, b) with a != b in [0, {len(phases) - 1}]")
             idx = range(phases[ln.a].n_x) if ln.states is None else ln.states
             if any(not (0 <= i < phases[ln.a].n_x and i < phases[ln.b].n_x) for i in idx):
                 raise ParameterError("Problem.links names a state one of its phases lacks", value=ln,

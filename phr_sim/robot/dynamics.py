@@ -31,7 +31,7 @@ from phr_sim.params import DEFAULT, Params
 from phr_sim.robot import kinematics, so2
 from phr_sim.robot.mass import leg_mass
 
-Chamber = Literal["cap", "rod", "net"]
+ChamberSide = Literal["cap", "rod", "net"]
 
 
 Inertia = Literal["links", "paper"]
@@ -54,7 +54,7 @@ class JointModel:
 
     name: str
     joint: str
-    chamber: Chamber
+    chamber: ChamberSide
     f: ca.Function  # (x[2], p) -> x'[2]
     energy: ca.Function  # x[2] -> T + V
     mass: ca.Function  # theta -> M(theta)
@@ -68,7 +68,7 @@ class JointModel:
         return np.asarray(self.f(np.asarray(x, float), float(p))).ravel()
 
 
-def cylinder_force(p, chamber: Chamber = "cap", *, params: Params = DEFAULT):
+def cylinder_force(p, chamber: ChamberSide = "cap", *, params: Params = DEFAULT):
     """The cylinder's push force for gauge pressure ``p`` (Sec. 4.3: ``F = pi d^2 p / 4``).
 
     ``"rod"`` pressure acts on the annulus and pulls (negative force); ``"net"`` is the signed
@@ -119,7 +119,7 @@ def _assemble(
     theta: ca.SX,
     parts: list[Part],
     length: ca.SX,
-    chamber: Chamber,
+    chamber: ChamberSide,
     *, params: Params,
     cylinders: int = 1,
 ) -> JointModel:
@@ -175,7 +175,7 @@ def _shank_cylinder_on_thigh(theta_thigh, knee: float, origin: ca.SX, *, params:
 def swing_model(
     joint: str,
     *, params: Params = DEFAULT,
-    chamber: Chamber = "cap",
+    chamber: ChamberSide = "cap",
     parent_angle: float = 0.0,
     knee_angle: float | None = None,
     inertia: Inertia = "links",
@@ -224,7 +224,7 @@ def swing_model(
 
 def stance_model(
     *, params: Params = DEFAULT,
-    chamber: Chamber = "rod",
+    chamber: ChamberSide = "rod",
     legs: int = 3,
     knee_angle: float | None = None,
     inertia: Inertia = "links",

@@ -252,7 +252,7 @@ def hip_over_foot_vector(theta_shank, *, params: Params = DEFAULT) -> np.ndarray
 
 
 @dataclass(frozen=True)
-class Stroke:
+class ProfiledStroke:
     """A constant-acceleration stroke from rest: ``l(t)``, ``v(t)``, ``a(t)`` sampled at ``t``."""
 
     t: np.ndarray
@@ -261,7 +261,7 @@ class Stroke:
     a: np.ndarray
 
 
-def stroke(l_start: float, l_end: float, samples: int = 201, *, params: Params = DEFAULT) -> Stroke:
+def stroke(l_start: float, l_end: float, samples: int = 201, *, params: Params = DEFAULT) -> ProfiledStroke:
     """The Sec. 6 stroke: from rest at ``l_start`` with constant acceleration to ``l_end``.
 
     The acceleration is the profile's (10 m/s^2); the duration follows, ``sqrt(2 |dl| / a)``, which
@@ -275,7 +275,7 @@ def stroke(l_start: float, l_end: float, samples: int = 201, *, params: Params =
     t = np.linspace(0.0, duration, samples)
     l = l_start + 0.5 * acc * t**2
     l[-1] = l_end
-    return Stroke(t, l, acc * t, np.full_like(t, acc))
+    return ProfiledStroke(t, l, acc * t, np.full_like(t, acc))
 
 
 @dataclass(frozen=True)
@@ -284,7 +284,7 @@ class Motion:
 
     name: str
     joint: str
-    stroke: Stroke
+    stroke: ProfiledStroke
     pendulum: PendulumState
 
 

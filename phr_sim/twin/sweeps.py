@@ -47,7 +47,7 @@ def kinematic_sweeps(*, params: Params):
         duration = float(kinematics.stroke(a, b, 2, params=params).t[-1])
         fine = kinematics.stroke(a, b, int(round(duration / twin.timestep)) + 1, params=params)
         keep = np.arange(0, fine.t.size, TWIN_RECORD_EVERY)
-        s = kinematics.Stroke(fine.t[keep], fine.l[keep], fine.v[keep], fine.a[keep])
+        s = kinematics.ProfiledStroke(fine.t[keep], fine.l[keep], fine.v[keep], fine.a[keep])
         rec = {k: [] for k in ("theta", "omega", "tube", "foot")}
         for k, length in enumerate(fine.l):
             twin.lock(f"lf_{joint}_stroke", float(length) - lo)
