@@ -109,6 +109,14 @@ class Cylinder(_Checked):
         """Annular piston area on the rod side."""
         return math.pi * (self.bore_m**2 - self.rod_diameter_m**2) / 4.0
 
+    def area_m2(self, side: str) -> float:
+        """Piston area of the ``cap`` (full bore) or ``rod`` (annulus) side."""
+        if side == "cap":
+            return self.cap_area_m2
+        if side == "rod":
+            return self.rod_area_m2
+        raise ParameterError("unknown chamber side", value=side, allowed="'cap' or 'rod'")
+
 
 @dataclass(frozen=True)
 class Pendulum(_Checked):

@@ -66,11 +66,6 @@ def shaped(result, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Sche
     return pneumatics_valve.shape(t, np.clip(p, 0.0, params.valve.p_max_Pa), levels, params=params, rounding="up")
 
 
-def brake_side(result) -> str:
-    """The chamber opposite the stage's driving one."""
-    return "cap" if result.stage.drive == "rod" else "rod"
-
-
 def braking(result, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Schedule | None:
     """The braking chamber's schedule of a double-acting stage (None for one-sided actuation): the
     negative part of the signed pressure, which is in driving-chamber equivalent, converted to the

@@ -65,22 +65,13 @@ class ChamberState:
         return self.p_abs_Pa * self.volume() / (self.m_kg * params.supply.gas_constant_J_kg_K)
 
 
-def chamber_area(side: str, *, params: Params = DEFAULT) -> float:
-    """Piston area of the ``cap`` (full bore) or ``rod`` (annulus) side."""
-    if side == "cap":
-        return params.cylinder.cap_area_m2
-    if side == "rod":
-        return params.cylinder.rod_area_m2
-    raise ParameterError("unknown chamber side", value=side, allowed="'cap' or 'rod'")
-
-
 def chamber_at_rest(side: str, x: float = 0.0, *, params: Params = DEFAULT, p_abs_Pa: float | None = None) -> ChamberState:
     """A chamber at ``p_abs_Pa`` (default: atmosphere) and the supply temperature, piston at ``x``.
 
     ``x`` is the piston's travel from the chamber's closed end: ``l - l_min`` for the cap side,
     ``l_max - l`` for the rod side.
     """
-    area = chamber_area(side, params=params)
+    area = params.cylinder.area_m2(side)
     dead = params.chamber.dead_volume_m3
     if dead <= 0.0:
         raise ParameterError(

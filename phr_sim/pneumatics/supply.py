@@ -74,13 +74,7 @@ def _rt(*, params: Params) -> float:
 
 def swept_volume(side: str, *, params: Params = DEFAULT) -> float:
     """The volume one stroke sweeps (m^3): the piston area of ``side`` times the stroke."""
-    if side == "cap":
-        area = params.cylinder.cap_area_m2
-    elif side == "rod":
-        area = params.cylinder.rod_area_m2
-    else:
-        raise ParameterError("unknown chamber side", value=side, allowed="'cap' or 'rod'")
-    return area * params.cylinder.stroke_m
+    return params.cylinder.area_m2(side) * params.cylinder.stroke_m
 
 
 def _check_pressure(p_gauge: float, *, params: Params) -> float:

@@ -57,10 +57,15 @@ class Stage:
     def range_rad(self) -> float:
         return abs(self.theta_end - self.theta_start)
 
+    @property
+    def brake(self) -> str:
+        """The chamber opposite the driving one."""
+        return "cap" if self.drive == "rod" else "rod"
+
     def brake_ratio(self, *, params: Params) -> float:
         """Braking force per unit driving-equivalent pressure: A_brake / A_drive."""
         cyl = params.cylinder
-        return cyl.cap_area_m2 / cyl.rod_area_m2 if self.drive == "rod" else cyl.rod_area_m2 / cyl.cap_area_m2
+        return cyl.area_m2(self.brake) / cyl.area_m2(self.drive)
 
 
 # Sec. 7: Fig. 19 "0.15 MPa ... only needs 0.08 s"; Fig. 20 "0.15 MPa and control time is 0.1 s";

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from phr_sim.errors import ParameterError
-from phr_sim.gait.layout import brake_side, braking, shaped, valve_levels
+from phr_sim.gait.layout import braking, shaped, valve_levels
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve
@@ -104,7 +104,7 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
         for leg in legs:
             program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
             if brake is not None:
-                program.schedule(f"{leg}_{joint}_{brake_side(result)}", 0.0, brake, then=0.0)
+                program.schedule(f"{leg}_{joint}_{result.stage.brake}", 0.0, brake, then=0.0)
             if number == 4:
                 program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     check_actuators(program, twin)
