@@ -19,8 +19,9 @@ from phr_sim.params import Params
 from phr_sim.records import McapLog, check_writable, exit_on_signal, run_metadata
 from phr_sim.records.recorder import TwinRecorder
 from phr_sim.report import figures
+from phr_sim.twin import render, walk
 from phr_sim.twin import stage as twin_stage
-from phr_sim.twin import walk
+from phr_sim.twin.loop import FanOut
 
 
 def _progress_stderr(message: str) -> None:
@@ -38,13 +39,21 @@ def run(
     rrd: bool = True,
     argv: list[str] | None = None,
     progress: Callable[[str], None] = _progress_stderr,
+    video: str | Path | None = None,
+    gait_progress: Callable[[float, float], None] | None = None,
 ) -> RunResult:
-    """The whole chain on ``params`` (the paper's robot by default); files go to ``out_dir``."""
+    """The whole chain on ``params`` (the paper's robot by default); files go to ``out_dir``.
+
+    ``video``: an MP4 of the gait (:class:`render.VideoRecorder`; path and OpenGL checked first).
+    ``gait_progress(t, duration)``: called every frame of the gait (:func:`walk.gait_replay`).
+    """
     params = params or Params()
     out = figures.check_output_dir(out_dir)
     paths = {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "report": out / "report.md"}
     for key in ("mcap", "rrd", "report"):
         check_writable(paths[key])
+    if video is not None:
+        render.VideoRecorder(video).close()  # the path and the OpenGL context, before any work
     result = RunResult()
     try:
         progress(f"optimising the four stages ({formulation}, {actuation})")
@@ -63,17 +72,25 @@ def run(
                     from phr_sim.records import RerunLog
 
                     rerun_log = RerunLog(paths["rrd"])
+                movie = None
                 try:
+                    gait_layout = layout.gait_layout(feasible, params=params, levels=result.levels_Pa)
+                    if video is not None:
+                        movie = render.VideoRecorder(video, label=render.gait_label(gait_layout))
                     with exit_on_signal(mcap, *( [rerun_log] if rerun_log else [])):
-                        recorder = TwinRecorder(mcap, rerun_log)
+                        recorder = FanOut(TwinRecorder(mcap, rerun_log), movie)
                         result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,
-                                                         levels=result.levels_Pa, recorder=recorder)
+                                                         layout=gait_layout, recorder=recorder, progress=gait_progress)
                 finally:
                     if rerun_log is not None:
                         rerun_log.close()
+                    if movie is not None:
+                        movie.close()
             result.files["mcap"] = str(paths["mcap"])
             if rrd:
                 result.files["rrd"] = str(paths["rrd"])
+            if video is not None:
+                result.files["video"] = str(video)
     except (KeyboardInterrupt, SystemExit):
         result.interrupted = True
         raise

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from phr_sim.params import DEFAULT, Params
 from phr_sim.robot.statics import push_rise_m
 
@@ -70,3 +72,51 @@ def gait_passes(gait) -> bool:
 #: Relative tolerance for the Sec. 7 stage results and the range: the paper reads its pressures and
 #: times off optimiser plots; claims.paper_comparison uses the same 10 %.
 STAGE_RTOL = 0.10
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The acceptance of a run: the stage replays (:func:`stage_passes`) and the gait
+    (:func:`gait_passes`), each with the reason in words."""
+
+    stages: bool
+    stages_why: str
+    gait: bool
+    gait_why: str
+
+    @property
+    def line(self) -> str:
+        """``verdict: stages PASS (...), gait FAIL (...)``, the last line of ``phr run`` and ``phr walk``."""
+        word = lambda ok: "PASS" if ok else "FAIL"
+        return f"verdict: stages {word(self.stages)} ({self.stages_why}), gait {word(self.gait)} ({self.gait_why})"
+
+    def as_dict(self) -> dict:
+        return {"stages": self.stages, "stages_why": self.stages_why, "gait": self.gait, "gait_why": self.gait_why,
+                "line": self.line}
+
+
+def verdict(replays: dict, gait, stages: tuple[int, ...] = (1, 2, 3, 4)) -> Verdict:
+    """The :class:`Verdict` of stage replays ``replays`` (stage number -> StageReplay; a stage of
+    ``stages`` missing from it had no solution to replay) and ``gait`` (anything with ``steps``,
+    ``distance_m`` and ``heading_drift_deg``: a GaitReplay or a cruise WalkResult; ``None``: not walked)."""
+    missing = [n for n in stages if n not in replays]
+    off = {n: abs(r.theta_end_error_deg) / r.range_deg for n, r in replays.items() if not stage_passes(r)}
+    why = []
+    if missing:
+        why.append("no solution for stage " + ", ".join(map(str, missing)))
+    if off:
+        why.append("end angle off " + ", ".join(f"{100 * f:.1f} % (stage {n})" for n, f in sorted(off.items()))
+                   + f" > {100 * STAGE_TOLERANCE:g} % of range")
+    stages_ok = not why
+    stages_why = "; ".join(why) if why else f"{len(replays)}/{len(stages)} end angles within {100 * STAGE_TOLERANCE:g} % of range"
+    if gait is None or gait.steps == 0:
+        return Verdict(stages_ok, stages_why, False, "not walked")
+    lo, hi = GAIT_DISTANCE_PER_STEP_M
+    per_step, drift = gait.distance_m / gait.steps, gait.heading_drift_deg
+    why = []
+    if not lo <= per_step <= hi:
+        why.append(f"{per_step:.3f} m per step outside [{lo:g}, {hi:g}] m")
+    if not abs(drift) <= GAIT_HEADING_DEG:
+        why.append(f"heading drift {drift:.1f} deg beyond {GAIT_HEADING_DEG:g} deg")
+    gait_why = "; ".join(why) if why else f"{per_step:.3f} m per step, heading drift {drift:.1f} deg"
+    return Verdict(stages_ok, stages_why, gait_passes(gait), gait_why)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
@@ -185,14 +186,15 @@ def _check_steps(steps) -> int:
 
 
 def walk(steps: int, *, params: Params = DEFAULT, chamber: str = "iso6358", recorder: Recorder | None = None,
-         results: dict | None = None, until_empty: bool = False, files: dict | None = None) -> WalkResult:
+         results: dict | None = None, until_empty: bool = False, files: dict | None = None,
+         progress: Callable[[float, float], None] | None = None) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
 
     The bottle's account records where it reaches the regulator's floor (``bottle_empty``, for an
     isothermal and an adiabatic discharge: the range walked, not extrapolated); ``until_empty``
     stops the walk there (``steps`` is then the most it may take). ``recorder`` (e.g. a
     :class:`phr_sim.records.recorder.TwinRecorder` writing MCAP) sees every frame; ``files`` names
-    what it writes, for the result.
+    what it writes, for the result; ``progress(t, duration)`` is :func:`twin_walk.gait_replay`'s.
     """
     steps = _check_steps(steps)
     if chamber not in pneumatics_chamber.CHAMBER_MODELS:
@@ -205,7 +207,7 @@ def walk(steps: int, *, params: Params = DEFAULT, chamber: str = "iso6358", reco
     wall0 = time.perf_counter()
     rec = _Frames(recorder, budget.m0_kg, floors, tm.step_s)
     g = twin_walk.gait_replay(results, steps, params=params, chamber=chamber, layout=tm, recorder=rec,
-                              stop=rec.is_empty if until_empty else None)
+                              stop=rec.is_empty if until_empty else None, progress=progress)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
     return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from typing import Any, Callable
 
 from phr_sim.errors import ParameterError
@@ -72,3 +73,58 @@ def opt(x, fmt=".4g"):
 def add_common(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--params", metavar="FILE", help="TOML parameter file (keys carry units, e.g. [trunk] mass_kg = 30)")
     sub.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+
+
+def add_quiet(sub: argparse.ArgumentParser) -> None:
+    sub.add_argument("--quiet", action="store_true", help="no progress bar or progress messages on stderr")
+
+
+def add_video(sub: argparse.ArgumentParser) -> None:
+    sub.add_argument("--video", metavar="FILE.mp4", help="render the walk to an MP4 (headless: MUJOCO_GL=egl or osmesa)")
+
+
+class ProgressBar:
+    """A tqdm bar on stderr over a walk's simulated seconds, with the time left; silent with
+    ``quiet`` or when stderr is not a terminal. Its instance is the ``progress(t, duration)``
+    callback of :func:`phr_sim.twin.walk.gait_replay`; ``close`` (or ``with``) ends it."""
+
+    def __init__(self, desc: str, *, quiet: bool = False):
+        self.desc = desc
+        self.enabled = not quiet and sys.stderr.isatty()
+        self._bar = None
+
+    def __call__(self, t: float, duration: float) -> None:
+        if not self.enabled:
+            return
+        if self._bar is None:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=round(duration, 2), desc=self.desc, unit="s sim", file=sys.stderr, leave=False,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
+        self._bar.update(round(t, 2) - self._bar.n)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+    def __enter__(self) -> "ProgressBar":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+
+def check_mujoco_gl() -> None:
+    """:class:`RecordError` when MuJoCo cannot be imported with this ``MUJOCO_GL`` (an unknown
+    value, or a backend whose library is missing, e.g. ``osmesa`` without libOSMesa)."""
+    import os
+
+    from phr_sim.errors import RecordError
+
+    try:
+        import mujoco  # noqa: F401 - its import loads the OpenGL backend
+    except Exception as exc:  # RuntimeError for a bad value, AttributeError/ImportError from PyOpenGL
+        raise RecordError(f"MuJoCo cannot load the OpenGL backend: {exc}", value=os.environ.get("MUJOCO_GL", "unset"),
+                          hint="set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software, needs libOSMesa)") from None

@@ -6,7 +6,15 @@ import argparse
 import json
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_table
+from phr_sim.cli.common import (
+    HelpFormatter,
+    add_common,
+    add_video,
+    check_mujoco_gl,
+    fmt,
+    int_in,
+    print_table,
+)
 from phr_sim.errors import Infeasible, ParameterError
 
 
@@ -22,23 +30,33 @@ def add_parser(subs) -> None:
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
     p.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
+    add_video(p)
     p.set_defaults(run=command)
 
 
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    if args.video:
+        check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
     from phr_sim.analysis import acceptance
+    from phr_sim.gait.layout import gait_layout
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.pneumatics import program as pneumatics_program
     from phr_sim.records import McapLog, check_writable
     from phr_sim.records.recorder import TwinRecorder
     from phr_sim.twin import stage as twin_stage
     from phr_sim.twin import walk as twin_walk
+    from phr_sim.twin.loop import FanOut
 
     if (args.stage is None) == (not args.gait):
         raise ParameterError("choose one of --stage N and --gait", hint="e.g. phr replay --stage 4, or phr replay --gait --steps 4")
     for path in (args.mcap, args.rrd):
         if path:
             check_writable(path)
+    video = None
+    if args.video:
+        from phr_sim.twin import render
+
+        video = render.VideoRecorder(args.video)  # the path and OpenGL, before the optimiser
     program = None
     if args.schedule:
         try:
@@ -57,8 +75,12 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         from phr_sim.records import RerunLog
 
         rrd = RerunLog(args.rrd)
-    recorder = TwinRecorder(mcap, rrd) if (mcap or rrd) else None
+    recorder = FanOut(TwinRecorder(mcap, rrd) if (mcap or rrd) else None, video)
     try:
+        if video is not None and args.stage is not None:
+            video.label = lambda t: f"stage {args.stage}: {results[args.stage].stage.name}"
+        elif video is not None:
+            video.label = render.gait_label(gait_layout(results, params=params))
         if args.stage is not None:
             rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
             data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}
@@ -66,10 +88,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             g = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
             data = {"gait": g.metrics()}
     finally:
-        for log in (mcap, rrd):
+        for log in (mcap, rrd, video):
             if log is not None:
                 log.close()
-    data["files"] = {k: v for k, v in (("mcap", args.mcap), ("rrd", args.rrd)) if v}
+    data["files"] = {k: v for k, v in (("mcap", args.mcap), ("rrd", args.rrd), ("video", args.video)) if v}
     if args.json:
         print(json.dumps(data, indent=2))
     else:

@@ -8,7 +8,17 @@ import math
 import sys
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_table
+from phr_sim.cli.common import (
+    HelpFormatter,
+    ProgressBar,
+    add_common,
+    add_quiet,
+    add_video,
+    check_mujoco_gl,
+    fmt,
+    int_in,
+    print_table,
+)
 
 
 def add_parser(subs) -> None:
@@ -23,15 +33,25 @@ def add_parser(subs) -> None:
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358", help="chamber model between valve and cylinder")
     p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20)
     p.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
+    add_video(p)
+    add_quiet(p)
     p.set_defaults(run=command)
 
 
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    if args.video:
+        check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
     from phr_sim import pipeline
+    from phr_sim.analysis import acceptance
 
-    result = pipeline.run(args.out, params=params, steps=args.steps, formulation=args.formulation, actuation=args.actuation,
-                          chamber=args.chamber, nodes=args.nodes, rrd=not args.no_rrd, argv=["phr", *sys.argv[1:]])
+    extra = {"progress": lambda message: None} if args.quiet else {}
+    with ProgressBar(f"walking {args.steps} steps", quiet=args.quiet) as bar:
+        result = pipeline.run(args.out, params=params, steps=args.steps, formulation=args.formulation,
+                              actuation=args.actuation, chamber=args.chamber, nodes=args.nodes, rrd=not args.no_rrd,
+                              argv=["phr", *sys.argv[1:]], video=args.video, gait_progress=bar, **extra)
     data = result.as_dict()
+    verdict = acceptance.verdict(result.replays, result.gait)
+    data["verdict"] = verdict.as_dict()
     if args.json:
         print(json.dumps(data, indent=2))
     else:
@@ -51,4 +71,5 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
                   f"touchdown {g['touchdown_speed_m_s']:.2f} m/s, gas {g['gas_kg'] * 1e3:.2f} g")
         for key, path in data["files"].items():
             print(f"{key}: {path}")
+        print(verdict.line)
     return 0 if all(s["feasible"] for s in data["stages"]) else 3

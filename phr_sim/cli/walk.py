@@ -8,7 +8,17 @@ import json
 import sys
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, int_in, opt, print_table
+from phr_sim.cli.common import (
+    HelpFormatter,
+    ProgressBar,
+    add_common,
+    add_quiet,
+    add_video,
+    check_mujoco_gl,
+    int_in,
+    opt,
+    print_table,
+)
 
 
 def add_parser(subs) -> None:
@@ -23,16 +33,28 @@ def add_parser(subs) -> None:
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358",
                    help="chamber model between valve and cylinder")
     p.add_argument("--mcap", metavar="FILE", help="write the walk as an MCAP log (Foxglove)")
+    add_video(p)
+    add_quiet(p)
     p.set_defaults(run=command)
 
 
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    if args.video:
+        check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
+    from phr_sim.analysis import acceptance
     from phr_sim.analysis import cruise as analysis_cruise
+    from phr_sim.gait.layout import gait_layout
     from phr_sim.records import jsonable
+    from phr_sim.twin import stage as twin_stage
+    from phr_sim.twin.loop import FanOut
 
     steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
     with contextlib.ExitStack() as stack:
-        recorder, files = None, {}
+        recorder, files, video = None, {}, None
+        if args.video:
+            from phr_sim.twin import render
+
+            video = render.VideoRecorder(args.video)  # the path and OpenGL, before the optimiser
         if args.mcap:
             from phr_sim.records import (
                 McapLog,
@@ -47,9 +69,19 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             log = stack.enter_context(McapLog(args.mcap, metadata=meta))
             stack.enter_context(exit_on_signal(log))
             recorder, files = TwinRecorder(log), {"mcap": str(args.mcap)}
-        r = analysis_cruise.walk(steps, params=params, chamber=args.chamber, recorder=recorder, files=files,
-                                 until_empty=args.until_empty)
+        results = analysis_cruise.stages(params=params)
+        if video is not None:
+            stack.enter_context(video)
+            video.label = render.gait_label(gait_layout(results, params=params))
+            files["video"] = str(args.video)
+        what = "walking until the bottle is empty" if args.until_empty else f"walking {steps} steps"
+        bar = stack.enter_context(ProgressBar(what, quiet=args.quiet))
+        r = analysis_cruise.walk(steps, params=params, chamber=args.chamber, recorder=FanOut(recorder, video),
+                                 results=results, files=files, until_empty=args.until_empty, progress=bar)
+    replays = {n: twin_stage.stage_replay(res, params=params, chamber=args.chamber) for n, res in results.items()}
+    verdict = acceptance.verdict(replays, r)
     d = r.as_dict()
+    d["verdict"] = verdict.as_dict()
     if args.json:
         print(json.dumps(jsonable(d), indent=2))
         return 0
@@ -67,4 +99,5 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         print("\n" + d["note"])
     for k, v in d["files"].items():
         print(f"{k}: {v}")
+    print(verdict.line)
     return 0

@@ -18,6 +18,17 @@ class Recorder(Protocol):
     def frame(self, t: float, twin: Twin, pneumatics: Pneumatics, prediction: dict[str, tuple[float, float]]) -> None: ...
 
 
+class FanOut:
+    """One recorder that passes each frame to all of ``recorders`` (``None`` entries left out)."""
+
+    def __init__(self, *recorders: Recorder | None):
+        self.recorders = [r for r in recorders if r is not None]
+
+    def frame(self, t, twin, pneumatics, prediction) -> None:
+        for r in self.recorders:
+            r.frame(t, twin, pneumatics, prediction)
+
+
 def run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: Callable[[float], None] | None,
          recorder: Recorder | None, predict: Callable[[float], dict] | None, stop: Callable[[], bool] | None = None,
          on_frame: Callable[[float], None] | None = None) -> None:

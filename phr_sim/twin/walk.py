@@ -89,12 +89,13 @@ def stance_slip_m(t: np.ndarray, feet: np.ndarray, legs: tuple[str, ...], layout
 def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, params: Params = DEFAULT,
                 chamber: str = "iso6358", levels=None, layout: GaitLayout | None = None,
                 recorder: Recorder | None = None, stop: Callable[[], bool] | None = None,
-                program: Program | None = None) -> GaitReplay:
+                program: Program | None = None, progress: Callable[[float, float], None] | None = None) -> GaitReplay:
     """Walk ``steps`` steps of the tripod gait on the free hexapod, open loop, from ``home``.
 
     ``layout`` is :func:`gait_layout`'s (computed from ``results`` and ``levels`` when not given).
     ``program`` replaces the gait's valve program by a user's (its step time is still the
-    optimised stages' one, for the per-step measures).
+    optimised stages' one, for the per-step measures). ``progress(t, duration)`` is called every
+    frame with the simulated time and the walk's full length (s), e.g. for a progress bar.
     """
     if not (isinstance(steps, int) and 1 <= steps <= 10_000):
         raise ParameterError("steps out of range", value=steps, allowed="1 to 10000")
@@ -117,6 +118,8 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         quat.append(q)
         f = twin.foot_positions()
         foot_log.append([f[leg] for leg in legs])
+        if progress is not None:
+            progress(t, steps * t_step)
 
     sample(0.0)
     run(twin, pn, program, steps * t_step, None, recorder, gait_prediction(results, layout, params=params), stop, on_frame=sample)
