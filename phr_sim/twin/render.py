@@ -195,7 +195,8 @@ class VideoRecorder:
 
 def still(twin: Twin, path: str | os.PathLike, *, width: int = WIDTH, height: int = HEIGHT,
           caption: str = "") -> Path:
-    """Write a PNG of ``twin``'s current state from the trunk-tracking camera; returns the path."""
+    """Write a PNG (256 colours, a third of the size) of ``twin``'s current state from the
+    trunk-tracking camera, shadows and reflections on; returns the path."""
     from PIL import Image
 
     p = _check_path(path, ".png")
@@ -207,7 +208,7 @@ def still(twin: Twin, path: str | os.PathLike, *, width: int = WIDTH, height: in
     if caption:
         image = _caption(image, [caption])
     try:
-        Image.fromarray(image).save(p, optimize=True)
+        Image.fromarray(image).quantize(256, method=Image.Quantize.FASTOCTREE).save(p, optimize=True)
     except OSError as exc:
         raise RecordError(f"cannot write {p}", hint=exc.strerror or str(exc)) from None
     return p
