@@ -4,7 +4,8 @@
 Frames are rendered offscreen with :class:`mujoco.Renderer` (set ``MUJOCO_GL=egl``, or ``osmesa``
 without a GPU), from a camera that tracks the trunk. The simulated time and a caption (the
 current stage, :func:`gait_label`) are drawn on each frame with Pillow; the frames are encoded
-to H.264 by imageio-ffmpeg's bundled ffmpeg. A video samples the replay's 100 Hz frames at
+to H.264 by imageio-ffmpeg's bundled ffmpeg (preset ``veryfast``: half the encoding time and a
+smaller file than the default at the same quality). A video samples the replay's 100 Hz frames at
 ``fps`` of *simulated* time, so it plays in real time.
 """
 
@@ -67,7 +68,7 @@ def _check_path(path: str | os.PathLike, suffix: str) -> Path:
     return p
 
 
-def _renderer(model: mujoco.MjModel, width: int, height: int, *, fast: bool = False) -> mujoco.Renderer:
+def make_renderer(model: mujoco.MjModel, width: int, height: int, *, fast: bool = False) -> mujoco.Renderer:
     """An offscreen renderer for ``model`` (its offscreen buffer grown to the picture if needed;
     ``fast``: no multisampling); :class:`RecordError` when no OpenGL context can be made."""
     vis = model.vis.global_
@@ -83,10 +84,10 @@ def _renderer(model: mujoco.MjModel, width: int, height: int, *, fast: bool = Fa
 
 def check_gl() -> None:
     """:class:`RecordError` now, before any work, when this process cannot render offscreen."""
-    _renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 64, 48).close()
+    make_renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 64, 48).close()
 
 
-def _camera(twin: Twin) -> mujoco.MjvCamera:
+def tracking_camera(twin: Twin) -> mujoco.MjvCamera:
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
     cam.trackbodyid = mujoco.mj_name2id(twin.model, mujoco.mjtObj.mjOBJ_BODY, "trunk")
@@ -111,7 +112,7 @@ def _caption(image: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(pic)
 
 
-def _render(renderer: mujoco.Renderer, twin: Twin, cam: mujoco.MjvCamera, *, fast: bool) -> np.ndarray:
+def render_state(renderer: mujoco.Renderer, twin: Twin, cam: mujoco.MjvCamera, *, fast: bool) -> np.ndarray:
     """The picture of ``twin``'s current state; ``fast`` leaves out shadows and reflections (a
     software renderer spends most of a frame on them: 200 ms against 21 ms at 640x480)."""
     twin.forward()
@@ -155,11 +156,11 @@ class VideoRecorder:
             return
         t0 = time.perf_counter()
         if self._renderer is None:
-            self._renderer = _renderer(twin.model, self.width, self.height, fast=True)
-            self._camera = _camera(twin)
+            self._renderer = make_renderer(twin.model, self.width, self.height, fast=True)
+            self._camera = tracking_camera(twin)
             self._writer = self._open()
         lines = [f"t = {t:6.2f} s"] + ([self.label(t)] if self.label is not None else [])
-        image = _caption(_render(self._renderer, twin, self._camera, fast=True), lines)
+        image = _caption(render_state(self._renderer, twin, self._camera, fast=True), lines)
         try:
             self._writer.send(np.ascontiguousarray(image))
         except (OSError, RuntimeError) as exc:
@@ -173,7 +174,7 @@ class VideoRecorder:
 
         writer = imageio_ffmpeg.write_frames(str(self.path), (self.width, self.height), fps=self.fps, codec="libx264",
                                              pix_fmt_out="yuv420p", quality=5, macro_block_size=16,
-                                             ffmpeg_log_level="error")
+                                             ffmpeg_log_level="error", output_params=["-preset", "veryfast"])
         writer.send(None)  # start ffmpeg
         return writer
 
@@ -200,9 +201,9 @@ def still(twin: Twin, path: str | os.PathLike, *, width: int = WIDTH, height: in
     from PIL import Image
 
     p = _check_path(path, ".png")
-    renderer = _renderer(twin.model, width, height)
+    renderer = make_renderer(twin.model, width, height)
     try:
-        image = _render(renderer, twin, _camera(twin), fast=False)
+        image = render_state(renderer, twin, tracking_camera(twin), fast=False)
     finally:
         renderer.close()
     if caption:

@@ -1,0 +1,60 @@
+"""Headless pictures: a replay's MP4 decodes to the frames and size asked for, stills are PNGs of
+the right size, captions name the gait's actions, and bad paths fail before any work."""
+
+import math
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+from PIL import Image
+
+from phr_sim.analysis import cruise
+from phr_sim.errors import ParameterError, RecordError
+from phr_sim.gait.layout import gait_layout
+from phr_sim.params import DEFAULT
+from phr_sim.twin import render, walk
+from phr_sim.twin.twin import Twin
+
+
+@pytest.fixture(scope="module")
+def gait():
+    results = cruise.stages(params=DEFAULT)
+    return results, gait_layout(results, params=DEFAULT)
+
+
+def test_video_decodes_to_the_frames_and_size(gait, tmp_path):
+    """One step at 320x240, 30 fps: one frame per 1/30 s of simulated time from t = 0, all decoded,
+    and the picture changes as the robot moves."""
+    results, layout = gait
+    path = tmp_path / "step.mp4"
+    with render.VideoRecorder(path, width=320, height=240, label=render.gait_label(layout)) as video:
+        walk.gait_replay(results, 1, params=DEFAULT, layout=layout, recorder=video)
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(240, 320, 3) for f in reader]
+    assert meta["size"] == (320, 240)
+    assert len(frames) == video.frames == math.floor(layout.step_s * 30 + 1e-9) + 1
+    assert np.mean(np.abs(frames[0].astype(int) - frames[-1].astype(int))) > 1.0
+
+
+def test_gait_label_names_the_actions(gait):
+    """The caption of an instant inside the push names it and the step; the first instant is the lift."""
+    _, layout = gait
+    a, b = layout.windows["thigh_push"]
+    label = render.gait_label(layout)
+    assert "thigh_push" in label(layout.step_s + 0.5 * (a + b)) and label(layout.step_s + 0.5 * (a + b)).startswith("step 2")
+    assert label(0.0) == "step 1: shank_lift"
+
+
+def test_still_is_a_png_of_the_size(tmp_path):
+    path = render.still(Twin(), tmp_path / "home.png", width=320, height=240, caption="home")
+    with Image.open(path) as image:
+        assert image.size == (320, 240)
+
+
+def test_bad_paths_fail_first(tmp_path):
+    """A missing folder is a RecordError, a wrong suffix a ParameterError, both before rendering."""
+    with pytest.raises(RecordError, match="does not exist"):
+        render.VideoRecorder(tmp_path / "missing" / "x.mp4")
+    with pytest.raises(ParameterError, match="must end in .mp4"):
+        render.VideoRecorder(tmp_path / "x.avi")
