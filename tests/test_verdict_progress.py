@@ -1,0 +1,51 @@
+"""The verdict line of ``phr run`` and ``phr walk`` (from the acceptance rules) and the progress
+bar that stays off the terminal output."""
+
+import json
+from types import SimpleNamespace
+
+from phr_sim import cli
+from phr_sim.analysis import acceptance
+from phr_sim.cli.common import ProgressBar
+from phr_sim.params import DEFAULT
+
+
+def _stage(error_deg, range_deg=20.0):
+    return SimpleNamespace(theta_end_error_deg=error_deg, range_deg=range_deg)
+
+
+def test_verdict_names_the_failing_stage_and_the_gait_reason():
+    """A stage off 5 % of its range and a short gait both FAIL, each saying why; in bounds PASSes."""
+    gait = SimpleNamespace(steps=4, distance_m=0.3, heading_drift_deg=1.0)
+    v = acceptance.verdict({1: _stage(0.1), 2: _stage(0.1), 3: _stage(1.0), 4: _stage(0.1)}, gait)
+    assert not v.stages and "5.0 % (stage 3)" in v.stages_why
+    assert not v.gait and "0.075 m per step outside" in v.gait_why
+    assert v.line.startswith("verdict: stages FAIL (") and ", gait FAIL (" in v.line
+    good = acceptance.verdict({n: _stage(0.1) for n in (1, 2, 3, 4)}, SimpleNamespace(steps=4, distance_m=0.8, heading_drift_deg=1.0))
+    assert good.stages and good.gait and good.line.startswith("verdict: stages PASS (4/4") and "gait PASS (" in good.line
+
+
+def test_verdict_without_a_solution_or_a_walk():
+    v = acceptance.verdict({1: _stage(0.0)}, None)
+    assert not v.stages and "no solution for stage 2, 3, 4" in v.stages_why and v.gait_why == "not walked"
+
+
+def test_walk_ends_with_the_verdict(capsys):
+    """``phr walk``'s table ends with the verdict line; ``--json`` carries the same verdict."""
+    args = cli.build_parser().parse_args(["walk", "--steps", "1"])
+    assert args.run(args, params=DEFAULT) == 0
+    out = capsys.readouterr()
+    assert out.out.rstrip().splitlines()[-1].startswith("verdict: stages ")
+    assert out.err == ""  # no progress bar when stderr is not a terminal
+    args = cli.build_parser().parse_args(["walk", "--steps", "1", "--json"])
+    assert args.run(args, params=DEFAULT) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["verdict"]["line"].startswith("verdict: stages ") and isinstance(d["verdict"]["gait"], bool)
+
+
+def test_progress_bar_is_off_when_quiet_or_not_a_terminal(capsys):
+    for bar in (ProgressBar("x", quiet=True), ProgressBar("x")):  # pytest's stderr is not a terminal
+        bar(0.5, 1.0)
+        bar.close()
+        assert not bar.enabled
+    assert capsys.readouterr().err == ""
