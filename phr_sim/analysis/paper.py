@@ -341,10 +341,10 @@ def _conclusion_rows(*, params: Params, results, walk: dict | None, walk_reason:
     return out, list(cr.lines)
 
 
-def _walk(*, params: Params, results) -> tuple[dict | None, str]:
-    """The simulated walk of :mod:`phr_sim.cruise`, or None and why it failed."""
+def _walk(*, params: Params, results, progress=None) -> tuple[dict | None, str]:
+    """The simulated walk of :mod:`phr_sim.cruise` (``progress(t, duration)`` per frame), or None and why it failed."""
     try:
-        return cruise.walk(SIM_STEPS, params=params, results=results).as_dict(), ""
+        return cruise.walk(SIM_STEPS, params=params, results=results, progress=progress).as_dict(), ""
     except PhrError as exc:
         return None, f"the simulated walk failed: {exc}"
 

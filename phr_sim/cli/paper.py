@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common
+from phr_sim.cli.common import HelpFormatter, ProgressBar, add_common, add_quiet
 
 
 def add_parser(subs) -> None:
@@ -20,6 +20,7 @@ def add_parser(subs) -> None:
     p.add_argument("--out", default="out/paper", metavar="DIR",
                      help="folder for reproduction.md and its figures in DIR/reproduction/ (default ./out/paper)")
     p.add_argument("--no-sim", action="store_true", help="leave MuJoCo out: no twin overlays, replays or simulated walk")
+    add_quiet(p)
     p.set_defaults(run=command)
 
 
@@ -33,7 +34,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     )
 
     t0 = time.perf_counter()
-    report = build(args.out, params=params, simulate=not getattr(args, "no_sim", False))
+    with ProgressBar("simulated walk", quiet=args.quiet) as bar:
+        report = build(args.out, params=params, simulate=not getattr(args, "no_sim", False), progress=bar)
     path = write_markdown(report)
     if getattr(args, "json", False):
         print(json.dumps({**as_json(report), "markdown": path}, indent=2))

@@ -9,6 +9,7 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -164,17 +165,19 @@ def _range_figure(corrections, walk: dict | None, out: Path) -> str:
     return str(path)
 
 
-def build(out_dir: str | os.PathLike, *, params: Params = DEFAULT, simulate: bool = True) -> Report:
+def build(out_dir: str | os.PathLike, *, params: Params = DEFAULT, simulate: bool = True,
+          progress: Callable[[float, float], None] | None = None) -> Report:
     """Every row and figure of the report; figures go to ``out_dir/reproduction/``.
 
     ``simulate=False`` leaves MuJoCo out (no twin overlays, replays or simulated walk).
+    ``progress(t, duration)`` follows the simulated walk frame by frame.
     """
     out = Path(out_dir)
     fig_dir = report_figures.check_output_dir(out / FIG_DIR)
     for old in fig_dir.glob("*.png"):
         old.unlink()
     results = _stage_results(params=params)
-    walk, walk_reason = (_walk(params=params, results=results[("paper", "single")]) if simulate else (None, "no simulated walk (simulate=False)"))
+    walk, walk_reason = (_walk(params=params, results=results[("paper", "single")], progress=progress) if simulate else (None, "no simulated walk (simulate=False)"))
     rows = _parameter_rows(params=params) + [_from_sec6(r) for r in sec6.rows(params=params)] + _sec6_extra_rows(params=params)
     rows += _stage7_rows(params=params, results=results) + _body_rows(params=params) + _claim_rows(params=params, results=results)
     conclusion, corrections = _conclusion_rows(params=params, results=results, walk=walk, walk_reason=walk_reason)
