@@ -34,7 +34,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     )
 
     t0 = time.perf_counter()
-    with ProgressBar("simulated walk", quiet=args.quiet) as bar:
+    with ProgressBar("simulated walk", quiet=getattr(args, "quiet", False)) as bar:
         report = build(args.out, params=params, simulate=not getattr(args, "no_sim", False), progress=bar)
     path = write_markdown(report)
     if getattr(args, "json", False):
