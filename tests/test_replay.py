@@ -1,6 +1,7 @@
 """Open-loop replay in MuJoCo through the valve and the chamber model, against the optimiser."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,7 +9,9 @@ import pytest
 from phr_sim.errors import ParameterError
 from phr_sim.gait import layout as gait_layout
 from phr_sim.optimal import stages as optimal_stages
+from phr_sim import params as params_mod
 from phr_sim.params import Params
+from phr_sim.pneumatics import chamber_kernel
 from phr_sim.pneumatics import program as pneumatics_program
 from phr_sim.robot import actions, statics, strokes
 from phr_sim.twin import chambers, loop, walk
@@ -128,11 +131,11 @@ def test_pneumatics_mass_balance(stages):
 
     twin = Twin(rig="free", lag=False)
     pn = chambers.Pneumatics(twin)
-    m0 = [s.m for s in pn.sims]
+    m0 = pn.bank.m.copy()
     layout = gait_layout.gait_layout(stages)
     loop.run(twin, pn, gait_layout.gait_program(layout, 1), layout.step_s, None, None, None)
-    for s, start in zip(pn.sims, m0):
-        assert s.m - start == pytest.approx(s.m_in - s.m_out, rel=1e-9, abs=1e-15)
+    for m, start, m_in, m_out in zip(pn.bank.m, m0, pn.bank.m_in, pn.bank.m_out):
+        assert m - start == pytest.approx(m_in - m_out, rel=1e-9, abs=1e-15)
 
 
 def test_schedule_csv():
@@ -193,3 +196,34 @@ def test_double_acting_replay_brakes_and_the_valve_cannot_time_it():
     m = twin_stage.stage_replay(r).metrics()
     assert abs(m["theta_end_error_deg"]) > 0.5 * m["range_deg"]
     assert math.isnan(m["t_stop_s"])  # it never reaches its stop
+
+
+class _Pressures:
+    """A recorder keeping every frame's gauge pressures and draws."""
+
+    def __init__(self):
+        self.p, self.drawn = [], []
+
+    def frame(self, t, twin, pn, prediction):
+        self.p.append(pn.gauge())
+        self.drawn.append(pn.drawn_kg())
+
+
+@pytest.mark.skipif(not chamber_kernel.COMPILED, reason="numba not installed")
+@pytest.mark.parametrize("robot", ["paper", "closed_gait"])
+def test_compiled_chambers_walk_like_the_python_chambers(robot, stages):
+    """A 10-step walk with the compiled bank and with the Python reference: every frame's
+    pressures and draws within 1e-12 relative (the same arithmetic in the same order; a
+    difference would grow through the contact dynamics, so equal walks mean equal kernels)."""
+    p = P if robot == "paper" else params_mod.load(Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml")
+    results = stages if robot == "paper" else {n: optimal_stages.optimise(n, params=p) for n in (1, 2, 3, 4)}
+    runs = {}
+    for chamber in ("iso6358", "iso6358-python"):
+        rec = _Pressures()
+        g = walk.gait_replay(results, 10, params=p, chamber=chamber, recorder=rec)
+        runs[chamber] = (np.array(rec.p), np.array(rec.drawn), g.distance_m)
+    (pa, da, xa), (pb, db, xb) = runs["iso6358"], runs["iso6358-python"]
+    assert pa.shape[0] >= 10 * 40 and xa > 0.5
+    np.testing.assert_allclose(pa + P.supply.atmosphere_Pa, pb + P.supply.atmosphere_Pa, rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(da, db, rtol=1e-12, atol=1e-30)
+    assert xa == pytest.approx(xb, rel=1e-12)

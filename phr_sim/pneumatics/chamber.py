@@ -372,4 +372,6 @@ class ChamberSim:
         return p
 
 
-CHAMBER_MODELS = ("iso6358", "lag")
+#: The chamber models a bank can use (:func:`phr_sim.pneumatics.chamber_kernel.chamber_bank`):
+#: ``iso6358`` compiled when numba is importable, ``iso6358-python`` its Python reference.
+CHAMBER_MODELS = ("iso6358", "iso6358-python", "lag")

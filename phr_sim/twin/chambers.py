@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 from phr_sim.errors import ParameterError
-from phr_sim.pneumatics import chamber as pneumatics_chamber
 from phr_sim.pneumatics.chamber import CHAMBER_MODELS
+from phr_sim.pneumatics.chamber_kernel import chamber_bank
 from phr_sim.pneumatics.program import Program
 from phr_sim.twin.twin import Twin
 
 
 class Pneumatics:
-    """One :class:`chamber.ChamberSim` per actuator, stepped with the twin; it sets MuJoCo's ``ctrl``.
+    """One chamber per actuator in a bank (:func:`chamber_kernel.chamber_bank`), stepped with the
+    twin; it sets MuJoCo's ``ctrl``.
 
     The twin must be built with ``lag=False``: its actuators then apply the chamber pressure this
     class computes. The cap chamber's piston travel is the cylinder's extension, the rod chamber's
@@ -38,26 +41,34 @@ class Pneumatics:
         index = [twin.joints.index(c) for c in cylinders]
         self.stroke_qpos, self.stroke_qvel = twin.stroke_qpos[index], twin.stroke_qvel[index]
         travel = self._offset + self._sign * twin.data.qpos[self.stroke_qpos]
-        ctrl = twin.data.ctrl
-        self.sims = [
-            pneumatics_chamber.ChamberSim("cap" if c else "rod", float(x), params=p, model=model, p_abs_Pa=float(ctrl[i]) + self.p_atm)
-            for i, (c, x) in enumerate(zip(cap, travel))
-        ]
+        self.bank = chamber_bank(["cap" if c else "rod" for c in cap], travel, params=p, model=model,
+                                 p_abs_Pa=np.asarray(twin.data.ctrl, dtype=float) + self.p_atm)
         self.commands = np.zeros(len(self.names))
+        self._program, self._table = None, None
 
     def step(self, program: Program, t: float, dt: float) -> None:
         """Advance every chamber over ``dt`` under the program's command at ``t``; set ``ctrl``."""
         d = self.twin.data
-        x = (self._offset + self._sign * d.qpos[self.stroke_qpos]).tolist()
-        xdot = (self._sign * d.qvel[self.stroke_qvel]).tolist()
-        levels = [program.level(name, t) for name in self.names]
-        p = [sim.step(xi, vi, lv, lv > 0.0, dt) for sim, xi, vi, lv in zip(self.sims, x, xdot, levels)]
+        x = self._offset + self._sign * d.qpos[self.stroke_qpos]
+        xdot = self._sign * d.qvel[self.stroke_qvel]
+        levels = self._levels(program, t)
+        p = self.bank.step(x, xdot, levels, levels > 0.0, dt)
         self.commands[:] = levels
-        d.ctrl[:] = np.minimum(np.maximum(np.array(p) - self.p_atm, 0.0), self.p_max)
+        d.ctrl[:] = np.minimum(np.maximum(p - self.p_atm, 0.0), self.p_max)
+
+    def _levels(self, program: Program, t: float) -> np.ndarray:
+        """Every actuator's level at ``t``: ``program.level`` for each, from a table of the
+        program's switch instants built on its first use (a program must not change while run)."""
+        if program is not self._program:
+            times = sorted({s for name in self.names for s in program.times.get(name, ())})
+            rows = [[program.level(name, s) for name in self.names] for s in times]
+            self._program, self._table = program, (times, np.array([[0.0] * len(self.names)] + rows))
+        times, rows = self._table
+        return rows[bisect.bisect_right(times, t)]
 
     def gauge(self) -> np.ndarray:
-        return np.array([s.p - self.p_atm for s in self.sims])
+        return self.bank.p - self.p_atm
 
     def drawn_kg(self) -> np.ndarray:
         """Gas each chamber has drawn from the supply so far (kg)."""
-        return np.array([s.m_drawn for s in self.sims])
+        return np.array(self.bank.m_drawn)

@@ -1,0 +1,196 @@
+"""A bank of chambers advanced together: the compiled ISO 6358 kernel and the Python reference.
+
+:func:`chamber_bank` builds the bank :class:`phr_sim.twin.chambers.Pneumatics` steps every physics
+step. Model ``"iso6358"`` is :class:`CompiledBank` when numba is importable: one call advances all
+chambers with :func:`phr_sim.pneumatics.chamber._advance`'s arithmetic in the same operation order
+(no fast-math, so no reassociation or fused multiply-add), which makes it agree with the Python
+path to rounding (``tests/test_valve.py`` holds it to 1e-12 relative; in practice it is bit for
+bit). ``"iso6358-python"`` (and ``"iso6358"`` without numba) and ``"lag"`` are
+:class:`SimBank`, one :class:`~phr_sim.pneumatics.chamber.ChamberSim` per chamber: the reference.
+
+Both banks have the same interface: ``step(x, xdot, level, is_open, dt)`` with arrays (travel m,
+speed m/s, supply level Pa gauge, port open to the supply) returns the absolute pressures; the
+arrays ``p``, ``m``, ``m_in``, ``m_out``, ``m_drawn`` (SI) and ``substeps`` hold the state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from phr_sim.errors import ParameterError
+from phr_sim.params import DEFAULT, Params
+from phr_sim.pneumatics import chamber as pneumatics_chamber
+from phr_sim.pneumatics.chamber import _LAMBDA_H, ChamberSim
+from phr_sim.pneumatics.flow import LAMINAR_RATIO, RHO_ANR_KG_M3, T_ANR_K
+from phr_sim.pneumatics.valve import _P_TOL
+
+try:
+    import numba
+except ImportError:  # the Python reference path still works
+    numba = None
+
+#: Is the compiled kernel available (numba importable)?
+COMPILED = numba is not None
+
+
+def _qm(C, b, g_lam, p_up, p_down, T_up):
+    """:func:`chamber._qm`, operation for operation."""
+    k = C * p_up * RHO_ANR_KG_M3 * math.sqrt(T_ANR_K / T_up)
+    r = p_down / p_up
+    if r <= b:
+        return k
+    if r <= LAMINAR_RATIO:
+        s = (r - b) / (1.0 - b)
+        return k * math.sqrt(1.0 - s * s)
+    return k * g_lam * (1.0 - r) / (1.0 - LAMINAR_RATIO)
+
+
+def _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w, mm, V):
+    """The ``rates`` closure of :func:`chamber._advance`: (dw/dt, qm_in, qm_out, qm_drawn)."""
+    pp = w / V**n
+    if port == 0:
+        return 0.0, 0.0, 0.0, 0.0
+    if p_port >= pp:
+        q = _qm(C, b, g_lam, p_port, pp, T_s)
+        return cn * V ** (n - 1.0) * q, q, 0.0, (q if port == 1 else 0.0)
+    T_ch = pp * V / (mm * R)
+    q = _qm(C, b, g_lam, pp, p_port, T_ch)
+    return -n * w * q / mm, 0.0, q, 0.0
+
+
+def _vol(A, Vd, x, xdot, tau):
+    xx = x + xdot * tau
+    return A * xx + Vd if xx > 0.0 else Vd
+
+
+def _bank(consts, A, Vd, p, m, x_state, m_in, m_out, m_drawn, substeps, x, xdot, level, is_open, dt):
+    """Advance every chamber by ``dt`` in place (:func:`chamber._advance` per chamber).
+
+    ``consts``: C, b, g_lam, n, R, T_s, p_atm, p_min, p_reg, slope. Returns -1, or the index of the
+    first chamber whose open port's level is above the regulator (then nothing has moved).
+    """
+    C, b, g_lam, n, R, T_s, p_atm, p_min, p_reg, slope = (consts[0], consts[1], consts[2], consts[3], consts[4],
+                                                         consts[5], consts[6], consts[7], consts[8], consts[9])
+    count = p.shape[0]
+    for i in range(count):
+        if is_open[i] and level[i] >= p_min and level[i] > p_reg * (1.0 + _P_TOL):
+            return i
+    cn = n * R * T_s
+    for i in range(count):
+        if is_open[i] and level[i] >= p_min:
+            port, p_port = 1, level[i] + p_atm
+        else:
+            port, p_port = -1, p_atm
+        Ai, Vdi, xi, vi = A[i], Vd[i], x[i], xdot[i]
+        pi, mi = p[i], m[i]
+        if xi != x_state[i]:
+            pi *= ((Ai * max(x_state[i], 0.0) + Vdi) / (Ai * max(xi, 0.0) + Vdi)) ** n
+        x_end = xi + vi * dt
+        V_lo = Ai * max(min(xi, x_end), 0.0) + Vdi
+        T_hi = max(T_s, pi * (Ai * max(xi, 0.0) + Vdi) / (mi * R))
+        lam = n * (R * slope * math.sqrt(T_ANR_K * T_hi) + abs(Ai * vi)) / V_lo
+        steps = max(1, math.ceil(dt * lam / _LAMBDA_H))
+        h = dt / steps
+        V0 = _vol(Ai, Vdi, xi, vi, 0.0)
+        w = pi * V0**n
+        din = dout = ddrawn = 0.0
+        tau = 0.0
+        for _ in range(steps):
+            Vm, V1 = _vol(Ai, Vdi, xi, vi, tau + 0.5 * h), _vol(Ai, Vdi, xi, vi, tau + h)
+            Va = _vol(Ai, Vdi, xi, vi, tau)
+            k1 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w, mi, Va)
+            m1 = k1[1] - k1[2]
+            k2 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w + 0.5 * h * k1[0], mi + 0.5 * h * m1, Vm)
+            m2 = k2[1] - k2[2]
+            k3 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w + 0.5 * h * k2[0], mi + 0.5 * h * m2, Vm)
+            m3 = k3[1] - k3[2]
+            k4 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w + h * k3[0], mi + h * m3, V1)
+            m4 = k4[1] - k4[2]
+            c = h / 6.0
+            w += c * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
+            mi += c * (m1 + 2.0 * (m2 + m3) + m4)
+            din += c * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
+            dout += c * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+            ddrawn += c * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+            tau += h
+        p[i] = w / _vol(Ai, Vdi, xi, vi, dt) ** n
+        m[i] = mi
+        x_state[i] = x_end
+        m_in[i] += din
+        m_out[i] += dout
+        m_drawn[i] += ddrawn
+        substeps[i] += steps
+    return -1
+
+
+if COMPILED:
+    _qm = numba.njit(cache=True)(_qm)
+    _rates = numba.njit(cache=True)(_rates)
+    _vol = numba.njit(cache=True)(_vol)
+    _bank = numba.njit(cache=True)(_bank)
+
+
+class CompiledBank:
+    """The ISO 6358 chambers of a bank as arrays, advanced by one compiled call per step."""
+
+    model = "iso6358"
+
+    def __init__(self, sides, x, *, params: Params = DEFAULT, p_abs_Pa):
+        states = [pneumatics_chamber.chamber_at_rest(s, float(xi), params=params, p_abs_Pa=float(pa))
+                  for s, xi, pa in zip(sides, x, p_abs_Pa)]
+        M = pneumatics_chamber._model(params=params)
+        self._consts = np.array([M.C, M.b, M.g_lam, M.n, M.R, M.T_s, M.p_atm, M.p_min, M.p_reg, M.slope])
+        self._p_reg = M.p_reg
+        self.A = np.array([s.area_m2 for s in states])
+        self.Vd = np.array([s.dead_volume_m3 for s in states])
+        self.x = np.array([s.x_m for s in states])
+        self.p = np.array([s.p_abs_Pa for s in states])
+        self.m = np.array([s.m_kg for s in states])
+        self.m_in, self.m_out, self.m_drawn = (np.zeros(len(states)) for _ in range(3))
+        self.substeps = np.zeros(len(states), dtype=np.int64)
+
+    def step(self, x: np.ndarray, xdot: np.ndarray, level: np.ndarray, is_open: np.ndarray, dt: float) -> np.ndarray:
+        if not dt > 0.0:
+            pneumatics_chamber._check_dt(dt)
+        bad = _bank(self._consts, self.A, self.Vd, self.p, self.m, self.x, self.m_in, self.m_out, self.m_drawn,
+                    self.substeps, np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(xdot, dtype=float),
+                    np.ascontiguousarray(level, dtype=float), np.ascontiguousarray(is_open, dtype=np.bool_), float(dt))
+        if bad >= 0:
+            raise ParameterError("supply level above the pressure regulator's outlet", value=float(level[bad]),
+                                 allowed=f"<= {self._p_reg:g} Pa gauge", hint="raise [supply] regulator_MPa")
+        return self.p
+
+
+class SimBank:
+    """The reference bank: one :class:`ChamberSim` per chamber, stepped one by one in Python."""
+
+    def __init__(self, sides, x, *, params: Params = DEFAULT, model: str, p_abs_Pa):
+        self.model = model
+        self.sims = [ChamberSim(s, float(xi), params=params, model=model, p_abs_Pa=float(pa))
+                     for s, xi, pa in zip(sides, x, p_abs_Pa)]
+
+    def step(self, x: np.ndarray, xdot: np.ndarray, level: np.ndarray, is_open: np.ndarray, dt: float) -> np.ndarray:
+        return np.array([sim.step(xi, vi, lv, op, dt) for sim, xi, vi, lv, op
+                         in zip(self.sims, x.tolist(), xdot.tolist(), level.tolist(), is_open.tolist())])
+
+    def _field(self, name: str) -> np.ndarray:
+        return np.array([getattr(s, name) for s in self.sims])
+
+    p = property(lambda self: self._field("p"))
+    m = property(lambda self: self._field("m"))
+    m_in = property(lambda self: self._field("m_in"))
+    m_out = property(lambda self: self._field("m_out"))
+    m_drawn = property(lambda self: self._field("m_drawn"))
+    substeps = property(lambda self: self._field("substeps"))
+
+
+def chamber_bank(sides, x, *, params: Params = DEFAULT, model: str = "iso6358", p_abs_Pa) -> CompiledBank | SimBank:
+    """A bank of chambers (``sides``: ``"cap"``/``"rod"`` each, at travel ``x`` and absolute
+    pressure ``p_abs_Pa``) with the named model of :data:`chamber.CHAMBER_MODELS`."""
+    if model not in pneumatics_chamber.CHAMBER_MODELS:
+        raise ParameterError("unknown chamber model", value=model, allowed=", ".join(pneumatics_chamber.CHAMBER_MODELS))
+    if model == "iso6358" and COMPILED:
+        return CompiledBank(sides, x, params=params, p_abs_Pa=p_abs_Pa)
+    return SimBank(sides, x, params=params, model="iso6358" if model == "iso6358-python" else model, p_abs_Pa=p_abs_Pa)
