@@ -91,6 +91,51 @@ def bench_walk(steps: int = 100) -> None:
               f"{w.distance_m:.2f} m; {wall / walks['lag'][0]:.2f}x the lag model's {walks['lag'][0]:.1f} s")
 
 
+def bench_chambers(steps: int = 20) -> None:
+    """Walks of ``steps`` steps with the compiled chamber bank against the Python chambers (the
+    reference) and a bare MuJoCo rollout: ``mj_step`` alone on the same model from the same state,
+    one call per physics step, fed the walk's recorded ``ctrl`` (the same contacts, so the same
+    MuJoCo work). Both robots, all in this run; the stages are optimised beforehand, not timed."""
+    from pathlib import Path
+
+    import mujoco
+
+    from phr_sim import params
+    from phr_sim.analysis import cruise
+    from phr_sim.gait import layout as gait_layout
+    from phr_sim.twin import loop
+    from phr_sim.twin.chambers import Pneumatics
+    from phr_sim.twin.twin import Twin
+
+    design = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
+    print(f"chamber bank, {steps}-step walks (one core; issue #18 target: a walk within 1.3x of a bare rollout)")
+    for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(design))):
+        results = cruise.stages(params=p)
+        cruise.walk(1, params=p, results=results)  # compile (or load the cached kernel) untimed
+        wall = {ch: timed(lambda ch=ch: cruise.walk(steps, params=p, chamber=ch, results=results), repeat=3)
+                for ch in ("iso6358-python", "iso6358")}
+        layout = gait_layout.gait_layout(results, params=p)
+        twin = Twin(params=p, rig="free", lag=False)
+        qpos, qvel = twin.data.qpos.copy(), twin.data.qvel.copy()
+        ctrls = []
+        loop.run(twin, Pneumatics(twin), gait_layout.gait_program(layout, steps, params=p), steps * layout.step_s,
+                 lambda t: ctrls.append(twin.data.ctrl.copy()), None, None)
+        n = len(ctrls)
+
+        def bare():
+            d = mujoco.MjData(twin.model)
+            d.qpos[:], d.qvel[:] = qpos, qvel
+            for c in ctrls:
+                d.ctrl[:] = c
+                mujoco.mj_step(twin.model, d)
+
+        rollout = timed(bare, repeat=3)
+        fast, ref = wall["iso6358"], wall["iso6358-python"]
+        print(f"  {name:19s} walk {fast * 1e6 / n:6.1f} us/step compiled, {ref * 1e6 / n:6.1f} us/step Python "
+              f"({ref / fast:.2f}x faster); bare mj_step {rollout * 1e6 / n:5.1f} us/step: the walk is "
+              f"{fast / rollout:.2f}x a bare rollout (target <= 1.3x), {ref / rollout:.2f}x with the Python chambers")
+
+
 def _script(name: str):
     """A sibling benchmark script (scripts/bench_*.py) as a module."""
     import importlib.util
@@ -109,6 +154,7 @@ SECTIONS = {
     "twin": lambda: _script("bench_twin").bench_twin(),
     "run": bench_run,
     "walk": bench_walk,
+    "chambers": bench_chambers,
 }
 
 

@@ -8,8 +8,8 @@ path to rounding (``tests/test_valve.py`` holds it to 1e-12 relative; in practic
 bit). ``"iso6358-python"`` (and ``"iso6358"`` without numba) and ``"lag"`` are
 :class:`SimBank`, one :class:`~phr_sim.pneumatics.chamber.ChamberSim` per chamber: the reference.
 
-Both banks have the same interface: ``step(x, xdot, level, is_open, dt)`` with arrays (travel m,
-speed m/s, supply level Pa gauge, port open to the supply) returns the absolute pressures; the
+Both banks have the same interface: ``step(x, xdot, level, is_open, dt)`` with NumPy arrays (float
+travel m, speed m/s and supply level Pa gauge; bool port open to the supply) returns the absolute pressures; the
 arrays ``p``, ``m``, ``m_in``, ``m_out``, ``m_drawn`` (SI) and ``substeps`` hold the state.
 """
 
@@ -155,8 +155,7 @@ class CompiledBank:
         if not dt > 0.0:
             pneumatics_chamber._check_dt(dt)
         bad = _bank(self._consts, self.A, self.Vd, self.p, self.m, self.x, self.m_in, self.m_out, self.m_drawn,
-                    self.substeps, np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(xdot, dtype=float),
-                    np.ascontiguousarray(level, dtype=float), np.ascontiguousarray(is_open, dtype=np.bool_), float(dt))
+                    self.substeps, x, xdot, level, is_open, float(dt))
         if bad >= 0:
             raise ParameterError("supply level above the pressure regulator's outlet", value=float(level[bad]),
                                  allowed=f"<= {self._p_reg:g} Pa gauge", hint="raise [supply] regulator_MPa")
