@@ -1,0 +1,267 @@
+"""Parameter sweeps of the walk on Dask: a grid and Monte Carlo draws over any ``Params`` key.
+
+A spec (TOML, :func:`load_spec`) has a ``[sweep]`` table: keys with a dot name a parameter
+(``"trunk.mass_kg"``, units at the edge as in parameter files, e.g. ``"cylinder.bore_mm"``); a list
+is a grid axis, a table ``{dist = "uniform", low, high}`` (or ``{dist = "normal", mean, std}``) a
+random one. Keys without a dot are options: ``steps`` (per walk), ``chamber``, ``samples`` (draws
+per grid point) and ``seed``. The cases are the grid's product, each with ``samples`` draws of the
+random keys (one case per grid point when there are none).
+
+:func:`run` walks every case (:func:`cruise.walk`) on a Dask client. The four optimised stages are
+computed once per distinct set of the parameters they depend on (all but :data:`WALK_ONLY`) and
+shared by the cases. Each finished case is written to ``<out>/cases/<id>.json`` as it arrives, so
+an interrupted sweep resumes where it stopped (a case's id hashes its inputs, steps and chamber);
+at the end all cases go to one Parquet table, one row per case: the inputs, then distance, gas per
+metre and range (or the error that stopped the case).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from phr_sim import params as params_mod
+from phr_sim.errors import ParameterError, PhrError
+from phr_sim.params import DEFAULT, Params
+
+#: Parameters the stages do not depend on (the floor's friction acts only in the walk).
+WALK_ONLY = ("foot.friction",)
+#: The output columns of each case's row.
+OUTPUTS = ("distance_m", "gas_kg", "gas_per_m_kg", "range_m", "range_adiabatic_m", "wall_s", "error")
+_OPTIONS = {"steps": 2, "chamber": "iso6358", "samples": 1, "seed": 0}
+
+EXAMPLE = '''\
+# phr sweep spec: every case walks `steps` steps; results go to Parquet (one row per case).
+[sweep]
+steps = 2               # steps per walk
+chamber = "iso6358"     # chamber model (iso6358, iso6358-python, lag)
+samples = 4             # Monte Carlo draws per grid point
+seed = 1                # seed of the draws
+
+# A list is a grid axis (all combinations are walked); keys carry units as in --params files.
+"trunk.mass_kg" = [25, 30]
+# A table is a random axis: uniform between low and high, or normal with mean and std.
+"foot.friction" = { dist = "uniform", low = 0.6, high = 1.2 }
+'''
+
+
+@dataclass(frozen=True)
+class Dist:
+    """A random axis: ``uniform`` on [a, b] (low, high) or ``normal`` (a = mean, b = std)."""
+
+    kind: str
+    a: float
+    b: float
+
+    def draw(self, rng: np.random.Generator) -> float:
+        return float(rng.uniform(self.a, self.b) if self.kind == "uniform" else rng.normal(self.a, self.b))
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A parsed sweep: grid axes, random axes and the options (see the module docstring)."""
+
+    grid: tuple[tuple[str, tuple[float, ...]], ...]
+    random: tuple[tuple[str, Dist], ...]
+    steps: int = 2
+    chamber: str = "iso6358"
+    samples: int = 1
+    seed: int = 0
+
+
+def _dist(key: str, table: dict) -> Dist:
+    kind = table.get("dist")
+    need = {"uniform": ("low", "high"), "normal": ("mean", "std")}.get(kind)
+    if need is None:
+        raise ParameterError(f"sweep key {key!r}: unknown distribution", value=kind, allowed="'uniform' or 'normal'")
+    if set(table) != {"dist", *need} or not all(isinstance(table[k], (int, float)) and not isinstance(table[k], bool)
+                                                for k in need):
+        raise ParameterError(f"sweep key {key!r}: a {kind} axis takes the numbers {' and '.join(need)}", value=table)
+    a, b = float(table[need[0]]), float(table[need[1]])
+    if not (math.isfinite(a) and math.isfinite(b)) or (kind == "uniform" and not a < b) or (kind == "normal" and not b > 0):
+        raise ParameterError(f"sweep key {key!r}: bad bounds", value=(a, b),
+                             allowed="low < high" if kind == "uniform" else "std > 0")
+    return Dist(kind, a, b)
+
+
+def parse_spec(table: dict) -> Spec:
+    """The :class:`Spec` of a parsed TOML document's ``[sweep]`` table (checked)."""
+    sweep = table.get("sweep")
+    if not isinstance(sweep, dict):
+        raise ParameterError("a sweep spec needs a [sweep] table", hint="phr sweep --example prints one")
+    grid, random, options = [], [], dict(_OPTIONS)
+    for key, value in sweep.items():
+        if "." not in key:
+            if key not in _OPTIONS:
+                raise ParameterError(f"unknown sweep option {key!r}", allowed=", ".join(_OPTIONS),
+                                     hint="parameter keys name their section: \"trunk.mass_kg\"")
+            if not isinstance(value, type(_OPTIONS[key])) or isinstance(value, bool):
+                raise ParameterError(f"sweep option {key!r} must be a {type(_OPTIONS[key]).__name__}", value=value)
+            options[key] = value
+        elif isinstance(value, list):
+            if not value or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                raise ParameterError(f"sweep key {key!r}: a grid axis is a non-empty list of numbers", value=value)
+            grid.append((key, tuple(float(v) for v in value)))
+        elif isinstance(value, dict):
+            random.append((key, _dist(key, value)))
+        else:
+            raise ParameterError(f"sweep key {key!r} must be a list (grid) or a table (distribution)", value=value)
+    if not grid and not random:
+        raise ParameterError("the sweep names no parameter", hint="add e.g. \"trunk.mass_kg\" = [25, 30]")
+    if options["samples"] < 1 or options["steps"] < 1:
+        raise ParameterError("sweep samples and steps must be >= 1", value=(options["samples"], options["steps"]))
+    spec = Spec(tuple(grid), tuple(random), **options)
+    case_params(DEFAULT, cases(spec)[0])  # every key names a parameter, and its value is allowed
+    return spec
+
+
+def load_spec(path: str | Path) -> Spec:
+    """The sweep spec in the TOML file at ``path``."""
+    path = Path(path)
+    try:
+        return parse_spec(tomllib.loads(path.read_text(encoding="utf-8")))
+    except OSError as exc:
+        raise ParameterError(f"cannot read sweep spec {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"sweep spec {str(path)!r} is not valid TOML: {exc}") from None
+
+
+def cases(spec: Spec) -> list[dict[str, float]]:
+    """Every case of the sweep, as ``{key: value}`` in the spec's units (grid first, then draws)."""
+    rng = np.random.default_rng(spec.seed)
+    keys = [k for k, _ in spec.grid]
+    out = []
+    for point in itertools.product(*(values for _, values in spec.grid)):
+        for _ in range(spec.samples if spec.random else 1):
+            case = dict(zip(keys, point))
+            case.update({k: d.draw(rng) for k, d in spec.random})
+            out.append(case)
+    return out
+
+
+def case_id(case: dict[str, float], spec: Spec) -> str:
+    """A stable name of a case: a hash of its inputs, the steps and the chamber model."""
+    text = json.dumps({"inputs": case, "steps": spec.steps, "chamber": spec.chamber}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def case_params(base: Params, case: dict[str, float]) -> Params:
+    """``base`` with a case's values applied (checked like a parameter file)."""
+    nested: dict[str, dict[str, float]] = {}
+    for key, value in case.items():
+        section, _, name = key.partition(".")
+        nested.setdefault(section, {})[name] = value
+    return params_mod.with_overrides(base, nested)
+
+
+def stage_params(params: Params) -> Params:
+    """``params`` with the :data:`WALK_ONLY` parameters at their defaults: cases with equal
+    stage parameters share one optimisation."""
+    return replace(params, foot=replace(params.foot, friction=DEFAULT.foot.friction))
+
+
+def _stages(params: Params):
+    from phr_sim.analysis import cruise
+
+    try:
+        return cruise.stages(params=params)
+    except PhrError as exc:
+        return exc
+
+
+def _walk(params: Params, stages, steps: int, chamber: str) -> dict[str, Any]:
+    """One case's outputs (or its error); runs on a worker."""
+    from phr_sim.analysis import cruise
+
+    if isinstance(stages, PhrError):
+        return {"error": f"stages: {stages}"}
+    try:
+        w = cruise.walk(steps, params=params, chamber=chamber, results=stages)
+    except PhrError as exc:
+        return {"error": f"{type(exc).__name__}: {exc}"}
+    return {"distance_m": w.distance_m, "gas_kg": w.gas_kg, "gas_per_m_kg": w.gas_per_m_kg, "range_m": w.range_m,
+            "range_adiabatic_m": w.range_adiabatic_m, "wall_s": w.wall_s}
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run` did: cases in all, walked now, kept from before; the Parquet table."""
+
+    cases: int
+    walked: int
+    skipped: int
+    stage_sets: int
+    parquet: Path
+    wall_s: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"cases": self.cases, "walked": self.walked, "skipped": self.skipped, "stage_sets": self.stage_sets,
+                "wall_s": self.wall_s, "files": {"parquet": str(self.parquet)}}
+
+
+def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, limit: int | None = None,
+        on_case: Callable[[str, dict], None] | None = None) -> SweepResult:
+    """Walk the spec's cases (the first ``limit``) on the Dask ``client``; write ``out_dir``.
+
+    Cases already in ``<out_dir>/cases`` are skipped; ``on_case(id, row)`` sees each new one.
+    Returns when all are written and the Parquet table ``<out_dir>/sweep.parquet`` holds them all.
+    """
+    import time
+
+    from distributed import as_completed
+
+    start = time.perf_counter()
+    out = Path(out_dir)
+    done_dir = out / "cases"
+    done_dir.mkdir(parents=True, exist_ok=True)
+    todo = cases(spec)[:limit]
+    ids = [case_id(c, spec) for c in todo]
+    fresh = [(i, c) for i, c in zip(ids, todo) if not (done_dir / f"{i}.json").exists()]
+    stage_futures, futures = {}, {}
+    for i, c in fresh:
+        try:
+            p = case_params(params, c)
+        except ParameterError as exc:  # e.g. a normal draw outside the parameter's range
+            _save(done_dir, {"case": i, **c, "error": f"ParameterError: {exc}"}, on_case)
+            continue
+        key = stage_params(p)
+        if key not in stage_futures:
+            stage_futures[key] = client.submit(_stages, key, pure=False)
+        futures[client.submit(_walk, p, stage_futures[key], spec.steps, spec.chamber, pure=False)] = (i, c)
+    for future in as_completed(futures):
+        i, c = futures[future]
+        _save(done_dir, {"case": i, **c, **future.result()}, on_case)
+    parquet = _write_table(out / "sweep.parquet", [json.loads((done_dir / f"{i}.json").read_text(encoding="utf-8"))
+                                                   for i in ids], [k for k, _ in spec.grid + spec.random])
+    return SweepResult(len(todo), len(fresh), len(todo) - len(fresh), len(stage_futures), parquet,
+                       time.perf_counter() - start)
+
+
+def _save(done_dir: Path, row: dict, on_case) -> None:
+    """Write a finished case atomically (a resumed sweep never reads half a file)."""
+    tmp = done_dir / f"{row['case']}.json.tmp"
+    tmp.write_text(json.dumps(row), encoding="utf-8")
+    tmp.replace(done_dir / f"{row['case']}.json")
+    if on_case is not None:
+        on_case(row["case"], row)
+
+
+def _write_table(path: Path, rows: list[dict], inputs: list[str]) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns = {"case": pa.array([r["case"] for r in rows], pa.string())}
+    for k in inputs:
+        columns[k] = pa.array([r[k] for r in rows], pa.float64())
+    for k in OUTPUTS:
+        columns[k] = pa.array([r.get(k) for r in rows], pa.string() if k == "error" else pa.float64())
+    pq.write_table(pa.table(columns), path)
+    return path

@@ -1,0 +1,74 @@
+"""Tests of phr_sim.analysis.sweep: the spec, the cases, and a small sweep on a local Dask cluster."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from phr_sim.analysis import sweep
+from phr_sim.errors import ParameterError
+from phr_sim.params import Params
+
+
+def spec(**sweep_table):
+    return sweep.parse_spec({"sweep": sweep_table})
+
+
+def test_grid_and_draws_make_the_cases():
+    s = spec(**{"trunk.mass_kg": [25, 30], "foot.friction": {"dist": "uniform", "low": 0.5, "high": 0.9},
+                "samples": 3, "seed": 4, "steps": 1})
+    cases = sweep.cases(s)
+    assert len(cases) == 6 and [c["trunk.mass_kg"] for c in cases] == [25.0] * 3 + [30.0] * 3
+    assert all(0.5 <= c["foot.friction"] <= 0.9 for c in cases) and len({c["foot.friction"] for c in cases}) == 6
+    assert sweep.cases(s) == cases  # seeded
+    assert len({sweep.case_id(c, s) for c in cases}) == 6
+    p = sweep.case_params(Params(), {"trunk.mass_kg": 25.0, "cylinder.bore_mm": 20.0})
+    assert p.trunk.mass_kg == 25.0 and p.cylinder.bore_m == pytest.approx(0.02)
+    # the floor's friction does not change the stages, the mass does
+    a, b = (sweep.case_params(Params(), {"foot.friction": f}) for f in (0.5, 0.9))
+    assert sweep.stage_params(a) == sweep.stage_params(b) != sweep.stage_params(sweep.case_params(Params(), cases[0]))
+
+
+@pytest.mark.parametrize("table, fragment", [
+    ({}, "names no parameter"),
+    ({"trunk.mass": [25]}, "unknown key"),
+    ({"trunk.mass_kg": [-1]}, "mass_kg"),
+    ({"trunk.mass_kg": []}, "non-empty list"),
+    ({"trunk.mass_kg": {"dist": "beta", "low": 1, "high": 2}}, "unknown distribution"),
+    ({"trunk.mass_kg": {"dist": "uniform", "low": 3, "high": 2}}, "bad bounds"),
+    ({"trunk.mass_kg": [25], "step": 2}, "unknown sweep option"),
+])
+def test_bad_specs(table, fragment):
+    with pytest.raises(ParameterError, match=fragment):
+        sweep.parse_spec({"sweep": table})
+    with pytest.raises(ParameterError, match=r"\[sweep\]"):
+        sweep.parse_spec({})
+
+
+def test_sweep_on_dask_resumes(tmp_path):
+    """Three one-step walks (floor friction only: one set of stages) on an in-process cluster;
+    interrupted after the first case, the second run walks only the two left."""
+    pytest.importorskip("distributed")
+    import pyarrow.parquet as pq
+    from distributed import Client, LocalCluster
+
+    s = spec(**{"foot.friction": [0.7, 0.85, 1.0], "steps": 1})
+    seen = []
+
+    def interrupt(case, row):
+        seen.append(row)
+        raise KeyboardInterrupt
+
+    with Client(LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None)) as client:
+        with pytest.raises(KeyboardInterrupt):
+            sweep.run(s, tmp_path, client, on_case=interrupt)
+        assert len(list((tmp_path / "cases").glob("*.json"))) == 1
+        r = sweep.run(s, tmp_path, client)
+    assert (r.cases, r.walked, r.skipped, r.stage_sets) == (3, 2, 1, 1)
+    rows = pq.read_table(r.parquet).to_pylist()
+    assert [row["foot.friction"] for row in rows] == [0.7, 0.85, 1.0]
+    assert all(row["error"] is None and row["distance_m"] > 0.0 and row["range_m"] > 0.0 for row in rows)
+    assert all(row["gas_per_m_kg"] == pytest.approx(row["gas_kg"] / row["distance_m"]) for row in rows)
+    assert json.loads((tmp_path / "cases" / f"{seen[0]['case']}.json").read_text()) == seen[0]
+    assert r.as_dict()["files"]["parquet"] == str(tmp_path / "sweep.parquet")
