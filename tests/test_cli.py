@@ -80,6 +80,9 @@ BAD = [
     (["walk", "--steps", "1", "--mcap", "/proc/nope/w.mcap"], "cannot"),
     (["cruise", "--steps", "nan"], "whole number"),
     (["paper", "--out", "/proc/nope/paper"], "cannot"),
+    (["sweep"], "needs a spec file"),
+    (["sweep", "/nonexistent.toml"], "cannot read sweep spec"),
+    (["sweep", "s.toml", "--workers", "0"], "allowed 1 to 256"),
 ]
 
 
@@ -130,3 +133,13 @@ def test_bad_parameter_files_at_the_cli(tmp_path, text, fragment):
     f.write_text(text)
     code, out, err = run("kinematics", "--params", str(f))
     assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_sweep_example_is_a_valid_spec(capsys):
+    import tomllib
+
+    from phr_sim.analysis import sweep
+
+    assert cli.main(["sweep", "--example"]) == 0
+    s = sweep.parse_spec(tomllib.loads(capsys.readouterr().out))
+    assert len(sweep.cases(s)) == 8 and s.steps == 2

@@ -38,6 +38,7 @@ def test_grid_and_draws_make_the_cases():
     ({"trunk.mass_kg": {"dist": "beta", "low": 1, "high": 2}}, "unknown distribution"),
     ({"trunk.mass_kg": {"dist": "uniform", "low": 3, "high": 2}}, "bad bounds"),
     ({"trunk.mass_kg": [25], "step": 2}, "unknown sweep option"),
+    ({"trunk.mass_kg": [25], "chamber": "ideal"}, "unknown chamber model"),
 ])
 def test_bad_specs(table, fragment):
     with pytest.raises(ParameterError, match=fragment):

@@ -31,6 +31,7 @@ import numpy as np
 from phr_sim import params as params_mod
 from phr_sim.errors import ParameterError, PhrError
 from phr_sim.params import DEFAULT, Params
+from phr_sim.pneumatics.chamber import CHAMBER_MODELS
 
 #: Parameters the stages do not depend on (the floor's friction acts only in the walk).
 WALK_ONLY = ("foot.friction",)
@@ -118,6 +119,8 @@ def parse_spec(table: dict) -> Spec:
         raise ParameterError("the sweep names no parameter", hint="add e.g. \"trunk.mass_kg\" = [25, 30]")
     if options["samples"] < 1 or options["steps"] < 1:
         raise ParameterError("sweep samples and steps must be >= 1", value=(options["samples"], options["steps"]))
+    if options["chamber"] not in CHAMBER_MODELS:
+        raise ParameterError("unknown chamber model", value=options["chamber"], allowed=", ".join(CHAMBER_MODELS))
     spec = Spec(tuple(grid), tuple(random), **options)
     case_params(DEFAULT, cases(spec)[0])  # every key names a parameter, and its value is allowed
     return spec
