@@ -96,21 +96,21 @@ def bench_chambers(steps: int = 20) -> None:
     reference) and a bare MuJoCo rollout: ``mj_step`` alone on the same model from the same state,
     one call per physics step, fed the walk's recorded ``ctrl`` (the same contacts, so the same
     MuJoCo work). Both robots, all in this run; the stages are optimised beforehand, not timed."""
-    from pathlib import Path
 
     import mujoco
 
     from phr_sim import params
     from phr_sim.analysis import cruise
     from phr_sim.gait import layout as gait_layout
+    from phr_sim.optimal import stages as optimal_stages
     from phr_sim.twin import loop
     from phr_sim.twin.chambers import Pneumatics
     from phr_sim.twin.twin import Twin
 
-    design = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
+    design = "closed_gait"
     print(f"chamber bank, {steps}-step walks (one core; issue #18 target: a walk within 1.3x of a bare rollout)")
     for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(design))):
-        results = cruise.stages(params=p)
+        results = optimal_stages.optimise_gait(p)
         cruise.walk(1, params=p, results=results)  # compile (or load the cached kernel) untimed
         wall = {ch: timed(lambda ch=ch: cruise.walk(steps, params=p, chamber=ch, results=results), repeat=3)
                 for ch in ("iso6358-python", "iso6358")}

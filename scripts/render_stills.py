@@ -2,7 +2,7 @@
 
     MUJOCO_GL=egl python scripts/render_stills.py [--out docs/figures]
 
-writes ``phr.png`` (default parameters) and ``closed_gait.png`` (``models/closed_gait.toml``),
+writes ``phr.png`` (default parameters) and ``closed_gait.png`` (the ``closed_gait`` design),
 640x480, from the trunk-tracking camera of :mod:`phr_sim.twin.render`.
 """
 
@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: (file name, parameter file or None for the paper's robot, caption)
 STILLS = (("phr.png", None, "PHR, the paper's mounting (home)"),
-          ("closed_gait.png", ROOT / "models" / "closed_gait.toml", "PHR, models/closed_gait.toml (home)"))
+          ("closed_gait.png", params_mod.design_path("closed_gait"), "PHR, closed_gait design (home)"))
 
 
 def main() -> None:

@@ -1,7 +1,6 @@
 """Open-loop replay in MuJoCo through the valve and the chamber model, against the optimiser."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -213,7 +212,7 @@ def test_compiled_chambers_walk_like_the_python_chambers(robot, stages):
     """A 10-step walk with the compiled bank and with the Python reference: every frame's
     pressures and draws within 1e-12 relative (the same arithmetic in the same order; a
     difference would grow through the contact dynamics, so equal walks mean equal kernels)."""
-    p = P if robot == "paper" else params_mod.load(Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml")
+    p = P if robot == "paper" else params_mod.load("closed_gait")
     results = stages if robot == "paper" else {n: optimal_stages.optimise(n, params=p) for n in (1, 2, 3, 4)}
     runs = {}
     for chamber in ("iso6358", "iso6358-python"):

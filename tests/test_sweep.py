@@ -27,7 +27,7 @@ def test_grid_and_draws_make_the_cases():
     assert p.trunk.mass_kg == 25.0 and p.cylinder.bore_m == pytest.approx(0.02)
     # the floor's friction does not change the stages, the mass does
     a, b = (sweep.case_params(Params(), {"foot.friction": f}) for f in (0.5, 0.9))
-    assert sweep.stage_params(a) == sweep.stage_params(b) != sweep.stage_params(sweep.case_params(Params(), cases[0]))
+    assert sweep.stage_params(params=a) == sweep.stage_params(params=b) != sweep.stage_params(params=sweep.case_params(Params(), cases[0]))
 
 
 @pytest.mark.parametrize("table, fragment", [

@@ -165,29 +165,29 @@ def case_params(base: Params, case: dict[str, float]) -> Params:
     return params_mod.with_overrides(base, nested)
 
 
-def stage_params(params: Params) -> Params:
+def stage_params(*, params: Params) -> Params:
     """``params`` with the :data:`WALK_ONLY` parameters at their defaults: cases with equal
     stage parameters share one optimisation."""
     return replace(params, foot=replace(params.foot, friction=DEFAULT.foot.friction))
 
 
-def _stages(params: Params):
-    from phr_sim.analysis import cruise
+def _stages(*, params: Params):
+    from phr_sim.optimal.stages import optimise_gait
 
     try:
-        return cruise.stages(params=params)
+        return optimise_gait(params)
     except PhrError as exc:
         return exc
 
 
-def _walk(params: Params, stages, steps: int, chamber: str) -> dict[str, Any]:
+def _walk(stages, steps: int, chamber: str, *, params: Params) -> dict[str, Any]:
     """One case's outputs (or its error); runs on a worker."""
     from phr_sim.analysis import cruise
 
     if isinstance(stages, PhrError):
         return {"error": f"stages: {stages}"}
     try:
-        w = cruise.walk(steps, params=params, chamber=chamber, results=stages)
+        w = cruise.walk(stages, steps, params=params, chamber=chamber)
     except PhrError as exc:
         return {"error": f"{type(exc).__name__}: {exc}"}
     return {"distance_m": w.distance_m, "gas_kg": w.gas_kg, "gas_per_m_kg": w.gas_per_m_kg, "range_m": w.range_m,
@@ -235,10 +235,10 @@ def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, li
         except ParameterError as exc:  # e.g. a normal draw outside the parameter's range
             _save(done_dir, {"case": i, **c, "error": f"ParameterError: {exc}"}, on_case)
             continue
-        key = stage_params(p)
+        key = stage_params(params=p)
         if key not in stage_futures:
-            stage_futures[key] = client.submit(_stages, key, pure=False)
-        futures[client.submit(_walk, p, stage_futures[key], spec.steps, spec.chamber, pure=False)] = (i, c)
+            stage_futures[key] = client.submit(_stages, params=key, pure=False)
+        futures[client.submit(_walk, stage_futures[key], spec.steps, spec.chamber, params=p, pure=False)] = (i, c)
     for future in as_completed(futures):
         i, c = futures[future]
         _save(done_dir, {"case": i, **c, **future.result()}, on_case)

@@ -26,7 +26,7 @@ def add_parser(subs) -> None:
                                     "(MUJOCO_GL=egl, or osmesa without a GPU): 640x480, 30 frames per simulated "
                                     "second, the camera on the trunk, the time and the stage on each frame.",
                         epilog="examples:\n  MUJOCO_GL=egl phr video walk.mp4\n"
-                               "  MUJOCO_GL=egl phr video --params models/closed_gait.toml --steps 10 closed.mp4",
+                               "  MUJOCO_GL=egl phr video --params closed_gait --steps 10 closed.mp4",
                         formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4, help="steps of tripod gait")

@@ -19,9 +19,13 @@ class Program:
 
     times: dict[str, list[float]] = field(default_factory=dict)
     levels: dict[str, list[float]] = field(default_factory=dict)
+    #: Counts the changes, so a reader that tabulates the program (the twin's chamber bank) knows
+    #: when its table is stale: a program may grow while it runs (a controller, the Gymnasium env).
+    revision: int = field(default=0, compare=False)
 
     def hold(self, actuator: str, t: float, level: float) -> None:
         """From ``t`` on, command ``level`` on ``actuator`` (times must be added in order)."""
+        self.revision += 1
         times = self.times.setdefault(actuator, [])
         levels = self.levels.setdefault(actuator, [])
         # instants closer than a nanosecond are one instant (sums of slot times round differently)

@@ -46,7 +46,7 @@ class Pneumatics:
         self.bank = chamber_bank(["cap" if c else "rod" for c in cap], travel, params=p, model=model,
                                  p_abs_Pa=np.asarray(twin.data.ctrl, dtype=float) + self.p_atm)
         self.commands = np.zeros(len(self.names))
-        self._program, self._table = None, None
+        self._program, self._revision, self._table = None, -1, None
 
     def step(self, program: Program, t: float, dt: float) -> None:
         """Advance every chamber over ``dt`` under the program's command at ``t``; set ``ctrl``."""
@@ -60,11 +60,12 @@ class Pneumatics:
 
     def _levels(self, program: Program, t: float) -> np.ndarray:
         """Every actuator's level at ``t``: ``program.level`` for each, from a table of the
-        program's switch instants built on its first use (a program must not change while run)."""
-        if program is not self._program:
+        program's switch instants, built again whenever the program has changed."""
+        if program is not self._program or program.revision != self._revision:
             times = sorted({s for name in self.names for s in program.times.get(name, ())})
             rows = [[program.level(name, s) for name in self.names] for s in times]
-            self._program, self._table = program, (times, np.array([[0.0] * len(self.names)] + rows))
+            self._program, self._revision = program, program.revision
+            self._table = times, np.array([[0.0] * len(self.names)] + rows)
         times, rows = self._table
         return rows[bisect.bisect_right(times, t)]
 
