@@ -1,4 +1,4 @@
-"""The four gait stages (Sec. 7): feasibility windows, the three formulations, and an independent
+"""The four gait stages (Sec. 7, phr_sim.optimal.stages): the three formulations, and an independent
 integration of each solution with scipy."""
 
 import math
@@ -9,14 +9,14 @@ import pytest
 from phr_sim import params
 from phr_sim.errors import ParameterError
 from phr_sim.optimal import stages
-from phr_sim.robot import kinematics, strokes
+from phr_sim.robot import strokes
 
 PMIN, PMAX = 0.15e6, 0.8e6
 
 
 @pytest.mark.parametrize("number", [1, 2, 3, 4])
-def test_paper_formulation_reaches_the_stop_and_replays(number):
-    r = stages.optimise(number)
+def test_paper_formulation_reaches_the_stop_and_replays(paper_stages, number):
+    r = paper_stages[number]  # stages.optimise(number), solved once for the session
     assert r.feasible
     st = r.stage
     assert r.theta_end() == pytest.approx(st.theta_end, abs=1e-9)  # terminal constraint (eq. 55)
@@ -32,17 +32,17 @@ def test_paper_formulation_reaches_the_stop_and_replays(number):
     assert r.arrival_speed() > 0.0  # the stroke ends on the stop, moving
 
 
-def test_swing_stages_need_only_the_minimum_pressure():
+def test_swing_stages_need_only_the_minimum_pressure(paper_stages):
     """Stages 1-3 at the paper's time moved just inside the window (0.1 % shorter than the slowest
     stroke): within 5 % of 0.15 MPa throughout (the 0.1 % of time costs up to 4.5 % at single nodes)."""
     for number in (1, 2, 3):
-        r = stages.optimise(number)
+        r = paper_stages[number]
         assert np.all(r.samples["p_Pa"] >= PMIN - 1.0) and np.allclose(r.samples["p_Pa"], PMIN, rtol=5e-2)
         assert "outside the feasible window" in r.note  # the paper's tf cannot be met
 
 
-def test_stage4_at_the_papers_time_averages_half_a_megapascal():
-    r = stages.optimise(4)
+def test_stage4_at_the_papers_time_averages_half_a_megapascal(paper_stages):
+    r = paper_stages[4]
     assert r.tf_s == 0.3 and r.note == ""
     assert r.as_dict()["p_mean_MPa"] == pytest.approx(0.52, abs=0.03)  # the paper: 0.5 MPa
 
@@ -78,14 +78,6 @@ def test_min_time_is_the_fastest_constant_stroke(number):
     assert r.tf_s == pytest.approx(r.window.fastest.t_s, rel=1e-3)
 
 
-def test_windows_bracket_and_order():
-    for number in (1, 2, 3, 4):
-        st = strokes.stage(number)
-        w = strokes.window(st, PMIN, PMAX)
-        assert w.fastest.t_s < w.slowest.t_s
-    assert math.isinf(strokes.window(strokes.stage(4), PMIN, PMAX).slowest.t_s)  # 0.15 MPa cannot lift the body
-
-
 def test_requested_tf_outside_the_window_is_infeasible():
     r = stages.optimise(1, tf=0.08)
     assert not r.feasible and "outside the feasible window" in r.reason
@@ -96,11 +88,6 @@ def test_omega_bound_of_sec7_excludes_one_sided_swings():
     assert not r.feasible
 
 
-def test_boundary_values_come_from_the_kinematics():
-    assert strokes.stage(1).theta_start == pytest.approx(kinematics.stance_knee_angle())
-    assert math.degrees(strokes.stage(2).theta_end) == pytest.approx(-85.557, abs=1e-3)
-
-
 @pytest.mark.parametrize("kwargs", [dict(number=5), dict(number=1, formulation="fast"), dict(number=1, actuation="triple"),
                                     dict(number=1, nodes=1), dict(number=1, p_max=0.9e6), dict(number=1, tf=-1.0),
                                     dict(number=1, p_min=0.5e6, p_max=0.4e6)])
@@ -109,10 +96,10 @@ def test_bad_arguments(kwargs):
         stages.optimise(**kwargs)
 
 
-def test_mean_pressure_is_the_time_average_of_the_optimised_pressure():
+def test_mean_pressure_is_the_time_average_of_the_optimised_pressure(paper_stages):
     # Gauss quadrature of the control polynomial against a dense trapezoid of the same polynomial;
     # the node values' plain mean is not a time average (the nodes crowd towards both ends).
-    r = stages.optimise(4)
+    r = paper_stages[4]
     t = np.linspace(0.0, r.tf_s, 20001)
     dense = np.trapezoid(r.pressure(t), t) / r.tf_s
     assert r.mean_pressure_Pa == pytest.approx(dense, rel=1e-8)

@@ -9,20 +9,17 @@ cruising targets (distance in 10 steps, simulated against analytic range) on it.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from phr_sim import params
 from phr_sim.analysis import acceptance, cruise
-from phr_sim.optimal import stages
 from phr_sim.robot import actions, kinematics, statics
+from tests import factories
 
-DESIGN = Path(__file__).resolve().parents[1] / "models" / "closed_gait.toml"
-P = params.load(DESIGN)
+P = factories.robot(design="closed_gait")  # params.load(models/closed_gait.toml)
 PAPER = params.Params()
 
 
@@ -64,15 +61,16 @@ def test_the_tripod_loads_its_feet_equally_at_mid_push():
     assert max(paper) == pytest.approx(0.5)  # the paper's rectangle puts half the weight on the middle foot
 
 
-def test_the_push_is_optimised_at_the_designs_time():
-    r = stages.optimise(4, params=P)
+def test_the_push_is_optimised_at_the_designs_time(closed_gait_stages, paper_stages):
+    r = closed_gait_stages[4]  # stages.optimise(4, params=P)
     assert r.feasible and r.tf_s == pytest.approx(0.7) and r.note == ""
-    assert stages.optimise(4, params=PAPER).tf_s == pytest.approx(0.3)
+    assert paper_stages[4].tf_s == pytest.approx(0.3)  # stages.optimise(4, params=PAPER)
 
 
 @pytest.fixture(scope="module")
-def results():
-    return cruise.stages(params=P)
+def results(closed_gait_stages):
+    """cruise.stages(params=P): the design's four stages, optimised once for the session."""
+    return closed_gait_stages
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +103,7 @@ def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
 def test_walk_until_the_bottle_is_empty_meets_the_extrapolated_range(results):
     # A 0.5 L bottle (79 g usable) empties in about 35 steps: the distance walked to each floor and
     # the range extrapolated from the gas per metre must agree (they measure the same thing).
-    small = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.5e-3))
+    small = factories.robot(design="closed_gait", bottle_volume_m3=0.5e-3)
     r = cruise.walk(100, params=small, results=results, until_empty=True)
     iso, adiabatic = r.bottle_empty["isothermal"], r.bottle_empty["adiabatic"]
     assert 20 < adiabatic["steps"] < iso["steps"] < r.steps < 100  # stopped at the end of the step

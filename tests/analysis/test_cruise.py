@@ -1,32 +1,39 @@
-"""Tests of phr_sim.cruise: the walk's bottle account, the range three ways, the sensitivities, the CLI."""
+"""Tests of phr_sim.analysis.cruise: the walk's bottle account, the range three ways, the sensitivities."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 
 import numpy as np
 import pytest
 
-from phr_sim import cli
 from phr_sim.analysis import acceptance
 from phr_sim.analysis import cruise as analysis_cruise
-from phr_sim.errors import ParameterError, RecordError
+from phr_sim.errors import ParameterError
 from phr_sim.params import Params
 from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.records import jsonable
-from phr_sim.report import figures
 from phr_sim.robot.actions import ACTION_NAMES
 from phr_sim.twin import walk as twin_walk
+from tests import factories
 
 P = Params()
 WALK_KEYS = {"steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg", "gas_per_m_kg", "range_m"}
 
 
 @pytest.fixture(scope="module")
-def results():
-    return analysis_cruise.stages(params=P)
+def results(paper_stages):
+    """analysis_cruise.stages(params=P): the session's four paper stages (test_stages_are_the_sessions checks it)."""
+    return paper_stages
+
+
+def test_stages_are_the_sessions(paper_stages):
+    # cruise.stages is stages.optimise(n, params=P) for n = 1..4, all feasible: what the session fixture holds
+    own = analysis_cruise.stages(params=P)
+    assert set(own) == {1, 2, 3, 4} and all(r.feasible for r in own.values())
+    for n, r in own.items():
+        assert r.tf_s == paper_stages[n].tf_s and r.mean_pressure_Pa == pytest.approx(paper_stages[n].mean_pressure_Pa, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +101,7 @@ def test_walk_json_keys_and_range_rule(walk4):
 
 
 def test_a_walk_past_the_bottles_mass_reports_no_end_pressure(results):
-    tiny = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.01e-3))  # 1.7 g
+    tiny = factories.robot(bottle_volume_m3=0.01e-3)  # 1.7 g
     r = analysis_cruise.walk(1, params=tiny, results=results)
     assert r.bottle["loss_kg"] > r.bottle["m0_kg"] and r.bottle["p_end_isothermal_MPa"] is None
     assert r.bottle_empty["isothermal"]["steps"] < 1.0  # the floor is passed within the first step
@@ -166,43 +173,6 @@ def test_range_falls_with_bore_and_rises_with_bottle_pressure(results):
     s = analysis_cruise.range_vs_supply(params=P, results=results)
     assert np.all(np.diff(s["bottle_range_isothermal_m"]) > 0)
     assert np.all(np.diff(s["regulator_range_isothermal_m"]) < 0)  # a higher floor leaves more gas behind
-
-
-def test_plot_writes_png(tmp_path, results):
-    m = {"mass_kg": np.array([20.0, 30.0]), "push_mean_Pa": np.array([4e5, 5e5]),
-         "range_isothermal_m": np.array([130.0, 120.0]), "range_adiabatic_m": np.array([120.0, 110.0])}
-    out = figures.plot_range_vs_mass(m, tmp_path / "r.png")
-    assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.endswith("r.png")
-
-
-# ----- the CLI -----
-
-
-def _parser():
-    return cli.build_parser()
-
-
-def test_cli_walk_json(capsys):
-    args = _parser().parse_args(["walk", "--steps", "1", "--json"])
-    assert args.run(args, params=P) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert WALK_KEYS <= set(d) and d["steps"] == 1
-    assert d["bottle_empty"] == {"isothermal": None, "adiabatic": None}  # one step leaves the bottle nearly full
-    args = _parser().parse_args(["walk", "--until-empty"])
-    assert args.steps is None and args.until_empty  # the walk then may take up to 1000 steps
-
-
-@pytest.mark.parametrize("argv", [["walk", "--steps", "0"], ["walk", "--steps", "1001"], ["walk", "--chamber", "x"],
-                                  ["cruise", "--steps", "-1"]])
-def test_cli_refuses_bad_options(argv):
-    with pytest.raises(ParameterError):
-        _parser().parse_args(argv)
-
-
-def test_cli_mcap_checked_before_work(tmp_path):
-    args = _parser().parse_args(["walk", "--steps", "1", "--mcap", str(tmp_path / "missing" / "w.mcap")])
-    with pytest.raises(RecordError):
-        args.run(args, params=P)
 
 
 def test_walk_writes_mcap(tmp_path, results):

@@ -1,4 +1,4 @@
-"""The paper reproduction report (phr_sim/reproduction.py): every claim has its row, the verdicts
+"""The paper reproduction report (phr_sim.report.paper_report): every claim has its row, the verdicts
 keep their tolerances, and docs/reproduction.md is what a fresh build writes."""
 
 from __future__ import annotations
@@ -6,8 +6,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
-import subprocess
 from collections import Counter
 from pathlib import Path
 
@@ -18,27 +16,10 @@ from phr_sim.analysis import paper as analysis_paper
 from phr_sim.analysis import sec6
 from phr_sim.params import Params
 from phr_sim.report import paper_report
+from tests.analysis.test_claims import N_CLAIMS
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
-PAPER_IN_SHARED = Path("shared") / "reference" / "paper.txt"
-
-
-def _paper() -> Path:
-    """The paper: in the ``shared/`` beside this checkout (developers and CI), or beside the
-    repository this checkout was cloned from (a local clone, such as shared/tools/fresh-check's)."""
-    candidates = [ROOT.parent / PAPER_IN_SHARED]
-    origin = subprocess.run(["git", "-C", str(ROOT), "config", "--get", "remote.origin.url"],
-                            capture_output=True, text=True, timeout=10).stdout.strip()
-    if origin and Path(origin).is_dir():
-        candidates.append(Path(origin).resolve().parent / PAPER_IN_SHARED)
-    for path in candidates:
-        if path.exists():
-            return path
-    raise AssertionError(f"the paper is needed to check the claims list; looked at {[str(p) for p in candidates]}")
-#: The number of numeric claims extracted once from Secs. 6-7 of paper.txt (claims.CLAIMS_PAPER).
-#: Removing a claim means changing this number too: none drops out silently.
-N_CLAIMS = 135
 
 
 @pytest.fixture(scope="module")
@@ -51,15 +32,6 @@ def built(tmp_path_factory):
 
 def _key(quantity, section, unit, paper):
     return (quantity, section, unit, round(float(paper), 12))
-
-
-def test_claims_are_the_frozen_list():
-    assert len(analysis_claims.CLAIMS_PAPER) == N_CLAIMS
-    keys = [(c.quantity, c.section) for c in analysis_claims.CLAIMS_PAPER]
-    assert len(set(keys)) == len(keys), "a claim is listed twice"
-    for c in analysis_claims.CLAIMS_PAPER:
-        assert math.isfinite(float(c.printed)) and c.unit
-        assert c.section.startswith(("Sec. 6", "Sec. 7"))
 
 
 def test_every_claim_has_exactly_one_row(built):
@@ -75,22 +47,6 @@ def test_every_sec6_row_is_in_the_report(built):
     have = {(r.quantity, r.paper, r.ours) for r in report.rows}
     for r in sec6.rows(params=Params()):
         assert (r.quantity, r.paper, r.ours) in have, r.quantity
-
-
-def test_claims_are_printed_in_the_paper():
-    text = _paper().read_text(encoding="utf-8")
-    body = text[text.index("6. The Kinematics Analysis"):text.index("8. Conclusion")]
-    for c in analysis_claims.CLAIMS_PAPER:
-        if c.printed in body:
-            continue
-        m = re.search(r"\((\d*\.?\d+) pi\)", c.quantity)
-        if m:  # Sec. 7 prints these as multiples of pi; the row carries them in degrees
-            coef = m.group(1)
-            assert f"{coef}\\pi" in body, c
-            assert float(c.printed) == pytest.approx(float(coef) * 180.0, abs=0.005), c
-            continue
-        mantissa, exponent = c.printed.split("e")
-        assert f"{mantissa} \\times 10^{{{int(exponent)}}}" in body, c
 
 
 def test_verdicts_keep_their_tolerances(built):

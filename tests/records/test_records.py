@@ -41,7 +41,7 @@ from phr_sim.records import (
 )
 from phr_sim.records import mcap as rmcap
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 # A trunk on a free joint with a rotated leg (capsule, hinge), a foot, a mesh and the other
 # primitive kinds, and a fixed body, so that every code path of the scene and the tree is used.

@@ -23,7 +23,7 @@ from phr_sim.robot import actions, kinematics, so2, statics
 from phr_sim.robot import mass as robot_mass
 from phr_sim.twin import model as twin_model
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 P = Params()
 EXACT = 1e-12
 

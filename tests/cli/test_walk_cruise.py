@@ -1,0 +1,44 @@
+"""`phr walk` and `phr cruise` at the parser and the command."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from phr_sim import cli
+from phr_sim.errors import ParameterError, RecordError
+from phr_sim.params import Params
+
+P = Params()
+WALK_KEYS = {"steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg", "gas_per_m_kg", "range_m"}
+
+
+# ----- the CLI -----
+
+
+def _parser():
+    return cli.build_parser()
+
+
+def test_cli_walk_json(capsys):
+    args = _parser().parse_args(["walk", "--steps", "1", "--json"])
+    assert args.run(args, params=P) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert WALK_KEYS <= set(d) and d["steps"] == 1
+    assert d["bottle_empty"] == {"isothermal": None, "adiabatic": None}  # one step leaves the bottle nearly full
+    args = _parser().parse_args(["walk", "--until-empty"])
+    assert args.steps is None and args.until_empty  # the walk then may take up to 1000 steps
+
+
+@pytest.mark.parametrize("argv", [["walk", "--steps", "0"], ["walk", "--steps", "1001"], ["walk", "--chamber", "x"],
+                                  ["cruise", "--steps", "-1"]])
+def test_cli_refuses_bad_options(argv):
+    with pytest.raises(ParameterError):
+        _parser().parse_args(argv)
+
+
+def test_cli_mcap_checked_before_work(tmp_path):
+    args = _parser().parse_args(["walk", "--steps", "1", "--mcap", str(tmp_path / "missing" / "w.mcap")])
+    with pytest.raises(RecordError):
+        args.run(args, params=P)

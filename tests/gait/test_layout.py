@@ -1,0 +1,40 @@
+"""The gait's valve program (phr_sim.gait.layout): levels, shaped commands and the step's layout."""
+
+import math
+
+import numpy as np
+import pytest
+
+from phr_sim.gait import layout as gait_layout
+from phr_sim.params import Params
+from phr_sim.robot import statics
+
+P = Params()
+
+
+def test_levels_cover_the_stages_within_the_valve(paper_stages):
+    levels = gait_layout.valve_levels(list(paper_stages.values()))
+    assert all(P.valve.p_min_Pa <= lv <= P.valve.p_max_Pa for lv in levels)
+    assert min(levels) == pytest.approx(P.valve.p_min_Pa + 0.05e6)  # 0.1505 MPa rounds up to 0.2
+    assert max(levels) == P.valve.p_max_Pa  # stage 4 starts at 0.8 MPa
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_shaped_command_obeys_the_valve(paper_stages, number):
+    sched = gait_layout.shaped(paper_stages[number], gait_layout.valve_levels(list(paper_stages.values())))
+    active = sched.levels[sched.levels > 0]
+    assert np.all((active >= P.valve.p_min_Pa) & (active <= P.valve.p_max_Pa))
+    assert np.all(sched.durations >= P.valve.min_action_time_s - 1e-12)
+
+
+def test_layout_lands_the_swinging_tripod_as_the_push_ends(paper_stages):
+    lay = gait_layout.gait_layout(paper_stages)
+    w = lay.windows
+    lift, swing, lower, push = (w[a] for a in ("shank_lift", "thigh_swing", "shank_lower", "thigh_push"))
+    assert lift[0] == 0.0 and swing[0] == lift[1] and lower[0] >= swing[1]
+    # the push waits for the trunk to come down on the tripod that landed short (notes.md) ...
+    assert push[0] == pytest.approx(math.ceil(statics.landing_time(params=P) / gait_layout.FRAME_S - 1e-9) * gait_layout.FRAME_S)
+    # ... and the other tripod's feet touch down when it ends, not while it still moves the body
+    assert lower[1] == pytest.approx(push[1]) and lay.step_s == pytest.approx(push[1])
+    program = gait_layout.gait_program(lay, 1)
+    assert program.level("rf_shank_cap", lower[0] + 1e-6) > 0.0 and program.level("rf_shank_cap", swing[1] + 1e-6) == 0.0

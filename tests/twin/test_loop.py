@@ -1,0 +1,49 @@
+"""The simulation loop (phr_sim.twin.loop): the chambers' mass balance over a step, the watchdog, NaN states."""
+
+
+import pytest
+
+from phr_sim.gait import layout as gait_layout
+from phr_sim.twin import chambers, loop
+from tests import factories
+
+
+def test_pneumatics_mass_balance(paper_stages):
+    """Every chamber's stored gas change equals what entered minus what left (1e-9 relative)."""
+    from phr_sim.twin.twin import Twin
+
+    twin = Twin(rig="free", lag=False)
+    pn = chambers.Pneumatics(twin)
+    m0 = [s.m for s in pn.sims]
+    layout, program = factories.gait_program(steps=1)  # gait_layout(paper_stages), one step of it
+    assert layout.step_s == gait_layout.gait_layout(paper_stages).step_s
+    loop.run(twin, pn, program, layout.step_s, None, None, None)
+    for s, start in zip(pn.sims, m0):
+        assert s.m - start == pytest.approx(s.m_in - s.m_out, rel=1e-9, abs=1e-15)
+
+
+def test_watchdog_catches_an_open_loop_and_a_sunk_trunk(in_tmp):
+    from phr_sim.errors import UnstableSimulation
+    from phr_sim.twin.twin import Twin
+
+    twin = Twin(rig="free", lag=False)
+    loop.watchdog(twin)  # home is sound
+    twin.data.qpos[twin.qpos_adr["lf_thigh_stroke"]] -= 0.01  # the rod 10 mm off its pin
+    twin.forward(force=True)  # the state was written directly, as a crash would leave it
+    with pytest.raises(UnstableSimulation, match="lf_thigh"):
+        loop.watchdog(twin)
+    twin.reset()
+    twin.data.qpos[twin.root_qpos + 2] = -0.1
+    twin.forward(force=True)
+    with pytest.raises(UnstableSimulation, match="below the ground"):
+        loop.watchdog(twin)
+
+
+def test_nan_state_is_unstable(in_tmp):  # MuJoCo logs the NaN to ./MUJOCO_LOG.TXT
+    from phr_sim.errors import UnstableSimulation
+    from phr_sim.twin.twin import Twin
+
+    twin = Twin(rig="free", lag=False)
+    twin.data.qvel[0] = float("nan")
+    with pytest.raises(UnstableSimulation):
+        twin.step()

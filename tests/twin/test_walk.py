@@ -1,0 +1,35 @@
+"""The tripod gait replayed on the free hexapod (phr_sim.twin.walk)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from phr_sim.gait import layout as gait_layout
+from phr_sim.robot import actions
+from phr_sim.twin import walk
+
+
+def test_stance_slip_reads_the_stance_feet_over_their_push(paper_stages):
+    lay = gait_layout.gait_layout(paper_stages)
+    legs = actions.TRIPOD_A + actions.TRIPOD_B
+    t = np.arange(0.0, 2 * lay.step_s + 1e-9, gait_layout.FRAME_S)
+    feet = np.zeros((t.size, len(legs), 3))
+    assert walk.stance_slip_m(t, feet, legs, lay, 2) == 0.0  # planted
+    w0, w1 = lay.windows["thigh_push"]
+    swing = (t > w0) & (t < w1)
+    feet[swing, legs.index("rf"), 0] = 0.3  # a swinging foot in step 0 moves: not a slip
+    assert walk.stance_slip_m(t, feet, legs, lay, 2) == 0.0
+    hop = (t > lay.step_s + w0) & (t < lay.step_s + 0.5 * (w0 + w1))
+    feet[hop, legs.index("rf"), 0] = -0.05  # in step 1 rf stands, hops 50 mm back and comes down
+    assert walk.stance_slip_m(t, feet, legs, lay, 2) == pytest.approx(0.05)
+
+
+def test_gait_walks_and_the_gait_does_not_close(paper_stages):
+    g = walk.gait_replay(paper_stages, 2)
+    m = g.metrics()
+    assert m["steps"] == 2 and all(math.isfinite(v) for v in m.values() if isinstance(v, float))
+    assert m["distance_m"] > 0.0  # forward is +x
+    assert m["trunk_drop_mm"] > 5.0  # the landing tripod is short of the ground (notes.md)
+    assert m["gas_kg"] > 0.0
+    assert sum(g.gas_by_chamber_kg.values()) == pytest.approx(m["gas_kg"], rel=1e-12)
