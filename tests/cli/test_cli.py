@@ -1,17 +1,25 @@
-"""The `phr` command end to end: tables, JSON, and one-line errors with exit codes."""
+"""The `phr` command in process (``phr_sim.cli.main(argv)`` returns the exit code): tables, JSON,
+and one-line errors with exit codes. tests/cli/test_entry_point.py runs a few of these through the
+real entry points (``python -m phr_sim.cli``, the ``phr`` script) in a subprocess."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from phr_sim import cli
 
 
-def run(*args):
-    proc = subprocess.run([sys.executable, "-m", "phr_sim.cli", *args], capture_output=True, text=True, timeout=120)
-    return proc.returncode, proc.stdout, proc.stderr
+@pytest.fixture
+def run(capsys, in_tmp):
+    """``run(*args) -> (exit code, stdout, stderr)`` of ``phr *args``, in process, in a fresh folder."""
+
+    def run(*args):
+        capsys.readouterr()  # drop what came before
+        code = cli.main(list(args))
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run
 
 
 def test_kinematics_table_json(capsys):
@@ -84,7 +92,7 @@ BAD = [
 
 
 @pytest.mark.parametrize("args, fragment", BAD)
-def test_bad_input_is_one_line_exit_2(args, fragment):
+def test_bad_input_is_one_line_exit_2(run, args, fragment):
     code, out, err = run(*args)
     if args == ["optimise", "--stage", "1", "--tf", "0.08"]:
         assert code == 3 and json.loads(run(*args, "--json")[1])["stages"][0]["reason"]
@@ -94,7 +102,7 @@ def test_bad_input_is_one_line_exit_2(args, fragment):
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
-def test_optimise_json_and_exit_codes(tmp_path):
+def test_optimise_json_and_exit_codes(run, tmp_path):
     code, out, err = run("optimise", "--stage", "4", "--json", "--plot", str(tmp_path))
     assert code == 0, err
     stage = json.loads(out)["stages"][0]
@@ -106,13 +114,13 @@ def test_optimise_json_and_exit_codes(tmp_path):
     assert code == 3 and json.loads(out)["stages"][0]["feasible"] is False
 
 
-def test_optimise_all_prints_the_papers_claims():
+def test_optimise_all_prints_the_papers_claims(run):
     code, out, err = run("optimise")
     assert code == 0, err
     assert "the paper's stage claims" in out and "0.6 MPa in 0.1 s" in out
 
 
-def test_unwritable_plot_dir(tmp_path):
+def test_unwritable_plot_dir(run, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
     code, out, err = run("optimise", "--stage", "1", "--plot", str(blocker / "sub"))
@@ -125,7 +133,7 @@ def test_unwritable_plot_dir(tmp_path):
     ("[valve]\np_max_MPa = -1\n", "not physical"),
     ("[cylinder]\nbore_mm = 'big'\n", "must be a number"),
 ])
-def test_bad_parameter_files_at_the_cli(tmp_path, text, fragment):
+def test_bad_parameter_files_at_the_cli(run, tmp_path, text, fragment):
     f = tmp_path / "p.toml"
     f.write_text(text)
     code, out, err = run("kinematics", "--params", str(f))

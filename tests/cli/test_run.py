@@ -12,11 +12,17 @@ import time
 import numpy as np
 import pytest
 
+from phr_sim import cli
 from phr_sim.params import Params
 from phr_sim.records import read_mcap
 
+# every test here runs `phr run` end to end (tests share the module's run: one xdist worker)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("phr_run")]
+
 P = Params()
 FRAME_S = 0.01
+#: The module's run, and the determinism test's second run of the same command (only --out differs).
+RUN = ("run", "--steps", "2", "--json")
 
 
 def phr(*args, **kw):
@@ -26,7 +32,7 @@ def phr(*args, **kw):
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    proc = phr("run", "--out", str(out), "--steps", "2", "--json")
+    proc = phr(*RUN, "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     return out, json.loads(proc.stdout)
 
@@ -100,21 +106,23 @@ def test_signal_leaves_a_readable_log(tmp_path, sig, code):
     assert "Traceback" not in err
 
 
-def test_same_command_same_data(tmp_path):
-    """Determinism: joint and cylinder data repeat bit for bit (sim time only, no wall clock)."""
-    logs = []
-    for name in ("a", "b"):
-        assert phr("run", "--out", str(tmp_path / name), "--steps", "1", "--no-rrd").returncode == 0
-        logs.append(read_mcap(tmp_path / name / "run.mcap"))
+def test_same_command_same_data(run_dir, tmp_path):
+    """Determinism: joint and cylinder data repeat bit for bit (sim time only, no wall clock): the
+    module's run and the same command run again in a fresh process."""
+    out, _ = run_dir
+    proc = phr(*RUN, "--out", str(tmp_path / "b"))
+    assert proc.returncode == 0, proc.stderr
+    logs = [read_mcap(out / "run.mcap"), read_mcap(tmp_path / "b" / "run.mcap")]
+    assert logs[0]["/phr/joints"]["position"].shape[0] > 10
     for topic in ("/phr/joints", "/phr/cylinders"):
         for key, value in logs[0][topic].items():
             if isinstance(value, np.ndarray):
                 assert np.array_equal(value, logs[1][topic][key]), (topic, key)
 
 
-def test_unwritable_output_is_refused_before_work(tmp_path):
+def test_unwritable_output_is_refused_before_work(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("")
     start = time.time()
-    proc = phr("run", "--out", str(blocker / "out"))
-    assert proc.returncode == 2 and "cannot write" in proc.stderr and time.time() - start < 30
+    code = cli.main(["run", "--out", str(blocker / "out")])  # in process: main returns the exit code
+    assert code == 2 and "cannot write" in capsys.readouterr().err and time.time() - start < 30
