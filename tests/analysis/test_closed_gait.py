@@ -19,6 +19,9 @@ from phr_sim.analysis import acceptance, cruise
 from phr_sim.robot import actions, kinematics, statics
 from tests import factories
 
+# one xdist worker optimises the design's stages and walks it
+pytestmark = pytest.mark.xdist_group("closed_gait")
+
 P = factories.robot(design="closed_gait")  # params.load(models/closed_gait.toml)
 PAPER = params.Params()
 
@@ -78,6 +81,7 @@ def walk10(results):
     return cruise.walk(10, params=P, results=results)
 
 
+@pytest.mark.slow
 def test_ten_steps_walk_1_6_to_2_4_m(walk10):
     # the target: `phr walk --steps 10` walks 1.6-2.4 m. The paper's robot walks 0.8 m (docs/closed-gait.md).
     assert 1.6 <= walk10.distance_m <= 2.4
@@ -87,6 +91,7 @@ def test_ten_steps_walk_1_6_to_2_4_m(walk10):
     assert walk10.balance_rel_error <= 1e-9
 
 
+@pytest.mark.slow
 def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
     out = cruise.cruise(params=P, steps=10, results=results, walk_result=walk10)
     cmp = out["comparison"]
@@ -100,6 +105,7 @@ def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
     assert applied["range_m"] < out["corrected"]["range_m"]  # the valve draws more than the optimum
 
 
+@pytest.mark.slow
 def test_walk_until_the_bottle_is_empty_meets_the_extrapolated_range(results):
     # A 0.5 L bottle (79 g usable) empties in about 35 steps: the distance walked to each floor and
     # the range extrapolated from the gas per metre must agree (they measure the same thing).

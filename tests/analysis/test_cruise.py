@@ -49,6 +49,7 @@ def cruised(results, walk4):
 # ----- the bottle's account -----
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_mass_balance_bottle_loss_equals_chamber_draws(walk4):
     # The bottle is debited frame by frame, chamber by chamber; its loss must equal the sum of the
     # chambers' own m_drawn at the end to 1e-9 relative (float summation leaves ~1e-13).
@@ -65,6 +66,7 @@ def test_mass_balance_bottle_loss_equals_chamber_draws(walk4):
         analysis_cruise.check_mass_balance(broken)
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_bottle_pressure_falls_by_the_drawn_mass(walk4):
     b = walk4.bottle
     # isothermal: p V = m R T with m = m0 - loss
@@ -74,6 +76,7 @@ def test_bottle_pressure_falls_by_the_drawn_mass(walk4):
     assert b["p_end_adiabatic_MPa"] < b["p_end_isothermal_MPa"] < P.supply.bottle_pressure_Pa / 1e6
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_walk_is_gait_replay(results, walk4):
     # walk() is walk.gait_replay with a bottle recorder: the same walk, the same gas (1e-12)
     g = twin_walk.gait_replay(results, 4, params=P)
@@ -86,6 +89,7 @@ def test_walk_is_gait_replay(results, walk4):
 # ----- the walk's result -----
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_walk_json_keys_and_range_rule(walk4):
     d = walk4.as_dict()
     assert WALK_KEYS <= set(d)
@@ -107,6 +111,7 @@ def test_a_walk_past_the_bottles_mass_reports_no_end_pressure(results):
     assert r.bottle_empty["isothermal"]["steps"] < 1.0  # the floor is passed within the first step
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_gas_roles_add_up(walk4):
     # every frame's draw is attributed to one stroke or one hold; the parts sum to the whole (1e-12)
     assert math.fsum(walk4.gas_by_role_kg.values()) == pytest.approx(walk4.gas_per_step_kg, rel=1e-12)
@@ -124,12 +129,14 @@ def test_walk_refuses_bad_steps(bad):
 # ----- the range three ways -----
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_paper_range_is_600_m_and_labelled(cruised):
     p = cruised["paper"]
     assert p["range_m"] == 600.0 and p["steps"] == 3000.0 and p["gas_per_step_MPa_L"] == 0.04
     assert "paper's arithmetic" in p["label"] and "paper's arithmetic" in p["text"]
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_corrected_below_paper_and_fed_with_optimised_stages(cruised, results):
     c = cruised["corrected"]
     assert c["range_adiabatic_m"] < c["range_m"] < cruised["paper"]["range_m"]
@@ -142,6 +149,7 @@ def test_corrected_below_paper_and_fed_with_optimised_stages(cruised, results):
     assert c["corrections"][0]["range_m"] == 600.0 and len(c["corrections"]) == 9
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_gas_comparison_explains_a_difference(cruised):
     g = cruised["comparison"]["gas"]
     assert g["analytic_per_step_kg"] == pytest.approx(sum(v["analytic_kg"] for v in g["per_action"].values()), rel=1e-12)

@@ -546,6 +546,7 @@ _CHILD = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_finishes_the_file_and_exits_with_128_plus_signum(tmp_path, sig, code):
     path = tmp_path / "sig.mcap"
@@ -568,6 +569,7 @@ def test_signal_finishes_the_file_and_exits_with_128_plus_signum(tmp_path, sig, 
     np.testing.assert_array_equal(j["velocity"], -j["position"])
 
 
+@pytest.mark.slow
 def test_signal_inside_a_write_waits_for_the_write(tmp_path):
     """In-process: a SIGINT raised while the log is writing is held until the write is done."""
     path = tmp_path / "d.mcap"

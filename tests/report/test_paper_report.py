@@ -34,6 +34,8 @@ def _key(quantity, section, unit, paper):
     return (quantity, section, unit, round(float(paper), 12))
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_every_claim_has_exactly_one_row(built):
     _, report = built
     rows = Counter(_key(r.quantity, r.section, r.unit, r.paper) for r in report.rows)
@@ -42,6 +44,8 @@ def test_every_claim_has_exactly_one_row(built):
     assert len(report.rows) == N_CLAIMS
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_every_sec6_row_is_in_the_report(built):
     _, report = built
     have = {(r.quantity, r.paper, r.ours) for r in report.rows}
@@ -49,6 +53,8 @@ def test_every_sec6_row_is_in_the_report(built):
         assert (r.quantity, r.paper, r.ours) in have, r.quantity
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_verdicts_keep_their_tolerances(built):
     _, report = built
     for r in report.rows:
@@ -64,6 +70,8 @@ def test_verdicts_keep_their_tolerances(built):
     assert all(counts[v] > 0 for v in analysis_paper.VERDICTS)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_known_verdicts(built):
     _, report = built
     by = {(r.quantity, r.section): r for r in report.rows}
@@ -77,6 +85,8 @@ def test_known_verdicts(built):
         assert by[(f"stage {n} final angular velocity", "Sec. 7, stage boundaries")].verdict == "not reproduced"
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_json_shape(built):
     out, report = built
     data = analysis_paper.as_json(report)
@@ -90,6 +100,8 @@ def test_json_shape(built):
         assert Path(path).is_file() and Path(path).stat().st_size > 10_000
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_figures_have_the_paper_numbers(built):
     out, report = built
     for n in range(9, 23):
@@ -101,6 +113,8 @@ def test_figures_have_the_paper_numbers(built):
     assert str(out) not in md, "the markdown must link its figures relatively"
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_committed_copy_is_not_stale(built):
     """docs/reproduction.md is what `phr paper --out docs` writes (regenerate it: python scripts/reproduce_paper.py)."""
     out, _ = built
@@ -125,6 +139,8 @@ def test_add_parser_registers_paper(tmp_path):
     assert args.run is paper_report.cmd_paper and args.json and args.out == str(tmp_path)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")  # the same stages as `built`: warm caches
 def test_without_simulation_the_simulated_rows_say_so(tmp_path, capsys):
     args = argparse.Namespace(out=str(tmp_path), json=True, no_sim=True, params=None)
     assert paper_report.cmd_paper(args, params=Params()) == 0

@@ -81,6 +81,7 @@ def sweep():
     return rows
 
 
+@pytest.mark.xdist_group("twin_sweep")
 def test_joint_angle_follows_the_cylinder_length_over_the_stroke(sweep):
     """Joint angle vs kinematics.joint_angle within 1e-4 rad (brief); the servo holds the stroke to 1 um."""
     for r in sweep:
@@ -92,6 +93,7 @@ def test_joint_angle_follows_the_cylinder_length_over_the_stroke(sweep):
     assert abs(math.degrees(thigh[0]) + 62.2) < 0.01 and abs(math.degrees(thigh[-1]) + 85.557) < 0.01
 
 
+@pytest.mark.xdist_group("twin_sweep")
 def test_tube_direction_is_theta2_and_length_is_pin_to_pin(sweep):
     """Tube hinge vs parallel_pendulum(...).theta2 within 1e-4 rad; pin-to-pin length within 1 um."""
     for r in sweep:
@@ -101,6 +103,7 @@ def test_tube_direction_is_theta2_and_length_is_pin_to_pin(sweep):
         assert r["pins"] < 1e-6  # the loop is closed to a micrometre under the leg's weight
 
 
+@pytest.mark.xdist_group("twin_sweep")
 def test_foot_site_follows_the_kinematics(sweep):
     """Foot site relative to the hip vs kinematics.foot_position within 10 um (the links are rigid)."""
     for r in sweep:
@@ -191,6 +194,7 @@ def stance_10s():
     return twin, z0, ctrl_max, track
 
 
+@pytest.mark.xdist_group("twin_stance")
 def test_home_holds_for_2_s(stance_10s):
     """From home the trunk stays within 1 mm of its height for 2 s (brief), pressures <= 0.8 MPa."""
     twin, z0, ctrl_max, track = stance_10s
@@ -204,6 +208,7 @@ def test_home_holds_for_2_s(stance_10s):
     assert z0[2] - sag.trunk_pose()[0][2] > 0.01
 
 
+@pytest.mark.xdist_group("twin_stance")
 def test_ten_seconds_of_stance_without_drift(stance_10s):
     """10 s of stance: no NaN or warning (step raises), trunk within 1 mm of its start (brief)."""
     twin, z0, _, track = stance_10s
