@@ -19,9 +19,6 @@ from phr_sim.analysis import acceptance, cruise
 from phr_sim.robot import actions, kinematics, statics
 from tests import factories
 
-# one xdist worker optimises the design's stages and walks it
-pytestmark = pytest.mark.xdist_group("closed_gait")
-
 P = factories.robot(design="closed_gait")  # params.load(models/closed_gait.toml)
 PAPER = params.Params()
 
@@ -82,6 +79,7 @@ def walk10(results):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("closed_gait_walk10")  # one worker walks the 10 steps
 def test_ten_steps_walk_1_6_to_2_4_m(walk10):
     # the target: `phr walk --steps 10` walks 1.6-2.4 m. The paper's robot walks 0.8 m (docs/closed-gait.md).
     assert 1.6 <= walk10.distance_m <= 2.4
@@ -92,6 +90,7 @@ def test_ten_steps_walk_1_6_to_2_4_m(walk10):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("closed_gait_walk10")
 def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
     out = cruise.cruise(params=P, steps=10, results=results, walk_result=walk10)
     cmp = out["comparison"]

@@ -140,7 +140,6 @@ def test_add_parser_registers_paper(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("paper_report")  # the same stages as `built`: warm caches
 def test_without_simulation_the_simulated_rows_say_so(tmp_path, capsys):
     args = argparse.Namespace(out=str(tmp_path), json=True, no_sim=True, params=None)
     assert paper_report.cmd_paper(args, params=Params()) == 0
