@@ -1,7 +1,7 @@
 """Benchmark of the gait-stage optimiser: the Gauss pseudospectral NLP against trapezoidal collocation.
 
 Run ``python scripts/bench_gpm.py``; ``python scripts/bench_gpm.py --textbook`` instead prints the
-textbook problems of tests/test_mesh.py (known optima) on one interval and refined to a mesh
+textbook problems of tests/optimal/test_mesh.py (known optima) on one interval and refined to a mesh
 tolerance, the build time against the re-solve time after a parameter change, and rockit on five
 of the problems when it is installed (the ``bench`` extra). For each of the four gait stages (formulation ``paper``, with the
 final time and pressure bounds that :func:`phr_sim.optimal.stages.optimise` picks) it prints
@@ -269,7 +269,7 @@ def _timed(fn, repeat: int = 1):
 
 
 def bench_textbook() -> None:
-    """Accuracy and time of each textbook problem (tests/test_mesh.py's BENCHMARK, known optima) on
+    """Accuracy and time of each textbook problem (tests/optimal/test_mesh.py's BENCHMARK, known optima) on
     one interval of 10/20/40 LG points and refined to MESH_TOL from one interval of 10 points."""
     sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
     from tests.test_mesh import BENCHMARK

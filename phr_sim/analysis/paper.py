@@ -18,7 +18,7 @@ Verdicts: ``reproduced`` (ours within the row's tolerance of the paper's value: 
 its last printed digit unless the row states another), ``paper rounding`` (within what the
 paper's rounded parameters or plot reading explain), ``paper error`` (the paper's number is wrong,
 the reason says how), ``not reproduced``. :data:`CLAIMS` is the list of the paper's numbers,
-extracted once from ``paper.txt``; ``tests/test_reproduction.py`` checks that every one has its row.
+extracted once from ``paper.txt``; ``tests/analysis/test_claims.py`` checks that every one has its row.
 """
 
 from __future__ import annotations

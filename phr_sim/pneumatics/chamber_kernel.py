@@ -4,7 +4,7 @@
 step. Model ``"iso6358"`` is :class:`CompiledBank` when numba is importable: one call advances all
 chambers with :func:`phr_sim.pneumatics.chamber._advance`'s arithmetic in the same operation order
 (no fast-math, so no reassociation or fused multiply-add), which makes it agree with the Python
-path to rounding (``tests/test_valve.py`` holds it to 1e-12 relative; in practice it is bit for
+path to rounding (``tests/pneumatics/test_chamber_kernel.py`` holds it to 1e-12 relative; in practice it is bit for
 bit). ``"iso6358-python"`` (and ``"iso6358"`` without numba) and ``"lag"`` are
 :class:`SimBank`, one :class:`~phr_sim.pneumatics.chamber.ChamberSim` per chamber: the reference.
 

@@ -119,7 +119,7 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
                  "assumes the pressure at once; the fastest strokes feel it most",
         "push": "on the hexapod the three stance feet carry unequal loads and the trunk pitches, while the "
                 "analytic model shares the load equally under a trunk that does not turn (the stance rig of "
-                "tests/test_twin.py agrees with it to 0.1 %)",
+                "tests/twin/test_twin.py agrees with it to 0.1 %)",
     }
     for r in result.stages:
         if r.stage.number in result.replays and not result.stage_passes(r.stage.number):

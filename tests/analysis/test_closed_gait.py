@@ -9,7 +9,6 @@ cruising targets (distance in 10 steps, simulated against analytic range) on it.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -17,12 +16,10 @@ import pytest
 
 from phr_sim import params
 from phr_sim.analysis import acceptance, cruise
-from phr_sim.optimal import stages
-from phr_sim.optimal.stages import optimise_gait
 from phr_sim.robot import actions, kinematics, statics
+from tests import factories
 
-DESIGN = params.design_path("closed_gait")
-P = params.load(DESIGN)
+P = factories.robot(design="closed_gait")  # params.load("closed_gait")
 PAPER = params.Params()
 
 
@@ -64,15 +61,16 @@ def test_the_tripod_loads_its_feet_equally_at_mid_push():
     assert max(paper) == pytest.approx(0.5)  # the paper's rectangle puts half the weight on the middle foot
 
 
-def test_the_push_is_optimised_at_the_designs_time():
-    r = stages.optimise(4, params=P)
+def test_the_push_is_optimised_at_the_designs_time(closed_gait_stages, paper_stages):
+    r = closed_gait_stages[4]  # stages.optimise(4, params=P)
     assert r.feasible and r.tf_s == pytest.approx(0.7) and r.note == ""
-    assert stages.optimise(4, params=PAPER).tf_s == pytest.approx(0.3)
+    assert paper_stages[4].tf_s == pytest.approx(0.3)  # stages.optimise(4, params=PAPER)
 
 
 @pytest.fixture(scope="module")
-def results():
-    return optimise_gait(P)
+def results(closed_gait_stages):
+    """optimise_gait(P): the design's four stages, optimised once for the session."""
+    return closed_gait_stages
 
 
 @pytest.fixture(scope="module")
@@ -80,6 +78,8 @@ def walk10(results):
     return cruise.walk(results, 10, params=P)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("closed_gait_walk10")  # one worker walks the 10 steps
 def test_ten_steps_walk_1_6_to_2_4_m(walk10):
     # the target: `phr walk --steps 10` walks 1.6-2.4 m. The paper's robot walks 0.8 m (docs/closed-gait.md).
     assert 1.6 <= walk10.distance_m <= 2.4
@@ -89,6 +89,8 @@ def test_ten_steps_walk_1_6_to_2_4_m(walk10):
     assert walk10.balance_rel_error <= 1e-9
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("closed_gait_walk10")
 def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
     out = cruise.cruise(params=P, steps=10, results=results, walk_result=walk10)
     cmp = out["comparison"]
@@ -102,10 +104,11 @@ def test_simulated_range_agrees_with_the_count_as_applied(results, walk10):
     assert applied["range_m"] < out["corrected"]["range_m"]  # the valve draws more than the optimum
 
 
+@pytest.mark.slow
 def test_walk_until_the_bottle_is_empty_meets_the_extrapolated_range(results):
     # A 0.5 L bottle (79 g usable) empties in about 35 steps: the distance walked to each floor and
     # the range extrapolated from the gas per metre must agree (they measure the same thing).
-    small = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.5e-3))
+    small = factories.robot(design="closed_gait", bottle_volume_m3=0.5e-3)
     r = cruise.walk(results, 100, params=small, until_empty=True)
     iso, adiabatic = r.bottle_empty["isothermal"], r.bottle_empty["adiabatic"]
     assert 20 < adiabatic["steps"] < iso["steps"] < r.steps < 100  # stopped at the end of the step

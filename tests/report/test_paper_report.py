@@ -1,4 +1,4 @@
-"""The paper reproduction report (phr_sim/reproduction.py): every claim has its row, the verdicts
+"""The paper reproduction report (phr_sim.report.paper_report): every claim has its row, the verdicts
 keep their tolerances, and docs/reproduction.md is what a fresh build writes."""
 
 from __future__ import annotations
@@ -6,8 +6,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
-import subprocess
 from collections import Counter
 from pathlib import Path
 
@@ -18,27 +16,10 @@ from phr_sim.analysis import paper as analysis_paper
 from phr_sim.analysis import sec6
 from phr_sim.params import Params
 from phr_sim.report import paper_report
+from tests.analysis.test_claims import N_CLAIMS
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
-PAPER_IN_SHARED = Path("shared") / "reference" / "paper.txt"
-
-
-def _paper() -> Path:
-    """The paper: in the ``shared/`` beside this checkout (developers and CI), or beside the
-    repository this checkout was cloned from (a local clone, such as shared/tools/fresh-check's)."""
-    candidates = [ROOT.parent / PAPER_IN_SHARED]
-    origin = subprocess.run(["git", "-C", str(ROOT), "config", "--get", "remote.origin.url"],
-                            capture_output=True, text=True, timeout=10).stdout.strip()
-    if origin and Path(origin).is_dir():
-        candidates.append(Path(origin).resolve().parent / PAPER_IN_SHARED)
-    for path in candidates:
-        if path.exists():
-            return path
-    raise AssertionError(f"the paper is needed to check the claims list; looked at {[str(p) for p in candidates]}")
-#: The number of numeric claims extracted once from Secs. 6-7 of paper.txt (claims.CLAIMS_PAPER).
-#: Removing a claim means changing this number too: none drops out silently.
-N_CLAIMS = 135
 
 
 @pytest.fixture(scope="module")
@@ -53,15 +34,8 @@ def _key(quantity, section, unit, paper):
     return (quantity, section, unit, round(float(paper), 12))
 
 
-def test_claims_are_the_frozen_list():
-    assert len(analysis_claims.CLAIMS_PAPER) == N_CLAIMS
-    keys = [(c.quantity, c.section) for c in analysis_claims.CLAIMS_PAPER]
-    assert len(set(keys)) == len(keys), "a claim is listed twice"
-    for c in analysis_claims.CLAIMS_PAPER:
-        assert math.isfinite(float(c.printed)) and c.unit
-        assert c.section.startswith(("Sec. 6", "Sec. 7"))
-
-
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_every_claim_has_exactly_one_row(built):
     _, report = built
     rows = Counter(_key(r.quantity, r.section, r.unit, r.paper) for r in report.rows)
@@ -70,6 +44,8 @@ def test_every_claim_has_exactly_one_row(built):
     assert len(report.rows) == N_CLAIMS
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_every_sec6_row_is_in_the_report(built):
     _, report = built
     have = {(r.quantity, r.paper, r.ours) for r in report.rows}
@@ -77,22 +53,8 @@ def test_every_sec6_row_is_in_the_report(built):
         assert (r.quantity, r.paper, r.ours) in have, r.quantity
 
 
-def test_claims_are_printed_in_the_paper():
-    text = _paper().read_text(encoding="utf-8")
-    body = text[text.index("6. The Kinematics Analysis"):text.index("8. Conclusion")]
-    for c in analysis_claims.CLAIMS_PAPER:
-        if c.printed in body:
-            continue
-        m = re.search(r"\((\d*\.?\d+) pi\)", c.quantity)
-        if m:  # Sec. 7 prints these as multiples of pi; the row carries them in degrees
-            coef = m.group(1)
-            assert f"{coef}\\pi" in body, c
-            assert float(c.printed) == pytest.approx(float(coef) * 180.0, abs=0.005), c
-            continue
-        mantissa, exponent = c.printed.split("e")
-        assert f"{mantissa} \\times 10^{{{int(exponent)}}}" in body, c
-
-
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_verdicts_keep_their_tolerances(built):
     _, report = built
     for r in report.rows:
@@ -108,6 +70,8 @@ def test_verdicts_keep_their_tolerances(built):
     assert all(counts[v] > 0 for v in analysis_paper.VERDICTS)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_known_verdicts(built):
     _, report = built
     by = {(r.quantity, r.section): r for r in report.rows}
@@ -121,6 +85,8 @@ def test_known_verdicts(built):
         assert by[(f"stage {n} final angular velocity", "Sec. 7, stage boundaries")].verdict == "not reproduced"
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_json_shape(built):
     out, report = built
     data = analysis_paper.as_json(report)
@@ -134,6 +100,8 @@ def test_json_shape(built):
         assert Path(path).is_file() and Path(path).stat().st_size > 10_000
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_figures_have_the_paper_numbers(built):
     out, report = built
     for n in range(9, 23):
@@ -145,6 +113,8 @@ def test_figures_have_the_paper_numbers(built):
     assert str(out) not in md, "the markdown must link its figures relatively"
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_report")
 def test_committed_copy_is_not_stale(built):
     """docs/reproduction.md is what `phr paper --out docs` writes (regenerate it: python scripts/reproduce_paper.py)."""
     out, _ = built
@@ -164,6 +134,7 @@ def test_add_parser_registers_paper(tmp_path):
     assert args.run is cli_paper.command and args.json and args.out == str(tmp_path)
 
 
+@pytest.mark.slow
 def test_without_simulation_the_simulated_rows_say_so(tmp_path, capsys):
     args = argparse.Namespace(out=str(tmp_path), json=True, no_sim=True, params=None)
     from phr_sim.cli import paper as cli_paper
