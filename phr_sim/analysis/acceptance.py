@@ -49,19 +49,22 @@ GAIT_HEADING_DEG = 5.0
 
 def stage_passes(replay) -> bool:
     """A stage replay (:class:`phr_sim.twin.stage.StageReplay`) passes when the twin's angle at the
-    optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range."""
-    return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg
+    optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range and no chamber went above
+    the valve's rating (which would damage the valve)."""
+    return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg and not replay.over_valve_rating
 
 
 def stage_metrics(replay) -> dict:
     """The replay's metrics with its verdict (``within_2_percent``), as ``--json`` prints them."""
-    return {**replay.metrics(), "within_2_percent": stage_passes(replay)}
+    return {**replay.metrics(), "within_2_percent": abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg,
+            "passes": stage_passes(replay)}
 
 
 def gait_passes(gait) -> bool:
     """A gait replay (:class:`phr_sim.twin.walk.GaitReplay`) passes when its distance per step is in
-    :data:`GAIT_DISTANCE_PER_STEP_M` and its heading drifts at most :data:`GAIT_HEADING_DEG`."""
-    if gait is None or gait.steps == 0:
+    :data:`GAIT_DISTANCE_PER_STEP_M`, its heading drifts at most :data:`GAIT_HEADING_DEG` and no
+    chamber went above the valve's rating (which would damage the valve)."""
+    if gait is None or gait.steps == 0 or gait.over_valve_rating:
         return False
     lo, hi = GAIT_DISTANCE_PER_STEP_M
     return lo * gait.steps <= gait.distance_m <= hi * gait.steps and abs(gait.heading_drift_deg) <= GAIT_HEADING_DEG

@@ -128,6 +128,8 @@ class WalkResult:
     files: dict = field(default_factory=dict)
     # discharge -> where the bottle reached the regulator's floor ({"t_s", "steps", "distance_m"}), or None
     bottle_empty: dict = field(default_factory=dict)
+    # chambers above the valve's rating or their regulator's level (twin.chambers.Excursion)
+    excursions: tuple = ()
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg",
@@ -147,6 +149,8 @@ class WalkResult:
             "bottle": self.bottle,
             "mass_balance_rel_error": self.balance_rel_error,
             "bottle_empty": self.bottle_empty,
+            "chambers_over_valve_rating": sum(e.limit == "valve_rating" for e in self.excursions),
+            "over_pressure": [e.as_dict() for e in self.excursions],
             "wall_s": self.wall_s,
             "files": self.files,
         })
@@ -307,7 +311,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         step_length_m=distance / steps, step_displacement_m=tuple(float(x) for x in disp),
         heading_drift_deg=heading, gas_kg=total, gas_per_step_kg=per_step, gas_per_m_kg=gpm_, range_m=rng,
         range_adiabatic_m=rng_ad, note=note, gas_by_chamber_kg=by_chamber, gas_by_kind_kg=kinds,
-        gas_by_role_kg=roles, strokes_at_stop=at_stop, bottle=bottle, balance_rel_error=balance,
+        gas_by_role_kg=roles, strokes_at_stop=at_stop, bottle=bottle, balance_rel_error=balance, excursions=g.excursions,
         kinematic_step_m=kin_step, levels_Pa=tuple(tm.levels_Pa), wall_s=wall, files=files,
         bottle_empty={k: _empty_at(rec.empty.get(k), g.trunk_pos[0], tm.step_s) for k in rec.floors_kg},
     )

@@ -61,6 +61,14 @@ def print_table(headers: list[str], rows: list[list[Any]]) -> None:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths)))
 
 
+def print_over_pressure(what: str, excursions: list[dict]) -> None:
+    """One line per chamber that went above the valve's rating or its regulator's level (the
+    ``over_pressure`` entries of a replay's metrics)."""
+    for e in excursions:
+        print(f"{what}: {e['chamber']} above the {e['limit'].replace('_', ' ')} ({e['limit_MPa']:.3g} MPa): "
+              f"{e['peak_MPa']:.3f} MPa at t = {e['t_peak_s']:.3f} s, {1e3 * e['time_above_s']:.1f} ms above")
+
+
 def fmt(x: float) -> str:
     return f"{x:.4g}" if abs(x) < 1e4 else f"{x:.6g}"
 

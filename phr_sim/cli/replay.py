@@ -6,7 +6,7 @@ import argparse
 import json
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_table
+from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_over_pressure, print_table
 from phr_sim.errors import Infeasible, ParameterError
 
 
@@ -74,5 +74,6 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         print(json.dumps(data, indent=2))
     else:
         body = data.get("replay") or data.get("gait")
-        print_table(["quantity", "value"], [[k, fmt(v) if isinstance(v, float) else v] for k, v in body.items()])
+        print_table(["quantity", "value"], [[k, fmt(v) if isinstance(v, float) else v] for k, v in body.items() if k != "over_pressure"])
+        print_over_pressure("replay", body["over_pressure"])
     return 0

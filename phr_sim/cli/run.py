@@ -8,7 +8,7 @@ import math
 import sys
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_table
+from phr_sim.cli.common import HelpFormatter, add_common, fmt, int_in, print_over_pressure, print_table
 
 
 def add_parser(subs) -> None:
@@ -41,14 +41,20 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", fmt(s["tf_s"]),
                          fmt(s["p_mean_MPa"]) if s["p_mean_MPa"] is not None else "",
                          fmt(rep.get("theta_end_error_deg", math.nan)), fmt(rep.get("range_deg", math.nan)),
-                         fmt(rep.get("impact_speed_m_s", math.nan)), "yes" if rep.get("within_2_percent") else "no"])
+                         fmt(rep.get("impact_speed_m_s", math.nan)), "yes" if rep.get("within_2_percent") else "no",
+                         rep.get("chambers_over_valve_rating", "")])
         print_table(["stage", "joint", "feasible", "tf_s", "p_mean_MPa", "twin_end_error_deg", "range_deg",
-                      "impact_m_s", "within_2%"], rows)
+                      "impact_m_s", "within_2%", "over_valve_rating"], rows)
         g = data["gait"]
         if g:
             print(f"\ngait: {g['steps']} steps, {g['distance_m']:.3f} m, heading drift {g['heading_drift_deg']:.2f} deg, "
                   f"lateral {g['lateral_drift_m'] * 1e3:.1f} mm, trunk drop {g['trunk_drop_mm']:.1f} mm, "
-                  f"touchdown {g['touchdown_speed_m_s']:.2f} m/s, gas {g['gas_kg'] * 1e3:.2f} g")
+                  f"touchdown {g['touchdown_speed_m_s']:.2f} m/s, gas {g['gas_kg'] * 1e3:.2f} g, "
+                  f"{g['chambers_over_valve_rating']} chambers above the valve's rating")
+        for s in data["stages"]:
+            print_over_pressure(f"stage {s['stage']}", (s["replay"] or {}).get("over_pressure", []))
+        if g:
+            print_over_pressure("gait", g["over_pressure"])
         for key, path in data["files"].items():
             print(f"{key}: {path}")
     return 0 if all(s["feasible"] for s in data["stages"]) else 3

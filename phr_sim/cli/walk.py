@@ -8,7 +8,7 @@ import json
 import sys
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, int_in, opt, print_table
+from phr_sim.cli.common import HelpFormatter, add_common, int_in, opt, print_over_pressure, print_table
 
 
 def add_parser(subs) -> None:
@@ -61,8 +61,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         ["bottle loss_kg", opt(d["bottle"]["loss_kg"])], ["mass balance (rel.)", opt(d["mass_balance_rel_error"], ".2e")],
         *[[f"bottle empty ({k})", "not reached" if e is None else f"{e['distance_m']:.2f} m in {e['steps']:.1f} steps"]
           for k, e in d["bottle_empty"].items()],
+        ["chambers over the valve rating", d["chambers_over_valve_rating"]],
         ["wall_s", opt(d["wall_s"], ".3g")],
     ])
+    print_over_pressure("walk", d["over_pressure"])
     if d["note"]:
         print("\n" + d["note"])
     for k, v in d["files"].items():

@@ -27,7 +27,7 @@ import numpy as np
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve as pneumatics_valve
-from phr_sim.pneumatics.program import Program
+from phr_sim.pneumatics.program import Program, check_program
 from phr_sim.robot import kinematics
 from phr_sim.robot.actions import action, tripods
 from phr_sim.robot.statics import landing_time, round_pressure, tripod_holds
@@ -110,6 +110,14 @@ def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFA
     return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels)
 
 
+def program_levels(levels, *, params: Params = DEFAULT) -> tuple[float, ...]:
+    """The supply levels a program of the gait may use (gauge Pa): the optimised stages' ``levels``,
+    the stance holds (:func:`tripod_holds`, a regulator each) and the parameter set's regulator
+    levels (``valve.levels_Pa``)."""
+    holds = [p for p in tripod_holds(params=params).values() if p > 0.0]
+    return tuple(sorted(set(float(x) for x in (*levels, *holds, *params.valve.levels_Pa))))
+
+
 def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) -> Program:
     """The valve program of ``steps`` tripod steps laid out by :func:`gait_layout`.
 
@@ -120,7 +128,8 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
     (stage 3) to touch down as the push ends. In its slot each valve
     stays open and holds the piston on its stop. Stance knees hold on their stops
     (:func:`tripod_holds`); a swinging leg keeps the chamber of its last stroke pressurised at the
-    lowest supply level.
+    lowest supply level. The assembled program is checked (:func:`check_program`) before it is
+    returned.
     """
     sched, brakes, levels, t_step = layout.schedules, layout.brakes, layout.levels_Pa, layout.step_s
     (s2_off, _), (s3_off, _), (wait, push_end) = (layout.windows[a] for a in ("thigh_swing", "shank_lower", "thigh_push"))
@@ -143,24 +152,21 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
             program.hold(f"{leg}_shank_cap", t0, holds[f"{leg}_shank_cap"])
             program.hold(f"{leg}_shank_rod", t0, 0.0)
             program.hold(f"{leg}_thigh_cap", t0 + wait, 0.0)
-            program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4])
+            program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4], then=swing_hold)
             brake(f"{leg}_thigh_cap", t0 + wait, 4)
-            program.hold(f"{leg}_thigh_rod", t0 + wait + push, swing_hold)
         for leg in swing:
             program.hold(f"{leg}_shank_cap", s1, 0.0)
-            program.schedule(f"{leg}_shank_rod", s1, sched[1])
+            program.schedule(f"{leg}_shank_rod", s1, sched[1], then=swing_hold)
             brake(f"{leg}_shank_cap", s1, 1)
             program.hold(f"{leg}_thigh_rod", s1, swing_hold)
             program.hold(f"{leg}_thigh_cap", s1, 0.0)
-            program.hold(f"{leg}_shank_rod", s1 + sched[1].switch_times[-1], swing_hold)
             program.hold(f"{leg}_thigh_rod", s2, 0.0)
-            program.schedule(f"{leg}_thigh_cap", s2, sched[2])
+            program.schedule(f"{leg}_thigh_cap", s2, sched[2], then=swing_hold)
             brake(f"{leg}_thigh_rod", s2, 2)
-            program.hold(f"{leg}_thigh_cap", s2 + sched[2].switch_times[-1], swing_hold)
             program.hold(f"{leg}_shank_rod", s3, 0.0)
-            program.schedule(f"{leg}_shank_cap", s3, sched[3])
+            program.schedule(f"{leg}_shank_cap", s3, sched[3], then=holds[f"{leg}_shank_cap"])
             brake(f"{leg}_shank_rod", s3, 3)
-            program.hold(f"{leg}_shank_cap", s3 + sched[3].switch_times[-1], holds[f"{leg}_shank_cap"])
+    check_program(program, program_levels(levels, params=params), params=params)
     return program
 
 

@@ -13,6 +13,15 @@ from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve as pneumatics_valve
 
 
+#: Instants closer than this are one instant, and a dwell this much short of the minimum action time
+#: is the minimum (s): sums of slot times round differently.
+TIME_TOL_S = 1e-9
+
+
+#: A command within this of a supply level is that level (Pa): CSV logs print MPa to a few digits.
+LEVEL_TOL_PA = 1.0
+
+
 @dataclass
 class Program:
     """Piecewise-constant gauge-pressure commands per actuator (0 = exhaust), from ``t = 0``."""
@@ -24,10 +33,9 @@ class Program:
         """From ``t`` on, command ``level`` on ``actuator`` (times must be added in order)."""
         times = self.times.setdefault(actuator, [])
         levels = self.levels.setdefault(actuator, [])
-        # instants closer than a nanosecond are one instant (sums of slot times round differently)
-        if times and t < times[-1] - 1e-9:
+        if times and t < times[-1] - TIME_TOL_S:
             raise ParameterError("program segments must be added in time order", value=(actuator, t))
-        if times and t <= times[-1] + 1e-9:
+        if times and t <= times[-1] + TIME_TOL_S:
             levels[-1] = level
         else:
             times.append(t)
@@ -35,11 +43,19 @@ class Program:
 
     def schedule(self, actuator: str, t0: float, sched: pneumatics_valve.Schedule, then: float | None = None) -> None:
         """Append a shaped valve schedule (its own time axis from 0) at ``t0``. Its last level
-        stays on (the valve holds the piston on its stop) unless ``then`` gives the level after it."""
-        for start, level in zip(sched.switch_times[:-1], sched.levels):
-            self.hold(actuator, t0 + float(start), float(level))
+        stays on (the valve holds the piston on its stop) unless ``then`` gives the level after it.
+
+        A schedule's last segment may be shorter than the minimum action time (cut by the end of
+        its trace, :func:`valve.shape`); followed by ``then`` it would be a dwell the valve cannot
+        make, so it takes its predecessor's level (the valve does not switch for it)."""
+        starts, levels = [float(x) for x in sched.switch_times[:-1]], [float(x) for x in sched.levels]
+        end = float(sched.switch_times[-1])
+        if then is not None and len(levels) > 1 and end - starts[-1] < sched.min_action_time_s - TIME_TOL_S:
+            starts, levels = starts[:-1], levels[:-1]
+        for start, level in zip(starts, levels):
+            self.hold(actuator, t0 + start, level)
         if then is not None:
-            self.hold(actuator, t0 + float(sched.switch_times[-1]), then)
+            self.hold(actuator, t0 + end, then)
 
     def level(self, actuator: str, t: float) -> float:
         times = self.times.get(actuator)
@@ -87,3 +103,42 @@ class Program:
                                          hint="use a valve with a higher rating: set [valve] p_max_MPa in a parameter file")
                 program.hold(name[:-4], t, p * 1e6)
         return program
+
+
+def check_program(program: Program, levels, *, params: Params = DEFAULT, end: float | None = None) -> None:
+    """Refuse a program the valve cannot run: :class:`ParameterError` naming the chamber, the instant
+    and the dwell (or the level) of the first violation.
+
+    Rules, per actuator, on its *switches* (instants where the command changes; a repeated level
+    is no switch):
+
+    - every command is 0 (exhaust) or one of ``levels`` (the supply levels in use: the regulators'
+      settings, within :data:`LEVEL_TOL_PA`), and lies within ``[valve.p_min_Pa, valve.p_max_Pa]``;
+    - every segment between two switches lasts at least ``valve.min_action_time_s``. Exempt: the
+      segment before the first switch (the valve was there before the run) and the one after the
+      last switch (it runs until the end of the run, ``end``, which may cut it; without ``end`` it
+      is held for ever).
+    """
+    v = params.valve
+    supply = sorted(float(x) for x in levels)
+    t_min = v.min_action_time_s
+    for name in sorted(program.times):
+        previous, since = 0.0, None  # the command before the program's first instant is exhaust
+        for t, level in zip(program.times[name], program.levels[name]):
+            if level != 0.0:
+                if not (math.isfinite(level) and v.p_min_Pa - LEVEL_TOL_PA <= level <= v.p_max_Pa + LEVEL_TOL_PA):
+                    raise ParameterError(f"{name} at t = {t:.4f} s: command outside the valve's range", value=f"{level / 1e6:g} MPa",
+                                         allowed=f"0 (exhaust) or [{v.p_min_Pa / 1e6:g}, {v.p_max_Pa / 1e6:g}] MPa")
+                if not any(abs(level - s) <= LEVEL_TOL_PA for s in supply):
+                    raise ParameterError(f"{name} at t = {t:.4f} s: {level / 1e6:g} MPa is no supply level in use", value=f"{level / 1e6:g} MPa",
+                                         allowed="0 or " + ", ".join(f"{s / 1e6:g}" for s in supply) + " MPa",
+                                         hint="a regulator per level: add it to [valve] levels_MPa")
+            if abs(level - previous) <= LEVEL_TOL_PA:
+                continue
+            if end is not None and t >= end - TIME_TOL_S:
+                break
+            if since is not None and t - since < t_min - TIME_TOL_S:
+                raise ParameterError(f"{name}: a dwell of {1e3 * (t - since):.1f} ms at {previous / 1e6:g} MPa, "
+                                     f"from t = {since:.4f} s to {t:.4f} s", value=f"{1e3 * (t - since):.1f} ms",
+                                     allowed=f">= {1e3 * t_min:g} ms (valve.min_action_time_s)")
+            previous, since = level, t

@@ -65,6 +65,17 @@ def _gait_figure(g, out: Path) -> str:
     return path.name
 
 
+def _over_pressure(excursions, prefix: str = "") -> list[str]:
+    """Lines naming each chamber above the valve's rating (the verdict fails) or its regulator's
+    level (reported), with when and how high; none when no chamber went above."""
+    if not excursions:
+        return []
+    rows = [f"- {prefix}{e.chamber} above the {e.limit.replace('_', ' ')} ({e.limit_Pa / 1e6:.3g} MPa): "
+            f"{e.peak_Pa / 1e6:.3f} MPa at t = {e.t_peak_s:.3f} s, {1e3 * e.time_above_s:.1f} ms above"
+            for e in excursions]
+    return rows + [""]
+
+
 def _gait_verdict(m: dict, *, params: Params) -> str:
     """What the push geometry means for the walk: a rise the landing tripod cannot follow, or none."""
     rise = statics.push_rise_m(params=params)
@@ -125,6 +136,8 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
         if r.stage.number in result.replays and not result.stage_passes(r.stage.number):
             lines.append(f"- Stage {r.stage.number} misses the tolerance: "
                          f"{causes['push' if r.stage.number == 4 else 'swing']}.")
+    for number, rep in sorted(result.replays.items()):
+        lines += _over_pressure(rep.excursions, f"Stage {number}: ")
     lines += ["", "Where the twin leads the prediction, the command was rounded up to a supply level and held for "
               "the valve's minimum action time.", ""]
     g = result.gait
@@ -146,8 +159,10 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
             f"| trunk drop at the tripod swap (mm) | {_f(m['trunk_drop_mm'], 3)} |",
             f"| touchdown speed (m/s) | {_f(m['touchdown_speed_m_s'], 3)} |",
             f"| gas drawn (g) | {_f(1e3 * m['gas_kg'], 4)} |",
+            f"| chambers above the valve's rating ({params.valve.p_max_Pa / 1e6:g} MPa) | {m['chambers_over_valve_rating']} |",
             f"| pass | {'yes' if result.gait_passes() else 'no'} |", "", _gait_verdict(m, params=params), "",
         ]
+        lines += _over_pressure(g.excursions)
         figures.append(("Gait", _gait_figure(g, out)))
     lines += ["## Figures", ""] + [f"### {title}\n\n![{title}]({name})\n" for title, name in figures]
     if result.files:

@@ -1,8 +1,13 @@
 """The chamber bank between the valve and MuJoCo: one chamber model per actuator, stepped with the
-twin, whose pressures MuJoCo's cylinder actuators apply.
+twin, whose pressures MuJoCo's cylinder actuators apply as they are (gauge pressure times piston
+area: below atmosphere a chamber pulls, above the valve's rating it still pushes). A chamber above
+the valve's rating or above the regulator level it is connected to is recorded as an
+:class:`Excursion`, not clipped.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -11,6 +16,34 @@ from phr_sim.pneumatics import chamber as pneumatics_chamber
 from phr_sim.pneumatics.chamber import CHAMBER_MODELS
 from phr_sim.pneumatics.program import Program
 from phr_sim.twin.twin import Twin
+
+
+#: What :class:`Pneumatics` records as an excursion: which limit a chamber went above.
+LIMITS = ("valve_rating", "regulator")
+
+
+#: A chamber counts as above a limit when it exceeds it by more than this (Pa): the chamber model
+#: agrees with an adaptive reference to 62 Pa, so less than this is not a finding.
+EXCURSION_MARGIN_PA = 1e3
+
+
+@dataclass(frozen=True)
+class Excursion:
+    """A chamber above a limit over a run: ``limit`` is ``"valve_rating"`` (``valve.p_max_Pa``, the
+    valve can be damaged) or ``"regulator"`` (the supply level its valve connects it to, which a
+    relieving regulator takes back); pressures gauge, Pa; times of the run, s."""
+
+    chamber: str
+    limit: str
+    limit_Pa: float  # at the peak
+    peak_Pa: float
+    t_peak_s: float
+    t_first_s: float
+    time_above_s: float
+
+    def as_dict(self) -> dict:
+        return {"chamber": self.chamber, "limit": self.limit, "limit_MPa": self.limit_Pa / 1e6, "peak_MPa": self.peak_Pa / 1e6,
+                "t_peak_s": self.t_peak_s, "t_first_s": self.t_first_s, "time_above_s": self.time_above_s}
 
 
 class Pneumatics:
@@ -46,6 +79,17 @@ class Pneumatics:
             for i, (c, x) in enumerate(zip(cap, travel))
         ]
         self.commands = np.zeros(len(self.names))
+        n = len(self.names)
+        # per limit (rows: LIMITS) and chamber: the largest excess, its pressure, limit and time,
+        # the first time above, the time spent above
+        self._excess = np.full((2, n), -np.inf)
+        self._peak = np.zeros((2, n))
+        self._limit = np.zeros((2, n))
+        self._t_peak = np.zeros((2, n))
+        self._t_first = np.full((2, n), np.nan)
+        self._above_s = np.zeros((2, n))
+        self._reached = np.zeros(n, dtype=bool)
+        self._last_levels = np.zeros(n)
 
     def step(self, program: Program, t: float, dt: float) -> None:
         """Advance every chamber over ``dt`` under the program's command at ``t``; set ``ctrl``."""
@@ -55,7 +99,38 @@ class Pneumatics:
         levels = [program.level(name, t) for name in self.names]
         p = [sim.step(xi, vi, lv, lv > 0.0, dt) for sim, xi, vi, lv in zip(self.sims, x, xdot, levels)]
         self.commands[:] = levels
-        d.ctrl[:] = np.minimum(np.maximum(np.array(p) - self.p_atm, 0.0), self.p_max)
+        gauge = np.array(p) - self.p_atm
+        d.ctrl[:] = gauge
+        self._watch(gauge, t + dt, dt, np.array(levels))
+
+    def _watch(self, gauge: np.ndarray, t: float, dt: float, levels: np.ndarray) -> None:
+        # A chamber is watched against its regulator once it has come down to (or up to) the level
+        # it is connected to: one venting after a switch to a lower level is not above it, one the
+        # piston then compresses beyond it is. An exhausting chamber (level 0) has no regulator.
+        self._reached &= levels == self._last_levels
+        self._reached |= (levels > 0.0) & (gauge <= levels + EXCURSION_MARGIN_PA)
+        self._last_levels = levels
+        limit = np.vstack((np.full(len(gauge), self.p_max), np.where(self._reached, levels, np.inf)))
+        excess = gauge - limit
+        above = excess > EXCURSION_MARGIN_PA
+        if not above.any():
+            return
+        self._above_s[above] += dt
+        self._t_first[above & np.isnan(self._t_first)] = t
+        new = above & (excess > self._excess)
+        self._excess[new] = excess[new]
+        self._peak[new] = np.broadcast_to(gauge, excess.shape)[new]
+        self._limit[new] = limit[new]
+        self._t_peak[new] = t
+
+    def excursions(self) -> tuple[Excursion, ...]:
+        """Every chamber that went above the valve's rating or its regulator's level so far, by
+        limit, then by chamber."""
+        return tuple(
+            Excursion(name, kind, float(self._limit[k, i]), float(self._peak[k, i]), float(self._t_peak[k, i]),
+                      float(self._t_first[k, i]), float(self._above_s[k, i]))
+            for k, kind in enumerate(LIMITS) for i, name in enumerate(self.names) if np.isfinite(self._excess[k, i])
+        )
 
     def gauge(self) -> np.ndarray:
         return np.array([s.p - self.p_atm for s in self.sims])

@@ -229,8 +229,14 @@ def _defaults(spec: mujoco.MjSpec, *, params: Params, opts: Options, lag: bool) 
     c["cylinder"] = spec.add_default("cylinder", main)
     a = c["cylinder"].actuator
     a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-    a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    a.ctrlrange = [0.0, params.valve.p_max_Pa]
+    if lag:
+        # the command is the valve's: a supply level in [0, p_max]
+        a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        a.ctrlrange = [0.0, params.valve.p_max_Pa]
+    else:
+        # the command is the chamber's gauge pressure, whatever it is: below atmosphere it pulls,
+        # above the valve's rating it still pushes (Pneumatics reports it, nothing clips it)
+        a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
     a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
     a.biastype = mujoco.mjtBias.mjBIAS_NONE
     if lag:

@@ -13,15 +13,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from phr_sim.errors import ParameterError
-from phr_sim.gait.layout import braking, shaped, valve_levels
+from phr_sim.gait.layout import braking, program_levels, shaped, valve_levels
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve
-from phr_sim.pneumatics.program import Program
+from phr_sim.pneumatics.program import Program, check_program
 from phr_sim.robot import kinematics
 from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B
 from phr_sim.robot.statics import tripod_holds
-from phr_sim.twin.chambers import Pneumatics
+from phr_sim.twin.chambers import Excursion, Pneumatics
 from phr_sim.twin.loop import Recorder, check_actuators, run
 from phr_sim.twin.twin import Twin
 
@@ -42,6 +42,12 @@ class StageReplay:
     rms_error_deg: float  # over [0, tf]
     t_stop_s: float  # when the stroke reaches its stop (nan if it does not)
     impact_speed_m_s: float  # the rod's speed arriving at the stop
+    excursions: tuple[Excursion, ...] = ()  # chambers above the valve's rating or their regulator's level
+
+    @property
+    def over_valve_rating(self) -> tuple[Excursion, ...]:
+        """The chambers that went above the valve's rating (``valve.p_max_Pa``): the valve's damage."""
+        return tuple(e for e in self.excursions if e.limit == "valve_rating")
 
     def metrics(self) -> dict:
         return {
@@ -50,6 +56,8 @@ class StageReplay:
             "rms_error_deg": self.rms_error_deg,
             "t_stop_s": self.t_stop_s,
             "impact_speed_m_s": self.impact_speed_m_s,
+            "chambers_over_valve_rating": len(self.over_valve_rating),
+            "over_pressure": [e.as_dict() for e in self.excursions],
         }
 
 
@@ -77,7 +85,8 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
 
     ``program`` replaces the shaped optimiser pressures by a user's schedule (e.g. a valve
     controller's log, :meth:`Program.from_csv`), on the rig's actuators; the comparison is still
-    with the optimiser's prediction.
+    with the optimiser's prediction. Every program is checked against the valve
+    (:func:`check_program`, the levels of :func:`program_levels`) before the twin runs it.
     """
     if not result.feasible:
         raise ParameterError("an infeasible stage cannot be replayed", value=result.stage.number, hint=result.reason)
@@ -93,6 +102,7 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
         for leg in TRIPOD_A:
             for side in ("thigh_cap", "shank_cap"):
                 settle.hold(f"{leg}_{side}", 0.0, holds[f"{leg}_{side}"])
+        check_program(settle, program_levels(levels, params=params), params=params)
         pn = Pneumatics(twin, chamber)
         run(twin, pn, settle, 0.3, None, None, None)
         twin.data.time = 0.0
@@ -109,6 +119,7 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
                 program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     check_actuators(program, twin)
     duration = max(result.tf_s, sched.switch_times[-1], program.end()) + extra_s
+    check_program(program, program_levels(levels, params=params), params=params, end=duration)
     # On three stance legs the analytic model's one angle is their common angle: we compare the
     # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).
     names = [f"{leg}_{joint}" for leg in legs]
@@ -149,5 +160,5 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
     return StageReplay(
         number, joint, t, theta, pred, sched, result.tf_s,
         float(np.interp(result.tf_s, t, err)), math.degrees(result.stage.range_rad),
-        float(np.sqrt(np.mean(err[inside] ** 2))), t_stop, impact,
+        float(np.sqrt(np.mean(err[inside] ** 2))), t_stop, impact, pn.excursions(),
     )

@@ -11,12 +11,12 @@ from typing import Callable
 import numpy as np
 
 from phr_sim.errors import ParameterError
-from phr_sim.gait.layout import GaitLayout, gait_layout, gait_prediction, gait_program
+from phr_sim.gait.layout import GaitLayout, gait_layout, gait_prediction, gait_program, program_levels
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
-from phr_sim.pneumatics.program import Program
+from phr_sim.pneumatics.program import Program, check_program
 from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B
-from phr_sim.twin.chambers import Pneumatics
+from phr_sim.twin.chambers import Excursion, Pneumatics
 from phr_sim.twin.loop import Recorder, check_actuators, run
 from phr_sim.twin.twin import Twin
 
@@ -40,6 +40,12 @@ class GaitReplay:
     touchdown_speed_m_s: np.ndarray  # per swap: the trunk's downward speed at touchdown
     gas_kg: float  # drawn from the supply, all chambers
     gas_by_chamber_kg: dict[str, float]
+    excursions: tuple[Excursion, ...] = ()  # chambers above the valve's rating or their regulator's level
+
+    @property
+    def over_valve_rating(self) -> tuple[Excursion, ...]:
+        """The chambers that went above the valve's rating (``valve.p_max_Pa``): the valve's damage."""
+        return tuple(e for e in self.excursions if e.limit == "valve_rating")
 
     @property
     def distance_m(self) -> float:
@@ -58,6 +64,8 @@ class GaitReplay:
             "trunk_drop_mm": float(np.max(self.trunk_drop_mm)) if self.trunk_drop_mm.size else 0.0,
             "touchdown_speed_m_s": float(np.max(self.touchdown_speed_m_s)) if self.touchdown_speed_m_s.size else 0.0,
             "gas_kg": self.gas_kg,
+            "chambers_over_valve_rating": len(self.over_valve_rating),
+            "over_pressure": [e.as_dict() for e in self.excursions],
         }
 
 
@@ -96,7 +104,8 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
 
     ``layout`` is :func:`gait_layout`'s (computed from ``results`` and ``levels`` when not given).
     ``program`` replaces the gait's valve program by a user's (its step time is still the
-    optimised stages' one, for the per-step measures).
+    optimised stages' one, for the per-step measures); it is checked against the valve
+    (:func:`check_program`, the levels of :func:`program_levels`) before the twin runs it.
     """
     if not (isinstance(steps, int) and 1 <= steps <= 10_000):
         raise ParameterError("steps out of range", value=steps, allowed="1 to 10000")
@@ -105,7 +114,10 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         raise ParameterError("the gait needs all four stages feasible", value=missing)
     layout = gait_layout(results, params=params, levels=levels) if layout is None else layout
     t_step = layout.step_s
-    program = gait_program(layout, steps, params=params) if program is None else program
+    if program is None:
+        program = gait_program(layout, steps, params=params)  # checked as it is assembled
+    else:
+        check_program(program, program_levels(layout.levels_Pa, params=params), params=params, end=steps * t_step)
     twin = Twin(params=params, rig="free", lag=False)
     check_actuators(program, twin)
     pn = Pneumatics(twin, chamber)
@@ -149,5 +161,5 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         heading_drift_deg=math.degrees(ypr[-1, 0] - ypr[0, 0]), lateral_drift_m=float(pos[-1, 1] - pos[0, 1]),
         max_pitch_deg=float(np.degrees(np.max(np.abs(ypr[:, 1])))), max_roll_deg=float(np.degrees(np.max(np.abs(ypr[:, 2])))),
         foot_slip_m=slip, trunk_drop_mm=np.array(drops), touchdown_speed_m_s=np.array(speeds),
-        gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())),
+        gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())), excursions=pn.excursions(),
     )
