@@ -133,7 +133,7 @@ def test_corrected_below_paper_and_fed_with_optimised_stages(cruised, results):
     assert c["step_length_m"] == pytest.approx(pneumatics_supply.push_step_length(params=P), rel=1e-12)
     assert c["range_m"] == pytest.approx(pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), c["step_length_m"], params=P),
                                          rel=1e-12)
-    assert c["corrections"][0]["range_m"] == 600.0 and len(c["corrections"]) == 9
+    assert c["corrections"][0]["range_m"] == 600.0 and len(c["corrections"]) == 10  # with stance_hold (issue 17)
 
 
 def test_gas_comparison_explains_a_difference(cruised):
@@ -151,18 +151,18 @@ def test_gas_comparison_explains_a_difference(cruised):
 
 
 def test_range_falls_with_body_mass(results):
-    m = analysis_cruise.range_vs_mass([20.0, 30.0, 40.0], params=P, results=results)
+    m = analysis_cruise.range_vs_mass([20.0, 25.0, 30.0], params=P, results=results)  # 40 kg cannot be held (issue 17)
     # the push needs more pressure for more mass, so each step costs more gas
     assert np.all(np.diff(m["push_mean_Pa"]) > 0)
     assert np.all(np.diff(m["range_isothermal_m"]) < 0)
     assert np.all(m["range_adiabatic_m"] < m["range_isothermal_m"])
     # at 30 kg it is the corrected range itself
-    assert m["range_isothermal_m"][1] == pytest.approx(
+    assert m["range_isothermal_m"][2] == pytest.approx(
         pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), None, params=P), rel=1e-9)
 
 
 def test_range_falls_with_bore_and_rises_with_bottle_pressure(results):
-    b = analysis_cruise.range_vs_bore_reoptimised([0.025, 0.032, 0.040], params=P)
+    b = analysis_cruise.range_vs_bore_reoptimised([0.032, 0.036, 0.040], params=P)
     assert np.all(np.diff(b["range_isothermal_m"]) < 0)
     s = analysis_cruise.range_vs_supply(params=P, results=results)
     assert np.all(np.diff(s["bottle_range_isothermal_m"]) > 0)

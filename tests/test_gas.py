@@ -137,6 +137,7 @@ DIRECTIONS = {
     "absolute": -1,
     "regulator_floor": -1,
     "dead_volume": -1,
+    "stance_hold": -1,
     "mass_isothermal": 0,
     "mass_adiabatic": -1,
 }
@@ -160,9 +161,11 @@ def test_corrected_range_lines_move_in_the_documented_direction():
     for c in cr.lines:
         assert c.range_m == pytest.approx(c.bottle_MPa_L / c.gas_per_step_MPa_L * c.step_length_m, rel=1e-12)
         assert c.gas_per_step_kg == pytest.approx(c.gas_per_step_MPa_L * 1e3 / RT, rel=1e-12)
-    # The two ends: 600 m as printed, about 114-126 m corrected (docs/cruising.md).
-    assert cr.line("mass_isothermal").range_m == pytest.approx(125.69, abs=0.01)
-    assert cr.line("mass_adiabatic").range_m == pytest.approx(113.67, abs=0.01)
+    # The two ends: 600 m as printed, about 88-97 m corrected (docs/cruising.md). Issue 17: the
+    # stance's holding charge (three knees from stage 3's 0.15 MPa to the static need, 0.500 MPa)
+    # is counted; before it 125.69 and 113.67 m.
+    assert cr.line("mass_isothermal").range_m == pytest.approx(97.08, abs=0.01)
+    assert cr.line("mass_adiabatic").range_m == pytest.approx(87.79, abs=0.01)
 
 
 def test_corrected_range_inputs():
@@ -183,10 +186,10 @@ def test_corrected_range_inputs():
 
 
 def test_sensitivities():
-    bores = np.array([0.025, 0.032, 0.040])
+    bores = np.array([0.032, 0.036, 0.040])  # a 28 mm bore cannot hold the stance at 0.8 MPa (issue 17)
     r = pneumatics_supply.range_vs_bore(bores)
     assert np.all(np.diff(r) < 0)  # a bigger bore sweeps more gas at the same pressures
-    assert r[1] == pytest.approx(pneumatics_supply.cruising_range(), rel=1e-12)
+    assert r[0] == pytest.approx(pneumatics_supply.cruising_range(), rel=1e-12)
     rb = pneumatics_supply.range_vs_bottle_pressure([10e6, 15e6, 20e6, 30e6])
     assert np.all(np.diff(rb) > 0) and rb[1] == pytest.approx(pneumatics_supply.cruising_range(), rel=1e-12)
     rr = pneumatics_supply.range_vs_regulator([0.6e6, 0.8e6, 1.0e6])

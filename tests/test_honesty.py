@@ -146,3 +146,36 @@ def test_a_replayed_csv_the_valve_cannot_run_is_refused(stages, csv, fragment):
         twin_stage.stage_replay(stages[1], program=Program.from_csv(csv))
     with pytest.raises(ParameterError, match=fragment):
         walk.gait_replay(stages, 1, program=Program.from_csv(csv))
+
+
+# ----- items 4 and 6: the range counts the holding charge; a stance the valve cannot hold is refused -----
+
+from dataclasses import replace  # noqa: E402
+
+from phr_sim.analysis import cruise as analysis_cruise  # noqa: E402
+from phr_sim.pneumatics import supply  # noqa: E402
+from phr_sim.robot import statics  # noqa: E402
+
+
+def test_the_corrected_range_counts_the_stance_holding_charge():
+    """The landed knees must be raised from stage 3's 0.15 MPa to the stance's static need
+    (0.500 MPa on the paper's robot): three cap chambers, counted. Before issue 17 the corrected
+    range left it out (125.69 m); with it 97.08 m (0.01 m tolerance: the printed digits)."""
+    cr = supply.corrected_range()
+    assert statics.stance_knee_need_Pa() == pytest.approx(0.5002e6, abs=0.001e6)
+    gap = cr.line("stance_hold").gas_per_step_kg - cr.line("dead_volume").gas_per_step_kg
+    assert gap == pytest.approx(supply.stance_hold_kg(0.15e6), rel=1e-12)
+    assert gap == pytest.approx(3 * supply.charge_mass("cap", 0.15e6, statics.stance_knee_need_Pa()), rel=1e-12)
+    assert cr.range_m == pytest.approx(87.79, abs=0.01) and cr.line("mass_isothermal").range_m == pytest.approx(97.08, abs=0.01)
+
+
+def test_a_stance_the_valve_cannot_hold_is_refused():
+    """A 35 kg trunk on the paper's robot: the knee needs 0.85 MPa, above the 0.8 MPa valve. The
+    range is refused naming the joint, the pressure and the limit; the mass sweep reports NaN."""
+    heavy = replace(P, trunk=replace(P.trunk, mass_kg=35.0))
+    with pytest.raises(ParameterError, match=r"shank cylinder on its stop \(knee\).*0\.850 MPa.*<= 0\.8 MPa"):
+        supply.corrected_range(params=heavy)
+    with pytest.raises(ParameterError, match="0.850 MPa"):
+        supply.cruising_range(params=heavy)
+    m = analysis_cruise.range_vs_mass([35.0])
+    assert np.isnan(m["range_isothermal_m"][0]) and "0.850 MPa" in m["notes"][0]

@@ -477,7 +477,8 @@ def _range(means, step_m, *, params):
 
 def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
     """Analytic range vs trunk mass: stage 4 re-optimised per mass (its mean pressure changes),
-    stages 1-3 (the swinging leg) unchanged. Infeasible pushes give NaN."""
+    stages 1-3 (the swinging leg) unchanged. Infeasible pushes, and masses whose stance the valve
+    cannot hold (:func:`supply.stance_hold_kg`), give NaN with the reason in ``notes``."""
     results = optimal_stages.optimise_gait(params) if results is None else results
     base = stage_means_Pa(results)
     step_m = pneumatics_supply.push_step_length(params=params)
@@ -489,7 +490,11 @@ def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
             p4.append(math.nan), iso.append(math.nan), ad.append(math.nan), notes.append(r4.reason)
             continue
         means = (*base[:3], r4.mean_pressure_Pa)
-        a, b = _range(means, step_m, params=p)
+        try:
+            a, b = _range(means, step_m, params=p)
+        except ParameterError as exc:  # the valve cannot hold the stance: no range to report
+            p4.append(means[3]), iso.append(math.nan), ad.append(math.nan), notes.append(str(exc))
+            continue
         p4.append(means[3]), iso.append(a), ad.append(b), notes.append(r4.note)
     return {"mass_kg": np.atleast_1d(np.asarray(masses_kg, dtype=float)), "push_mean_Pa": np.array(p4),
             "range_isothermal_m": np.array(iso), "range_adiabatic_m": np.array(ad), "notes": notes}
@@ -497,7 +502,8 @@ def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
 
 def range_vs_bore_reoptimised(bores_m, *, params: Params = DEFAULT) -> dict:
     """Analytic range vs bore (rod scaled with it): all four stages re-optimised per bore (the same
-    torque needs less pressure on a larger piston), the step length kept."""
+    torque needs less pressure on a larger piston), the step length kept. A bore whose stance the
+    valve cannot hold gives NaN with the reason in ``notes``."""
     step_m = pneumatics_supply.push_step_length(params=params)
     ratio = params.cylinder.rod_diameter_m / params.cylinder.bore_m
     bores = np.atleast_1d(np.asarray(bores_m, dtype=float))
@@ -511,7 +517,11 @@ def range_vs_bore_reoptimised(bores_m, *, params: Params = DEFAULT) -> dict:
             notes.append("; ".join(f"stage {n}: {res[n].reason}" for n in bad))
             continue
         means = stage_means_Pa(res)
-        a, b = _range(means, step_m, params=p)
+        try:
+            a, b = _range(means, step_m, params=p)
+        except ParameterError as exc:  # the valve cannot hold the stance on this bore
+            means_out.append(list(means)), iso.append(math.nan), ad.append(math.nan), notes.append(str(exc))
+            continue
         means_out.append(list(means)), iso.append(a), ad.append(b)
         notes.append("; ".join(f"stage {n}: {res[n].note}" for n in (1, 2, 3, 4) if res[n].note))
     return {"bore_m": bores, "stage_means_Pa": np.array(means_out), "range_isothermal_m": np.array(iso),

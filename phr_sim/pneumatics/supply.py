@@ -26,8 +26,9 @@ import numpy as np
 from phr_sim.errors import ParameterError
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.chamber import ChamberSim
-from phr_sim.robot import kinematics
+from phr_sim.robot import kinematics, statics
 from phr_sim.robot.actions import ACTIONS, TRIPOD_A
+from phr_sim.robot.statics import STANCE_LEGS
 
 
 @dataclass(frozen=True)
@@ -319,6 +320,15 @@ class CorrectedRange:
         raise ParameterError("no such correction", value=key, allowed=", ".join(c.key for c in self.lines))
 
 
+def stance_hold_kg(p_landed_Pa: float, *, params: Params = DEFAULT) -> float:
+    """Gas per step (kg) that raises the landed tripod's three knee cap chambers from ``p_landed_Pa``
+    (stage 3's pressure) to the static need of a stance knee (:func:`statics.stance_knee_need_Pa`).
+    :class:`ParameterError` (which joint, which pressure, the limit) when the valve cannot hold the
+    stance (:func:`statics.tripod_holds`)."""
+    statics.tripod_holds(params=params)
+    return STANCE_LEGS * charge_mass("cap", p_landed_Pa, statics.stance_knee_need_Pa(params=params), params=params)
+
+
 def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,
                     *, params: Params = DEFAULT, dropout_Pa: float | None = None) -> CorrectedRange:
     """The paper's count, corrected one step at a time (``docs/cruising.md``).
@@ -337,6 +347,10 @@ def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: f
        it empties to atmosphere.
     6. ``regulator_floor``: the bottle empties only to the regulator's inlet need.
     7. ``dead_volume``: each stroke also charges the chamber's dead volume from atmosphere.
+    7b. ``stance_hold``: the tripod that lands with its knees at stage 3's pressure must hold the
+       trunk: its three knee cap chambers are charged to the static need of a stance knee
+       (:func:`statics.stance_knee_need_Pa`, no margin: the ideal holding charge). A parameter set
+       whose stance the valve cannot hold is refused (:func:`statics.tripod_holds`).
     8. ``mass_isothermal``: the same count as mass of nitrogen, the bottle discharging
        isothermally (equal to 7 by construction: pV at one temperature is mass).
     9. ``mass_adiabatic``: the bottle discharging adiabatically (its gas cools, more is left).
@@ -374,6 +388,9 @@ def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: f
         step_pv(strokes, params=params, absolute=True, dead_volume=False), bottle_floor_pv, L)
     full_pv = step_pv(strokes, params=params, absolute=True, dead_volume=True)
     add("dead_volume", "each stroke also charges the chamber's dead volume", full_pv, bottle_floor_pv, L)
+    full_pv += stance_hold_kg(strokes[2].p_gauge_Pa, params=params) * rt
+    add("stance_hold", "the landed tripod's knees charged from stage 3's pressure to the static need of the stance",
+        full_pv, bottle_floor_pv, L)
     add("mass_isothermal", "as nitrogen mass, bottle discharging isothermally", full_pv,
         budget.usable_isothermal_kg * rt, L)
     add("mass_adiabatic", "as nitrogen mass, bottle discharging adiabatically", full_pv,
@@ -384,13 +401,15 @@ def corrected_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: f
 def cruising_range(stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,
                    *, params: Params = DEFAULT, discharge: str = "isothermal",
                    dropout_Pa: float | None = None) -> float:
-    """The fully corrected range (m) for one bottle, under ``isothermal`` or ``adiabatic`` discharge."""
+    """The fully corrected range (m) for one bottle, under ``isothermal`` or ``adiabatic`` discharge:
+    the strokes and the stance's holding charge (:func:`stance_hold_kg`)."""
     if discharge not in ("isothermal", "adiabatic"):
         raise ParameterError("unknown discharge", value=discharge, allowed="'isothermal' or 'adiabatic'")
     L = _step_length(step_length_m, params=params)
     budget = bottle_budget(params=params, dropout_Pa=dropout_Pa)
     usable = budget.usable_isothermal_kg if discharge == "isothermal" else budget.usable_adiabatic_kg
-    return usable / step_mass(tripod_step(stage_pressures, params=params), params=params) * L
+    strokes = tripod_step(stage_pressures, params=params)
+    return usable / (step_mass(strokes, params=params) + stance_hold_kg(strokes[2].p_gauge_Pa, params=params)) * L
 
 
 def range_vs_bore(bores_m, stage_pressures=DEFAULT_STAGE_PRESSURES_PA, step_length_m: float | None = None,

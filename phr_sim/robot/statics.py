@@ -75,16 +75,10 @@ def stance_trunk_mass(*, params: Params = DEFAULT, legs: int = STANCE_LEGS, carr
     return (params.trunk.mass_kg + carried_legs * leg_mass(params=params)) / legs
 
 
-def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
-    """Gauge pressures (Pa) per actuator that hold ``home``: each cylinder pressed onto its extended stop.
-
-    For each joint the foot load ``N`` and the links' weights give a joint torque ``tau``; along the
-    stroke that is the load ``F = tau / (dl/dtheta)`` (virtual work). The extended stop can only
-    push back (retract), so the cap chamber must supply ``max(0, -F)``. The knee's load retracts its
-    cylinder (about 260 N on a rear leg): its cap pressure is ``valve.hold_margin`` times that, rounded up,
-    the same on every knee. The thigh's load presses its cylinder onto the stop by itself; it gets
-    the valve's minimum pressure as a preload. Rod chambers are vented.
-    """
+def static_need_N(*, params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
+    """The largest force (N) a cap chamber must supply to hold ``home`` per joint (``thigh``,
+    ``shank``) over the feet's ``loads`` (default :func:`foot_loads`): the load along the stroke
+    ``F = tau / (dl/dtheta)`` that retracts the cylinder, 0 where the load presses it onto its stop."""
     loads = foot_loads(params=params) if loads is None else loads
     g = params.gravity_m_s2
     lt, ls = home_lengths(params=params)
@@ -95,7 +89,6 @@ def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | Non
     foot = knee + params.shank.length_m * shank_dir
     shank_com = knee + params.shank.com_m[0] * shank_dir
     thigh_com = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.com_m[0]
-    area = params.cylinder.cap_area_m2
     need = {"thigh": 0.0, "shank": 0.0}
     for N in loads.values():
         tau_knee = (foot[0] - knee[0]) * N - (shank_com[0] - knee[0]) * params.shank.mass_kg * g
@@ -103,6 +96,30 @@ def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | Non
         for joint, tau, th in (("shank", tau_knee, th_s), ("thigh", tau_hip, th_t)):
             load = tau / float(kinematics.length_gradient(joint, th, params=params))
             need[joint] = max(need[joint], -load)
+    return need
+
+
+def stance_knee_need_Pa(*, params: Params = DEFAULT) -> float:
+    """The cap pressure (gauge Pa) that just holds the most loaded knee of a tripod in stance, a foot
+    carrying half the robot's weight (:func:`tripod_holds`' load), without the hold margin or the
+    regulator's rounding: the ideal holding charge of a stance knee."""
+    weight = machine_mass(params=params) * params.gravity_m_s2
+    need = static_need_N(params=params, loads={leg: 0.5 * weight for leg in actions.LEGS})
+    return need["shank"] / params.cylinder.cap_area_m2
+
+
+def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
+    """Gauge pressures (Pa) per actuator that hold ``home``: each cylinder pressed onto its extended stop.
+
+    For each joint the foot load ``N`` and the links' weights give a joint torque ``tau``; along the
+    stroke that is the load ``F = tau / (dl/dtheta)`` (virtual work). The extended stop can only
+    push back (retract), so the cap chamber must supply ``max(0, -F)``. The knee's load retracts its
+    cylinder (about 260 N on a rear leg): its cap pressure is ``valve.hold_margin`` times that, rounded up,
+    the same on every knee. The thigh's load presses its cylinder onto the stop by itself; it gets
+    the valve's minimum pressure as a preload. Rod chambers are vented.
+    """
+    need = static_need_N(params=params, loads=loads)
+    area = params.cylinder.cap_area_m2
     out = {}
     p_min, p_max = params.valve.p_min_Pa, params.valve.p_max_Pa
     for joint in JOINTS:
@@ -110,7 +127,7 @@ def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | Non
         p = max(p_min, round_pressure(p, params.valve.hold_step_Pa))
         if p > p_max:
             raise ParameterError(
-                f"holding the {joint} in home needs more than the valve's maximum pressure",
+                f"holding the {joint} cylinder on its stop ({'knee' if joint == 'shank' else 'hip'}) needs more than the valve's maximum pressure",
                 value=f"{p / 1e6:.3f} MPa",
                 allowed=f"<= {p_max / 1e6:g} MPa",
                 hint="lighten the trunk or move the cylinder pivots",
