@@ -51,19 +51,22 @@ GAIT_HEADING_DEG = 5.0
 
 def stage_passes(replay) -> bool:
     """A stage replay (:class:`phr_sim.twin.stage.StageReplay`) passes when the twin's angle at the
-    optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range."""
-    return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg
+    optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range and no chamber went above
+    the valve's rating (which would damage the valve)."""
+    return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg and not replay.over_valve_rating
 
 
 def stage_metrics(replay) -> dict:
     """The replay's metrics with its verdict (``within_2_percent``), as ``--json`` prints them."""
-    return {**replay.metrics(), "within_2_percent": stage_passes(replay)}
+    return {**replay.metrics(), "within_2_percent": abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg,
+            "passes": stage_passes(replay)}
 
 
 def gait_passes(gait) -> bool:
     """A gait replay (:class:`phr_sim.twin.walk.GaitReplay`) passes when its distance per step is in
-    :data:`GAIT_DISTANCE_PER_STEP_M` and its heading drifts at most :data:`GAIT_HEADING_DEG`."""
-    if gait is None or gait.steps == 0:
+    :data:`GAIT_DISTANCE_PER_STEP_M`, its heading drifts at most :data:`GAIT_HEADING_DEG` and no
+    chamber went above the valve's rating (which would damage the valve)."""
+    if gait is None or gait.steps == 0 or gait.over_valve_rating:
         return False
     lo, hi = GAIT_DISTANCE_PER_STEP_M
     return lo * gait.steps <= gait.distance_m <= hi * gait.steps and abs(gait.heading_drift_deg) <= GAIT_HEADING_DEG
@@ -100,13 +103,17 @@ def verdict(replays: dict, gait, stages: tuple[int, ...] = (1, 2, 3, 4)) -> Verd
     ``stages`` missing from it had no solution to replay) and ``gait`` (anything with ``steps``,
     ``distance_m`` and ``heading_drift_deg``: a GaitReplay or a cruise WalkResult; ``None``: not walked)."""
     missing = [n for n in stages if n not in replays]
-    off = {n: abs(r.theta_end_error_deg) / r.range_deg for n, r in replays.items() if not stage_passes(r)}
+    off = {n: abs(r.theta_end_error_deg) / r.range_deg for n, r in replays.items()
+           if abs(r.theta_end_error_deg) > STAGE_TOLERANCE * r.range_deg}
+    over = sorted(n for n, r in replays.items() if r.over_valve_rating)
     why = []
     if missing:
         why.append("no solution for stage " + ", ".join(map(str, missing)))
     if off:
         why.append("end angle off " + ", ".join(f"{100 * f:.1f} % (stage {n})" for n, f in sorted(off.items()))
                    + f" > {100 * STAGE_TOLERANCE:g} % of range")
+    if over:
+        why.append("a chamber above the valve's rating in stage " + ", ".join(map(str, over)))
     stages_ok = not why
     stages_why = "; ".join(why) if why else f"{len(replays)}/{len(stages)} end angles within {100 * STAGE_TOLERANCE:g} % of range"
     if gait is None or gait.steps == 0:
@@ -118,5 +125,7 @@ def verdict(replays: dict, gait, stages: tuple[int, ...] = (1, 2, 3, 4)) -> Verd
         why.append(f"{per_step:.3f} m per step outside [{lo:g}, {hi:g}] m")
     if not abs(drift) <= GAIT_HEADING_DEG:
         why.append(f"heading drift {drift:.1f} deg beyond {GAIT_HEADING_DEG:g} deg")
+    if gait.over_valve_rating:
+        why.append(f"{len(gait.over_valve_rating)} chambers above the valve's rating")
     gait_why = "; ".join(why) if why else f"{per_step:.3f} m per step, heading drift {drift:.1f} deg"
     return Verdict(stages_ok, stages_why, gait_passes(gait), gait_why)
