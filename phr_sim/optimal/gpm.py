@@ -1455,22 +1455,24 @@ def _problem_key(problem: Problem, meshes: Sequence[Mesh], options: SolverOption
 _MESH_CACHE: "OrderedDict[tuple, MeshTranscription]" = OrderedDict()
 
 
+def _cached(cache: OrderedDict, key: tuple, build: Callable[[], Any]) -> Any:
+    """``cache[key]``, built by ``build()`` when missing; the cache keeps the last
+    :data:`_CACHE_SIZE` entries used (least recently used out first)."""
+    value = cache.get(key)
+    if value is None:
+        value = cache[key] = build()
+        while len(cache) > _CACHE_SIZE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+    return value
+
 def transcribe_problem(problem: Problem, meshes: Sequence[Mesh], options: SolverOptions | None = None) -> MeshTranscription:
     """The NLP of ``problem`` on ``meshes`` (one per phase), cached by structure (the last 32)."""
     if not isinstance(problem, Problem):
         raise ParameterError("transcribe_problem needs a Problem", value=type(problem).__name__)
-    key = _problem_key(problem, meshes, options)
-    tr = _MESH_CACHE.get(key)
-    if tr is None:
-        tr = MeshTranscription(problem, meshes, options)
-        _MESH_CACHE[key] = tr
-        while len(_MESH_CACHE) > _CACHE_SIZE:
-            _MESH_CACHE.popitem(last=False)
-    else:
-        _MESH_CACHE.move_to_end(key)
-        if tr.meshes != tuple(meshes):
-            tr = tr.remeshed(meshes)
-    return tr
+    tr = _cached(_MESH_CACHE, _problem_key(problem, meshes, options), lambda: MeshTranscription(problem, meshes, options))
+    return tr if tr.meshes == tuple(meshes) else tr.remeshed(meshes)
 
 
 def solve_problem(problem: Problem, nodes: int = 10, guess=None, *, mesh_tol: float | None = None,
@@ -1588,15 +1590,7 @@ def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | Non
                             mesh_tol=mesh_tol, mesh_max_iter=mesh_max_iter, options=options,
                             raise_on_failure=raise_on_failure)
         return res.phases[0]
-    key = _structure_key(ocp, nodes, options)
-    tr = _CACHE.get(key)
-    if tr is None:
-        tr = transcribe(ocp, nodes, options)
-        _CACHE[key] = tr
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    else:
-        _CACHE.move_to_end(key)
+    tr = _cached(_CACHE, _structure_key(ocp, nodes, options), lambda: transcribe(ocp, nodes, options))
     first = tr._solve(ocp, guess, tf_guess, raise_on_failure=False)
     if first.success:
         return first

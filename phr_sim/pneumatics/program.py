@@ -12,7 +12,6 @@ from phr_sim.errors import ParameterError
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve as pneumatics_valve
 
-
 #: Instants closer than this are one instant, and a dwell this much short of the minimum action time
 #: is the minimum (s): sums of slot times round differently.
 TIME_TOL_S = 1e-9

@@ -18,7 +18,6 @@ from phr_sim.pneumatics.chamber_kernel import chamber_bank
 from phr_sim.pneumatics.program import Program
 from phr_sim.twin.twin import Twin
 
-
 #: What :class:`Pneumatics` records as an excursion: which limit a chamber went above.
 LIMITS = ("valve_rating", "regulator")
 

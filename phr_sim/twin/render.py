@@ -11,7 +11,6 @@ smaller file than the default at the same quality). A video samples the replay's
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import time
@@ -23,6 +22,7 @@ import numpy as np
 
 from phr_sim.errors import ParameterError, RecordError
 from phr_sim.gait.layout import GaitLayout
+from phr_sim.outputs import check_writable
 from phr_sim.twin.twin import Twin
 
 #: Default picture size (pixels) and frame rate (frames per simulated second).
@@ -48,24 +48,11 @@ def gait_label(layout: GaitLayout) -> Callable[[float], str]:
 
 
 def _check_path(path: str | os.PathLike, suffix: str) -> Path:
+    """``path`` ends in ``suffix`` and can be written (:func:`phr_sim.outputs.check_writable`)."""
     p = Path(path)
     if p.suffix.lower() != suffix:
         raise ParameterError(f"{p} must end in {suffix}", value=p.suffix or "no suffix", allowed=suffix)
-    if p.is_dir():
-        raise RecordError(f"cannot write {p}", hint="it is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise RecordError(f"cannot write {p}", hint=f"directory {parent} does not exist")
-    existed = p.exists()
-    try:
-        with open(p, "ab"):
-            pass
-    except OSError as exc:
-        raise RecordError(f"cannot write {p}", hint=exc.strerror or str(exc)) from None
-    if not existed:
-        with contextlib.suppress(OSError):
-            p.unlink()
-    return p
+    return check_writable(p)
 
 
 def make_renderer(model: mujoco.MjModel, width: int, height: int, *, fast: bool = False) -> mujoco.Renderer:

@@ -11,7 +11,13 @@ from typing import Callable
 import numpy as np
 
 from phr_sim.errors import ParameterError
-from phr_sim.gait.layout import GaitLayout, gait_layout, gait_prediction, gait_program, program_levels
+from phr_sim.gait.layout import (
+    GaitLayout,
+    gait_layout,
+    gait_prediction,
+    gait_program,
+    program_levels,
+)
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.program import Program, check_program
