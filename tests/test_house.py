@@ -129,4 +129,4 @@ def test_package_data_ships_the_designs_and_py_typed():
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     assert '"designs/*.toml"' in text and '"py.typed"' in text
     assert (PKG / "py.typed").is_file() and list((PKG / "designs").glob("*.toml"))
-    assert (ROOT / "LICENSE").read_text(encoding="utf-8").startswith("MIT License") and 'text = "MIT"' in text
+    assert (ROOT / "LICENSE").read_text(encoding="utf-8").startswith("MIT License") and 'license = "MIT"' in text
