@@ -13,7 +13,7 @@ check of an optimised control, the twin's comparisons) is this one integration.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Callable
 
@@ -78,9 +78,19 @@ STAGE_CLAIMS = {
 }
 
 
-@lru_cache(maxsize=32)
+#: The sections of :class:`Params` no stage model reads: parameters sets that differ only in them
+#: share one :class:`Stage` (and so one optimiser NLP, :func:`phr_sim.optimal.stages.transcription`).
+NOT_IN_STAGE = ("foot", "valve", "chamber", "supply", "stroke_profile", "gait")
+
+
 def stage(number: int, *, params: Params = DEFAULT, inertia: str = "links") -> Stage:
-    """Stage ``number`` (1-4) of the tripod gait's swing and push."""
+    """Stage ``number`` (1-4) of the tripod gait's swing and push (one object per distinct set of
+    the parameters its model reads)."""
+    return _stage(number, replace(params, **{name: getattr(DEFAULT, name) for name in NOT_IN_STAGE}), inertia)
+
+
+@lru_cache(maxsize=32)
+def _stage(number: int, params: Params, inertia: str) -> Stage:
     if number not in (1, 2, 3, 4):
         raise ParameterError("unknown stage", value=number, allowed="1, 2, 3 or 4")
     act = action(number)
