@@ -306,6 +306,10 @@ class StrokeProfile(_Checked):
     duration_s: float = _p(0.1, 0.0, 10.0, open_lo=True)  # Sec. 6: "action time of cylinder ... 0.1 s"
 
 
+#: The two ways the stance tripod pushes the body (``[gait] push``).
+PUSHES = ("thigh", "thigh+knee")
+
+
 @dataclass(frozen=True)
 class Gait(_Checked):
     """The tripod gait's timing."""
@@ -314,9 +318,21 @@ class Gait(_Checked):
     # moving): 0.08, 0.1, 0.1 ("also 0.15 MPa" beside Fig. 20's 0.1 s) and 0.3 s. Each stage is
     # optimised at its time, or just inside its feasible window when the time lies outside it.
     stage_times_s: tuple[float, float, float, float] = _p((0.08, 0.1, 0.1, 0.3), 0.0, 10.0, open_lo=True)
+    # How the stance tripod pushes the body (stage 4). "thigh": the thigh cylinders retract with the
+    # knees on their stance stops, as the paper's Sec. 4.2 (the hips rise 67 mm on the paper's
+    # mounting, docs/paper-errata.md). "thigh+knee": thigh and knee cylinders retract together, stop
+    # to stop, the hips held within hip_band_m of their start height (docs/closed-gait.md; it walks
+    # the paper's robot further but does not yet hold the hips level in the twin, issue 16).
+    push: str = "thigh"
+    # The coordinated push's path constraint: the hip height over the stance foot stays within this
+    # of its start height (issue 16: both strokes 248 -> 198 mm end 10.3 mm low, so 10 mm leaves the
+    # knee a little short of its stop).
+    hip_band_m: float = _p(0.010, 0.0, 0.1, open_lo=True)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.push not in PUSHES:
+            raise ParameterError("unknown gait.push", value=self.push, allowed=", ".join(repr(p) for p in PUSHES))
         if len(self.stage_times_s) != 4:
             raise ParameterError("gait.stage_times_s must give the four stages' times", value=self.stage_times_s,
                                  allowed="[shank lift, thigh swing, shank lower, body moving] s")
@@ -415,6 +431,10 @@ def _convert(section: str, key: str, value: Any, template: Any, factor: float) -
         if not isinstance(value, list) or len(value) != len(template):
             raise ParameterError(f"{where} must be an array of {len(template)} numbers", value=value)
         return tuple(_convert(section, key, v, template[0], factor) for v in value)
+    if isinstance(template, str):
+        if not isinstance(value, str):
+            raise ParameterError(f"{where} must be a string", value=value)
+        return value
     if isinstance(template, bool) or not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ParameterError(f"{where} must be a number", value=value)
     if isinstance(template, int) and not isinstance(template, bool) and factor == 1.0:

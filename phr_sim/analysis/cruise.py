@@ -125,6 +125,13 @@ class WalkResult:
     balance_rel_error: float
     kinematic_step_m: float
     levels_Pa: tuple
+    #: the gait quality of the walk (:class:`phr_sim.twin.walk.GaitReplay`), as ``phr run`` reports it
+    trunk_drop_mm: float = math.nan  # the largest fall of the trunk at a tripod swap
+    stance_slip_mm: float = math.nan  # the largest horizontal travel of a stance foot in its push
+    touchdown_speed_m_s: float = math.nan  # the largest downward trunk speed after a swap
+    max_roll_deg: float = math.nan
+    max_pitch_deg: float = math.nan
+    push: str = "thigh"  # [gait] push: how the stance tripod moved the body
     wall_s: float = math.nan
     files: dict = field(default_factory=dict)
     # discharge -> where the bottle reached the regulator's floor ({"t_s", "steps", "distance_m"}), or None
@@ -144,6 +151,12 @@ class WalkResult:
             "gas_by_role_per_step_kg": self.gas_by_role_kg,
             "strokes_at_stop": self.strokes_at_stop,
             "kinematic_step_m": self.kinematic_step_m,
+            "push": self.push,
+            "trunk_drop_mm": self.trunk_drop_mm,
+            "stance_slip_mm": self.stance_slip_mm,
+            "touchdown_speed_m_s": self.touchdown_speed_m_s,
+            "max_roll_deg": self.max_roll_deg,
+            "max_pitch_deg": self.max_pitch_deg,
             "valve_levels_MPa": [x / 1e6 for x in self.levels_Pa],
             "bottle": self.bottle,
             "mass_balance_rel_error": self.balance_rel_error,
@@ -311,6 +324,10 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         gas_by_role_kg=roles, strokes_at_stop=at_stop, bottle=bottle, balance_rel_error=balance,
         kinematic_step_m=kin_step, levels_Pa=tuple(tm.levels_Pa), wall_s=wall, files=files,
         bottle_empty={k: _empty_at(rec.empty.get(k), g.trunk_pos[0], tm.step_s) for k in rec.floors_kg},
+        trunk_drop_mm=float(np.max(g.trunk_drop_mm)) if g.trunk_drop_mm.size else 0.0,
+        stance_slip_mm=1e3 * g.foot_slip_m,
+        touchdown_speed_m_s=float(np.max(g.touchdown_speed_m_s)) if g.touchdown_speed_m_s.size else 0.0,
+        max_roll_deg=g.max_roll_deg, max_pitch_deg=g.max_pitch_deg, push=tm.push,
     )
 
 

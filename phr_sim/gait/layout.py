@@ -19,7 +19,7 @@ Two experiments:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -30,7 +30,7 @@ from phr_sim.pneumatics import valve as pneumatics_valve
 from phr_sim.pneumatics.program import Program
 from phr_sim.robot import kinematics
 from phr_sim.robot.actions import action, tripods
-from phr_sim.robot.statics import landing_time, round_pressure, tripod_holds
+from phr_sim.robot.statics import landing_time, round_pressure, tripod_holds, tripod_load_shares
 
 #: Simulation time between two recorded frames (s): 100 Hz, ten frames per valve action.
 FRAME_S = 0.01
@@ -46,11 +46,46 @@ def valve_levels(results, *, params: Params = DEFAULT) -> tuple[float, ...]:
             continue
         edges = np.arange(0.0, r.tf_s + 1e-12, window)
         edges = np.append(edges[edges < r.tf_s - 1e-9], r.tf_s)
-        for a, b in zip(edges[:-1], edges[1:]):
-            t = np.linspace(a, b, 21)
-            mean = float(np.clip(np.mean(r.pressure(t)), params.valve.p_min_Pa, params.valve.p_max_Pa))
-            out.add(min(round_pressure(mean, params.valve.level_step_Pa), params.valve.p_max_Pa))
+        traces = [r.pressure]
+        if r.push == "thigh+knee":
+            traces = [tr for share in tripod_load_shares(params=params).values()
+                      for tr in _push_traces(r, 3.0 * share, params=params).values()]
+        for trace in traces:
+            for a, b in zip(edges[:-1], edges[1:]):
+                mean = float(np.mean(trace(np.linspace(a, b, 21))))
+                if r.push == "thigh+knee" and mean <= 0.0:
+                    continue  # a chamber exhausted over this window needs no level
+                mean = float(np.clip(mean, params.valve.p_min_Pa, params.valve.p_max_Pa))
+                out.add(min(round_pressure(mean, params.valve.level_step_Pa), params.valve.p_max_Pa))
     return tuple(sorted(out)) or params.valve.levels_Pa
+
+
+def _push_traces(result, scale: float, *, params: Params) -> dict[str, Callable]:
+    """A coordinated push's chamber pressures (gauge Pa, functions of time) for a leg carrying
+    ``scale`` times the model's third of the load: the thigh's rod pressure, and the knee's signed
+    cap-equivalent pressure split into its cap (positive part) and rod chamber (negative part over
+    the area ratio), all scaled by ``scale`` (the trunk's weight and inertia dominate each leg's
+    load, and the push's equations are linear in it)."""
+    ratio = params.cylinder.cap_area_m2 / params.cylinder.rod_area_m2
+    return {"thigh_rod": lambda t: scale * result.pressure(t),
+            "shank_cap": lambda t: scale * np.clip(result.knee_pressure(t), 0.0, None),
+            "shank_rod": lambda t: scale * np.clip(-result.knee_pressure(t) * ratio, 0.0, None)}
+
+
+def push_schedules(result, levels, *, params: Params = DEFAULT) -> dict[str, dict[str, pneumatics_valve.Schedule]]:
+    """The valve schedules of a coordinated push, by hip position (``"f"``, ``"m"``, ``"r"``) and
+    chamber (``"thigh_rod"``, ``"shank_cap"``, ``"shank_rod"``): each leg's traces scaled by three
+    times its share of the tripod's load (:func:`tripod_load_shares`), shaped as a stage's driving
+    chamber is (:func:`shaped`; the knee chambers to the nearest level: they brake a fold that the
+    load drives, where more pressure is not the safe side)."""
+    t = np.linspace(0.0, max(result.tf_s, params.valve.min_action_time_s), 201)
+    tt = np.minimum(t, result.tf_s)
+    out = {}
+    for pos, share in tripod_load_shares(params=params).items():
+        out[pos] = {chamber: pneumatics_valve.shape(t, np.clip(trace(tt), 0.0, params.valve.p_max_Pa), levels, params=params,
+                                                   rounding="up" if chamber == "thigh_rod" else "nearest")
+                    for chamber, trace in _push_traces(result, 3.0 * share, params=params).items()}
+    return out
 
 
 def _trace(result, *, params: Params) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +121,10 @@ class GaitLayout:
     schedules: dict  # stage number -> valve.Schedule of the driving chamber
     brakes: dict  # stage number -> valve.Schedule of the braking chamber, or None (one-sided)
     levels_Pa: tuple
+    #: The push's kind ([gait] push) and, for "thigh+knee", its schedules by hip position and
+    #: chamber (:func:`push_schedules`), which replace ``schedules[4]`` for the stance legs.
+    push: str = "thigh"
+    push_legs: dict = field(default_factory=dict)
 
     @property
     def stage_levels_Pa(self) -> dict:
@@ -107,7 +146,8 @@ def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFA
     windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
                "shank_lower": (lower, lower + slot[2]), "thigh_push": (wait, wait + push)}
     brakes = {n: braking(results[n], levels, params=params) for n in (1, 2, 3, 4)}
-    return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels)
+    legs = push_schedules(results[4], levels, params=params) if results[4].push == "thigh+knee" else {}
+    return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels, results[4].push, legs)
 
 
 def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) -> Program:
@@ -119,7 +159,9 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
     push (stage 4), while the swinging tripod swings its thighs (stage 2) and then lowers its shanks
     (stage 3) to touch down as the push ends. In its slot each valve
     stays open and holds the piston on its stop. Stance knees hold on their stops
-    (:func:`tripod_holds`); a swinging leg keeps the chamber of its last stroke pressurised at the
+    (:func:`tripod_holds`) until the push; in a coordinated push (``layout.push == "thigh+knee"``)
+    they then follow the push's schedules (:func:`push_schedules`) and keep their last level
+    until the tripod swings. A swinging leg keeps the chamber of its last stroke pressurised at the
     lowest supply level.
     """
     sched, brakes, levels, t_step = layout.schedules, layout.brakes, layout.levels_Pa, layout.step_s
@@ -143,8 +185,12 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
             program.hold(f"{leg}_shank_cap", t0, holds[f"{leg}_shank_cap"])
             program.hold(f"{leg}_shank_rod", t0, 0.0)
             program.hold(f"{leg}_thigh_cap", t0 + wait, 0.0)
-            program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4])
-            brake(f"{leg}_thigh_cap", t0 + wait, 4)
+            if layout.push_legs:
+                for chamber, sch in layout.push_legs[leg[1]].items():
+                    program.schedule(f"{leg}_{chamber}", t0 + wait, sch)
+            else:
+                program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4])
+                brake(f"{leg}_thigh_cap", t0 + wait, 4)
             program.hold(f"{leg}_thigh_rod", t0 + wait + push, swing_hold)
         for leg in swing:
             program.hold(f"{leg}_shank_cap", s1, 0.0)
@@ -188,9 +234,12 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
         tau = t - k * t_step
         stance, swing = tripods(k)
         out = {}
+        push = tau - w["thigh_push"][0]
+        stance_knee = (knee, 0.0) if results[4].push != "thigh+knee" or push <= 0.0 else \
+            tuple(float(v) for v in results[4].knee_state(push))
         for leg in stance:
-            out[f"{leg}_thigh"] = state(4, tau - w["thigh_push"][0])
-            out[f"{leg}_shank"] = (knee, 0.0)
+            out[f"{leg}_thigh"] = state(4, push)
+            out[f"{leg}_shank"] = stance_knee
         lower = w["shank_lower"][0]
         shank = state(1, tau) if tau < lower else state(3, tau - lower)
         for leg in swing:

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Literal
 
+import casadi as ca
 import numpy as np
 
 from phr_sim.errors import Infeasible, NotConverged, ParameterError
@@ -33,7 +34,7 @@ from phr_sim.optimal import gpm
 from phr_sim.optimal.nodes import lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import kinematics
-from phr_sim.robot.statics import static_pressure
+from phr_sim.robot.statics import static_pressure, tripod_load_shares
 from phr_sim.robot.strokes import (
     Stage,
     Window,
@@ -70,10 +71,28 @@ class StageResult:
     solve_time_s: float = 0.0
     note: str = ""
     samples: dict = field(default_factory=dict)
+    #: How the push moves the body ([gait] push): "thigh" (knees on their stops) or "thigh+knee"
+    #: (:func:`optimise_push`; the solution's state is then [theta_t, omega_t, theta_s, omega_s]).
+    push: str = "thigh"
 
     def pressure(self, t) -> np.ndarray:
         """The optimised driving-chamber pressure in Pa, polynomial interpolation (eq. 50)."""
         return MPA * np.asarray(self.solution.control(t))[0]
+
+    def knee_pressure(self, t) -> np.ndarray:
+        """A coordinated push's knee pressure in Pa: signed, cap-equivalent (positive in the cap
+        chamber, which holds the knee against its load; negative in the rod chamber)."""
+        if self.push != "thigh+knee":
+            raise ParameterError("only a coordinated push drives the knee", value=self.push)
+        return MPA * np.asarray(self.solution.control(t))[1]
+
+    def knee_state(self, t) -> np.ndarray:
+        """A coordinated push's knee ``[theta_s, omega_s]`` (rad, rad/s), at rest on its end after tf."""
+        if self.push != "thigh+knee":
+            raise ParameterError("only a coordinated push drives the knee", value=self.push)
+        t = np.asarray(t, float)
+        x = np.asarray(self.solution.state(np.clip(t, 0.0, self.tf_s)))[2:4]
+        return np.array([x[0], np.where(t < self.tf_s, x[1], 0.0)])
 
     @property
     def mean_pressure_Pa(self) -> float:
@@ -242,11 +261,99 @@ def optimise(
 
 
 
+def push_hip_height(q, *, params: Params = DEFAULT) -> np.ndarray:
+    """The hip's height over the stance foot (m) at thigh and knee angles ``q = (theta_t, theta_s)``
+    (eq. 12, the foot at the origin); broadcasts over columns."""
+    q = np.asarray(q, float)
+    return -kinematics.foot_position(q[0], q[1], params=params)[1]
+
+
+def optimise_push(*, params: Params = DEFAULT, nodes: int = 20, tf: float | None = None) -> StageResult:
+    """The coordinated push (``[gait] push = "thigh+knee"``): the body moving over three stance legs
+    with thigh and knee driven together (:func:`phr_sim.robot.dynamics.stance_knee_model`).
+
+    From both cylinders extended (the landing pose, at rest) until the thigh cylinder reaches its
+    retracted stop at ``tf`` (default ``[gait] stage_times_s[3]``), the knee free in its stroke; the
+    hip's height over the stance foot stays within ``[gait] hip_band_m`` of its start at every
+    collocation point (a path constraint). The aim is the trunk's forward travel,
+    ``J = -(x_hip(0) - x_hip(tf)) / s + int (p_t^2 + p_s^2) dt / MPa^2`` with ``s`` the push's
+    kinematic travel (so the pressure term only picks among pushes of nearly equal travel). Controls
+    (eq. 50): the thigh's rod pressure in ``[p_min, p_top]``, the knee's signed cap-equivalent
+    pressure from ``-p_top A_rod / A_cap`` (its rod chamber) to ``p_top``, where ``p_top`` is the
+    valve's ``p_max`` over three times the largest load share of a tripod's feet
+    (:func:`phr_sim.robot.statics.tripod_load_shares`): the gait scales each leg's pressures by
+    three times its share, and the most loaded leg must stay within the valve.
+    Never raises for an infeasible problem: the result says why.
+    """
+    from phr_sim.robot.dynamics import stance_knee_model
+
+    st = stage(4, params=params)
+    valve, cyl = params.valve, params.cylinder
+    tf = params.gait.stage_times_s[3] if tf is None else float(tf)
+    if not (math.isfinite(tf) and 0.0 < tf <= 10.0):
+        raise ParameterError("tf out of range", value=tf, allowed="(0, 10] s")
+    knee_lo, knee_hi = kinematics.angle_range("shank", params=params)
+    knee0 = kinematics.stance_knee_angle(params=params)
+    model = stance_knee_model(params=params)
+    q0 = np.array([st.theta_start, knee0])
+    h0 = float(push_hip_height(q0, params=params))
+    x_hip0 = -float(kinematics.foot_position(*q0, params=params)[0])
+    travel = x_hip0 + float(kinematics.foot_position(st.theta_end, knee_lo, params=params)[0])
+    band = params.gait.hip_band_m
+    lo_t, hi_t = sorted((st.theta_start, st.theta_end))
+    # every leg gets the pressures scaled by three times its load share (gait.layout.push_schedules):
+    # the most loaded one must stay within the valve's range
+    top = valve.p_max_Pa / (3.0 * max(tripod_load_shares(params=params).values()))
+    knee_bounds = (-top * cyl.rod_area_m2 / cyl.cap_area_m2, top)
+    bounds = (valve.p_min_Pa, top)
+    f, hip = model.f, model.hip
+    phase = gpm.Phase(
+        dynamics=lambda x, u, p, t: f(x, MPA * u),
+        n_x=4, n_u=2, t0=0.0, tf=tf,
+        x0=[st.theta_start, 0.0, knee0, 0.0], xf=[st.theta_end, None, None, None],
+        x_lb=[lo_t, -20.0, knee_lo, -20.0], x_ub=[hi_t, 20.0, knee_hi, 20.0],
+        u_lb=[bounds[0] / MPA, knee_bounds[0] / MPA], u_ub=[bounds[1] / MPA, knee_bounds[1] / MPA],
+        running_cost=lambda x, u, p, t: u[0] ** 2 + u[1] ** 2,
+        terminal_cost=lambda x0, xf, t0, tf_, p: (hip(ca.vertcat(xf[0], xf[2]))[0] - x_hip0) / travel,
+        path=lambda x, u, p, t: [hip(ca.vertcat(x[0], x[2]))[1] - h0], n_path=1, path_lb=[-band], path_ub=[band],
+        x_scale=[abs(lo_t), 10.0, abs(knee_lo), 10.0], u_scale=[1.0, 1.0],
+    )
+
+    def guess(t):
+        s = np.clip(np.asarray(t, float) / tf, 0.0, 1.0)
+        lt = cyl.length_max_m - cyl.stroke_m * s
+        th = kinematics.joint_angle("thigh", lt, params=params)
+        kn = kinematics.joint_angle("shank", lt, params=params)
+        rate = cyl.stroke_m / tf
+        x = np.array([th, np.gradient(th, t) if np.ndim(t) and np.size(t) > 1 else np.zeros_like(th),
+                      kn, np.gradient(kn, t) if np.ndim(t) and np.size(t) > 1 else np.zeros_like(kn)])
+        del rate
+        u = np.array([np.full_like(s, 0.5), np.full_like(s, 0.3)])
+        return x, u
+
+    try:
+        sol = gpm.solve_problem(gpm.Problem([phase]), nodes=nodes, guess=guess).phases[0]
+    except (Infeasible, NotConverged) as exc:
+        reason = f"the optimiser found no coordinated push ({exc.status}"
+        reason += f"; binding: {exc.binding})" if exc.binding else ")"
+        return StageResult(st, "paper", "single", False, reason, tf, bounds, None, push="thigh+knee")
+    t = np.linspace(0.0, sol.tf, 201)
+    x = sol.state(t)
+    samples = {"t": t, "theta": x[0], "omega": x[1], "theta_knee": x[2], "omega_knee": x[3],
+               "hip_height_m": push_hip_height(x[[0, 2]], params=params), "p_Pa": MPA * sol.u[0],
+               "p_knee_Pa": MPA * sol.u[1]}
+    return StageResult(st, "paper", "single", True, "", float(sol.tf), bounds, window(st, *bounds), sol,
+                       float(sol.objective), int(sol.iterations), float(sol.solve_time), "", samples, push="thigh+knee")
+
+
 def optimise_gait(params: Params = DEFAULT, *, formulation: Formulation = "paper", actuation: Actuation = "single",
                   nodes: int = 20) -> dict[int, StageResult]:
     """The four stages of the gait optimised (:func:`optimise`), by stage number; all must be feasible
-    (:class:`ParameterError` names the ones that are not and why)."""
-    res = {n: optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)}
+    (:class:`ParameterError` names the ones that are not and why). With ``[gait] push =
+    "thigh+knee"`` stage 4 is the coordinated push (:func:`optimise_push`)."""
+    res = {n: optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3)}
+    res[4] = optimise_push(params=params, nodes=nodes) if params.gait.push == "thigh+knee" else \
+        optimise(4, formulation, actuation, nodes=nodes, params=params)
     bad = [n for n, r in res.items() if not r.feasible]
     if bad:
         raise ParameterError("the gait needs all four stages feasible", value=bad,

@@ -155,11 +155,16 @@ def step_mass(strokes, *, params: Params = DEFAULT, absolute: bool = True, dead_
 
 def push_step_length(*, params: Params = DEFAULT) -> float:
     """The body's advance in one step: the hip's horizontal travel over the stance foot during the
-    push (thigh cylinder 248 -> 198 mm, knee on its stance stop), from kinematics.body_state."""
+    push, from kinematics.body_state: thigh cylinder 248 -> 198 mm with the knee on its stance stop
+    (``[gait] push = "thigh"``, 195.6 mm on the paper's robot) or with the knee cylinder retracting
+    from its stance stop to its other stop as well (``"thigh+knee"``, 110.2 mm)."""
     push = kinematics.sec6_motions(samples=2, params=params)["thigh_push"]
     theta = push.pendulum.theta1
     zero = np.zeros_like(theta)
-    hip = kinematics.body_state(theta, zero, zero, kinematics.stance_knee_angle(params=params), params=params).p
+    knee = kinematics.stance_knee_angle(params=params)
+    if params.gait.push == "thigh+knee":
+        knee = np.array([knee, kinematics.angle_range("shank", params=params)[0]])
+    hip = kinematics.body_state(theta, zero, zero, knee, params=params).p
     return float(abs(hip[0, -1] - hip[0, 0]))
 
 

@@ -284,3 +284,80 @@ def paper_torque(joint: str, theta, force, *, params: Params = DEFAULT) -> np.nd
     n = R0r1 - r2.reshape((2,) + (1,) * theta.ndim)
     l = np.hypot(n[0], n[1])
     return force / l * np.einsum("i...,i...->...", R0r1, np.array([-n[1], n[0]]))
+
+
+@dataclass(frozen=True)
+class StanceKneeModel:
+    """Two-degree-of-freedom body moving, ``x' = f(x, p)``: ``x = [theta_t, omega_t, theta_s,
+    omega_s]`` (thigh and knee angles and rates), ``p = [p_thigh, p_knee]`` in Pa: the thigh's
+    rod-side pressure (it retracts) and the knee's signed cap-equivalent net pressure."""
+
+    f: ca.Function  # (x[4], p[2]) -> x'[4]
+    energy: ca.Function  # x[4] -> T + V
+    mass: ca.Function  # q[2] -> M(q), 2 x 2
+    gravity: ca.Function  # q[2] -> -dV/dq
+    hip: ca.Function  # q[2] -> the hip relative to the stance foot, eq. (12)
+    lever: ca.Function  # q[2] -> (dl_t/dtheta_t, dl_s/dtheta_s)
+    legs: int
+
+    def rhs(self, x, p) -> np.ndarray:
+        """``f`` evaluated on numbers: the state derivative as a numpy array."""
+        return np.asarray(self.f(np.asarray(x, float), np.asarray(p, float))).ravel()
+
+
+def stance_knee_model(*, params: Params = DEFAULT, legs: int = 3, carried_legs: int | None = None) -> StanceKneeModel:
+    """Body moving over ``legs`` stance legs with thigh and knee driven together (Sec. 4.2 extended
+    by the knee joint): generalised coordinates ``q = (theta_t, theta_s)``.
+
+    The parts are :func:`stance_model`'s, the knee now free: the hip at ``-R0 (r01 + R1 r12)``
+    (eq. 12), the trunk translating with it, thigh and shank links, the thigh cylinder between trunk
+    and thigh, the shank cylinder between thigh and shank. With ``T = 1/2 q'^T M(q) q'``,
+    ``M = sum_i m_i J_i^T J_i + J_i dphi_i^T dphi_i`` and ``V = g sum_i m_i e2^T c_i``,
+    Lagrange's equations (22) read ``M q'' + (dM/dq q') q' - 1/2 d(q'^T M q')/dq + dV/dq = Q`` with
+    ``Q = (F_t dl_t/dtheta_t, F_s dl_s/dtheta_s)`` by virtual work (each cylinder's length depends
+    on its own joint only). ``legs`` stance legs move alike, each with its two cylinders.
+    """
+    if not (isinstance(legs, int) and 1 <= legs <= 6):
+        raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
+    carried = legs if carried_legs is None else carried_legs
+    if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
+        raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
+    th_t, th_s = ca.SX.sym("theta_t"), ca.SX.sym("theta_s")
+    w_t, w_s = ca.SX.sym("omega_t"), ca.SX.sym("omega_s")
+    q, qd = ca.vertcat(th_t, th_s), ca.vertcat(w_t, w_s)
+    p = ca.SX.sym("p", 2)
+    R0 = _R(th_t)
+    hip = -R0 @ (_vec((params.thigh.length_m, 0.0)) + _R(th_s) @ _vec((params.shank.length_m, 0.0)))  # eq. (12)
+    trunk_mass = params.trunk.mass_kg + carried * leg_mass(params=params)
+    trunk = Part("trunk", trunk_mass, 0.0, hip + _vec((0.0, params.trunk.com_height_m)), ca.SX(0))
+    tp, sp = params.thigh_pendulum, params.shank_pendulum
+    thigh_cyl, l_t = _cylinder_parts("thigh_cyl", hip + _vec(tp.r2_m), hip + R0 @ _vec(tp.r1_m), params=params)
+    knee_pos = hip + R0 @ _vec((params.thigh.length_m, 0.0))
+    shank_cyl, l_s = _cylinder_parts("shank_cyl", knee_pos + R0 @ _vec(sp.r2_m), knee_pos + R0 @ _R(th_s) @ _vec(sp.r1_m),
+                                     params=params)
+    leg = [_link_part("thigh", params.thigh, hip, th_t), _link_part("shank", params.shank, knee_pos, th_t + th_s),
+           *thigh_cyl, *shank_cyl]
+    parts = [trunk] + [Part(x.name, legs * x.mass, legs * x.inertia, x.com, x.angle) for x in leg]
+    g = params.gravity_m_s2
+    M = ca.SX.zeros(2, 2)
+    V = ca.SX(0)
+    for part in parts:
+        J = ca.jacobian(part.com, q)
+        dphi = ca.jacobian(part.angle, q)
+        M += part.mass * (J.T @ J) + part.inertia * (dphi.T @ dphi)
+        V += part.mass * g * part.com[1]
+    lever = ca.vertcat(ca.jacobian(l_t, th_t), ca.jacobian(l_s, th_s))
+    Q = legs * ca.vertcat(cylinder_force(p[0], "rod", params=params), cylinder_force(p[1], "net", params=params)) * lever
+    dV = ca.jacobian(V, q).T
+    coriolis = ca.jacobian(M @ qd, q) @ qd - 0.5 * ca.jacobian(qd.T @ M @ qd, q).T
+    qdd = ca.solve(M, Q - coriolis - dV)
+    x = ca.vertcat(th_t, w_t, th_s, w_s)
+    return StanceKneeModel(
+        f=ca.Function("stance_knee_f", [x, p], [ca.vertcat(w_t, qdd[0], w_s, qdd[1])], ["x", "p"], ["xdot"]),
+        energy=ca.Function("stance_knee_energy", [x], [0.5 * qd.T @ M @ qd + V], ["x"], ["E"]),
+        mass=ca.Function("stance_knee_mass", [q], [M], ["q"], ["M"]),
+        gravity=ca.Function("stance_knee_gravity", [q], [-dV], ["q"], ["tau"]),
+        hip=ca.Function("stance_knee_hip", [q], [hip], ["q"], ["hip"]),
+        lever=ca.Function("stance_knee_lever", [q], [lever], ["q"], ["dl"]),
+        legs=legs,
+    )

@@ -131,14 +131,36 @@ def tripod_holds(*, params: Params = DEFAULT) -> dict[str, float]:
 
 
 def push_rise_m(*, params: Params = DEFAULT) -> float:
-    """How far a push raises the hips over the stance foot, knee on its stance stop (m): 67 mm with
-    the paper's mounting (docs/paper-errata.md), about 0 with a push arc that straddles the vertical."""
+    """How far a push raises the hips over the stance foot, stop to stop (m). ``[gait] push =
+    "thigh"``: the knee on its stance stop, 67 mm with the paper's mounting (docs/paper-errata.md),
+    about 0 with a push arc that straddles the vertical. ``"thigh+knee"``: the knee cylinder
+    retracts with the thigh's, -10.3 mm on the paper's robot (the hips end a little low)."""
     thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params=params)
     knee = kinematics.stance_knee_angle(params=params)
-    return float(kinematics.foot_position(thigh_extended, knee, params=params)[1] - kinematics.foot_position(thigh_retracted, knee, params=params)[1])
+    knee_end = kinematics.angle_range("shank", params=params)[0] if params.gait.push == "thigh+knee" else knee
+    return float(kinematics.foot_position(thigh_extended, knee, params=params)[1] - kinematics.foot_position(thigh_retracted, knee_end, params=params)[1])
 
 
 def landing_time(*, params: Params = DEFAULT) -> float:
     """How long the trunk takes to come down onto a tripod that landed short: free fall over the
     push's rise (:func:`push_rise_m`), with 20 % to settle."""
     return 1.2 * math.sqrt(2.0 * max(push_rise_m(params=params), 0.0) / params.gravity_m_s2)
+
+
+def tripod_load_shares(*, params: Params = DEFAULT) -> dict[str, float]:
+    """Each stance foot's share of a tripod's load at mid-push, by hip position (``"f"``, ``"m"``,
+    ``"r"``; tripod B mirrors tripod A): a tripod is statically determinate, so the three vertical
+    loads follow from the vertical balance and the two moments about the centre of mass (trunk
+    frame, the centre of mass at the trunk's ``com_forward_m`` weighted by its share of the mass).
+    The feet stand ahead of their hips by the mean of the push's start and end offsets
+    (:func:`push_rise_m`'s poses). On the paper's rectangle the middle foot carries half the load."""
+    thigh_retracted, thigh_extended = kinematics.angle_range("thigh", params=params)
+    knee = kinematics.stance_knee_angle(params=params)
+    knee_end = kinematics.angle_range("shank", params=params)[0] if params.gait.push == "thigh+knee" else knee
+    ahead = -0.5 * float(kinematics.foot_position(thigh_extended, knee, params=params)[0]
+                         + kinematics.foot_position(thigh_retracted, knee_end, params=params)[0])
+    com_x = params.trunk.mass_kg * params.trunk.com_forward_m / machine_mass(params=params)
+    feet = np.array([[hip_position(leg, params=params)[0] + ahead, hip_position(leg, params=params)[1]] for leg in TRIPOD_A])
+    A = np.vstack([np.ones(3), feet[:, 0], feet[:, 1]])
+    shares = np.linalg.solve(A, [1.0, com_x, 0.0])
+    return {leg[1]: float(x) for leg, x in zip(TRIPOD_A, shares)}
