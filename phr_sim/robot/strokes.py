@@ -86,11 +86,11 @@ NOT_IN_STAGE = ("foot", "valve", "chamber", "supply", "stroke_profile", "gait")
 def stage(number: int, *, params: Params = DEFAULT, inertia: str = "links") -> Stage:
     """Stage ``number`` (1-4) of the tripod gait's swing and push (one object per distinct set of
     the parameters its model reads)."""
-    return _stage(number, replace(params, **{name: getattr(DEFAULT, name) for name in NOT_IN_STAGE}), inertia)
+    return _stage(number, inertia, params=replace(params, **{name: getattr(DEFAULT, name) for name in NOT_IN_STAGE}))
 
 
 @lru_cache(maxsize=32)
-def _stage(number: int, params: Params, inertia: str) -> Stage:
+def _stage(number: int, inertia: str, *, params: Params) -> Stage:
     if number not in (1, 2, 3, 4):
         raise ParameterError("unknown stage", value=number, allowed="1, 2, 3 or 4")
     act = action(number)
