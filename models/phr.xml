@@ -32,7 +32,7 @@
   <compiler angle="radian" autolimits="true"/>
 
   <option timestep="0.0005" cone="elliptic" jacobian="sparse">
-    <flag island="disable"/>
+    <flag filterparent="disable" island="disable"/>
   </option>
 
   <default>
@@ -49,6 +49,9 @@
         <geom group="3"/>
         <default class="foot">
           <geom size="0.015 0 0" contype="1" priority="1" solref="0.004" solimp="0.95 0.99"/>
+        </default>
+        <default class="part">
+          <geom contype="2" conaffinity="2" condim="1" solref="0.004" solimp="0.95 0.99" density="0"/>
         </default>
       </default>
       <default class="thigh"/>
@@ -80,6 +83,7 @@
       <inertial pos="0.16 0 0" mass="30" diaginertia="0.809 9.05 9.809"/>
       <joint name="root" class="main" type="free"/>
       <geom name="trunk" class="visual" size="0.95 0.28 0.05" type="box" material="trunk"/>
+      <geom name="trunk_part" class="part" size="0.95 0.28 0.05" type="box"/>
       <site name="imu"/>
       <site name="lf_hip" pos="0.65 0.3 0"/>
       <site name="lf_thigh_cyl_base" pos="0.3775 0.3 0.03175"/>
@@ -97,6 +101,7 @@
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="lf_thigh" class="thigh"/>
         <geom name="lf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+        <geom name="lf_thigh_part" class="part" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <site name="lf_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
         <site name="lf_knee" pos="-0.25 0 0"/>
         <site name="lf_shank_cyl_base" pos="-0.0525 0 -0.05825"/>
@@ -104,6 +109,7 @@
           <inertial pos="-0.223 0 0" mass="0.8154" diaginertia="9.17325e-05 0.00865097 0.00865097"/>
           <joint name="lf_shank" class="shank"/>
           <geom name="lf_shank" class="visual" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+          <geom name="lf_shank_part" class="part" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <geom name="lf_foot" class="foot" pos="-0.338 0 0" material="foot"/>
           <site name="lf_shank_cyl_end" pos="-0.1555 0 -0.05825"/>
           <site name="lf_foot" size="0.01875" pos="-0.338 0 0"/>
@@ -112,10 +118,12 @@
           <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
           <joint name="lf_shank_tube" class="cylinder_tube" ref="-0.4399"/>
           <geom name="lf_shank_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+          <geom name="lf_shank_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <body name="lf_shank_rod" pos="-0.198 0 0">
             <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
             <joint name="lf_shank_stroke" class="cylinder_rod"/>
             <geom name="lf_shank_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+            <geom name="lf_shank_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
             <site name="lf_shank_rod_end"/>
           </body>
         </body>
@@ -124,10 +132,12 @@
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="lf_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="lf_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+        <geom name="lf_thigh_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <body name="lf_thigh_rod" pos="-0.198 0 0">
           <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
           <joint name="lf_thigh_stroke" class="cylinder_rod"/>
           <geom name="lf_thigh_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+          <geom name="lf_thigh_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
           <site name="lf_thigh_rod_end"/>
         </body>
       </body>
@@ -135,6 +145,7 @@
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="lm_thigh" class="thigh"/>
         <geom name="lm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+        <geom name="lm_thigh_part" class="part" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <site name="lm_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
         <site name="lm_knee" pos="-0.25 0 0"/>
         <site name="lm_shank_cyl_base" pos="-0.0525 0 -0.05825"/>
@@ -142,6 +153,7 @@
           <inertial pos="-0.223 0 0" mass="0.8154" diaginertia="9.17325e-05 0.00865097 0.00865097"/>
           <joint name="lm_shank" class="shank"/>
           <geom name="lm_shank" class="visual" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+          <geom name="lm_shank_part" class="part" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <geom name="lm_foot" class="foot" pos="-0.338 0 0" material="foot"/>
           <site name="lm_shank_cyl_end" pos="-0.1555 0 -0.05825"/>
           <site name="lm_foot" size="0.01875" pos="-0.338 0 0"/>
@@ -150,10 +162,12 @@
           <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
           <joint name="lm_shank_tube" class="cylinder_tube" ref="-0.4399"/>
           <geom name="lm_shank_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+          <geom name="lm_shank_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <body name="lm_shank_rod" pos="-0.198 0 0">
             <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
             <joint name="lm_shank_stroke" class="cylinder_rod"/>
             <geom name="lm_shank_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+            <geom name="lm_shank_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
             <site name="lm_shank_rod_end"/>
           </body>
         </body>
@@ -162,10 +176,12 @@
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="lm_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="lm_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+        <geom name="lm_thigh_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <body name="lm_thigh_rod" pos="-0.198 0 0">
           <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
           <joint name="lm_thigh_stroke" class="cylinder_rod"/>
           <geom name="lm_thigh_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+          <geom name="lm_thigh_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
           <site name="lm_thigh_rod_end"/>
         </body>
       </body>
@@ -173,6 +189,7 @@
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="lr_thigh" class="thigh"/>
         <geom name="lr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+        <geom name="lr_thigh_part" class="part" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <site name="lr_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
         <site name="lr_knee" pos="-0.25 0 0"/>
         <site name="lr_shank_cyl_base" pos="-0.0525 0 -0.05825"/>
@@ -180,6 +197,7 @@
           <inertial pos="-0.223 0 0" mass="0.8154" diaginertia="9.17325e-05 0.00865097 0.00865097"/>
           <joint name="lr_shank" class="shank"/>
           <geom name="lr_shank" class="visual" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+          <geom name="lr_shank_part" class="part" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <geom name="lr_foot" class="foot" pos="-0.338 0 0" material="foot"/>
           <site name="lr_shank_cyl_end" pos="-0.1555 0 -0.05825"/>
           <site name="lr_foot" size="0.01875" pos="-0.338 0 0"/>
@@ -188,10 +206,12 @@
           <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
           <joint name="lr_shank_tube" class="cylinder_tube" ref="-0.4399"/>
           <geom name="lr_shank_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+          <geom name="lr_shank_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <body name="lr_shank_rod" pos="-0.198 0 0">
             <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
             <joint name="lr_shank_stroke" class="cylinder_rod"/>
             <geom name="lr_shank_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+            <geom name="lr_shank_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
             <site name="lr_shank_rod_end"/>
           </body>
         </body>
@@ -200,10 +220,12 @@
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="lr_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="lr_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+        <geom name="lr_thigh_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <body name="lr_thigh_rod" pos="-0.198 0 0">
           <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
           <joint name="lr_thigh_stroke" class="cylinder_rod"/>
           <geom name="lr_thigh_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+          <geom name="lr_thigh_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
           <site name="lr_thigh_rod_end"/>
         </body>
       </body>
@@ -211,6 +233,7 @@
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="rf_thigh" class="thigh"/>
         <geom name="rf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+        <geom name="rf_thigh_part" class="part" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <site name="rf_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
         <site name="rf_knee" pos="-0.25 0 0"/>
         <site name="rf_shank_cyl_base" pos="-0.0525 0 -0.05825"/>
@@ -218,6 +241,7 @@
           <inertial pos="-0.223 0 0" mass="0.8154" diaginertia="9.17325e-05 0.00865097 0.00865097"/>
           <joint name="rf_shank" class="shank"/>
           <geom name="rf_shank" class="visual" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+          <geom name="rf_shank_part" class="part" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <geom name="rf_foot" class="foot" pos="-0.338 0 0" material="foot"/>
           <site name="rf_shank_cyl_end" pos="-0.1555 0 -0.05825"/>
           <site name="rf_foot" size="0.01875" pos="-0.338 0 0"/>
@@ -226,10 +250,12 @@
           <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
           <joint name="rf_shank_tube" class="cylinder_tube" ref="-0.4399"/>
           <geom name="rf_shank_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+          <geom name="rf_shank_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <body name="rf_shank_rod" pos="-0.198 0 0">
             <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
             <joint name="rf_shank_stroke" class="cylinder_rod"/>
             <geom name="rf_shank_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+            <geom name="rf_shank_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
             <site name="rf_shank_rod_end"/>
           </body>
         </body>
@@ -238,10 +264,12 @@
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="rf_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="rf_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+        <geom name="rf_thigh_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <body name="rf_thigh_rod" pos="-0.198 0 0">
           <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
           <joint name="rf_thigh_stroke" class="cylinder_rod"/>
           <geom name="rf_thigh_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+          <geom name="rf_thigh_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
           <site name="rf_thigh_rod_end"/>
         </body>
       </body>
@@ -249,6 +277,7 @@
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="rm_thigh" class="thigh"/>
         <geom name="rm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+        <geom name="rm_thigh_part" class="part" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <site name="rm_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
         <site name="rm_knee" pos="-0.25 0 0"/>
         <site name="rm_shank_cyl_base" pos="-0.0525 0 -0.05825"/>
@@ -256,6 +285,7 @@
           <inertial pos="-0.223 0 0" mass="0.8154" diaginertia="9.17325e-05 0.00865097 0.00865097"/>
           <joint name="rm_shank" class="shank"/>
           <geom name="rm_shank" class="visual" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+          <geom name="rm_shank_part" class="part" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <geom name="rm_foot" class="foot" pos="-0.338 0 0" material="foot"/>
           <site name="rm_shank_cyl_end" pos="-0.1555 0 -0.05825"/>
           <site name="rm_foot" size="0.01875" pos="-0.338 0 0"/>
@@ -264,10 +294,12 @@
           <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
           <joint name="rm_shank_tube" class="cylinder_tube" ref="-0.4399"/>
           <geom name="rm_shank_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+          <geom name="rm_shank_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <body name="rm_shank_rod" pos="-0.198 0 0">
             <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
             <joint name="rm_shank_stroke" class="cylinder_rod"/>
             <geom name="rm_shank_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+            <geom name="rm_shank_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
             <site name="rm_shank_rod_end"/>
           </body>
         </body>
@@ -276,10 +308,12 @@
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="rm_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="rm_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+        <geom name="rm_thigh_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <body name="rm_thigh_rod" pos="-0.198 0 0">
           <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
           <joint name="rm_thigh_stroke" class="cylinder_rod"/>
           <geom name="rm_thigh_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+          <geom name="rm_thigh_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
           <site name="rm_thigh_rod_end"/>
         </body>
       </body>
@@ -287,6 +321,7 @@
         <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
         <joint name="rr_thigh" class="thigh"/>
         <geom name="rr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+        <geom name="rr_thigh_part" class="part" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <site name="rr_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
         <site name="rr_knee" pos="-0.25 0 0"/>
         <site name="rr_shank_cyl_base" pos="-0.0525 0 -0.05825"/>
@@ -294,6 +329,7 @@
           <inertial pos="-0.223 0 0" mass="0.8154" diaginertia="9.17325e-05 0.00865097 0.00865097"/>
           <joint name="rr_shank" class="shank"/>
           <geom name="rr_shank" class="visual" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
+          <geom name="rr_shank_part" class="part" size="0.012 0.169" pos="-0.169 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <geom name="rr_foot" class="foot" pos="-0.338 0 0" material="foot"/>
           <site name="rr_shank_cyl_end" pos="-0.1555 0 -0.05825"/>
           <site name="rr_foot" size="0.01875" pos="-0.338 0 0"/>
@@ -302,10 +338,12 @@
           <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
           <joint name="rr_shank_tube" class="cylinder_tube" ref="-0.4399"/>
           <geom name="rr_shank_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+          <geom name="rr_shank_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
           <body name="rr_shank_rod" pos="-0.198 0 0">
             <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
             <joint name="rr_shank_stroke" class="cylinder_rod"/>
             <geom name="rr_shank_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+            <geom name="rr_shank_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
             <site name="rr_shank_rod_end"/>
           </body>
         </body>
@@ -314,15 +352,62 @@
         <inertial pos="-0.069 0 0" mass="0.257" diaginertia="5.14e-05 0.00053 0.00053"/>
         <joint name="rr_thigh_tube" class="cylinder_tube" ref="-2.54953"/>
         <geom name="rr_thigh_tube" class="visual" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="tube"/>
+        <geom name="rr_thigh_tube_part" class="part" size="0.02 0.069" pos="-0.069 0 0" quat="0.707107 0 0.707107 0" type="capsule"/>
         <body name="rr_thigh_rod" pos="-0.198 0 0">
           <inertial pos="0.058 0 0" mass="0.043" diaginertia="7.74e-07 0.000215 0.000215"/>
           <joint name="rr_thigh_stroke" class="cylinder_rod"/>
           <geom name="rr_thigh_rod" class="visual" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule" material="rod"/>
+          <geom name="rr_thigh_rod_part" class="part" size="0.006 0.058" pos="0.058 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
           <site name="rr_thigh_rod_end"/>
         </body>
       </body>
     </body>
   </worldbody>
+
+  <contact>
+    <exclude body1="lf_thigh" body2="lf_shank"/>
+    <exclude body1="lf_thigh_tube" body2="lf_thigh_rod"/>
+    <exclude body1="lf_shank_tube" body2="lf_shank_rod"/>
+    <exclude body1="lf_thigh" body2="lf_thigh_rod"/>
+    <exclude body1="lf_shank" body2="lf_shank_rod"/>
+    <exclude body1="lf_thigh" body2="lf_shank_tube"/>
+    <exclude body1="trunk" body2="lf_thigh_tube"/>
+    <exclude body1="lm_thigh" body2="lm_shank"/>
+    <exclude body1="lm_thigh_tube" body2="lm_thigh_rod"/>
+    <exclude body1="lm_shank_tube" body2="lm_shank_rod"/>
+    <exclude body1="lm_thigh" body2="lm_thigh_rod"/>
+    <exclude body1="lm_shank" body2="lm_shank_rod"/>
+    <exclude body1="lm_thigh" body2="lm_shank_tube"/>
+    <exclude body1="trunk" body2="lm_thigh_tube"/>
+    <exclude body1="lr_thigh" body2="lr_shank"/>
+    <exclude body1="lr_thigh_tube" body2="lr_thigh_rod"/>
+    <exclude body1="lr_shank_tube" body2="lr_shank_rod"/>
+    <exclude body1="lr_thigh" body2="lr_thigh_rod"/>
+    <exclude body1="lr_shank" body2="lr_shank_rod"/>
+    <exclude body1="lr_thigh" body2="lr_shank_tube"/>
+    <exclude body1="trunk" body2="lr_thigh_tube"/>
+    <exclude body1="rf_thigh" body2="rf_shank"/>
+    <exclude body1="rf_thigh_tube" body2="rf_thigh_rod"/>
+    <exclude body1="rf_shank_tube" body2="rf_shank_rod"/>
+    <exclude body1="rf_thigh" body2="rf_thigh_rod"/>
+    <exclude body1="rf_shank" body2="rf_shank_rod"/>
+    <exclude body1="rf_thigh" body2="rf_shank_tube"/>
+    <exclude body1="trunk" body2="rf_thigh_tube"/>
+    <exclude body1="rm_thigh" body2="rm_shank"/>
+    <exclude body1="rm_thigh_tube" body2="rm_thigh_rod"/>
+    <exclude body1="rm_shank_tube" body2="rm_shank_rod"/>
+    <exclude body1="rm_thigh" body2="rm_thigh_rod"/>
+    <exclude body1="rm_shank" body2="rm_shank_rod"/>
+    <exclude body1="rm_thigh" body2="rm_shank_tube"/>
+    <exclude body1="trunk" body2="rm_thigh_tube"/>
+    <exclude body1="rr_thigh" body2="rr_shank"/>
+    <exclude body1="rr_thigh_tube" body2="rr_thigh_rod"/>
+    <exclude body1="rr_shank_tube" body2="rr_shank_rod"/>
+    <exclude body1="rr_thigh" body2="rr_thigh_rod"/>
+    <exclude body1="rr_shank" body2="rr_shank_rod"/>
+    <exclude body1="rr_thigh" body2="rr_shank_tube"/>
+    <exclude body1="trunk" body2="rr_thigh_tube"/>
+  </contact>
 
   <equality>
     <connect name="lf_thigh_pin" class="phr" site1="lf_thigh_rod_end" site2="lf_thigh_cyl_end"/>

@@ -42,6 +42,14 @@ RANGE_TOLERANCE = 0.2
 BALANCE_RTOL = 1e-9
 
 
+#: Design check (analysis.design_check): a pivot on the trunk may stand this far outside its side
+#: outline (m); two parts not meant to touch may overlap this much (m: MuJoCo's contacts at rest
+#: sink by micrometres); two legs' parts must stay this far apart over the gait (m).
+PIVOT_MARGIN_M = 0.0
+PENETRATION_MAX_M = 0.5e-3
+LEG_CLEARANCE_MIN_M = 0.010
+
+
 #: Acceptance of the gait: distance of 4 steps and heading drift (issue targets).
 GAIT_DISTANCE_PER_STEP_M = (0.15, 0.25)
 

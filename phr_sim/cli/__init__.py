@@ -16,7 +16,7 @@ import traceback
 
 from phr_sim import __version__
 from phr_sim import params as params_mod
-from phr_sim.cli import cruise, kinematics, optimise, paper, replay, run, sweep, video, view, walk
+from phr_sim.cli import check, cruise, kinematics, optimise, paper, replay, run, sweep, video, view, walk
 from phr_sim.cli.common import HelpFormatter, Parser
 from phr_sim.errors import (
     Infeasible,
@@ -29,7 +29,7 @@ from phr_sim.errors import (
 
 EXIT_CODES = {ParameterError: 2, RecordError: 2, Infeasible: 3, UnstableSimulation: 4, NotConverged: 5}
 #: The commands in the order ``phr --help`` lists them.
-COMMANDS = (run, kinematics, optimise, replay, walk, cruise, sweep, paper, video, view)
+COMMANDS = (run, kinematics, optimise, replay, walk, cruise, check, sweep, paper, video, view)
 
 
 def build_parser() -> Parser:

@@ -35,6 +35,33 @@ from phr_sim.robot.statics import holding_pressures, stance_trunk_mass
 RIGS = ("free", "single_leg", "stance")
 
 
+#: The collision bits (``contype``/``conaffinity``): the floor has MuJoCo's default 1/1, a foot
+#: 1/0 (it touches the floor only), the robot's parts (class ``part``) 2/2: every link, tube and
+#: rod touches the trunk and every other part but not the floor, less the pairs of
+#: :func:`part_excludes`.
+PART_BIT = 2
+
+
+def hinged_pairs(leg: str) -> tuple[tuple[str, str], ...]:
+    """The body pairs of one leg that overlap by construction: the knee (thigh and shank overlap at
+    their hinge), each rod in its tube, each rod's end on the link it is pinned to, and the knee
+    cylinder's tube hinged on the thigh. Their contacts are excluded and no check measures them."""
+    return (
+        (f"{leg}_thigh", f"{leg}_shank"),
+        (f"{leg}_thigh_tube", f"{leg}_thigh_rod"),
+        (f"{leg}_shank_tube", f"{leg}_shank_rod"),
+        (f"{leg}_thigh_rod", f"{leg}_thigh"),
+        (f"{leg}_shank_rod", f"{leg}_shank"),
+        (f"{leg}_shank_tube", f"{leg}_thigh"),
+    )
+
+
+def part_excludes(leg: str) -> tuple[tuple[str, str], ...]:
+    """The body pairs of one leg whose contacts the model excludes: :func:`hinged_pairs`, and the
+    thigh cylinder's tube against the trunk, which carries its pivot O2 (on the paper's robot the
+    tube lies against the trunk's side; the design check still measures how far it goes in). The
+    thigh against the trunk is not excluded: a leg mounted beside the trunk clears it."""
+    return hinged_pairs(leg) + (("trunk", f"{leg}_thigh_tube"),)
 
 
 @dataclass(frozen=True)
@@ -209,6 +236,15 @@ def _defaults(spec: mujoco.MjSpec, *, params: Params, opts: Options, lag: bool) 
     g.friction = [params.foot.friction, 0.005, 0.0001]
     g.solref = opts.contact.solref
     g.solimp = opts.contact.solimp
+    # The robot's parts against each other (PART_BIT): frictionless, as stiff as the foot's contact.
+    c["part"] = spec.add_default("part", c["collision"])
+    g = c["part"].geom
+    g.contype = PART_BIT
+    g.conaffinity = PART_BIT
+    g.condim = 1
+    g.density = 0.0
+    g.solref = opts.contact.solref
+    g.solimp = opts.contact.solimp
     c["thigh"] = spec.add_default("thigh", main)
     c["shank"] = spec.add_default("shank", main)
     c["cylinder_tube"] = spec.add_default("cylinder_tube", main)
@@ -295,6 +331,10 @@ def _cylinder(
         name=f"{name}_tube", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, -tube_len, 0.0, 0.0],
         size=[tube_radius, 0.0, 0.0], material="tube", default=c["visual"],
     )
+    tube.add_geom(
+        name=f"{name}_tube_part", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, -tube_len, 0.0, 0.0],
+        size=[tube_radius, 0.0, 0.0], default=c["part"],
+    )
     # The rod's frame sits at its pin O3 when the cylinder is retracted (slide qpos 0).
     rod = tube.add_body(name=f"{name}_rod", pos=[-cyl.length_min_m, 0.0, 0.0])
     _inertial(rod, cyl.rod_mass_kg, [cyl.rod_com_m, 0.0, 0.0], tube_inertia(cyl.rod_mass_kg, cyl.rod_inertia_kg_m2, cyl.rod_diameter_m / 2.0))
@@ -302,6 +342,10 @@ def _cylinder(
     rod.add_geom(
         name=f"{name}_rod", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, 2.0 * cyl.rod_com_m, 0.0, 0.0],
         size=[cyl.rod_diameter_m / 2.0, 0.0, 0.0], material="rod", default=c["visual"],
+    )
+    rod.add_geom(
+        name=f"{name}_rod_part", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, 2.0 * cyl.rod_com_m, 0.0, 0.0],
+        size=[cyl.rod_diameter_m / 2.0, 0.0, 0.0], default=c["part"],
     )
     rod.add_site(name=f"{name}_rod_end", pos=[0.0, 0.0, 0.0])
 
@@ -317,6 +361,10 @@ def _leg(trunk: mujoco.MjsBody, leg: str, *, params: Params, c: dict, theta2: di
         name=f"{leg}_thigh", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + to_mj((th.length_m, 0.0)),
         size=[th.radius_m, 0.0, 0.0], material="link", default=c["visual"],
     )
+    thigh.add_geom(
+        name=f"{leg}_thigh_part", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + to_mj((th.length_m, 0.0)),
+        size=[th.radius_m, 0.0, 0.0], default=c["part"],
+    )
     thigh.add_site(name=f"{leg}_thigh_cyl_end", pos=to_mj(params.thigh_pendulum.r1_m))
     knee = to_mj((th.length_m, 0.0))
     thigh.add_site(name=f"{leg}_knee", pos=knee)
@@ -327,6 +375,10 @@ def _leg(trunk: mujoco.MjsBody, leg: str, *, params: Params, c: dict, theta2: di
     shank.add_geom(
         name=f"{leg}_shank", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + tip,
         size=[sh.radius_m * 0.8, 0.0, 0.0], material="link", default=c["visual"],
+    )
+    shank.add_geom(
+        name=f"{leg}_shank_part", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0] + tip,
+        size=[sh.radius_m * 0.8, 0.0, 0.0], default=c["part"],
     )
     shank.add_site(name=f"{leg}_shank_cyl_end", pos=to_mj(params.shank_pendulum.r1_m))
     shank.add_geom(name=f"{leg}_foot", pos=tip, material="foot", default=c["foot"])
@@ -378,6 +430,8 @@ def build(
     spec.option.jacobian = _JACOBIANS[opts.jacobian]
     if not opts.islands:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    # A link collides with its parent body too (a thigh with the trunk), less part_excludes' pairs.
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
     spec.option.gravity = [0.0, 0.0, -params.gravity_m_s2]
     c = _defaults(spec, params=params, opts=opts, lag=lag)
     _materials(spec)
@@ -398,10 +452,14 @@ def build(
     m = stance_trunk_mass(params=params) if rig == "stance" else tr.mass_kg
     _inertial(trunk, m, [tr.com_forward_m, 0.0, tr.com_height_m], [m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0])
     trunk.add_geom(name="trunk", type=mujoco.mjtGeom.mjGEOM_BOX, size=[a / 2.0, b / 2.0, h / 2.0], material="trunk", default=c["visual"])
+    trunk.add_geom(name="trunk_part", type=mujoco.mjtGeom.mjGEOM_BOX, size=[a / 2.0, b / 2.0, h / 2.0], default=c["part"])
     trunk.add_site(name="imu", pos=[0.0, 0.0, 0.0])
     for leg in legs:
         _leg(trunk, leg, params=params, c=c, theta2=theta2)
 
+    for leg in legs:
+        for body1, body2 in part_excludes(leg):
+            spec.add_exclude(bodyname1=body1, bodyname2=body2)
     for leg in legs:
         for joint in JOINTS:
             n = f"{leg}_{joint}"

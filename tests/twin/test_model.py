@@ -22,6 +22,8 @@ from phr_sim.params import Params
 from phr_sim.robot import actions, kinematics, so2, statics
 from phr_sim.robot import mass as robot_mass
 from phr_sim.twin import model as twin_model
+from phr_sim.twin.twin import Twin
+from tests import factories
 
 ROOT = Path(__file__).resolve().parents[2]
 P = Params()
@@ -228,15 +230,25 @@ def test_actuators_are_the_piston_areas_and_the_lag(model):
     assert no_lag.na == 0 and set(no_lag.actuator_dyntype.tolist()) == {int(mujoco.mjtDyn.mjDYN_NONE)}
 
 
-def test_only_feet_collide_and_visuals_are_visual(model):
+def test_feet_touch_the_floor_parts_each_other_and_visuals_nothing(model):
+    parts = 0
     for g in range(model.ngeom):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g)
         collides = model.geom_contype[g] or model.geom_conaffinity[g]
         if name.endswith("_foot"):
             assert model.geom_contype[g] == 1 and model.geom_conaffinity[g] == 0  # the floor, never another foot
+        elif name.endswith("_part"):
+            # links, tubes, rods and the trunk: each other (PART_BIT), never the floor (bit 1)
+            assert model.geom_contype[g] == model.geom_conaffinity[g] == twin_model.PART_BIT, name
+            assert model.geom_group[g] == 3, name
+            parts += 1
         else:
             assert not collides, name
             assert model.geom_group[g] == 2, name
+    assert parts == 1 + 6 * 6  # the trunk, and per leg thigh, shank, two tubes, two rods
+    # a link collides with its parent too, less the hinged and pinned pairs (and the tube on the trunk)
+    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT
+    assert model.nexclude == 6 * len(twin_model.part_excludes("lf"))
 
 
 def test_pins_connect_the_rod_end_to_the_driven_link(model):
@@ -369,3 +381,22 @@ def test_islands_off_by_default():
     flag = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     assert _compile().opt.disableflags & flag
     assert not _compile(options=twin_model.Options(islands=True)).opt.disableflags & flag
+
+
+def test_links_collide_with_the_trunk_and_each_other():
+    # The closed-gait legs on the paper's 1.9 m trunk box: the front and rear thighs stand 65 mm in
+    # it. The model makes those contacts (before #17 only the feet had any); the hinged and pinned
+    # pairs of part_excludes make none, and the paper's robot makes none at home.
+    def part_contacts(params):
+        twin = Twin(params=params, lag=False)
+        m, d = twin.model, twin.data
+        mujoco.mj_forward(m, d)
+        name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))  # noqa: E731
+        return {(name(c.geom[0]), name(c.geom[1])): c.dist for c in d.contact[: d.ncon]
+                if m.geom_contype[c.geom[0]] & twin_model.PART_BIT and m.geom_contype[c.geom[1]] & twin_model.PART_BIT}
+
+    old = part_contacts(factories.robot(design="closed_gait", size_m=(1.90, 0.56, 0.10)))
+    for leg in ("lf", "rf", "lr", "rr"):
+        assert old[(f"{leg}_thigh_part", "trunk_part")] == pytest.approx(-0.065, abs=0.5e-3)
+    assert not any("thigh_tube" in a or "thigh_tube" in b for a, b in old)  # excluded: hinged on the trunk
+    assert part_contacts(factories.robot()) == {}
