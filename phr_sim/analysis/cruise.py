@@ -57,14 +57,15 @@ def stage_means_Pa(results: dict[int, optimal_stages.StageResult]) -> tuple[floa
 
 
 class _Frames:
-    """The walk's recorder: the trunk, the cylinders and every chamber's draw per frame, and the
-    bottle debited with each frame's draws (so the bottle is an account of its own, not a sum
-    taken at the end). Fans out to ``inner`` (e.g. a TwinRecorder writing MCAP)."""
+    """The walk's recorder: the trunk, the cylinders, every chamber's draw and the gas all chambers
+    have pushed back to the regulator per frame, and the bottle debited with each frame's draws (so
+    the bottle is an account of its own, not a sum taken at the end). Fans out to ``inner`` (e.g.
+    a TwinRecorder writing MCAP)."""
 
     def __init__(self, inner=None, m0_kg: float = 0.0, floors_kg: dict | None = None, step_s: float = math.inf):
         self.inner = inner
         self.step_s = step_s
-        self.t, self.pos, self.quat, self.ext, self.drawn = [], [], [], [], []
+        self.t, self.pos, self.quat, self.ext, self.drawn, self.pushed = [], [], [], [], [], []
         self.bottle_kg = m0_kg
         self._last = None
         self.floors_kg = floors_kg or {}  # discharge -> the mass left in the bottle at the regulator's floor
@@ -92,6 +93,7 @@ class _Frames:
         self.quat.append(np.array(q, dtype=float))
         self.ext.append(np.array(twin.data.qpos[pn.stroke_qpos], dtype=float))
         self.drawn.append(drawn)
+        self.pushed.append(float(np.sum(pn.bank.m_pushed)))
         self._debit(drawn)
         for discharge, floor in self.floors_kg.items():
             if discharge not in self.empty and self.bottle_kg <= floor:
@@ -122,7 +124,9 @@ class WalkResult:
     gas_by_role_kg: dict  # action or "hold:<kind>" -> per step
     strokes_at_stop: dict  # action -> fraction of its strokes that reached the stop within the window
     bottle: dict  # the bottle's account: m0, loss, end pressures
-    balance_rel_error: float
+    balance_rel_error: float  # mass_balance: the bottle's loss against stored + vented + pushed back - air drawn in
+    gas_account_kg: dict  # all chambers: drawn, air, vented, pushed, stored (Pneumatics.accounts)
+    push_back_per_step: tuple  # per step: gas pushed back to the regulator / gas drawn
     kinematic_step_m: float
     levels_Pa: tuple
     wall_s: float = math.nan
@@ -136,6 +140,12 @@ class WalkResult:
     def over_valve_rating(self) -> tuple:
         """The chambers that went above the valve's rating (which would damage the valve)."""
         return tuple(e for e in self.excursions if e.limit == "valve_rating")
+
+    @property
+    def push_back_share(self) -> float:
+        """The gas pushed back to the relieving regulators over the walk, a share of the gas drawn."""
+        a = self.gas_account_kg
+        return a["pushed"] / a["drawn"] if a["drawn"] > 0.0 else math.nan
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg",
@@ -154,6 +164,9 @@ class WalkResult:
             "valve_levels_MPa": [x / 1e6 for x in self.levels_Pa],
             "bottle": self.bottle,
             "mass_balance_rel_error": self.balance_rel_error,
+            "gas_account_kg": self.gas_account_kg,
+            "push_back_share": self.push_back_share,
+            "push_back_share_per_step": list(self.push_back_per_step),
             "bottle_empty": self.bottle_empty,
             "chambers_over_valve_rating": len(self.over_valve_rating),
             "over_pressure": [e.as_dict() for e in self.excursions],
@@ -163,18 +176,24 @@ class WalkResult:
         return d
 
 
-def mass_balance(bottle_loss_kg: float, drawn_kg) -> float:
-    """Relative error between the bottle's loss and the sum of the chambers' draws (kg each)."""
-    total = math.fsum(float(x) for x in drawn_kg)
-    if total == 0.0:
-        return abs(bottle_loss_kg)
-    return abs(bottle_loss_kg - total) / total
+def mass_balance(bottle_loss_kg: float, account: dict) -> float:
+    """Relative error between the bottle's loss and what the chambers hold and let go of:
+    ``stored + vented + pushed - air`` (kg, :meth:`Pneumatics.accounts` summed over the chambers).
+
+    The bottle is debited with the chambers' draws; the other side leaves the draws out, so a flow
+    counted on the wrong account, a stored mass that does not follow the flows, or a bottle debited
+    with something else shows here."""
+    held = math.fsum((account["stored"], account["vented"], account["pushed"], -account["air"]))
+    if bottle_loss_kg == 0.0:
+        return abs(held)
+    return abs(bottle_loss_kg - held) / abs(bottle_loss_kg)
 
 
 def check_mass_balance(result: WalkResult, rtol: float = BALANCE_RTOL) -> None:
-    """Raise if the bottle's loss over the walk differs from the chambers' draws by more than rtol."""
+    """Raise if the bottle's loss over the walk differs from stored + vented + pushed back - air
+    drawn in by more than rtol."""
     if not result.balance_rel_error <= rtol:
-        raise ParameterError("mass balance broken: the bottle's loss is not what the chambers drew",
+        raise ParameterError("mass balance broken: the bottle's loss is not what the chambers stored and let go",
                              value=result.balance_rel_error, allowed=f"<= {rtol:g} relative")
 
 
@@ -215,6 +234,19 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
     return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))
 
 
+def push_back_per_step(t, drawn, pushed, step_s: float, steps: int) -> tuple[float, ...]:
+    """Per step: the gas pushed back to the regulators over it, a share of the gas drawn over it.
+    ``t`` the frame times from 0 (s), ``drawn`` and ``pushed`` the totals of all chambers at them
+    (kg); each step runs from the frame nearest ``k step_s`` to the one nearest ``(k + 1) step_s``."""
+    t, drawn, pushed = (np.asarray(v, dtype=float) for v in (t, drawn, pushed))
+    marks = [int(np.argmin(np.abs(t - k * step_s))) for k in range(steps + 1)]
+    out = []
+    for a, b in zip(marks, marks[1:]):
+        d = drawn[b] - drawn[a]
+        out.append(float((pushed[b] - pushed[a]) / d) if d > 0.0 else math.nan)
+    return tuple(out)
+
+
 def _p_end(loss_kg: float, budget, *, params: Params, discharge: str) -> float | None:
     return float(pneumatics_supply.bottle_pressure(loss_kg, params=params, discharge=discharge)) / 1e6 if loss_kg < budget.m0_kg else None
 
@@ -229,8 +261,10 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
     names = list(by_chamber)
     total = math.fsum(by_chamber.values())
     loss = budget.m0_kg - rec.bottle_kg
-    balance = mass_balance(loss, by_chamber.values())
+    account = {k: math.fsum(v.tolist()) for k, v in g.gas_account_kg.items()}
+    balance = mass_balance(loss, account)
     t = np.array([0.0] + rec.t)
+    shares = push_back_per_step(t, [0.0] + [float(np.sum(x)) for x in rec.drawn], [0.0] + rec.pushed, tm.step_s, steps)
     per_step = total / steps
     kin_step = pneumatics_supply.push_step_length(params=params)
 
@@ -318,6 +352,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         heading_drift_deg=heading, gas_kg=total, gas_per_step_kg=per_step, gas_per_m_kg=gpm_, range_m=rng,
         range_adiabatic_m=rng_ad, note=note, gas_by_chamber_kg=by_chamber, gas_by_kind_kg=kinds,
         gas_by_role_kg=roles, strokes_at_stop=at_stop, bottle=bottle, balance_rel_error=balance, excursions=g.excursions,
+        gas_account_kg=account, push_back_per_step=shares,
         kinematic_step_m=kin_step, levels_Pa=tuple(tm.levels_Pa), wall_s=wall, files=files,
         bottle_empty={k: _empty_at(rec.empty.get(k), g.trunk_pos[0], tm.step_s) for k in rec.floors_kg},
     )

@@ -71,6 +71,13 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     ratios = [(k, cmpd[f"range_simulated_to_{k}"]) for k in ("corrected", "as_applied")]
     print("simulated range / analytic: " + ", ".join(f"{k.replace('_', ' ')} {opt(r, '.2f')}" for k, r in ratios)
           + f" (agreement: within {acceptance.RANGE_TOLERANCE:.0%})")
+    acc = s["gas_account_kg"]
+    print(f"\nsimulated walk's gas (g): drawn {acc['drawn'] * 1e3:.3f} = stored {acc['stored'] * 1e3:.3f} + vented "
+          f"{acc['vented'] * 1e3:.3f} + pushed back {acc['pushed'] * 1e3:.3f} - air drawn in {acc['air'] * 1e3:.3f} "
+          f"(mass balance against the bottle {s['mass_balance_rel_error']:.1e} relative)")
+    print_table(["step", "pushed back / drawn"],
+                [[str(k + 1), opt(x, ".3f")] for k, x in enumerate(s["push_back_share_per_step"])]
+                + [["walk", opt(s["push_back_share"], ".3f")]])
     print(f"\nsimulated gas at the kinematic step: {cmpd['range_at_kinematic_step_with_simulated_gas_m']:.1f} m")
     if cmpd["note"]:
         print(cmpd["note"])

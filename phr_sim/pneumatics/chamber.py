@@ -36,22 +36,35 @@ _LAMBDA_H = 2.0
 class ChamberState:
     """One chamber of one cylinder: absolute pressure, stored gas mass and the gas accounts.
 
-    ``m_in_kg`` counts all gas that entered (from the supply, or air drawn back in from
-    atmosphere while exhausting below it), ``m_out_kg`` all that left (to atmosphere, or back
-    through the valve to the relieving regulator); ``m_drawn_kg`` is the part of ``m_in_kg`` that
-    came from the supply, the debit on the bottle. So ``m - m(0) = m_in - m_out`` always.
+    Four accounts, each integrated from its own flow: ``m_drawn_kg`` the gas that came from the
+    supply (the debit on the bottle), ``m_air_kg`` the air drawn in from atmosphere (a chamber
+    exhausting below it), ``m_vented_kg`` the gas let out to atmosphere, ``m_pushed_kg`` the gas
+    pushed back through the valve to the relieving regulator (a chamber above its supply level).
+    The stored mass is integrated from the net flow, so ``m - m(0) + vented + pushed - air = drawn``
+    holds to rounding (:attr:`m_in_kg` = drawn + air, :attr:`m_out_kg` = vented + pushed).
     ``area_m2`` and ``dead_volume_m3`` are the chamber's geometry: volume ``area * x + dead``;
     ``x_m`` is the piston travel the state refers to (where the last step ended).
     """
 
     p_abs_Pa: float
     m_kg: float
-    m_in_kg: float
-    m_out_kg: float
     m_drawn_kg: float
+    m_air_kg: float
+    m_vented_kg: float
+    m_pushed_kg: float
     area_m2: float
     dead_volume_m3: float
     x_m: float = 0.0
+
+    @property
+    def m_in_kg(self) -> float:
+        """All gas that entered: from the supply and from atmosphere."""
+        return self.m_drawn_kg + self.m_air_kg
+
+    @property
+    def m_out_kg(self) -> float:
+        """All gas that left: to atmosphere and back to the regulator."""
+        return self.m_vented_kg + self.m_pushed_kg
 
     def p_gauge_Pa(self, *, params: Params = DEFAULT) -> float:
         return self.p_abs_Pa - params.supply.atmosphere_Pa
@@ -85,7 +98,7 @@ def chamber_at_rest(side: str, x: float = 0.0, *, params: Params = DEFAULT, p_ab
         raise ParameterError("chamber pressure must be positive (absolute)", value=p, allowed="> 0 Pa abs")
     V = area * max(float(x), 0.0) + dead
     m = p * V / (params.supply.gas_constant_J_kg_K * params.supply.temperature_K)
-    return ChamberState(p, m, 0.0, 0.0, 0.0, area, dead, float(x))
+    return ChamberState(p, m, 0.0, 0.0, 0.0, 0.0, area, dead, float(x))
 
 
 @dataclass(frozen=True)
@@ -205,7 +218,7 @@ def chamber_derivatives(state: ChamberState, x: float, xdot: float, supply_p: fl
 
 def _advance(M: _Model, A: float, Vd: float, p: float, m: float, x_state: float, x: float, xdot: float,
              port: int, p_port: float, dt: float):
-    """RK4 on ``w = p V^n``, m and the three mass accounts.
+    """RK4 on ``w = p V^n``, m and the mass that came in and went out.
 
     ``dw/dt = n V^(n-1) R (T_s qm_in - T_ch qm_out) = n R T_s V^(n-1) qm_in - n w qm_out / m``.
     ``w`` is the polytropic invariant: a closed chamber keeps it exactly; for n = 1 the deviation
@@ -214,7 +227,9 @@ def _advance(M: _Model, A: float, Vd: float, p: float, m: float, x_state: float,
     linearisation of the flow law (the laminar stretch near equilibrium).
     Where the caller's ``x`` differs from where the last step ended (``x_state``; a physics
     engine's positions are not exactly ``x + xdot dt``), the gas first follows the piston without
-    flow, ``w`` kept: ``p *= (V(x_state) / V(x))^n``. Returns (p, m, dm_in, dm_out, dm_drawn, steps).
+    flow, ``w`` kept: ``p *= (V(x_state) / V(x))^n``. Returns (p, m, dm_in, dm_out, steps): the
+    port is fixed over the step, so ``dm_in`` is drawn from the supply (port 1) or air from
+    atmosphere (port -1), ``dm_out`` pushed back to the regulator (1) or vented (-1): :func:`_credit`.
     """
     n, R, T_s = M.n, M.R, M.T_s
     if x != x_state:
@@ -238,18 +253,18 @@ def _advance(M: _Model, A: float, Vd: float, p: float, m: float, x_state: float,
     def rates(w, mm, V):
         pp = w / V**n
         if port == 0:
-            return 0.0, 0.0, 0.0, 0.0
+            return 0.0, 0.0, 0.0
         if p_port >= pp:
             q = _qm(M, p_port, pp, T_s)
-            return cn * V ** (n - 1.0) * q, q, 0.0, (q if port == 1 else 0.0)
+            return cn * V ** (n - 1.0) * q, q, 0.0
         T_ch = pp * V / (mm * R)
         q = _qm(M, pp, p_port, T_ch)
         # n R T_ch V^(n-1) q = n (w / m) q: the outflow leaves at the chamber's temperature.
-        return -n * w * q / mm, 0.0, q, 0.0
+        return -n * w * q / mm, 0.0, q
 
     V0 = vol(0.0)
     w = p * V0**n
-    din = dout = ddrawn = 0.0
+    din = dout = 0.0
     tau = 0.0
     for _ in range(steps):
         Vm, V1 = vol(tau + 0.5 * h), vol(tau + h)
@@ -267,9 +282,16 @@ def _advance(M: _Model, A: float, Vd: float, p: float, m: float, x_state: float,
         m += c * (m1 + 2.0 * (m2 + m3) + m4)
         din += c * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
         dout += c * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
-        ddrawn += c * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
         tau += h
-    return w / vol(dt) ** n, m, din, dout, ddrawn, steps
+    return w / vol(dt) ** n, m, din, dout, steps
+
+
+def _credit(port: int, din: float, dout: float) -> tuple[float, float, float, float]:
+    """A step's gain ``din`` and loss ``dout`` as (drawn, air, vented, pushed): through a port
+    open to the supply (``port`` 1) they are drawn and pushed back, else air and vented."""
+    if port == 1:
+        return din, 0.0, 0.0, dout
+    return 0.0, din, dout, 0.0
 
 
 def _check_dt(dt: float) -> float:
@@ -286,10 +308,15 @@ def chamber_step(state: ChamberState, x: float, xdot: float, supply_p: float, co
     dt = _check_dt(dt)
     port, p_port = _port(M, float(supply_p), command_open)
     x, xdot = float(x), float(xdot)
-    p, m, din, dout, ddrawn, _ = _advance(M, state.area_m2, state.dead_volume_m3, state.p_abs_Pa, state.m_kg,
-                                          state.x_m, x, xdot, port, p_port, dt)
-    return ChamberState(p, m, state.m_in_kg + din, state.m_out_kg + dout, state.m_drawn_kg + ddrawn,
-                        state.area_m2, state.dead_volume_m3, x + xdot * dt)
+    p, m, din, dout, _ = _advance(M, state.area_m2, state.dead_volume_m3, state.p_abs_Pa, state.m_kg,
+                                  state.x_m, x, xdot, port, p_port, dt)
+    return _accounted(state, p, m, _credit(port, din, dout), x + xdot * dt)
+
+
+def _accounted(state: ChamberState, p: float, m: float, credit: tuple[float, float, float, float], x_end: float) -> ChamberState:
+    drawn, air, vented, pushed = credit
+    return ChamberState(p, m, state.m_drawn_kg + drawn, state.m_air_kg + air, state.m_vented_kg + vented,
+                        state.m_pushed_kg + pushed, state.area_m2, state.dead_volume_m3, x_end)
 
 
 def lag_step(p, p_cmd, dt, tau):
@@ -301,8 +328,8 @@ def lag_chamber_step(state: ChamberState, x: float, xdot: float, supply_p: float
                      *, params: Params = DEFAULT) -> ChamberState:
     """:func:`chamber_step`'s interface with the lag model: the pressure follows the port's
     pressure with ``params.valve.lag_time_constant_s`` (a blocked port holds it), whatever the
-    piston does. The gas is isothermal, ``m = p V / (R T_s)`` at the new volume; a gain is
-    ``m_in`` (``m_drawn`` when the port leads to the supply), a loss ``m_out``.
+    piston does. The gas is isothermal, ``m = p V / (R T_s)`` at the new volume; a gain is drawn
+    when the port leads to the supply, air otherwise, a loss pushed back or vented (:func:`_credit`).
     """
     M = _model(params=params)
     dt = _check_dt(dt)
@@ -313,9 +340,7 @@ def lag_chamber_step(state: ChamberState, x: float, xdot: float, supply_p: float
     m = p * V / (M.R * M.T_s)
     dm = m - state.m_kg
     gain, loss = (dm, 0.0) if dm >= 0.0 else (0.0, -dm)
-    return ChamberState(p, m, state.m_in_kg + gain, state.m_out_kg + loss,
-                        state.m_drawn_kg + (gain if port == 1 else 0.0), state.area_m2, state.dead_volume_m3,
-                        x_end)
+    return _accounted(state, p, m, _credit(port, gain, loss), x_end)
 
 
 class ChamberSim:
@@ -326,7 +351,7 @@ class ChamberSim:
     ``"lag"``; both keep the same accounts. ``substeps`` counts the RK4 sub-steps taken so far.
     """
 
-    __slots__ = ("_M", "_params", "model", "A", "Vd", "x", "p", "m", "m_in", "m_out", "m_drawn", "substeps")
+    __slots__ = ("_M", "_params", "model", "A", "Vd", "x", "p", "m", "m_drawn", "m_air", "m_vented", "m_pushed", "substeps")
 
     def __init__(self, side: str, x: float = 0.0, *, params: Params = DEFAULT, model: str = "iso6358",
                  p_abs_Pa: float | None = None):
@@ -336,29 +361,41 @@ class ChamberSim:
         self._M, self._params, self.model = _model(params=params), params, model
         self.A, self.Vd, self.x = s.area_m2, s.dead_volume_m3, s.x_m
         self.p, self.m = s.p_abs_Pa, s.m_kg
-        self.m_in = self.m_out = self.m_drawn = 0.0
+        self.m_drawn = self.m_air = self.m_vented = self.m_pushed = 0.0
         self.substeps = 0
 
     @property
+    def m_in(self) -> float:
+        return self.m_drawn + self.m_air
+
+    @property
+    def m_out(self) -> float:
+        return self.m_vented + self.m_pushed
+
+    @property
     def state(self) -> ChamberState:
-        return ChamberState(self.p, self.m, self.m_in, self.m_out, self.m_drawn, self.A, self.Vd, self.x)
+        return ChamberState(self.p, self.m, self.m_drawn, self.m_air, self.m_vented, self.m_pushed, self.A, self.Vd, self.x)
 
     def step(self, x: float, xdot: float, supply_p: float, command_open, dt: float) -> float:
         if not dt > 0.0:
             _check_dt(dt)
         if self.model == "lag":
             s = lag_chamber_step(self.state, x, xdot, supply_p, command_open, dt, params=self._params)
-            self.p, self.m, self.m_in, self.m_out, self.m_drawn = s.p_abs_Pa, s.m_kg, s.m_in_kg, s.m_out_kg, s.m_drawn_kg
+            self.p, self.m = s.p_abs_Pa, s.m_kg
+            self.m_drawn, self.m_air, self.m_vented, self.m_pushed = s.m_drawn_kg, s.m_air_kg, s.m_vented_kg, s.m_pushed_kg
             self.x = s.x_m
             self.substeps += 1
             return self.p
         port, p_port = _port(self._M, supply_p, command_open)
-        p, m, din, dout, ddrawn, k = _advance(self._M, self.A, self.Vd, self.p, self.m, self.x, x, xdot, port,
-                                              p_port, dt)
+        p, m, din, dout, k = _advance(self._M, self.A, self.Vd, self.p, self.m, self.x, x, xdot, port,
+                                      p_port, dt)
         self.p, self.m, self.x = p, m, x + xdot * dt
-        self.m_in += din
-        self.m_out += dout
-        self.m_drawn += ddrawn
+        if port == 1:
+            self.m_drawn += din
+            self.m_pushed += dout
+        else:
+            self.m_air += din
+            self.m_vented += dout
         self.substeps += k
         return p
 

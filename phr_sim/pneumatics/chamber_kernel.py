@@ -10,7 +10,9 @@ bit). ``"iso6358-python"`` (and ``"iso6358"`` without numba) and ``"lag"`` are
 
 Both banks have the same interface: ``step(x, xdot, level, is_open, dt)`` with NumPy arrays (float
 travel m, speed m/s and supply level Pa gauge; bool port open to the supply) returns the absolute pressures; the
-arrays ``p``, ``m``, ``m_in``, ``m_out``, ``m_drawn`` (SI) and ``substeps`` hold the state.
+arrays ``p``, ``m``, the four accounts ``m_drawn``, ``m_air``, ``m_vented``, ``m_pushed``
+(:class:`~phr_sim.pneumatics.chamber.ChamberState`; ``m_in``, ``m_out`` their sums; SI) and
+``substeps`` hold the state.
 """
 
 from __future__ import annotations
@@ -48,16 +50,16 @@ def _qm(C, b, g_lam, p_up, p_down, T_up):
 
 
 def _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w, mm, V):
-    """The ``rates`` closure of :func:`chamber._advance`: (dw/dt, qm_in, qm_out, qm_drawn)."""
+    """The ``rates`` closure of :func:`chamber._advance`: (dw/dt, qm_in, qm_out)."""
     pp = w / V**n
     if port == 0:
-        return 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0
     if p_port >= pp:
         q = _qm(C, b, g_lam, p_port, pp, T_s)
-        return cn * V ** (n - 1.0) * q, q, 0.0, (q if port == 1 else 0.0)
+        return cn * V ** (n - 1.0) * q, q, 0.0
     T_ch = pp * V / (mm * R)
     q = _qm(C, b, g_lam, pp, p_port, T_ch)
-    return -n * w * q / mm, 0.0, q, 0.0
+    return -n * w * q / mm, 0.0, q
 
 
 def _vol(A, Vd, x, xdot, tau):
@@ -65,7 +67,7 @@ def _vol(A, Vd, x, xdot, tau):
     return A * xx + Vd if xx > 0.0 else Vd
 
 
-def _bank(consts, A, Vd, p, m, x_state, m_in, m_out, m_drawn, substeps, x, xdot, level, is_open, dt):
+def _bank(consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps, x, xdot, level, is_open, dt):
     """Advance every chamber by ``dt`` in place (:func:`chamber._advance` per chamber).
 
     ``consts``: C, b, g_lam, n, R, T_s, p_atm, p_min, p_reg, slope. Returns -1, or the index of the
@@ -95,7 +97,7 @@ def _bank(consts, A, Vd, p, m, x_state, m_in, m_out, m_drawn, substeps, x, xdot,
         h = dt / steps
         V0 = _vol(Ai, Vdi, xi, vi, 0.0)
         w = pi * V0**n
-        din = dout = ddrawn = 0.0
+        din = dout = 0.0
         tau = 0.0
         for _ in range(steps):
             Vm, V1 = _vol(Ai, Vdi, xi, vi, tau + 0.5 * h), _vol(Ai, Vdi, xi, vi, tau + h)
@@ -113,14 +115,16 @@ def _bank(consts, A, Vd, p, m, x_state, m_in, m_out, m_drawn, substeps, x, xdot,
             mi += c * (m1 + 2.0 * (m2 + m3) + m4)
             din += c * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
             dout += c * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
-            ddrawn += c * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
             tau += h
         p[i] = w / _vol(Ai, Vdi, xi, vi, dt) ** n
         m[i] = mi
         x_state[i] = x_end
-        m_in[i] += din
-        m_out[i] += dout
-        m_drawn[i] += ddrawn
+        if port == 1:  # chamber._credit
+            m_drawn[i] += din
+            m_pushed[i] += dout
+        else:
+            m_air[i] += din
+            m_vented[i] += dout
         substeps[i] += steps
     return -1
 
@@ -148,18 +152,26 @@ class CompiledBank:
         self.x = np.array([s.x_m for s in states])
         self.p = np.array([s.p_abs_Pa for s in states])
         self.m = np.array([s.m_kg for s in states])
-        self.m_in, self.m_out, self.m_drawn = (np.zeros(len(states)) for _ in range(3))
+        self.m_drawn, self.m_air, self.m_vented, self.m_pushed = (np.zeros(len(states)) for _ in range(4))
         self.substeps = np.zeros(len(states), dtype=np.int64)
 
     def step(self, x: np.ndarray, xdot: np.ndarray, level: np.ndarray, is_open: np.ndarray, dt: float) -> np.ndarray:
         if not dt > 0.0:
             pneumatics_chamber._check_dt(dt)
-        bad = _bank(self._consts, self.A, self.Vd, self.p, self.m, self.x, self.m_in, self.m_out, self.m_drawn,
-                    self.substeps, x, xdot, level, is_open, float(dt))
+        bad = _bank(self._consts, self.A, self.Vd, self.p, self.m, self.x, self.m_drawn, self.m_air, self.m_vented,
+                    self.m_pushed, self.substeps, x, xdot, level, is_open, float(dt))
         if bad >= 0:
             raise ParameterError("supply level above the pressure regulator's outlet", value=float(level[bad]),
                                  allowed=f"<= {self._p_reg:g} Pa gauge", hint="raise [supply] regulator_MPa")
         return self.p
+
+    @property
+    def m_in(self) -> np.ndarray:
+        return self.m_drawn + self.m_air
+
+    @property
+    def m_out(self) -> np.ndarray:
+        return self.m_vented + self.m_pushed
 
 
 class SimBank:
@@ -182,6 +194,9 @@ class SimBank:
     m_in = property(lambda self: self._field("m_in"))
     m_out = property(lambda self: self._field("m_out"))
     m_drawn = property(lambda self: self._field("m_drawn"))
+    m_air = property(lambda self: self._field("m_air"))
+    m_vented = property(lambda self: self._field("m_vented"))
+    m_pushed = property(lambda self: self._field("m_pushed"))
     substeps = property(lambda self: self._field("substeps"))
 
 

@@ -77,6 +77,7 @@ class Pneumatics:
         travel = self._offset + self._sign * twin.data.qpos[self.stroke_qpos]
         self.bank = chamber_bank(["cap" if c else "rod" for c in cap], travel, params=p, model=model,
                                  p_abs_Pa=np.asarray(twin.data.ctrl, dtype=float) + self.p_atm)
+        self._m0 = np.array(self.bank.m, dtype=float)
         self.commands = np.zeros(len(self.names))
         self._program, self._revision, self._table = None, -1, None
         n = len(self.names)
@@ -149,3 +150,12 @@ class Pneumatics:
     def drawn_kg(self) -> np.ndarray:
         """Gas each chamber has drawn from the supply so far (kg)."""
         return np.array(self.bank.m_drawn)
+
+    def accounts(self) -> dict[str, np.ndarray]:
+        """Each chamber's gas accounts so far (kg), each from its own accumulator of the chamber
+        model (:class:`~phr_sim.pneumatics.chamber.ChamberState`): ``drawn`` from the supply,
+        ``air`` drawn in from atmosphere, ``vented`` to atmosphere, ``pushed`` back to the
+        relieving regulator, and ``stored``, the stored mass less its start."""
+        b = self.bank
+        return {"drawn": np.array(b.m_drawn), "air": np.array(b.m_air), "vented": np.array(b.m_vented),
+                "pushed": np.array(b.m_pushed), "stored": np.array(b.m) - self._m0}

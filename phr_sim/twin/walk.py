@@ -40,6 +40,7 @@ class GaitReplay:
     touchdown_speed_m_s: np.ndarray  # per swap: the trunk's downward speed at touchdown
     gas_kg: float  # drawn from the supply, all chambers
     gas_by_chamber_kg: dict[str, float]
+    gas_account_kg: dict[str, np.ndarray]  # Pneumatics.accounts at the end: drawn, air, vented, pushed, stored
     excursions: tuple[Excursion, ...] = ()  # chambers above the valve's rating or their regulator's level
 
     @property
@@ -165,5 +166,6 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         heading_drift_deg=math.degrees(ypr[-1, 0] - ypr[0, 0]), lateral_drift_m=float(pos[-1, 1] - pos[0, 1]),
         max_pitch_deg=float(np.degrees(np.max(np.abs(ypr[:, 1])))), max_roll_deg=float(np.degrees(np.max(np.abs(ypr[:, 2])))),
         foot_slip_m=slip, trunk_drop_mm=np.array(drops), touchdown_speed_m_s=np.array(speeds),
-        gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())), excursions=pn.excursions(),
+        gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())), gas_account_kg=pn.accounts(),
+        excursions=pn.excursions(),
     )

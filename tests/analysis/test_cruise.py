@@ -52,19 +52,42 @@ def cruised(results, walk4):
 
 @pytest.mark.xdist_group("cruise_walk4")
 def test_mass_balance_bottle_loss_equals_chamber_draws(walk4):
-    # The bottle is debited frame by frame, chamber by chamber; its loss must equal the sum of the
-    # chambers' own m_drawn at the end to 1e-9 relative (float summation leaves ~1e-13).
-    assert walk4.balance_rel_error <= 1e-9
+    # The bottle is debited frame by frame, chamber by chamber, with the chambers' draws; its loss
+    # must equal the sum of the chambers' own m_drawn at the end to 1e-9 relative (float summation
+    # leaves ~1e-13), and what the chambers stored and let go of, from their other accounts.
     total = math.fsum(walk4.gas_by_chamber_kg.values())
     assert walk4.bottle["loss_kg"] == pytest.approx(total, rel=1e-9)
     assert walk4.gas_kg == pytest.approx(total, rel=1e-12)
     assert len(walk4.gas_by_chamber_kg) == 24  # 12 cylinders x 2 chambers
+    acc = walk4.gas_account_kg
+    assert acc["drawn"] == pytest.approx(total, rel=1e-12)
+    assert walk4.balance_rel_error <= 1e-9
+    assert walk4.balance_rel_error == analysis_cruise.mass_balance(walk4.bottle["loss_kg"], acc)
     analysis_cruise.check_mass_balance(walk4)
-    # the check can fail: a bottle that lost 1 ppm more than the chambers drew is refused
-    assert analysis_cruise.mass_balance(total * (1 + 1e-6), list(walk4.gas_by_chamber_kg.values())) > 1e-9
+    # every account moved: the paper's robot vents, pushes gas back and draws air in
+    assert acc["vented"] > 0.0 and acc["pushed"] > 0.0 and acc["air"] > 0.0
+    # the balance leaves the draws out, so it fails when an account is off: gas pushed back
+    # credited to the bottle (dropped from the held side), or air drawn in counted as drawn
+    assert analysis_cruise.mass_balance(walk4.bottle["loss_kg"], {**acc, "pushed": 0.0}) > 0.1
+    assert analysis_cruise.mass_balance(walk4.bottle["loss_kg"] + acc["air"], acc) > 1e-9
     broken = analysis_cruise.WalkResult(**{**walk4.__dict__, "balance_rel_error": 1e-6})
     with pytest.raises(ParameterError):
         analysis_cruise.check_mass_balance(broken)
+
+
+@pytest.mark.xdist_group("cruise_walk4")
+def test_push_back_share_per_step(walk4):
+    shares = walk4.push_back_per_step
+    assert len(shares) == walk4.steps == 4
+    assert all(0.0 < x < 1.0 for x in shares)
+    # the walk's share is the steps' draw-weighted mean, within the gas drawn outside whole steps
+    assert walk4.push_back_share == pytest.approx(walk4.gas_account_kg["pushed"] / walk4.gas_account_kg["drawn"], rel=1e-12)
+    assert min(shares) - 0.02 <= walk4.push_back_share <= max(shares) + 0.02
+    d = walk4.as_dict()
+    assert d["push_back_share_per_step"] == list(shares) and d["gas_account_kg"]["pushed"] > 0.0
+    # push_back_per_step itself: 1 g drawn and 0.25 g pushed back in the first step, 2 g and 1 g in the second
+    t = [0.0, 0.5, 1.0]
+    assert analysis_cruise.push_back_per_step(t, [0.0, 1.0, 3.0], [0.0, 0.25, 1.25], 0.5, 2) == (0.25, 0.5)
 
 
 @pytest.mark.xdist_group("cruise_walk4")

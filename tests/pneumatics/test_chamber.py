@@ -52,15 +52,18 @@ def test_mass_balance_closes_over_fill_exhaust_cycle(n):
     m0 = sim.m
     states = cycle(sim)
     for s in states:
-        # 1e-9 relative: the three accounts are integrated with the same RK4 weights, so only
-        # rounding separates them; a flow counted on the wrong side would miss by its whole size.
-        assert abs((s.m_kg - m0) - (s.m_in_kg - s.m_out_kg)) <= 1e-9 * max(s.m_in_kg, s.m_kg)
-        assert s.m_drawn_kg <= s.m_in_kg * (1 + 1e-12)
+        # 1e-9 relative: stored + vented + pushed back - air drawn in = drawn, each account from its
+        # own accumulator (the stored mass from the net flow), so only rounding separates them; a
+        # flow counted on the wrong side would miss by its whole size.
+        closing = (s.m_kg - m0) + s.m_vented_kg + s.m_pushed_kg - s.m_air_kg
+        assert abs(closing - s.m_drawn_kg) <= 1e-9 * max(s.m_in_kg, s.m_kg)
+        assert s.m_in_kg == s.m_drawn_kg + s.m_air_kg and s.m_out_kg == s.m_vented_kg + s.m_pushed_kg
     last = states[-1]
     assert last.m_in_kg > 2 * m0 and last.m_out_kg > m0  # gas really went in and out
-    # The piston retracts while exhausting: the chamber drops below atmosphere and draws air back,
-    # which is m_in but not m_drawn.
-    assert last.m_in_kg > last.m_drawn_kg
+    # The piston retracts while exhausting: the chamber drops below atmosphere and draws air back.
+    assert last.m_air_kg > 0.0
+    # 0.5 MPa, then 0.15 MPa: the chamber above its new level pushes gas back to the regulator
+    assert last.m_pushed_kg > 0.0 and last.m_vented_kg > 0.0
 
 
 def test_pure_step_equals_chamber_sim():

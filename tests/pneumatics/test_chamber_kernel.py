@@ -28,7 +28,7 @@ def test_compiled_bank_equals_the_python_chambers(n):
     params = with_n(n)
     rng = np.random.default_rng(7)
     sides = ["cap", "rod"] * 6
-    x = rng.uniform(0.0, 0.05, len(sides))
+    x = x0 = rng.uniform(0.0, 0.05, len(sides))
     p0 = rng.uniform(P_ATM, P_ATM + 0.6e6, len(sides))
     compiled = chamber_kernel.chamber_bank(sides, x, params=params, p_abs_Pa=p0)
     python = chamber_kernel.chamber_bank(sides, x, params=params, model="iso6358-python", p_abs_Pa=p0)
@@ -42,10 +42,17 @@ def test_compiled_bank_equals_the_python_chambers(n):
         b = python.step(x, xdot, level, is_open, 1e-3)
         x = x + xdot * 1e-3
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=0.0)
-    for name in ("m", "m_in", "m_out", "m_drawn"):
+    for name in ("m", "m_in", "m_out", "m_drawn", "m_air", "m_vented", "m_pushed"):
         np.testing.assert_allclose(getattr(compiled, name), getattr(python, name), rtol=1e-12, atol=1e-30)
     np.testing.assert_array_equal(compiled.substeps, python.substeps)
-    assert np.max(compiled.m_drawn) > 0.0 and np.max(compiled.m_out) > 0.0
+    # the random levels switch chambers above and below their supply (the air drawn in below
+    # atmosphere: tests/pneumatics/test_chamber.py), and the stored mass, integrated from the net
+    # flow, closes the four accounts
+    for name in ("m_drawn", "m_vented", "m_pushed"):
+        assert np.max(getattr(compiled, name)) > 0.0, name
+    m0 = chamber_kernel.chamber_bank(sides, x0, params=params, p_abs_Pa=p0).m
+    balance = compiled.m - m0 + compiled.m_vented + compiled.m_pushed - compiled.m_air - compiled.m_drawn
+    assert np.max(np.abs(balance)) <= 1e-12 * np.max(compiled.m_drawn + compiled.m_air)
 
 
 def test_compiled_bank_checks_like_the_python_chambers():
