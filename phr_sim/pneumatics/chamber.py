@@ -25,6 +25,7 @@ import numpy as np
 from phr_sim.errors import ParameterError
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.flow import LAMINAR_RATIO, RHO_ANR_KG_M3, T_ANR_K
+from phr_sim.robot import chamber_law
 from phr_sim.pneumatics.valve import _P_TOL
 
 # RK4 sub-step: lambda * h at most this (RK4's real stability limit is 2.785; its stability
@@ -161,16 +162,6 @@ def _port(M: _Model, supply_p: float, command_open) -> tuple[int, float]:
     return -1, M.p_atm
 
 
-def _flows(M: _Model, port: int, p_port: float, p: float, T_ch: float) -> tuple[float, float, float]:
-    """(qm_in, qm_out, qm_drawn) of a chamber at ``p``, ``T_ch`` behind the given port."""
-    if port == 0:
-        return 0.0, 0.0, 0.0
-    if p_port >= p:
-        q = _qm(M, p_port, p, M.T_s)
-        return q, 0.0, (q if port == 1 else 0.0)
-    return 0.0, _qm(M, p, p_port, T_ch), 0.0
-
-
 def chamber_derivatives(state: ChamberState, x: float, xdot: float, supply_p: float, command_open,
                         *, params: Params = DEFAULT) -> ChamberRates:
     """The chamber's right-hand side at piston travel ``x`` (m) and speed ``xdot`` (m/s).
@@ -188,19 +179,23 @@ def chamber_derivatives(state: ChamberState, x: float, xdot: float, supply_p: fl
     Inflow comes at the supply temperature ``T_s``; outflow leaves at the chamber's ``T_ch``
     (which is also the ISO 6358 upstream temperature). ``n = 1`` is isothermal (``T_ch = T_s``,
     the form ``n (R T_s qm - p dV/dt) / V``), ``n = gamma`` the exact energy balance of an
-    adiabatic chamber; ``docs/pneumatics.md`` derives it.
+    adiabatic chamber; ``docs/pneumatics.md`` derives it. The flows and rates are the shared law of
+    :mod:`phr_sim.robot.chamber_law` (the optimiser's expressions), evaluated with numpy.
     Flow back from a chamber above its supply level goes to the relieving regulator: counted in
     ``qm_out``, never credited to the supply.
     """
     M = _model(params=params)
     V = state.area_m2 * max(x, 0.0) + state.dead_volume_m3
     dV = state.area_m2 * xdot if x > 0.0 or xdot > 0.0 else 0.0
-    p = state.p_abs_Pa
-    T_ch = p * V / (state.m_kg * M.R)
+    p, mass = state.p_abs_Pa, state.m_kg
+    T_ch = p * V / (mass * M.R)
     port, p_port = _port(M, float(supply_p), command_open)
-    q_in, q_out, q_drawn = _flows(M, port, p_port, p, T_ch)
-    dp = M.n * (M.R * (M.T_s * q_in - T_ch * q_out) - p * dV) / V
-    return ChamberRates(dp, q_in - q_out, q_in, q_out, q_drawn, T_ch)
+    if port == 0:
+        q_in = q_out = 0.0
+    else:
+        q_in, q_out = (float(q) for q in chamber_law.port_flows(chamber_law.NUMPY, p_port, p, M.T_s, T_ch, M.C, M.b))
+    dp, dm = chamber_law.chamber_rates(p, mass, V, dV, q_in, q_out, n=M.n, R=M.R, T_supply=M.T_s)
+    return ChamberRates(dp, dm, q_in, q_out, q_in if port == 1 else 0.0, T_ch)
 
 
 def _advance(M: _Model, A: float, Vd: float, p: float, m: float, x_state: float, x: float, xdot: float,
