@@ -314,6 +314,10 @@ class Gait(_Checked):
     # moving): 0.08, 0.1, 0.1 ("also 0.15 MPa" beside Fig. 20's 0.1 s) and 0.3 s. Each stage is
     # optimised at its time, or just inside its feasible window when the time lies outside it.
     stage_times_s: tuple[float, float, float, float] = _p((0.08, 0.1, 0.1, 0.3), 0.0, 10.0, open_lo=True)
+    # Not in the paper: the fastest rod speed a stroke may arrive at its stop with (the valve-true
+    # stage's event constraint). 2 m/s lies above the swing strokes' measured arrivals at the lowest
+    # valve pressure (1.8 m/s; a one-sided stroke cannot arrive slower), below a cushion's usual rating.
+    max_impact_m_s: float = _p(2.0, 0.0, 100.0, open_lo=True)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -15,6 +15,7 @@ import numpy as np
 from phr_sim.errors import ParameterError
 from phr_sim.gait.layout import braking, shaped, valve_levels
 from phr_sim.optimal import stages
+from phr_sim.optimal.valve_stage import ValveStageResult
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve
 from phr_sim.pneumatics.program import Program
@@ -35,21 +36,29 @@ class StageReplay:
     t: np.ndarray
     theta: np.ndarray  # MuJoCo
     theta_pred: np.ndarray  # the optimiser, held at its end angle after tf
-    schedule: valve.Schedule
+    schedule: valve.Schedule | None  # the shaped schedule; None for a valve-true program (replayed as is)
     tf_s: float
     theta_end_error_deg: float  # at tf
     range_deg: float
     rms_error_deg: float  # over [0, tf]
     t_stop_s: float  # when the stroke reaches its stop (nan if it does not)
     impact_speed_m_s: float  # the rod's speed arriving at the stop
+    max_error_deg: float = math.nan  # the largest |twin - prediction| over [0, tf]
+    t_stop_predicted_s: float = math.nan  # when the prediction reaches the stop
+    impact_speed_predicted_m_s: float = math.nan
+    gas_kg: float = math.nan  # supply gas the twin's driven chambers drew over the replay
 
     def metrics(self) -> dict:
         return {
             "theta_end_error_deg": self.theta_end_error_deg,
             "range_deg": self.range_deg,
             "rms_error_deg": self.rms_error_deg,
+            "max_error_deg": self.max_error_deg,
             "t_stop_s": self.t_stop_s,
+            "t_stop_predicted_s": self.t_stop_predicted_s,
             "impact_speed_m_s": self.impact_speed_m_s,
+            "impact_speed_predicted_m_s": self.impact_speed_predicted_m_s,
+            "gas_kg": self.gas_kg,
         }
 
 
@@ -71,19 +80,25 @@ def _stage_twin(number: int, *, params: Params) -> tuple[Twin, str, tuple[str, .
     return twin, "shank" if number in (1, 3) else "thigh", ("lf",)
 
 
-def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chamber: str = "iso6358", levels=None,
+def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Params = DEFAULT, chamber: str = "iso6358", levels=None,
                  extra_s: float = 0.05, recorder: Recorder | None = None, program: Program | None = None) -> StageReplay:
     """Replay stage ``result`` open loop in MuJoCo through the valve and the chamber model.
 
     ``program`` replaces the shaped optimiser pressures by a user's schedule (e.g. a valve
     controller's log, :meth:`Program.from_csv`), on the rig's actuators; the comparison is still
-    with the optimiser's prediction.
+    with the optimiser's prediction. A :class:`ValveStageResult` (``--formulation valve``) is
+    replayed as its own program (:meth:`Program.of_valve_program`: no shaping, no rounding) and
+    compared with its predicted trajectory over the whole program.
     """
     if not result.feasible:
         raise ParameterError("an infeasible stage cannot be replayed", value=result.stage.number, hint=result.reason)
     number = result.stage.number
-    levels = valve_levels([result], params=params) if levels is None else levels
-    sched = shaped(result, levels, params=params)
+    valve_true = isinstance(result, ValveStageResult)
+    if valve_true:
+        sched = None
+    else:
+        levels = valve_levels([result], params=params) if levels is None else levels
+        sched = shaped(result, levels, params=params)
     twin, joint, legs = _stage_twin(number, params=params)
     if number == 4:
         # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
@@ -98,6 +113,11 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
         twin.data.time = 0.0
     else:
         pn = Pneumatics(twin, chamber)
+    if program is None and valve_true:
+        program = Program.of_valve_program(result.program, tuple(f"{leg}_{joint}" for leg in legs))
+        if number == 4:
+            for leg in legs:
+                program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     if program is None:
         program = Program()
         brake = braking(result, levels, params=params)
@@ -108,7 +128,7 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
             if number == 4:
                 program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     check_actuators(program, twin)
-    duration = max(result.tf_s, sched.switch_times[-1], program.end()) + extra_s
+    duration = max(result.tf_s, sched.switch_times[-1] if sched else 0.0, program.end()) + extra_s
     # On three stance legs the analytic model's one angle is their common angle: we compare the
     # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).
     names = [f"{leg}_{joint}" for leg in legs]
@@ -123,7 +143,7 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
         rows.append(np.concatenate((q[hinge_q], q[stroke_q], v[stroke_v])))
 
     def predict(t):
-        x = result.solution.state(min(t, result.tf_s))
+        x = result.state(min(t, result.tf_s))[:, 0] if valve_true else result.solution.state(min(t, result.tf_s))
         return {n: (float(x[0]), float(x[1])) for n in names}
 
     on_step(0.0)
@@ -132,7 +152,10 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
     # per step: the mean hinge angle, stroke and stroke speed of the driven legs
     theta, stroke, speed = np.array(rows).reshape(len(rows), 3, len(index)).mean(axis=2).T
     ev = np.column_stack((stroke, speed))
-    pred = np.where(t <= result.tf_s, result.solution.state(np.minimum(t, result.tf_s))[0], result.stage.theta_end)
+    if valve_true:
+        pred = result.state(t)[0]
+    else:
+        pred = np.where(t <= result.tf_s, result.solution.state(np.minimum(t, result.tf_s))[0], result.stage.theta_end)
     inside = t <= result.tf_s
     err = np.degrees(theta - pred)
     # The stop is reached when the rod comes within 1 mm of it; the impact speed is the rod's
@@ -146,8 +169,12 @@ def stage_replay(result: stages.StageResult, *, params: Params = DEFAULT, chambe
         impact = float(np.max(np.abs(ev[approach, 1])))
     else:
         t_stop, impact = math.nan, math.nan
+    drive = [pn.names.index(f"{leg}_{joint}_{result.stage.drive}") for leg in legs]
+    t_pred = result.t_stop_s if valve_true else result.tf_s
     return StageReplay(
         number, joint, t, theta, pred, sched, result.tf_s,
         float(np.interp(result.tf_s, t, err)), math.degrees(result.stage.range_rad),
         float(np.sqrt(np.mean(err[inside] ** 2))), t_stop, impact,
+        float(np.max(np.abs(err[inside]))), float(t_pred), float(result.arrival_speed()),
+        float(np.sum(pn.drawn_kg()[drive])),
     )

@@ -1,0 +1,464 @@
+"""The valve-true stage: the optimiser's decision variables are what the valve and its regulators
+can do, so its answer is the valve program the twin replays (issue 15; ``docs/gpm.md``).
+
+States ``x = [theta, omega, p_d, m_d, p_b, m_b]``: the joint, and the driving and braking
+chambers' absolute pressure (MPa) and gas mass (g) of one of the stage's cylinders, both evolving
+by the shared chamber law (:mod:`phr_sim.robot.chamber_law`: ISO 6358 flow, polytropic energy
+balance) with volumes ``V = A x + V_dead`` following the piston. The joint model is the stage's
+(:func:`phr_sim.robot.strokes.stage`) driven by the net gauge pressure
+``max(p_d - p_atm, 0) - (A_b / A_d) max(p_b - p_atm, 0)`` (the twin's actuators apply no
+sub-atmospheric gauge pressure).
+
+A stroke that ends on its stop is split where the physics changes: a *stroke* phase (joint free;
+it ends when theta reaches the stop, an event constraint, with the rod's arrival speed at most
+``[gait] max_impact_m_s``) and an *at-stop* phase (joint held, chambers still filling or venting).
+A valve action (port to a regulator level, to atmosphere) spans phases; its duration, a sum of
+phase durations, is at least ``[valve] min_action_time_s``, and the supply level is a static
+parameter in ``[p_min, p_max]``.
+
+Topologies (the discrete choice of port and level per action), enumerated per stage, each solved,
+the cheapest feasible kept:
+
+``hold``
+    the driving port on one regulator from 0 to the action's end (>= the minimum action time and
+    past the stop); the braking port to atmosphere throughout. Single-acting.
+``boost``
+    the driving port on regulator A for ``[0, t1]``, then on regulator B to the end, each action
+    at least the minimum action time: a fast start and a lower holding level. Only for strokes
+    that last more than twice the minimum action time (the switch falls inside the stroke).
+
+Objective: ``"gas"`` (default), the supply gas drawn per stroke (kg, all the stage's cylinders),
+the physical cost; ``"pressure"``, the paper's ``int p_d^2 dt`` (MPa^2 s, gauge) over the stroke.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from phr_sim.errors import Infeasible, NotConverged, ParameterError
+from phr_sim.optimal import gpm
+from phr_sim.optimal.nodes import lg_nodes
+from phr_sim.params import DEFAULT, MPA, Params
+from phr_sim.robot import chamber_law as law
+from phr_sim.robot import kinematics
+from phr_sim.robot.statics import tripod_holds
+from phr_sim.robot.strokes import Stage, stage
+
+Objective = Literal["gas", "pressure"]
+
+
+#: The at-stop phase lasts at least this (s): the chambers settle on the stop before the next action.
+SETTLE_S = 0.02
+
+
+#: The NLP's minimum action time exceeds the valve's by this (s), IPOPT's bound relaxation.
+DWELL_MARGIN_S = 1e-6
+
+
+_G = 1e-3  # kg per state unit of mass (the states carry grams)
+
+
+@dataclass(frozen=True)
+class Action:
+    """One valve action: ``port`` (``"cap"`` or ``"rod"``) connected over ``[start_s, end_s]`` to
+    ``level_Pa`` (gauge; 0 = atmosphere), from regulator ``regulator`` (None for atmosphere)."""
+
+    port: str
+    start_s: float
+    end_s: float
+    level_Pa: float
+    regulator: int | None
+
+    def as_dict(self) -> dict:
+        return {"port": self.port, "start_s": self.start_s, "end_s": self.end_s, "level_MPa": self.level_Pa / MPA,
+                "regulator": self.regulator}
+
+
+@dataclass(frozen=True)
+class ValveProgram:
+    """A stage's valve program: per chamber port its actions in time order (the last action of each
+    port stays on after its end: the valve holds the joint on its stop), the regulator settings it
+    uses (gauge Pa), the minimum action time it respects and the valves it needs."""
+
+    actions: tuple[Action, ...]
+    regulators_Pa: tuple[float, ...]
+    min_dwell_s: float
+    valves: tuple[str, ...]
+
+    def dwell_ok(self) -> bool:
+        """Every action lasts at least the minimum action time (to 1e-9 s)."""
+        return all(a.end_s - a.start_s >= self.min_dwell_s - 1e-9 for a in self.actions)
+
+    def as_dict(self) -> dict:
+        return {"actions": [a.as_dict() for a in self.actions],
+                "regulators_MPa": [p / MPA for p in self.regulators_Pa],
+                "min_dwell_s": self.min_dwell_s, "valves": list(self.valves)}
+
+
+@dataclass(frozen=True)
+class ValveStageResult:
+    """What the valve-true optimiser found for one stage (SI inside)."""
+
+    stage: Stage
+    objective_kind: str
+    feasible: bool
+    reason: str
+    topology: str = ""
+    program: ValveProgram | None = None
+    solution: gpm.ProblemSolution | None = None
+    tf_s: float = math.nan  # the end of the last phase: the program's last switch or settle
+    t_stop_s: float = math.nan  # the stroke phase's end: arrival at the stop
+    omega_stop: float = math.nan
+    gas_kg: float = math.nan  # supply gas drawn over [0, tf], all the stage's cylinders
+    objective: float = math.nan
+    iterations: int = 0
+    solve_time_s: float = 0.0
+    candidates: dict = field(default_factory=dict)  # topology -> objective (None: infeasible or not tried)
+    phase_kinds: tuple[tuple[str, int], ...] = ()  # per phase: ("held" | "stroke" | "stop", regulator)
+
+    formulation = "valve"
+
+    def state(self, t) -> np.ndarray:
+        """The predicted state ``[theta, omega, p_d, m_d, p_b, m_b]`` (rad, rad/s, MPa abs, g) at
+        ``t``, phase by phase, held at the last phase's end after ``tf``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((6, t.size))
+        phases = self.solution.phases
+        for k, ph in enumerate(phases):
+            last = k == len(phases) - 1
+            sel = (t >= ph.t0) & ((t < ph.tf) if not last else np.ones_like(t, bool))
+            if k == 0:
+                sel |= t < ph.t0
+            if np.any(sel):
+                out[:, sel] = ph.state(np.clip(t[sel], ph.t0, ph.tf))
+        return out
+
+    def arrival_speed(self) -> float:
+        """The rod's speed at the stop (m/s)."""
+        grad = float(kinematics.length_gradient(self.stage.joint, self.stage.theta_end))
+        return abs(grad * self.omega_stop)
+
+    def as_dict(self) -> dict:
+        return {
+            "stage": self.stage.number, "joint": self.stage.joint, "formulation": "valve",
+            "objective_kind": self.objective_kind, "feasible": self.feasible, "reason": self.reason,
+            "topology": self.topology, "candidates": self.candidates,
+            "tf_s": self.tf_s, "t_stop_s": self.t_stop_s,
+            "arrival_speed_m_s": self.arrival_speed() if self.feasible else None,
+            "gas_kg": self.gas_kg if self.feasible else None,
+            "objective": self.objective if self.feasible else None,
+            "iterations": self.iterations, "solve_time_s": self.solve_time_s,
+            "program": self.program.as_dict() if self.program else None,
+        }
+
+
+@dataclass(frozen=True)
+class _Rig:
+    """The numbers of a stage's chambers, unpacked once."""
+
+    st: Stage
+    legs: int
+    A_d: float
+    A_b: float
+    Vd: float
+    l_min: float
+    l_max: float
+    p_atm: float
+    n: float
+    R: float
+    T_s: float
+    C: float
+    b: float
+    x0: tuple[float, ...]
+
+    def travel(self, side_sign: float, l):
+        """Piston travel of a chamber: ``l - l_min`` (cap, +1) or ``l_max - l`` (rod, -1)."""
+        return l - self.l_min if side_sign > 0 else self.l_max - l
+
+
+def _rig(st: Stage, *, params: Params) -> _Rig:
+    cyl, sup, ch, v = params.cylinder, params.supply, params.chamber, params.valve
+    legs = 3 if st.number == 4 else 1
+    l0 = float(st.model.length(st.theta_start))
+    sd = 1.0 if st.drive == "cap" else -1.0
+    A_d, A_b = cyl.area_m2(st.drive), cyl.area_m2(st.brake)
+    Vd, p_atm, R, T_s = ch.dead_volume_m3, sup.atmosphere_Pa, sup.gas_constant_J_kg_K, sup.temperature_K
+    l_min, l_max = cyl.length_min_m, cyl.length_min_m + cyl.stroke_m
+    trav = lambda sign: l0 - l_min if sign > 0 else l_max - l0  # noqa: E731
+    V_d, V_b = A_d * trav(sd) + Vd, A_b * trav(-sd) + Vd
+    p_b0, m_b0 = p_atm, p_atm * V_b / (R * T_s)
+    if st.number == 4:
+        # the stance legs' thigh cap chambers start at their holding pressure (the twin's settle):
+        # filled from atmosphere at the start volume through the valve
+        hold = tripod_holds(params=params)["lf_thigh_cap"]
+        p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, 0.3, params=params)
+    x0 = (st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G)
+    return _Rig(st, legs, A_d, A_b, Vd, l_min, l_max, p_atm, ch.polytropic_index, R, T_s,
+                v.sonic_conductance_m3_s_Pa, v.critical_ratio, x0)
+
+
+def _filled(p0: float, m0: float, V: float, p_port: float, duration: float, *, params: Params) -> tuple[float, float]:
+    """A still chamber of volume ``V`` after ``duration`` on a port at ``p_port`` (abs): (p, m)."""
+    sup, v = params.supply, params.valve
+    n, R, T_s = params.chamber.polytropic_index, sup.gas_constant_J_kg_K, sup.temperature_K
+
+    def rhs(t, y):
+        T_ch = y[0] * V / (y[1] * R)
+        qi, qo = law.port_flows(law.NUMPY, p_port, y[0], T_s, T_ch, v.sonic_conductance_m3_s_Pa, v.critical_ratio)
+        return law.chamber_rates(y[0], y[1], V, 0.0, qi, qo, n=n, R=R, T_supply=T_s)
+
+    y = solve_ivp(rhs, (0.0, duration), [p0, m0], method="LSODA", rtol=1e-10, atol=[1e-3, 1e-15]).y[:, -1]
+    return float(y[0]), float(y[1])
+
+
+def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
+    """``(x', drawn)``: the state derivative and the supply draw (kg/s, all cylinders) at ``x``
+    with the ports at ``p_port_d`` / ``p_port_b`` (Pa abs; None: the port leads to atmosphere and
+    draws nothing). ``free``: the joint moves (the stroke phase), else it is held on its stop."""
+    st = rig.st
+    theta, omega = x[0], x[1]
+    p_d, m_d, p_b, m_b = MPA * x[2], _G * x[3], MPA * x[4], _G * x[5]
+    l = st.model.length(theta) if m is law.CASADI else float(st.model.length(theta))
+    grad = dl(theta) if dl is not None else 0.0
+    ldot = grad * omega if free else 0.0
+    sd = 1.0 if st.drive == "cap" else -1.0
+    V_d, V_b = rig.A_d * rig.travel(sd, l) + rig.Vd, rig.A_b * rig.travel(-sd, l) + rig.Vd
+    dV_d, dV_b = rig.A_d * sd * ldot, -rig.A_b * sd * ldot
+    flows = []
+    for p, mass, V, port in ((p_d, m_d, V_d, p_port_d), (p_b, m_b, V_b, p_port_b)):
+        T_ch = p * V / (mass * rig.R)
+        qi, qo = law.port_flows(m, rig.p_atm if port is None else port, p, rig.T_s, T_ch, rig.C, rig.b)
+        flows.append((qi, qo, 0.0 if port is None else qi))
+    dpd, dmd = law.chamber_rates(p_d, m_d, V_d, dV_d, flows[0][0], flows[0][1], n=rig.n, R=rig.R, T_supply=rig.T_s)
+    dpb, dmb = law.chamber_rates(p_b, m_b, V_b, dV_b, flows[1][0], flows[1][1], n=rig.n, R=rig.R, T_supply=rig.T_s)
+    if free:
+        p_net = m.fmax(p_d - rig.p_atm, 0.0) - rig.A_b / rig.A_d * m.fmax(p_b - rig.p_atm, 0.0)
+        if m is law.CASADI:
+            xd = st.model.f(ca.vertcat(theta, omega), p_net)
+            dtheta, domega = xd[0], xd[1]
+        else:
+            dtheta, domega = np.asarray(st.model.f(np.array([theta, omega], float), float(p_net))).ravel()
+    else:
+        dtheta, domega = 0.0 * omega, 0.0 * omega
+    drawn = rig.legs * (flows[0][2] + flows[1][2])
+    return [dtheta, domega, dpd / MPA, dmd / _G, dpb / MPA, dmb / _G], drawn
+
+
+def starts_held(rig: _Rig) -> bool:
+    """Whether the joint, chambers at their start state, is pushed onto its start stop (gravity
+    against the stroke): the program then starts with an at-start phase."""
+    d = _rates(rig, law.NUMPY, np.array(rig.x0), None, None, free=True,
+               dl=lambda th: float(kinematics.length_gradient(rig.st.joint, th)))[0]
+    return float(d[1]) * rig.st.direction < 0.0
+
+
+def _dl_function(st: Stage) -> ca.Function:
+    th = ca.SX.sym("theta")
+    return ca.Function("dl", [th], [ca.jacobian(st.model.length(th), th)])
+
+
+# ----- a numpy simulation of a program: the guess, and the independent check -----
+
+
+def simulate(rig: _Rig, actions: list[tuple[float, float | None]], t_end: float) -> tuple[object, float | None]:
+    """Integrate the stage under the driving port's ``actions`` ``[(start_s, level_Pa or None)]``
+    (the braking port to atmosphere) with scipy until ``t_end``, or the stop. Returns scipy's dense
+    solution and the stop time (None if not reached)."""
+    st = rig.st
+    dl = lambda th: float(kinematics.length_gradient(st.joint, th))  # noqa: E731
+
+    def port(t):
+        level = [lv for s, lv in actions if s <= t][-1]
+        return None if level is None else level + rig.p_atm
+
+    def rhs(t, y):
+        d = np.array(_rates(rig, law.NUMPY, y, port(t), None, free=True, dl=dl)[0], float)
+        if (y[0] - st.theta_start) * st.direction <= 0.0 and d[1] * st.direction <= 0.0:
+            # on the start stop, pushed against it: held (the twin's cylinder sits on its end stop)
+            d = np.array(_rates(rig, law.NUMPY, y, port(t), None, free=False)[0], float)
+        return d
+
+    def reached(t, y):
+        return (y[0] - st.theta_end) * st.direction
+
+    reached.terminal = True
+    sol = solve_ivp(rhs, (0.0, t_end), list(rig.x0), method="LSODA", events=[reached], dense_output=True,
+                    rtol=1e-9, atol=1e-10, max_step=2e-3)
+    hit = sol.t_events[0].size > 0
+    return sol, (float(sol.t_events[0][0]) if hit else None)
+
+
+# ----- the NLP of a topology -----
+
+
+def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Params,
+             level_fixed: float | None = None) -> gpm.Problem:
+    """The ``hold`` topology's NLP: [held on the start stop,] stroke, at-stop; the level a parameter."""
+    st = rig.st
+    v = params.valve
+    # IPOPT may relax an active bound by 1e-8 relative: the NLP asks for a microsecond more, so
+    # every action of the answer lasts at least the minimum action time itself.
+    T_min = v.min_action_time_s + DWELL_MARGIN_S
+    dl = _dl_function(st)
+    lo, hi = sorted((st.theta_start, st.theta_end))
+    cheap = objective == "gas"
+    vmax = params.gait.max_impact_m_s
+    big = 10.0
+    x_lb = [lo, -200.0, 0.5 * rig.p_atm / MPA, 1e-6, 0.5 * rig.p_atm / MPA, 1e-6]
+    x_ub = [hi, 200.0, 2.0, 1.0, 2.0, 1.0]
+    x_scale = [max(abs(lo), abs(hi)), 10.0, 0.5, 0.05, 0.5, 0.05]
+
+    def port_of(k):
+        return lambda p: MPA * p[k] + rig.p_atm
+
+    def stroke_dyn(kp):
+        return lambda x, u, p, t: _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=True, dl=dl)[0]
+
+    def stop_dyn(kp):
+        return lambda x, u, p, t: _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=False)[0]
+
+    def cost(kp, stroke: bool):
+        if cheap:
+            return lambda x, u, p, t: _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=stroke, dl=dl)[1] / _G
+        if not stroke:
+            return None
+        return lambda x, u, p, t: (x[2] - rig.p_atm / MPA) ** 2
+
+    impact = lambda x0, xf, t0, tf, p: [dl(xf[0]) * xf[1]]  # noqa: E731
+    common = dict(n_x=6, n_u=0, x_lb=x_lb, x_ub=x_ub, x_scale=x_scale)
+    end_stroke = dict(xf=[st.theta_end] + [None] * 5, events=impact, n_events=1, event_lb=[-vmax], event_ub=[vmax])
+    x_rest = [None, 0.0, None, None, None, None]
+    phases = [
+        gpm.Phase(dynamics=stroke_dyn(0), t0=0.0, tf=(0.005, budget), x0=list(rig.x0),
+                  running_cost=cost(0, True), **end_stroke, **common),
+        gpm.Phase(dynamics=stop_dyn(0), t0=(0.005, budget), tf=(T_min, big), duration=(SETTLE_S, big),
+                  x0=x_rest, running_cost=cost(0, False), **common),
+    ]
+    links = [gpm.PhaseLink(0, 1, states=(0, 2, 3, 4, 5))]
+    if starts_held(rig):
+        # held on the start stop while the driving chamber fills, until the net torque turns
+        # towards the stroke (the event: the free joint's acceleration is zero there)
+        release = lambda x0, xf, t0, tf, p: [_rates(rig, law.CASADI, xf, port_of(0)(p), None, free=True,  # noqa: E731
+                                                    dl=dl)[0][1]]
+        held = gpm.Phase(dynamics=stop_dyn(0), t0=0.0, tf=(0.0, budget), x0=list(rig.x0), running_cost=cost(0, False),
+                         events=release, n_events=1, **common)
+        phases = [held, replace(phases[0], t0=(0.0, budget), x0=None)] + phases[1:]
+        links = [gpm.PhaseLink(0, 1)] + [gpm.PhaseLink(ln.a + 1, ln.b + 1, ln.states) for ln in links]
+    # the level sits a hair above p_min: a command below p_min does not open the valve
+    p_lb, p_ub = [v.p_min_Pa * (1.0 + 1e-6) / MPA], [v.p_max_Pa / MPA]
+    if level_fixed is not None:
+        p_lb = p_ub = [level_fixed / MPA]
+    p_guess = tuple(np.clip(p_guess, p_lb, p_ub))
+    return gpm.Problem(phases, n_p=1, p_lb=p_lb, p_ub=p_ub, p_scale=[0.5], p_guess=p_guess, links=links)
+
+
+def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
+    """The lowest regulator level whose ``hold`` stroke reaches the stop within ``budget`` (a guess;
+    bisection on the numpy simulation), or p_max when none does."""
+    v = params.valve
+    lo, hi = v.p_min_Pa, v.p_max_Pa
+    arrives = lambda p: (simulate(rig, [(0.0, p)], budget)[1] or math.inf) <= budget  # noqa: E731
+    if arrives(lo):
+        return lo
+    if not arrives(hi):
+        return hi
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if arrives(mid) else (mid, hi)
+    return hi
+
+
+def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list:
+    """Per-phase guesses from the numpy simulation of the ``hold`` program at ``level``."""
+    T_min = params.valve.min_action_time_s
+    sol, t_stop = simulate(rig, [(0.0, level)], max(budget, 3.0))
+    t_stop = t_stop if t_stop is not None else float(sol.t[-1])
+    xf = sol.sol(t_stop)
+    end = max(T_min, t_stop + SETTLE_S)
+    rest = np.array(xf, float)
+    rest[1] = 0.0
+    V_d = rig.A_d * rig.travel(1.0 if rig.st.drive == "cap" else -1.0, float(rig.st.model.length(rig.st.theta_end))) + rig.Vd
+    p_e, m_e = _filled(MPA * xf[2], _G * xf[3], V_d, level + rig.p_atm, end - t_stop, params=params)
+
+    def stroke(t):
+        return sol.sol(min(max(t, 0.0), t_stop)), np.zeros(0)
+
+    def at_stop(t):
+        s = (t - t_stop) / max(end - t_stop, 1e-9)
+        x = rest.copy()
+        x[2] += s * (p_e / MPA - rest[2])
+        x[3] += s * (m_e / _G - rest[3])
+        return x, np.zeros(0)
+
+    return ([stroke] if starts_held(rig) else []) + [stroke, at_stop]
+
+
+def _program(rig: _Rig, sol: gpm.ProblemSolution, *, params: Params) -> ValveProgram:
+    """The ``hold`` program of a solution: the driving port on the level from 0 to the last phase's
+    end, the braking port to atmosphere."""
+    st = rig.st
+    end, level = float(sol.phases[-1].tf), float(MPA * sol.parameters[0])
+    actions = (Action(st.drive, 0.0, end, level, 0), Action(st.brake, 0.0, end, 0.0, None))
+    valves = (f"{rig.legs} x 3/2 valve on the {st.drive} chamber (supply or exhaust), the {st.brake} chamber to atmosphere",)
+    return ValveProgram(actions, (level,), params.valve.min_action_time_s, valves)
+
+
+#: Node counts tried in turn when a solve fails (the fill transient into the dead volume is stiff).
+NODE_LADDER = (20, 12, 30)
+
+
+def optimise_valve(number: int, *, objective: Objective = "gas", params: Params = DEFAULT,
+                   level_Pa: float | None = None, inertia: str = "links") -> ValveStageResult:
+    """The valve program of stage ``number`` that draws the least gas (or, ``objective="pressure"``,
+    the paper's cost), its stroke ending on the stop within the stage time (``[gait]
+    stage_times_s``, or the minimum action time if that is longer) at no more than ``[gait]
+    max_impact_m_s``. ``level_Pa`` fixes the regulator instead of optimising it. Each node count
+    of :data:`NODE_LADDER` is tried until one solves. Never raises for an infeasible stage."""
+    if objective not in ("gas", "pressure"):
+        raise ParameterError("unknown objective", value=objective, allowed="'gas' or 'pressure'")
+    st = stage(number, params=params, inertia=inertia)
+    rig = _rig(st, params=params)
+    T_min = params.valve.min_action_time_s
+    budget = max(params.gait.stage_times_s[number - 1], T_min)
+    level = _constant_level_for(rig, budget, params=params) if level_Pa is None else float(level_Pa)
+    problem = _problem(rig, objective, budget, [level / MPA], params=params, level_fixed=level_Pa)
+    guesses = _guess(rig, level, budget, params=params)
+    reasons, spent = [], 0.0
+    for nodes in NODE_LADDER:
+        try:
+            sol = gpm.solve_problem(problem, nodes=nodes, guess=guesses)
+        except (Infeasible, NotConverged) as exc:
+            spent += float(exc.solve_time) if hasattr(exc, "solve_time") else 0.0
+            reasons.append(f"{nodes} nodes: {exc.status}" + (f" (binding: {exc.binding})" if exc.binding else ""))
+            continue
+        stroke = sol.phases[-2]
+        kinds = ((("held", 0),) if starts_held(rig) else ()) + (("stroke", 0), ("stop", 0))
+        res = ValveStageResult(st, objective, True, "", "hold", _program(rig, sol, params=params), sol,
+                               float(sol.phases[-1].tf), float(stroke.tf), float(stroke.x_f[1]), math.nan,
+                               float(sol.objective), int(sol.iterations), spent + float(sol.solve_time),
+                               {"hold": float(sol.objective)}, kinds)
+        return replace(res, gas_kg=_gas_of(rig, res))
+    return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
+                            candidates={"hold": None})
+
+
+def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
+    """The supply gas drawn over the program (kg, all the stage's cylinders): the Gauss quadrature
+    of the drawn flow over every phase."""
+    dl = _dl_function(rig.st)
+    total = 0.0
+    regs = res.program.regulators_Pa
+    for ph, (kind, reg) in zip(res.solution.phases, res.phase_kinds):
+        level, free = regs[reg], kind == "stroke"
+        _, w = lg_nodes(ph.tau.size)
+        xs = ph.state(ph.t0 + (ph.tau + 1.0) * 0.5 * (ph.tf - ph.t0))
+        q = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=free,
+                          dl=lambda th: float(dl(th)))[1]) for i in range(ph.tau.size)]
+        total += 0.5 * (ph.tf - ph.t0) * float(np.dot(w, q))
+    return total
