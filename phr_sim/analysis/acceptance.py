@@ -55,6 +55,23 @@ def stage_passes(replay) -> bool:
     return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg
 
 
+#: Acceptance of a valve-true stage replay (issue 15): the largest angle difference over the whole
+#: program within this fraction of the range, on the single-leg rig (stages 1-3) ...
+VALVE_STAGE_TOLERANCE = 0.005
+
+
+#: ... and on the hexapod (stage 4).
+VALVE_HEXAPOD_TOLERANCE = 0.02
+
+
+def valve_stage_passes(replay) -> bool:
+    """A replay of a valve-true program passes when its largest difference over the program
+    (``max_error_deg``) is within :data:`VALVE_STAGE_TOLERANCE` of the range (stage 4:
+    :data:`VALVE_HEXAPOD_TOLERANCE`)."""
+    limit = VALVE_HEXAPOD_TOLERANCE if replay.stage == 4 else VALVE_STAGE_TOLERANCE
+    return abs(replay.max_error_deg) <= limit * replay.range_deg
+
+
 def stage_metrics(replay) -> dict:
     """The replay's metrics with its verdict (``within_2_percent``), as ``--json`` prints them."""
     return {**replay.metrics(), "within_2_percent": stage_passes(replay)}
