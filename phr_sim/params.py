@@ -328,6 +328,10 @@ class Gait(_Checked):
     # of its start height (issue 16: both strokes 248 -> 198 mm end 10.3 mm low, so 10 mm leaves the
     # knee a little short of its stop).
     hip_band_m: float = _p(0.010, 0.0, 0.1, open_lo=True)
+    # Not in the paper: the fastest rod speed a stroke may arrive at its stop with (the valve-true
+    # stage's event constraint). 2 m/s lies above the swing strokes' measured arrivals at the lowest
+    # valve pressure (1.8 m/s; a one-sided stroke cannot arrive slower), below a cushion's usual rating.
+    max_impact_m_s: float = _p(2.0, 0.0, 100.0, open_lo=True)
 
     def __post_init__(self) -> None:
         super().__post_init__()
