@@ -22,11 +22,11 @@
   Numbers. Sec. 6: r1, r2 of both pendulums, thigh 250 mm, shank 338 mm, stroke
   50 mm from 198 mm. Sec. 7: shank 0.8154 kg, J 0.0492 kg m^2 about the knee; tube
   0.257 kg, J 0.00053, com 69 mm from O2; rod 0.043 kg, J 0.000215, com 58 mm
-  from O3; trunk 30 kg; bore 32 mm (conclusion 3); pressures 0.15-0.8 MPa.
+  from O3; trunk 18.744 kg; bore 32 mm (conclusion 3); pressures 0.15-0.8 MPa.
   Not in the paper (params.py gives the reasons): thigh mass, rod diameter, hip layout, trunk box,
   foot, valve lag; the axial inertias (m r^2 / 2) and the soft-constraint settings (mjcf.py).
   home: thigh cylinders at 248 mm, knee cylinders at 248 mm, trunk 454.7 mm up;
-  ctrl = act = holding pressures: cap 0.33 MPa on the knees (the load retracts
+  ctrl = act = holding pressures: cap 0.24 MPa on the knees (the load retracts
   them), cap 0.15 MPa on the thighs (the load presses them onto the stop), rods vented.
 -->
   <compiler angle="radian" autolimits="true"/>
@@ -77,7 +77,7 @@
 
   <worldbody>
     <body name="trunk" childclass="phr" pos="0 0 0.454709">
-      <inertial pos="0.16 0 0" mass="30" diaginertia="0.809 9.05 9.809"/>
+      <inertial pos="0.16 0 0" mass="18.744" diaginertia="0.505463 5.65444 6.12866"/>
       <joint name="root" class="main" type="free"/>
       <geom name="trunk" class="visual" size="0.95 0.28 0.05" type="box" material="trunk"/>
       <site name="imu"/>
@@ -94,7 +94,7 @@
       <site name="rr_hip" pos="-0.65 -0.3 0"/>
       <site name="rr_thigh_cyl_base" pos="-0.9225 -0.3 0.03175"/>
       <body name="lf_thigh" pos="0.65 0.3 0">
-        <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
         <joint name="lf_thigh" class="thigh"/>
         <geom name="lf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="lf_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -132,7 +132,7 @@
         </body>
       </body>
       <body name="lm_thigh" pos="0 0.3 0">
-        <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
         <joint name="lm_thigh" class="thigh"/>
         <geom name="lm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="lm_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -170,7 +170,7 @@
         </body>
       </body>
       <body name="lr_thigh" pos="-0.65 0.3 0">
-        <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
         <joint name="lr_thigh" class="thigh"/>
         <geom name="lr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="lr_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -208,7 +208,7 @@
         </body>
       </body>
       <body name="rf_thigh" pos="0.65 -0.3 0">
-        <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
         <joint name="rf_thigh" class="thigh"/>
         <geom name="rf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="rf_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -246,7 +246,7 @@
         </body>
       </body>
       <body name="rm_thigh" pos="0 -0.3 0">
-        <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
         <joint name="rm_thigh" class="thigh"/>
         <geom name="rm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="rm_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -284,7 +284,7 @@
         </body>
       </body>
       <body name="rr_thigh" pos="-0.65 -0.3 0">
-        <inertial pos="-0.125 0 0" mass="0.4606" diaginertia="5.18175e-05 0.00239896 0.00239896"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
         <joint name="rr_thigh" class="thigh"/>
         <geom name="rr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="rr_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -488,6 +488,6 @@
   </sensor>
 
   <keyframe>
-    <key name="home" qpos="0 0 0.454709 1 0 0 0 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05" act="150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0" ctrl="150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0 150000 0 330000 0"/>
+    <key name="home" qpos="0 0 0.454709 1 0 0 0 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05 -1.49326 -1.04973 -0.4399 0.05 -2.54953 0.05" act="150000 0 240000 0 150000 0 240000 0 150000 0 240000 0 150000 0 240000 0 150000 0 240000 0 150000 0 240000 0" ctrl="150000 0 240000 0 150000 0 240000 0 150000 0 240000 0 150000 0 240000 0 150000 0 240000 0 150000 0 240000 0"/>
   </keyframe>
 </mujoco>

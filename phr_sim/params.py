@@ -161,14 +161,27 @@ class Link(_Checked):
 
 # Sec. 6: "the length of thigh is 250 mm"; the paper gives no mass for the thigh alone. The leg
 # (thigh + shank + shank cylinder) is 1.576 kg (Sec. 7), so the thigh proper is
-# 1.576 - 0.8154 - (0.257 + 0.043) = 0.4606 kg; we put its centre at mid-length and give it the
-# inertia of a slender rod, m L^2 / 12. (The paper's lumped values cannot be split consistently:
-# the shank alone already has 0.137 kg m^2 about the hip, more than the 0.1276 quoted for the
-# thigh+shank; see errata.)
-THIGH = Link(length_m=0.250, mass_kg=0.4606, com_m=(0.125, 0.0), inertia_kg_m2=0.4606 * 0.250**2 / 12)
+# 1.576 - 0.8154 - (0.257 + 0.043) = 0.4606 kg. Its distribution (centre, inertia) is not in the
+# paper either: it is the least-squares fit of `scripts/fit_links.py`, which makes the links lumped
+# as the paper's bodies reproduce J_ts, J1 and r_m1 (J1 +1.0 %, r_m1 +0.5 / +0.7 %; J_ts +5.1 %,
+# which cannot come within 3 %: the shank and its cylinder alone already give 97.6 % of it; the
+# inertia sits on its lower bound m r^2 / 4). docs/twin.md gives the fit.
+THIGH = Link(length_m=0.250, mass_kg=0.4606, com_m=(0.1423, -0.0233), inertia_kg_m2=2.6e-5)
 # Sec. 6: shank 338 mm; Sec. 7: m_s = 0.8154 kg, J_s = 0.0492 kg m^2, r_ms = [0.223; 0] m. J_s
 # enters eq. (20) as the rocker's J about its joint, so about the centre it is J_s - m r^2.
 SHANK = Link(length_m=0.338, mass_kg=0.8154, com_m=(0.223, 0.0), inertia_kg_m2=0.0492 - 0.8154 * 0.223**2)
+
+
+#: Sec. 7, conclusions 1 and 3: "with mass of whole machine being 30 kg" (twice); the trunk is what
+#: the six legs leave of it (docs/paper-errata.md; `phr_sim/designs/trunk_30kg.toml`, the other
+#: reading).
+MACHINE_MASS_KG = 30.0
+
+
+def leg_parts_mass(thigh: Link, shank: Link, cylinder: Cylinder) -> float:
+    """One leg with both its cylinders (kg): the one sum, behind ``robot.mass.leg_mass`` and the
+    default trunk."""
+    return thigh.mass_kg + shank.mass_kg + 2.0 * (cylinder.tube_mass_kg + cylinder.rod_mass_kg)
 
 
 @dataclass(frozen=True)
@@ -195,10 +208,11 @@ class PaperLumped(_Checked):
 class Trunk(_Checked):
     """The body carried by the legs."""
 
-    # Sec. 7: "The mass of body is m_b = 30 kg" beside "the mass of leg is m_l = 1.576 kg": the
-    # 30 kg is the trunk alone (it is the m_b of eqs. 27-33). The conclusions call 30 kg the whole
-    # machine; set mass_kg = 30 - 6 (1.576 + 0.3) = 18.744 to take that reading.
-    mass_kg: float = _p(30.0, 0.0, 1000.0, open_lo=True)
+    # The conclusions, twice: "mass of whole machine being 30 kg"; the trunk is 30 kg less six legs
+    # with their cylinders, 30 - 6 x 1.876 = 18.744 kg. Sec. 7's "mass of body m_b = 30 kg" is the
+    # other reading (the trunk alone, 41.26 kg in all): `phr_sim/designs/trunk_30kg.toml`. The
+    # paper's stage-4 time (0.5 MPa, 0.3 s) agrees with the whole machine (docs/paper-errata.md).
+    mass_kg: float = _p(MACHINE_MASS_KG - 6 * leg_parts_mass(THIGH, SHANK, Cylinder()), 0.0, 1000.0, open_lo=True)
     # Not in the paper (Fig. 2 only): the hip pitch, half-width and box of the twin's trunk. At the
     # start of a push every stance foot stands 260 mm ahead of its hip, so a tripod (front, middle,
     # rear feet) holds the centre of mass above its support triangle only if the pitch exceeds

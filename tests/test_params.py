@@ -45,7 +45,8 @@ def test_toml_override_with_edge_units(tmp_path):
     assert p.cylinder.bore_m == pytest.approx(0.040)
     assert p.valve.p_max_Pa == pytest.approx(1.0e6)
     assert p.supply.bottle_volume_m3 == pytest.approx(0.010)
-    assert params.Params().trunk.mass_kg == 30.0  # the default is untouched
+    # The default is untouched: the conclusions' whole machine of 30 kg less six legs (issue #20).
+    assert params.Params().trunk.mass_kg == pytest.approx(30.0 - 6 * 1.876, abs=1e-12)
 
 
 def test_gait_stage_times_default_to_sec7_and_load_from_toml(tmp_path):
@@ -119,3 +120,34 @@ def test_fuzzed_toml_text_loads_or_raises_parameter_error(tmp_path_factory, text
     except ParameterError:
         return
     assert isinstance(p, params.Params)
+
+
+def test_the_whole_machine_weighs_the_conclusions_30_kg():
+    """Issue #20: the default robot is the conclusions' "mass of whole machine being 30 kg"; the
+    other reading (Sec. 7's m_b = 30 kg as the trunk alone) is the packaged design trunk_30kg."""
+    from phr_sim.robot.mass import leg_mass, machine_mass
+
+    assert machine_mass() == pytest.approx(30.0, abs=1e-12)
+    assert params.DEFAULT.trunk.mass_kg == pytest.approx(30.0 - 6 * leg_mass(), abs=1e-12)
+    other = params.load("trunk_30kg")
+    assert other.trunk.mass_kg == 30.0
+    assert machine_mass(params=other) == pytest.approx(30.0 + 6 * 1.876, abs=1e-12)
+
+
+def test_thigh_is_the_fit_of_scripts_fit_links():
+    """The thigh's centre and inertia in params.py are what scripts/fit_links.py chooses (issue #20),
+    and the links then lump to the paper's J1 and r_m1 within 3 %, J_ts within 5.2 % (the floor the
+    known shank and cylinder set: the script's `why`)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("fit_links", Path(__file__).resolve().parents[1] / "scripts" / "fit_links.py")
+    fit_links = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fit_links)
+    chosen, _ = fit_links.fit(params.DEFAULT)
+    th = params.DEFAULT.thigh
+    assert (th.com_m[0], th.com_m[1], th.inertia_kg_m2) == (chosen["com_x_m"], chosen["com_y_m"], chosen["inertia_kg_m2"])
+    rows = {r["quantity"]: r["error"] for r in fit_links.table(params.DEFAULT)}
+    assert max(abs(rows[k]) for k in ("J1", "r_m1 x", "r_m1 y")) < 0.03
+    assert 0.03 < rows["J_ts"] < 0.052
+    assert fit_links.why(params.DEFAULT)["known_share"] > 0.97

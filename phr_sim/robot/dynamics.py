@@ -236,14 +236,16 @@ def stance_model(
     ``knee_angle``, default the stance stop) turns about it; the trunk translates without rotation
     with the hip at ``-R0 (r01 + R1 r12)`` (eq. 12). The thigh cylinder's tube hinges on the trunk
     and its rod on the thigh, as in the swing. ``carried_legs`` swinging legs ride on the trunk
-    as point masses (default: the other tripod, ``legs``; ``inertia="paper"`` carries none, as the
-    paper's eq. (30)). Default chamber ``"rod"``: the push retracts the thigh cylinder.
+    as point masses (default: the other tripod, ``legs``, with either inertia: the machine weighs
+    30 kg in all (Sec. 7, conclusions), so the m_b of the paper's eq. (30) is all of it that is not a
+    stance leg, the trunk and the other tripod). Default chamber ``"rod"``: the push retracts the
+    thigh cylinder.
     """
     _check(inertia, chamber)
     if not (isinstance(legs, int) and 1 <= legs <= 6):
         raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
     knee = kinematics.stance_knee_angle(params=params) if knee_angle is None else float(knee_angle)
-    carried = (0 if inertia == "paper" else legs) if carried_legs is None else carried_legs
+    carried = legs if carried_legs is None else carried_legs
     if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
         raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
     theta = ca.SX.sym("theta")

@@ -6,14 +6,13 @@ import math
 
 import numpy as np
 
-from phr_sim.params import DEFAULT, Params
+from phr_sim.params import DEFAULT, Params, leg_parts_mass
 
 
 def leg_mass(*, params: Params = DEFAULT) -> float:
     """The mass of one leg with both its cylinders (kg): what each swinging leg adds to the trunk in
     stance, and a sixth of the legs' share of the machine."""
-    cyl = params.cylinder
-    return params.thigh.mass_kg + params.shank.mass_kg + 2.0 * (cyl.tube_mass_kg + cyl.rod_mass_kg)
+    return leg_parts_mass(params.thigh, params.shank, params.cylinder)
 
 
 def machine_mass(*, params: Params = DEFAULT) -> float:

@@ -70,7 +70,7 @@ def stance_trunk_mass(*, params: Params = DEFAULT, legs: int = STANCE_LEGS, carr
 
     ``dynamics.stance_model`` moves ``legs`` stance legs alike under a trunk that does not rotate,
     so its equation of motion is ``legs`` times that of one leg under ``1 / legs`` of the load:
-    ``(trunk + carried_legs x leg) / legs`` = 11.876 kg for the tripod (30 kg + 3 x 1.876 kg) / 3.
+    ``(trunk + carried_legs x leg) / legs`` = 8.124 kg for the tripod (18.744 kg + 3 x 1.876 kg) / 3.
     """
     return (params.trunk.mass_kg + carried_legs * leg_mass(params=params)) / legs
 
