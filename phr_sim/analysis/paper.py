@@ -39,7 +39,7 @@ from phr_sim.params import MPA, Params
 from phr_sim.pneumatics import supply
 from phr_sim.robot import actions, kinematics, statics
 from phr_sim.robot import strokes as robot_strokes
-from phr_sim.robot.mass import leg_body, machine_mass
+from phr_sim.robot.mass import leg_body, leg_mass, machine_mass
 from phr_sim.robot.statics import round_pressure
 
 VERDICTS = ("reproduced", "paper rounding", "paper error", "not reproduced")
@@ -199,7 +199,7 @@ def _body_rows(*, params: Params) -> list[Row]:
     _, _, _, j_foot, com_unit = leg_body(stance, params=params)
     sh, cyl = params.shank, params.cylinder
     j_knee = sh.inertia_kg_m2 + sh.mass_kg * float(np.dot(sh.com_m, sh.com_m))
-    links = "our links (thigh a uniform 0.4606 kg rod, the paper's shank, the shank cylinder's parts)"
+    links = "our links (thigh 0.4606 kg, its centre and inertia fitted by scripts/fit_links.py; the paper's shank, the shank cylinder's parts)"
     return [
         _input("shank mass m_s", sec, "0.8154", sh.mass_kg, "kg", "params.shank.mass_kg"),
         _input("shank inertia about the knee J_s", sec, "0.0492", j_knee, "kg m^2", "params.shank: J about the centre + m r^2"),
@@ -212,7 +212,10 @@ def _body_rows(*, params: Params) -> list[Row]:
         judge("thigh+shank centre of mass x", sec, "0.2", com[0], "m", reason=f"{links}, knee lifted"),
         judge("thigh+shank centre of mass y", sec, "0.133", com[1], "m",
              error=f"the sign: the bent shank hangs below the thigh axis, ours is {com[1]:.4f} m (|y| = {abs(com[1]):.4f})"),
-        _input("body mass m_b", sec, "30", params.trunk.mass_kg, "kg", "params.trunk.mass_kg, the trunk alone"),
+        judge("body mass m_b", sec, "30", params.trunk.mass_kg + statics.STANCE_CARRIED_LEGS * leg_mass(params=params), "kg",
+             reason=f"the m_b of eq. (30), what the stance tripod carries: the {params.trunk.mass_kg:.3f} kg trunk and the "
+                    f"other tripod's {statics.STANCE_CARRIED_LEGS} x {leg_mass(params=params):.3f} kg; the conclusions' whole machine "
+                    f"is 30 kg (its other reading, 30 kg the trunk alone, is the design trunk_30kg)"),
         judge("leg mass m_l", sec, "1.576", m, "kg", within="by construction, as m_ts"),
         judge("leg inertia about the foot tip J1", sec, "0.1247", j_foot, "kg m^2", reason=f"{links}, knee at its stance stop"),
         judge("leg centre of mass r_m1 x", sec, "0.227", com_unit[0], "m", reason=f"{links}, leg-unit frame (eq. 25)"),
@@ -286,8 +289,8 @@ def _conclusion_rows(*, params: Params, results, walk: dict | None, walk_reason:
     rt = params.supply.gas_constant_J_kg_K * params.supply.temperature_K
     out = [
         judge("whole machine mass", "Sec. 7, conclusion 1", "30", whole, "kg",
-             reason="Sec. 7 lists 30 kg as the body m_b beside the legs; we take that reading, so the machine is "
-                    f"30 + 6 x {(whole - params.trunk.mass_kg) / 6:.3f} kg"),
+             reason=f"the trunk {params.trunk.mass_kg:.3f} kg and 6 x {(whole - params.trunk.mass_kg) / 6:.3f} kg legs "
+                    "(the default takes the conclusions' whole machine of 30 kg)"),
         judge("gas pressure stages needed", "Sec. 7, conclusion 2", "2", len(levels), "1",
              within="our optimised stage means, rounded to 0.05 MPa: " + ", ".join(f"{x:.2f}" for x in levels) + " MPa",
              reason="our optimised stage means, rounded to 0.05 MPa: " + ", ".join(f"{x:.2f}" for x in levels) + " MPa"),
