@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from phr_sim.params import DEFAULT, Params
 from phr_sim.robot.statics import push_rise_m
 
@@ -49,19 +51,22 @@ GAIT_HEADING_DEG = 5.0
 
 def stage_passes(replay) -> bool:
     """A stage replay (:class:`phr_sim.twin.stage.StageReplay`) passes when the twin's angle at the
-    optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range."""
-    return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg
+    optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range and no chamber went above
+    the valve's rating (which would damage the valve)."""
+    return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg and not replay.over_valve_rating
 
 
 def stage_metrics(replay) -> dict:
     """The replay's metrics with its verdict (``within_2_percent``), as ``--json`` prints them."""
-    return {**replay.metrics(), "within_2_percent": stage_passes(replay)}
+    return {**replay.metrics(), "within_2_percent": abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg,
+            "passes": stage_passes(replay)}
 
 
 def gait_passes(gait) -> bool:
     """A gait replay (:class:`phr_sim.twin.walk.GaitReplay`) passes when its distance per step is in
-    :data:`GAIT_DISTANCE_PER_STEP_M` and its heading drifts at most :data:`GAIT_HEADING_DEG`."""
-    if gait is None or gait.steps == 0:
+    :data:`GAIT_DISTANCE_PER_STEP_M`, its heading drifts at most :data:`GAIT_HEADING_DEG` and no
+    chamber went above the valve's rating (which would damage the valve)."""
+    if gait is None or gait.steps == 0 or gait.over_valve_rating:
         return False
     lo, hi = GAIT_DISTANCE_PER_STEP_M
     return lo * gait.steps <= gait.distance_m <= hi * gait.steps and abs(gait.heading_drift_deg) <= GAIT_HEADING_DEG
@@ -70,3 +75,57 @@ def gait_passes(gait) -> bool:
 #: Relative tolerance for the Sec. 7 stage results and the range: the paper reads its pressures and
 #: times off optimiser plots; claims.paper_comparison uses the same 10 %.
 STAGE_RTOL = 0.10
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The acceptance of a run: the stage replays (:func:`stage_passes`) and the gait
+    (:func:`gait_passes`), each with the reason in words."""
+
+    stages: bool
+    stages_why: str
+    gait: bool
+    gait_why: str
+
+    @property
+    def line(self) -> str:
+        """``verdict: stages PASS (...), gait FAIL (...)``, the last line of ``phr run`` and ``phr walk``."""
+        word = lambda ok: "PASS" if ok else "FAIL"
+        return f"verdict: stages {word(self.stages)} ({self.stages_why}), gait {word(self.gait)} ({self.gait_why})"
+
+    def as_dict(self) -> dict:
+        return {"stages": self.stages, "stages_why": self.stages_why, "gait": self.gait, "gait_why": self.gait_why,
+                "line": self.line}
+
+
+def verdict(replays: dict, gait, stages: tuple[int, ...] = (1, 2, 3, 4)) -> Verdict:
+    """The :class:`Verdict` of stage replays ``replays`` (stage number -> StageReplay; a stage of
+    ``stages`` missing from it had no solution to replay) and ``gait`` (anything with ``steps``,
+    ``distance_m`` and ``heading_drift_deg``: a GaitReplay or a cruise WalkResult; ``None``: not walked)."""
+    missing = [n for n in stages if n not in replays]
+    off = {n: abs(r.theta_end_error_deg) / r.range_deg for n, r in replays.items()
+           if abs(r.theta_end_error_deg) > STAGE_TOLERANCE * r.range_deg}
+    over = sorted(n for n, r in replays.items() if r.over_valve_rating)
+    why = []
+    if missing:
+        why.append("no solution for stage " + ", ".join(map(str, missing)))
+    if off:
+        why.append("end angle off " + ", ".join(f"{100 * f:.1f} % (stage {n})" for n, f in sorted(off.items()))
+                   + f" > {100 * STAGE_TOLERANCE:g} % of range")
+    if over:
+        why.append("a chamber above the valve's rating in stage " + ", ".join(map(str, over)))
+    stages_ok = not why
+    stages_why = "; ".join(why) if why else f"{len(replays)}/{len(stages)} end angles within {100 * STAGE_TOLERANCE:g} % of range"
+    if gait is None or gait.steps == 0:
+        return Verdict(stages_ok, stages_why, False, "not walked")
+    lo, hi = GAIT_DISTANCE_PER_STEP_M
+    per_step, drift = gait.distance_m / gait.steps, gait.heading_drift_deg
+    why = []
+    if not lo <= per_step <= hi:
+        why.append(f"{per_step:.3f} m per step outside [{lo:g}, {hi:g}] m")
+    if not abs(drift) <= GAIT_HEADING_DEG:
+        why.append(f"heading drift {drift:.1f} deg beyond {GAIT_HEADING_DEG:g} deg")
+    if gait.over_valve_rating:
+        why.append(f"{len(gait.over_valve_rating)} chambers above the valve's rating")
+    gait_why = "; ".join(why) if why else f"{per_step:.3f} m per step, heading drift {drift:.1f} deg"
+    return Verdict(stages_ok, stages_why, gait_passes(gait), gait_why)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
@@ -128,6 +129,13 @@ class WalkResult:
     files: dict = field(default_factory=dict)
     # discharge -> where the bottle reached the regulator's floor ({"t_s", "steps", "distance_m"}), or None
     bottle_empty: dict = field(default_factory=dict)
+    # chambers above the valve's rating or their regulator's level (twin.chambers.Excursion)
+    excursions: tuple = ()
+
+    @property
+    def over_valve_rating(self) -> tuple:
+        """The chambers that went above the valve's rating (which would damage the valve)."""
+        return tuple(e for e in self.excursions if e.limit == "valve_rating")
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg",
@@ -147,6 +155,8 @@ class WalkResult:
             "bottle": self.bottle,
             "mass_balance_rel_error": self.balance_rel_error,
             "bottle_empty": self.bottle_empty,
+            "chambers_over_valve_rating": len(self.over_valve_rating),
+            "over_pressure": [e.as_dict() for e in self.excursions],
             "wall_s": self.wall_s,
             "files": self.files,
         })
@@ -176,7 +186,7 @@ def _check_steps(steps) -> int:
 
 def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int = 10, *, params: Params = DEFAULT,
          chamber: str = "iso6358", recorder: Recorder | None = None, until_empty: bool = False,
-         files: dict | None = None) -> WalkResult:
+         files: dict | None = None, progress: Callable[[float, float], None] | None = None) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
 
     ``stages`` are the four optimised stages (:func:`phr_sim.optimal.stages.optimise_gait`,
@@ -186,7 +196,7 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
     isothermal and an adiabatic discharge: the range walked, not extrapolated); ``until_empty``
     stops the walk there (``steps`` is then the most it may take). ``recorder`` (e.g. a
     :class:`phr_sim.records.recorder.TwinRecorder` writing MCAP) sees every frame; ``files`` names
-    what it writes, for the result.
+    what it writes, for the result; ``progress(t, duration)`` is :func:`twin_walk.gait_replay`'s.
     """
     steps = _check_steps(steps)
     if chamber not in pneumatics_chamber.CHAMBER_MODELS:
@@ -199,7 +209,7 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
     wall0 = time.perf_counter()
     rec = _Frames(recorder, budget.m0_kg, floors, tm.step_s)
     g = twin_walk.gait_replay(results, steps, params=params, chamber=chamber, layout=tm, recorder=rec,
-                              stop=rec.is_empty if until_empty else None)
+                              stop=rec.is_empty if until_empty else None, progress=progress)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
     return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))
@@ -307,7 +317,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         step_length_m=distance / steps, step_displacement_m=tuple(float(x) for x in disp),
         heading_drift_deg=heading, gas_kg=total, gas_per_step_kg=per_step, gas_per_m_kg=gpm_, range_m=rng,
         range_adiabatic_m=rng_ad, note=note, gas_by_chamber_kg=by_chamber, gas_by_kind_kg=kinds,
-        gas_by_role_kg=roles, strokes_at_stop=at_stop, bottle=bottle, balance_rel_error=balance,
+        gas_by_role_kg=roles, strokes_at_stop=at_stop, bottle=bottle, balance_rel_error=balance, excursions=g.excursions,
         kinematic_step_m=kin_step, levels_Pa=tuple(tm.levels_Pa), wall_s=wall, files=files,
         bottle_empty={k: _empty_at(rec.empty.get(k), g.trunk_pos[0], tm.step_s) for k in rec.floors_kg},
     )
@@ -473,7 +483,8 @@ def _range(means, step_m, *, params):
 
 def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
     """Analytic range vs trunk mass: stage 4 re-optimised per mass (its mean pressure changes),
-    stages 1-3 (the swinging leg) unchanged. Infeasible pushes give NaN."""
+    stages 1-3 (the swinging leg) unchanged. Infeasible pushes, and masses whose stance the valve
+    cannot hold (:func:`supply.stance_hold_kg`), give NaN with the reason in ``notes``."""
     results = optimal_stages.optimise_gait(params) if results is None else results
     base = stage_means_Pa(results)
     step_m = pneumatics_supply.push_step_length(params=params)
@@ -485,7 +496,11 @@ def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
             p4.append(math.nan), iso.append(math.nan), ad.append(math.nan), notes.append(r4.reason)
             continue
         means = (*base[:3], r4.mean_pressure_Pa)
-        a, b = _range(means, step_m, params=p)
+        try:
+            a, b = _range(means, step_m, params=p)
+        except ParameterError as exc:  # the valve cannot hold the stance: no range to report
+            p4.append(means[3]), iso.append(math.nan), ad.append(math.nan), notes.append(str(exc))
+            continue
         p4.append(means[3]), iso.append(a), ad.append(b), notes.append(r4.note)
     return {"mass_kg": np.atleast_1d(np.asarray(masses_kg, dtype=float)), "push_mean_Pa": np.array(p4),
             "range_isothermal_m": np.array(iso), "range_adiabatic_m": np.array(ad), "notes": notes}
@@ -493,7 +508,8 @@ def range_vs_mass(masses_kg, *, params: Params = DEFAULT, results=None) -> dict:
 
 def range_vs_bore_reoptimised(bores_m, *, params: Params = DEFAULT) -> dict:
     """Analytic range vs bore (rod scaled with it): all four stages re-optimised per bore (the same
-    torque needs less pressure on a larger piston), the step length kept."""
+    torque needs less pressure on a larger piston), the step length kept. A bore whose stance the
+    valve cannot hold gives NaN with the reason in ``notes``."""
     step_m = pneumatics_supply.push_step_length(params=params)
     ratio = params.cylinder.rod_diameter_m / params.cylinder.bore_m
     bores = np.atleast_1d(np.asarray(bores_m, dtype=float))
@@ -507,7 +523,11 @@ def range_vs_bore_reoptimised(bores_m, *, params: Params = DEFAULT) -> dict:
             notes.append("; ".join(f"stage {n}: {res[n].reason}" for n in bad))
             continue
         means = stage_means_Pa(res)
-        a, b = _range(means, step_m, params=p)
+        try:
+            a, b = _range(means, step_m, params=p)
+        except ParameterError as exc:  # the valve cannot hold the stance on this bore
+            means_out.append(list(means)), iso.append(math.nan), ad.append(math.nan), notes.append(str(exc))
+            continue
         means_out.append(list(means)), iso.append(a), ad.append(b)
         notes.append("; ".join(f"stage {n}: {res[n].note}" for n in (1, 2, 3, 4) if res[n].note))
     return {"bore_m": bores, "stage_means_Pa": np.array(means_out), "range_isothermal_m": np.array(iso),

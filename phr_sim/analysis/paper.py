@@ -18,7 +18,7 @@ Verdicts: ``reproduced`` (ours within the row's tolerance of the paper's value: 
 its last printed digit unless the row states another), ``paper rounding`` (within what the
 paper's rounded parameters or plot reading explain), ``paper error`` (the paper's number is wrong,
 the reason says how), ``not reproduced``. :data:`CLAIMS` is the list of the paper's numbers,
-extracted once from ``paper.txt``; ``tests/test_reproduction.py`` checks that every one has its row.
+extracted once from ``paper.txt``; ``tests/analysis/test_claims.py`` checks that every one has its row.
 """
 
 from __future__ import annotations
@@ -344,10 +344,10 @@ def _conclusion_rows(*, params: Params, results, walk: dict | None, walk_reason:
     return out, list(cr.lines)
 
 
-def _walk(*, params: Params, results) -> tuple[dict | None, str]:
-    """The simulated walk of :mod:`phr_sim.analysis.cruise`, or None and why it failed."""
+def _walk(*, params: Params, results, progress=None) -> tuple[dict | None, str]:
+    """The simulated walk of :mod:`phr_sim.analysis.cruise` (``progress(t, duration)`` per frame), or None and why it failed."""
     try:
-        return cruise.walk(results, SIM_STEPS, params=params).as_dict(), ""
+        return cruise.walk(results, SIM_STEPS, params=params, progress=progress).as_dict(), ""
     except PhrError as exc:
         return None, f"the simulated walk failed: {exc}"
 

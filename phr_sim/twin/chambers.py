@@ -1,20 +1,55 @@
 """The chamber bank between the valve and MuJoCo: one chamber model per actuator, stepped with the
-twin, whose pressures MuJoCo's cylinder actuators apply.
+twin, whose pressures MuJoCo's cylinder actuators apply as they are (gauge pressure times piston
+area: below atmosphere a chamber pulls, above the valve's rating it still pushes). A chamber above
+the valve's rating or above the regulator level it is connected to is recorded as an
+:class:`Excursion`, not clipped.
 """
 
 from __future__ import annotations
 
+import bisect
+from dataclasses import dataclass
+
 import numpy as np
 
 from phr_sim.errors import ParameterError
-from phr_sim.pneumatics import chamber as pneumatics_chamber
 from phr_sim.pneumatics.chamber import CHAMBER_MODELS
+from phr_sim.pneumatics.chamber_kernel import chamber_bank
 from phr_sim.pneumatics.program import Program
 from phr_sim.twin.twin import Twin
 
 
+#: What :class:`Pneumatics` records as an excursion: which limit a chamber went above.
+LIMITS = ("valve_rating", "regulator")
+
+
+#: A chamber counts as above a limit when it exceeds it by more than this (Pa): the chamber model
+#: agrees with an adaptive reference to 62 Pa, so less than this is not a finding.
+EXCURSION_MARGIN_PA = 1e3
+
+
+@dataclass(frozen=True)
+class Excursion:
+    """A chamber above a limit over a run: ``limit`` is ``"valve_rating"`` (``valve.p_max_Pa``, the
+    valve can be damaged) or ``"regulator"`` (the supply level its valve connects it to, which a
+    relieving regulator takes back); pressures gauge, Pa; times of the run, s."""
+
+    chamber: str
+    limit: str
+    limit_Pa: float  # at the peak
+    peak_Pa: float
+    t_peak_s: float
+    t_first_s: float
+    time_above_s: float
+
+    def as_dict(self) -> dict:
+        return {"chamber": self.chamber, "limit": self.limit, "limit_MPa": self.limit_Pa / 1e6, "peak_MPa": self.peak_Pa / 1e6,
+                "t_peak_s": self.t_peak_s, "t_first_s": self.t_first_s, "time_above_s": self.time_above_s}
+
+
 class Pneumatics:
-    """One :class:`chamber.ChamberSim` per actuator, stepped with the twin; it sets MuJoCo's ``ctrl``.
+    """One chamber per actuator in a bank (:func:`chamber_kernel.chamber_bank`), stepped with the
+    twin; it sets MuJoCo's ``ctrl``.
 
     The twin must be built with ``lag=False``: its actuators then apply the chamber pressure this
     class computes. The cap chamber's piston travel is the cylinder's extension, the rod chamber's
@@ -40,26 +75,77 @@ class Pneumatics:
         index = [twin.joints.index(c) for c in cylinders]
         self.stroke_qpos, self.stroke_qvel = twin.stroke_qpos[index], twin.stroke_qvel[index]
         travel = self._offset + self._sign * twin.data.qpos[self.stroke_qpos]
-        ctrl = twin.data.ctrl
-        self.sims = [
-            pneumatics_chamber.ChamberSim("cap" if c else "rod", float(x), params=p, model=model, p_abs_Pa=float(ctrl[i]) + self.p_atm)
-            for i, (c, x) in enumerate(zip(cap, travel))
-        ]
+        self.bank = chamber_bank(["cap" if c else "rod" for c in cap], travel, params=p, model=model,
+                                 p_abs_Pa=np.asarray(twin.data.ctrl, dtype=float) + self.p_atm)
         self.commands = np.zeros(len(self.names))
+        self._program, self._revision, self._table = None, -1, None
+        n = len(self.names)
+        # per limit (rows: LIMITS) and chamber: the largest excess, its pressure, limit and time,
+        # the first time above, the time spent above
+        self._excess = np.full((2, n), -np.inf)
+        self._peak = np.zeros((2, n))
+        self._limit = np.zeros((2, n))
+        self._t_peak = np.zeros((2, n))
+        self._t_first = np.full((2, n), np.nan)
+        self._above_s = np.zeros((2, n))
+        self._reached = np.zeros(n, dtype=bool)
+        self._last_levels = np.zeros(n)
 
     def step(self, program: Program, t: float, dt: float) -> None:
         """Advance every chamber over ``dt`` under the program's command at ``t``; set ``ctrl``."""
         d = self.twin.data
-        x = (self._offset + self._sign * d.qpos[self.stroke_qpos]).tolist()
-        xdot = (self._sign * d.qvel[self.stroke_qvel]).tolist()
-        levels = [program.level(name, t) for name in self.names]
-        p = [sim.step(xi, vi, lv, lv > 0.0, dt) for sim, xi, vi, lv in zip(self.sims, x, xdot, levels)]
+        x = self._offset + self._sign * d.qpos[self.stroke_qpos]
+        xdot = self._sign * d.qvel[self.stroke_qvel]
+        levels = self._levels(program, t)
+        p = self.bank.step(x, xdot, levels, levels > 0.0, dt)
         self.commands[:] = levels
-        d.ctrl[:] = np.minimum(np.maximum(np.array(p) - self.p_atm, 0.0), self.p_max)
+        gauge = p - self.p_atm
+        d.ctrl[:] = gauge
+        self._watch(gauge, t + dt, dt, levels)
+
+    def _levels(self, program: Program, t: float) -> np.ndarray:
+        """Every actuator's level at ``t``: ``program.level`` for each, from a table of the
+        program's switch instants, built again whenever the program has changed."""
+        if program is not self._program or program.revision != self._revision:
+            times = sorted({s for name in self.names for s in program.times.get(name, ())})
+            rows = [[program.level(name, s) for name in self.names] for s in times]
+            self._program, self._revision = program, program.revision
+            self._table = times, np.array([[0.0] * len(self.names)] + rows)
+        times, rows = self._table
+        return rows[bisect.bisect_right(times, t)]
+
+    def _watch(self, gauge: np.ndarray, t: float, dt: float, levels: np.ndarray) -> None:
+        # A chamber is watched against its regulator once it has come down to (or up to) the level
+        # it is connected to: one venting after a switch to a lower level is not above it, one the
+        # piston then compresses beyond it is. An exhausting chamber (level 0) has no regulator.
+        self._reached &= levels == self._last_levels
+        self._reached |= (levels > 0.0) & (gauge <= levels + EXCURSION_MARGIN_PA)
+        self._last_levels = levels
+        limit = np.vstack((np.full(len(gauge), self.p_max), np.where(self._reached, levels, np.inf)))
+        excess = gauge - limit
+        above = excess > EXCURSION_MARGIN_PA
+        if not above.any():
+            return
+        self._above_s[above] += dt
+        self._t_first[above & np.isnan(self._t_first)] = t
+        new = above & (excess > self._excess)
+        self._excess[new] = excess[new]
+        self._peak[new] = np.broadcast_to(gauge, excess.shape)[new]
+        self._limit[new] = limit[new]
+        self._t_peak[new] = t
+
+    def excursions(self) -> tuple[Excursion, ...]:
+        """Every chamber that went above the valve's rating or its regulator's level so far, by
+        limit, then by chamber."""
+        return tuple(
+            Excursion(name, kind, float(self._limit[k, i]), float(self._peak[k, i]), float(self._t_peak[k, i]),
+                      float(self._t_first[k, i]), float(self._above_s[k, i]))
+            for k, kind in enumerate(LIMITS) for i, name in enumerate(self.names) if np.isfinite(self._excess[k, i])
+        )
 
     def gauge(self) -> np.ndarray:
-        return np.array([s.p - self.p_atm for s in self.sims])
+        return self.bank.p - self.p_atm
 
     def drawn_kg(self) -> np.ndarray:
         """Gas each chamber has drawn from the supply so far (kg)."""
-        return np.array([s.m_drawn for s in self.sims])
+        return np.array(self.bank.m_drawn)

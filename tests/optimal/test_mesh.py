@@ -22,8 +22,8 @@ from phr_sim.errors import Infeasible, NotConverged, ParameterError
 from phr_sim.optimal import gpm, mesh
 from phr_sim.optimal.gpm import (
     OCP,
-    PhaseLink,
     Phase,
+    PhaseLink,
     Problem,
     solve,
     solve_problem,

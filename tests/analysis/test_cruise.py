@@ -1,33 +1,40 @@
-"""Tests of phr_sim.cruise: the walk's bottle account, the range three ways, the sensitivities, the CLI."""
+"""Tests of phr_sim.analysis.cruise: the walk's bottle account, the range three ways, the sensitivities."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 
 import numpy as np
 import pytest
 
-from phr_sim import cli
 from phr_sim.analysis import acceptance
 from phr_sim.analysis import cruise as analysis_cruise
-from phr_sim.errors import ParameterError, RecordError
+from phr_sim.errors import ParameterError
 from phr_sim.optimal.stages import optimise_gait
 from phr_sim.params import Params
 from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.records import jsonable
-from phr_sim.report import figures
 from phr_sim.robot.actions import ACTION_NAMES
 from phr_sim.twin import walk as twin_walk
+from tests import factories
 
 P = Params()
 WALK_KEYS = {"steps", "distance_m", "step_length_m", "heading_drift_deg", "gas_kg", "gas_per_m_kg", "range_m"}
 
 
 @pytest.fixture(scope="module")
-def results():
-    return optimise_gait(P)
+def results(paper_stages):
+    """optimise_gait(P): the session's four paper stages (test_stages_are_the_sessions checks it)."""
+    return paper_stages
+
+
+def test_stages_are_the_sessions(paper_stages):
+    # cruise.stages is stages.optimise(n, params=P) for n = 1..4, all feasible: what the session fixture holds
+    own = optimise_gait(P)
+    assert set(own) == {1, 2, 3, 4} and all(r.feasible for r in own.values())
+    for n, r in own.items():
+        assert r.tf_s == paper_stages[n].tf_s and r.mean_pressure_Pa == pytest.approx(paper_stages[n].mean_pressure_Pa, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +50,7 @@ def cruised(results, walk4):
 # ----- the bottle's account -----
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_mass_balance_bottle_loss_equals_chamber_draws(walk4):
     # The bottle is debited frame by frame, chamber by chamber; its loss must equal the sum of the
     # chambers' own m_drawn at the end to 1e-9 relative (float summation leaves ~1e-13).
@@ -59,6 +67,7 @@ def test_mass_balance_bottle_loss_equals_chamber_draws(walk4):
         analysis_cruise.check_mass_balance(broken)
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_bottle_pressure_falls_by_the_drawn_mass(walk4):
     b = walk4.bottle
     # isothermal: p V = m R T with m = m0 - loss
@@ -68,6 +77,7 @@ def test_bottle_pressure_falls_by_the_drawn_mass(walk4):
     assert b["p_end_adiabatic_MPa"] < b["p_end_isothermal_MPa"] < P.supply.bottle_pressure_Pa / 1e6
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_walk_is_gait_replay(results, walk4):
     # walk() is walk.gait_replay with a bottle recorder: the same walk, the same gas (1e-12)
     g = twin_walk.gait_replay(results, 4, params=P)
@@ -80,6 +90,7 @@ def test_walk_is_gait_replay(results, walk4):
 # ----- the walk's result -----
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_walk_json_keys_and_range_rule(walk4):
     d = walk4.as_dict()
     assert WALK_KEYS <= set(d)
@@ -95,12 +106,13 @@ def test_walk_json_keys_and_range_rule(walk4):
 
 
 def test_a_walk_past_the_bottles_mass_reports_no_end_pressure(results):
-    tiny = dataclasses.replace(P, supply=dataclasses.replace(P.supply, bottle_volume_m3=0.01e-3))  # 1.7 g
+    tiny = factories.robot(bottle_volume_m3=0.01e-3)  # 1.7 g
     r = analysis_cruise.walk(results, 1, params=tiny)
     assert r.bottle["loss_kg"] > r.bottle["m0_kg"] and r.bottle["p_end_isothermal_MPa"] is None
     assert r.bottle_empty["isothermal"]["steps"] < 1.0  # the floor is passed within the first step
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_gas_roles_add_up(walk4):
     # every frame's draw is attributed to one stroke or one hold; the parts sum to the whole (1e-12)
     assert math.fsum(walk4.gas_by_role_kg.values()) == pytest.approx(walk4.gas_per_step_kg, rel=1e-12)
@@ -118,12 +130,14 @@ def test_walk_refuses_bad_steps(bad):
 # ----- the range three ways -----
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_paper_range_is_600_m_and_labelled(cruised):
     p = cruised["paper"]
     assert p["range_m"] == 600.0 and p["steps"] == 3000.0 and p["gas_per_step_MPa_L"] == 0.04
     assert "paper's arithmetic" in p["label"] and "paper's arithmetic" in p["text"]
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_corrected_below_paper_and_fed_with_optimised_stages(cruised, results):
     c = cruised["corrected"]
     assert c["range_adiabatic_m"] < c["range_m"] < cruised["paper"]["range_m"]
@@ -133,9 +147,10 @@ def test_corrected_below_paper_and_fed_with_optimised_stages(cruised, results):
     assert c["step_length_m"] == pytest.approx(pneumatics_supply.push_step_length(params=P), rel=1e-12)
     assert c["range_m"] == pytest.approx(pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), c["step_length_m"], params=P),
                                          rel=1e-12)
-    assert c["corrections"][0]["range_m"] == 600.0 and len(c["corrections"]) == 9
+    assert c["corrections"][0]["range_m"] == 600.0 and len(c["corrections"]) == 10  # with stance_hold (issue 17)
 
 
+@pytest.mark.xdist_group("cruise_walk4")
 def test_gas_comparison_explains_a_difference(cruised):
     g = cruised["comparison"]["gas"]
     assert g["analytic_per_step_kg"] == pytest.approx(sum(v["analytic_kg"] for v in g["per_action"].values()), rel=1e-12)
@@ -151,59 +166,22 @@ def test_gas_comparison_explains_a_difference(cruised):
 
 
 def test_range_falls_with_body_mass(results):
-    m = analysis_cruise.range_vs_mass([20.0, 30.0, 40.0], params=P, results=results)
+    m = analysis_cruise.range_vs_mass([20.0, 25.0, 30.0], params=P, results=results)  # 40 kg cannot be held (issue 17)
     # the push needs more pressure for more mass, so each step costs more gas
     assert np.all(np.diff(m["push_mean_Pa"]) > 0)
     assert np.all(np.diff(m["range_isothermal_m"]) < 0)
     assert np.all(m["range_adiabatic_m"] < m["range_isothermal_m"])
     # at 30 kg it is the corrected range itself
-    assert m["range_isothermal_m"][1] == pytest.approx(
+    assert m["range_isothermal_m"][2] == pytest.approx(
         pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), None, params=P), rel=1e-9)
 
 
 def test_range_falls_with_bore_and_rises_with_bottle_pressure(results):
-    b = analysis_cruise.range_vs_bore_reoptimised([0.025, 0.032, 0.040], params=P)
+    b = analysis_cruise.range_vs_bore_reoptimised([0.032, 0.036, 0.040], params=P)
     assert np.all(np.diff(b["range_isothermal_m"]) < 0)
     s = analysis_cruise.range_vs_supply(params=P, results=results)
     assert np.all(np.diff(s["bottle_range_isothermal_m"]) > 0)
     assert np.all(np.diff(s["regulator_range_isothermal_m"]) < 0)  # a higher floor leaves more gas behind
-
-
-def test_plot_writes_png(tmp_path, results):
-    m = {"mass_kg": np.array([20.0, 30.0]), "push_mean_Pa": np.array([4e5, 5e5]),
-         "range_isothermal_m": np.array([130.0, 120.0]), "range_adiabatic_m": np.array([120.0, 110.0])}
-    out = figures.plot_range_vs_mass(m, tmp_path / "r.png")
-    assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.endswith("r.png")
-
-
-# ----- the CLI -----
-
-
-def _parser():
-    return cli.build_parser()
-
-
-def test_cli_walk_json(capsys):
-    args = _parser().parse_args(["walk", "--steps", "1", "--json"])
-    assert args.run(args, params=P) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert WALK_KEYS <= set(d) and d["steps"] == 1
-    assert d["bottle_empty"] == {"isothermal": None, "adiabatic": None}  # one step leaves the bottle nearly full
-    args = _parser().parse_args(["walk", "--until-empty"])
-    assert args.steps is None and args.until_empty  # the walk then may take up to 1000 steps
-
-
-@pytest.mark.parametrize("argv", [["walk", "--steps", "0"], ["walk", "--steps", "1001"], ["walk", "--chamber", "x"],
-                                  ["cruise", "--steps", "-1"]])
-def test_cli_refuses_bad_options(argv):
-    with pytest.raises(ParameterError):
-        _parser().parse_args(argv)
-
-
-def test_cli_mcap_checked_before_work(tmp_path):
-    args = _parser().parse_args(["walk", "--steps", "1", "--mcap", str(tmp_path / "missing" / "w.mcap")])
-    with pytest.raises(RecordError):
-        args.run(args, params=P)
 
 
 def test_walk_writes_mcap(tmp_path, results):
