@@ -94,7 +94,7 @@
       <site name="rr_hip" pos="-0.65 -0.3 0"/>
       <site name="rr_thigh_cyl_base" pos="-0.9225 -0.3 0.03175"/>
       <body name="lf_thigh" pos="0.65 0.3 0">
-        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.62e-05 2.62e-05"/>
         <joint name="lf_thigh" class="thigh"/>
         <geom name="lf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="lf_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -132,7 +132,7 @@
         </body>
       </body>
       <body name="lm_thigh" pos="0 0.3 0">
-        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.62e-05 2.62e-05"/>
         <joint name="lm_thigh" class="thigh"/>
         <geom name="lm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="lm_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -170,7 +170,7 @@
         </body>
       </body>
       <body name="lr_thigh" pos="-0.65 0.3 0">
-        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.62e-05 2.62e-05"/>
         <joint name="lr_thigh" class="thigh"/>
         <geom name="lr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="lr_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -208,7 +208,7 @@
         </body>
       </body>
       <body name="rf_thigh" pos="0.65 -0.3 0">
-        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.62e-05 2.62e-05"/>
         <joint name="rf_thigh" class="thigh"/>
         <geom name="rf_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="rf_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -246,7 +246,7 @@
         </body>
       </body>
       <body name="rm_thigh" pos="0 -0.3 0">
-        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.62e-05 2.62e-05"/>
         <joint name="rm_thigh" class="thigh"/>
         <geom name="rm_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="rm_thigh_cyl_end" pos="-0.1115 0 0.05825"/>
@@ -284,7 +284,7 @@
         </body>
       </body>
       <body name="rr_thigh" pos="-0.65 -0.3 0">
-        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.6e-05 2.6e-05"/>
+        <inertial pos="-0.1423 0 -0.0233" mass="0.4606" diaginertia="5.18175e-05 2.62e-05 2.62e-05"/>
         <joint name="rr_thigh" class="thigh"/>
         <geom name="rr_thigh" class="visual" size="0.015 0.125" pos="-0.125 0 0" quat="0.707107 0 0.707107 0" type="capsule" material="link"/>
         <site name="rr_thigh_cyl_end" pos="-0.1115 0 0.05825"/>

@@ -165,8 +165,9 @@ class Link(_Checked):
 # paper either: it is the least-squares fit of `scripts/fit_links.py`, which makes the links lumped
 # as the paper's bodies reproduce J_ts, J1 and r_m1 (J1 +1.0 %, r_m1 +0.5 / +0.7 %; J_ts +5.1 %,
 # which cannot come within 3 %: the shank and its cylinder alone already give 97.6 % of it; the
-# inertia sits on its lower bound m r^2 / 4). docs/twin.md gives the fit.
-THIGH = Link(length_m=0.250, mass_kg=0.4606, com_m=(0.1423, -0.0233), inertia_kg_m2=2.6e-5)
+# inertia sits on its lower bound, 1 % above m r^2 / 4, the edge of the link body's triangle
+# inequality). docs/twin.md gives the fit.
+THIGH = Link(length_m=0.250, mass_kg=0.4606, com_m=(0.1423, -0.0233), inertia_kg_m2=2.62e-5)
 # Sec. 6: shank 338 mm; Sec. 7: m_s = 0.8154 kg, J_s = 0.0492 kg m^2, r_ms = [0.223; 0] m. J_s
 # enters eq. (20) as the rocker's J about its joint, so about the centre it is J_s - m r^2.
 SHANK = Link(length_m=0.338, mass_kg=0.8154, com_m=(0.223, 0.0), inertia_kg_m2=0.0492 - 0.8154 * 0.223**2)

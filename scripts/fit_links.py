@@ -13,8 +13,11 @@ errors, so that the links lumped as the paper's bodies (``robot.mass.leg_body``)
 
 with the bounds of a physical thigh: the centre between the hip and the knee (0 <= x <= L) and no
 further off the axis than the cylinder's pin bracket (|y| <= 58.25 mm, Sec. 6's r1), and a planar
-inertia between m r^2 / 4 (the least for which the twin's link body, axial inertia m r^2 / 2,
-satisfies the triangle inequality) and m L^2 / 4 (the whole mass at the two joints).
+inertia between 1.01 m r^2 / 4 and m L^2 / 4 (the whole mass at the two joints). m r^2 / 4 is the
+least for which the twin's link body, [m r^2 / 2, J, J] with the axial m r^2 / 2 of a 15 mm tube,
+satisfies the triangle inequality A <= B + C at all; on it (where the fit goes) the diagonal is a
+degenerate, flat body and MuJoCo rebalances it, so the bound keeps 1 % inside: A <= 0.99 (B + C),
+which the model's 6-digit XML keeps too.
 
     PYTHONPATH=. python scripts/fit_links.py          # the fit, its parameters and residuals
     PYTHONPATH=. python scripts/fit_links.py --json
@@ -39,6 +42,8 @@ from phr_sim.robot.mass import leg_body
 #: (name, the paper's value, unit): the fitted targets, then the checks.
 TARGETS = (("J_ts", 0.1276, "kg m^2"), ("J1", 0.1247, "kg m^2"), ("r_m1 x", 0.227, "m"), ("r_m1 y", 0.059, "m"))
 CHECKS = (("r_mts x", 0.2, "m"), ("r_mts y", -0.133, "m"))
+#: The least planar inertia, as a multiple of m r^2 / 4 (the triangle inequality's edge): 1 % inside.
+TRIANGLE_MARGIN = 1.01
 #: The rounding the fitted numbers get in params.py.
 DIGITS = {"com_x_m": 4, "com_y_m": 4, "inertia_kg_m2": 7}
 
@@ -59,7 +64,7 @@ def with_thigh(x, params: Params = DEFAULT) -> Params:
 def bounds(params: Params = DEFAULT) -> tuple[list[float], list[float]]:
     th = params.thigh
     y = abs(params.thigh_pendulum.r1_m[1])
-    return [0.0, -y, th.mass_kg * th.radius_m**2 / 4.0], [th.length_m, y, th.mass_kg * th.length_m**2 / 4.0]
+    return [0.0, -y, TRIANGLE_MARGIN * th.mass_kg * th.radius_m**2 / 4.0], [th.length_m, y, th.mass_kg * th.length_m**2 / 4.0]
 
 
 def residuals(x, params: Params = DEFAULT) -> np.ndarray:

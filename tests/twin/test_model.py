@@ -65,7 +65,12 @@ def test_build_script_check_flags_a_stale_file(tmp_path):
     assert build_model.main(["--out", str(tmp_path)]) == 0
     assert build_model.main(["--check", "--out", str(tmp_path)]) == 0
     path = tmp_path / "phr.xml"
-    path.write_text(path.read_text().replace('mass="30"', 'mass="31"'))
+    # Change the trunk's mass: 18.744 kg since issue 20 (the whole machine 30 kg less six legs; it
+    # was 30 kg, and the old replace('mass="30"') found nothing to change, so the file stayed fresh).
+    trunk = f'mass="{P.trunk.mass_kg:g}"'
+    text = path.read_text()
+    assert text.count(trunk) == 1, trunk
+    path.write_text(text.replace(trunk, f'mass="{P.trunk.mass_kg + 1:g}"'))
     assert build_model.main(["--check", "--out", str(tmp_path)]) == 1
 
 
@@ -187,8 +192,18 @@ def test_masses_and_inertias_are_the_parameters(model, leg):
         np.testing.assert_allclose(b.ipos, twin_model.to_mj(link.com_m), atol=EXACT)
         np.testing.assert_allclose(b.iquat, [1, 0, 0, 0], atol=EXACT)
         assert abs(b.inertia[1] - link.inertia_kg_m2) < EXACT  # the planar one, about the hinge axis y
-        assert abs(b.inertia[2] - link.inertia_kg_m2) < EXACT  # slender rod: the same about z
-        assert 0 < b.inertia[0] < 0.05 * link.inertia_kg_m2  # small about the link's own axis
+        assert abs(b.inertia[2] - link.inertia_kg_m2) < EXACT  # the same about z
+        # about the link's own axis a tube of the link's radius, m r^2 / 2, compiled as written:
+        # the diagonal keeps the triangle inequality 1 % inside (not rebalanced by MuJoCo)
+        assert abs(b.inertia[0] - link.mass_kg * link.radius_m**2 / 2.0) < EXACT
+        assert 0 < b.inertia[0] <= 0.99 * (b.inertia[1] + b.inertia[2]) + EXACT
+        if link is P.shank:
+            assert b.inertia[0] < 0.05 * link.inertia_kg_m2  # a slender rod: small about its axis
+        else:
+            # the thigh fitted to the paper's lumped bodies (issue 20, scripts/fit_links.py) is a
+            # short lump, its planar inertia on the fit's lower bound 1.01 m r^2 / 4: the axial
+            # one is 2 / 1.01 times it, not small
+            assert b.inertia[0] == pytest.approx(2.0 / 1.01 * link.inertia_kg_m2, rel=2e-3)
     for joint in actions.JOINTS:
         tube, rod = model.body(f"{leg}_{joint}_tube"), model.body(f"{leg}_{joint}_rod")
         assert abs(tube.mass[0] - cyl.tube_mass_kg) < EXACT and abs(rod.mass[0] - cyl.rod_mass_kg) < EXACT
