@@ -18,7 +18,9 @@ from phr_sim.params import Params
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The designs a test may ask for by name: the paper's robot and the design files that come with the package.
-DESIGNS = {"paper": None, "closed_gait": params_mod.design_path("closed_gait")}
+#: ``trunk_30kg`` is the paper's robot read with the 30 kg as the trunk alone (the default before issue 20).
+DESIGNS = {"paper": None, "closed_gait": params_mod.design_path("closed_gait"),
+           "trunk_30kg": params_mod.design_path("trunk_30kg")}
 
 
 @cache

@@ -166,13 +166,15 @@ def test_gas_comparison_explains_a_difference(cruised):
 
 
 def test_range_falls_with_body_mass(results):
-    m = analysis_cruise.range_vs_mass([20.0, 25.0, 30.0], params=P, results=results)  # 40 kg cannot be held (issue 17)
+    # trunk masses: the default's own (18.744 kg since issue 20: the whole machine 30 kg; it was
+    # 30 kg, the last entry, before), then 20, 25, 30 kg; 40 kg cannot be held (issue 17)
+    m = analysis_cruise.range_vs_mass([P.trunk.mass_kg, 20.0, 25.0, 30.0], params=P, results=results)
     # the push needs more pressure for more mass, so each step costs more gas
     assert np.all(np.diff(m["push_mean_Pa"]) > 0)
     assert np.all(np.diff(m["range_isothermal_m"]) < 0)
     assert np.all(m["range_adiabatic_m"] < m["range_isothermal_m"])
-    # at 30 kg it is the corrected range itself
-    assert m["range_isothermal_m"][2] == pytest.approx(
+    # at the default trunk it is the corrected range itself
+    assert m["range_isothermal_m"][0] == pytest.approx(
         pneumatics_supply.cruising_range(analysis_cruise.stage_means_Pa(results), None, params=P), rel=1e-9)
 
 

@@ -16,7 +16,13 @@ def test_levels_cover_the_stages_within_the_valve(paper_stages):
     levels = gait_layout.valve_levels(list(paper_stages.values()))
     assert all(P.valve.p_min_Pa <= lv <= P.valve.p_max_Pa for lv in levels)
     assert min(levels) == pytest.approx(P.valve.p_min_Pa + 0.05e6)  # 0.1505 MPa rounds up to 0.2
-    assert max(levels) == P.valve.p_max_Pa  # stage 4 starts at 0.8 MPa
+    # The highest level is stage 4's first 0.1 s window, 0.609 MPa averaged, rounded up to 0.65 MPa.
+    # It was the valve's 0.8 MPa before issue 20: the 30 kg trunk alone (41.26 kg machine) started
+    # its push at the rating; the whole machine of 30 kg front-loads less (0.78 MPa at t = 0).
+    s4 = paper_stages[4]
+    first = float(np.mean(s4.pressure(np.linspace(0.0, P.valve.min_action_time_s, 21))))
+    assert first == pytest.approx(0.609e6, abs=0.001e6)
+    assert max(levels) == statics.round_pressure(first, P.valve.level_step_Pa) == pytest.approx(0.65e6)
 
 
 @pytest.mark.parametrize("number", [1, 2, 3, 4])

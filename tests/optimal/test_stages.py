@@ -41,10 +41,21 @@ def test_swing_stages_need_only_the_minimum_pressure(paper_stages):
         assert "outside the feasible window" in r.note  # the paper's tf cannot be met
 
 
-def test_stage4_at_the_papers_time_averages_half_a_megapascal(paper_stages):
+def test_stage4_at_the_papers_time_is_the_papers_half_megapascal_push(paper_stages):
+    """Sec. 7: the body moves on its legs at 0.5 MPa in 0.3 s. That is a constant pressure: the
+    one that pushes the default robot (the whole machine 30 kg, issue 20) through stage 4 in 0.3 s
+    is 0.489 MPa (0.5 MPa takes 0.2934 s; 0.015 MPa tolerance: the paper's one digit). The paper
+    formulation (min integral p^2 dt at tf = 0.3 s) front-loads the push instead, 0.78 MPa at the
+    start, on the 0.15 MPa floor from about 0.25 s, and averages 0.363 MPa (0.005 MPa: the
+    printed digits). Before issue 20 (the 30 kg trunk alone, `trunk_30kg`) this mean was 0.535
+    MPa and the test read it as the paper's 0.5 MPa (0.52 +- 0.03); but there a constant 0.3 s
+    push needs 0.69 MPa, so the agreement was a coincidence of two different quantities."""
     r = paper_stages[4]
     assert r.tf_s == 0.3 and r.note == ""
-    assert r.as_dict()["p_mean_MPa"] == pytest.approx(0.52, abs=0.03)  # the paper: 0.5 MPa
+    assert strokes.pressure_for_time(r.stage, 0.3, PMIN, PMAX) == pytest.approx(0.5e6, abs=0.015e6)  # the paper: 0.5 MPa
+    assert r.as_dict()["p_mean_MPa"] == pytest.approx(0.363, abs=0.005)
+    p = r.pressure(np.array([0.0, 0.25, 0.3]))
+    assert p[0] > 0.75e6 and np.allclose(p[1:], PMIN, rtol=5e-2)  # front-loaded, on the floor at the end
 
 
 def test_rest_to_rest_single_is_infeasible_with_reason():

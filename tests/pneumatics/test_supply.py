@@ -161,11 +161,12 @@ def test_corrected_range_lines_move_in_the_documented_direction():
     for c in cr.lines:
         assert c.range_m == pytest.approx(c.bottle_MPa_L / c.gas_per_step_MPa_L * c.step_length_m, rel=1e-12)
         assert c.gas_per_step_kg == pytest.approx(c.gas_per_step_MPa_L * 1e3 / RT, rel=1e-12)
-    # The two ends: 600 m as printed, about 88-97 m corrected (docs/cruising.md). Issue 17: the
-    # stance's holding charge (three knees from stage 3's 0.15 MPa to the static need, 0.500 MPa)
-    # is counted; before it 125.69 and 113.67 m.
-    assert cr.line("mass_isothermal").range_m == pytest.approx(97.08, abs=0.01)
-    assert cr.line("mass_adiabatic").range_m == pytest.approx(87.79, abs=0.01)
+    # The two ends: 600 m as printed, about 97-107 m corrected (docs/cruising.md). Issue 17: the
+    # stance's holding charge (three knees from stage 3's 0.15 MPa to the static need) is counted;
+    # before it 125.69 and 113.67 m. Issue 20: the need is 0.360 MPa for the whole machine of 30 kg
+    # (0.500 MPa, 97.08 and 87.79 m, when the 30 kg was the trunk alone), so the charge is smaller.
+    assert cr.line("mass_isothermal").range_m == pytest.approx(106.80, abs=0.01)
+    assert cr.line("mass_adiabatic").range_m == pytest.approx(96.59, abs=0.01)
 
 
 def test_corrected_range_inputs():

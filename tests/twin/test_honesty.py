@@ -10,6 +10,7 @@ from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import Params
 from phr_sim.twin import chambers, walk
 from phr_sim.twin.twin import Twin
+from tests import factories
 
 P = Params()
 
@@ -32,11 +33,22 @@ class _Frames:
         self.force.append(twin.data.actuator_force.copy())
 
 
+def _recorded(stages, params):
+    rec = _Frames()
+    g = walk.gait_replay(stages, 2, params=params, recorder=rec)
+    return g, rec
+
+
 @pytest.fixture(scope="module")
 def gait(stages):
-    rec = _Frames()
-    g = walk.gait_replay(stages, 2, recorder=rec)
-    return g, rec
+    return _recorded(stages, P)
+
+
+@pytest.fixture(scope="module")
+def heavy_gait():
+    """The paper's robot read with the 30 kg as the trunk alone (`trunk_30kg`, 41.26 kg in all):
+    the default before issue 20, and the robot whose landing overloads the knees."""
+    return _recorded(factories.optimised(design="trunk_30kg"), factories.robot(design="trunk_30kg"))
 
 
 @pytest.mark.parametrize("gauge", [1.0e6, -20e3])
@@ -51,11 +63,23 @@ def test_mujoco_applies_any_chamber_pressure(gauge):
     assert twin.data.actuator_force[i] == pytest.approx(gauge * P.cylinder.cap_area_m2, rel=1e-9)
 
 
-def test_the_gait_force_is_the_chamber_force_and_overpressure_is_reported(gait):
-    """The paper's robot: the trunk dropping onto the knees drives knee cap chambers above the
-    0.8 MPa rating (0.98 MPa in 2 steps). MuJoCo's force is p A in every frame (1e-9 relative), the
-    chambers above the rating are named with their peak and time, and the verdict fails."""
+def test_the_gait_force_is_the_chamber_force_and_overpressure_is_reported(gait, heavy_gait):
+    """The 30 kg trunk alone (`trunk_30kg`; the default robot until issue 20): the trunk dropping
+    onto the knees drives knee cap chambers above the 0.8 MPa rating (0.98 MPa in 2 steps).
+    MuJoCo's force is p A in every frame (1e-9 relative), the chambers above the rating are named
+    with their peak and time, and the verdict fails. The default robot since issue 20 (the whole
+    machine 30 kg, 11.3 kg lighter) lands on its knees below the rating (0.69 MPa): its force is
+    p A as well, nothing is reported above the rating and the 2-step verdict passes."""
     g, rec = gait
+    gauge, force = np.array(rec.gauge), np.array(rec.force)
+    area = np.array([P.cylinder.cap_area_m2 if n.endswith("_cap") else -P.cylinder.rod_area_m2 for n in rec.names])
+    np.testing.assert_allclose(force, gauge * area, rtol=1e-9, atol=1e-9)
+    assert 0.6e6 < gauge.max() < P.valve.p_max_Pa
+    assert gauge.min() < 0.0  # a chamber below atmosphere pulls
+    assert not g.over_valve_rating
+    assert g.metrics()["chambers_over_valve_rating"] == 0 and acceptance.gait_passes(g)
+
+    g, rec = heavy_gait
     gauge, force = np.array(rec.gauge), np.array(rec.force)
     area = np.array([P.cylinder.cap_area_m2 if n.endswith("_cap") else -P.cylinder.rod_area_m2 for n in rec.names])
     np.testing.assert_allclose(force, gauge * area, rtol=1e-9, atol=1e-9)
@@ -160,13 +184,21 @@ from phr_sim.robot import statics  # noqa: E402
 
 def test_the_corrected_range_counts_the_stance_holding_charge():
     """The landed knees must be raised from stage 3's 0.15 MPa to the stance's static need
-    (0.500 MPa on the paper's robot): three cap chambers, counted. Before issue 17 the corrected
-    range left it out (125.69 m); with it 97.08 m (0.01 m tolerance: the printed digits)."""
+    (0.360 MPa on the paper's robot, the whole machine 30 kg since issue 20; 0.500 MPa on the
+    30 kg trunk alone, `trunk_30kg`, 41.26 kg in all): three cap chambers, counted. Before issue
+    17 the corrected range left it out (125.69 m, either reading: Sec. 7's fixed stage pressures
+    do not see the mass); with it 106.80 m isothermal, 96.59 m adiabatic (97.08 and 87.79 m on
+    the 30 kg trunk; 0.01 m tolerance: the printed digits)."""
     cr = supply.corrected_range()
-    assert statics.stance_knee_need_Pa() == pytest.approx(0.5002e6, abs=0.001e6)
+    assert statics.stance_knee_need_Pa() == pytest.approx(0.3600e6, abs=0.001e6)
     gap = cr.line("stance_hold").gas_per_step_kg - cr.line("dead_volume").gas_per_step_kg
     assert gap == pytest.approx(supply.stance_hold_kg(0.15e6), rel=1e-12)
     assert gap == pytest.approx(3 * supply.charge_mass("cap", 0.15e6, statics.stance_knee_need_Pa()), rel=1e-12)
+    assert cr.line("dead_volume").range_m == pytest.approx(125.69, abs=0.01)
+    assert cr.range_m == pytest.approx(96.59, abs=0.01) and cr.line("mass_isothermal").range_m == pytest.approx(106.80, abs=0.01)
+    heavy = factories.robot(design="trunk_30kg")
+    assert statics.stance_knee_need_Pa(params=heavy) == pytest.approx(0.5002e6, abs=0.001e6)
+    cr = supply.corrected_range(params=heavy)
     assert cr.range_m == pytest.approx(87.79, abs=0.01) and cr.line("mass_isothermal").range_m == pytest.approx(97.08, abs=0.01)
 
 

@@ -53,7 +53,14 @@ class _Pressures:
 def test_compiled_chambers_walk_like_the_python_chambers(robot, paper_stages, closed_gait, closed_gait_stages):
     """A 10-step walk with the compiled bank and with the Python reference: every frame's
     pressures and draws within 1e-12 relative (the same arithmetic in the same order; a
-    difference would grow through the contact dynamics, so equal walks mean equal kernels)."""
+    difference would grow through the contact dynamics, so equal walks mean equal kernels).
+
+    Each walk must go somewhere through its contacts: the closed-gait design walks 2.12 m in 10
+    steps (floor 2.0 m). The paper's robot walked 0.53 m with the 30 kg trunk alone and a
+    uniform-rod thigh (floor 0.5 m, before issue 20); the whole machine of 30 kg with the fitted
+    thigh walks 0.45 m, its stance feet slipping, and that distance moves with the smallest change
+    (0.50 m with the thigh's planar inertia 0.8 % lower: 2.60e-5 instead of 2.62e-5 kg m^2), so
+    its floor is 0.3 m."""
     p, results = (P, paper_stages) if robot == "paper" else (closed_gait, closed_gait_stages)
     runs = {}
     for chamber in ("iso6358", "iso6358-python"):
@@ -61,7 +68,7 @@ def test_compiled_chambers_walk_like_the_python_chambers(robot, paper_stages, cl
         g = walk.gait_replay(results, 10, params=p, chamber=chamber, recorder=rec)
         runs[chamber] = (np.array(rec.p), np.array(rec.drawn), g.distance_m)
     (pa, da, xa), (pb, db, xb) = runs["iso6358"], runs["iso6358-python"]
-    assert pa.shape[0] >= 10 * 40 and xa > 0.5
+    assert pa.shape[0] >= 10 * 40 and xa > {"paper": 0.3, "closed_gait": 2.0}[robot]
     np.testing.assert_allclose(pa + P.supply.atmosphere_Pa, pb + P.supply.atmosphere_Pa, rtol=1e-12, atol=0.0)
     np.testing.assert_allclose(da, db, rtol=1e-12, atol=1e-30)
     assert xa == pytest.approx(xb, rel=1e-12)
