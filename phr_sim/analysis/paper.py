@@ -213,6 +213,10 @@ def _body_rows(*, params: Params) -> list[Row]:
         judge("thigh+shank centre of mass y", sec, "0.133", com[1], "m",
              error=f"the sign: the bent shank hangs below the thigh axis, ours is {com[1]:.4f} m (|y| = {abs(com[1]):.4f})"),
         judge("body mass m_b", sec, "30", params.trunk.mass_kg + statics.STANCE_CARRIED_LEGS * leg_mass(params=params), "kg",
+             error=(f"Sec. 7 prints the whole machine's 30 kg (its conclusions, twice) as m_b; the m_b of eq. (30), what the "
+                    f"stance tripod carries, is the {params.trunk.mass_kg:.3f} kg trunk and the other tripod's "
+                    f"{statics.STANCE_CARRIED_LEGS} x {leg_mass(params=params):.3f} kg, and with it the paper's own 0.3 s "
+                    f"push at 0.5 MPa is reproduced (docs/paper-errata.md)") if abs(machine_mass(params=params) - 30.0) < 0.05 else "",
              reason=f"the m_b of eq. (30), what the stance tripod carries: the {params.trunk.mass_kg:.3f} kg trunk and the "
                     f"other tripod's {statics.STANCE_CARRIED_LEGS} x {leg_mass(params=params):.3f} kg; the conclusions' whole machine "
                     f"is 30 kg (its other reading, 30 kg the trunk alone, is the design trunk_30kg)"),
@@ -265,7 +269,9 @@ def _claim_rows(*, params: Params, results) -> list[Row]:
         judge("stage 4 pressure", "Sec. 7, Fig. 22", "0.5", p4, "MPa", tol=tol(0.5),
              within=f"{within}: the optimiser's time-mean pressure for a 0.3 s push (it ranges {span} MPa; "
                     f"a constant one would be {p_for(4, 0.3):.3g} MPa)",
-             reason=f"the optimiser's time-mean pressure for a 0.3 s push (ranging {span} MPa)"),
+             reason=f"the optimiser's time-mean pressure for a 0.3 s push (ranging {span} MPa): min integral p^2 dt "
+                    f"front-loads the push; the constant pressure of a 0.3 s push is {p_for(4, 0.3):.3g} MPa "
+                    f"(the paper's 0.5 MPa, row 'stage 4 control time')"),
         judge("stage 4 control time", "Sec. 7, Fig. 22", "0.3", stroke(4, 0.5).t_s, "s", tol=tol(0.3), within=within,
              reason=f"{c4.ours}: {c4.reason}; with the paper's lumped bodies "
                     f"{robot_strokes.constant_stroke(robot_strokes.stage(4, params=params, inertia='paper'), 0.5 * MPA).t_s:.3g} s"),
