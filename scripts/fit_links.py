@@ -16,8 +16,9 @@ further off the axis than the cylinder's pin bracket (|y| <= 58.25 mm, Sec. 6's 
 inertia between 1.01 m r^2 / 4 and m L^2 / 4 (the whole mass at the two joints). m r^2 / 4 is the
 least for which the twin's link body, [m r^2 / 2, J, J] with the axial m r^2 / 2 of a 15 mm tube,
 satisfies the triangle inequality A <= B + C at all; on it (where the fit goes) the diagonal is a
-degenerate, flat body and MuJoCo rebalances it, so the bound keeps 1 % inside: A <= 0.99 (B + C),
-which the model's 6-digit XML keeps too.
+degenerate, flat body, and 0.1 % below it MuJoCo refuses the model ("inertia must satisfy A + B >=
+C"; the twin does not ask it to rebalance), so a rounding could break the build: the bound keeps
+1 % inside, A <= 0.99 (B + C), which the model's 6-digit XML keeps too.
 
     PYTHONPATH=. python scripts/fit_links.py          # the fit, its parameters and residuals
     PYTHONPATH=. python scripts/fit_links.py --json

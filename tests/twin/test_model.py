@@ -194,7 +194,7 @@ def test_masses_and_inertias_are_the_parameters(model, leg):
         assert abs(b.inertia[1] - link.inertia_kg_m2) < EXACT  # the planar one, about the hinge axis y
         assert abs(b.inertia[2] - link.inertia_kg_m2) < EXACT  # the same about z
         # about the link's own axis a tube of the link's radius, m r^2 / 2, compiled as written:
-        # the diagonal keeps the triangle inequality 1 % inside (not rebalanced by MuJoCo)
+        # the diagonal keeps the triangle inequality 1 % inside (0.1 % outside, MuJoCo refuses it)
         assert abs(b.inertia[0] - link.mass_kg * link.radius_m**2 / 2.0) < EXACT
         assert 0 < b.inertia[0] <= 0.99 * (b.inertia[1] + b.inertia[2]) + EXACT
         if link is P.shank:
