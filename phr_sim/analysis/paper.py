@@ -39,7 +39,7 @@ from phr_sim.params import MPA, Params
 from phr_sim.pneumatics import supply
 from phr_sim.robot import actions, kinematics, statics
 from phr_sim.robot import strokes as robot_strokes
-from phr_sim.robot.mass import leg_body, machine_mass
+from phr_sim.robot.mass import leg_body, leg_mass, machine_mass
 from phr_sim.robot.statics import round_pressure
 
 VERDICTS = ("reproduced", "paper rounding", "paper error", "not reproduced")
@@ -199,7 +199,7 @@ def _body_rows(*, params: Params) -> list[Row]:
     _, _, _, j_foot, com_unit = leg_body(stance, params=params)
     sh, cyl = params.shank, params.cylinder
     j_knee = sh.inertia_kg_m2 + sh.mass_kg * float(np.dot(sh.com_m, sh.com_m))
-    links = "our links (thigh a uniform 0.4606 kg rod, the paper's shank, the shank cylinder's parts)"
+    links = "our links (thigh 0.4606 kg, its centre and inertia fitted by scripts/fit_links.py; the paper's shank, the shank cylinder's parts)"
     return [
         _input("shank mass m_s", sec, "0.8154", sh.mass_kg, "kg", "params.shank.mass_kg"),
         _input("shank inertia about the knee J_s", sec, "0.0492", j_knee, "kg m^2", "params.shank: J about the centre + m r^2"),
@@ -212,7 +212,14 @@ def _body_rows(*, params: Params) -> list[Row]:
         judge("thigh+shank centre of mass x", sec, "0.2", com[0], "m", reason=f"{links}, knee lifted"),
         judge("thigh+shank centre of mass y", sec, "0.133", com[1], "m",
              error=f"the sign: the bent shank hangs below the thigh axis, ours is {com[1]:.4f} m (|y| = {abs(com[1]):.4f})"),
-        _input("body mass m_b", sec, "30", params.trunk.mass_kg, "kg", "params.trunk.mass_kg, the trunk alone"),
+        judge("body mass m_b", sec, "30", params.trunk.mass_kg + statics.STANCE_CARRIED_LEGS * leg_mass(params=params), "kg",
+             error=(f"Sec. 7 prints the whole machine's 30 kg (its conclusions, twice) as m_b; the m_b of eq. (30), what the "
+                    f"stance tripod carries, is the {params.trunk.mass_kg:.3f} kg trunk and the other tripod's "
+                    f"{statics.STANCE_CARRIED_LEGS} x {leg_mass(params=params):.3f} kg, and with it the paper's own 0.3 s "
+                    f"push at 0.5 MPa is reproduced (docs/paper-errata.md)") if abs(machine_mass(params=params) - 30.0) < 0.05 else "",
+             reason=f"the m_b of eq. (30), what the stance tripod carries: the {params.trunk.mass_kg:.3f} kg trunk and the "
+                    f"other tripod's {statics.STANCE_CARRIED_LEGS} x {leg_mass(params=params):.3f} kg; the conclusions' whole machine "
+                    f"is 30 kg (its other reading, 30 kg the trunk alone, is the design trunk_30kg)"),
         judge("leg mass m_l", sec, "1.576", m, "kg", within="by construction, as m_ts"),
         judge("leg inertia about the foot tip J1", sec, "0.1247", j_foot, "kg m^2", reason=f"{links}, knee at its stance stop"),
         judge("leg centre of mass r_m1 x", sec, "0.227", com_unit[0], "m", reason=f"{links}, leg-unit frame (eq. 25)"),
@@ -262,7 +269,9 @@ def _claim_rows(*, params: Params, results) -> list[Row]:
         judge("stage 4 pressure", "Sec. 7, Fig. 22", "0.5", p4, "MPa", tol=tol(0.5),
              within=f"{within}: the optimiser's time-mean pressure for a 0.3 s push (it ranges {span} MPa; "
                     f"a constant one would be {p_for(4, 0.3):.3g} MPa)",
-             reason=f"the optimiser's time-mean pressure for a 0.3 s push (ranging {span} MPa)"),
+             reason=f"the optimiser's time-mean pressure for a 0.3 s push (ranging {span} MPa): min integral p^2 dt "
+                    f"front-loads the push; the constant pressure of a 0.3 s push is {p_for(4, 0.3):.3g} MPa "
+                    f"(the paper's 0.5 MPa, row 'stage 4 control time')"),
         judge("stage 4 control time", "Sec. 7, Fig. 22", "0.3", stroke(4, 0.5).t_s, "s", tol=tol(0.3), within=within,
              reason=f"{c4.ours}: {c4.reason}; with the paper's lumped bodies "
                     f"{robot_strokes.constant_stroke(robot_strokes.stage(4, params=params, inertia='paper'), 0.5 * MPA).t_s:.3g} s"),
@@ -286,8 +295,8 @@ def _conclusion_rows(*, params: Params, results, walk: dict | None, walk_reason:
     rt = params.supply.gas_constant_J_kg_K * params.supply.temperature_K
     out = [
         judge("whole machine mass", "Sec. 7, conclusion 1", "30", whole, "kg",
-             reason="Sec. 7 lists 30 kg as the body m_b beside the legs; we take that reading, so the machine is "
-                    f"30 + 6 x {(whole - params.trunk.mass_kg) / 6:.3f} kg"),
+             reason=f"the trunk {params.trunk.mass_kg:.3f} kg and 6 x {(whole - params.trunk.mass_kg) / 6:.3f} kg legs "
+                    "(the default takes the conclusions' whole machine of 30 kg)"),
         judge("gas pressure stages needed", "Sec. 7, conclusion 2", "2", len(levels), "1",
              within="our optimised stage means, rounded to 0.05 MPa: " + ", ".join(f"{x:.2f}" for x in levels) + " MPa",
              reason="our optimised stage means, rounded to 0.05 MPa: " + ", ".join(f"{x:.2f}" for x in levels) + " MPa"),
