@@ -82,13 +82,13 @@ def _reintegrate(t, x, levels, A, p0):
     change = [0] + [i for i in range(1, len(levels)) if np.any(levels[i] != levels[i - 1])] + [len(levels)]
     atol = np.concatenate([np.full(k, 1.0), np.full(3 * k, 1e-12)])
     for a, b in zip(change, change[1:]):
-        sol = solve_ivp(rhs, (t[a], t[b]), y, method="LSODA", rtol=1e-8, atol=atol)
+        sol = solve_ivp(rhs, (t[a], t[b]), y, method="LSODA", rtol=1e-6, atol=atol)
         assert sol.success, sol.message
         y = sol.y[:, -1]
     return y[2 * k:3 * k], y[3 * k:]
 
 
-@pytest.mark.slow  # ~35 s: LSODA on 96 stiff states
+@pytest.mark.slow  # ~17 s: LSODA on 96 stiff states (rtol 1e-6, far below the 0.2 % compared)
 def test_reintegrated_walk_draws_what_the_model_drew(logged):
     t, x, levels, A, p0, acc = logged
     drawn, pushed = _reintegrate(t, x, levels, A, p0)
