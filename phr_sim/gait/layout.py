@@ -195,7 +195,10 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
             program.hold(f"{leg}_thigh_cap", t0 + wait, 0.0)
             if layout.push_legs:
                 for chamber, sch in layout.push_legs[leg[1]].items():
-                    program.schedule(f"{leg}_{chamber}", t0 + wait, sch, then=swing_hold if chamber == "thigh_rod" else None)
+                    # the knee keeps its last level until the tripod swings; a last segment the
+                    # trace cut short is merged into the one before it (Program.schedule)
+                    after = swing_hold if chamber == "thigh_rod" else float(sch.levels[-1])
+                    program.schedule(f"{leg}_{chamber}", t0 + wait, sch, then=after)
             else:
                 program.schedule(f"{leg}_thigh_rod", t0 + wait, sched[4], then=swing_hold)
                 brake(f"{leg}_thigh_cap", t0 + wait, 4)

@@ -95,3 +95,19 @@ def test_push_parameter():
     assert params_mod.load("closed_gait").gait.push == "thigh"
     with pytest.raises(ParameterError, match="gait.push"):
         replace(DEFAULT.gait, push="knee")
+
+
+def test_the_coordinated_gait_is_a_program_the_valve_can_run():
+    """The gait program of the coordinated push passes the valve's check (every dwell >= the minimum
+    action time, every level a supply level): the knee schedules' short last segments are merged,
+    not left as a 13.8 ms dwell before the next hold (found on the 30 kg default robot)."""
+    from phr_sim.gait import layout as gait_layout
+    from phr_sim.pneumatics.program import check_program
+
+    results = stages.optimise_gait(KNEE)
+    lay = gait_layout.gait_layout(results, params=KNEE)
+    assert lay.push_legs, "the coordinated push schedules the knees"
+    program = gait_layout.gait_program(lay, 4, params=KNEE)  # checks itself; and again here:
+    check_program(program, gait_layout.program_levels(lay.levels_Pa, params=KNEE), params=KNEE, end=4 * lay.step_s)
+    knees = [name for name in program.times if name.endswith("_shank_cap")]
+    assert knees and all(len(program.times[k]) > 2 for k in knees)  # the knees do switch during the push
