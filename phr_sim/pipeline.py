@@ -81,6 +81,7 @@ def run(
                         recorder = FanOut(TwinRecorder(mcap, rerun_log), movie)
                         result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,
                                                          layout=gait_layout, recorder=recorder, progress=gait_progress)
+                    mcap.over_pressure([e.as_dict() for e in result.gait.excursions])
                 finally:
                     if rerun_log is not None:
                         rerun_log.close()

@@ -86,8 +86,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
             data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}
         else:
-            g = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
-            data = {"gait": g.metrics()}
+            rep = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
+            data = {"gait": rep.metrics()}
+        if mcap is not None:
+            mcap.over_pressure([e.as_dict() for e in rep.excursions])
     finally:
         for log in (mcap, rrd, video):
             if log is not None:

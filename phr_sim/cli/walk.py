@@ -80,6 +80,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         bar = stack.enter_context(ProgressBar(what, quiet=args.quiet))
         r = analysis_cruise.walk(results, steps, params=params, chamber=args.chamber, recorder=FanOut(recorder, video),
                                  files=files, until_empty=args.until_empty, progress=bar)
+        if args.mcap:
+            log.over_pressure([e.as_dict() for e in r.excursions])
     replays = {n: twin_stage.stage_replay(res, params=params, chamber=args.chamber) for n, res in results.items()}
     verdict = acceptance.verdict(replays, r)
     d = r.as_dict()

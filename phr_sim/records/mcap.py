@@ -83,6 +83,8 @@ TOPICS = {
     "scene": "/phr/scene",
 }
 METADATA_NAME = "phr"
+#: The metadata record of the chambers above a limit (:meth:`McapLog.over_pressure`).
+OVER_PRESSURE_NAME = "phr.over_pressure"
 ROOT_FRAME = "world"
 
 
@@ -911,6 +913,15 @@ class McapLog:
             self._writer.start(profile="", library="phr-sim")
             if metadata is not None:
                 self._writer.add_metadata(METADATA_NAME, _encode_metadata(metadata))
+
+    def over_pressure(self, excursions: Sequence[dict]) -> None:
+        """The chambers that went above the valve's rating or their regulator's level over the run
+        (``Excursion.as_dict()`` each), as the MCAP metadata record ``phr.over_pressure``: one key per
+        chamber and limit (``lf_shank_cap/regulator``), its excursion as JSON; an empty record says
+        none did."""
+        record = {f"{e['chamber']}/{e['limit']}": e for e in excursions}
+        with _critical(), self._io():
+            self._writer.add_metadata(OVER_PRESSURE_NAME, _encode_metadata(record))
 
     # -- context manager --------------------------------------------------------------------
     def __enter__(self) -> McapLog:

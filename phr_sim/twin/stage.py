@@ -70,7 +70,7 @@ class StageReplay:
         }
 
 
-def _stage_twin(number: int, *, params: Params) -> tuple[Twin, str, tuple[str, ...]]:
+def stage_rig(number: int, *, params: Params) -> tuple[Twin, str, tuple[str, ...]]:
     """The rig of a stage, posed at the stage's start, and the cylinder that drives it."""
     lo, hi = params.cylinder.length_min_m, params.cylinder.length_max_m
     if number == 4:
@@ -108,7 +108,7 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
     else:
         levels = valve_levels([result], params=params) if levels is None else levels
         sched = shaped(result, levels, params=params)
-    twin, joint, legs = _stage_twin(number, params=params)
+    twin, joint, legs = stage_rig(number, params=params)
     if number == 4:
         # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
         # knee cap chambers at the home keyframe's holding pressures) before the push starts.

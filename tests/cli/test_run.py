@@ -63,6 +63,17 @@ def test_log_holds_12_joints_in_time_order(run_dir):
     assert log["metadata"]
 
 
+def test_the_log_records_the_chambers_above_a_limit(run_dir):
+    """The MCAP's phr.over_pressure record lists the same excursions as the run's JSON: one entry
+    per chamber and limit, with its peak (the issue: reported in the JSON, the report and the MCAP)."""
+    out, data = run_dir
+    record = read_mcap(out / "run.mcap")["metadata"]["phr.over_pressure"]
+    listed = {f"{e['chamber']}/{e['limit']}": e for e in data["gait"]["over_pressure"]}
+    assert set(record) == set(listed) and listed  # the paper's robot has chambers above a regulator
+    for key, e in listed.items():
+        assert record[key]["peak_MPa"] == pytest.approx(e["peak_MPa"], rel=1e-12)
+
+
 def test_every_valve_command_is_one_the_valve_can_make(run_dir):
     """Active commands lie in 0.15-0.8 MPa and each level is held >= 0.1 s (to one 10 ms frame;
     a level still running when the log ends is not judged)."""

@@ -212,3 +212,38 @@ def test_a_stance_the_valve_cannot_hold_is_refused():
         supply.cruising_range(params=heavy)
     m = analysis_cruise.range_vs_mass([35.0])
     assert np.isnan(m["range_isothermal_m"][0]) and "0.850 MPa" in m["notes"][0]
+
+
+def _stance_knees_after(knee_Pa: float, *, params=P, duration_s: float = 1.5) -> dict[str, float]:
+    """The stance tripod of stage 4's rig (the other tripod lifted and carried) with every stance knee's
+    cap chamber held at ``knee_Pa`` for ``duration_s``: each knee's angle at the end (rad)."""
+    from phr_sim.pneumatics.program import Program
+    from phr_sim.robot.actions import TRIPOD_A
+    from phr_sim.robot.statics import tripod_holds
+    from phr_sim.twin import loop
+    from phr_sim.twin.chambers import Pneumatics
+    from phr_sim.twin.stage import stage_rig
+
+    twin, _, _ = stage_rig(4, params=params)
+    pn = Pneumatics(twin)
+    program, holds = Program(), tripod_holds(params=params)
+    for leg in TRIPOD_A:
+        program.hold(f"{leg}_thigh_cap", 0.0, holds[f"{leg}_thigh_cap"])
+        program.hold(f"{leg}_shank_cap", 0.0, knee_Pa)
+    loop.run(twin, pn, program, duration_s, None, None, None)
+    angles = twin.joint_angles()
+    return {leg: angles[f"{leg}_shank"] for leg in TRIPOD_A}
+
+
+def test_the_static_holding_need_is_what_holds_the_twins_stance():
+    """The knee's static need (statics.stance_knee_need_Pa, the charge the corrected range counts) holds
+    all three stance knees of the twin on their stops (within 2 mrad after 1.5 s); 15 % less lets the
+    most loaded knee (the middle foot carries half the weight) fold off its stop by more than 10 mrad."""
+    from phr_sim.robot import kinematics
+
+    need = statics.stance_knee_need_Pa(params=P)
+    stop = kinematics.stance_knee_angle(params=P)
+    held = _stance_knees_after(need)
+    assert all(abs(a - stop) < 2e-3 for a in held.values()), held
+    short = _stance_knees_after(0.85 * need)
+    assert max(abs(a - stop) for a in short.values()) > 10e-3, short
