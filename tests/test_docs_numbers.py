@@ -1,0 +1,90 @@
+"""The numbers the README and docs quote from a run, computed again: a test fails when one goes stale.
+
+Each entry names the file, the sentence the number stands in (a regular expression whose groups
+are the printed numbers) and what computes it; a printed number matches when it is the computed
+one rounded to the digits it shows (half a unit of its last digit). The computations are the cheap
+ones (the session's optimised stages, a 4-step gait, a 10-step walk of the closed-gait design);
+docs/reproduction.md has its own test (tests/report/test_paper_report.py).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from phr_sim.gait import layout as gait_layout
+from phr_sim.params import Params
+from phr_sim.pneumatics import supply
+from phr_sim.twin import walk
+
+ROOT = Path(__file__).resolve().parents[1]
+P = Params()
+
+
+def printed(path: str, pattern: str) -> tuple[str, ...]:
+    """The numbers ``pattern``'s groups match in ``path`` (exactly one match)."""
+    text = (ROOT / path).read_text(encoding="utf-8")
+    found = re.findall(pattern, text)
+    assert len(found) == 1, f"{path}: {len(found)} matches of {pattern!r} (reworded? update this test)"
+    return found[0] if isinstance(found[0], tuple) else (found[0],)
+
+
+def matches(text: str, value: float) -> bool:
+    """``text`` is ``value`` rounded to the digits ``text`` shows."""
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    return abs(float(text) - value) <= 0.5 * 10.0**-decimals * (1 + 1e-9)
+
+
+@pytest.fixture(scope="module")
+def run_gait(paper_stages):
+    """``phr run``'s four steps of the paper's robot (the levels of all four stages)."""
+    levels = gait_layout.valve_levels(list(paper_stages.values()), params=P)
+    return walk.gait_replay(paper_stages, 4, params=P, levels=levels)
+
+
+@pytest.fixture(scope="module")
+def design_walk(closed_gait, closed_gait_stages):
+    """``phr walk --steps 10 --params closed_gait``."""
+    from phr_sim.analysis import cruise
+
+    return cruise.walk(closed_gait_stages, 10, params=closed_gait)
+
+
+def test_readme_run_table_is_the_optimised_stages(paper_stages):
+    for n, r in paper_stages.items():
+        tf, p = printed("README.md", rf"\n{n}      \w+  yes       ([0-9.]+) +([0-9.]+) ")
+        assert matches(tf, r.tf_s) and matches(p, r.mean_pressure_Pa / 1e6), (n, tf, p)
+
+
+def test_readme_and_twin_md_quote_phr_runs_gait(run_gait):
+    m = run_gait.metrics()
+    dist, heading, lateral, drop, touchdown, gas = printed(
+        "README.md", r"gait: 4 steps, ([0-9.]+) m, heading drift (-?[0-9.]+) deg, lateral (-?[0-9.]+) mm, "
+                     r"trunk drop ([0-9.]+) mm, touchdown ([0-9.]+) m/s, gas ([0-9.]+) g")
+    assert matches(dist, m["distance_m"]) and matches(heading, m["heading_drift_deg"])
+    assert matches(lateral, 1e3 * m["lateral_drift_m"]) and matches(drop, m["trunk_drop_mm"])
+    assert matches(touchdown, m["touchdown_speed_m_s"]) and matches(gas, 1e3 * m["gas_kg"])
+    (roll,) = printed("docs/twin.md", r"roll it at most ([0-9.]+) deg \(`phr run`\)")
+    assert matches(roll, m["roll_max_deg"])
+    (walked,) = printed("docs/twin.md", r"`phr run` walks its four steps from home \(([0-9.]+) m\)")
+    assert matches(walked, m["distance_m"])
+
+
+def test_readme_quotes_the_design_walk(design_walk):
+    d = design_walk.as_dict()
+    dist, lo, hi, heading, gas = printed(
+        "README.md", r"walks ([0-9.]+) m in 10 steps \(every step ([0-9]+)-([0-9]+) mm, heading drift (-?[0-9.]+) deg\) "
+                     r"on ([0-9.]+) g of nitrogen")
+    steps_mm = [1e3 * s for s in d["step_displacement_m"]]
+    assert matches(dist, d["distance_m"]) and matches(heading, d["heading_drift_deg"])
+    assert matches(lo, min(steps_mm)) and matches(hi, max(steps_mm)) and matches(gas, 1e3 * d["gas_per_step_kg"])
+
+
+def test_readme_quotes_the_corrected_range(paper_stages):
+    means = tuple(paper_stages[n].mean_pressure_Pa for n in (1, 2, 3, 4))
+    cr = supply.corrected_range(means, supply.push_step_length(params=P), params=P)
+    iso, adiab = printed("README.md", r"bring the range from 600 m to ([0-9]+) m \(([0-9]+) m for an adiabatic bottle")
+    assert matches(iso, cr.line("mass_isothermal").range_m) and matches(adiab, cr.line("mass_adiabatic").range_m)
+    assert cr.line("stance_hold").range_m < cr.line("dead_volume").range_m  # the holding charge is counted
