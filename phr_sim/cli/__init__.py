@@ -16,7 +16,19 @@ import traceback
 
 from phr_sim import __version__
 from phr_sim import params as params_mod
-from phr_sim.cli import check, cruise, kinematics, optimise, paper, replay, run, sweep, video, view, walk
+from phr_sim.cli import (
+    check,
+    cruise,
+    kinematics,
+    optimise,
+    paper,
+    replay,
+    run,
+    sweep,
+    video,
+    view,
+    walk,
+)
 from phr_sim.cli.common import HelpFormatter, Parser
 from phr_sim.errors import (
     Infeasible,

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, int_in, print_table
+from phr_sim.cli.common import (
+    HelpFormatter,
+    add_common,
+    int_in,
+    print_json,
+    print_table,
+)
 
 #: The exit status of a design that fails the check (as bad input: the parameters are the fault).
 EXIT_FAILED = 2
@@ -28,7 +33,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
     result = design_check.check(params=params, steps=args.steps)
     if args.json:
-        print(json.dumps(result.as_dict(), indent=2))
+        print_json(result.as_dict())
         return 0 if result.passed else EXIT_FAILED
     print_table(["pivot", "x (mm)", "z (mm)", "beyond length (mm)", "beyond height (mm)"], [
         [p.name, f"{1e3 * p.pos_m[0]:.1f}", f"{1e3 * p.pos_m[2]:.1f}", f"{1e3 * p.beyond_x_m:.1f}", f"{1e3 * p.beyond_z_m:.1f}"]

@@ -136,3 +136,13 @@ def check_mujoco_gl() -> None:
     except Exception as exc:  # RuntimeError for a bad value, AttributeError/ImportError from PyOpenGL
         raise RecordError(f"MuJoCo cannot load the OpenGL backend: {exc}", value=os.environ.get("MUJOCO_GL", "unset"),
                           hint="set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software, needs libOSMesa)") from None
+
+
+def print_json(obj: Any) -> None:
+    """``obj`` as strict JSON on stdout: numpy types made plain, a value that is not a number (a
+    stroke that never reached its stop, a range a walk in place cannot give) written ``null``."""
+    import json
+
+    from phr_sim.records import jsonable
+
+    print(json.dumps(jsonable(obj), indent=2, allow_nan=False))

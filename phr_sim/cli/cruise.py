@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, int_in, opt, print_table
+from phr_sim.cli.common import (
+    HelpFormatter,
+    add_common,
+    int_in,
+    opt,
+    print_json,
+    print_table,
+)
 
 
 def add_parser(subs) -> None:
@@ -25,7 +31,6 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.analysis import acceptance
     from phr_sim.analysis import cruise as analysis_cruise
     from phr_sim.optimal import stages as optimal_stages
-    from phr_sim.records import jsonable
     from phr_sim.report import figures as report_figures
 
     if args.plot:
@@ -42,7 +47,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         if args.plot:
             out["figure"] = report_figures.plot_range_vs_mass(sens["mass"], args.plot)
     if args.json:
-        print(json.dumps(jsonable(out), indent=2))
+        print_json(out)
         return 0
     p, c, s, cmpd = out["paper"], out["corrected"], out["simulated"], out["comparison"]
     print_table(["count", "gas per step", "steps", "step (m)", "range (m)"], [

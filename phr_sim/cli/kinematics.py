@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, finite_float, fmt, print_table
+from phr_sim.cli.common import (
+    HelpFormatter,
+    add_common,
+    finite_float,
+    fmt,
+    print_json,
+    print_table,
+)
 from phr_sim.errors import ParameterError
 
 
@@ -44,7 +50,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             "alpha2_rad_s2": float(state.alpha2),
         }
         if args.json:
-            print(json.dumps(result, indent=2))
+            print_json(result)
         else:
             print_table(["quantity", "value"], [[k, fmt(v) if isinstance(v, float) else v] for k, v in result.items()])
         return 0
@@ -52,7 +58,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
     table = sec6.rows(params=params)
     if args.json:
-        print(json.dumps({"rows": [r.as_dict() for r in table]}, indent=2))
+        print_json({"rows": [r.as_dict() for r in table]})
     else:
         print_table(
             ["quantity", "section", "paper", "ours", "diff", "unit", "verdict", "reason"],

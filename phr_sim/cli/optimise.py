@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from phr_sim import params as params_mod
 from phr_sim.cli.common import (
@@ -12,6 +11,7 @@ from phr_sim.cli.common import (
     finite_float,
     fmt,
     int_in,
+    print_json,
     print_table,
 )
 
@@ -53,8 +53,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     claims = analysis_claims.paper_comparison(params=params, inertia=args.inertia) if args.stage == "all" else []
     files = report_figures.stage_figures(results, args.plot) if args.plot else []
     if args.json:
-        print(json.dumps({"stages": [r.as_dict() for r in results],
-                          "paper": [vars(c) for c in claims], "figures": files}, indent=2))
+        print_json({"stages": [r.as_dict() for r in results],
+                          "paper": [vars(c) for c in claims], "figures": files})
     else:
         rows = []
         for r in results:

@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, ProgressBar, add_common, add_quiet
+from phr_sim.cli.common import (
+    HelpFormatter,
+    ProgressBar,
+    add_common,
+    add_quiet,
+    print_json,
+)
 
 
 def add_parser(subs) -> None:
@@ -33,7 +38,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         report = build(args.out, params=params, simulate=not getattr(args, "no_sim", False), progress=bar)
     path = write_markdown(report)
     if getattr(args, "json", False):
-        print(json.dumps({**as_json(report), "markdown": path}, indent=2))
+        print_json({**as_json(report), "markdown": path})
         return 0
     print(f"{len(report.rows)} rows: " + ", ".join(f"{n} {v}" for v, n in report.counts().items()))
     for r in report.rows:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import json
+import math
 
 from phr_sim import params as params_mod
 from phr_sim.cli.common import (
@@ -13,6 +13,7 @@ from phr_sim.cli.common import (
     check_mujoco_gl,
     fmt,
     int_in,
+    print_json,
     print_over_pressure,
     print_table,
 )
@@ -33,6 +34,14 @@ def add_parser(subs) -> None:
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     add_video(p)
     p.set_defaults(run=command)
+
+
+def _cell(value):
+    """A table cell: numbers at four digits; a number that is not one (a stroke that never reached
+    its stop has no stop time and no arrival speed) says so."""
+    if not isinstance(value, float):
+        return value
+    return fmt(value) if math.isfinite(value) else "not reached (no stop within the replay)"
 
 
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
@@ -96,9 +105,9 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
                 log.close()
     data["files"] = {k: v for k, v in (("mcap", args.mcap), ("rrd", args.rrd), ("video", args.video)) if v}
     if args.json:
-        print(json.dumps(data, indent=2))
+        print_json(data)
     else:
         body = data.get("replay") or data.get("gait")
-        print_table(["quantity", "value"], [[k, fmt(v) if isinstance(v, float) else v] for k, v in body.items() if k != "over_pressure"])
+        print_table(["quantity", "value"], [[k, _cell(v)] for k, v in body.items() if k != "over_pressure"])
         print_over_pressure("replay", body["over_pressure"])
     return 0

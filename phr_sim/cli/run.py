@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 
@@ -17,6 +16,7 @@ from phr_sim.cli.common import (
     check_mujoco_gl,
     fmt,
     int_in,
+    print_json,
     print_over_pressure,
     print_table,
 )
@@ -39,6 +39,17 @@ def add_parser(subs) -> None:
     p.set_defaults(run=command)
 
 
+#: What the table prints for a stroke that never reached its stop (its impact speed is not a number).
+NO_STOP = "no stop"
+
+
+def _impact(replay: dict) -> str:
+    speed = replay.get("impact_speed_m_s", math.nan)
+    if not replay:
+        return ""
+    return NO_STOP if speed is None or not math.isfinite(speed) else fmt(speed)
+
+
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     if args.video:
         check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
@@ -54,7 +65,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     verdict = acceptance.verdict(result.replays, result.gait)
     data["verdict"] = verdict.as_dict()
     if args.json:
-        print(json.dumps(data, indent=2))
+        print_json(data)
     else:
         rows = []
         for s in data["stages"]:
@@ -62,10 +73,13 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", fmt(s["tf_s"]),
                          fmt(s["p_mean_MPa"]) if s["p_mean_MPa"] is not None else "",
                          fmt(rep.get("theta_end_error_deg", math.nan)), fmt(rep.get("range_deg", math.nan)),
-                         fmt(rep.get("impact_speed_m_s", math.nan)), "yes" if rep.get("within_2_percent") else "no",
+                         _impact(rep), "yes" if rep.get("within_2_percent") else "no",
                          rep.get("chambers_over_valve_rating", "")])
         print_table(["stage", "joint", "feasible", "tf_s", "p_mean_MPa", "twin_end_error_deg", "range_deg",
                       "impact_m_s", "within_2%", "over_valve_rating"], rows)
+        if any(_impact(s["replay"] or {}) == NO_STOP for s in data["stages"]):
+            print(f"{NO_STOP}: the stroke did not reach its cylinder's stop within the replay (no arrival "
+                  "speed; t_stop_s and impact_speed_m_s are null in --json)")
         g = data["gait"]
         if g:
             print(f"\ngait: {g['steps']} steps, {g['distance_m']:.3f} m, heading drift {g['heading_drift_deg']:.2f} deg, "

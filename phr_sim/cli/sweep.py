@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from phr_sim import params as params_mod
-from phr_sim.cli.common import HelpFormatter, add_common, int_in, print_table
+from phr_sim.cli.common import (
+    HelpFormatter,
+    add_common,
+    int_in,
+    print_json,
+    print_table,
+)
 from phr_sim.errors import ParameterError
 
 
@@ -49,7 +54,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         r = sweep.run(spec, args.out, client, params=params, limit=args.limit)
     d = r.as_dict()
     if args.json:
-        print(json.dumps(d, indent=2))
+        print_json(d)
         return 0
     print_table(["quantity", "value"], [["cases", d["cases"]], ["walked", d["walked"]], ["skipped (done before)", d["skipped"]],
                                         ["stage sets optimised", d["stage_sets"]], ["wall_s", f"{d['wall_s']:.1f}"],

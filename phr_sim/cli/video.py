@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
@@ -15,6 +14,7 @@ from phr_sim.cli.common import (
     add_quiet,
     check_mujoco_gl,
     int_in,
+    print_json,
     print_table,
 )
 
@@ -55,7 +55,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             "bytes": os.path.getsize(args.file), "steps": g.steps, "distance_m": g.distance_m,
             "wall_s": time.perf_counter() - t0, "render_s": video.render_s}
     if args.json:
-        print(json.dumps(data, indent=2))
+        print_json(data)
     else:
         print_table(["quantity", "value"], [[k, f"{v:.4g}" if isinstance(v, float) else v] for k, v in data.items()])
     return 0

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import sys
 
 from phr_sim import params as params_mod
@@ -17,6 +16,7 @@ from phr_sim.cli.common import (
     check_mujoco_gl,
     int_in,
     opt,
+    print_json,
     print_over_pressure,
     print_table,
 )
@@ -46,7 +46,6 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.analysis import cruise as analysis_cruise
     from phr_sim.gait.layout import gait_layout
     from phr_sim.optimal.stages import optimise_gait
-    from phr_sim.records import jsonable
     from phr_sim.twin import stage as twin_stage
     from phr_sim.twin.loop import FanOut
 
@@ -87,7 +86,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     d = r.as_dict()
     d["verdict"] = verdict.as_dict()
     if args.json:
-        print(json.dumps(jsonable(d), indent=2))
+        print_json(d)
         return 0
     print_table(["quantity", "value"], [
         ["steps", d["steps"]], ["distance_m", opt(d["distance_m"])], ["step_length_m", opt(d["step_length_m"])],

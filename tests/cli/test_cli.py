@@ -151,3 +151,15 @@ def test_sweep_example_is_a_valid_spec(capsys):
     assert cli.main(["sweep", "--example"]) == 0
     s = sweep.parse_spec(tomllib.loads(capsys.readouterr().out))
     assert len(sweep.cases(s)) == 8 and s.steps == 2
+
+
+def test_json_is_strict_and_says_null_for_what_is_not_a_number(capsys):
+    """Every --json goes through one printer: numpy types made plain, NaN and infinities written null
+    (strict JSON parsers refuse NaN)."""
+    import numpy as np
+
+    from phr_sim.cli.common import print_json
+
+    print_json({"t_stop_s": float("nan"), "range_m": np.float64(np.inf), "steps": np.int64(3), "x": np.array([1.5])})
+    out = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"{c} printed"))
+    assert out == {"t_stop_s": None, "range_m": None, "steps": 3, "x": [1.5]}

@@ -34,7 +34,8 @@ def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     proc = phr(*RUN, "--out", str(out))
     assert proc.returncode == 0, proc.stderr
-    return out, json.loads(proc.stdout)
+    # strict JSON: a value that is not a number is written null, never NaN
+    return out, json.loads(proc.stdout, parse_constant=lambda c: pytest.fail(f"{c} in phr run --json"))
 
 
 def test_json_and_files(run_dir):
