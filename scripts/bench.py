@@ -111,8 +111,8 @@ def bench_chambers(steps: int = 20) -> None:
     print(f"chamber bank, {steps}-step walks (one core; issue #18 target: a walk within 1.3x of a bare rollout)")
     for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(design))):
         results = optimal_stages.optimise_gait(p)
-        cruise.walk(1, params=p, results=results)  # compile (or load the cached kernel) untimed
-        wall = {ch: timed(lambda ch=ch: cruise.walk(steps, params=p, chamber=ch, results=results), repeat=3)
+        cruise.walk(results, 1, params=p)  # compile (or load the cached kernel) untimed
+        wall = {ch: timed(lambda ch=ch: cruise.walk(results, steps, params=p, chamber=ch), repeat=3)
                 for ch in ("iso6358-python", "iso6358")}
         layout = gait_layout.gait_layout(results, params=p)
         twin = Twin(params=p, rig="free", lag=False)
