@@ -61,7 +61,12 @@ def stage_passes(replay) -> bool:
     """A stage replay (:class:`phr_sim.twin.stage.StageReplay`) passes when the twin's angle at the
     optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range and no chamber went above
     the valve's rating (which would damage the valve)."""
-    return abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg and not replay.over_valve_rating
+    return not _end_angle_off(replay) and not replay.over_valve_rating
+
+
+def _end_angle_off(replay) -> bool:
+    """The twin's angle at the optimiser's tf is more than :data:`STAGE_TOLERANCE` of the range off."""
+    return abs(replay.theta_end_error_deg) > STAGE_TOLERANCE * replay.range_deg
 
 
 #: Acceptance of a valve-true stage replay (issue 15): the largest angle difference over the whole
@@ -83,18 +88,30 @@ def valve_stage_passes(replay) -> bool:
 
 def stage_metrics(replay) -> dict:
     """The replay's metrics with its verdict (``within_2_percent``), as ``--json`` prints them."""
-    return {**replay.metrics(), "within_2_percent": abs(replay.theta_end_error_deg) <= STAGE_TOLERANCE * replay.range_deg,
-            "passes": stage_passes(replay)}
+    return {**replay.metrics(), "within_2_percent": not _end_angle_off(replay), "passes": stage_passes(replay)}
 
 
 def gait_passes(gait) -> bool:
     """A gait replay (:class:`phr_sim.twin.walk.GaitReplay`) passes when its distance per step is in
     :data:`GAIT_DISTANCE_PER_STEP_M`, its heading drifts at most :data:`GAIT_HEADING_DEG` and no
     chamber went above the valve's rating (which would damage the valve)."""
-    if gait is None or gait.steps == 0 or gait.over_valve_rating:
-        return False
+    return not gait_faults(gait)
+
+
+def gait_faults(gait) -> list[str]:
+    """Why a gait fails :func:`gait_passes`, in words (empty when it passes)."""
+    if gait is None or gait.steps == 0:
+        return ["not walked"]
     lo, hi = GAIT_DISTANCE_PER_STEP_M
-    return lo * gait.steps <= gait.distance_m <= hi * gait.steps and abs(gait.heading_drift_deg) <= GAIT_HEADING_DEG
+    per_step, drift = gait.distance_m / gait.steps, gait.heading_drift_deg
+    why = []
+    if not lo <= per_step <= hi:
+        why.append(f"{per_step:.3f} m per step outside [{lo:g}, {hi:g}] m")
+    if not abs(drift) <= GAIT_HEADING_DEG:
+        why.append(f"heading drift {drift:.1f} deg beyond {GAIT_HEADING_DEG:g} deg")
+    if gait.over_valve_rating:
+        why.append(f"{len(gait.over_valve_rating)} chambers above the valve's rating")
+    return why
 
 
 #: Relative tolerance for the Sec. 7 stage results and the range: the paper reads its pressures and
@@ -107,7 +124,7 @@ class Verdict:
     """The acceptance of a run: the stage replays (:func:`stage_passes`) and the gait
     (:func:`gait_passes`), each with the reason in words."""
 
-    stages: bool
+    stages: bool | None  # None: the run replayed no stage (phr walk)
     stages_why: str
     gait: bool
     gait_why: str
@@ -115,7 +132,7 @@ class Verdict:
     @property
     def line(self) -> str:
         """``verdict: stages PASS (...), gait FAIL (...)``, the last line of ``phr run`` and ``phr walk``."""
-        word = lambda ok: "PASS" if ok else "FAIL"
+        word = lambda ok: "not replayed" if ok is None else "PASS" if ok else "FAIL"
         return f"verdict: stages {word(self.stages)} ({self.stages_why}), gait {word(self.gait)} ({self.gait_why})"
 
     def as_dict(self) -> dict:
@@ -123,34 +140,28 @@ class Verdict:
                 "line": self.line}
 
 
-def verdict(replays: dict, gait, stages: tuple[int, ...] = (1, 2, 3, 4)) -> Verdict:
+def verdict(replays: dict | None, gait, stages: tuple[int, ...] = (1, 2, 3, 4)) -> Verdict:
     """The :class:`Verdict` of stage replays ``replays`` (stage number -> StageReplay; a stage of
-    ``stages`` missing from it had no solution to replay) and ``gait`` (anything with ``steps``,
-    ``distance_m`` and ``heading_drift_deg``: a GaitReplay or a cruise WalkResult; ``None``: not walked)."""
-    missing = [n for n in stages if n not in replays]
-    off = {n: abs(r.theta_end_error_deg) / r.range_deg for n, r in replays.items()
-           if abs(r.theta_end_error_deg) > STAGE_TOLERANCE * r.range_deg}
-    over = sorted(n for n, r in replays.items() if r.over_valve_rating)
-    why = []
-    if missing:
-        why.append("no solution for stage " + ", ".join(map(str, missing)))
-    if off:
-        why.append("end angle off " + ", ".join(f"{100 * f:.1f} % (stage {n})" for n, f in sorted(off.items()))
-                   + f" > {100 * STAGE_TOLERANCE:g} % of range")
-    if over:
-        why.append("a chamber above the valve's rating in stage " + ", ".join(map(str, over)))
-    stages_ok = not why
-    stages_why = "; ".join(why) if why else f"{len(replays)}/{len(stages)} end angles within {100 * STAGE_TOLERANCE:g} % of range"
-    if gait is None or gait.steps == 0:
-        return Verdict(stages_ok, stages_why, False, "not walked")
-    lo, hi = GAIT_DISTANCE_PER_STEP_M
-    per_step, drift = gait.distance_m / gait.steps, gait.heading_drift_deg
-    why = []
-    if not lo <= per_step <= hi:
-        why.append(f"{per_step:.3f} m per step outside [{lo:g}, {hi:g}] m")
-    if not abs(drift) <= GAIT_HEADING_DEG:
-        why.append(f"heading drift {drift:.1f} deg beyond {GAIT_HEADING_DEG:g} deg")
-    if gait.over_valve_rating:
-        why.append(f"{len(gait.over_valve_rating)} chambers above the valve's rating")
-    gait_why = "; ".join(why) if why else f"{per_step:.3f} m per step, heading drift {drift:.1f} deg"
-    return Verdict(stages_ok, stages_why, gait_passes(gait), gait_why)
+    ``stages`` missing from it had no solution to replay; ``None``: the run replays no stage, as
+    ``phr walk``) and ``gait`` (anything with ``steps``, ``distance_m``, ``heading_drift_deg`` and
+    ``over_valve_rating``: a GaitReplay or a cruise WalkResult; ``None``: not walked)."""
+    if replays is None:
+        stages_ok, stages_why = None, "phr run replays them"
+    else:
+        missing = [n for n in stages if n not in replays]
+        off = {n: abs(r.theta_end_error_deg) / r.range_deg for n, r in replays.items() if _end_angle_off(r)}
+        over = sorted(n for n, r in replays.items() if r.over_valve_rating)
+        why = []
+        if missing:
+            why.append("no solution for stage " + ", ".join(map(str, missing)))
+        if off:
+            why.append("end angle off " + ", ".join(f"{100 * f:.1f} % (stage {n})" for n, f in sorted(off.items()))
+                       + f" > {100 * STAGE_TOLERANCE:g} % of range")
+        if over:
+            why.append("a chamber above the valve's rating in stage " + ", ".join(map(str, over)))
+        stages_ok = not why
+        stages_why = "; ".join(why) if why else f"{len(replays)}/{len(stages)} end angles within {100 * STAGE_TOLERANCE:g} % of range"
+    faults = gait_faults(gait)
+    gait_why = "; ".join(faults) if faults else \
+        f"{gait.distance_m / gait.steps:.3f} m per step, heading drift {gait.heading_drift_deg:.1f} deg"
+    return Verdict(stages_ok, stages_why, not faults, gait_why)

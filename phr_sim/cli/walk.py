@@ -46,7 +46,6 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.analysis import cruise as analysis_cruise
     from phr_sim.gait.layout import gait_layout
     from phr_sim.optimal.stages import optimise_gait
-    from phr_sim.twin import stage as twin_stage
     from phr_sim.twin.loop import FanOut
 
     steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
@@ -81,8 +80,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
                                  files=files, until_empty=args.until_empty, progress=bar)
         if args.mcap:
             log.over_pressure([e.as_dict() for e in r.excursions])
-    replays = {n: twin_stage.stage_replay(res, params=params, chamber=args.chamber) for n, res in results.items()}
-    verdict = acceptance.verdict(replays, r)
+    verdict = acceptance.verdict(None, r)  # a walk replays no stage on its rig; phr run does
     d = r.as_dict()
     d["verdict"] = verdict.as_dict()
     if args.json:

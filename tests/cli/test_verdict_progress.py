@@ -60,3 +60,10 @@ def test_verdict_fails_a_chamber_above_the_valve_rating():
     stage = SimpleNamespace(theta_end_error_deg=0.1, range_deg=20.0, over_valve_rating=over)
     v = acceptance.verdict({1: stage, 2: _stage(0.1), 3: _stage(0.1), 4: _stage(0.1)}, None)
     assert not v.stages and "valve's rating in stage 1" in v.stages_why
+
+
+def test_a_walk_judges_its_gait_and_says_it_replayed_no_stage():
+    """``phr walk`` replays no stage on its rig: its verdict says so instead of passing or failing them."""
+    v = acceptance.verdict(None, SimpleNamespace(steps=4, distance_m=0.8, heading_drift_deg=1.0, over_valve_rating=()))
+    assert v.stages is None and v.gait and v.line.startswith("verdict: stages not replayed (")
+    assert v.as_dict()["stages"] is None
