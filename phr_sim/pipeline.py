@@ -11,12 +11,11 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from phr_sim import params as params_mod
 from phr_sim.analysis.run_result import RunResult
 from phr_sim.gait import layout
 from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import Params
-from phr_sim.records import McapLog, check_writable, exit_on_signal, run_metadata
+from phr_sim.records import check_writable, exit_on_signal, run_log
 from phr_sim.records.recorder import TwinRecorder
 from phr_sim.report import figures
 from phr_sim.twin import render, walk
@@ -65,8 +64,7 @@ def run(
             result.replays[n] = twin_stage.stage_replay(r, params=params, chamber=chamber, levels=result.levels_Pa)
         if len(feasible) == 4:
             progress(f"walking {steps} steps of the tripod gait")
-            meta = run_metadata(params=params_mod.as_dict(params), argv=argv if argv is not None else sys.argv)
-            with McapLog(paths["mcap"], metadata=meta) as mcap:
+            with run_log(paths["mcap"], params=params, argv=argv if argv is not None else sys.argv) as mcap:
                 rerun_log = None
                 if rrd:
                     from phr_sim.records import RerunLog

@@ -24,7 +24,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from phr_sim.analysis.acceptance import LEG_CLEARANCE_MIN_M, PENETRATION_MAX_M, PIVOT_MARGIN_M
+from phr_sim.analysis.acceptance import (
+    LEG_CLEARANCE_MIN_M,
+    PENETRATION_MAX_M,
+    PIVOT_MARGIN_M,
+)
 from phr_sim.errors import UnstableSimulation
 from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import DEFAULT, Params

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from phr_sim import params as params_mod
 from phr_sim.cli.common import (
@@ -51,7 +52,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.gait.layout import gait_layout
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.pneumatics import program as pneumatics_program
-    from phr_sim.records import McapLog, check_writable
+    from phr_sim.records import check_writable, exit_on_signal, run_log
     from phr_sim.records.recorder import TwinRecorder
     from phr_sim.twin import stage as twin_stage
     from phr_sim.twin import walk as twin_walk
@@ -79,7 +80,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     infeasible = [r for r in results.values() if not r.feasible]
     if infeasible:
         raise Infeasible(f"stage {infeasible[0].stage.number} has no solution to replay: {infeasible[0].reason}")
-    mcap = McapLog(args.mcap) if args.mcap else None
+    mcap = run_log(args.mcap, params=params, argv=["phr", *sys.argv[1:]]) if args.mcap else None
     rrd = None
     if args.rrd:
         from phr_sim.records import RerunLog
@@ -87,18 +88,19 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         rrd = RerunLog(args.rrd)
     recorder = FanOut(TwinRecorder(mcap, rrd) if (mcap or rrd) else None, video)
     try:
-        if video is not None and args.stage is not None:
-            video.label = lambda t: f"stage {args.stage}: {results[args.stage].stage.name}"
-        elif video is not None:
-            video.label = render.gait_label(gait_layout(results, params=params))
-        if args.stage is not None:
-            rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
-            data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}
-        else:
-            rep = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
-            data = {"gait": rep.metrics()}
-        if mcap is not None:
-            mcap.over_pressure([e.as_dict() for e in rep.excursions])
+        with exit_on_signal(*(log for log in (mcap, rrd) if log is not None)):  # Ctrl-C keeps the logs readable
+            if video is not None and args.stage is not None:
+                video.label = lambda t: f"stage {args.stage}: {results[args.stage].stage.name}"
+            elif video is not None:
+                video.label = render.gait_label(gait_layout(results, params=params))
+            if args.stage is not None:
+                rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
+                data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}
+            else:
+                rep = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
+                data = {"gait": rep.metrics()}
+            if mcap is not None:
+                mcap.over_pressure([e.as_dict() for e in rep.excursions])
     finally:
         for log in (mcap, rrd, video):
             if log is not None:

@@ -57,16 +57,14 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             video = render.VideoRecorder(args.video)  # the path and OpenGL, before the optimiser
         if args.mcap:
             from phr_sim.records import (
-                McapLog,
                 check_writable,
                 exit_on_signal,
-                run_metadata,
+                run_log,
             )
             from phr_sim.records.recorder import TwinRecorder
 
             check_writable(args.mcap)
-            meta = run_metadata(params=params_mod.as_dict(params), argv=["phr", *sys.argv[1:]])
-            log = stack.enter_context(McapLog(args.mcap, metadata=meta))
+            log = stack.enter_context(run_log(args.mcap, params=params, argv=["phr", *sys.argv[1:]]))
             stack.enter_context(exit_on_signal(log))
             recorder, files = TwinRecorder(log), {"mcap": str(args.mcap)}
         results = optimise_gait(params)

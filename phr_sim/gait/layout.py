@@ -30,7 +30,12 @@ from phr_sim.pneumatics import valve as pneumatics_valve
 from phr_sim.pneumatics.program import Program, check_program
 from phr_sim.robot import kinematics
 from phr_sim.robot.actions import action, tripods
-from phr_sim.robot.statics import landing_time, round_pressure, tripod_holds, tripod_load_shares
+from phr_sim.robot.statics import (
+    landing_time,
+    round_pressure,
+    tripod_holds,
+    tripod_load_shares,
+)
 
 #: Simulation time between two recorded frames (s): 100 Hz, ten frames per valve action.
 FRAME_S = 0.01

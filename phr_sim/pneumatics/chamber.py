@@ -25,8 +25,8 @@ import numpy as np
 from phr_sim.errors import ParameterError
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.flow import LAMINAR_RATIO, RHO_ANR_KG_M3, T_ANR_K
-from phr_sim.robot import chamber_law
 from phr_sim.pneumatics.valve import _P_TOL
+from phr_sim.robot import chamber_law
 
 # RK4 sub-step: lambda * h at most this (RK4's real stability limit is 2.785; its stability
 # function stays positive on the real axis, so the pressure does not oscillate either).

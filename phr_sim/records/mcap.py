@@ -65,6 +65,7 @@ __all__ = [
     "geoms_of",
     "quat_wxyz_to_xyzw",
     "read_mcap",
+    "run_log",
     "run_metadata",
     "scene_from_model",
     "time_ns",
@@ -253,6 +254,14 @@ def _version(dist: str) -> str | None:
     except importlib.metadata.PackageNotFoundError:
         return None
 
+
+
+def run_log(path: str | os.PathLike, *, params, argv: Sequence[str]) -> "McapLog":
+    """The MCAP log of a run of the twin: the ``phr`` metadata record of :func:`run_metadata` for
+    ``params`` (a :class:`phr_sim.params.Params`) and the command line ``argv`` first."""
+    from phr_sim.params import as_dict
+
+    return McapLog(path, metadata=run_metadata(params=as_dict(params), argv=argv))
 
 def _git(*args: str, timeout: float) -> str | None:
     try:

@@ -33,7 +33,11 @@ from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.report import figures as report_figures
 from phr_sim.robot import kinematics
 from phr_sim.twin import stage as twin_stage
-from phr_sim.twin.kinematic_sweeps import TWIN_LOCK_TIMECONST_S, TWIN_TIMESTEP_S, kinematic_sweeps
+from phr_sim.twin.kinematic_sweeps import (
+    TWIN_LOCK_TIMECONST_S,
+    TWIN_TIMESTEP_S,
+    kinematic_sweeps,
+)
 
 FIG_DIR = "reproduction"
 

@@ -42,3 +42,15 @@ def test_cli_mcap_checked_before_work(tmp_path):
     args = _parser().parse_args(["walk", "--steps", "1", "--mcap", str(tmp_path / "missing" / "w.mcap")])
     with pytest.raises(RecordError):
         args.run(args, params=P)
+
+
+def test_replay_log_carries_the_runs_metadata(tmp_path, capsys):
+    """``phr replay --mcap`` writes the run's metadata record (parameters, command line), as
+    ``phr run`` and ``phr walk`` do (all three open their log through records.run_log)."""
+    from phr_sim.cli import main
+    from phr_sim.records import read_mcap
+
+    path = tmp_path / "stage1.mcap"
+    assert main(["replay", "--stage", "1", "--mcap", str(path), "--json"]) == 0
+    meta = read_mcap(path)["metadata"]
+    assert meta["phr"]["params"]["trunk"]["mass_kg"] == pytest.approx(18.744) and "phr.over_pressure" in meta
