@@ -81,6 +81,11 @@ def test_known_verdicts(built):
     assert by[("cruising range, corrected", "Sec. 7, conclusion 3")].ours < 200.0
     assert by[("thigh angle, end of swing", "Sec. 6, Fig. 10")].verdict == "reproduced"
     assert by[("stage 4 time at 0.6 MPa", "Sec. 7, Fig. 22")].verdict == "not reproduced"
+    # the whole machine of 30 kg (the default): Fig. 22's constant 0.5 MPa does the push in 0.3 s,
+    # both ways round; the energy-optimal push's lower mean is named in the pressure row's reason
+    for quantity in ("stage 4 pressure", "stage 4 control time"):
+        assert by[(quantity, "Sec. 7, Fig. 22")].verdict == "reproduced"
+    assert "time-mean 0.363 MPa" in by[("stage 4 pressure", "Sec. 7, Fig. 22")].reason
     for n in (1, 2, 3, 4):  # one-sided strokes cannot end at rest (docs/paper-errata.md)
         assert by[(f"stage {n} final angular velocity", "Sec. 7, stage boundaries")].verdict == "not reproduced"
 
