@@ -51,6 +51,15 @@ def closed_gait_stages(closed_gait):
     return results
 
 
+@pytest.fixture(scope="session")
+def doc_inputs(paper_stages, closed_gait_stages):
+    """What the docs' cheap tables are computed from (``report.doc_tables.cheap_inputs``): both
+    robots' ``phr cruise``, the sensitivities, the design check, the design's ``phr run``."""
+    from phr_sim.report import doc_tables
+
+    return doc_tables.cheap_inputs(paper_stages, closed_gait_stages)
+
+
 @pytest.fixture
 def in_tmp(tmp_path, monkeypatch):
     """Run the test in its own folder: MuJoCo appends warnings to ./MUJOCO_LOG.TXT, and CLI

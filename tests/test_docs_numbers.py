@@ -3,8 +3,9 @@
 Each entry names the file, the sentence the number stands in (a regular expression whose groups
 are the printed numbers) and what computes it; a printed number matches when it is the computed
 one rounded to the digits it shows (half a unit of its last digit). The computations are the cheap
-ones (the session's optimised stages, a 4-step gait, a 10-step walk of the closed-gait design);
-docs/reproduction.md has its own test (tests/report/test_paper_report.py).
+ones (the session's optimised stages, a 4-step gait, a 10-step walk of the closed-gait design, the
+supply count's constants); the tables of docs/cruising.md and docs/closed-gait.md are checked whole
+by tests/report/test_doc_tables.py, docs/reproduction.md by tests/report/test_paper_report.py.
 """
 
 from __future__ import annotations
@@ -45,11 +46,9 @@ def run_gait(paper_stages):
 
 
 @pytest.fixture(scope="module")
-def design_walk(closed_gait, closed_gait_stages):
-    """``phr walk --steps 10 --params closed_gait``."""
-    from phr_sim.analysis import cruise
-
-    return cruise.walk(closed_gait_stages, 10, params=closed_gait)
+def design_walk(doc_inputs):
+    """``phr walk --steps 10 --params closed_gait --json`` (the walk the docs' tables read)."""
+    return doc_inputs["cruise"]["design"]["simulated"]
 
 
 def test_readme_run_table_is_the_optimised_stages(paper_stages):
@@ -72,8 +71,9 @@ def test_readme_and_twin_md_quote_phr_runs_gait(run_gait):
     assert matches(walked, m["distance_m"])
 
 
+@pytest.mark.xdist_group("docs")
 def test_readme_quotes_the_design_walk(design_walk):
-    d = design_walk.as_dict()
+    d = design_walk
     dist, lo, hi, heading, gas = printed(
         "README.md", r"walks ([0-9.]+) m in 10 steps \(every step ([0-9]+)-([0-9]+) mm, heading drift (-?[0-9.]+) deg\) "
                      r"on ([0-9.]+) g of nitrogen")
@@ -88,3 +88,32 @@ def test_readme_quotes_the_corrected_range(paper_stages):
     iso, adiab = printed("README.md", r"bring the range from 600 m to ([0-9]+) m \(([0-9]+) m for an adiabatic bottle")
     assert matches(iso, cr.line("mass_isothermal").range_m) and matches(adiab, cr.line("mass_adiabatic").range_m)
     assert cr.line("stance_hold").range_m < cr.line("dead_volume").range_m  # the holding charge is counted
+
+
+def test_cruising_md_quotes_the_supply_count():
+    """The constants docs/cruising.md's list of corrections quotes, from ``supply``'s functions."""
+    from phr_sim.robot import statics
+
+    cr = supply.corrected_range(params=P)
+    b = cr.budget
+    (swept,) = printed("docs/cruising.md", r"one swept volume is\n   \(pi/4\) \(32 mm\)\^2 x 50 mm = ([0-9.]+) L")
+    assert matches(swept, 1e3 * supply.swept_volume("cap", params=P))
+    (annulus,) = printed("docs/cruising.md", r"sweeps\n   ([0-9.]+) L instead of")
+    assert matches(annulus, 1e3 * supply.swept_volume("rod", params=P))
+    (units,) = printed("docs/cruising.md", r"1.85 MPa x 0.0402 L =\n   ([0-9.]+) MPa L, not 0.04")
+    assert matches(units, cr.line("units").gas_per_step_MPa_L)
+    (cyl,) = printed("docs/cruising.md", r"0.5 x 0.0346\) = ([0-9.]+) MPa L")
+    assert matches(cyl, cr.line("all_cylinders").gas_per_step_MPa_L)
+    (usable,) = printed("docs/cruising.md", r"Usable: 8 L x \(15.101 - 1.301\) MPa = ([0-9.]+) MPa L")
+    assert matches(usable, cr.line("regulator_floor").bottle_MPa_L)
+    pv, g = printed("docs/cruising.md", r"([0-9.]+) MPa L = ([0-9.]+) g per step")
+    assert matches(pv, cr.line("dead_volume").gas_per_step_MPa_L) and matches(g, 1e3 * cr.line("dead_volume").gas_per_step_kg)
+    (need,) = printed("docs/cruising.md", r"weight, is ([0-9.]+) MPa on the paper's robot")
+    assert matches(need, statics.stance_knee_need_Pa(params=P) / 1e6)
+    m0, left, usable_iso = printed("docs/cruising.md", r"m0 = 15.101 MPa x 8 L / \(R T\) = ([0-9.]+) kg; at the 1.301 MPa floor an "
+                                                      r"isothermal bottle\n   keeps ([0-9.]+) kg: ([0-9.]+) kg usable")
+    assert matches(m0, b.m0_kg) and matches(left, b.left_isothermal_kg) and matches(usable_iso, b.usable_isothermal_kg)
+    left_ad, usable_ad = printed("docs/cruising.md", r"= ([0-9.]+) kg, ([0-9.]+) kg usable\. A real discharge")
+    assert matches(left_ad, b.left_adiabatic_kg) and matches(usable_ad, b.usable_adiabatic_kg)
+    (step,) = printed("docs/cruising.md", r"The body advances by one push per step: ([0-9.]+) m")
+    assert matches(step, supply.push_step_length(params=P))
