@@ -245,7 +245,7 @@ def markdown(report: Report) -> str:
         "same). Do not edit by hand: `tests/report/test_paper_report.py` fails when this copy is stale.",
         "",
         f"Every number the paper prints in Secs. 6 and 7 is one row below ({len(report.rows)} rows, "
-        f"{len(CLAIMS_PAPER)} claims in `reproduction.CLAIMS`), in the unit the paper prints, beside ours. "
+        f"{len(CLAIMS_PAPER)} claims in `claims.CLAIMS_PAPER`), in the unit the paper prints, beside ours. "
         "Verdicts: **reproduced** (ours within the row's tolerance: half a unit of the paper's last printed digit "
         "unless the row states another; for a bound, ours on its side), **paper rounding** (within what the paper's "
         "rounded parameters or plot reading explain, the tolerance in the row), **paper error** (the paper's number "
