@@ -265,15 +265,16 @@ def _claim_rows(*, params: Params, results) -> list[Row]:
     c4 = claims[(4, "0.5 MPa, 0.3 s")]
     c6 = claims[(4, "0.6 MPa in 0.1 s (not smooth)")]
     span = f"{r4.as_dict()['p_min_MPa']:.2f}-{r4.as_dict()['p_max_MPa']:.2f}" if r4.feasible else "?"
+    p30 = p_for(4, 0.3)
+    push_why = (f"the constant input pressure whose push takes the paper's 0.3 s, {p30:.3g} MPa "
+                f"({round_pressure(p30, params.valve.level_step_Pa / MPA, 'up'):g} MPa on the regulator's "
+                f"{params.valve.level_step_Pa / MPA:g} MPa step): Fig. 22 compares constant inputs (0.6 MPa for 0.1 s, "
+                f"0.5 MPa for 0.3 s); our energy-optimal push (min integral p^2 dt) "
+                + (f"front-loads it instead, ranging {span} MPa, time-mean {p4:.3g} MPa" if r4.feasible
+                   else f"is infeasible here ({r4.reason})"))
     out += [
-        judge("stage 4 pressure", "Sec. 7, Fig. 22", "0.5", p_for(4, 0.3), "MPa", tol=tol(0.5),
-             within=f"{within}: the constant input pressure whose push takes the paper's 0.3 s",
-             reason=f"Fig. 22 compares constant inputs (0.6 MPa for 0.1 s, 0.5 MPa for 0.3 s): the constant pressure "
-                    f"of a 0.3 s push is {p_for(4, 0.3):.3g} MPa, "
-                    f"{round_pressure(p_for(4, 0.3), params.valve.level_step_Pa / MPA, 'up'):g} MPa on the regulator's "
-                    f"{params.valve.level_step_Pa / MPA:g} MPa step; our energy-optimal push (min integral p^2 dt) "
-                    + (f"front-loads it instead, ranging {span} MPa, time-mean {p4:.3g} MPa" if r4.feasible
-                       else f"is infeasible here ({r4.reason})")),
+        judge("stage 4 pressure", "Sec. 7, Fig. 22", "0.5", p30, "MPa", tol=tol(0.5),
+             within=f"{within}: {push_why}", reason=push_why),
         judge("stage 4 control time", "Sec. 7, Fig. 22", "0.3", stroke(4, 0.5).t_s, "s", tol=tol(0.3), within=within,
              reason=f"{c4.ours}: {c4.reason}; with the paper's lumped bodies "
                     f"{robot_strokes.constant_stroke(robot_strokes.stage(4, params=params, inertia='paper'), 0.5 * MPA).t_s:.3g} s"),

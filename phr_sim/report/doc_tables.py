@@ -139,7 +139,7 @@ def corrections(cr) -> str:
                   "step (m)", "range (m)"], rows)
 
 
-def sensitivity_fixed(params) -> str:
+def sensitivity_fixed(*, params) -> str:
     """Range against bore, bottle fill, regulator outlet and dropout, push pressure, at Sec. 7's
     fixed stage pressures (:mod:`phr_sim.pneumatics.supply`'s pure functions)."""
     from phr_sim.pneumatics import supply
@@ -350,7 +350,7 @@ def design_run(run: dict) -> str:
 #: How each block's body is made from the inputs (:func:`cheap_inputs`, :func:`long_inputs`).
 RENDER: dict[tuple[str, str], Callable[[dict], str]] = {
     ("docs/cruising.md", "corrections"): lambda i: corrections(i["corrections"]),
-    ("docs/cruising.md", "sensitivity-fixed"): lambda i: sensitivity_fixed(i["params"]),
+    ("docs/cruising.md", "sensitivity-fixed"): lambda i: sensitivity_fixed(params=i["params"]),
     ("docs/cruising.md", "ranges"): lambda i: ranges(i["cruise"]["paper"], i["cruise"]["design"]),
     ("docs/cruising.md", "long-walks"): lambda i: long_walks(i["long"]["paper"], i["long"]["design"]),
     ("docs/cruising.md", "gas-per-action"): lambda i: gas_per_action(i["cruise"]["paper"]["comparison"]["gas"],
