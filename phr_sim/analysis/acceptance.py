@@ -69,8 +69,9 @@ def _end_angle_off(replay) -> bool:
     return abs(replay.theta_end_error_deg) > STAGE_TOLERANCE * replay.range_deg
 
 
-#: Acceptance of a valve-true stage replay (issue 15): the largest angle difference over the whole
-#: program within this fraction of the range, on the single-leg rig (stages 1-3) ...
+#: Acceptance of a valve-true stage replay (issue 15): the largest angle difference over the stroke
+#: (start to the predicted arrival on the stop) within this fraction of the range, on the single-leg
+#: rig (stages 1-3) ...
 VALVE_STAGE_TOLERANCE = 0.005
 
 
@@ -79,7 +80,7 @@ VALVE_HEXAPOD_TOLERANCE = 0.02
 
 
 def valve_stage_passes(replay) -> bool:
-    """A replay of a valve-true program passes when its largest difference over the program
+    """A replay of a valve-true program passes when its largest difference over the stroke
     (``max_error_deg``) is within :data:`VALVE_STAGE_TOLERANCE` of the range (stage 4:
     :data:`VALVE_HEXAPOD_TOLERANCE`)."""
     limit = VALVE_HEXAPOD_TOLERANCE if replay.stage == 4 else VALVE_STAGE_TOLERANCE

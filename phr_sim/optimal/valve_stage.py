@@ -6,8 +6,8 @@ chambers' absolute pressure (MPa) and gas mass (g) of one of the stage's cylinde
 by the shared chamber law (:mod:`phr_sim.robot.chamber_law`: ISO 6358 flow, polytropic energy
 balance) with volumes ``V = A x + V_dead`` following the piston. The joint model is the stage's
 (:func:`phr_sim.robot.strokes.stage`) driven by the net gauge pressure
-``max(p_d - p_atm, 0) - (A_b / A_d) max(p_b - p_atm, 0)`` (the twin's actuators apply no
-sub-atmospheric gauge pressure).
+``(p_d - p_atm) - (A_b / A_d) (p_b - p_atm)``, as the twin's actuators apply it (a chamber below
+atmosphere pulls).
 
 A stroke that ends on its stop is split where the physics changes: a *stroke* phase (joint free;
 it ends when theta reaches the stop, an event constraint, with the rod's arrival speed at most
@@ -238,7 +238,7 @@ def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
     dpd, dmd = law.chamber_rates(p_d, m_d, V_d, dV_d, flows[0][0], flows[0][1], n=rig.n, R=rig.R, T_supply=rig.T_s)
     dpb, dmb = law.chamber_rates(p_b, m_b, V_b, dV_b, flows[1][0], flows[1][1], n=rig.n, R=rig.R, T_supply=rig.T_s)
     if free:
-        p_net = m.fmax(p_d - rig.p_atm, 0.0) - rig.A_b / rig.A_d * m.fmax(p_b - rig.p_atm, 0.0)
+        p_net = (p_d - rig.p_atm) - rig.A_b / rig.A_d * (p_b - rig.p_atm)
         if m is law.CASADI:
             xd = st.model.f(ca.vertcat(theta, omega), p_net)
             dtheta, domega = xd[0], xd[1]
@@ -330,6 +330,12 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
             return None
         return lambda x, u, p, t: (x[2] - rig.p_atm / MPA) ** 2
 
+    def pressed(kp):
+        # on the stop the chambers must keep the joint there: the free joint's acceleration points
+        # into the stop (the braking chamber, compressed by the stroke, would otherwise push the
+        # piston back off it before the driving chamber has filled; the twin shows that rebound)
+        return lambda x, u, p, t: [-st.direction * _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=True, dl=dl)[0][1]]
+
     impact = lambda x0, xf, t0, tf, p: [dl(xf[0]) * xf[1]]  # noqa: E731
     common = dict(n_x=6, n_u=0, x_lb=x_lb, x_ub=x_ub, x_scale=x_scale)
     end_stroke = dict(xf=[st.theta_end] + [None] * 5, events=impact, n_events=1, event_lb=[-vmax], event_ub=[vmax])
@@ -338,7 +344,7 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
         gpm.Phase(dynamics=stroke_dyn(0), t0=0.0, tf=(0.005, budget), x0=list(rig.x0),
                   running_cost=cost(0, True), **end_stroke, **common),
         gpm.Phase(dynamics=stop_dyn(0), t0=(0.005, budget), tf=(T_min, big), duration=(SETTLE_S, big),
-                  x0=x_rest, running_cost=cost(0, False), **common),
+                  x0=x_rest, running_cost=cost(0, False), path=pressed(0), n_path=1, **common),
     ]
     links = [gpm.PhaseLink(0, 1, states=(0, 2, 3, 4, 5))]
     if starts_held(rig):

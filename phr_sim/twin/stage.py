@@ -24,7 +24,15 @@ from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B
 from phr_sim.robot.statics import tripod_holds
 from phr_sim.twin.chambers import Excursion, Pneumatics
 from phr_sim.twin.loop import Recorder, check_actuators, run
+from phr_sim.twin.model import Options, Soft
 from phr_sim.twin.twin import Twin
+
+#: The stage rigs step at 0.1 ms (walks at the model's 0.5 ms): the semi-implicit Euler's error over
+#: a fast stroke is of first order, about 2 % of the stroke's range per ms of step (the valve-true
+#: shank lift of the paper's robot: 1.04 % at 0.5 ms, 0.50 % at 0.25 ms, 0.20 % at 0.1 ms against the
+#: optimiser; docs/twin.md), so a rig that checks the optimiser to 0.5 % needs the finer step. The
+#: loop-closing pins at twice the step, MuJoCo's floor.
+RIG_OPTIONS = Options(timestep_s=1e-4, pin=Soft(timeconst_s=2e-4))
 
 
 @dataclass(frozen=True)
@@ -44,10 +52,13 @@ class StageReplay:
     t_stop_s: float  # when the stroke reaches its stop (nan if it does not)
     impact_speed_m_s: float  # the rod's speed arriving at the stop
     excursions: tuple[Excursion, ...] = ()  # chambers above the valve's rating or their regulator's level
-    max_error_deg: float = math.nan  # the largest |twin - prediction| over [0, tf]
+    max_error_deg: float = math.nan  # the largest |twin - prediction| over the stroke (until the predicted stop)
     t_stop_predicted_s: float = math.nan  # when the prediction reaches the stop
     impact_speed_predicted_m_s: float = math.nan
     gas_kg: float = math.nan  # supply gas the twin's driven chambers drew over the replay
+    # the largest |twin - stop angle| after the predicted stop: the twin's rod rebounding off its end
+    # stop (a rigid, plastic stop in the optimiser's model) or arriving late
+    after_stop_error_deg: float = math.nan
 
     @property
     def over_valve_rating(self) -> tuple[Excursion, ...]:
@@ -67,20 +78,21 @@ class StageReplay:
             "over_pressure": [e.as_dict() for e in self.excursions],
             "impact_speed_predicted_m_s": self.impact_speed_predicted_m_s,
             "gas_kg": self.gas_kg,
+            "after_stop_error_deg": self.after_stop_error_deg,
         }
 
 
-def stage_rig(number: int, *, params: Params) -> tuple[Twin, str, tuple[str, ...]]:
+def stage_rig(number: int, *, params: Params, options: Options = RIG_OPTIONS) -> tuple[Twin, str, tuple[str, ...]]:
     """The rig of a stage, posed at the stage's start, and the cylinder that drives it."""
     lo, hi = params.cylinder.length_min_m, params.cylinder.length_max_m
     if number == 4:
-        twin = Twin(params=params, rig="free", lag=False)
+        twin = Twin(params=params, rig="free", lag=False, options=options)
         for leg in TRIPOD_B:
             twin.set_leg(leg, hi, lo)
             twin.lock(f"{leg}_thigh")
             twin.lock(f"{leg}_shank")
         return twin, "thigh", TRIPOD_A
-    twin = Twin(params=params, rig="single_leg", lag=False, legs=("lf",))
+    twin = Twin(params=params, rig="single_leg", lag=False, legs=("lf",), options=options)
     start = {1: (lo, hi), 2: (lo, lo), 3: (hi, lo)}[number]
     twin.set_leg("lf", *start)
     held = "thigh" if number in (1, 3) else "shank"
@@ -89,9 +101,11 @@ def stage_rig(number: int, *, params: Params) -> tuple[Twin, str, tuple[str, ...
 
 
 def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Params = DEFAULT, chamber: str = "iso6358", levels=None,
-                 extra_s: float = 0.05, recorder: Recorder | None = None, program: Program | None = None) -> StageReplay:
+                 extra_s: float = 0.05, recorder: Recorder | None = None, program: Program | None = None,
+                 options: Options = RIG_OPTIONS) -> StageReplay:
     """Replay stage ``result`` open loop in MuJoCo through the valve and the chamber model.
 
+    ``options``: the rig's simulation options (default :data:`RIG_OPTIONS`, a 0.1 ms step).
     ``program`` replaces the shaped optimiser pressures by a user's schedule (e.g. a valve
     controller's log, :meth:`Program.from_csv`), on the rig's actuators; the comparison is still
     with the optimiser's prediction. A :class:`ValveStageResult` (``--formulation valve``) is
@@ -108,7 +122,7 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
     else:
         levels = valve_levels([result], params=params) if levels is None else levels
         sched = shaped(result, levels, params=params)
-    twin, joint, legs = stage_rig(number, params=params)
+    twin, joint, legs = stage_rig(number, params=params, options=options)
     if number == 4:
         # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
         # knee cap chambers at the home keyframe's holding pressures) before the push starts.
@@ -167,7 +181,9 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
         pred = result.state(t)[0]
     else:
         pred = np.where(t <= result.tf_s, result.solution.state(np.minimum(t, result.tf_s))[0], result.stage.theta_end)
-    inside = t <= result.tf_s
+    t_pred = result.t_stop_s if valve_true else result.tf_s
+    # the stroke, until the predicted arrival; afterwards the prediction rests on the stop
+    inside = t <= t_pred
     err = np.degrees(theta - pred)
     # The stop is reached when the rod comes within 1 mm of it; the impact speed is the rod's
     # fastest speed over the last 2 mm before the stop (the cushion brakes inside that).
@@ -181,11 +197,11 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
     else:
         t_stop, impact = math.nan, math.nan
     drive = [pn.names.index(f"{leg}_{joint}_{result.stage.drive}") for leg in legs]
-    t_pred = result.t_stop_s if valve_true else result.tf_s
+    after = np.abs(err[~inside])
     return StageReplay(
         number, joint, t, theta, pred, sched, result.tf_s,
         float(np.interp(result.tf_s, t, err)), math.degrees(result.stage.range_rad),
         float(np.sqrt(np.mean(err[inside] ** 2))), t_stop, impact, pn.excursions(),
         float(np.max(np.abs(err[inside]))), float(t_pred), float(result.arrival_speed()),
-        float(np.sum(pn.drawn_kg()[drive])),
+        float(np.sum(pn.drawn_kg()[drive])), float(np.max(after)) if after.size else math.nan,
     )

@@ -38,3 +38,19 @@ def test_program_replays_exactly_and_agrees_with_its_own_numpy_simulation(stage2
     assert abs(t_stop - r.t_stop_s) < 5e-4
     t = np.linspace(0.0, min(t_stop, r.t_stop_s), 50)
     assert np.max(np.abs(np.degrees(sol.sol(t)[0] - r.state(t)[0]))) < 0.05
+
+
+def test_twin_follows_the_prediction_over_the_whole_stroke(stage2):
+    """The twin's rig replays the program within 0.5 % of the range from the start to the predicted
+    arrival (issue 15's rig target), arrives within 1 ms and at the predicted impact speed within
+    5 %; after the stop only the rod's rebound off its end stop (not in the optimiser's plastic stop)
+    is left."""
+    from phr_sim.analysis import acceptance
+    from phr_sim.twin import stage as twin_stage
+
+    rep = twin_stage.stage_replay(stage2)
+    assert rep.max_error_deg <= acceptance.VALVE_STAGE_TOLERANCE * rep.range_deg, rep.max_error_deg
+    assert acceptance.valve_stage_passes(rep)
+    assert abs(rep.t_stop_s - rep.t_stop_predicted_s) < 1e-3
+    assert abs(rep.impact_speed_m_s / rep.impact_speed_predicted_m_s - 1.0) < 0.05
+    assert rep.after_stop_error_deg < 0.02 * rep.range_deg
