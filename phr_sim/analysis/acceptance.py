@@ -88,8 +88,11 @@ def valve_stage_passes(replay) -> bool:
 
 
 def stage_metrics(replay) -> dict:
-    """The replay's metrics with its verdict (``within_2_percent``), as ``--json`` prints them."""
-    return {**replay.metrics(), "within_2_percent": not _end_angle_off(replay), "passes": stage_passes(replay)}
+    """The replay's metrics with its verdict, as ``--json`` prints them: ``within_2_percent`` (the
+    end angle) and ``passes``, by :func:`valve_stage_passes` for a valve-true program (the largest
+    difference over the stroke), else by :func:`stage_passes`."""
+    passes = valve_stage_passes(replay) and not replay.over_valve_rating if replay.formulation == "valve" else stage_passes(replay)
+    return {**replay.metrics(), "within_2_percent": not _end_angle_off(replay), "passes": passes}
 
 
 def gait_passes(gait) -> bool:

@@ -1,4 +1,5 @@
-"""``phr optimise``: the minimum-pressure input of each gait stage (Sec. 7), by the Gauss pseudospectral method."""
+"""``phr optimise``: the minimum-pressure input of each gait stage (Sec. 7), by the Gauss pseudospectral method,
+or (``--formulation valve``) the valve program that draws the least gas."""
 
 from __future__ import annotations
 
@@ -14,15 +15,19 @@ from phr_sim.cli.common import (
     print_json,
     print_table,
 )
+from phr_sim.errors import ParameterError
 
 
 def add_parser(subs) -> None:
     """Register ``phr optimise`` on the subparsers ``subs``."""
     p = subs.add_parser("optimise", help="minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method", description="Minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method.",
-                          epilog="examples:\n  phr optimise\n  phr optimise --stage 4 --formulation min-time --p-max 0.5\n  phr optimise --stage 2 --tf 0.1 --plot figs", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr optimise\n  phr optimise --stage 4 --formulation min-time --p-max 0.5\n  phr optimise --stage 2 --tf 0.1 --plot figs\n  phr optimise --stage 2 --formulation valve", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--stage", choices=["1", "2", "3", "4", "all"], default="all")
-    p.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time"], default="paper")
+    p.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time", "valve"], default="paper",
+                   help="valve: chamber pressures as states, the valve's actions and regulator levels as the answer (docs/gpm.md)")
+    p.add_argument("--objective", choices=["gas", "pressure"], default="gas",
+                   help="--formulation valve only: supply gas drawn, or the paper's integral of p^2")
     p.add_argument("--actuation", choices=["single", "double"], default="single")
     p.add_argument("--tf", type=finite_float("--tf", 1e-3, 10.0), help="final time, s (default: the paper's, moved into the feasible window)")
     p.add_argument("--p-min", type=finite_float("--p-min", 0.0, 100.0), metavar="MPA", help="lowest valve pressure, MPa (default 0.15)")
@@ -39,6 +44,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.optimal import stages as optimal_stages
 
     numbers = [1, 2, 3, 4] if args.stage == "all" else [int(args.stage)]
+    if args.formulation == "valve":
+        return _valve(args, numbers, params=params)
+    if args.objective != "gas":
+        raise ParameterError("--objective applies to --formulation valve only", value=args.objective)
     if args.plot:
         from phr_sim.report import figures as report_figures
 
@@ -73,4 +82,43 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             print_table(["stage", "paper", "ours", "verdict", "reason"], [[c.stage, c.claim, c.ours, c.verdict, c.reason] for c in claims])
         for f in files:
             print(f"wrote {f}")
+    return 0 if all(r.feasible for r in results) else 3
+
+
+#: Options of the pressure formulations that the valve formulation does not take.
+_NOT_VALVE = ("tf", "p_min", "p_max", "omega_limit", "plot")
+
+
+def _valve(args: argparse.Namespace, numbers: list[int], *, params: params_mod.Params) -> int:
+    """``--formulation valve``: each stage's valve program (:func:`phr_sim.optimal.valve_stage.optimise_valve`)."""
+    from phr_sim.optimal import valve_stage
+
+    given = [f"--{k.replace('_', '-')}" for k in _NOT_VALVE if getattr(args, k) is not None]
+    given += ["--nodes"] if args.nodes != 20 else []
+    if given or args.actuation != "single":
+        raise ParameterError("option not taken by --formulation valve", value=", ".join(given or ["--actuation double"]),
+                             hint="the valve program sets its own times and levels: the stage time is [gait] stage_times_s, "
+                                  "the levels lie in [valve] p_min_Pa..p_max_Pa")
+    results = [valve_stage.optimise_valve(n, objective=args.objective, params=params, inertia=args.inertia) for n in numbers]
+    if args.json:
+        print_json({"stages": [r.as_dict() for r in results]})
+        return 0 if all(r.feasible for r in results) else 3
+    rows, actions = [], []
+    for r in results:
+        d = r.as_dict()
+        if not r.feasible:
+            rows.append([d["stage"], d["joint"], "NO", "", "", "", "", "", "", d["reason"]])
+            continue
+        prog = d["program"]
+        rows.append([d["stage"], d["joint"], "yes", d["topology"], fmt(prog["regulators_MPa"][0]), fmt(d["t_stop_s"]), fmt(d["tf_s"]),
+                     fmt(d["arrival_speed_m_s"]), fmt(1e6 * d["gas_kg"]), fmt(d["solve_time_s"])])
+        actions += [[d["stage"], a["port"], fmt(a["start_s"]), fmt(a["end_s"]),
+                     "atmosphere" if a["regulator"] is None else f"regulator {a['regulator']} at {fmt(a['level_MPa'])} MPa"]
+                    for a in prog["actions"]]
+    print(f"formulation valve, objective {args.objective}")
+    print_table(["stage", "joint", "feasible", "topology", "level_MPa", "t_stop_s", "program_end_s", "arrival_m_s", "gas_mg",
+                 "solve_s"], rows)
+    if actions:
+        print("\nthe valve programs (each action at least the valve's minimum action time; the last stays on)")
+        print_table(["stage", "port", "start_s", "end_s", "connected to"], actions)
     return 0 if all(r.feasible for r in results) else 3

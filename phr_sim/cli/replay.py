@@ -24,13 +24,15 @@ from phr_sim.errors import Infeasible, ParameterError
 def add_parser(subs) -> None:
     """Register ``phr replay`` on the subparsers ``subs``."""
     p = subs.add_parser("replay", help="replay one stage or the gait open loop in MuJoCo, from the optimiser or a schedule file", description="Replay one stage or the gait open loop in MuJoCo, from the optimiser or a schedule file.",
-                          epilog="examples:\n  phr replay --stage 4\n  phr replay --gait --steps 4 --mcap gait.mcap\n  phr replay --stage 2 --schedule valve_log.csv", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr replay --stage 4\n  phr replay --gait --steps 4 --mcap gait.mcap\n  phr replay --stage 2 --schedule valve_log.csv\n  phr replay --stage 2 --formulation valve", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--stage", type=int_in("--stage", 1, 4), help="replay stage 1-4 on its rig")
     p.add_argument("--gait", action="store_true", help="replay the tripod gait on the free hexapod")
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4)
     p.add_argument("--schedule", metavar="FILE", help="CSV: time_s,<actuator>_MPa,... (a valve controller's log), instead of the optimiser's pressures")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
+    p.add_argument("--formulation", choices=["paper", "valve"], default="paper",
+                   help="valve: replay the stage's valve-true program (phr optimise --formulation valve) as it is")
     p.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     add_video(p)
@@ -60,6 +62,9 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
     if (args.stage is None) == (not args.gait):
         raise ParameterError("choose one of --stage N and --gait", hint="e.g. phr replay --stage 4, or phr replay --gait --steps 4")
+    if args.formulation == "valve" and (args.gait or args.schedule):
+        raise ParameterError("--formulation valve replays one stage's own program", value="--gait" if args.gait else "--schedule",
+                             hint="phr replay --stage N --formulation valve (the gait's valve program is not assembled from valve-true stages)")
     for path in (args.mcap, args.rrd):
         if path:
             check_writable(path)
@@ -76,7 +81,12 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             raise ParameterError(f"cannot read schedule {args.schedule!r}: {exc.strerror}") from None
         program = pneumatics_program.Program.from_csv(text, params=params)
     numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
-    results = {n: optimal_stages.optimise(n, params=params) for n in numbers}
+    if args.formulation == "valve":
+        from phr_sim.optimal import valve_stage
+
+        results = {n: valve_stage.optimise_valve(n, params=params) for n in numbers}
+    else:
+        results = {n: optimal_stages.optimise(n, params=params) for n in numbers}
     infeasible = [r for r in results.values() if not r.feasible]
     if infeasible:
         raise Infeasible(f"stage {infeasible[0].stage.number} has no solution to replay: {infeasible[0].reason}")

@@ -59,6 +59,7 @@ class StageReplay:
     # the largest |twin - stop angle| after the predicted stop: the twin's rod rebounding off its end
     # stop (a rigid, plastic stop in the optimiser's model) or arriving late
     after_stop_error_deg: float = math.nan
+    formulation: str = "paper"  # the optimiser's formulation: "valve" for a valve-true program
 
     @property
     def over_valve_rating(self) -> tuple[Excursion, ...]:
@@ -79,6 +80,7 @@ class StageReplay:
             "impact_speed_predicted_m_s": self.impact_speed_predicted_m_s,
             "gas_kg": self.gas_kg,
             "after_stop_error_deg": self.after_stop_error_deg,
+            "formulation": self.formulation,
         }
 
 
@@ -203,5 +205,5 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
         float(np.interp(result.tf_s, t, err)), math.degrees(result.stage.range_rad),
         float(np.sqrt(np.mean(err[inside] ** 2))), t_stop, impact, pn.excursions(),
         float(np.max(np.abs(err[inside]))), float(t_pred), float(result.arrival_speed()),
-        float(np.sum(pn.drawn_kg()[drive])), float(np.max(after)) if after.size else math.nan,
+        float(np.sum(pn.drawn_kg()[drive])), float(np.max(after)) if after.size else math.nan, result.formulation,
     )

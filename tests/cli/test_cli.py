@@ -163,3 +163,34 @@ def test_json_is_strict_and_says_null_for_what_is_not_a_number(capsys):
     print_json({"t_stop_s": float("nan"), "range_m": np.float64(np.inf), "steps": np.int64(3), "x": np.array([1.5])})
     out = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"{c} printed"))
     assert out == {"t_stop_s": None, "range_m": None, "steps": 3, "x": [1.5]}
+
+
+@pytest.mark.xdist_group("valve_cli")
+def test_optimise_valve_prints_the_program_and_replay_judges_it_over_the_stroke(run):
+    """``--formulation valve``: the answer is the program (actions, regulators, minimum dwell,
+    valves) in JSON and as a table; ``phr replay --formulation valve`` replays it and passes by the
+    largest difference over the stroke."""
+    code, out, err = run("optimise", "--stage", "2", "--formulation", "valve", "--json")
+    assert code == 0, err
+    stage = json.loads(out)["stages"][0]
+    prog = stage["program"]
+    assert {"actions", "regulators_MPa", "min_dwell_s", "valves"} <= set(prog)
+    assert all(a["end_s"] - a["start_s"] >= prog["min_dwell_s"] - 1e-9 for a in prog["actions"])
+    assert 0.15 <= prog["regulators_MPa"][0] <= 0.8 and stage["gas_kg"] > 0.0
+    code, out, err = run("optimise", "--stage", "2", "--formulation", "valve")
+    assert code == 0 and "the valve programs" in out and "regulator 0 at" in out
+    code, out, err = run("replay", "--stage", "2", "--formulation", "valve", "--json")
+    assert code == 0, err
+    rep = json.loads(out)["replay"]
+    assert rep["formulation"] == "valve" and rep["passes"]
+    assert rep["max_error_deg"] <= 0.005 * rep["range_deg"]
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (("optimise", "--stage", "2", "--formulation", "valve", "--tf", "0.1"), "option not taken by --formulation valve"),
+    (("optimise", "--stage", "2", "--objective", "pressure"), "--objective applies to --formulation valve only"),
+    (("replay", "--gait", "--formulation", "valve"), "--formulation valve replays one stage's own program"),
+])
+def test_valve_formulation_refuses_what_it_does_not_take(run, args, fragment):
+    code, out, err = run(*args)
+    assert code == 2 and fragment in err and "Traceback" not in err
