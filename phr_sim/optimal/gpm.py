@@ -62,11 +62,13 @@ __all__ = [
     "transcribe_problem",
     "solve_problem",
     "phase_of",
+    "problem_of",
     "build_count",
     "SolverOptions",
     "Solution",
     "Transcription",
     "transcribe",
+    "transcription",
     "solve",
     "Infeasible",
     "NotConverged",
@@ -156,6 +158,11 @@ class OCP:
     largest finite bound magnitude, else 1); ``cost_scale`` the typical magnitude of J
     (default: chosen at solve time from the guess). ``u_periodic`` flags angle controls: the
     solution's control interpolation unwraps them (no 2 pi jump between nodes).
+
+    ``constants`` are fixed parameters c of the callables (the numbers of a physical model): where
+    given, each callable takes them as its last argument (``dynamics(x, u, t, c)``, ``running_cost(x,
+    u, t, c)``, ``terminal_cost(x0, xf, t0, tf, c)``). Their values, like the scales, bounds and
+    boundary values, are inputs of the NLP: problems that differ only in them share one NLP.
     """
 
     dynamics: Callable[..., Any]
@@ -175,10 +182,15 @@ class OCP:
     u_scale: Sequence[float] | None = None
     cost_scale: float | None = None
     u_periodic: Sequence[bool] = ()
+    constants: Sequence[float] = ()
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         set_("u_periodic", _flags("OCP.u_periodic", self.u_periodic, self.n_u))
+        consts = _vec("constants", self.constants, len(tuple(self.constants)), allow_none_items=False)
+        if not all(math.isfinite(v) for v in consts):
+            raise ParameterError("OCP.constants must be finite", value=consts, allowed="finite floats")
+        set_("constants", consts)
         for name in ("n_x", "n_u"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (1 if name == "n_x" else 0):
@@ -444,22 +456,26 @@ class Solution:
 # Transcription
 # --------------------------------------------------------------------------------------------
 def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function, type]:
-    """CasADi Functions f(x, u, t), g(x, u, t) and Phi(x0, xf, t0, tf) built from the callables.
+    """CasADi Functions f(x, u, t, c), g(x, u, t, c) and Phi(x0, xf, t0, tf, c) built from the
+    callables (c: the OCP's constants, passed on only where it has any).
 
-    SX is tried first (fast, fully expanded NLP); MX is used where a callable needs it.
+    SX is tried first (fast, fully expanded NLP); MX is used where a callable needs it. Common
+    subexpressions are shared (``cse``), which keeps the expanded NLP and its derivatives small.
     """
     last = None
     for sym in (ca.SX, ca.MX):
         try:
-            x, u, t = sym.sym("x", ocp.n_x), sym.sym("u", ocp.n_u), sym.sym("t")
+            x, u, t, c = sym.sym("x", ocp.n_x), sym.sym("u", ocp.n_u), sym.sym("t"), sym.sym("c", len(ocp.constants))
             x0, xf, t0, tf = sym.sym("x0", ocp.n_x), sym.sym("xf", ocp.n_x), sym.sym("t0"), sym.sym("tf")
-            fx = _as_column(ocp.dynamics(x, u, t), ocp.n_x, "dynamics")
-            gx = (_as_column(ocp.running_cost(x, u, t), 1, "running_cost")
+            extra = (c,) if ocp.constants else ()
+            fx = _as_column(ocp.dynamics(x, u, t, *extra), ocp.n_x, "dynamics")
+            gx = (_as_column(ocp.running_cost(x, u, t, *extra), 1, "running_cost")
                   if ocp.running_cost is not None else sym(1, 1))
-            phi = (_as_column(ocp.terminal_cost(x0, xf, t0, tf), 1, "terminal_cost")
+            phi = (_as_column(ocp.terminal_cost(x0, xf, t0, tf, *extra), 1, "terminal_cost")
                    if ocp.terminal_cost is not None else sym(1, 1))
-            return (ca.Function("f", [x, u, t], [fx]), ca.Function("g", [x, u, t], [gx]),
-                    ca.Function("phi", [x0, xf, t0, tf], [phi]), sym)
+            opts = {"cse": True} if sym is ca.SX else {}
+            return (ca.Function("f", [x, u, t, c], [fx], opts), ca.Function("g", [x, u, t, c], [gx], opts),
+                    ca.Function("phi", [x0, xf, t0, tf, c], [phi], opts), sym)
         except ParameterError:
             raise
         except Exception as exc:  # noqa: BLE001 - the callable may not take SX; try MX
@@ -493,7 +509,8 @@ class Transcription:
 
     Constraints: collocation eq. (53) for k = 1..n (rows divided by x_scale), then the
     quadrature terminal constraint eq. (55). Boundary values, bounds and tf enter as variable
-    bounds (a fixed tf is a variable with lo == hi), t0 and the cost scale as NLP parameters,
+    bounds (a fixed tf is a variable with lo == hi); t0, the cost scale, the scales and the OCP's
+    constants as NLP parameters ``P = [t0, cost_scale, tf_scale, x_scale, u_scale, constants]``,
     so :meth:`solve` never rebuilds anything.
     """
 
@@ -505,32 +522,31 @@ class Transcription:
             raise ParameterError("options must be a SolverOptions", value=options)
         t_start = time.perf_counter()
         self.ocp, self.nodes, self.options = ocp, int(nodes), options
-        n, nx, nu = self.nodes, ocp.n_x, ocp.n_u
+        n, nx, nu, nc = self.nodes, ocp.n_x, ocp.n_u, len(ocp.constants)
         self.tau, self.w = lg_nodes(n)
         self.D = differentiation_matrix(n)
-        self.x_scale, self.u_scale, self.tf_scale = _scales(ocp)
+        self.scales = _scales(ocp)
         f_fun, g_fun, phi_fun, sym = _symbolic_functions(ocp)
 
         nX, nU = nx * (n + 1), nu * n
         self.n_w = nX + nU + nx + 1
         w = sym.sym("w", self.n_w)
-        p = sym.sym("p", 2)                   # [t0, cost_scale]
-        t0, cscale = p[0], p[1]
-        xs = ca.DM(self.x_scale)
-        us = ca.DM(self.u_scale)
+        p = sym.sym("P", 3 + nx + nu + nc)    # [t0, cost_scale, tf_scale, x_scale, u_scale, constants]
+        t0, cscale, ts = p[0], p[1], p[2]
+        xs, us, c = p[3:3 + nx], p[3 + nx:3 + nx + nu], p[3 + nx + nu:]
         X = ca.reshape(w[:nX], nx, n + 1) * ca.repmat(xs, 1, n + 1)
         U = ca.reshape(w[nX:nX + nU], nu, n) * ca.repmat(us, 1, n) if nu else sym(0, n)
         Xf = w[nX + nU:nX + nU + nx] * xs
-        tf = w[-1] * self.tf_scale
+        tf = w[-1] * ts
         half = (tf - t0) / 2.0                                        # eqs. (47), (53), (55), (56)
         tk = ca.DM(self.tau).T * half + (tf + t0) / 2.0               # eq. (45) inverted
-        F = f_fun.map(n)(X[:, 1:], U, tk)                             # (nx, n)
-        G = g_fun.map(n)(X[:, 1:], U, tk)                             # (1, n)
+        F = f_fun.map(n)(X[:, 1:], U, tk, c)                          # (nx, n)
+        G = g_fun.map(n)(X[:, 1:], U, tk, c)                          # (1, n)
         Dm = ca.DM(self.D)
         coll = (ca.mtimes(X, Dm.T) - half * F) / ca.repmat(xs, 1, n)  # eq. (53), row-scaled
         wk = ca.DM(self.w)
         quad = (Xf - X[:, 0] - half * ca.mtimes(F, wk)) / xs          # eq. (55)
-        J = phi_fun(X[:, 0], Xf, t0, tf) + half * ca.mtimes(G, wk)    # eq. (56)
+        J = phi_fun(X[:, 0], Xf, t0, tf, c) + half * ca.mtimes(G, wk)  # eq. (56)
         g = ca.vertcat(ca.vec(coll), quad)
         self.n_g = g.numel()
         nlp = {"x": w, "p": p, "f": J / cscale, "g": g}
@@ -544,20 +560,27 @@ class Transcription:
         self.build_time = time.perf_counter() - t_start
 
     # ---- layout helpers ------------------------------------------------------------------
-    def _pack(self, X: np.ndarray, U: np.ndarray, Xf: np.ndarray, tf: float) -> np.ndarray:
-        xs, us = self.x_scale[:, None], self.u_scale[:, None]
-        return np.concatenate([(X / xs).ravel(order="F"), (U / us).ravel(order="F"),
-                               Xf / self.x_scale, [tf / self.tf_scale]])
+    @staticmethod
+    def _parameters(ocp: OCP, cost_scale: float, scales) -> np.ndarray:
+        """The NLP parameters P for ``ocp`` with these scales (x_scale, u_scale, tf_scale)."""
+        xs, us, ts = scales
+        return np.concatenate([[ocp.t0, cost_scale, ts], xs, us, ocp.constants])
 
-    def _unpack(self, w: np.ndarray):
+    def _pack(self, X: np.ndarray, U: np.ndarray, Xf: np.ndarray, tf: float, scales) -> np.ndarray:
+        xs, us, ts = scales
+        return np.concatenate([(X / xs[:, None]).ravel(order="F"), (U / us[:, None]).ravel(order="F"),
+                               Xf / xs, [tf / ts]])
+
+    def _unpack(self, w: np.ndarray, scales):
         nx, nu, n = self.ocp.n_x, self.ocp.n_u, self.nodes
         nX, nU = self._layout
-        X = w[:nX].reshape((nx, n + 1), order="F") * self.x_scale[:, None]
-        U = w[nX:nX + nU].reshape((nu, n), order="F") * self.u_scale[:, None]
-        Xf = w[nX + nU:nX + nU + nx] * self.x_scale
-        return X, U, Xf, float(w[-1] * self.tf_scale)
+        xs, us, ts = scales
+        X = w[:nX].reshape((nx, n + 1), order="F") * xs[:, None]
+        U = w[nX:nX + nU].reshape((nu, n), order="F") * us[:, None]
+        Xf = w[nX + nU:nX + nU + nx] * xs
+        return X, U, Xf, float(w[-1] * ts)
 
-    def _bounds(self, ocp: OCP) -> tuple[np.ndarray, np.ndarray]:
+    def _bounds(self, ocp: OCP, scales) -> tuple[np.ndarray, np.ndarray]:
         n = self.nodes
         xl, xu = np.array(ocp.x_lb), np.array(ocp.x_ub)
         Xl, Xu = np.tile(xl[:, None], (1, n + 1)), np.tile(xu[:, None], (1, n + 1))
@@ -571,16 +594,14 @@ class Transcription:
         Ul = np.tile(np.array(ocp.u_lb)[:, None], (1, n))
         Uu = np.tile(np.array(ocp.u_ub)[:, None], (1, n))
         lo, hi = ocp.tf_bounds
-        lbw = self._pack(Xl, Ul, Xfl, lo)
-        ubw = self._pack(Xu, Uu, Xfu, hi)
-        return lbw, ubw
+        return self._pack(Xl, Ul, Xfl, lo, scales), self._pack(Xu, Uu, Xfu, hi, scales)
 
     def times(self, t0: float, tf: float) -> np.ndarray:
         """The n LG times for the interval [t0, tf] (eq. 45 inverted)."""
         return (tf - t0) / 2.0 * self.tau + (tf + t0) / 2.0
 
     # ---- guess ----------------------------------------------------------------------------
-    def _guess(self, ocp: OCP, guess, tf_guess: float | None) -> tuple[np.ndarray, bool]:
+    def _guess(self, ocp: OCP, guess, tf_guess: float | None, scales) -> tuple[np.ndarray, bool]:
         n, nx, nu = self.nodes, ocp.n_x, ocp.n_u
         lo, hi = ocp.tf_bounds
         warm = False
@@ -626,13 +647,14 @@ class Transcription:
         xl, xu = np.array(ocp.x_lb)[:, None], np.array(ocp.x_ub)[:, None]
         Xall = np.clip(Xall, xl, xu)
         U = np.clip(U, np.array(ocp.u_lb)[:, None], np.array(ocp.u_ub)[:, None]) if nu else U
-        return self._pack(Xall[:, :-1], U, Xall[:, -1], tf_guess), warm
+        return self._pack(Xall[:, :-1], U, Xall[:, -1], tf_guess, scales), warm
 
     # ---- solve ----------------------------------------------------------------------------
     def solve(self, guess=None, *, x0=None, xf=None, x_lb=None, x_ub=None, u_lb=None, u_ub=None,
               t0: float | None = None, tf=None, tf_guess: float | None = None,
-              cost_scale: float | None = None, raise_on_failure: bool = True) -> Solution:
-        """Solve the NLP with new boundary values, bounds, t0/tf or guess; nothing is rebuilt.
+              cost_scale: float | None = None, constants=None, raise_on_failure: bool = True) -> Solution:
+        """Solve the NLP with new boundary values, bounds, t0/tf, constants or guess; nothing is
+        rebuilt (the scales stay the built OCP's; :meth:`solve_ocp` takes another OCP's).
 
         ``guess``: None (linear from x0 to xf, controls mid-bound), a callable t -> (x, u) or a
         previous :class:`Solution` (interpolated onto these nodes in normalised time; with the
@@ -641,17 +663,31 @@ class Transcription:
         (one attempt, no retries: :func:`solve` retries), unless ``raise_on_failure`` is False
         (then ``success`` is False).
         """
-        changes = {k: v for k, v in dict(x0=x0, xf=xf, x_lb=x_lb, x_ub=x_ub, u_lb=u_lb, u_ub=u_ub,
-                                          t0=t0, tf=tf, cost_scale=cost_scale).items() if v is not None}
+        changes = {k: v for k, v in dict(x0=x0, xf=xf, x_lb=x_lb, x_ub=x_ub, u_lb=u_lb, u_ub=u_ub, t0=t0, tf=tf,
+                                          cost_scale=cost_scale, constants=constants).items() if v is not None}
         ocp = replace(self.ocp, **changes) if changes else self.ocp
-        return self._solve(ocp, guess, tf_guess, raise_on_failure)
+        return self._solve(ocp, guess, tf_guess, raise_on_failure, self.scales)
 
-    def _solve(self, ocp: OCP, guess, tf_guess, raise_on_failure: bool) -> Solution:
-        lbw, ubw = self._bounds(ocp)
-        w0, warm = self._guess(ocp, guess, tf_guess)
-        p_t0 = ocp.t0
-        scale = ocp.cost_scale if ocp.cost_scale is not None else self._auto_cost_scale(w0, p_t0)
-        args = dict(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0, p=[p_t0, scale])
+    def solve_ocp(self, ocp: OCP, guess=None, *, tf_guess: float | None = None,
+                  raise_on_failure: bool = True) -> Solution:
+        """Solve ``ocp``, of this transcription's structure (:func:`transcription`: the same
+        callables, sizes and number of constants), with all its numbers and its own scales;
+        nothing is rebuilt. ``guess`` and failures as in :meth:`solve`."""
+        if _structure_key(ocp, self.nodes, self.options) != _structure_key(self.ocp, self.nodes, self.options):
+            raise ParameterError("ocp differs in structure from the transcription's",
+                                 hint="gpm.transcription(ocp, nodes) gives (and caches) the one for it")
+        return self._solve(ocp, guess, tf_guess, raise_on_failure, _scales(ocp))
+
+    def _solve(self, ocp: OCP, guess, tf_guess, raise_on_failure: bool, scales) -> Solution:
+        if len(ocp.constants) != len(self.ocp.constants):
+            raise ParameterError("OCP.constants has the wrong length", value=len(ocp.constants),
+                                 allowed=len(self.ocp.constants))
+        lbw, ubw = self._bounds(ocp, scales)
+        w0, warm = self._guess(ocp, guess, tf_guess, scales)
+        P = self._parameters(ocp, 1.0, scales)
+        scale = ocp.cost_scale if ocp.cost_scale is not None else self._auto_cost_scale(w0, P)
+        P[1] = scale
+        args = dict(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0, p=P)
         solver = self._solver
         if warm:
             if self._warm_solver is None:
@@ -678,31 +714,32 @@ class Transcription:
         finite = bool(np.all(np.isfinite(w_opt)) and np.isfinite(float(res["f"])))
         success = status in _SUCCESS and finite
         if not success and raise_on_failure:
-            binding = self._binding(ocp, w_opt, g_val, lbw, ubw) if finite else None
+            binding = self._binding(ocp, w_opt, g_val, lbw, ubw, scales) if finite else None
             raise _failure(status, iterations, binding, viol if finite else math.nan,
                            self.options.feasibility_tol, ("the given guess" if guess is not None else "the linear guess",))
-        return self._solution(ocp, w_opt, res, scale, success, status, iterations, solve_time, viol)
+        return self._solution(ocp, w_opt, res, P, success, status, iterations, solve_time, viol, scales)
 
-    def _auto_cost_scale(self, w0: np.ndarray, t0: float) -> float:
-        """|J| at the guess, or at the guess moved by one scale unit where that is zero."""
+    def _auto_cost_scale(self, w0: np.ndarray, P: np.ndarray) -> float:
+        """|J| at the guess, or at the guess moved by one scale unit where that is zero (P with cost scale 1)."""
         for w in (w0, w0 + np.where(np.arange(self.n_w) < self.n_w - 1, 1.0, 0.0)):
-            j = abs(float(self._J(w, [t0, 1.0])))
+            j = abs(float(self._J(w, P)))
             if math.isfinite(j) and j > 1e-300:
                 return j
         return 1.0
 
-    def _binding(self, ocp: OCP, w: np.ndarray, g: np.ndarray, lbw, ubw) -> str | None:
+    def _binding(self, ocp: OCP, w: np.ndarray, g: np.ndarray, lbw, ubw, scales) -> str | None:
         """Which bounds are active and which constraints are violated at the final iterate."""
         if not np.all(np.isfinite(w)):
             return None
         n, nx, nu = self.nodes, ocp.n_x, ocp.n_u
-        X, U, Xf, tf = self._unpack(w)
+        X, U, Xf, tf = self._unpack(w, scales)
+        x_scale, u_scale, _ = scales
         parts = []
         for j in range(nu):
             for name, bound in (("u_ub", ocp.u_ub[j]), ("u_lb", ocp.u_lb[j])):
                 if not _finite(bound):
                     continue
-                tol = 1e-5 * max(self.u_scale[j], abs(bound))
+                tol = 1e-5 * max(u_scale[j], abs(bound))
                 k = int(np.sum(np.abs(U[j] - bound) <= tol))
                 if k:
                     where = "all nodes" if k == n else f"{k} of {n} nodes"
@@ -711,7 +748,7 @@ class Transcription:
             for name, bound in (("x_ub", ocp.x_ub[i]), ("x_lb", ocp.x_lb[i])):
                 if not _finite(bound):
                     continue
-                tol = 1e-5 * max(self.x_scale[i], abs(bound))
+                tol = 1e-5 * max(x_scale[i], abs(bound))
                 k = int(np.sum(np.abs(X[i, 1:] - bound) <= tol))
                 if k:
                     parts.append(f"x[{i}] at {name} ({bound:g}) at {k} of {n} nodes")
@@ -726,22 +763,25 @@ class Transcription:
         tol = self.options.feasibility_tol
         for i in range(nx):
             if abs(quad[i]) > tol:
-                parts.append(f"terminal x[{i}] (eq. 55) off by {quad[i] * self.x_scale[i]:.3g}")
+                parts.append(f"terminal x[{i}] (eq. 55) off by {quad[i] * x_scale[i]:.3g}")
         for i in range(nx):
             k = int(np.sum(coll[i] > tol))
             if k:
                 parts.append(f"dynamics of x[{i}] (eq. 53) violated at {k} of {n} nodes")
         return "; ".join(parts) if parts else None
 
-    def _solution(self, ocp, w_opt, res, scale, success, status, iterations, solve_time, viol):
+    def _solution(self, ocp, w_opt, res, P, success, status, iterations, solve_time, viol, scales):
         n, nx = self.nodes, ocp.n_x
-        X, U, Xf, tf = self._unpack(w_opt)
+        X, U, Xf, tf = self._unpack(w_opt, scales)
         lam_g = np.asarray(res["lam_g"], float).ravel()
-        lam_c, lam_t0, lam_tf = gauss_costates(lam_g, self.D, self.w, nx, n, scale, self.x_scale)
+        scale = float(P[1])
+        lam_c, lam_t0, lam_tf = gauss_costates(lam_g, self.D, self.w, nx, n, scale, scales[0])
         t0 = ocp.t0
         tk = self.times(t0, tf)
+        P1 = P.copy()
+        P1[1] = 1.0
         sol = Solution(
-            objective=float(self._J(w_opt, [t0, 1.0])), t0=t0, tf=tf,
+            objective=float(self._J(w_opt, P1)), t0=t0, tf=tf,
             t=np.concatenate(([t0], tk, [tf])), x=np.column_stack([X, Xf]), u=U,
             costate=lam_c, costate_times=tk, costate_t0=lam_t0, costate_tf=lam_tf,
             success=success, status=status, iterations=iterations, solve_time=solve_time,
@@ -1520,23 +1560,37 @@ def solve_problem(problem: Problem, nodes: int = 10, guess=None, *, mesh_tol: fl
 
 
 @dataclass(frozen=True)
-class _DropP:
-    """An OCP callable seen as a Phase callable: the trailing static-parameter argument is dropped."""
+class _OcpCallable:
+    """An OCP callable seen as a Phase callable: ``(x, u, p, t)`` as ``(x, u, t[, c])`` (``along``
+    the trajectory) or ``(x0, xf, t0, tf, p)`` as ``(x0, xf, t0, tf[, c])``, the static
+    parameters p standing for the OCP's constants c where it has any."""
 
     fn: Callable[..., Any]
+    along: bool
+    constants: bool
 
     def __call__(self, *args):
-        return self.fn(*args[:-1])
+        p = args[2] if self.along else args[4]
+        head = (args[0], args[1], args[3]) if self.along else args[:4]
+        return self.fn(*head, *((p,) if self.constants else ()))
 
 
 def phase_of(ocp: OCP) -> Phase:
-    """The single :class:`Phase` (no static parameters) equal to ``ocp``, with its scales."""
+    """The single :class:`Phase` equal to ``ocp``, with its scales; its static parameters (see
+    :func:`problem_of`) stand for the OCP's constants."""
     xs, us, _ = _scales(ocp)
-    return Phase(dynamics=_DropP(ocp.dynamics), n_x=ocp.n_x, n_u=ocp.n_u, t0=ocp.t0, tf=ocp.tf,
+    wrap = lambda fn, along: _OcpCallable(fn, along, bool(ocp.constants)) if fn else None  # noqa: E731
+    return Phase(dynamics=wrap(ocp.dynamics, True), n_x=ocp.n_x, n_u=ocp.n_u, t0=ocp.t0, tf=ocp.tf,
                  x0=ocp.x0, xf=ocp.xf, x_lb=ocp.x_lb, x_ub=ocp.x_ub, u_lb=ocp.u_lb, u_ub=ocp.u_ub,
-                 running_cost=_DropP(ocp.running_cost) if ocp.running_cost else None,
-                 terminal_cost=_DropP(ocp.terminal_cost) if ocp.terminal_cost else None,
+                 running_cost=wrap(ocp.running_cost, True), terminal_cost=wrap(ocp.terminal_cost, False),
                  x_scale=tuple(xs), u_scale=tuple(us), u_periodic=ocp.u_periodic)
+
+
+def problem_of(ocp: OCP) -> Problem:
+    """``ocp`` as a one-phase :class:`Problem`: its constants are static parameters fixed by
+    their bounds."""
+    c = ocp.constants
+    return Problem((phase_of(ocp),), n_p=len(c), p_lb=c, p_ub=c, cost_scale=ocp.cost_scale)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1556,10 +1610,19 @@ _CACHE_SIZE = 32
 
 
 def _structure_key(ocp: OCP, nodes: int, options: SolverOptions | None) -> tuple:
-    """What fixes the NLP: the callables, sizes, scales and node count (not x0/xf/bounds/tf)."""
-    xs, us, tfs = _scales(ocp)
-    return (ocp.dynamics, ocp.running_cost, ocp.terminal_cost, ocp.n_x, ocp.n_u, tuple(xs), tuple(us), tfs,
+    """What fixes the NLP: the callables, sizes and node count (not x0/xf/bounds/tf, the scales
+    or the constants' values)."""
+    return (ocp.dynamics, ocp.running_cost, ocp.terminal_cost, ocp.n_x, ocp.n_u, len(ocp.constants),
             int(nodes), options or SolverOptions())
+
+
+def transcription(ocp: OCP, nodes: int = 20, options: SolverOptions | None = None) -> Transcription:
+    """The :class:`Transcription` of ``ocp``'s structure (callables, sizes, number of constants,
+    node count), built on first use and cached (the last 32): solve it with
+    :meth:`Transcription.solve_ocp`."""
+    if not isinstance(ocp, OCP):
+        raise ParameterError("transcription needs an OCP", value=type(ocp).__name__)
+    return _cached(_CACHE, _structure_key(ocp, nodes, options), lambda: transcribe(ocp, nodes, options))
 
 
 def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | None = None,
@@ -1586,25 +1649,26 @@ def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | Non
     if not isinstance(ocp, OCP):
         raise ParameterError("solve needs an OCP", value=type(ocp).__name__)
     if mesh_tol is not None:
-        res = solve_problem(Problem((phase_of(ocp),), cost_scale=ocp.cost_scale), nodes, guess,
+        res = solve_problem(problem_of(ocp), nodes, guess,
                             mesh_tol=mesh_tol, mesh_max_iter=mesh_max_iter, options=options,
                             raise_on_failure=raise_on_failure)
         return res.phases[0]
-    tr = _cached(_CACHE, _structure_key(ocp, nodes, options), lambda: transcribe(ocp, nodes, options))
-    first = tr._solve(ocp, guess, tf_guess, raise_on_failure=False)
+    tr = transcription(ocp, nodes, options)
+    scales = _scales(ocp)
+    first = tr._solve(ocp, guess, tf_guess, False, scales)
     if first.success:
         return first
     label = f"{'the given' if guess is not None else 'the linear'} guess: {first.status}"
     try:
-        res = solve_problem(Problem((phase_of(ocp),), cost_scale=ocp.cost_scale), nodes, guess,
+        res = solve_problem(problem_of(ocp), nodes, guess,
                             options=options, raise_on_failure=raise_on_failure)
     except (Infeasible, NotConverged) as exc:
         infeasible = isinstance(exc, Infeasible) or first.status == "Infeasible_Problem_Detected"
-        lbw, ubw = tr._bounds(ocp)
-        w = tr._pack(first.x[:, :-1], first.u, first.x_f, first.tf)
+        lbw, ubw = tr._bounds(ocp, scales)
+        w = tr._pack(first.x[:, :-1], first.u, first.x_f, first.tf, scales)
         finite = bool(np.all(np.isfinite(w)))
-        g = np.asarray(tr._g(w, [ocp.t0, 1.0]), float).ravel() if finite else None
+        g = np.asarray(tr._g(w, tr._parameters(ocp, 1.0, scales)), float).ravel() if finite else None
         raise _failure("Infeasible_Problem_Detected" if infeasible else exc.status, first.iterations,
-                       tr._binding(ocp, w, g, lbw, ubw) if finite else None, first.max_violation,
+                       tr._binding(ocp, w, g, lbw, ubw, scales) if finite else None, first.max_violation,
                        tr.options.feasibility_tol, (label, *exc.attempts)) from None
     return res.phases[0] if res.success else first

@@ -142,20 +142,46 @@ class StageResult:
         }
 
 
-def _ocp(st: Stage, formulation: str, tf, p_lo: float, p_hi: float, omega_limit: float | None) -> gpm.OCP:
-    f = st.model.f
+@dataclass(frozen=True)
+class _Dynamics:
+    """``x' = f_c(x, p, c)`` of a stage's joint model with the control in MPa, the model's numbers
+    ``c`` an input (:attr:`phr_sim.robot.dynamics.JointModel.f_c`). Equal for equal model
+    structures, so stages that share a structure share one NLP whatever their parameters."""
+
+    structure: tuple
+    f_c: ca.Function = field(compare=False)
+
+    def __call__(self, x, u, t, c):
+        return self.f_c(x, MPA * u[0], c)
+
+
+def _pressure_squared(x, u, t, c):
+    """The paper's running cost p^2 (MPa^2)."""
+    return u[0] ** 2
+
+
+def _final_time(x0, xf, t0, tf, c):
+    """The min-time cost tf."""
+    return tf
+
+
+def _ocp(st: Stage, formulation: str, tf, p_lo: float, p_hi: float, omega_limit: float | None,
+         u_scale: float | None = None) -> gpm.OCP:
+    """Stage ``st``'s problem in ``formulation``; the control scale is ``u_scale`` MPa (default:
+    the larger pressure bound)."""
     lo, hi = sorted((st.theta_start, st.theta_end))
     w = math.inf if omega_limit is None else omega_limit
     rest = formulation == "rest-to-rest"
-    cost = (lambda x, u, t: u[0] ** 2) if formulation != "min-time" else None
-    terminal = (lambda x0, xf, t0, tf_: tf_) if formulation == "min-time" else None
     return gpm.OCP(
-        dynamics=lambda x, u, t: f(x, MPA * u[0]),
+        dynamics=_Dynamics(st.model.structure, st.model.f_c),
         n_x=2, n_u=1, t0=0.0, tf=tf,
         x0=[st.theta_start, 0.0], xf=[st.theta_end, 0.0 if rest else None],
         x_lb=[lo, -w], x_ub=[hi, w], u_lb=[p_lo / MPA], u_ub=[p_hi / MPA],
-        running_cost=cost, terminal_cost=terminal,
-        x_scale=[max(abs(lo), abs(hi)), 10.0], u_scale=[max(abs(p_lo), abs(p_hi)) / MPA],
+        running_cost=_pressure_squared if formulation != "min-time" else None,
+        terminal_cost=_final_time if formulation == "min-time" else None,
+        x_scale=[max(abs(lo), abs(hi)), 10.0],
+        u_scale=[max(abs(p_lo), abs(p_hi)) / MPA if u_scale is None else u_scale],
+        constants=st.model.constants,
     )
 
 
@@ -245,9 +271,9 @@ def optimise(
         guess, tf_guess = _guess_from_stroke(st, p_max, win.fastest.t_s), win.fastest.t_s
     else:
         guess, tf_guess = None, None
-    tr = transcription(st, formulation, nodes, omega_limit)
+    ocp = _ocp(st, formulation, tf_arg, *bounds, omega_limit, u_scale=1.0)
     try:
-        sol = tr.solve(guess, tf=tf_arg, u_lb=[bounds[0] / MPA], u_ub=[bounds[1] / MPA], tf_guess=tf_guess)
+        sol = transcription(st, formulation, nodes).solve_ocp(ocp, guess, tf_guess=tf_guess)
     except (Infeasible, NotConverged) as exc:
         reason = f"the optimiser found no solution ({exc.status}"
         reason += f"; binding: {exc.binding})" if exc.binding else ")"
@@ -360,11 +386,13 @@ def optimise_gait(params: Params = DEFAULT, *, formulation: Formulation = "paper
                              hint="; ".join(res[n].reason for n in bad))
     return res
 
-@lru_cache(maxsize=64)
-def transcription(st: Stage, formulation: str, nodes: int = 20, omega_limit: float | None = None) -> gpm.Transcription:
-    """The stage's NLP, built once and reused: final time and pressure bounds are set per solve."""
+def transcription(st: Stage, formulation: str, nodes: int = 20) -> gpm.Transcription:
+    """The NLP of the stage's model structure (:attr:`phr_sim.robot.dynamics.JointModel.structure`)
+    in ``formulation``, built once (:func:`phr_sim.optimal.gpm.transcription`) and shared by every
+    stage and parameter set of that structure: the model's numbers, boundary angles, final time,
+    pressure bounds and scales are inputs of each solve."""
     tf = (0.01, 10.0) if formulation == "min-time" else st.claim.tf_s
-    return gpm.transcribe(_ocp(st, formulation, tf, 0.0, MPA, omega_limit), nodes)
+    return gpm.transcription(_ocp(st, formulation, tf, 0.0, MPA, None), nodes)
 
 
 @lru_cache(maxsize=64)
@@ -372,7 +400,7 @@ def min_rest_time(st: Stage, bounds: tuple[float, float], nodes: int = 20, omega
     """The shortest rest-to-rest stroke with the signed pressure in ``bounds`` (a min-time problem)."""
     fastest = _stroke(st, bounds[1]).t_s   # the p_max stroke of the stage's window
     ocp = _ocp(st, "rest-to-rest", (0.5 * fastest, 10.0), *bounds, omega_limit)
-    ocp = replace(ocp, running_cost=None, terminal_cost=lambda x0, xf, t0, tf_: tf_)
+    ocp = replace(ocp, running_cost=None, terminal_cost=_final_time)
     try:
         return float(gpm.solve(ocp, nodes=nodes, tf_guess=2.0 * fastest).tf)
     except (Infeasible, NotConverged):

@@ -42,15 +42,21 @@ class Part:
     """A rigid part of a model: mass, inertia about its centre, centre ``c(theta)``, angle ``phi(theta)``."""
 
     name: str
-    mass: float
-    inertia: float
+    mass: ca.SX
+    inertia: ca.SX
     com: ca.SX  # (2, 1) in the world (paper) frame, function of the model's theta
     angle: ca.SX
 
 
 @dataclass(frozen=True)
 class JointModel:
-    """One-degree-of-freedom dynamics ``x' = f(x, p)``, ``x = [theta, omega]``, ``p`` in Pa."""
+    """One-degree-of-freedom dynamics ``x' = f(x, p)``, ``x = [theta, omega]``, ``p`` in Pa.
+
+    ``f_c(x, p, c)`` is the same dynamics with every number the model reads (masses, inertias,
+    geometry, the driving area, gravity, the held joints' angles) as the input ``c``, whose values
+    for this model are ``constants`` (named in ``constant_names``): models with equal ``structure``
+    share one ``f_c`` expression, so an optimiser built on it serves any of their parameters.
+    """
 
     name: str
     joint: str
@@ -62,10 +68,56 @@ class JointModel:
     gravity: ca.Function  # theta -> -dV/dtheta
     length: ca.Function  # theta -> cylinder length l
     parts: tuple[str, ...]
+    f_c: ca.Function  # (x[2], p, c) -> x'[2]
+    constants: tuple[float, ...]
+    constant_names: tuple[str, ...]
+    structure: tuple  # what fixes f_c: the builder and its structural arguments
 
     def rhs(self, x, p) -> np.ndarray:
         """``f`` evaluated on numbers: the state derivative as a numpy array."""
         return np.asarray(self.f(np.asarray(x, float), float(p))).ravel()
+
+
+class _Numbers:
+    """The numbers a model reads, each as a CasADi symbol: ``c(name, value)`` returns a new symbol
+    (a column for a vector value) standing for ``value`` and records both, in call order."""
+
+    def __init__(self) -> None:
+        self.symbols: list[ca.SX] = []
+        self.values: list[float] = []
+        self.names: list[str] = []
+
+    def __call__(self, name: str, value) -> ca.SX:
+        v = np.atleast_1d(np.asarray(value, float)).ravel()
+        self.symbols.append(ca.SX.sym(name, v.size))
+        self.values.extend(float(a) for a in v)
+        self.names.extend([name] if v.size == 1 else [f"{name}[{i}]" for i in range(v.size)])
+        return self.symbols[-1]
+
+    def along(self, name: str, value) -> ca.SX:
+        """``(value, 0)``: a length along a link's own x axis, the zero kept structural."""
+        return ca.vertcat(self(name, value), 0.0)
+
+    @property
+    def vector(self) -> ca.SX:
+        return ca.vertcat(*self.symbols)
+
+    def function(self, name: str, inputs: list, names: list[str], out, out_name: str) -> ca.Function:
+        """``out`` as a function of ``inputs`` with the recorded values put in for the symbols
+        (constants folded, common terms shared)."""
+        at = ca.Function(f"{name}_c", [*inputs, self.vector], [out])(*inputs, ca.DM(self.values))
+        return ca.Function(name, inputs, [at], names, [out_name], {"cse": True})
+
+
+def drive_area(chamber: ChamberSide, *, params: Params = DEFAULT) -> float:
+    """The signed area the driving pressure acts on (Sec. 4.3): the cap's (``"cap"``, ``"net"``)
+    or minus the rod-side annulus's (``"rod"``: it pulls)."""
+    cyl = params.cylinder
+    if chamber in ("cap", "net"):
+        return cyl.cap_area_m2
+    if chamber == "rod":
+        return -cyl.rod_area_m2
+    raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
 
 
 def cylinder_force(p, chamber: ChamberSide = "cap", *, params: Params = DEFAULT):
@@ -74,12 +126,7 @@ def cylinder_force(p, chamber: ChamberSide = "cap", *, params: Params = DEFAULT)
     ``"rod"`` pressure acts on the annulus and pulls (negative force); ``"net"`` is the signed
     cap-equivalent net pressure of a double-acting cylinder.
     """
-    cyl = params.cylinder
-    if chamber in ("cap", "net"):
-        return cyl.cap_area_m2 * p
-    if chamber == "rod":
-        return -cyl.rod_area_m2 * p
-    raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
+    return drive_area(chamber, params=params) * p
 
 
 def chamber_pressures(p_net, *, params: Params = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
@@ -93,24 +140,32 @@ def _R(theta) -> ca.SX:
     return ca.vertcat(ca.horzcat(ca.cos(theta), -ca.sin(theta)), ca.horzcat(ca.sin(theta), ca.cos(theta)))
 
 
-def _vec(v) -> ca.DM:
-    return ca.DM(list(v))
-
-
-def _cylinder_parts(prefix: str, pivot: ca.SX, pin: ca.SX, *, params: Params) -> tuple[list[Part], ca.SX]:
+def _cylinder_parts(prefix: str, pivot: ca.SX, pin: ca.SX, c: _Numbers, *, params: Params) -> tuple[list[Part], ca.SX]:
     """Tube (hinged at O2 = ``pivot``) and rod (pinned at O3 = ``pin``); returns the parts and ``l``."""
     cyl = params.cylinder
     n = pin - pivot  # eq. (5): l R2 e1 = O3 - O2
     l = ca.norm_2(n)
     e = n / l
     phi = ca.atan2(n[1], n[0])
-    tube = Part(f"{prefix}_tube", cyl.tube_mass_kg, cyl.tube_inertia_kg_m2, pivot + cyl.tube_com_m * e, phi)
-    rod = Part(f"{prefix}_rod", cyl.rod_mass_kg, cyl.rod_inertia_kg_m2, pin - cyl.rod_com_m * e, phi)
+    tube = Part(f"{prefix}_tube", c(f"{prefix}.tube_mass_kg", cyl.tube_mass_kg),
+                c(f"{prefix}.tube_inertia_kg_m2", cyl.tube_inertia_kg_m2),
+                pivot + c(f"{prefix}.tube_com_m", cyl.tube_com_m) * e, phi)
+    rod = Part(f"{prefix}_rod", c(f"{prefix}.rod_mass_kg", cyl.rod_mass_kg),
+               c(f"{prefix}.rod_inertia_kg_m2", cyl.rod_inertia_kg_m2),
+               pin - c(f"{prefix}.rod_com_m", cyl.rod_com_m) * e, phi)
     return [tube, rod], l
 
 
-def _link_part(name: str, link, origin: ca.SX, angle) -> Part:
-    return Part(name, link.mass_kg, link.inertia_kg_m2, origin + _R(angle) @ _vec(link.com_m), angle)
+def _link_part(name: str, link, origin: ca.SX, angle, c: _Numbers) -> Part:
+    return Part(name, c(f"{name}.mass_kg", link.mass_kg), c(f"{name}.inertia_kg_m2", link.inertia_kg_m2),
+                origin + _R(angle) @ c(f"{name}.com_m", link.com_m), angle)
+
+
+def _lumped_part(name: str, mass: float, inertia_about_pivot: float, com, angle, c: _Numbers) -> Part:
+    """One of the paper's lumped bodies (Sec. 7): its inertia is given about the pivot, the part's about its centre."""
+    j_com = inertia_about_pivot - mass * float(np.dot(com, com))
+    return Part(name, c(f"{name}.mass_kg", mass), c(f"{name}.inertia_kg_m2", j_com), _R(angle) @ c(f"{name}.com_m", com),
+                angle)
 
 
 def _assemble(
@@ -120,13 +175,17 @@ def _assemble(
     parts: list[Part],
     length: ca.SX,
     chamber: ChamberSide,
+    c: _Numbers,
+    structure: tuple,
     *, params: Params,
     cylinders: int = 1,
 ) -> JointModel:
-    """Lagrange's equation for ``parts`` driven by ``cylinders`` cylinders of pin-to-pin ``length`` (eq. 22)."""
+    """Lagrange's equation for ``parts`` driven by ``cylinders`` cylinders of pin-to-pin ``length`` (eq. 22).
+
+    The expressions are built on the symbols of ``c``; the numeric functions are them at ``c``'s values."""
     omega = ca.SX.sym("omega")
     p = ca.SX.sym("p")
-    g = params.gravity_m_s2
+    g = c("gravity_m_s2", params.gravity_m_s2)
     M = ca.SX(0)
     V = ca.SX(0)
     for part in parts:
@@ -134,23 +193,29 @@ def _assemble(
         dphi = ca.jacobian(part.angle, theta)
         M += part.mass * ca.dot(dc, dc) + part.inertia * dphi**2
         V += part.mass * g * part.com[1]
-    force = cylinders * cylinder_force(p, chamber, params=params)
+    force = cylinders * (c("drive_area_m2", drive_area(chamber, params=params)) * p)
     Q = force * ca.jacobian(length, theta)
     dM = ca.jacobian(M, theta)
     dV = ca.jacobian(V, theta)
     alpha = (Q - 0.5 * dM * omega**2 - dV) / M
     x = ca.vertcat(theta, omega)
+
     return JointModel(
         name=name,
         joint=joint,
         chamber=chamber,
-        f=ca.Function(f"{name}_f", [x, p], [ca.vertcat(omega, alpha)], ["x", "p"], ["xdot"]),
-        energy=ca.Function(f"{name}_energy", [x], [0.5 * M * omega**2 + V], ["x"], ["E"]),
-        mass=ca.Function(f"{name}_mass", [theta], [M], ["theta"], ["M"]),
-        generalized_force=ca.Function(f"{name}_Q", [theta, p], [Q], ["theta", "p"], ["Q"]),
-        gravity=ca.Function(f"{name}_gravity", [theta], [-dV], ["theta"], ["tau"]),
-        length=ca.Function(f"{name}_length", [theta], [length], ["theta"], ["l"]),
+        f=c.function(f"{name}_f", [x, p], ["x", "p"], ca.vertcat(omega, alpha), "xdot"),
+        energy=c.function(f"{name}_energy", [x], ["x"], 0.5 * M * omega**2 + V, "E"),
+        mass=c.function(f"{name}_mass", [theta], ["theta"], M, "M"),
+        generalized_force=c.function(f"{name}_Q", [theta, p], ["theta", "p"], Q, "Q"),
+        gravity=c.function(f"{name}_gravity", [theta], ["theta"], -dV, "tau"),
+        length=c.function(f"{name}_length", [theta], ["theta"], length, "l"),
         parts=tuple(part.name for part in parts),
+        f_c=ca.Function(f"{name}_f_c", [x, p, c.vector], [ca.vertcat(omega, alpha)], ["x", "p", "c"], ["xdot"],
+                        {"cse": True}),
+        constants=tuple(c.values),
+        constant_names=tuple(c.names),
+        structure=structure,
     )
 
 
@@ -161,14 +226,15 @@ def _check(inertia: str, chamber: str) -> None:
         raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
 
 
-def _shank_cylinder_on_thigh(theta_thigh, knee: float, origin: ca.SX, *, params: Params) -> list[Part]:
-    """The shank's cylinder with the knee locked at ``knee``: rigid with the thigh."""
+def _shank_cylinder_on_thigh(theta_thigh, knee: ca.SX, origin: ca.SX, thigh: ca.SX, c: _Numbers, *,
+                             params: Params) -> list[Part]:
+    """The shank's cylinder with the knee locked at ``knee``: rigid with the thigh (hip to knee ``thigh``)."""
     pend = params.shank_pendulum
     R0 = _R(theta_thigh)
-    knee_pos = origin + R0 @ _vec((params.thigh.length_m, 0.0))
-    pivot = knee_pos + R0 @ _vec(pend.r2_m)
-    pin = knee_pos + R0 @ _R(knee) @ _vec(pend.r1_m)
-    parts, _ = _cylinder_parts("shank_cyl", pivot, pin, params=params)
+    knee_pos = origin + R0 @ thigh
+    pivot = knee_pos + R0 @ c("shank_pendulum.r2_m", pend.r2_m)
+    pin = knee_pos + R0 @ _R(knee) @ c("shank_pendulum.r1_m", pend.r1_m)
+    parts, _ = _cylinder_parts("shank_cyl", pivot, pin, c, params=params)
     return parts
 
 
@@ -191,35 +257,38 @@ def swing_model(
     _check(inertia, chamber)
     if joint not in ("thigh", "shank"):
         raise ParameterError("unknown joint", value=joint, allowed="'thigh' or 'shank'")
+    c = _Numbers()
     theta = ca.SX.sym("theta")
     pend = params.pendulum(joint)
     origin = ca.DM.zeros(2)
-    Rp = _R(parent_angle)
-    pivot = Rp @ _vec(pend.r2_m)
-    pin = Rp @ _R(theta) @ _vec(pend.r1_m)
-    cylinder, l = _cylinder_parts(f"{joint}_cyl", pivot, pin, params=params)
-    world = parent_angle + theta
+    parent = c("parent_angle", parent_angle)
+    Rp = _R(parent)
+    pivot = Rp @ c(f"{joint}_pendulum.r2_m", pend.r2_m)
+    pin = Rp @ _R(theta) @ c(f"{joint}_pendulum.r1_m", pend.r1_m)
+    cylinder, l = _cylinder_parts(f"{joint}_cyl", pivot, pin, c, params=params)
+    world = parent + theta
     if joint == "shank":
         if inertia == "paper":
             lumped = params.paper
-            j_com = lumped.shank_inertia_knee_kg_m2 - lumped.shank_mass_kg * float(np.dot(lumped.shank_com_m, lumped.shank_com_m))
-            rocker = [Part("shank", lumped.shank_mass_kg, j_com, _R(world) @ _vec(lumped.shank_com_m), world)]
+            rocker = [_lumped_part("shank", lumped.shank_mass_kg, lumped.shank_inertia_knee_kg_m2, lumped.shank_com_m,
+                                   world, c)]
         else:
-            rocker = [_link_part("shank", params.shank, origin, world)]
+            rocker = [_link_part("shank", params.shank, origin, world, c)]
     else:
-        knee = kinematics.angle_range("shank", params=params)[0] if knee_angle is None else float(knee_angle)
+        knee = c("knee_angle", kinematics.angle_range("shank", params=params)[0] if knee_angle is None else knee_angle)
         if inertia == "paper":
             lumped = params.paper
-            j_com = lumped.leg_inertia_hip_kg_m2 - lumped.leg_mass_kg * float(np.dot(lumped.leg_com_hip_m, lumped.leg_com_hip_m))
-            rocker = [Part("leg", lumped.leg_mass_kg, j_com, _R(world) @ _vec(lumped.leg_com_hip_m), world)]
+            rocker = [_lumped_part("leg", lumped.leg_mass_kg, lumped.leg_inertia_hip_kg_m2, lumped.leg_com_hip_m, world, c)]
         else:
-            knee_pos = _R(world) @ _vec((params.thigh.length_m, 0.0))
+            thigh = c.along("thigh.length_m", params.thigh.length_m)
+            knee_pos = _R(world) @ thigh
             rocker = [
-                _link_part("thigh", params.thigh, origin, world),
-                _link_part("shank", params.shank, knee_pos, world + knee),
-                *_shank_cylinder_on_thigh(world, knee, origin, params=params),
+                _link_part("thigh", params.thigh, origin, world, c),
+                _link_part("shank", params.shank, knee_pos, world + knee, c),
+                *_shank_cylinder_on_thigh(world, knee, origin, thigh, c, params=params),
             ]
-    return _assemble(f"{joint}_swing", joint, theta, rocker + cylinder, l, chamber, params=params)
+    return _assemble(f"{joint}_swing", joint, theta, rocker + cylinder, l, chamber, c,
+                     ("swing", joint, inertia), params=params)
 
 
 def stance_model(
@@ -244,33 +313,37 @@ def stance_model(
     _check(inertia, chamber)
     if not (isinstance(legs, int) and 1 <= legs <= 6):
         raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
-    knee = kinematics.stance_knee_angle(params=params) if knee_angle is None else float(knee_angle)
     carried = legs if carried_legs is None else carried_legs
     if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
         raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
+    c = _Numbers()
+    knee = c("knee_angle", kinematics.stance_knee_angle(params=params) if knee_angle is None else knee_angle)
     theta = ca.SX.sym("theta")
     R0 = _R(theta)
-    leg_vec = _vec((params.thigh.length_m, 0.0)) + _R(knee) @ _vec((params.shank.length_m, 0.0))
+    thigh = c.along("thigh.length_m", params.thigh.length_m)
+    leg_vec = thigh + _R(knee) @ c.along("shank.length_m", params.shank.length_m)
     hip = -R0 @ leg_vec  # eq. (12), the stance foot at the origin
     trunk_mass = params.trunk.mass_kg + carried * leg_mass(params=params)
-    trunk = Part("trunk", trunk_mass, 0.0, hip + _vec((0.0, params.trunk.com_height_m)), ca.SX(0))
+    trunk_com = hip + ca.vertcat(0.0, c("trunk.com_height_m", params.trunk.com_height_m))
+    trunk = Part("trunk", c("trunk.mass_kg", trunk_mass), 0.0, trunk_com, ca.SX(0))
     pend = params.thigh_pendulum
-    cylinder, l = _cylinder_parts("thigh_cyl", hip + _vec(pend.r2_m), hip + R0 @ _vec(pend.r1_m), params=params)
+    cylinder, l = _cylinder_parts("thigh_cyl", hip + c("thigh_pendulum.r2_m", pend.r2_m),
+                                  hip + R0 @ c("thigh_pendulum.r1_m", pend.r1_m), c, params=params)
     if inertia == "paper":
         lumped = params.paper
         unit_angle = np.pi + theta + knee  # eq. (25), signed angles
-        j_com = lumped.leg_inertia_foot_kg_m2 - lumped.leg_mass_kg * float(np.dot(lumped.leg_com_foot_m, lumped.leg_com_foot_m))
-        leg = [Part("leg", lumped.leg_mass_kg, j_com, _R(unit_angle) @ _vec(lumped.leg_com_foot_m), unit_angle)]
+        leg = [_lumped_part("leg", lumped.leg_mass_kg, lumped.leg_inertia_foot_kg_m2, lumped.leg_com_foot_m, unit_angle, c)]
     else:
-        knee_pos = hip + R0 @ _vec((params.thigh.length_m, 0.0))
+        knee_pos = hip + R0 @ thigh
         leg = [
-            _link_part("thigh", params.thigh, hip, theta),
-            _link_part("shank", params.shank, knee_pos, theta + knee),
-            *_shank_cylinder_on_thigh(theta, knee, hip, params=params),
+            _link_part("thigh", params.thigh, hip, theta, c),
+            _link_part("shank", params.shank, knee_pos, theta + knee, c),
+            *_shank_cylinder_on_thigh(theta, knee, hip, thigh, c, params=params),
         ]
     # The stance legs move alike (the trunk does not rotate): one leg's parts, ``legs`` times heavier.
     parts = [trunk] + [Part(p.name, legs * p.mass, legs * p.inertia, p.com, p.angle) for p in leg + cylinder]
-    return _assemble("stance", "thigh", theta, parts, l, chamber, params=params, cylinders=legs)
+    return _assemble("stance", "thigh", theta, parts, l, chamber, c, ("stance", legs, carried, inertia),
+                     params=params, cylinders=legs)
 
 
 def paper_torque(joint: str, theta, force, *, params: Params = DEFAULT) -> np.ndarray:
@@ -324,23 +397,27 @@ def stance_knee_model(*, params: Params = DEFAULT, legs: int = 3, carried_legs: 
     carried = legs if carried_legs is None else carried_legs
     if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
         raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
+    c = _Numbers()
     th_t, th_s = ca.SX.sym("theta_t"), ca.SX.sym("theta_s")
     w_t, w_s = ca.SX.sym("omega_t"), ca.SX.sym("omega_s")
     q, qd = ca.vertcat(th_t, th_s), ca.vertcat(w_t, w_s)
     p = ca.SX.sym("p", 2)
     R0 = _R(th_t)
-    hip = -R0 @ (_vec((params.thigh.length_m, 0.0)) + _R(th_s) @ _vec((params.shank.length_m, 0.0)))  # eq. (12)
+    thigh = c.along("thigh.length_m", params.thigh.length_m)
+    hip = -R0 @ (thigh + _R(th_s) @ c.along("shank.length_m", params.shank.length_m))  # eq. (12)
     trunk_mass = params.trunk.mass_kg + carried * leg_mass(params=params)
-    trunk = Part("trunk", trunk_mass, 0.0, hip + _vec((0.0, params.trunk.com_height_m)), ca.SX(0))
+    trunk_com = hip + ca.vertcat(0.0, c("trunk.com_height_m", params.trunk.com_height_m))
+    trunk = Part("trunk", c("trunk.mass_kg", trunk_mass), 0.0, trunk_com, ca.SX(0))
     tp, sp = params.thigh_pendulum, params.shank_pendulum
-    thigh_cyl, l_t = _cylinder_parts("thigh_cyl", hip + _vec(tp.r2_m), hip + R0 @ _vec(tp.r1_m), params=params)
-    knee_pos = hip + R0 @ _vec((params.thigh.length_m, 0.0))
-    shank_cyl, l_s = _cylinder_parts("shank_cyl", knee_pos + R0 @ _vec(sp.r2_m), knee_pos + R0 @ _R(th_s) @ _vec(sp.r1_m),
-                                     params=params)
-    leg = [_link_part("thigh", params.thigh, hip, th_t), _link_part("shank", params.shank, knee_pos, th_t + th_s),
+    thigh_cyl, l_t = _cylinder_parts("thigh_cyl", hip + c("thigh_pendulum.r2_m", tp.r2_m),
+                                     hip + R0 @ c("thigh_pendulum.r1_m", tp.r1_m), c, params=params)
+    knee_pos = hip + R0 @ thigh
+    shank_cyl, l_s = _cylinder_parts("shank_cyl", knee_pos + R0 @ c("shank_pendulum.r2_m", sp.r2_m),
+                                     knee_pos + R0 @ _R(th_s) @ c("shank_pendulum.r1_m", sp.r1_m), c, params=params)
+    leg = [_link_part("thigh", params.thigh, hip, th_t, c), _link_part("shank", params.shank, knee_pos, th_t + th_s, c),
            *thigh_cyl, *shank_cyl]
     parts = [trunk] + [Part(x.name, legs * x.mass, legs * x.inertia, x.com, x.angle) for x in leg]
-    g = params.gravity_m_s2
+    g = c("gravity_m_s2", params.gravity_m_s2)
     M = ca.SX.zeros(2, 2)
     V = ca.SX(0)
     for part in parts:
@@ -349,17 +426,19 @@ def stance_knee_model(*, params: Params = DEFAULT, legs: int = 3, carried_legs: 
         M += part.mass * (J.T @ J) + part.inertia * (dphi.T @ dphi)
         V += part.mass * g * part.com[1]
     lever = ca.vertcat(ca.jacobian(l_t, th_t), ca.jacobian(l_s, th_s))
-    Q = legs * ca.vertcat(cylinder_force(p[0], "rod", params=params), cylinder_force(p[1], "net", params=params)) * lever
+    areas = ca.vertcat(c("thigh_drive_area_m2", drive_area("rod", params=params)),
+                       c("knee_drive_area_m2", drive_area("net", params=params)))
+    Q = legs * (areas * p) * lever
     dV = ca.jacobian(V, q).T
     coriolis = ca.jacobian(M @ qd, q) @ qd - 0.5 * ca.jacobian(qd.T @ M @ qd, q).T
     qdd = ca.solve(M, Q - coriolis - dV)
     x = ca.vertcat(th_t, w_t, th_s, w_s)
     return StanceKneeModel(
-        f=ca.Function("stance_knee_f", [x, p], [ca.vertcat(w_t, qdd[0], w_s, qdd[1])], ["x", "p"], ["xdot"]),
-        energy=ca.Function("stance_knee_energy", [x], [0.5 * qd.T @ M @ qd + V], ["x"], ["E"]),
-        mass=ca.Function("stance_knee_mass", [q], [M], ["q"], ["M"]),
-        gravity=ca.Function("stance_knee_gravity", [q], [-dV], ["q"], ["tau"]),
-        hip=ca.Function("stance_knee_hip", [q], [hip], ["q"], ["hip"]),
-        lever=ca.Function("stance_knee_lever", [q], [lever], ["q"], ["dl"]),
+        f=c.function("stance_knee_f", [x, p], ["x", "p"], ca.vertcat(w_t, qdd[0], w_s, qdd[1]), "xdot"),
+        energy=c.function("stance_knee_energy", [x], ["x"], 0.5 * qd.T @ M @ qd + V, "E"),
+        mass=c.function("stance_knee_mass", [q], ["q"], M, "M"),
+        gravity=c.function("stance_knee_gravity", [q], ["q"], -dV, "tau"),
+        hip=c.function("stance_knee_hip", [q], ["q"], hip, "hip"),
+        lever=c.function("stance_knee_lever", [q], ["q"], lever, "dl"),
         legs=legs,
     )
