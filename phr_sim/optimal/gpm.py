@@ -321,7 +321,28 @@ class SolverOptions:
                           "mu_init": 1e-6})
         ipopt.update(dict(self.ipopt))
         return {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
-                "show_eval_warnings": False, "calc_lam_p": False}
+                "show_eval_warnings": False, "calc_lam_p": False, "no_nlp_grad": True}
+
+
+def _derivatives(nlp: dict, linear, nonlinear: Sequence) -> dict:
+    """IPOPT's derivative functions (the ``grad_f``, ``jac_g`` and ``hess_lag`` options of
+    ``nlpsol``) for an NLP whose constraints are ``g = linear - vertcat(*nonlinear)``.
+
+    The Jacobian is taken part by part: each part needs a few AD sweeps (the linear part's
+    derivative is constant; the dynamics at one node depend on that node's variables; the
+    quadrature has few rows), where ``g`` as a whole, whose rows all meet the dense matrix of eq.
+    (52), needs one sweep per variable. The Hessian of the Lagrangian ``lam_f f + lam_g^T g``
+    leaves out the linear part, which has none.
+    """
+    x, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+    sym = type(x)
+    lam_f, lam_g = sym.sym("lam_f"), sym.sym("lam_g", g.numel())
+    jac = ca.jacobian(linear, x) - ca.vertcat(*[ca.jacobian(part, x) for part in nonlinear])
+    hess = ca.triu(ca.hessian(lam_f * f - ca.dot(lam_g, ca.vertcat(*nonlinear)), x)[0])
+    return {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
+            "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+                                    ["triu_hess_gamma_x_x"])}
 
 
 # --------------------------------------------------------------------------------------------
@@ -550,7 +571,10 @@ class Transcription:
         g = ca.vertcat(ca.vec(coll), quad)
         self.n_g = g.numel()
         nlp = {"x": w, "p": p, "f": J / cscale, "g": g}
-        self._solver = ca.nlpsol("gpm", "ipopt", nlp, options.casadi_options())
+        xsn = ca.repmat(xs, 1, n)
+        self._derivatives = _derivatives(nlp, ca.vertcat(ca.vec(ca.mtimes(X, Dm.T) / xsn), (Xf - X[:, 0]) / xs),
+                                         (ca.vec(half * F / xsn), half * ca.mtimes(F, wk) / xs))
+        self._solver = ca.nlpsol("gpm", "ipopt", nlp, {**options.casadi_options(), **self._derivatives})
         self._warm_solver = None
         self._nlp = nlp
         self._J = ca.Function("J", [w, p], [J])
@@ -692,7 +716,7 @@ class Transcription:
         if warm:
             if self._warm_solver is None:
                 self._warm_solver = ca.nlpsol("gpm_warm", "ipopt", self._nlp,
-                                              self.options.casadi_options(warm=True))
+                                              {**self.options.casadi_options(warm=True), **self._derivatives})
             solver = self._warm_solver
             ratio = guess._cost_scale / scale
             args.update(lam_x0=guess._lam_x * ratio, lam_g0=guess._lam_g * ratio)
