@@ -480,8 +480,7 @@ def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function
     """CasADi Functions f(x, u, t, c), g(x, u, t, c) and Phi(x0, xf, t0, tf, c) built from the
     callables (c: the OCP's constants, passed on only where it has any).
 
-    SX is tried first (fast, fully expanded NLP); MX is used where a callable needs it. Common
-    subexpressions are shared (``cse``), which keeps the expanded NLP and its derivatives small.
+    SX is tried first (fast, fully expanded NLP); MX is used where a callable needs it.
     """
     last = None
     for sym in (ca.SX, ca.MX):
@@ -494,9 +493,8 @@ def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function
                   if ocp.running_cost is not None else sym(1, 1))
             phi = (_as_column(ocp.terminal_cost(x0, xf, t0, tf, *extra), 1, "terminal_cost")
                    if ocp.terminal_cost is not None else sym(1, 1))
-            opts = {"cse": True} if sym is ca.SX else {}
-            return (ca.Function("f", [x, u, t, c], [fx], opts), ca.Function("g", [x, u, t, c], [gx], opts),
-                    ca.Function("phi", [x0, xf, t0, tf, c], [phi], opts), sym)
+            return (ca.Function("f", [x, u, t, c], [fx]), ca.Function("g", [x, u, t, c], [gx]),
+                    ca.Function("phi", [x0, xf, t0, tf, c], [phi]), sym)
         except ParameterError:
             raise
         except Exception as exc:  # noqa: BLE001 - the callable may not take SX; try MX

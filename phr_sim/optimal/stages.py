@@ -273,7 +273,7 @@ def optimise(
         guess, tf_guess = None, None
     ocp = _ocp(st, formulation, tf_arg, *bounds, omega_limit, u_scale=1.0)
     try:
-        sol = transcription(st, formulation, nodes).solve_ocp(ocp, guess, tf_guess=tf_guess)
+        sol = gpm.transcription(ocp, nodes).solve_ocp(ocp, guess, tf_guess=tf_guess)
     except (Infeasible, NotConverged) as exc:
         reason = f"the optimiser found no solution ({exc.status}"
         reason += f"; binding: {exc.binding})" if exc.binding else ")"
@@ -387,10 +387,11 @@ def optimise_gait(params: Params = DEFAULT, *, formulation: Formulation = "paper
     return res
 
 def transcription(st: Stage, formulation: str, nodes: int = 20) -> gpm.Transcription:
-    """The NLP of the stage's model structure (:attr:`phr_sim.robot.dynamics.JointModel.structure`)
-    in ``formulation``, built once (:func:`phr_sim.optimal.gpm.transcription`) and shared by every
-    stage and parameter set of that structure: the model's numbers, boundary angles, final time,
-    pressure bounds and scales are inputs of each solve."""
+    """The NLP that :func:`optimise` solves for the stage: one per model structure
+    (:attr:`phr_sim.robot.dynamics.JointModel.structure`), formulation and node count, built once
+    (:func:`phr_sim.optimal.gpm.transcription`) and shared by every stage and parameter set of that
+    structure: the model's numbers, boundary angles, final time, pressure bounds and scales are
+    inputs of each solve."""
     tf = (0.01, 10.0) if formulation == "min-time" else st.claim.tf_s
     return gpm.transcription(_ocp(st, formulation, tf, 0.0, MPA, None), nodes)
 

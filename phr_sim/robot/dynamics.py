@@ -21,6 +21,7 @@ which pressure its input ``p`` is: ``"cap"`` (extends), ``"rod"`` (the annulus, 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import casadi as ca
@@ -74,8 +75,22 @@ class JointModel:
     structure: tuple  # what fixes f_c: the builder and its structural arguments
 
     def rhs(self, x, p) -> np.ndarray:
-        """``f`` evaluated on numbers: the state derivative as a numpy array."""
-        return np.asarray(self.f(np.asarray(x, float), float(p))).ravel()
+        """``f`` evaluated on numbers: the state derivative as a numpy array (through one CasADi
+        buffer per model: a call costs about a microsecond instead of fifty; not thread-safe)."""
+        _, evaluate, x_in, p_in, out = self._buffer
+        x_in[:] = x
+        p_in[0] = p
+        evaluate()
+        return out.copy()
+
+    @cached_property
+    def _buffer(self):
+        buffer, evaluate = self.f.buffer()
+        x_in, p_in, out = np.zeros(2), np.zeros(1), np.zeros(2)
+        buffer.set_arg(0, memoryview(x_in))
+        buffer.set_arg(1, memoryview(p_in))
+        buffer.set_res(0, memoryview(out))
+        return buffer, evaluate, x_in, p_in, out
 
 
 class _Numbers:
@@ -104,9 +119,9 @@ class _Numbers:
 
     def function(self, name: str, inputs: list, names: list[str], out, out_name: str) -> ca.Function:
         """``out`` as a function of ``inputs`` with the recorded values put in for the symbols
-        (constants folded, common terms shared)."""
+        (constants folded)."""
         at = ca.Function(f"{name}_c", [*inputs, self.vector], [out])(*inputs, ca.DM(self.values))
-        return ca.Function(name, inputs, [at], names, [out_name], {"cse": True})
+        return ca.Function(name, inputs, [at], names, [out_name])
 
 
 def drive_area(chamber: ChamberSide, *, params: Params = DEFAULT) -> float:
@@ -211,12 +226,22 @@ def _assemble(
         gravity=c.function(f"{name}_gravity", [theta], ["theta"], -dV, "tau"),
         length=c.function(f"{name}_length", [theta], ["theta"], length, "l"),
         parts=tuple(part.name for part in parts),
-        f_c=ca.Function(f"{name}_f_c", [x, p, c.vector], [ca.vertcat(omega, alpha)], ["x", "p", "c"], ["xdot"],
-                        {"cse": True}),
+        f_c=_dynamics_on_constants(structure, name, [x, p, c.vector], ca.vertcat(omega, alpha)),
         constants=tuple(c.values),
         constant_names=tuple(c.names),
         structure=structure,
     )
+
+
+_F_C: dict[tuple, ca.Function] = {}
+
+
+def _dynamics_on_constants(structure: tuple, name: str, inputs: list, xdot: ca.SX) -> ca.Function:
+    """``f_c(x, p, c)``, common terms shared: one Function per model structure (the expression
+    is the same for every model of that structure; sharing its terms takes milliseconds)."""
+    if structure not in _F_C:
+        _F_C[structure] = ca.Function(f"{name}_f_c", inputs, [xdot], ["x", "p", "c"], ["xdot"], {"cse": True})
+    return _F_C[structure]
 
 
 def _check(inertia: str, chamber: str) -> None:
