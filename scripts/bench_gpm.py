@@ -23,10 +23,17 @@ free, so its error is against the NLP's own omega(tf).
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import math
+import os
 import statistics
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
+from io import BytesIO
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -44,6 +51,10 @@ REPEAT_TRAP = 5
 TRAP_N = (10, 20, 40, 80, 160, 320, 640)
 TARGET_STAGE_S = 0.030
 TARGET_TOTAL_S = 0.150
+TARGET_COLD_S = 0.5
+#: The last commit whose stage NLPs held the model's numbers as constants (one NLP per parameter set).
+BASELINE_REV = "4198d97"
+CHANGES = 3
 REPLAY_TOL = dict(method="DOP853", rtol=1e-12, atol=1e-12)
 
 
@@ -129,12 +140,12 @@ class Trapezoid:
 
 
 # ----- the benchmark -------------------------------------------------------------------------
-def _median_gpm_solve(tr: gpm.Transcription, tf: float, bounds: tuple[float, float]):
+def _median_gpm_solve(tr: gpm.Transcription, ocp: gpm.OCP):
     walls, ipopt = [], []
     sol = None
     for _ in range(REPEAT_GPM):
         t0 = time.perf_counter()
-        sol = tr.solve(None, tf=tf, u_lb=[bounds[0] / MPA], u_ub=[bounds[1] / MPA])
+        sol = tr.solve_ocp(ocp)
         walls.append(time.perf_counter() - t0)
         ipopt.append(sol.solve_time)
     return sol, statistics.median(walls), statistics.median(ipopt)
@@ -157,7 +168,7 @@ def bench_gpm() -> None:
             tr = gpm.transcribe(stages._ocp(st, "paper", st.claim.tf_s, 0.0, MPA, None), NODES)
             builds.append(time.perf_counter() - t0)
         tr = stages.transcription(st, "paper", NODES)   # the prebuilt one stages.optimise uses
-        sol, wall, ipopt = _median_gpm_solve(tr, tf, bounds)
+        sol, wall, ipopt = _median_gpm_solve(tr, stages._ocp(st, "paper", tf, *bounds, None, u_scale=1.0))
         xr = replay_gpm(st, sol)
         e_th, e_om = abs(xr[0] - st.theta_end), abs(xr[1] - sol.x[1, -1])
         rows.append(dict(number=number, st=st, tf=tf, bounds=bounds, build=statistics.median(builds),
@@ -180,7 +191,7 @@ def bench_gpm() -> None:
     if pinned:
         print(f"  note: stage(s) {pinned} are solved at the window edge tf = slowest p_min stroke, so the only feasible"
               " control is p = p_min throughout; there the theta(tf) error also reflects how exactly tf was located")
-    print("  (solve = wall time of Transcription.solve(); ipopt = the IPOPT call alone, Solution.solve_time;"
+    print("  (solve = wall time of Transcription.solve_ocp(); ipopt = the IPOPT call alone, Solution.solve_time;"
           " errors = scipy replay of the polynomial control vs the NLP's terminal state)")
 
     print()
@@ -422,13 +433,101 @@ def bench_rockit() -> None:
         print(f"  {name:<30}{''.join(cells)}")
 
 
+# ----- cold and after a parameter change, against the previous path ----------------------------
+_CHILD = """
+import json, time
+t0 = time.perf_counter()
+from dataclasses import replace
+from phr_sim.optimal import gpm, stages
+from phr_sim.params import Params
+t1 = time.perf_counter()
+p = Params()
+stages.optimise_gait(p)
+out = dict(imports=t1 - t0, cold=time.perf_counter() - t1, cold_builds=gpm.build_count(), changes={})
+variants = dict(
+    friction=lambda k: replace(p, foot=replace(p.foot, friction=0.6 + 0.1 * k)),
+    trunk_mass=lambda k: replace(p, trunk=replace(p.trunk, mass_kg=p.trunk.mass_kg * (1.0 + 0.05 * (k + 1)))),
+    geometry=lambda k: replace(p, shank=replace(p.shank, length_m=p.shank.length_m * (1.0 + 0.02 * (k + 1)))),
+)
+for name, make in variants.items():
+    builds, runs = gpm.build_count(), []
+    for k in range(CHANGES):
+        q, times = make(k), []
+        for n in (1, 2, 3, 4):
+            start = time.perf_counter()
+            stages.optimise(n, params=q)
+            times.append(time.perf_counter() - start)
+        runs.append(times)
+    out["changes"][name] = dict(runs=runs, builds=gpm.build_count() - builds)
+print(json.dumps(out))
+"""
+
+
+def _measure(tree: Path) -> dict:
+    """:data:`_CHILD` in a fresh Python process on the ``phr_sim`` package under ``tree`` (its working
+    directory too: ``python -c`` imports from there first)."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    code = _CHILD.replace("CHANGES", str(CHANGES))
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tree, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _baseline_tree(root: Path, into: Path) -> Path:
+    """``phr_sim`` as it was at :data:`BASELINE_REV`, unpacked under ``into``."""
+    archive = subprocess.run(["git", "-C", str(root), "archive", BASELINE_REV, "phr_sim"], check=True,
+                             capture_output=True).stdout
+    with tarfile.open(fileobj=BytesIO(archive)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
+def bench_parameters() -> None:
+    """The four stages cold (imports apart, NLP builds included) and re-solved after a change of a
+    parameter the stage models do not read (friction), of one they read (trunk mass) and of their
+    geometry (shank length); this tree and :data:`BASELINE_REV` each in a fresh process, this run."""
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        old = _measure(_baseline_tree(root, Path(tmp)))
+    new = _measure(root)
+    load = os.getloadavg()[0]
+    print(f"four gait stages (paper, N = {NODES}): cold, then re-solved after {CHANGES} changes of a parameter "
+          f"(median; a fresh process each, this run, 1-min load {load:.1f})")
+    print(f"  {'':<34} {'this tree':>14} {BASELINE_REV + ' (before)':>18} {'ratio':>7}")
+
+    def row(label: str, a: float, b: float, unit: str = "s", scale: float = 1.0) -> None:
+        print(f"  {label:<34} {a * scale:11.3f} {unit:<2} {b * scale:15.3f} {unit:<2} {b / a:6.1f}x")
+
+    row("imports", new["imports"], old["imports"])
+    row("cold: optimise_gait(Params())", new["cold"], old["cold"])
+    print(f"  {'  NLP builds':<34} {new['cold_builds']:14d} {old['cold_builds']:18d}")
+    for name, what in (("friction", "friction changed"), ("trunk_mass", "trunk mass changed"),
+                       ("geometry", "shank length changed")):
+        a, b = new["changes"][name], old["changes"][name]
+        four = [statistics.median(sum(r) for r in x["runs"]) for x in (a, b)]
+        slow = [statistics.median(max(r) for r in x["runs"]) for x in (a, b)]
+        row(f"{what}: four stages", four[0], four[1], "ms", 1e3)
+        row("  slowest stage", slow[0], slow[1], "ms", 1e3)
+        print(f"  {'  NLP builds':<34} {a['builds']:14d} {b['builds']:18d}")
+    resolve = max(statistics.median(max(r) for r in new["changes"][n]["runs"]) for n in new["changes"])
+    rebuilt = sum(new["changes"][n]["builds"] for n in new["changes"])
+    print(f"  target: a stage re-solved after a parameter change <= {TARGET_STAGE_S * 1e3:.0f} ms with no rebuild: "
+          f"{resolve * 1e3:.1f} ms, {rebuilt} rebuilds -> {'met' if resolve <= TARGET_STAGE_S and not rebuilt else 'NOT met'}")
+    print(f"  target: four stages cold <= {TARGET_COLD_S:.1f} s: {new['cold']:.3f} s -> "
+          f"{'met' if new['cold'] <= TARGET_COLD_S else 'NOT met'} ({old['cold'] / new['cold']:.1f}x faster than before)")
+
+
 def main(argv: list[str]) -> int:
-    """``bench_gpm.py`` runs the stage benchmark, ``--textbook`` the textbook/mesh/build/rockit one."""
+    """``bench_gpm.py`` runs the stage benchmarks, ``--textbook`` the textbook/mesh/build/rockit one,
+    ``--parameters`` only the cold and re-solve one."""
     if "--textbook" in argv:
         bench_textbook()
         bench_build_once()
         bench_rockit()
+    elif "--parameters" in argv:
+        bench_parameters()
     else:
+        bench_parameters()
+        print()
         bench_gpm()
     return 0
 

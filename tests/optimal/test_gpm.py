@@ -9,6 +9,7 @@ tolerances measured from their convergence (see docs/gpm.md).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -446,3 +447,49 @@ def test_random_problems_solve_or_raise(a, b, umax, vmax, tf, free_v):
     assert np.max(np.abs(sol.u)) <= umax * (1 + 1e-6)
     assert np.max(np.abs(sol.x[1])) <= vmax * (1 + 1e-6)
     assert abs(sol.x_f[0] - b) < 1e-6
+
+
+# --------------------------------------------------------------------------------------------
+# Constants: fixed parameters of the callables, NLP inputs
+# --------------------------------------------------------------------------------------------
+def _scaled_integrator(x, u, t, c):
+    return [c[0] * u[0]]
+
+
+def _u2(x, u, t, c):
+    return u[0] ** 2
+
+
+def test_constants_are_nlp_inputs():
+    """x' = c u, x: 0 -> 1 in 1 s, min int u^2: u = 1/c, J = 1/c^2 (to 1e-9 relative) for each c,
+    with one NLP for all of them (build_count unchanged after the first)."""
+    ocp = OCP(dynamics=_scaled_integrator, n_x=1, n_u=1, tf=1.0, x0=[0.0], xf=[1.0], running_cost=_u2,
+              constants=[1.0])
+    solve(ocp, nodes=6)
+    builds = optimal_gpm.build_count()
+    for c in (0.5, 2.0, 10.0):
+        sol = solve(replace(ocp, constants=[c]), nodes=6)
+        assert abs(sol.objective - 1.0 / c ** 2) < 1e-9 / c ** 2
+    assert optimal_gpm.build_count() == builds
+    tr = optimal_gpm.transcription(ocp, 6)
+    assert abs(tr.solve(constants=[4.0]).objective - 1.0 / 16.0) < 1e-9
+    with pytest.raises(ParameterError, match="constants"):
+        tr.solve(constants=[1.0, 2.0])
+    with pytest.raises(ParameterError, match="constants"):
+        OCP(dynamics=_scaled_integrator, n_x=1, n_u=1, running_cost=_u2, constants=[math.nan])
+
+
+def _drift(x, u, t):
+    return [u[0] + t]
+
+
+def _effort(x, u, t):
+    return u[0] ** 2
+
+
+def test_time_reaches_the_dynamics_on_a_mesh():
+    """x' = u + t, x: 0 -> 1 in 1 s, min int u^2: u = 1/2, J = 1/4, on one interval and through
+    the mesh path (phase_of maps the phase's (x, u, p, t) onto the OCP's (x, u, t)), to 1e-9."""
+    ocp = OCP(dynamics=_drift, n_x=1, n_u=1, tf=1.0, x0=[0.0], xf=[1.0], running_cost=_effort)
+    assert abs(solve(ocp, nodes=6).objective - 0.25) < 1e-9
+    assert abs(solve(ocp, nodes=6, mesh_tol=1e-8).objective - 0.25) < 1e-9

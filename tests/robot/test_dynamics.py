@@ -1,5 +1,6 @@
 """Lagrange dynamics (Sec. 4): energy conservation, virtual work, and the notes' force balance."""
 
+import dataclasses
 
 import numpy as np
 import pytest
@@ -104,3 +105,30 @@ def test_bad_options():
         dynamics.stance_model(legs=0)
     with pytest.raises(ParameterError, match="unknown joint"):
         dynamics.swing_model("hip")
+
+
+@pytest.mark.parametrize("inertia", ["links", "paper"])
+@pytest.mark.parametrize("name", list(MODELS))
+def test_dynamics_on_constants_is_the_model(name, inertia):
+    """f_c(x, p, constants) = f(x, p) to 1e-14 relative at 20 states and pressures: the NLP's
+    form of the model (its numbers an input) is the model; rhs (the buffered call) is f."""
+    model = MODELS[name][0](inertia)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        x, p = rng.uniform([-2.0, -5.0], [0.0, 5.0]), rng.uniform(0.0, 8e5)
+        want = np.asarray(model.f(x, p)).ravel()
+        assert np.allclose(np.asarray(model.f_c(x, p, model.constants)).ravel(), want, rtol=1e-14, atol=0.0)
+        assert np.array_equal(model.rhs(x, p), want)
+    assert len(model.constants) == len(model.constant_names) == model.f_c.size1_in(2)
+
+
+def test_a_parameter_changes_the_constants_not_the_structure():
+    """A trunk 5 kg heavier: the stance model keeps its structure and its f_c (the same object);
+    of its constants only the trunk's mass (with the carried legs) differs, by 5 kg to 1e-12."""
+    heavy = Params(trunk=dataclasses.replace(P.trunk, mass_kg=P.trunk.mass_kg + 5.0))
+    a, b = dynamics.stance_model(params=P), dynamics.stance_model(params=heavy)
+    assert a.structure == b.structure and a.f_c is b.f_c
+    changed = [n for n, u, v in zip(a.constant_names, a.constants, b.constants) if u != v]
+    assert changed == ["trunk.mass_kg"]
+    i = a.constant_names.index("trunk.mass_kg")
+    assert b.constants[i] == pytest.approx(a.constants[i] + 5.0, abs=1e-12)
