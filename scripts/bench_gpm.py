@@ -55,6 +55,7 @@ TARGET_COLD_S = 0.5
 #: The last commit whose stage NLPs held the model's numbers as constants (one NLP per parameter set).
 BASELINE_REV = "4198d97"
 CHANGES = 3
+ROUNDS = 3
 REPLAY_TOL = dict(method="DOP853", rtol=1e-12, atol=1e-12)
 
 
@@ -481,17 +482,45 @@ def _baseline_tree(root: Path, into: Path) -> Path:
     return into
 
 
+def _summary(run: dict) -> dict:
+    """One process's figures: imports, cold, and per change the four stages' and the slowest stage's
+    time (medians over the changes), with the NLP builds."""
+    out = dict(imports=run["imports"], cold=run["cold"], cold_builds=run["cold_builds"])
+    for name, x in run["changes"].items():
+        out[name] = (statistics.median(sum(r) for r in x["runs"]), statistics.median(max(r) for r in x["runs"]),
+                     x["builds"])
+    return out
+
+
+def _best(runs: list[dict]) -> dict:
+    """The least of each time over the rounds (the machine is shared: the least is the one least
+    disturbed); the build counts, which do not vary, from the first."""
+    out = dict(runs[0])
+    for key, value in runs[0].items():
+        if isinstance(value, tuple):
+            out[key] = (min(r[key][0] for r in runs), min(r[key][1] for r in runs), value[2])
+        elif isinstance(value, float):
+            out[key] = min(r[key] for r in runs)
+    return out
+
+
 def bench_parameters() -> None:
     """The four stages cold (imports apart, NLP builds included) and re-solved after a change of a
     parameter the stage models do not read (friction), of one they read (trunk mass) and of their
-    geometry (shank length); this tree and :data:`BASELINE_REV` each in a fresh process, this run."""
+    geometry (shank length); this tree and :data:`BASELINE_REV` each in a fresh process, in
+    :data:`ROUNDS` alternating rounds of this run."""
     root = Path(__file__).resolve().parents[1]
+    olds, news, loads = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        old = _measure(_baseline_tree(root, Path(tmp)))
-    new = _measure(root)
-    load = os.getloadavg()[0]
+        baseline = _baseline_tree(root, Path(tmp))
+        for _ in range(ROUNDS):
+            olds.append(_summary(_measure(baseline)))
+            news.append(_summary(_measure(root)))
+            loads.append(os.getloadavg()[0])
+    old, new = _best(olds), _best(news)
     print(f"four gait stages (paper, N = {NODES}): cold, then re-solved after {CHANGES} changes of a parameter "
-          f"(median; a fresh process each, this run, 1-min load {load:.1f})")
+          f"(median over the changes, least of {ROUNDS} rounds; a fresh process each, this run, 1-min load "
+          f"{min(loads):.1f}-{max(loads):.1f} on {os.cpu_count()} cores)")
     print(f"  {'':<34} {'this tree':>14} {BASELINE_REV + ' (before)':>18} {'ratio':>7}")
 
     def row(label: str, a: float, b: float, unit: str = "s", scale: float = 1.0) -> None:
@@ -500,16 +529,14 @@ def bench_parameters() -> None:
     row("imports", new["imports"], old["imports"])
     row("cold: optimise_gait(Params())", new["cold"], old["cold"])
     print(f"  {'  NLP builds':<34} {new['cold_builds']:14d} {old['cold_builds']:18d}")
-    for name, what in (("friction", "friction changed"), ("trunk_mass", "trunk mass changed"),
-                       ("geometry", "shank length changed")):
-        a, b = new["changes"][name], old["changes"][name]
-        four = [statistics.median(sum(r) for r in x["runs"]) for x in (a, b)]
-        slow = [statistics.median(max(r) for r in x["runs"]) for x in (a, b)]
-        row(f"{what}: four stages", four[0], four[1], "ms", 1e3)
-        row("  slowest stage", slow[0], slow[1], "ms", 1e3)
-        print(f"  {'  NLP builds':<34} {a['builds']:14d} {b['builds']:18d}")
-    resolve = max(statistics.median(max(r) for r in new["changes"][n]["runs"]) for n in new["changes"])
-    rebuilt = sum(new["changes"][n]["builds"] for n in new["changes"])
+    names = (("friction", "friction changed"), ("trunk_mass", "trunk mass changed"), ("geometry", "shank length changed"))
+    for name, what in names:
+        (four_a, slow_a, builds_a), (four_b, slow_b, builds_b) = new[name], old[name]
+        row(f"{what}: four stages", four_a, four_b, "ms", 1e3)
+        row("  slowest stage", slow_a, slow_b, "ms", 1e3)
+        print(f"  {'  NLP builds':<34} {builds_a:14d} {builds_b:18d}")
+    resolve = max(new[name][1] for name, _ in names)
+    rebuilt = sum(new[name][2] for name, _ in names)
     print(f"  target: a stage re-solved after a parameter change <= {TARGET_STAGE_S * 1e3:.0f} ms with no rebuild: "
           f"{resolve * 1e3:.1f} ms, {rebuilt} rebuilds -> {'met' if resolve <= TARGET_STAGE_S and not rebuilt else 'NOT met'}")
     print(f"  target: four stages cold <= {TARGET_COLD_S:.1f} s: {new['cold']:.3f} s -> "
