@@ -456,14 +456,14 @@ def _scaled_integrator(x, u, t, c):
     return [c[0] * u[0]]
 
 
-def _u2(x, u, t, c):
+def _effort_c(x, u, t, c):
     return u[0] ** 2
 
 
 def test_constants_are_nlp_inputs():
     """x' = c u, x: 0 -> 1 in 1 s, min int u^2: u = 1/c, J = 1/c^2 (to 1e-9 relative) for each c,
     with one NLP for all of them (build_count unchanged after the first)."""
-    ocp = OCP(dynamics=_scaled_integrator, n_x=1, n_u=1, tf=1.0, x0=[0.0], xf=[1.0], running_cost=_u2,
+    ocp = OCP(dynamics=_scaled_integrator, n_x=1, n_u=1, tf=1.0, x0=[0.0], xf=[1.0], running_cost=_effort_c,
               constants=[1.0])
     solve(ocp, nodes=6)
     builds = optimal_gpm.build_count()
@@ -476,7 +476,7 @@ def test_constants_are_nlp_inputs():
     with pytest.raises(ParameterError, match="constants"):
         tr.solve(constants=[1.0, 2.0])
     with pytest.raises(ParameterError, match="constants"):
-        OCP(dynamics=_scaled_integrator, n_x=1, n_u=1, running_cost=_u2, constants=[math.nan])
+        OCP(dynamics=_scaled_integrator, n_x=1, n_u=1, running_cost=_effort_c, constants=[math.nan])
 
 
 def _drift(x, u, t):
