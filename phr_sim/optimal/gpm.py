@@ -123,10 +123,6 @@ def _flags(name: str, value, n) -> tuple[bool, ...]:
     return tuple(bool(v) for v in items)
 
 
-def _finite(v: float) -> bool:
-    return abs(v) < _BIG
-
-
 def _as_column(expr, n: int, what: str):
     """A CasADi column of n rows from a list/tuple of expressions or a CasADi/NumPy vector."""
     if isinstance(expr, (list, tuple)):
@@ -146,30 +142,42 @@ def _as_column(expr, n: int, what: str):
     return ca.reshape(e, n, 1)
 
 
+def _finite(v: float) -> bool:
+    return abs(v) < _BIG
+
+
+def _bounds_pair(owner: str, name: str, lo, hi, n: int, lo_default: float, hi_default: float) -> tuple[tuple, tuple]:
+    """``lo`` and ``hi`` as n floats each (defaults where None), ``lo <= hi``, ``lo < inf``, ``hi > -inf``."""
+    inf = math.inf
+    lo = _vec(f"{name}_lb", lo, n, allow_none_items=False, default=(lo_default,) * n, owner=owner)
+    hi = _vec(f"{name}_ub", hi, n, allow_none_items=False, default=(hi_default,) * n, owner=owner)
+    for i, (a, b) in enumerate(zip(lo, hi)):
+        if a > b or a == inf or b == -inf:
+            raise ParameterError(f"{owner}.{name}_lb[{i}] exceeds {owner}.{name}_ub[{i}]", value=(a, b),
+                                 allowed="lb <= ub, lb < inf, ub > -inf")
+    return lo, hi
+
+
+def _scale_from_bounds(lb: Sequence[float], ub: Sequence[float]) -> np.ndarray:
+    out = []
+    for a, b in zip(lb, ub):
+        m = max([abs(v) for v in (a, b) if _finite(v)], default=0.0)
+        out.append(m if m > 0.0 else 1.0)
+    return np.array(out, dtype=float)
+
+
 @dataclass(frozen=True)
-class OCP:
-    """An optimal-control problem in the form of eqs. (43)-(44).
-
-    ``dynamics(x, u, t)`` returns the n_x components of f (list or CasADi vector);
-    ``running_cost(x, u, t)`` is the integrand g, ``terminal_cost(x0, xf, t0, tf)`` is Phi.
-    ``tf`` is a number (fixed final time) or a tuple ``(lo, hi)`` (free final time, lo > t0).
-    ``x0``/``xf`` items that are None are free. Bounds are lists (``+-inf`` allowed) or None.
-    ``x_scale``/``u_scale`` are the typical magnitudes of each state/control (default: the
-    largest finite bound magnitude, else 1); ``cost_scale`` the typical magnitude of J
-    (default: chosen at solve time from the guess). ``u_periodic`` flags angle controls: the
-    solution's control interpolation unwraps them (no 2 pi jump between nodes).
-
-    ``constants`` are fixed parameters c of the callables (the numbers of a physical model): where
-    given, each callable takes them as its last argument (``dynamics(x, u, t, c)``, ``running_cost(x,
-    u, t, c)``, ``terminal_cost(x0, xf, t0, tf, c)``). Their values, like the scales, bounds and
-    boundary values, are inputs of the NLP: problems that differ only in them share one NLP.
-    """
+class _Arc:
+    """What an :class:`OCP` and a :class:`Phase` share: x' = f on one arc of time with its sizes,
+    boundary values (``x0``/``xf`` items that are None are free), bounds (``+-inf`` allowed; None:
+    unbounded), costs (the integrand g and Phi), scales (the typical magnitude of each state and
+    control; default the largest finite bound magnitude, else 1) and the controls flagged in
+    ``u_periodic`` (angles: the solution's interpolation unwraps them). Checked alike: a bad
+    argument raises ParameterError naming ``<class>.<field>``."""
 
     dynamics: Callable[..., Any]
     n_x: int
     n_u: int
-    t0: float = 0.0
-    tf: float | tuple[float, float] = 1.0
     x0: Sequence[float | None] | None = None
     xf: Sequence[float | None] | None = None
     x_lb: Sequence[float] | None = None
@@ -180,34 +188,77 @@ class OCP:
     terminal_cost: Callable[..., Any] | None = None
     x_scale: Sequence[float] | None = None
     u_scale: Sequence[float] | None = None
-    cost_scale: float | None = None
     u_periodic: Sequence[bool] = ()
+
+    def _check_arc(self, counts: Sequence[tuple[str, int]] = ()) -> None:
+        """Check and normalise the shared fields (and the integer ``counts`` a subclass adds)."""
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        own = type(self).__name__
+        for name, least in (("n_x", 1), ("n_u", 0), *counts):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
+                raise ParameterError(f"{own}.{name} must be an integer", value=v, allowed=f">= {least}")
+            set_(name, int(v))
+        if not callable(self.dynamics):
+            raise ParameterError(f"{own}.dynamics must be callable, returning n_x expressions", value=self.dynamics)
+        for name in ("running_cost", "terminal_cost"):
+            _callable_or_none(own, name, getattr(self, name))
+        n_x, n_u, inf = self.n_x, self.n_u, math.inf
+        set_("x0", _vec("x0", self.x0, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
+        set_("xf", _vec("xf", self.xf, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
+        for name, n in (("x", n_x), ("u", n_u)):
+            lo, hi = _bounds_pair(own, name, getattr(self, f"{name}_lb"), getattr(self, f"{name}_ub"), n, -inf, inf)
+            set_(f"{name}_lb", lo)
+            set_(f"{name}_ub", hi)
+        for name in ("x0", "xf"):
+            for i, v in enumerate(getattr(self, name)):
+                if v is not None and not (math.isfinite(v) and self.x_lb[i] <= v <= self.x_ub[i]):
+                    raise ParameterError(f"{own}.{name}[{i}] must be finite and inside the state bounds", value=v,
+                                         allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
+        for name, n in (("x_scale", n_x), ("u_scale", n_u)):
+            v = _vec(name, getattr(self, name), n, allow_none_items=False, owner=own)
+            if v is not None and not all(0.0 < s < inf for s in v):
+                raise ParameterError(f"{own}.{name} must be positive and finite", value=v, allowed="0 < scale < inf")
+            set_(name, v)
+        set_("u_periodic", _flags(f"{own}.u_periodic", self.u_periodic, n_u))
+
+    @property
+    def state_control_scales(self) -> tuple[np.ndarray, np.ndarray]:
+        """x_scale and u_scale: given, else from the bounds."""
+        xs = np.asarray(self.x_scale, float) if self.x_scale is not None else _scale_from_bounds(self.x_lb, self.x_ub)
+        us = np.asarray(self.u_scale, float) if self.u_scale is not None else _scale_from_bounds(self.u_lb, self.u_ub)
+        return xs, us
+
+
+@dataclass(frozen=True)
+class OCP(_Arc):
+    """An optimal-control problem in the form of eqs. (43)-(44): an :class:`_Arc` from a fixed t0.
+
+    ``dynamics(x, u, t)`` returns the n_x components of f (list or CasADi vector);
+    ``running_cost(x, u, t)`` is the integrand g, ``terminal_cost(x0, xf, t0, tf)`` is Phi.
+    ``tf`` is a number (fixed final time) or a tuple ``(lo, hi)`` (free final time, lo > t0).
+    ``cost_scale`` is the typical magnitude of J (default: chosen at solve time from the guess).
+
+    ``constants`` are fixed parameters c of the callables (the numbers of a physical model): where
+    given, each callable takes them as its last argument (``dynamics(x, u, t, c)``, ``running_cost(x,
+    u, t, c)``, ``terminal_cost(x0, xf, t0, tf, c)``). Their values, like the scales, bounds and
+    boundary values, are inputs of the NLP: problems that differ only in them share one NLP.
+    """
+
+    t0: float = 0.0
+    tf: float | tuple[float, float] = 1.0
+    cost_scale: float | None = None
     constants: Sequence[float] = ()
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        set_("u_periodic", _flags("OCP.u_periodic", self.u_periodic, self.n_u))
+        self._check_arc()
         consts = _vec("constants", self.constants, len(tuple(self.constants)), allow_none_items=False)
         if not all(math.isfinite(v) for v in consts):
             raise ParameterError("OCP.constants must be finite", value=consts, allowed="finite floats")
         set_("constants", consts)
-        for name in ("n_x", "n_u"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (1 if name == "n_x" else 0):
-                raise ParameterError(f"OCP.{name} must be an integer", value=v,
-                                     allowed=">= 1" if name == "n_x" else ">= 0")
-            set_(name, int(v))
-        n_x, n_u = self.n_x, self.n_u
-        if not callable(self.dynamics):
-            raise ParameterError("OCP.dynamics must be callable (x, u, t) -> n_x expressions",
-                                 value=self.dynamics)
-        for name in ("running_cost", "terminal_cost"):
-            v = getattr(self, name)
-            if v is not None and not callable(v):
-                raise ParameterError(f"OCP.{name} must be callable or None", value=v)
         if self.running_cost is None and self.terminal_cost is None:
             raise ParameterError("OCP has no cost", allowed="running_cost and/or terminal_cost")
-        # times
         try:
             t0 = float(self.t0)
         except (TypeError, ValueError):
@@ -237,38 +288,9 @@ class OCP:
                 raise ParameterError("OCP.tf must be finite and exceed t0", value=self.tf,
                                      allowed=f"t0 = {t0} < tf < inf")
             set_("tf", tf)
-        # vectors
-        set_("x0", _vec("x0", self.x0, n_x, allow_none_items=True, default=(None,) * n_x))
-        set_("xf", _vec("xf", self.xf, n_x, allow_none_items=True, default=(None,) * n_x))
-        inf = math.inf
-        set_("x_lb", _vec("x_lb", self.x_lb, n_x, allow_none_items=False, default=(-inf,) * n_x))
-        set_("x_ub", _vec("x_ub", self.x_ub, n_x, allow_none_items=False, default=(inf,) * n_x))
-        set_("u_lb", _vec("u_lb", self.u_lb, n_u, allow_none_items=False, default=(-inf,) * n_u))
-        set_("u_ub", _vec("u_ub", self.u_ub, n_u, allow_none_items=False, default=(inf,) * n_u))
-        for lo_name, hi_name in (("x_lb", "x_ub"), ("u_lb", "u_ub")):
-            lo, hi = getattr(self, lo_name), getattr(self, hi_name)
-            for i, (a, b) in enumerate(zip(lo, hi)):
-                if a > b or a == inf or b == -inf:
-                    raise ParameterError(f"OCP.{lo_name}[{i}] exceeds OCP.{hi_name}[{i}]",
-                                         value=(a, b), allowed="lb <= ub, lb < inf, ub > -inf")
-        for name in ("x0", "xf"):
-            for i, v in enumerate(getattr(self, name)):
-                if v is None:
-                    continue
-                if not math.isfinite(v):
-                    raise ParameterError(f"OCP.{name}[{i}] must be finite or None", value=v)
-                if not self.x_lb[i] <= v <= self.x_ub[i]:
-                    raise ParameterError(f"OCP.{name}[{i}] lies outside the state bounds", value=v,
-                                         allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
-        for name, n in (("x_scale", n_x), ("u_scale", n_u)):
-            v = _vec(name, getattr(self, name), n, allow_none_items=False)
-            if v is not None and not all(0.0 < s < inf for s in v):
-                raise ParameterError(f"OCP.{name} must be positive and finite", value=v,
-                                     allowed="0 < scale < inf")
-            set_(name, v)
         if self.cost_scale is not None:
             c = float(self.cost_scale)
-            if not 0.0 < c < inf:
+            if not 0.0 < c < math.inf:
                 raise ParameterError("OCP.cost_scale must be positive and finite", value=c,
                                      allowed="0 < cost_scale < inf")
             set_("cost_scale", c)
@@ -503,18 +525,9 @@ def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function
                          value=repr(last), hint="write them with casadi/operator arithmetic")
 
 
-def _scale_from_bounds(lb: Sequence[float], ub: Sequence[float]) -> np.ndarray:
-    out = []
-    for a, b in zip(lb, ub):
-        m = max([abs(v) for v in (a, b) if _finite(v)], default=0.0)
-        out.append(m if m > 0.0 else 1.0)
-    return np.array(out, dtype=float)
-
-
 def _scales(ocp: OCP) -> tuple[np.ndarray, np.ndarray, float]:
     """x_scale, u_scale (given, else from the bounds) and the final-time scale of ``ocp``."""
-    xs = np.asarray(ocp.x_scale, float) if ocp.x_scale is not None else _scale_from_bounds(ocp.x_lb, ocp.x_ub)
-    us = np.asarray(ocp.u_scale, float) if ocp.u_scale is not None else _scale_from_bounds(ocp.u_lb, ocp.u_ub)
+    xs, us = ocp.state_control_scales
     lo, hi = ocp.tf_bounds
     return xs, us, max(abs(ocp.t0), abs(lo), abs(hi) if _finite(hi) else 0.0)
 
@@ -865,9 +878,9 @@ def _callable_or_none(owner: str, name: str, value) -> None:
 
 
 @dataclass(frozen=True)
-class Phase:
-    """One phase of a multi-phase problem: x' = f(x, u, p, t) on [t0, tf] (eqs. 43-44 with the
-    static parameters p of the :class:`Problem`).
+class Phase(_Arc):
+    """One phase of a multi-phase problem: an :class:`_Arc`, x' = f(x, u, p, t) on [t0, tf] (eqs.
+    43-44 with the static parameters p of the :class:`Problem`).
 
     ``dynamics(x, u, p, t)``, ``running_cost(x, u, p, t)`` (the integrand g) and
     ``terminal_cost(x0, xf, t0, tf, p)`` (Phi) as in :class:`OCP`, with p appended. ``t0`` and
@@ -878,20 +891,9 @@ class Phase:
     initial mesh (default: one interval of the ``nodes`` given to :func:`solve_problem`).
     """
 
-    dynamics: Callable[..., Any]
-    n_x: int
-    n_u: int
     t0: float | tuple[float, float] = 0.0
     tf: float | tuple[float, float] = 1.0
     duration: tuple[float, float] = (0.0, math.inf)
-    x0: Sequence[float | None] | None = None
-    xf: Sequence[float | None] | None = None
-    x_lb: Sequence[float] | None = None
-    x_ub: Sequence[float] | None = None
-    u_lb: Sequence[float] | None = None
-    u_ub: Sequence[float] | None = None
-    running_cost: Callable[..., Any] | None = None
-    terminal_cost: Callable[..., Any] | None = None
     path: Callable[..., Any] | None = None
     n_path: int = 0
     path_lb: Sequence[float] | None = None
@@ -900,23 +902,13 @@ class Phase:
     n_events: int = 0
     event_lb: Sequence[float] | None = None
     event_ub: Sequence[float] | None = None
-    x_scale: Sequence[float] | None = None
-    u_scale: Sequence[float] | None = None
-    u_periodic: Sequence[bool] = ()
     mesh: Mesh | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         own = "Phase"
-        for name, least in (("n_x", 1), ("n_u", 0), ("n_path", 0), ("n_events", 0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
-                raise ParameterError(f"Phase.{name} must be an integer", value=v, allowed=f">= {least}")
-            set_(name, int(v))
-        if not callable(self.dynamics):
-            raise ParameterError("Phase.dynamics must be callable (x, u, p, t) -> n_x expressions",
-                                 value=self.dynamics)
-        for name in ("running_cost", "terminal_cost", "path", "events"):
+        self._check_arc((("n_path", 0), ("n_events", 0)))
+        for name in ("path", "events"):
             _callable_or_none(own, name, getattr(self, name))
         for fn, n, name in ((self.path, self.n_path, "path"), (self.events, self.n_events, "events")):
             if (fn is None) != (n == 0):
@@ -931,40 +923,18 @@ class Phase:
         if self.tf[1] < self.t0[0] + d[0] or self.tf[0] > self.t0[1] + d[1]:
             raise ParameterError("Phase tf cannot follow t0 by the allowed duration", value=(self.t0, self.tf, d),
                                  allowed="t0 + duration overlapping tf")
-        n_x, n_u, inf = self.n_x, self.n_u, math.inf
-        set_("x0", _vec("x0", self.x0, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
-        set_("xf", _vec("xf", self.xf, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
-        for name, n, lo_default, hi_default in (("x", n_x, -inf, inf), ("u", n_u, -inf, inf),
-                                                 ("path", self.n_path, -inf, 0.0), ("event", self.n_events, 0.0, 0.0)):
-            lo = _vec(f"{name}_lb", getattr(self, f"{name}_lb"), n, allow_none_items=False,
-                      default=(lo_default,) * n, owner=own)
-            hi = _vec(f"{name}_ub", getattr(self, f"{name}_ub"), n, allow_none_items=False,
-                      default=(hi_default,) * n, owner=own)
-            for i, (a, b) in enumerate(zip(lo, hi)):
-                if a > b or a == inf or b == -inf:
-                    raise ParameterError(f"Phase.{name}_lb[{i}] exceeds Phase.{name}_ub[{i}]", value=(a, b),
-                                         allowed="lb <= ub, lb < inf, ub > -inf")
+        for name, n, lo_default, hi_default in (("path", self.n_path, -math.inf, 0.0), ("event", self.n_events, 0.0, 0.0)):
+            lo, hi = _bounds_pair(own, name, getattr(self, f"{name}_lb"), getattr(self, f"{name}_ub"), n,
+                                  lo_default, hi_default)
             set_(f"{name}_lb", lo)
             set_(f"{name}_ub", hi)
-        for name in ("x0", "xf"):
-            for i, v in enumerate(getattr(self, name)):
-                if v is not None and not (math.isfinite(v) and self.x_lb[i] <= v <= self.x_ub[i]):
-                    raise ParameterError(f"Phase.{name}[{i}] must be finite and inside the state bounds", value=v,
-                                         allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
-        for name, n in (("x_scale", n_x), ("u_scale", n_u)):
-            v = _vec(name, getattr(self, name), n, allow_none_items=False, owner=own)
-            if v is not None and not all(0.0 < s < inf for s in v):
-                raise ParameterError(f"Phase.{name} must be positive and finite", value=v, allowed="0 < scale < inf")
-            set_(name, v)
-        set_("u_periodic", _flags("Phase.u_periodic", self.u_periodic, n_u))
         if self.mesh is not None and not isinstance(self.mesh, Mesh):
             raise ParameterError("Phase.mesh must be a Mesh or None", value=type(self.mesh).__name__)
 
     @property
     def scales(self) -> tuple[np.ndarray, np.ndarray, float]:
         """x_scale, u_scale (given, else from the bounds) and the phase's time scale."""
-        xs = np.asarray(self.x_scale, float) if self.x_scale is not None else _scale_from_bounds(self.x_lb, self.x_ub)
-        us = np.asarray(self.u_scale, float) if self.u_scale is not None else _scale_from_bounds(self.u_lb, self.u_ub)
+        xs, us = self.state_control_scales
         ts = max([abs(v) for v in (*self.t0, *self.tf) if _finite(v)], default=0.0)
         return xs, us, ts if ts > 0.0 else 1.0
 
