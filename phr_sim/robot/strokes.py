@@ -78,8 +78,10 @@ STAGE_CLAIMS = {
 }
 
 
-#: The sections of :class:`Params` no stage model reads: parameters sets that differ only in them
-#: share one :class:`Stage` (and so one optimiser NLP, :func:`phr_sim.optimal.stages.transcription`).
+#: The sections of :class:`Params` no stage model reads: parameter sets that differ only in them
+#: share one :class:`Stage` (its windows integrated once). The optimiser's NLP is shared more
+#: widely, by every stage of a model structure whatever its parameters
+#: (:func:`phr_sim.optimal.stages.transcription`).
 NOT_IN_STAGE = ("foot", "valve", "chamber", "supply", "stroke_profile", "gait")
 
 
