@@ -237,7 +237,8 @@ class OCP(_Arc):
     ``dynamics(x, u, t)`` returns the n_x components of f (list or CasADi vector);
     ``running_cost(x, u, t)`` is the integrand g, ``terminal_cost(x0, xf, t0, tf)`` is Phi.
     ``tf`` is a number (fixed final time) or a tuple ``(lo, hi)`` (free final time, lo > t0).
-    ``cost_scale`` is the typical magnitude of J (default: chosen at solve time from the guess).
+    ``tf_scale`` is the typical magnitude of tf (default: the largest of |t0| and the finite |tf|
+    bounds), ``cost_scale`` that of J (default: chosen at solve time from the guess).
 
     ``constants`` are fixed parameters c of the callables (the numbers of a physical model): where
     given, each callable takes them as its last argument (``dynamics(x, u, t, c)``, ``running_cost(x,
@@ -247,6 +248,7 @@ class OCP(_Arc):
 
     t0: float = 0.0
     tf: float | tuple[float, float] = 1.0
+    tf_scale: float | None = None
     cost_scale: float | None = None
     constants: Sequence[float] = ()
 
@@ -288,12 +290,13 @@ class OCP(_Arc):
                 raise ParameterError("OCP.tf must be finite and exceed t0", value=self.tf,
                                      allowed=f"t0 = {t0} < tf < inf")
             set_("tf", tf)
-        if self.cost_scale is not None:
-            c = float(self.cost_scale)
-            if not 0.0 < c < math.inf:
-                raise ParameterError("OCP.cost_scale must be positive and finite", value=c,
-                                     allowed="0 < cost_scale < inf")
-            set_("cost_scale", c)
+        for name in ("tf_scale", "cost_scale"):
+            if getattr(self, name) is not None:
+                c = float(getattr(self, name))
+                if not 0.0 < c < math.inf:
+                    raise ParameterError(f"OCP.{name} must be positive and finite", value=c,
+                                         allowed=f"0 < {name} < inf")
+                set_(name, c)
         _symbolic_functions(self)   # checks the callables' output sizes
 
     @property
@@ -528,6 +531,8 @@ def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function
 def _scales(ocp: OCP) -> tuple[np.ndarray, np.ndarray, float]:
     """x_scale, u_scale (given, else from the bounds) and the final-time scale of ``ocp``."""
     xs, us = ocp.state_control_scales
+    if ocp.tf_scale is not None:
+        return xs, us, ocp.tf_scale
     lo, hi = ocp.tf_bounds
     return xs, us, max(abs(ocp.t0), abs(lo), abs(hi) if _finite(hi) else 0.0)
 

@@ -166,9 +166,9 @@ def _final_time(x0, xf, t0, tf, c):
 
 
 def _ocp(st: Stage, formulation: str, tf, p_lo: float, p_hi: float, omega_limit: float | None,
-         u_scale: float | None = None) -> gpm.OCP:
+         u_scale: float | None = None, tf_scale: float | None = None) -> gpm.OCP:
     """Stage ``st``'s problem in ``formulation``; the control scale is ``u_scale`` MPa (default:
-    the larger pressure bound)."""
+    the larger pressure bound), the final time's ``tf_scale`` (default: from the tf bounds)."""
     lo, hi = sorted((st.theta_start, st.theta_end))
     w = math.inf if omega_limit is None else omega_limit
     rest = formulation == "rest-to-rest"
@@ -180,7 +180,7 @@ def _ocp(st: Stage, formulation: str, tf, p_lo: float, p_hi: float, omega_limit:
         running_cost=_pressure_squared if formulation != "min-time" else None,
         terminal_cost=_final_time if formulation == "min-time" else None,
         x_scale=[max(abs(lo), abs(hi)), 10.0],
-        u_scale=[max(abs(p_lo), abs(p_hi)) / MPA if u_scale is None else u_scale],
+        u_scale=[max(abs(p_lo), abs(p_hi)) / MPA if u_scale is None else u_scale], tf_scale=tf_scale,
         constants=st.model.constants,
     )
 
@@ -271,7 +271,9 @@ def optimise(
         guess, tf_guess = _guess_from_stroke(st, p_max, win.fastest.t_s), win.fastest.t_s
     else:
         guess, tf_guess = None, None
-    ocp = _ocp(st, formulation, tf_arg, *bounds, omega_limit, u_scale=1.0)
+    # scales: the control in MPa, the final time in the paper's stage time (10 s free)
+    time_scale = 10.0 if formulation == "min-time" else st.claim.tf_s
+    ocp = _ocp(st, formulation, tf_arg, *bounds, omega_limit, u_scale=1.0, tf_scale=time_scale)
     try:
         sol = gpm.transcription(ocp, nodes).solve_ocp(ocp, guess, tf_guess=tf_guess)
     except (Infeasible, NotConverged) as exc:

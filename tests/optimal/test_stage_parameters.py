@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import pytest
 
-from phr_sim import cli
+from phr_sim import cli, params
 from phr_sim.optimal import gpm, stages
 from phr_sim.params import Params
 from phr_sim.robot import strokes
@@ -62,6 +62,13 @@ REFERENCE = {
     ('geometry', 'min-time', 3): (0.015550401087654722, 0.015550401087654722, -1.0497311515256946, 43.227452465828094),
     ('geometry', 'min-time', 4): (0.15492031396658995, 0.15492031396658995, -1.0847295986948762, 5.355064362666052),
 }
+#: The closed-gait design's four stages (paper formulation) at 4198d97, as ``REFERENCE``.
+CLOSED_GAIT_REFERENCE = {
+    1: (0.04970987870234169, 0.0011207115709258803, -1.3922706561447908, -13.977724339962652),
+    2: (0.08547958539933853, 0.0019275620058138191, -1.163316785582781, -9.533326535282763),
+    3: (0.0417802748603161, 0.0009421601140127597, -1.0497311515256946, 16.03966533504004),
+    4: (0.7000000000000001, 0.019736187536045197, -0.7556469631355918, 1.7338991748203127),
+}
 #: ``phr optimise --stage all --json`` at 4198d97, the stage fields ``CLI_KEYS`` of each stage.
 CLI_KEYS = ('tf_s', 'p_min_MPa', 'p_max_MPa', 'p_mean_MPa', 'objective', 'theta_end_deg', 'omega_end_rad_s', 'arrival_speed_m_s')
 CLI_REFERENCE = {
@@ -81,13 +88,25 @@ def _close(a: float, b: float) -> bool:
 @pytest.mark.parametrize("formulation", list(ACTUATION))
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_stage_results_equal_the_previous_path(variant, formulation):
-    """tf, J, theta(tf) and omega(tf) of every stage equal the values of the previous path to 1e-9."""
+    """tf, J, theta(tf) and omega(tf) of every stage equal the values of the previous path to 1e-9;
+    a fixed tf to the last bit (a walk's valve program is cut at it: one ulp moves a step boundary)."""
     for n in (1, 2, 3, 4):
         r = stages.optimise(n, formulation, ACTUATION[formulation], params=VARIANTS[variant])
         got = (r.tf_s, r.objective, r.theta_end(), r.omega_end())
         want = REFERENCE[(variant, formulation, n)]
         assert r.feasible
         assert all(_close(a, b) for a, b in zip(got, want)), (n, got, want)
+        assert formulation == "min-time" or r.tf_s == want[0], (n, r.tf_s, want[0])
+
+
+def test_closed_gait_stages_equal_the_previous_path():
+    """The closed-gait design (stage 4 takes 0.7 s, not the paper's 0.3 s): as above, tf to the
+    last bit (its README walk moved by 0.6 % when tf came out one ulp lower)."""
+    p = params.load("closed_gait")
+    for n, want in CLOSED_GAIT_REFERENCE.items():
+        r = stages.optimise(n, params=p)
+        got = (r.tf_s, r.objective, r.theta_end(), r.omega_end())
+        assert all(_close(a, b) for a, b in zip(got, want)) and r.tf_s == want[0], (n, got, want)
 
 
 def test_a_parameter_change_rebuilds_no_nlp():
