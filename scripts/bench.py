@@ -150,7 +150,7 @@ def _script(name: str):
 
 SECTIONS = {
     "kinematics": bench_kinematics,
-    "gpm": lambda: _script("bench_gpm").bench_gpm(),
+    "gpm": lambda: _script("bench_gpm").main([]),
     "twin": lambda: _script("bench_twin").bench_twin(),
     "run": bench_run,
     "walk": bench_walk,
