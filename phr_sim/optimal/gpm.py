@@ -62,11 +62,13 @@ __all__ = [
     "transcribe_problem",
     "solve_problem",
     "phase_of",
+    "problem_of",
     "build_count",
     "SolverOptions",
     "Solution",
     "Transcription",
     "transcribe",
+    "transcription",
     "solve",
     "Infeasible",
     "NotConverged",
@@ -121,10 +123,6 @@ def _flags(name: str, value, n) -> tuple[bool, ...]:
     return tuple(bool(v) for v in items)
 
 
-def _finite(v: float) -> bool:
-    return abs(v) < _BIG
-
-
 def _as_column(expr, n: int, what: str):
     """A CasADi column of n rows from a list/tuple of expressions or a CasADi/NumPy vector."""
     if isinstance(expr, (list, tuple)):
@@ -144,25 +142,42 @@ def _as_column(expr, n: int, what: str):
     return ca.reshape(e, n, 1)
 
 
-@dataclass(frozen=True)
-class OCP:
-    """An optimal-control problem in the form of eqs. (43)-(44).
+def _finite(v: float) -> bool:
+    return abs(v) < _BIG
 
-    ``dynamics(x, u, t)`` returns the n_x components of f (list or CasADi vector);
-    ``running_cost(x, u, t)`` is the integrand g, ``terminal_cost(x0, xf, t0, tf)`` is Phi.
-    ``tf`` is a number (fixed final time) or a tuple ``(lo, hi)`` (free final time, lo > t0).
-    ``x0``/``xf`` items that are None are free. Bounds are lists (``+-inf`` allowed) or None.
-    ``x_scale``/``u_scale`` are the typical magnitudes of each state/control (default: the
-    largest finite bound magnitude, else 1); ``cost_scale`` the typical magnitude of J
-    (default: chosen at solve time from the guess). ``u_periodic`` flags angle controls: the
-    solution's control interpolation unwraps them (no 2 pi jump between nodes).
-    """
+
+def _bounds_pair(owner: str, name: str, lo, hi, n: int, lo_default: float, hi_default: float) -> tuple[tuple, tuple]:
+    """``lo`` and ``hi`` as n floats each (defaults where None), ``lo <= hi``, ``lo < inf``, ``hi > -inf``."""
+    inf = math.inf
+    lo = _vec(f"{name}_lb", lo, n, allow_none_items=False, default=(lo_default,) * n, owner=owner)
+    hi = _vec(f"{name}_ub", hi, n, allow_none_items=False, default=(hi_default,) * n, owner=owner)
+    for i, (a, b) in enumerate(zip(lo, hi)):
+        if a > b or a == inf or b == -inf:
+            raise ParameterError(f"{owner}.{name}_lb[{i}] exceeds {owner}.{name}_ub[{i}]", value=(a, b),
+                                 allowed="lb <= ub, lb < inf, ub > -inf")
+    return lo, hi
+
+
+def _scale_from_bounds(lb: Sequence[float], ub: Sequence[float]) -> np.ndarray:
+    out = []
+    for a, b in zip(lb, ub):
+        m = max([abs(v) for v in (a, b) if _finite(v)], default=0.0)
+        out.append(m if m > 0.0 else 1.0)
+    return np.array(out, dtype=float)
+
+
+@dataclass(frozen=True)
+class _Arc:
+    """What an :class:`OCP` and a :class:`Phase` share: x' = f on one arc of time with its sizes,
+    boundary values (``x0``/``xf`` items that are None are free), bounds (``+-inf`` allowed; None:
+    unbounded), costs (the integrand g and Phi), scales (the typical magnitude of each state and
+    control; default the largest finite bound magnitude, else 1) and the controls flagged in
+    ``u_periodic`` (angles: the solution's interpolation unwraps them). Checked alike: a bad
+    argument raises ParameterError naming ``<class>.<field>``."""
 
     dynamics: Callable[..., Any]
     n_x: int
     n_u: int
-    t0: float = 0.0
-    tf: float | tuple[float, float] = 1.0
     x0: Sequence[float | None] | None = None
     xf: Sequence[float | None] | None = None
     x_lb: Sequence[float] | None = None
@@ -173,29 +188,79 @@ class OCP:
     terminal_cost: Callable[..., Any] | None = None
     x_scale: Sequence[float] | None = None
     u_scale: Sequence[float] | None = None
-    cost_scale: float | None = None
     u_periodic: Sequence[bool] = ()
+
+    def _check_arc(self, counts: Sequence[tuple[str, int]] = ()) -> None:
+        """Check and normalise the shared fields (and the integer ``counts`` a subclass adds)."""
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        own = type(self).__name__
+        for name, least in (("n_x", 1), ("n_u", 0), *counts):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
+                raise ParameterError(f"{own}.{name} must be an integer", value=v, allowed=f">= {least}")
+            set_(name, int(v))
+        if not callable(self.dynamics):
+            raise ParameterError(f"{own}.dynamics must be callable, returning n_x expressions", value=self.dynamics)
+        for name in ("running_cost", "terminal_cost"):
+            _callable_or_none(own, name, getattr(self, name))
+        n_x, n_u, inf = self.n_x, self.n_u, math.inf
+        set_("x0", _vec("x0", self.x0, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
+        set_("xf", _vec("xf", self.xf, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
+        for name, n in (("x", n_x), ("u", n_u)):
+            lo, hi = _bounds_pair(own, name, getattr(self, f"{name}_lb"), getattr(self, f"{name}_ub"), n, -inf, inf)
+            set_(f"{name}_lb", lo)
+            set_(f"{name}_ub", hi)
+        for name in ("x0", "xf"):
+            for i, v in enumerate(getattr(self, name)):
+                if v is not None and not (math.isfinite(v) and self.x_lb[i] <= v <= self.x_ub[i]):
+                    raise ParameterError(f"{own}.{name}[{i}] must be finite and inside the state bounds", value=v,
+                                         allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
+        for name, n in (("x_scale", n_x), ("u_scale", n_u)):
+            v = _vec(name, getattr(self, name), n, allow_none_items=False, owner=own)
+            if v is not None and not all(0.0 < s < inf for s in v):
+                raise ParameterError(f"{own}.{name} must be positive and finite", value=v, allowed="0 < scale < inf")
+            set_(name, v)
+        set_("u_periodic", _flags(f"{own}.u_periodic", self.u_periodic, n_u))
+
+    @property
+    def state_control_scales(self) -> tuple[np.ndarray, np.ndarray]:
+        """x_scale and u_scale: given, else from the bounds."""
+        xs = np.asarray(self.x_scale, float) if self.x_scale is not None else _scale_from_bounds(self.x_lb, self.x_ub)
+        us = np.asarray(self.u_scale, float) if self.u_scale is not None else _scale_from_bounds(self.u_lb, self.u_ub)
+        return xs, us
+
+
+@dataclass(frozen=True)
+class OCP(_Arc):
+    """An optimal-control problem in the form of eqs. (43)-(44): an :class:`_Arc` from a fixed t0.
+
+    ``dynamics(x, u, t)`` returns the n_x components of f (list or CasADi vector);
+    ``running_cost(x, u, t)`` is the integrand g, ``terminal_cost(x0, xf, t0, tf)`` is Phi.
+    ``tf`` is a number (fixed final time) or a tuple ``(lo, hi)`` (free final time, lo > t0).
+    ``tf_scale`` is the typical magnitude of tf (default: the largest of |t0| and the finite |tf|
+    bounds), ``cost_scale`` that of J (default: chosen at solve time from the guess).
+
+    ``constants`` are fixed parameters c of the callables (the numbers of a physical model): where
+    given, each callable takes them as its last argument (``dynamics(x, u, t, c)``, ``running_cost(x,
+    u, t, c)``, ``terminal_cost(x0, xf, t0, tf, c)``). Their values, like the scales, bounds and
+    boundary values, are inputs of the NLP: problems that differ only in them share one NLP.
+    """
+
+    t0: float = 0.0
+    tf: float | tuple[float, float] = 1.0
+    tf_scale: float | None = None
+    cost_scale: float | None = None
+    constants: Sequence[float] = ()
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        set_("u_periodic", _flags("OCP.u_periodic", self.u_periodic, self.n_u))
-        for name in ("n_x", "n_u"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (1 if name == "n_x" else 0):
-                raise ParameterError(f"OCP.{name} must be an integer", value=v,
-                                     allowed=">= 1" if name == "n_x" else ">= 0")
-            set_(name, int(v))
-        n_x, n_u = self.n_x, self.n_u
-        if not callable(self.dynamics):
-            raise ParameterError("OCP.dynamics must be callable (x, u, t) -> n_x expressions",
-                                 value=self.dynamics)
-        for name in ("running_cost", "terminal_cost"):
-            v = getattr(self, name)
-            if v is not None and not callable(v):
-                raise ParameterError(f"OCP.{name} must be callable or None", value=v)
+        self._check_arc()
+        consts = _vec("constants", self.constants, len(tuple(self.constants)), allow_none_items=False)
+        if not all(math.isfinite(v) for v in consts):
+            raise ParameterError("OCP.constants must be finite", value=consts, allowed="finite floats")
+        set_("constants", consts)
         if self.running_cost is None and self.terminal_cost is None:
             raise ParameterError("OCP has no cost", allowed="running_cost and/or terminal_cost")
-        # times
         try:
             t0 = float(self.t0)
         except (TypeError, ValueError):
@@ -225,41 +290,13 @@ class OCP:
                 raise ParameterError("OCP.tf must be finite and exceed t0", value=self.tf,
                                      allowed=f"t0 = {t0} < tf < inf")
             set_("tf", tf)
-        # vectors
-        set_("x0", _vec("x0", self.x0, n_x, allow_none_items=True, default=(None,) * n_x))
-        set_("xf", _vec("xf", self.xf, n_x, allow_none_items=True, default=(None,) * n_x))
-        inf = math.inf
-        set_("x_lb", _vec("x_lb", self.x_lb, n_x, allow_none_items=False, default=(-inf,) * n_x))
-        set_("x_ub", _vec("x_ub", self.x_ub, n_x, allow_none_items=False, default=(inf,) * n_x))
-        set_("u_lb", _vec("u_lb", self.u_lb, n_u, allow_none_items=False, default=(-inf,) * n_u))
-        set_("u_ub", _vec("u_ub", self.u_ub, n_u, allow_none_items=False, default=(inf,) * n_u))
-        for lo_name, hi_name in (("x_lb", "x_ub"), ("u_lb", "u_ub")):
-            lo, hi = getattr(self, lo_name), getattr(self, hi_name)
-            for i, (a, b) in enumerate(zip(lo, hi)):
-                if a > b or a == inf or b == -inf:
-                    raise ParameterError(f"OCP.{lo_name}[{i}] exceeds OCP.{hi_name}[{i}]",
-                                         value=(a, b), allowed="lb <= ub, lb < inf, ub > -inf")
-        for name in ("x0", "xf"):
-            for i, v in enumerate(getattr(self, name)):
-                if v is None:
-                    continue
-                if not math.isfinite(v):
-                    raise ParameterError(f"OCP.{name}[{i}] must be finite or None", value=v)
-                if not self.x_lb[i] <= v <= self.x_ub[i]:
-                    raise ParameterError(f"OCP.{name}[{i}] lies outside the state bounds", value=v,
-                                         allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
-        for name, n in (("x_scale", n_x), ("u_scale", n_u)):
-            v = _vec(name, getattr(self, name), n, allow_none_items=False)
-            if v is not None and not all(0.0 < s < inf for s in v):
-                raise ParameterError(f"OCP.{name} must be positive and finite", value=v,
-                                     allowed="0 < scale < inf")
-            set_(name, v)
-        if self.cost_scale is not None:
-            c = float(self.cost_scale)
-            if not 0.0 < c < inf:
-                raise ParameterError("OCP.cost_scale must be positive and finite", value=c,
-                                     allowed="0 < cost_scale < inf")
-            set_("cost_scale", c)
+        for name in ("tf_scale", "cost_scale"):
+            if getattr(self, name) is not None:
+                c = float(getattr(self, name))
+                if not 0.0 < c < math.inf:
+                    raise ParameterError(f"OCP.{name} must be positive and finite", value=c,
+                                         allowed=f"0 < {name} < inf")
+                set_(name, c)
         _symbolic_functions(self)   # checks the callables' output sizes
 
     @property
@@ -309,7 +346,28 @@ class SolverOptions:
                           "mu_init": 1e-6})
         ipopt.update(dict(self.ipopt))
         return {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
-                "show_eval_warnings": False, "calc_lam_p": False}
+                "show_eval_warnings": False, "calc_lam_p": False, "no_nlp_grad": True}
+
+
+def _derivatives(nlp: dict, linear, nonlinear: Sequence) -> dict:
+    """IPOPT's derivative functions (the ``grad_f``, ``jac_g`` and ``hess_lag`` options of
+    ``nlpsol``) for an NLP whose constraints are ``g = linear - vertcat(*nonlinear)``.
+
+    The Jacobian is taken part by part: each part needs a few AD sweeps (the linear part's
+    derivative is constant; the dynamics at one node depend on that node's variables; the
+    quadrature has few rows), where ``g`` as a whole, whose rows all meet the dense matrix of eq.
+    (52), needs one sweep per variable. The Hessian of the Lagrangian ``lam_f f + lam_g^T g``
+    leaves out the linear part, which has none.
+    """
+    x, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+    sym = type(x)
+    lam_f, lam_g = sym.sym("lam_f"), sym.sym("lam_g", g.numel())
+    jac = ca.jacobian(linear, x) - ca.vertcat(*[ca.jacobian(part, x) for part in nonlinear])
+    hess = ca.triu(ca.hessian(lam_f * f - ca.dot(lam_g, ca.vertcat(*nonlinear)), x)[0])
+    return {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
+            "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+                                    ["triu_hess_gamma_x_x"])}
 
 
 # --------------------------------------------------------------------------------------------
@@ -444,22 +502,24 @@ class Solution:
 # Transcription
 # --------------------------------------------------------------------------------------------
 def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function, type]:
-    """CasADi Functions f(x, u, t), g(x, u, t) and Phi(x0, xf, t0, tf) built from the callables.
+    """CasADi Functions f(x, u, t, c), g(x, u, t, c) and Phi(x0, xf, t0, tf, c) built from the
+    callables (c: the OCP's constants, passed on only where it has any).
 
     SX is tried first (fast, fully expanded NLP); MX is used where a callable needs it.
     """
     last = None
     for sym in (ca.SX, ca.MX):
         try:
-            x, u, t = sym.sym("x", ocp.n_x), sym.sym("u", ocp.n_u), sym.sym("t")
+            x, u, t, c = sym.sym("x", ocp.n_x), sym.sym("u", ocp.n_u), sym.sym("t"), sym.sym("c", len(ocp.constants))
             x0, xf, t0, tf = sym.sym("x0", ocp.n_x), sym.sym("xf", ocp.n_x), sym.sym("t0"), sym.sym("tf")
-            fx = _as_column(ocp.dynamics(x, u, t), ocp.n_x, "dynamics")
-            gx = (_as_column(ocp.running_cost(x, u, t), 1, "running_cost")
+            extra = (c,) if ocp.constants else ()
+            fx = _as_column(ocp.dynamics(x, u, t, *extra), ocp.n_x, "dynamics")
+            gx = (_as_column(ocp.running_cost(x, u, t, *extra), 1, "running_cost")
                   if ocp.running_cost is not None else sym(1, 1))
-            phi = (_as_column(ocp.terminal_cost(x0, xf, t0, tf), 1, "terminal_cost")
+            phi = (_as_column(ocp.terminal_cost(x0, xf, t0, tf, *extra), 1, "terminal_cost")
                    if ocp.terminal_cost is not None else sym(1, 1))
-            return (ca.Function("f", [x, u, t], [fx]), ca.Function("g", [x, u, t], [gx]),
-                    ca.Function("phi", [x0, xf, t0, tf], [phi]), sym)
+            return (ca.Function("f", [x, u, t, c], [fx]), ca.Function("g", [x, u, t, c], [gx]),
+                    ca.Function("phi", [x0, xf, t0, tf, c], [phi]), sym)
         except ParameterError:
             raise
         except Exception as exc:  # noqa: BLE001 - the callable may not take SX; try MX
@@ -468,18 +528,11 @@ def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function
                          value=repr(last), hint="write them with casadi/operator arithmetic")
 
 
-def _scale_from_bounds(lb: Sequence[float], ub: Sequence[float]) -> np.ndarray:
-    out = []
-    for a, b in zip(lb, ub):
-        m = max([abs(v) for v in (a, b) if _finite(v)], default=0.0)
-        out.append(m if m > 0.0 else 1.0)
-    return np.array(out, dtype=float)
-
-
 def _scales(ocp: OCP) -> tuple[np.ndarray, np.ndarray, float]:
     """x_scale, u_scale (given, else from the bounds) and the final-time scale of ``ocp``."""
-    xs = np.asarray(ocp.x_scale, float) if ocp.x_scale is not None else _scale_from_bounds(ocp.x_lb, ocp.x_ub)
-    us = np.asarray(ocp.u_scale, float) if ocp.u_scale is not None else _scale_from_bounds(ocp.u_lb, ocp.u_ub)
+    xs, us = ocp.state_control_scales
+    if ocp.tf_scale is not None:
+        return xs, us, ocp.tf_scale
     lo, hi = ocp.tf_bounds
     return xs, us, max(abs(ocp.t0), abs(lo), abs(hi) if _finite(hi) else 0.0)
 
@@ -493,7 +546,8 @@ class Transcription:
 
     Constraints: collocation eq. (53) for k = 1..n (rows divided by x_scale), then the
     quadrature terminal constraint eq. (55). Boundary values, bounds and tf enter as variable
-    bounds (a fixed tf is a variable with lo == hi), t0 and the cost scale as NLP parameters,
+    bounds (a fixed tf is a variable with lo == hi); t0, the cost scale, the scales and the OCP's
+    constants as NLP parameters ``P = [t0, cost_scale, tf_scale, x_scale, u_scale, constants]``,
     so :meth:`solve` never rebuilds anything.
     """
 
@@ -505,36 +559,38 @@ class Transcription:
             raise ParameterError("options must be a SolverOptions", value=options)
         t_start = time.perf_counter()
         self.ocp, self.nodes, self.options = ocp, int(nodes), options
-        n, nx, nu = self.nodes, ocp.n_x, ocp.n_u
+        n, nx, nu, nc = self.nodes, ocp.n_x, ocp.n_u, len(ocp.constants)
         self.tau, self.w = lg_nodes(n)
         self.D = differentiation_matrix(n)
-        self.x_scale, self.u_scale, self.tf_scale = _scales(ocp)
+        self.scales = _scales(ocp)
         f_fun, g_fun, phi_fun, sym = _symbolic_functions(ocp)
 
         nX, nU = nx * (n + 1), nu * n
         self.n_w = nX + nU + nx + 1
         w = sym.sym("w", self.n_w)
-        p = sym.sym("p", 2)                   # [t0, cost_scale]
-        t0, cscale = p[0], p[1]
-        xs = ca.DM(self.x_scale)
-        us = ca.DM(self.u_scale)
+        p = sym.sym("P", 3 + nx + nu + nc)    # [t0, cost_scale, tf_scale, x_scale, u_scale, constants]
+        t0, cscale, ts = p[0], p[1], p[2]
+        xs, us, c = p[3:3 + nx], p[3 + nx:3 + nx + nu], p[3 + nx + nu:]
         X = ca.reshape(w[:nX], nx, n + 1) * ca.repmat(xs, 1, n + 1)
         U = ca.reshape(w[nX:nX + nU], nu, n) * ca.repmat(us, 1, n) if nu else sym(0, n)
         Xf = w[nX + nU:nX + nU + nx] * xs
-        tf = w[-1] * self.tf_scale
+        tf = w[-1] * ts
         half = (tf - t0) / 2.0                                        # eqs. (47), (53), (55), (56)
         tk = ca.DM(self.tau).T * half + (tf + t0) / 2.0               # eq. (45) inverted
-        F = f_fun.map(n)(X[:, 1:], U, tk)                             # (nx, n)
-        G = g_fun.map(n)(X[:, 1:], U, tk)                             # (1, n)
+        F = f_fun.map(n)(X[:, 1:], U, tk, c)                          # (nx, n)
+        G = g_fun.map(n)(X[:, 1:], U, tk, c)                          # (1, n)
         Dm = ca.DM(self.D)
         coll = (ca.mtimes(X, Dm.T) - half * F) / ca.repmat(xs, 1, n)  # eq. (53), row-scaled
         wk = ca.DM(self.w)
         quad = (Xf - X[:, 0] - half * ca.mtimes(F, wk)) / xs          # eq. (55)
-        J = phi_fun(X[:, 0], Xf, t0, tf) + half * ca.mtimes(G, wk)    # eq. (56)
+        J = phi_fun(X[:, 0], Xf, t0, tf, c) + half * ca.mtimes(G, wk)  # eq. (56)
         g = ca.vertcat(ca.vec(coll), quad)
         self.n_g = g.numel()
         nlp = {"x": w, "p": p, "f": J / cscale, "g": g}
-        self._solver = ca.nlpsol("gpm", "ipopt", nlp, options.casadi_options())
+        xsn = ca.repmat(xs, 1, n)
+        self._derivatives = _derivatives(nlp, ca.vertcat(ca.vec(ca.mtimes(X, Dm.T) / xsn), (Xf - X[:, 0]) / xs),
+                                         (ca.vec(half * F / xsn), half * ca.mtimes(F, wk) / xs))
+        self._solver = ca.nlpsol("gpm", "ipopt", nlp, {**options.casadi_options(), **self._derivatives})
         self._warm_solver = None
         self._nlp = nlp
         self._J = ca.Function("J", [w, p], [J])
@@ -544,20 +600,27 @@ class Transcription:
         self.build_time = time.perf_counter() - t_start
 
     # ---- layout helpers ------------------------------------------------------------------
-    def _pack(self, X: np.ndarray, U: np.ndarray, Xf: np.ndarray, tf: float) -> np.ndarray:
-        xs, us = self.x_scale[:, None], self.u_scale[:, None]
-        return np.concatenate([(X / xs).ravel(order="F"), (U / us).ravel(order="F"),
-                               Xf / self.x_scale, [tf / self.tf_scale]])
+    @staticmethod
+    def _parameters(ocp: OCP, cost_scale: float, scales) -> np.ndarray:
+        """The NLP parameters P for ``ocp`` with these scales (x_scale, u_scale, tf_scale)."""
+        xs, us, ts = scales
+        return np.concatenate([[ocp.t0, cost_scale, ts], xs, us, ocp.constants])
 
-    def _unpack(self, w: np.ndarray):
+    def _pack(self, X: np.ndarray, U: np.ndarray, Xf: np.ndarray, tf: float, scales) -> np.ndarray:
+        xs, us, ts = scales
+        return np.concatenate([(X / xs[:, None]).ravel(order="F"), (U / us[:, None]).ravel(order="F"),
+                               Xf / xs, [tf / ts]])
+
+    def _unpack(self, w: np.ndarray, scales):
         nx, nu, n = self.ocp.n_x, self.ocp.n_u, self.nodes
         nX, nU = self._layout
-        X = w[:nX].reshape((nx, n + 1), order="F") * self.x_scale[:, None]
-        U = w[nX:nX + nU].reshape((nu, n), order="F") * self.u_scale[:, None]
-        Xf = w[nX + nU:nX + nU + nx] * self.x_scale
-        return X, U, Xf, float(w[-1] * self.tf_scale)
+        xs, us, ts = scales
+        X = w[:nX].reshape((nx, n + 1), order="F") * xs[:, None]
+        U = w[nX:nX + nU].reshape((nu, n), order="F") * us[:, None]
+        Xf = w[nX + nU:nX + nU + nx] * xs
+        return X, U, Xf, float(w[-1] * ts)
 
-    def _bounds(self, ocp: OCP) -> tuple[np.ndarray, np.ndarray]:
+    def _bounds(self, ocp: OCP, scales) -> tuple[np.ndarray, np.ndarray]:
         n = self.nodes
         xl, xu = np.array(ocp.x_lb), np.array(ocp.x_ub)
         Xl, Xu = np.tile(xl[:, None], (1, n + 1)), np.tile(xu[:, None], (1, n + 1))
@@ -571,16 +634,14 @@ class Transcription:
         Ul = np.tile(np.array(ocp.u_lb)[:, None], (1, n))
         Uu = np.tile(np.array(ocp.u_ub)[:, None], (1, n))
         lo, hi = ocp.tf_bounds
-        lbw = self._pack(Xl, Ul, Xfl, lo)
-        ubw = self._pack(Xu, Uu, Xfu, hi)
-        return lbw, ubw
+        return self._pack(Xl, Ul, Xfl, lo, scales), self._pack(Xu, Uu, Xfu, hi, scales)
 
     def times(self, t0: float, tf: float) -> np.ndarray:
         """The n LG times for the interval [t0, tf] (eq. 45 inverted)."""
         return (tf - t0) / 2.0 * self.tau + (tf + t0) / 2.0
 
     # ---- guess ----------------------------------------------------------------------------
-    def _guess(self, ocp: OCP, guess, tf_guess: float | None) -> tuple[np.ndarray, bool]:
+    def _guess(self, ocp: OCP, guess, tf_guess: float | None, scales) -> tuple[np.ndarray, bool]:
         n, nx, nu = self.nodes, ocp.n_x, ocp.n_u
         lo, hi = ocp.tf_bounds
         warm = False
@@ -626,13 +687,14 @@ class Transcription:
         xl, xu = np.array(ocp.x_lb)[:, None], np.array(ocp.x_ub)[:, None]
         Xall = np.clip(Xall, xl, xu)
         U = np.clip(U, np.array(ocp.u_lb)[:, None], np.array(ocp.u_ub)[:, None]) if nu else U
-        return self._pack(Xall[:, :-1], U, Xall[:, -1], tf_guess), warm
+        return self._pack(Xall[:, :-1], U, Xall[:, -1], tf_guess, scales), warm
 
     # ---- solve ----------------------------------------------------------------------------
     def solve(self, guess=None, *, x0=None, xf=None, x_lb=None, x_ub=None, u_lb=None, u_ub=None,
               t0: float | None = None, tf=None, tf_guess: float | None = None,
-              cost_scale: float | None = None, raise_on_failure: bool = True) -> Solution:
-        """Solve the NLP with new boundary values, bounds, t0/tf or guess; nothing is rebuilt.
+              cost_scale: float | None = None, constants=None, raise_on_failure: bool = True) -> Solution:
+        """Solve the NLP with new boundary values, bounds, t0/tf, constants or guess; nothing is
+        rebuilt (the scales stay the built OCP's; :meth:`solve_ocp` takes another OCP's).
 
         ``guess``: None (linear from x0 to xf, controls mid-bound), a callable t -> (x, u) or a
         previous :class:`Solution` (interpolated onto these nodes in normalised time; with the
@@ -641,22 +703,36 @@ class Transcription:
         (one attempt, no retries: :func:`solve` retries), unless ``raise_on_failure`` is False
         (then ``success`` is False).
         """
-        changes = {k: v for k, v in dict(x0=x0, xf=xf, x_lb=x_lb, x_ub=x_ub, u_lb=u_lb, u_ub=u_ub,
-                                          t0=t0, tf=tf, cost_scale=cost_scale).items() if v is not None}
+        changes = {k: v for k, v in dict(x0=x0, xf=xf, x_lb=x_lb, x_ub=x_ub, u_lb=u_lb, u_ub=u_ub, t0=t0, tf=tf,
+                                          cost_scale=cost_scale, constants=constants).items() if v is not None}
         ocp = replace(self.ocp, **changes) if changes else self.ocp
-        return self._solve(ocp, guess, tf_guess, raise_on_failure)
+        return self._solve(ocp, guess, tf_guess, raise_on_failure, self.scales)
 
-    def _solve(self, ocp: OCP, guess, tf_guess, raise_on_failure: bool) -> Solution:
-        lbw, ubw = self._bounds(ocp)
-        w0, warm = self._guess(ocp, guess, tf_guess)
-        p_t0 = ocp.t0
-        scale = ocp.cost_scale if ocp.cost_scale is not None else self._auto_cost_scale(w0, p_t0)
-        args = dict(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0, p=[p_t0, scale])
+    def solve_ocp(self, ocp: OCP, guess=None, *, tf_guess: float | None = None,
+                  raise_on_failure: bool = True) -> Solution:
+        """Solve ``ocp``, of this transcription's structure (:func:`transcription`: the same
+        callables, sizes and number of constants), with all its numbers and its own scales;
+        nothing is rebuilt. ``guess`` and failures as in :meth:`solve`."""
+        if _structure_key(ocp, self.nodes, self.options) != _structure_key(self.ocp, self.nodes, self.options):
+            raise ParameterError("ocp differs in structure from the transcription's",
+                                 hint="gpm.transcription(ocp, nodes) gives (and caches) the one for it")
+        return self._solve(ocp, guess, tf_guess, raise_on_failure, _scales(ocp))
+
+    def _solve(self, ocp: OCP, guess, tf_guess, raise_on_failure: bool, scales) -> Solution:
+        if len(ocp.constants) != len(self.ocp.constants):
+            raise ParameterError("OCP.constants has the wrong length", value=len(ocp.constants),
+                                 allowed=len(self.ocp.constants))
+        lbw, ubw = self._bounds(ocp, scales)
+        w0, warm = self._guess(ocp, guess, tf_guess, scales)
+        P = self._parameters(ocp, 1.0, scales)
+        scale = ocp.cost_scale if ocp.cost_scale is not None else self._auto_cost_scale(w0, P)
+        P[1] = scale
+        args = dict(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0, p=P)
         solver = self._solver
         if warm:
             if self._warm_solver is None:
                 self._warm_solver = ca.nlpsol("gpm_warm", "ipopt", self._nlp,
-                                              self.options.casadi_options(warm=True))
+                                              {**self.options.casadi_options(warm=True), **self._derivatives})
             solver = self._warm_solver
             ratio = guess._cost_scale / scale
             args.update(lam_x0=guess._lam_x * ratio, lam_g0=guess._lam_g * ratio)
@@ -678,31 +754,32 @@ class Transcription:
         finite = bool(np.all(np.isfinite(w_opt)) and np.isfinite(float(res["f"])))
         success = status in _SUCCESS and finite
         if not success and raise_on_failure:
-            binding = self._binding(ocp, w_opt, g_val, lbw, ubw) if finite else None
+            binding = self._binding(ocp, w_opt, g_val, lbw, ubw, scales) if finite else None
             raise _failure(status, iterations, binding, viol if finite else math.nan,
                            self.options.feasibility_tol, ("the given guess" if guess is not None else "the linear guess",))
-        return self._solution(ocp, w_opt, res, scale, success, status, iterations, solve_time, viol)
+        return self._solution(ocp, w_opt, res, P, success, status, iterations, solve_time, viol, scales)
 
-    def _auto_cost_scale(self, w0: np.ndarray, t0: float) -> float:
-        """|J| at the guess, or at the guess moved by one scale unit where that is zero."""
+    def _auto_cost_scale(self, w0: np.ndarray, P: np.ndarray) -> float:
+        """|J| at the guess, or at the guess moved by one scale unit where that is zero (P with cost scale 1)."""
         for w in (w0, w0 + np.where(np.arange(self.n_w) < self.n_w - 1, 1.0, 0.0)):
-            j = abs(float(self._J(w, [t0, 1.0])))
+            j = abs(float(self._J(w, P)))
             if math.isfinite(j) and j > 1e-300:
                 return j
         return 1.0
 
-    def _binding(self, ocp: OCP, w: np.ndarray, g: np.ndarray, lbw, ubw) -> str | None:
+    def _binding(self, ocp: OCP, w: np.ndarray, g: np.ndarray, lbw, ubw, scales) -> str | None:
         """Which bounds are active and which constraints are violated at the final iterate."""
         if not np.all(np.isfinite(w)):
             return None
         n, nx, nu = self.nodes, ocp.n_x, ocp.n_u
-        X, U, Xf, tf = self._unpack(w)
+        X, U, Xf, tf = self._unpack(w, scales)
+        x_scale, u_scale, _ = scales
         parts = []
         for j in range(nu):
             for name, bound in (("u_ub", ocp.u_ub[j]), ("u_lb", ocp.u_lb[j])):
                 if not _finite(bound):
                     continue
-                tol = 1e-5 * max(self.u_scale[j], abs(bound))
+                tol = 1e-5 * max(u_scale[j], abs(bound))
                 k = int(np.sum(np.abs(U[j] - bound) <= tol))
                 if k:
                     where = "all nodes" if k == n else f"{k} of {n} nodes"
@@ -711,7 +788,7 @@ class Transcription:
             for name, bound in (("x_ub", ocp.x_ub[i]), ("x_lb", ocp.x_lb[i])):
                 if not _finite(bound):
                     continue
-                tol = 1e-5 * max(self.x_scale[i], abs(bound))
+                tol = 1e-5 * max(x_scale[i], abs(bound))
                 k = int(np.sum(np.abs(X[i, 1:] - bound) <= tol))
                 if k:
                     parts.append(f"x[{i}] at {name} ({bound:g}) at {k} of {n} nodes")
@@ -726,22 +803,25 @@ class Transcription:
         tol = self.options.feasibility_tol
         for i in range(nx):
             if abs(quad[i]) > tol:
-                parts.append(f"terminal x[{i}] (eq. 55) off by {quad[i] * self.x_scale[i]:.3g}")
+                parts.append(f"terminal x[{i}] (eq. 55) off by {quad[i] * x_scale[i]:.3g}")
         for i in range(nx):
             k = int(np.sum(coll[i] > tol))
             if k:
                 parts.append(f"dynamics of x[{i}] (eq. 53) violated at {k} of {n} nodes")
         return "; ".join(parts) if parts else None
 
-    def _solution(self, ocp, w_opt, res, scale, success, status, iterations, solve_time, viol):
+    def _solution(self, ocp, w_opt, res, P, success, status, iterations, solve_time, viol, scales):
         n, nx = self.nodes, ocp.n_x
-        X, U, Xf, tf = self._unpack(w_opt)
+        X, U, Xf, tf = self._unpack(w_opt, scales)
         lam_g = np.asarray(res["lam_g"], float).ravel()
-        lam_c, lam_t0, lam_tf = gauss_costates(lam_g, self.D, self.w, nx, n, scale, self.x_scale)
+        scale = float(P[1])
+        lam_c, lam_t0, lam_tf = gauss_costates(lam_g, self.D, self.w, nx, n, scale, scales[0])
         t0 = ocp.t0
         tk = self.times(t0, tf)
+        P1 = P.copy()
+        P1[1] = 1.0
         sol = Solution(
-            objective=float(self._J(w_opt, [t0, 1.0])), t0=t0, tf=tf,
+            objective=float(self._J(w_opt, P1)), t0=t0, tf=tf,
             t=np.concatenate(([t0], tk, [tf])), x=np.column_stack([X, Xf]), u=U,
             costate=lam_c, costate_times=tk, costate_t0=lam_t0, costate_tf=lam_tf,
             success=success, status=status, iterations=iterations, solve_time=solve_time,
@@ -803,9 +883,9 @@ def _callable_or_none(owner: str, name: str, value) -> None:
 
 
 @dataclass(frozen=True)
-class Phase:
-    """One phase of a multi-phase problem: x' = f(x, u, p, t) on [t0, tf] (eqs. 43-44 with the
-    static parameters p of the :class:`Problem`).
+class Phase(_Arc):
+    """One phase of a multi-phase problem: an :class:`_Arc`, x' = f(x, u, p, t) on [t0, tf] (eqs.
+    43-44 with the static parameters p of the :class:`Problem`).
 
     ``dynamics(x, u, p, t)``, ``running_cost(x, u, p, t)`` (the integrand g) and
     ``terminal_cost(x0, xf, t0, tf, p)`` (Phi) as in :class:`OCP`, with p appended. ``t0`` and
@@ -816,20 +896,9 @@ class Phase:
     initial mesh (default: one interval of the ``nodes`` given to :func:`solve_problem`).
     """
 
-    dynamics: Callable[..., Any]
-    n_x: int
-    n_u: int
     t0: float | tuple[float, float] = 0.0
     tf: float | tuple[float, float] = 1.0
     duration: tuple[float, float] = (0.0, math.inf)
-    x0: Sequence[float | None] | None = None
-    xf: Sequence[float | None] | None = None
-    x_lb: Sequence[float] | None = None
-    x_ub: Sequence[float] | None = None
-    u_lb: Sequence[float] | None = None
-    u_ub: Sequence[float] | None = None
-    running_cost: Callable[..., Any] | None = None
-    terminal_cost: Callable[..., Any] | None = None
     path: Callable[..., Any] | None = None
     n_path: int = 0
     path_lb: Sequence[float] | None = None
@@ -838,23 +907,13 @@ class Phase:
     n_events: int = 0
     event_lb: Sequence[float] | None = None
     event_ub: Sequence[float] | None = None
-    x_scale: Sequence[float] | None = None
-    u_scale: Sequence[float] | None = None
-    u_periodic: Sequence[bool] = ()
     mesh: Mesh | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         own = "Phase"
-        for name, least in (("n_x", 1), ("n_u", 0), ("n_path", 0), ("n_events", 0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
-                raise ParameterError(f"Phase.{name} must be an integer", value=v, allowed=f">= {least}")
-            set_(name, int(v))
-        if not callable(self.dynamics):
-            raise ParameterError("Phase.dynamics must be callable (x, u, p, t) -> n_x expressions",
-                                 value=self.dynamics)
-        for name in ("running_cost", "terminal_cost", "path", "events"):
+        self._check_arc((("n_path", 0), ("n_events", 0)))
+        for name in ("path", "events"):
             _callable_or_none(own, name, getattr(self, name))
         for fn, n, name in ((self.path, self.n_path, "path"), (self.events, self.n_events, "events")):
             if (fn is None) != (n == 0):
@@ -869,40 +928,18 @@ class Phase:
         if self.tf[1] < self.t0[0] + d[0] or self.tf[0] > self.t0[1] + d[1]:
             raise ParameterError("Phase tf cannot follow t0 by the allowed duration", value=(self.t0, self.tf, d),
                                  allowed="t0 + duration overlapping tf")
-        n_x, n_u, inf = self.n_x, self.n_u, math.inf
-        set_("x0", _vec("x0", self.x0, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
-        set_("xf", _vec("xf", self.xf, n_x, allow_none_items=True, default=(None,) * n_x, owner=own))
-        for name, n, lo_default, hi_default in (("x", n_x, -inf, inf), ("u", n_u, -inf, inf),
-                                                 ("path", self.n_path, -inf, 0.0), ("event", self.n_events, 0.0, 0.0)):
-            lo = _vec(f"{name}_lb", getattr(self, f"{name}_lb"), n, allow_none_items=False,
-                      default=(lo_default,) * n, owner=own)
-            hi = _vec(f"{name}_ub", getattr(self, f"{name}_ub"), n, allow_none_items=False,
-                      default=(hi_default,) * n, owner=own)
-            for i, (a, b) in enumerate(zip(lo, hi)):
-                if a > b or a == inf or b == -inf:
-                    raise ParameterError(f"Phase.{name}_lb[{i}] exceeds Phase.{name}_ub[{i}]", value=(a, b),
-                                         allowed="lb <= ub, lb < inf, ub > -inf")
+        for name, n, lo_default, hi_default in (("path", self.n_path, -math.inf, 0.0), ("event", self.n_events, 0.0, 0.0)):
+            lo, hi = _bounds_pair(own, name, getattr(self, f"{name}_lb"), getattr(self, f"{name}_ub"), n,
+                                  lo_default, hi_default)
             set_(f"{name}_lb", lo)
             set_(f"{name}_ub", hi)
-        for name in ("x0", "xf"):
-            for i, v in enumerate(getattr(self, name)):
-                if v is not None and not (math.isfinite(v) and self.x_lb[i] <= v <= self.x_ub[i]):
-                    raise ParameterError(f"Phase.{name}[{i}] must be finite and inside the state bounds", value=v,
-                                         allowed=f"[{self.x_lb[i]}, {self.x_ub[i]}]")
-        for name, n in (("x_scale", n_x), ("u_scale", n_u)):
-            v = _vec(name, getattr(self, name), n, allow_none_items=False, owner=own)
-            if v is not None and not all(0.0 < s < inf for s in v):
-                raise ParameterError(f"Phase.{name} must be positive and finite", value=v, allowed="0 < scale < inf")
-            set_(name, v)
-        set_("u_periodic", _flags("Phase.u_periodic", self.u_periodic, n_u))
         if self.mesh is not None and not isinstance(self.mesh, Mesh):
             raise ParameterError("Phase.mesh must be a Mesh or None", value=type(self.mesh).__name__)
 
     @property
     def scales(self) -> tuple[np.ndarray, np.ndarray, float]:
         """x_scale, u_scale (given, else from the bounds) and the phase's time scale."""
-        xs = np.asarray(self.x_scale, float) if self.x_scale is not None else _scale_from_bounds(self.x_lb, self.x_ub)
-        us = np.asarray(self.u_scale, float) if self.u_scale is not None else _scale_from_bounds(self.u_lb, self.u_ub)
+        xs, us = self.state_control_scales
         ts = max([abs(v) for v in (*self.t0, *self.tf) if _finite(v)], default=0.0)
         return xs, us, ts if ts > 0.0 else 1.0
 
@@ -1520,23 +1557,37 @@ def solve_problem(problem: Problem, nodes: int = 10, guess=None, *, mesh_tol: fl
 
 
 @dataclass(frozen=True)
-class _DropP:
-    """An OCP callable seen as a Phase callable: the trailing static-parameter argument is dropped."""
+class _OcpCallable:
+    """An OCP callable seen as a Phase callable: ``(x, u, p, t)`` as ``(x, u, t[, c])`` (``along``
+    the trajectory) or ``(x0, xf, t0, tf, p)`` as ``(x0, xf, t0, tf[, c])``, the static
+    parameters p standing for the OCP's constants c where it has any."""
 
     fn: Callable[..., Any]
+    along: bool
+    constants: bool
 
     def __call__(self, *args):
-        return self.fn(*args[:-1])
+        p = args[2] if self.along else args[4]
+        head = (args[0], args[1], args[3]) if self.along else args[:4]
+        return self.fn(*head, *((p,) if self.constants else ()))
 
 
 def phase_of(ocp: OCP) -> Phase:
-    """The single :class:`Phase` (no static parameters) equal to ``ocp``, with its scales."""
+    """The single :class:`Phase` equal to ``ocp``, with its scales; its static parameters (see
+    :func:`problem_of`) stand for the OCP's constants."""
     xs, us, _ = _scales(ocp)
-    return Phase(dynamics=_DropP(ocp.dynamics), n_x=ocp.n_x, n_u=ocp.n_u, t0=ocp.t0, tf=ocp.tf,
+    wrap = lambda fn, along: _OcpCallable(fn, along, bool(ocp.constants)) if fn else None  # noqa: E731
+    return Phase(dynamics=wrap(ocp.dynamics, True), n_x=ocp.n_x, n_u=ocp.n_u, t0=ocp.t0, tf=ocp.tf,
                  x0=ocp.x0, xf=ocp.xf, x_lb=ocp.x_lb, x_ub=ocp.x_ub, u_lb=ocp.u_lb, u_ub=ocp.u_ub,
-                 running_cost=_DropP(ocp.running_cost) if ocp.running_cost else None,
-                 terminal_cost=_DropP(ocp.terminal_cost) if ocp.terminal_cost else None,
+                 running_cost=wrap(ocp.running_cost, True), terminal_cost=wrap(ocp.terminal_cost, False),
                  x_scale=tuple(xs), u_scale=tuple(us), u_periodic=ocp.u_periodic)
+
+
+def problem_of(ocp: OCP) -> Problem:
+    """``ocp`` as a one-phase :class:`Problem`: its constants are static parameters fixed by
+    their bounds."""
+    c = ocp.constants
+    return Problem((phase_of(ocp),), n_p=len(c), p_lb=c, p_ub=c, cost_scale=ocp.cost_scale)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1556,10 +1607,19 @@ _CACHE_SIZE = 32
 
 
 def _structure_key(ocp: OCP, nodes: int, options: SolverOptions | None) -> tuple:
-    """What fixes the NLP: the callables, sizes, scales and node count (not x0/xf/bounds/tf)."""
-    xs, us, tfs = _scales(ocp)
-    return (ocp.dynamics, ocp.running_cost, ocp.terminal_cost, ocp.n_x, ocp.n_u, tuple(xs), tuple(us), tfs,
+    """What fixes the NLP: the callables, sizes and node count (not x0/xf/bounds/tf, the scales
+    or the constants' values)."""
+    return (ocp.dynamics, ocp.running_cost, ocp.terminal_cost, ocp.n_x, ocp.n_u, len(ocp.constants),
             int(nodes), options or SolverOptions())
+
+
+def transcription(ocp: OCP, nodes: int = 20, options: SolverOptions | None = None) -> Transcription:
+    """The :class:`Transcription` of ``ocp``'s structure (callables, sizes, number of constants,
+    node count), built on first use and cached (the last 32): solve it with
+    :meth:`Transcription.solve_ocp`."""
+    if not isinstance(ocp, OCP):
+        raise ParameterError("transcription needs an OCP", value=type(ocp).__name__)
+    return _cached(_CACHE, _structure_key(ocp, nodes, options), lambda: transcribe(ocp, nodes, options))
 
 
 def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | None = None,
@@ -1586,25 +1646,26 @@ def solve(ocp: OCP, nodes: int = 20, guess=None, *, options: SolverOptions | Non
     if not isinstance(ocp, OCP):
         raise ParameterError("solve needs an OCP", value=type(ocp).__name__)
     if mesh_tol is not None:
-        res = solve_problem(Problem((phase_of(ocp),), cost_scale=ocp.cost_scale), nodes, guess,
+        res = solve_problem(problem_of(ocp), nodes, guess,
                             mesh_tol=mesh_tol, mesh_max_iter=mesh_max_iter, options=options,
                             raise_on_failure=raise_on_failure)
         return res.phases[0]
-    tr = _cached(_CACHE, _structure_key(ocp, nodes, options), lambda: transcribe(ocp, nodes, options))
-    first = tr._solve(ocp, guess, tf_guess, raise_on_failure=False)
+    tr = transcription(ocp, nodes, options)
+    scales = _scales(ocp)
+    first = tr._solve(ocp, guess, tf_guess, False, scales)
     if first.success:
         return first
     label = f"{'the given' if guess is not None else 'the linear'} guess: {first.status}"
     try:
-        res = solve_problem(Problem((phase_of(ocp),), cost_scale=ocp.cost_scale), nodes, guess,
+        res = solve_problem(problem_of(ocp), nodes, guess,
                             options=options, raise_on_failure=raise_on_failure)
     except (Infeasible, NotConverged) as exc:
         infeasible = isinstance(exc, Infeasible) or first.status == "Infeasible_Problem_Detected"
-        lbw, ubw = tr._bounds(ocp)
-        w = tr._pack(first.x[:, :-1], first.u, first.x_f, first.tf)
+        lbw, ubw = tr._bounds(ocp, scales)
+        w = tr._pack(first.x[:, :-1], first.u, first.x_f, first.tf, scales)
         finite = bool(np.all(np.isfinite(w)))
-        g = np.asarray(tr._g(w, [ocp.t0, 1.0]), float).ravel() if finite else None
+        g = np.asarray(tr._g(w, tr._parameters(ocp, 1.0, scales)), float).ravel() if finite else None
         raise _failure("Infeasible_Problem_Detected" if infeasible else exc.status, first.iterations,
-                       tr._binding(ocp, w, g, lbw, ubw) if finite else None, first.max_violation,
+                       tr._binding(ocp, w, g, lbw, ubw, scales) if finite else None, first.max_violation,
                        tr.options.feasibility_tol, (label, *exc.attempts)) from None
     return res.phases[0] if res.success else first
