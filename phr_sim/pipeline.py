@@ -76,7 +76,7 @@ def run(
                     if video is not None:
                         movie = render.VideoRecorder(video, label=render.gait_label(gait_layout))
                     with exit_on_signal(mcap, *( [rerun_log] if rerun_log else [])):
-                        recorder = FanOut(TwinRecorder(mcap, rerun_log), movie)
+                        recorder = FanOut(TwinRecorder(mcap, rerun_log, stages=layout.action_windows(gait_layout, steps)), movie)
                         result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,
                                                          layout=gait_layout, recorder=recorder, progress=gait_progress)
                     mcap.over_pressure([e.as_dict() for e in result.gait.excursions])

@@ -49,7 +49,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     if args.video:
         check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
     from phr_sim.analysis import acceptance
-    from phr_sim.gait.layout import gait_layout
+    from phr_sim.gait.layout import action_windows, gait_layout
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.pneumatics import program as pneumatics_program
     from phr_sim.records import check_writable, exit_on_signal, run_log
@@ -86,13 +86,19 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         from phr_sim.records import RerunLog
 
         rrd = RerunLog(args.rrd)
-    recorder = FanOut(TwinRecorder(mcap, rrd) if (mcap or rrd) else None, video)
+    if args.stage is not None:
+        stage = results[args.stage]
+        windows = [(f"stage {args.stage}: {stage.stage.name}", 0.0, stage.tf_s)]
+    else:
+        layout = gait_layout(results, params=params)
+        windows = action_windows(layout, args.steps)
+    recorder = FanOut(TwinRecorder(mcap, rrd, stages=windows) if (mcap or rrd) else None, video)
     try:
         with exit_on_signal(*(log for log in (mcap, rrd) if log is not None)):  # Ctrl-C keeps the logs readable
             if video is not None and args.stage is not None:
-                video.label = lambda t: f"stage {args.stage}: {results[args.stage].stage.name}"
+                video.label = lambda t: windows[0][0]
             elif video is not None:
-                video.label = render.gait_label(gait_layout(results, params=params))
+                video.label = render.gait_label(layout)
             if args.stage is not None:
                 rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
                 data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}

@@ -44,7 +44,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
     from phr_sim.analysis import acceptance
     from phr_sim.analysis import cruise as analysis_cruise
-    from phr_sim.gait.layout import gait_layout
+    from phr_sim.gait.layout import action_windows, gait_layout
     from phr_sim.optimal.stages import optimise_gait
     from phr_sim.twin.loop import FanOut
 
@@ -66,11 +66,14 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             check_writable(args.mcap)
             log = stack.enter_context(run_log(args.mcap, params=params, argv=["phr", *sys.argv[1:]]))
             stack.enter_context(exit_on_signal(log))
-            recorder, files = TwinRecorder(log), {"mcap": str(args.mcap)}
+            files = {"mcap": str(args.mcap)}
         results = optimise_gait(params)
+        layout = gait_layout(results, params=params)
+        if args.mcap:
+            recorder = TwinRecorder(log, stages=action_windows(layout, steps))
         if video is not None:
             stack.enter_context(video)
-            video.label = render.gait_label(gait_layout(results, params=params))
+            video.label = render.gait_label(layout)
             files["video"] = str(args.video)
         what = "walking until the bottle is empty" if args.until_empty else f"walking {steps} steps"
         bar = stack.enter_context(ProgressBar(what, quiet=args.quiet))

@@ -155,6 +155,14 @@ def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFA
     return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels, results[4].push, legs)
 
 
+def action_windows(layout: GaitLayout, steps: int) -> list[tuple[str, float, float]]:
+    """Every action of ``steps`` steps of :func:`gait_program` as ``(label, start_s, end_s)``, in
+    time order: ``("step 1: shank_lift", 0.0, 0.1)``, ..."""
+    windows = [(f"step {k + 1}: {name}", k * layout.step_s + a, k * layout.step_s + b)
+               for k in range(steps) for name, (a, b) in layout.windows.items()]
+    return sorted(windows, key=lambda w: (w[1], w[2]))
+
+
 def program_levels(levels, *, params: Params = DEFAULT) -> tuple[float, ...]:
     """The supply levels a program of the gait may use (gauge Pa): the optimised stages' ``levels``,
     the stance holds (:func:`tripod_holds`, a regulator each) and the parameter set's regulator

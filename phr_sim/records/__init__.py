@@ -1,27 +1,23 @@
 """Records of a run: an MCAP log (Foxglove) and a Rerun recording, written side by side.
 
 ``McapLog`` and ``RerunLog`` share their method names (``joints``, ``cylinders``, ``trunk``,
-``prediction``, ``transforms``, ``scene``, ``close``), so a caller can fan out to both. The
-Rerun SDK is imported only when ``RerunLog`` is first used. See docs/records.md.
+``prediction``, ``transforms``, ``scene``, ``stage``, ``valve``, ``close``), so a caller can fan
+out to both. The Rerun SDK is imported only when ``RerunLog`` is first used. See docs/records.md.
 """
 
 from __future__ import annotations
 
-from phr_sim.records.mcap import (
-    TOPICS,
-    McapLog,
+from phr_sim.outputs import check_writable
+from phr_sim.records.common import (
     body_local_poses,
     check_increasing,
-    check_writable,
     exit_on_signal,
     jsonable,
     quat_wxyz_to_xyzw,
-    read_mcap,
-    run_log,
     run_metadata,
-    scene_from_model,
-    transforms_from_data,
 )
+from phr_sim.records.mcap import TOPICS, McapLog, read_mcap, run_log
+from phr_sim.records.scene import scene_from_model, transforms_from_data
 
 __all__ = [
     "McapLog",

@@ -5,17 +5,22 @@ Written to a file only (no viewer is spawned, nothing goes over the network); op
 
 - ``world``: right-handed, z up (MuJoCo's world); under it the body tree, each body an entity
   below its parent body (``world/trunk/lf_thigh/lf_shank``) carrying a ``Transform3D``
-  relative to the parent, and its geoms below it (``.../geoms/<geom>``, static);
-- ``plots/joint_rad/<joint>/twin`` and ``.../prediction``: joint angles [rad];
-- ``plots/pressure_Pa/<chamber>/measured`` and ``.../command``: chamber pressures [Pa];
-- ``plots/length_m/<chamber>``: cylinder lengths [m];
-- ``plots/trunk/position_m``: trunk x, y, z [m].
+  relative to the parent, and its geoms below it (``.../geoms/<geom>``, static), feet included;
+- per leg (``<leg>`` = ``lf``, ``lm``, ... the names' prefix), one entity per quantity whose
+  ``Scalars`` hold that leg's series side by side, named by a static ``SeriesLines``:
+  ``plots/joint_rad/<leg>/twin`` and ``.../prediction`` (joint angles), ``plots/joint_rate_rad_s/<leg>``,
+  ``plots/pressure_Pa/<leg>/measured`` and ``.../command``, ``plots/force_N/<leg>`` (actuator
+  force of each chamber), ``plots/length_m/<leg>``, ``plots/gas_kg/<leg>`` (gas drawn, cumulative);
+- ``plots/gas_kg/total``, ``plots/trunk/position_m`` (x, y, z), ``plots/trunk/speed_m_s`` (the
+  trunk's speed, and its horizontal part);
+- ``events/stages`` and ``events/valves``: ``TextLog`` of each stage's start and end and of
+  every valve command change.
 
-Everything runs on the ``sim_time`` timeline (a duration, nanosecond exact). Time series and
-body transforms are buffered and sent with ``send_columns`` every ``flush_every_s`` of
-simulation time (much faster than one ``log`` per value); a default blueprint (3D view, a tab
-of joint plots per leg, pressures, lengths, trunk) is sent with the first flush. Method names
-match :class:`phr_sim.records.McapLog`, so a caller can fan out to both.
+Everything runs on the ``sim_time`` timeline (a duration, nanosecond exact). Time series, events
+and body transforms are buffered and sent with ``send_columns`` every ``flush_every_s`` of
+simulation time and on close (one call per entity and flush, not one ``log`` per value); a
+default blueprint (3D view and events, a tab per leg, trunk and gas) is sent with the first
+flush. Method names match :class:`phr_sim.records.McapLog`, so a caller can fan out to both.
 
 We write our own geom logging instead of using ``rerun-loader-mjcf``: see docs/records.md.
 """
@@ -23,7 +28,6 @@ We write our own geom logging instead of using ``rerun-loader-mjcf``: see docs/r
 from __future__ import annotations
 
 import os
-from collections import defaultdict
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -31,17 +35,17 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from phr_sim.errors import RecordError
-from phr_sim.records.mcap import (
-    _critical,
-    _moving_bodies,
+from phr_sim.outputs import check_writable
+from phr_sim.records.common import (
     body_local_poses,
     body_names,
-    check_writable,
     checked_time_ns,
-    geoms_of,
+    critical,
+    moving_bodies,
     quat_wxyz_to_xyzw,
     time_ns,
 )
+from phr_sim.records.scene import geoms_of
 
 __all__ = ["RerunLog", "TIMELINE", "body_paths"]
 
@@ -67,15 +71,16 @@ def _rgba8(rgba) -> np.ndarray:
 
 
 def _group_of(name: str) -> str:
-    """Plot group of a joint: its leg prefix (``lf_thigh`` -> ``lf``)."""
-    return name.split("_", 1)[0] if "_" in name else "joints"
+    """Plot group of a joint or chamber: its leg prefix (``lf_thigh_cap`` -> ``lf``)."""
+    return name.split("_", 1)[0] if "_" in name else "other"
 
 
 class _Series:
-    """Buffered scalar time series: one row of k values per call, k entities."""
+    """A buffered scalar time series: one row per call, plotted as one entity per group of columns."""
 
-    def __init__(self, entities: list[str]):
-        self.entities = entities
+    def __init__(self, groups: list[tuple[str, list[int]]]):
+        self.groups = groups        # (entity, the columns of the row it plots)
+        self.width = sum(len(c) for _, c in groups)
         self.t: list[int] = []
         self.rows: list[np.ndarray] = []
 
@@ -90,7 +95,7 @@ class RerunLog:
     """
 
     def __init__(self, path: str | os.PathLike, model=None, *, application_id: str = "phr_sim",
-                 recording_id: str | None = None, flush_every_s: float = 0.5, blueprint: bool = True):
+                 recording_id: str | None = None, flush_every_s: float = 1.0, blueprint: bool = True):
         self.path = check_writable(path)
         self.closed = False
         self._flush_every_ns = max(1, time_ns(flush_every_s))
@@ -99,14 +104,14 @@ class RerunLog:
         self._blueprint = blueprint
         self._blueprint_sent = False
         self._series: dict[tuple, _Series] = {}
-        self._static_series: set[str] = set()
-        self._joint_names: list[str] = []
+        self._legs: list[str] = []
+        self._events: dict[str, tuple[list[int], list[str]]] = {"stages": ([], []), "valves": ([], [])}
         self._tree_model = None
         self._tf_t: list[int] = []
         self._tf_pos: list[np.ndarray] = []
         self._tf_quat: list[np.ndarray] = []
         self._last_ns: dict[str, int] = {}
-        with _critical():
+        with critical():
             self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
             # No wall clock and no log counter on our static rows: the only timeline is sim_time.
             self.rec.set_log_time_enabled(False)
@@ -132,21 +137,32 @@ class RerunLog:
         self._last_ns[what] = ns
         return ns
 
+    def _declare(self, base: str, names: Sequence[str], suffix: str = "", per_leg: bool = True) -> _Series:
+        """The series of ``names`` under ``base``: one entity per leg (``base/<leg>/suffix``), or
+        one for all (``per_leg=False``: ``base/suffix``), each named by a static ``SeriesLines``."""
+        names = [str(n) for n in names]
+        groups: dict[str, list[int]] = {}
+        for j, n in enumerate(names):
+            groups.setdefault(_group_of(n) if per_leg else "", []).append(j)
+        out = []
+        for leg, columns in groups.items():
+            if per_leg and leg not in self._legs:
+                self._legs.append(leg)
+            entity = "/".join(p for p in (base, _esc(leg) if leg else "", suffix) if p)
+            self.rec.log(entity, rr.SeriesLines(names=[names[j] for j in columns]), static=True)
+            out.append((entity, columns))
+        return _Series(out)
+
     def _push(self, key: tuple, make, ns: int, values) -> None:
-        """Buffer one row of series ``key``; ``make()`` gives (entities, labels) on first use."""
-        s = self._series.get(key)
-        if s is None:
-            entities, labels = make()
-            s = self._series[key] = _Series(entities)
-            for ent, label in zip(entities, labels):
-                if ent not in self._static_series:
-                    self.rec.log(ent, rr.SeriesLines(names=[label]), static=True)
-                    self._static_series.add(ent)
+        """Buffer one row of the series ``key``; ``make()`` declares it on first use."""
+        series = self._series.get(key)
+        if series is None:
+            series = self._series[key] = make()
         row = np.asarray(values, dtype=float).reshape(-1)
-        if row.shape[0] != len(s.entities):
-            raise RecordError(f"{key[0]} has the wrong length", value=row.shape[0], allowed=len(s.entities))
-        s.t.append(ns)
-        s.rows.append(row)
+        if row.shape[0] != series.width:
+            raise RecordError(f"{key[0]} has the wrong length", value=row.shape[0], allowed=series.width)
+        series.t.append(ns)
+        series.rows.append(row)
 
     _MAX_PENDING = 20_000  # calls: bounds the buffer whatever the time step
 
@@ -164,14 +180,18 @@ class RerunLog:
 
     def _flush(self) -> None:
         for s in self._series.values():
-            if not s.t:
-                continue
-            tc = self._time_column(s.t)
-            values = np.vstack(s.rows)
-            for j, ent in enumerate(s.entities):
-                self.rec.send_columns(ent, indexes=[tc], columns=rr.Scalars.columns(scalars=values[:, j]))
-            s.t.clear()
-            s.rows.clear()
+            if s.t:
+                tc, values = self._time_column(s.t), np.vstack(s.rows)
+                for entity, columns in s.groups:
+                    self.rec.send_columns(entity, indexes=[tc], columns=rr.Scalars.columns(scalars=values[:, columns]))
+                s.t.clear()
+                s.rows.clear()
+        for kind, (t, text) in self._events.items():
+            if t:
+                self.rec.send_columns(f"events/{kind}", indexes=[self._time_column(t)],
+                                      columns=rr.TextLog.columns(text=text, level=["INFO"] * len(text)))
+                t.clear()
+                text.clear()
         if self._tf_t:
             model = self._tree_model
             pos, quat = body_local_poses(model, np.stack(self._tf_pos), np.stack(self._tf_quat))
@@ -196,7 +216,7 @@ class RerunLog:
             raise RecordError("a RerunLog records one model", hint="open another recording for another model")
         self._tree_model = model
         self._paths = body_paths(model)
-        moving = _moving_bodies(model)
+        moving = moving_bodies(model)
         self._moving = [b for b in range(1, model.nbody) if moving[b]]
         for b in range(1, model.nbody):
             if not moving[b]:
@@ -204,57 +224,55 @@ class RerunLog:
                     translation=model.body_pos[b], quaternion=quat_wxyz_to_xyzw(model.body_quat[b])),
                     static=True)
 
-    def _joint_series(self, names, which: str) -> tuple[list[str], list[str]]:
-        for n in names:
-            if str(n) not in self._joint_names:
-                self._joint_names.append(str(n))
-        return ([f"plots/joint_rad/{_esc(str(n))}/{which}" for n in names], [f"{n} {which}" for n in names])
-
     # -- topics -----------------------------------------------------------------------------
-    def joints(self, t: float, names: Sequence[str], position, velocity=None, effort=None) -> None:
-        """Twin joint angles [rad] (velocity and effort are accepted and go to the MCAP only)."""
-        with _critical():
+    def joints(self, t: float, names: Sequence[str], position, velocity, effort=None) -> None:
+        """Twin joint angles [rad] and rates [rad/s], per leg (the effort goes to the MCAP only)."""
+        with critical():
             ns = self._check_time("joints", t)
-            self._push(("joints", tuple(names)), lambda: self._joint_series(names, "twin"), ns, position)
+            key = tuple(names)
+            self._push(("joints", key), lambda: self._declare("plots/joint_rad", names, "twin"), ns, position)
+            self._push(("joint rates", key), lambda: self._declare("plots/joint_rate_rad_s", names), ns, velocity)
             self._tick(ns)
 
     def prediction(self, t: float, names: Sequence[str], position, velocity=None) -> None:
         """The optimiser's predicted joint angles [rad], plotted beside the twin's."""
-        with _critical():
+        with critical():
             ns = self._check_time("prediction", t)
-            self._push(("prediction", tuple(names)), lambda: self._joint_series(names, "prediction"),
+            self._push(("prediction", tuple(names)), lambda: self._declare("plots/joint_rad", names, "prediction"),
                        ns, position)
             self._tick(ns)
 
-    def cylinders(self, t: float, names: Sequence[str], length, velocity=None, force=None,
-                  command_Pa=None, pressure_Pa=None, gas_kg=None) -> None:  # noqa: N803
-        """Chamber pressures (measured and commanded) [Pa] and cylinder lengths [m]."""
-        with _critical():
+    def cylinders(self, t: float, names: Sequence[str], length, velocity, force,
+                  command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803
+        """Per leg: chamber pressures (measured and commanded) [Pa], actuator forces [N], cylinder
+        lengths [m] and gas drawn [kg]; and the gas drawn by all chambers together."""
+        with critical():
             ns = self._check_time("cylinders", t)
             key = tuple(names)
-            self._push(("length", key), lambda: (
-                [f"plots/length_m/{_esc(str(n))}" for n in names], [str(n) for n in names]), ns, length)
-            if pressure_Pa is not None:
-                self._push(("pressure", key), lambda: (
-                    [f"plots/pressure_Pa/{_esc(str(n))}/measured" for n in names],
-                    [f"{n} measured" for n in names]), ns, pressure_Pa)
-            if command_Pa is not None:
-                self._push(("command", key), lambda: (
-                    [f"plots/pressure_Pa/{_esc(str(n))}/command" for n in names],
-                    [f"{n} command" for n in names]), ns, command_Pa)
+            gas = np.asarray(gas_kg, dtype=float)
+            self._push(("pressure", key), lambda: self._declare("plots/pressure_Pa", names, "measured"), ns, pressure_Pa)
+            self._push(("command", key), lambda: self._declare("plots/pressure_Pa", names, "command"), ns, command_Pa)
+            self._push(("force", key), lambda: self._declare("plots/force_N", names), ns, force)
+            self._push(("length", key), lambda: self._declare("plots/length_m", names), ns, length)
+            self._push(("gas", key), lambda: self._declare("plots/gas_kg", names), ns, gas)
+            self._push(("gas total",), lambda: self._declare("plots/gas_kg", ["total"], "total", per_leg=False),
+                       ns, [gas.sum()])
             self._tick(ns)
 
     def trunk(self, t: float, position, quat_wxyz=None, linvel=None, angvel=None) -> None:
-        """Trunk position x, y, z [m] as time series (its pose is in the body transforms)."""
-        with _critical():
+        """Trunk position x, y, z [m] and speed [m/s] (its pose is in the body transforms)."""
+        with critical():
             ns = self._check_time("trunk", t)
-            self._push(("trunk",), lambda: ([f"plots/trunk/position_m/{a}" for a in "xyz"], list("xyz")),
+            v = np.asarray(linvel, dtype=float)
+            self._push(("trunk",), lambda: self._declare("plots/trunk/position_m", list("xyz"), per_leg=False),
                        ns, position)
+            self._push(("speed",), lambda: self._declare("plots/trunk/speed_m_s", ["speed", "horizontal"], per_leg=False),
+                       ns, [np.linalg.norm(v), np.hypot(v[0], v[1])])
             self._tick(ns)
 
     def transforms(self, t: float, model, data) -> None:
         """Body poses relative to their parents, for the bodies that can move."""
-        with _critical():
+        with critical():
             ns = self._check_time("transforms", t)
             self._ensure_tree(model)
             self._tf_t.append(ns)
@@ -262,9 +280,25 @@ class RerunLog:
             self._tf_quat.append(np.array(data.xquat, dtype=float))
             self._tick(ns)
 
+    def _event(self, kind: str, t: float, text: str) -> None:
+        with critical():
+            if self.closed:
+                raise RecordError(f"{self.path} is closed; cannot log events/{kind}")
+            times, texts = self._events[kind]
+            times.append(time_ns(t))
+            texts.append(text)
+
+    def stage(self, t: float, label: str, edge: str) -> None:
+        """A stage's ``start`` or ``end`` on ``events/stages`` (the timeline shows it)."""
+        self._event("stages", t, f"{label} {edge}")
+
+    def valve(self, t: float, chamber: str, level_Pa: float) -> None:  # noqa: N803
+        """A valve's new command for ``chamber`` on ``events/valves`` (gauge, 0 = exhaust)."""
+        self._event("valves", t, f"{chamber} {level_Pa / 1e6:.3f} MPa")
+
     def scene(self, model, t: float = 0.0, groups: Iterable[int] = (0, 1, 2)) -> None:
         """The model's geoms as static shapes under their bodies (``t`` is ignored: static)."""
-        with _critical():
+        with critical():
             if self.closed:
                 raise RecordError(f"{self.path} is closed; cannot log the scene")
             self._ensure_tree(model)
@@ -308,27 +342,25 @@ class RerunLog:
 
     # -- blueprint --------------------------------------------------------------------------
     def default_blueprint(self) -> rrb.Blueprint:
-        """3D view on the left; joint plots (a tab per leg), pressures, lengths on the right."""
-        groups: dict[str, list[str]] = defaultdict(list)
-        for n in self._joint_names:
-            groups[_group_of(n)].append(n)
-        joint_views = [
-            rrb.TimeSeriesView(name=f"{g} joints [rad]", origin="/plots/joint_rad",
-                               contents=[f"+ /plots/joint_rad/{_esc(n)}/**" for n in names])
-            for g, names in groups.items()
-        ] or [rrb.TimeSeriesView(name="joints [rad]", origin="/plots/joint_rad")]
+        """3D view above the events on the left; on the right a tab per leg (joint angles with the
+        prediction, joint rates, chamber pressures, forces, lengths, gas) and one for the trunk
+        and the gas drawn in all."""
+        def leg_tab(leg: str) -> rrb.Vertical:
+            views = [("joint angle [rad]", "joint_rad"), ("joint rate [rad/s]", "joint_rate_rad_s"),
+                     ("chamber pressure [Pa]", "pressure_Pa"), ("actuator force [N]", "force_N"),
+                     ("cylinder length [m]", "length_m"), ("gas drawn [kg]", "gas_kg")]
+            return rrb.Vertical(*[rrb.TimeSeriesView(name=f"{leg} {title}", origin=f"/plots/{q}/{_esc(leg)}")
+                                  for title, q in views], name=leg)
+        trunk = rrb.Vertical(
+            rrb.TimeSeriesView(name="trunk position [m]", origin="/plots/trunk/position_m"),
+            rrb.TimeSeriesView(name="trunk speed [m/s]", origin="/plots/trunk/speed_m_s"),
+            rrb.TimeSeriesView(name="gas drawn, all chambers [kg]", origin="/plots/gas_kg/total"),
+            name="trunk and gas")
         return rrb.Blueprint(
             rrb.Horizontal(
-                rrb.Spatial3DView(name="robot", origin="/world"),
-                rrb.Vertical(
-                    rrb.Tabs(*joint_views, name="joints"),
-                    rrb.Tabs(
-                        rrb.TimeSeriesView(name="chamber pressure [Pa]", origin="/plots/pressure_Pa"),
-                        rrb.TimeSeriesView(name="cylinder length [m]", origin="/plots/length_m"),
-                        rrb.TimeSeriesView(name="trunk position [m]", origin="/plots/trunk"),
-                        name="cylinders",
-                    ),
-                ),
+                rrb.Vertical(rrb.Spatial3DView(name="robot", origin="/world"),
+                             rrb.TextLogView(name="stages and valves", origin="/events"), row_shares=[3, 1]),
+                rrb.Tabs(*[leg_tab(leg) for leg in self._legs], trunk, name="plots"),
                 column_shares=[3, 2],
             ),
             collapse_panels=False,
@@ -338,7 +370,7 @@ class RerunLog:
     def flush(self) -> None:
         """Send what is buffered to the file now."""
         if not self.closed:
-            with _critical():
+            with critical():
                 self._flush()
                 self.rec.flush()
 
@@ -346,7 +378,7 @@ class RerunLog:
         """Send what is buffered, write the file's footer and close it; idempotent."""
         if self.closed:
             return
-        with _critical():
+        with critical():
             self.closed = True
             try:
                 self._flush()

@@ -70,6 +70,7 @@ def test_the_log_records_the_chambers_above_a_limit(run_dir):
     out, data = run_dir
     record = read_mcap(out / "run.mcap")["metadata"]["phr.over_pressure"]
     listed = {f"{e['chamber']}/{e['limit']}": e for e in data["gait"]["over_pressure"]}
+    assert record.pop("count") == len(listed)
     assert set(record) == set(listed) and listed  # the paper's robot has chambers above a regulator
     for key, e in listed.items():
         assert record[key]["peak_MPa"] == pytest.approx(e["peak_MPa"], rel=1e-12)
@@ -89,6 +90,40 @@ def test_every_valve_command_is_one_the_valve_can_make(run_dir):
         for a, b in zip(edges[:-1], edges[1:]):
             if cmd[a, j] > 0 and b < len(t):
                 assert t[b] - t[a] >= P.valve.min_action_time_s - FRAME_S - 1e-9, (cyl["name"][j], t[a], t[b])
+
+
+def test_the_log_has_an_event_for_every_stage_edge_and_valve_change(run_dir):
+    """/phr/events (foxglove.Log) holds the start and end of every action of both steps at its
+    own time, and a valve event for every change of a chamber's command on /phr/cylinders, at the
+    frame that first shows it, with the new level exactly."""
+    from phr_sim.gait import layout
+    from phr_sim.optimal import stages
+
+    out, _ = run_dir
+    log = read_mcap(out / "run.mcap")
+    ev = log["/phr/events"]
+    assert (np.diff(ev["t_ns"]) >= 0).all()
+    windows = layout.action_windows(layout.gait_layout({n: stages.optimise(n) for n in (1, 2, 3, 4)}), 2)
+    assert len(windows) == 2 * 4
+    stage_events = [(t, m) for t, n, m in zip(ev["t"], ev["name"], ev["message"]) if n == "stage"]
+    end = log["/phr/joints"]["t"][-1]
+    want = [(a, f"{label} start") for label, a, _ in windows] + [(b, f"{label} end") for label, _, b in windows if b <= end + 1e-9]
+
+    def key(event):  # edges at one instant come in either order
+        return round(event[0], 9), event[1]
+
+    got, expected = sorted(stage_events, key=key), sorted(want, key=key)
+    assert [m for _, m in got] == [m for _, m in expected]
+    np.testing.assert_allclose([t for t, _ in got], [t for t, _ in expected], atol=1e-9)
+
+    cyl = log["/phr/cylinders"]
+    cmd = np.vstack([np.zeros(cmd_width := cyl["command_Pa"].shape[1]), cyl["command_Pa"]])
+    changes = [(cyl["t"][k], cyl["name"][j], cmd[k + 1, j]) for k in range(len(cyl["t"])) for j in range(cmd_width)
+               if cmd[k + 1, j] != cmd[k, j]]
+    valve_events = [(t, m) for t, n, m in zip(ev["t"], ev["name"], ev["message"]) if n == "valve"]
+    assert len(changes) > 24 and len(valve_events) == len(changes)
+    for (t, name, level), (te, message) in zip(changes, valve_events):
+        assert te == pytest.approx(t, abs=1e-12) and message == f"{name} {float(level)!r} Pa"
 
 
 def test_rrd_verifies(run_dir):

@@ -23,7 +23,11 @@ import pytest
 import rerun.chunk
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import foxglove.messages as fm
+from google.protobuf.json_format import MessageToDict
 from mcap.reader import make_reader
+from mcap.records import Schema
+from mcap_protobuf.decoder import DecoderFactory
 
 from phr_sim.errors import RecordError
 from phr_sim.records import (
@@ -39,7 +43,9 @@ from phr_sim.records import (
     scene_from_model,
     transforms_from_data,
 )
+from phr_sim.records import common as rcommon
 from phr_sim.records import mcap as rmcap
+from phr_sim.records import scene as rscene
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -150,24 +156,30 @@ def _write(path, frames, model=None, data=None, metadata=None, on_frame=None, **
 # MCAP round trip
 # --------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("tf_batch", [True, False])
-def test_round_trip_every_topic_is_exact(tmp_path, tiny, tf_batch):
-    """What goes in comes out bit for bit: JSON floats are written with repr (shortest exact).
-    /tf as one FrameTransforms per frame or one FrameTransform per body reads back the same."""
+def _as_dict(message):
+    """An SDK message as read_mcap gives it back: protobuf decoded with its own schema, as a dict."""
+    schema = type(message).get_schema()
+    decode = DecoderFactory().decoder_for("protobuf", Schema(id=1, name=schema.name, encoding=schema.encoding, data=schema.data))
+    return MessageToDict(decode(message.encode()), preserving_proto_field_name=True,
+                         always_print_fields_with_no_presence=True)
+
+
+def test_round_trip_every_topic_is_exact(tmp_path, tiny):
+    """What goes in comes out bit for bit (protobuf doubles; JSON floats written shortest-exact),
+    but the trunk's velocities, which the file holds in the trunk's frame (foxglove.Odometry)."""
     data = mujoco.MjData(tiny)
     frames = _frames(40)
-    frames[3]["tau"][5] = np.nan  # a non-finite value is written as null and read back as NaN
+    frames[3]["tau"][5] = np.nan  # protobuf keeps a NaN
+    frames[4]["cyl"][2][7] = np.inf  # JSON has none: written as null, read back as NaN
     meta = {"params": {"cylinder": {"bore_m": 0.032}}, "argv": ["phr", "walk"], "note": "x"}
     path = tmp_path / "run.mcap"
 
-    # Reference /tf, computed as the log does it, frame by frame.
+    # Reference /tf poses, taken from the data the log saw, frame by frame.
     ref_tf = []
-    _write(path, frames, tiny, data, meta, tf_batch=tf_batch,
-           on_frame=lambda f, d: ref_tf.append(transforms_from_data(tiny, d, f["t"])))
+    _write(path, frames, tiny, data, meta, on_frame=lambda f, d: ref_tf.append(body_local_poses(tiny, d.xpos, d.xquat)))
 
     r = read_mcap(path)
-    n_tf = 40 if tf_batch else 40 * (tiny.nbody - 1)
-    assert r["status"] == {"complete": True, "error": None, "messages": 4 * 40 + 1 + n_tf}
+    assert r["status"] == {"complete": True, "error": None, "messages": 5 * 40 + 1}
     assert r["metadata"]["phr"] == meta
 
     t_ns = np.array([round(f["t"] * 1e9) for f in frames])
@@ -180,14 +192,16 @@ def test_round_trip_every_topic_is_exact(tmp_path, tiny, tf_batch):
 
     c = r["/phr/cylinders"]
     assert c["name"] == CHAMBERS
+    frames[4]["cyl"][2][7] = np.nan
     for i, key in enumerate(("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")):
         np.testing.assert_array_equal(c[key], np.array([f["cyl"][i] for f in frames]))
 
     tr = r["/phr/trunk"]
     np.testing.assert_array_equal(tr["position"], [f["pos"] for f in frames])
     np.testing.assert_array_equal(tr["orientation"], [f["quat"] for f in frames])  # w first, as given
-    np.testing.assert_array_equal(tr["linear_velocity"], [f["v"] for f in frames])
-    np.testing.assert_array_equal(tr["angular_velocity"], [f["w"] for f in frames])
+    # Turned into the trunk frame and back: a few ulps.
+    np.testing.assert_allclose(tr["linear_velocity"], [f["v"] for f in frames], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(tr["angular_velocity"], [f["w"] for f in frames], rtol=0, atol=1e-14)
 
     p = r["/phr/prediction"]
     assert p["name"] == JOINTS
@@ -196,18 +210,15 @@ def test_round_trip_every_topic_is_exact(tmp_path, tiny, tf_batch):
 
     tf = r["/tf"]
     np.testing.assert_array_equal(tf["t_ns"], t_ns)
-    assert tf["child_frame_id"] == [m["child_frame_id"] for m in ref_tf[0]]
     assert tf["child_frame_id"] == ["trunk", "lf_thigh", "lf_shank", "lf_foot", "box_mount"]
     assert tf["parent_frame_id"] == ["world", "trunk", "lf_thigh", "lf_shank", "trunk"]
-    for k, msgs in enumerate(ref_tf):
-        for b, m in enumerate(msgs):
-            tl, rot = m["translation"], m["rotation"]
-            np.testing.assert_array_equal(tf["translation"][k, b], [tl["x"], tl["y"], tl["z"]])
-            np.testing.assert_array_equal(tf["rotation"][k, b], [rot["x"], rot["y"], rot["z"], rot["w"]])
+    for k, (pos, quat) in enumerate(ref_tf):
+        np.testing.assert_array_equal(tf["translation"][k], pos[1:])
+        np.testing.assert_array_equal(tf["rotation"][k], quat_wxyz_to_xyzw(quat[1:]))
 
     scene = r["/phr/scene"]
     assert scene["t_ns"].tolist() == [0]
-    assert scene["messages"] == [scene_from_model(tiny)]
+    assert scene["messages"] == [_as_dict(scene_from_model(tiny))]
 
 
 @settings(max_examples=40)
@@ -217,32 +228,48 @@ def test_any_finite_float_survives_the_round_trip(tmp_path_factory, values):
     path = tmp_path_factory.mktemp("h") / "h.mcap"
     with McapLog(path) as log:
         log.joints(0.5, JOINTS, values, values, values)
-    got = read_mcap(path)["/phr/joints"]["position"][0]
-    assert [v.hex() for v in got.tolist()] == [float(v).hex() for v in values]
+        log.cylinders(0.5, CHAMBERS[:12], values, values, values, values, values, values)
+    r = read_mcap(path)
+    for got in (r["/phr/joints"]["position"][0], r["/phr/cylinders"]["pressure_Pa"][0]):
+        assert [v.hex() for v in got.tolist()] == [float(v).hex() for v in values]
 
 
-@pytest.mark.parametrize("tf_batch", [True, False])
-def test_messages_follow_the_published_schemas(tmp_path, tiny, tf_batch):
-    """Every message validates against the JSON schema stored with its channel."""
+def test_every_channel_is_in_foxglove_s_own_schema_or_a_json_schema(tmp_path, tiny):
+    """Each channel carries the schema the Foxglove SDK publishes for its message type (protobuf)
+    and every message decodes with it; /phr/cylinders, for which Foxglove has no schema, is JSON
+    and validates against the JSON schema stored with it."""
     data = mujoco.MjData(tiny)
-    path = _write(tmp_path / "s.mcap", _frames(3), tiny, data, tf_batch=tf_batch)
+    path = tmp_path / "s.mcap"
+    with McapLog(path) as log:
+        log.scene(tiny)
+        for f in _frames(3):
+            log.joints(f["t"], JOINTS, f["q"], f["qd"], f["tau"])
+            log.cylinders(f["t"], CHAMBERS, *f["cyl"])
+            log.trunk(f["t"], f["pos"], f["quat"], f["v"], f["w"])
+            log.prediction(f["t"], JOINTS, f["pq"], f["pqd"])
+            mujoco.mj_kinematics(tiny, data)
+            log.transforms(f["t"], tiny, data)
+        log.stage(0.0, "step 1: shank_lift", "start")
+        log.valve(0.001, "lf_thigh_cap", 3.5e5)
+    sdk = {"foxglove.JointStates": fm.JointStates, "foxglove.Odometry": fm.Odometry, "foxglove.Log": fm.Log,
+           "foxglove.FrameTransforms": fm.FrameTransforms, "foxglove.SceneUpdate": fm.SceneUpdate}
     checked = set()
+    factory = DecoderFactory()
     with open(path, "rb") as fh:
         for schema, channel, message in make_reader(fh).iter_messages():
-            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-            jsonschema.validate(json.loads(message.data), json.loads(schema.data))
-            checked.add((channel.topic, schema.name))
-    assert checked == {
-        ("/phr/joints", "phr.JointState"), ("/phr/cylinders", "phr.CylinderState"),
-        ("/phr/trunk", "phr.Trunk"), ("/phr/prediction", "phr.JointPrediction"),
-        ("/tf", "foxglove.FrameTransforms" if tf_batch else "foxglove.FrameTransform"),
-        ("/phr/scene", "foxglove.SceneUpdate"),
-    }
-    # A message with a field missing must fail, or the check above proves nothing.
-    bad = transforms_from_data(tiny, data)[0]
-    del bad["rotation"]
+            assert schema.name == rmcap.SCHEMAS[channel.topic], channel.topic
+            if schema.name in sdk:
+                own = sdk[schema.name].get_schema()
+                assert (schema.encoding, channel.message_encoding, schema.data) == ("protobuf", "protobuf", own.data)
+                assert factory.decoder_for("protobuf", schema)(message.data).ByteSize() > 0
+            else:
+                assert (schema.encoding, channel.message_encoding) == ("jsonschema", "json")
+                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+            checked.add(channel.topic)
+    assert checked == set(rmcap.TOPICS.values())
+    # A JSON message with a field missing fails, or the check above proves nothing.
     with pytest.raises(jsonschema.ValidationError):
-        jsonschema.validate(bad, rmcap.FRAME_TRANSFORM_SCHEMA)
+        jsonschema.validate({"name": ["a"]}, rmcap.CYLINDER_STATE_SCHEMA)
 
 
 def _foxglove_parse(schema, where="root"):
@@ -267,56 +294,88 @@ def _foxglove_parse(schema, where="root"):
             assert field.get("type") in ("boolean", "string", "number", "integer"), here
 
 
-def test_schemas_are_readable_by_foxglove():
-    for schema in (*rmcap._SCHEMAS.values(), rmcap.FRAME_TRANSFORMS_SCHEMA):
-        _foxglove_parse(schema, schema["title"])
+def test_the_json_schema_is_readable_by_foxglove():
+    _foxglove_parse(rmcap.CYLINDER_STATE_SCHEMA, rmcap.CYLINDER_STATE_SCHEMA["title"])
     with pytest.raises(AssertionError):  # the checker does catch what Foxglove rejects
         _foxglove_parse({"type": "object", "properties": {"q": {"type": "array", "items": {"type": ["number", "null"]}}}})
 
 
-def test_foxglove_layout_refers_to_what_the_log_writes():
-    """docs/foxglove_layout.json cannot be opened in Foxglove here; check what can be checked:
-    its panel tree, and that every plotted path is a field of a topic we write, with an index
-    inside the twin's joint/chamber order (actions.LEGS x JOINTS x CHAMBERS)."""
+def test_stage_and_valve_events_are_foxglove_logs_in_time_order(tmp_path):
+    """Stage edges and valve commands read back as written; two at one instant are allowed, a
+    step back in time is not."""
+    path = tmp_path / "e.mcap"
+    with McapLog(path) as log:
+        log.stage(0.0, "step 1: shank_lift", "start")
+        log.valve(0.01, "lf_shank_cap", 350000.0)
+        log.valve(0.01, "rf_shank_cap", 0.0)
+        log.stage(0.1, "step 1: shank_lift", "end")
+        with pytest.raises(RecordError, match="must not decrease"):
+            log.valve(0.05, "lf_shank_cap", 0.0)
+        with pytest.raises(RecordError, match="start or its end"):
+            log.stage(0.2, "x", "middle")
+    ev = read_mcap(path)["/phr/events"]
+    assert ev["t_ns"].tolist() == [0, 10_000_000, 10_000_000, 100_000_000]
+    assert ev["name"] == ["stage", "valve", "valve", "stage"]
+    assert ev["message"] == ["step 1: shank_lift start", "lf_shank_cap 350000.0 Pa", "rf_shank_cap 0.0 Pa",
+                             "step 1: shank_lift end"]
+
+
+def test_foxglove_layout_is_the_sdk_s_and_refers_to_what_the_log_writes():
+    """docs/foxglove_layout.json is the layout built from the Foxglove SDK's layout types (the
+    current format: ``version``, ``content`` split/tab tree, typed panels), and every plotted path
+    is a field of a topic we write: joints by name, chambers by an index inside the twin's order
+    (actions.LEGS x JOINTS x CHAMBERS) that the series' label names."""
+    from phr_sim.records import layout as rlayout
     from phr_sim.robot import actions
 
     joints = [f"{leg}_{j}" for leg in actions.LEGS for j in actions.JOINTS]
-    chambers = [f"{n}_{c}" for n in joints for c in actions.CHAMBERS]
-    assert joints == JOINTS and chambers == CHAMBERS
-    layout = json.loads((REPO / "docs" / "foxglove_layout.json").read_text())
-    ids = set()
+    assert joints == JOINTS and rlayout.chamber_names() == CHAMBERS
+    text = (REPO / "docs" / "foxglove_layout.json").read_text()
+    assert text == rlayout.layout_json(), "regenerate: python -m phr_sim.records.layout > docs/foxglove_layout.json"
+    layout = json.loads(text)
+    assert layout["version"] == 1
+    panels = []
 
     def walk(node):
-        if isinstance(node, str):
-            ids.add(node)
-        else:
+        kind = node["type"]
+        if kind == "panel":
+            panels.append(node)
+        elif kind == "split":
             assert node["direction"] in ("row", "column")
-            walk(node["first"])
-            walk(node["second"])
+            for item in node["items"]:
+                walk(item["content"])
+        else:
+            assert kind == "tabs"
+            for tab in node["tabs"]:
+                walk(tab["content"])
 
-    walk(layout["layout"])
-    assert ids == set(layout["configById"])
-    three_d = layout["configById"]["3D!phr"]
-    assert set(three_d["topics"]) <= set(rmcap.TOPICS.values())
+    walk(layout["content"])
+    assert {p["panelType"] for p in panels} == {"ThreeDee", "Log", "Plot"}
+    for p in panels:
+        if p["panelType"] == "ThreeDee":
+            assert set(p["config"]["topics"]) <= set(rmcap.TOPICS.values()) and p["config"]["followTf"] == "trunk"
+        if p["panelType"] == "Log":
+            assert p["config"]["topicToRender"] == rmcap.TOPICS["events"]
     plotted = 0
-    for pid, cfg in layout["configById"].items():
-        for p in cfg.get("paths", []):
-            m = re.fullmatch(r"(/[\w/]+)\.(\w+)\[(\d+)\]", p["value"])
-            assert m, p["value"]
-            topic, field, idx = m.group(1), m.group(2), int(m.group(3))
-            assert field in rmcap._SCHEMAS[topic]["properties"], p["value"]
-            names = chambers if topic == "/phr/cylinders" else joints
-            assert p["label"].split()[0] == names[idx], p  # the label names the entry plotted
+    for p in (p for p in panels if p["panelType"] == "Plot"):
+        for series in p["config"]["paths"]:
+            value, label = series["value"], series["label"]
+            if m := re.fullmatch(r'(/phr/joints|/phr/prediction)\.joints\[:\]\{name=="(\w+)"\}\.(position|velocity)', value):
+                assert m.group(2) in JOINTS and label.split()[0] == m.group(2), series
+            elif m := re.fullmatch(r"/phr/cylinders\.(\w+)\[(\d+)\]", value):
+                assert m.group(1) in rmcap.CYLINDER_FIELDS and label.split()[0] == CHAMBERS[int(m.group(2))], series
+            else:
+                assert re.fullmatch(r"/phr/trunk\.(pose\.position|linear_velocity)\.[xyz]", value), series
             plotted += 1
-    assert plotted >= 12 + 24
+    assert plotted >= 12 + 2 * 24
 
 
 def test_scene_has_each_geom_where_mujoco_puts_it(tiny):
     """Sizes are MuJoCo's half sizes doubled; capsule caps at the fromto ends; mesh in place."""
-    scene = scene_from_model(tiny)
+    scene = _as_dict(scene_from_model(tiny))
     ent = {e["frame_id"]: e for e in scene["entities"]}
     assert set(ent) == {"world", "trunk", "lf_thigh", "lf_shank", "lf_foot", "box_mount"}
-    assert all(e["frame_locked"] and e["lifetime"] == {"sec": 0, "nsec": 0} for e in ent.values())
+    assert all(e["frame_locked"] and e["lifetime"] == "0s" for e in ent.values())
     # The group-3 collision box is not drawn: the trunk has exactly its visual box.
     assert [c["size"] for c in ent["trunk"]["cubes"]] == [{"x": 0.6, "y": 0.3, "z": 0.1}]
     assert ent["trunk"]["spheres"][0]["size"] == {"x": 0.1, "y": 0.08, "z": 0.06}
@@ -431,11 +490,15 @@ def test_writer_rejects_bad_input(tmp_path):
 
 
 def test_a_full_disk_is_a_record_error():
-    """/dev/full accepts the open and fails every write with ENOSPC (Linux)."""
-    log = McapLog("/dev/full")
-    log.joints(0.0, JOINTS, np.zeros(12), np.zeros(12), np.zeros(12))
-    with pytest.raises(RecordError, match="cannot write /dev/full.*No space left"):
-        log.close()
+    """/dev/full accepts the open and fails every write with ENOSPC (Linux): the first call that
+    reaches the disk, or at the latest close, says which file it could not write."""
+    with pytest.raises(RecordError, match="cannot write /dev/full.*MCAP error"):
+        log = McapLog("/dev/full")
+        try:
+            log.joints(0.0, JOINTS, np.zeros(12), np.zeros(12), np.zeros(12))
+        finally:
+            log.close()
+    assert log.closed
 
 
 def test_check_writable_fails_before_work_with_path_and_reason(tmp_path):
@@ -579,7 +642,7 @@ def test_signal_inside_a_write_waits_for_the_write(tmp_path):
     with pytest.raises(SystemExit) as ei:
         with exit_on_signal(log):
             log.joints(0.0, JOINTS, np.zeros(12), np.zeros(12), np.zeros(12))
-            with rmcap._critical():
+            with rcommon.critical():
                 signal.raise_signal(signal.SIGINT)
                 reached = True
             pytest.fail("the deferred signal was not raised")
@@ -618,6 +681,9 @@ def test_rrd_recording_verifies_and_holds_the_series(tmp_path, tiny):
             rl.cylinders(f["t"], CHAMBERS, *f["cyl"])
             rl.trunk(f["t"], f["pos"], f["quat"], f["v"], f["w"])
             rl.transforms(f["t"], tiny, data)
+            if k % 20 == 0:
+                rl.stage(f["t"], f"step {k // 20 + 1}: shank_lift", "start")
+                rl.valve(f["t"], "lf_thigh_cap", 3.5e5 * (k % 40 == 0))
     rerun_cli = [sys.executable, "-m", "rerun"]
     out = subprocess.run([*rerun_cli, "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "verified without error" in out.stdout + out.stderr, out
@@ -625,13 +691,28 @@ def test_rrd_recording_verifies_and_holds_the_series(tmp_path, tiny):
     reader = rerun.chunk.RrdReader(str(path))
     assert len(reader.blueprints()) == 1  # the default blueprint went into the file
 
-    twin = _rrd_rows(path, "/plots/joint_rad/lf_shank/twin", "Scalars:scalars")
-    pred = _rrd_rows(path, "/plots/joint_rad/lf_shank/prediction", "Scalars:scalars")
-    assert [r[0][0] for r in twin] == [f["q"][1] for f in frames]  # float64: exact
-    assert [r[0][0] for r in pred] == [f["pq"][1] for f in frames]
+    # One entity per leg and quantity, the leg's series side by side (float64: exact).
+    twin = _rrd_rows(path, "/plots/joint_rad/lf/twin", "Scalars:scalars")
+    pred = _rrd_rows(path, "/plots/joint_rad/lf/prediction", "Scalars:scalars")
+    assert [r[0] for r in twin] == [list(f["q"][:2]) for f in frames]
+    assert [r[0][1] for r in pred] == [f["pq"][1] for f in frames]
     assert [r[1].total_seconds() for r in twin] == pytest.approx([f["t"] for f in frames], abs=1e-9)
-    p = _rrd_rows(path, "/plots/pressure_Pa/rr_shank_rod/measured", "Scalars:scalars")
-    assert [r[0][0] for r in p] == [f["cyl"][4][23] for f in frames]
+    assert _rrd_rows(path, "/plots/joint_rad/lf/twin", "SeriesLines:names", static=True) == [["lf_thigh", "lf_shank"]]
+    rate = _rrd_rows(path, "/plots/joint_rate_rad_s/lf", "Scalars:scalars")
+    assert [r[0] for r in rate] == [list(f["qd"][:2]) for f in frames]
+    # rr's chambers are the last four of the 24: rr_thigh_cap, rr_thigh_rod, rr_shank_cap, rr_shank_rod.
+    for entity, i in (("pressure_Pa/rr/measured", 4), ("pressure_Pa/rr/command", 3), ("force_N/rr", 2),
+                      ("length_m/rr", 0), ("gas_kg/rr", 5)):
+        rows = _rrd_rows(path, f"/plots/{entity}", "Scalars:scalars")
+        assert [r[0] for r in rows] == [list(f["cyl"][i][20:]) for f in frames], entity
+    gas = _rrd_rows(path, "/plots/gas_kg/total", "Scalars:scalars")
+    np.testing.assert_allclose([r[0][0] for r in gas], [f["cyl"][5].sum() for f in frames], rtol=1e-15)
+    speed = _rrd_rows(path, "/plots/trunk/speed_m_s", "Scalars:scalars")
+    np.testing.assert_allclose([r[0] for r in speed], [[np.linalg.norm(f["v"]), np.hypot(*f["v"][:2])] for f in frames])
+    stages = _rrd_rows(path, "/events/stages", "TextLog:text")
+    assert [r[0][0] for r in stages] == ["step 1: shank_lift start", "step 2: shank_lift start", "step 3: shank_lift start"]
+    valves = _rrd_rows(path, "/events/valves", "TextLog:text")
+    assert [r[0][0] for r in valves] == ["lf_thigh_cap 0.350 MPa", "lf_thigh_cap 0.000 MPa", "lf_thigh_cap 0.350 MPa"]
 
     # Joint angle in the 3D tree: lf_shank's rotation about its hinge (x) is the logged angle.
     rot = _rrd_rows(path, "/world/trunk/lf_thigh/lf_shank", "Transform3D:quaternion")
@@ -658,14 +739,13 @@ def test_real_hexapod_scene_logs_to_both(tmp_path):
         model = twin_model.build().compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    n_prims = len(rmcap.geoms_of(model))
+    n_prims = len(rscene.geoms_of(model))
     assert n_prims >= 12  # at least a link per joint
     with McapLog(tmp_path / "phr.mcap") as log:
         log.scene(model)
         log.transforms(0.0, model, data)
     r = read_mcap(tmp_path / "phr.mcap")
     msg = r["/phr/scene"]["messages"][0]
-    jsonschema.validate(msg, rmcap.SCENE_UPDATE_SCHEMA)
     frames = set(r["/tf"]["child_frame_id"]) | {"world"}
     assert {e["frame_id"] for e in msg["entities"]} <= frames  # every entity hangs on a /tf frame
     with RerunLog(tmp_path / "phr.rrd", model) as rl:
@@ -675,6 +755,11 @@ def test_real_hexapod_scene_logs_to_both(tmp_path):
     assert out.returncode == 0, out
     geoms = {ch.entity_path for ch in rerun.chunk.RrdReader(str(tmp_path / "phr.rrd")).stream()
              if "/geoms/" in ch.entity_path}
-    infinite_planes = sum(1 for g in rmcap.geoms_of(model) if g.kind == "plane" and g.size[0] == 0)
+    infinite_planes = sum(1 for g in rscene.geoms_of(model) if g.kind == "plane" and g.size[0] == 0)
     assert len(geoms) == n_prims - infinite_planes
+    # The feet are collision geoms (group 3), drawn all the same: what touches the ground.
+    feet = {p.rsplit("/", 1)[1] for p in geoms if p.endswith("_foot")}
+    assert feet == {f"{leg}_foot" for leg in ("lf", "lm", "lr", "rf", "rm", "rr")}
+    spheres = sum({"sphere": 1, "ellipsoid": 1, "capsule": 2}.get(g.kind, 0) for g in rscene.geoms_of(model))
+    assert sum(len(e["spheres"]) for e in msg["entities"]) == spheres  # the feet among them
 

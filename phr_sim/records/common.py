@@ -1,0 +1,305 @@
+"""What the MCAP and Rerun writers share: simulation time, signal handling, run metadata and
+body poses relative to their parents.
+
+Time base: both files stamp messages with *simulation* time in integer nanoseconds, and no
+wall-clock value enters a file unless a caller passes one in the metadata.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib.metadata
+import json
+import math
+import os
+import signal
+import subprocess
+import threading
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Sequence
+
+import numpy as np
+
+from phr_sim.errors import Interrupted, RecordError
+
+ROOT_FRAME = "world"
+
+# --------------------------------------------------------------------------------------------
+# Time
+# --------------------------------------------------------------------------------------------
+
+def time_ns(t: float) -> int:
+    """Simulation time ``t`` in seconds as integer nanoseconds (rounded to the nearest ns)."""
+    t = float(t)
+    if not math.isfinite(t) or t < 0.0:
+        raise RecordError("simulation time must be finite and non-negative", value=t, allowed="[0, inf) s")
+    return int(round(t * 1e9))
+
+
+def checked_time_ns(log, topic: str, t: float) -> int:
+    """``t`` in ns for ``topic`` of ``log`` (an open McapLog or RerunLog), later than its last message."""
+    if log.closed:
+        raise RecordError(f"{log.path} is closed; cannot log {topic}")
+    ns = time_ns(t)
+    last = log._last_ns.get(topic)
+    if last is not None and ns <= last:
+        raise RecordError(f"{topic}: time must increase", value=ns / 1e9, allowed=f"> {last / 1e9} s")
+    return ns
+
+
+def check_increasing(t: Sequence[float] | np.ndarray, what: str = "time") -> None:
+    """Raise :class:`RecordError` unless ``t`` (1-D) is strictly increasing.
+
+    The error names the first offending index and its two values.
+    """
+    a = np.asarray(t)
+    if a.ndim != 1:
+        raise RecordError(f"{what} must be one-dimensional", value=a.shape)
+    if a.size < 2:
+        return
+    bad = np.flatnonzero(~(np.diff(a) > 0))
+    if bad.size:
+        i = int(bad[0])
+        raise RecordError(f"{what} is not strictly increasing at index {i + 1}",
+                          value=(a[i].item(), a[i + 1].item()), allowed="t[i+1] > t[i]")
+
+
+# --------------------------------------------------------------------------------------------
+# Signals: finish the files, then exit 130 (SIGINT) or 143 (SIGTERM)
+# --------------------------------------------------------------------------------------------
+
+class _SignalState:
+    depth = 0               # > 0 while a log is inside a write: signals are deferred
+    pending: int | None = None
+    closing = False         # while exit_on_signal finishes the files: further signals ignored
+
+
+_sig = _SignalState()
+
+
+@contextlib.contextmanager
+def critical() -> Iterator[None]:
+    """Defer SIGINT/SIGTERM (as handled by :func:`exit_on_signal`) until the write is done.
+
+    A log's writer is never left half-updated by an interrupt: the signal is raised as
+    :class:`Interrupted` right after the outermost critical section ends.
+    """
+    _sig.depth += 1
+    try:
+        yield
+    finally:
+        _sig.depth -= 1
+        if _sig.depth == 0 and _sig.pending is not None and not _sig.closing:
+            signum, _sig.pending = _sig.pending, None
+            raise Interrupted(signum)
+
+
+def _on_signal(signum, frame):  # noqa: ARG001 - signal handler signature
+    if _sig.closing:
+        return
+    if _sig.depth > 0:
+        _sig.pending = signum
+        return
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def exit_on_signal(*logs, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """Within the block, SIGINT/SIGTERM finish ``logs`` properly and exit with 128 + signum.
+
+    Usage (the order matters only in that both blocks close the logs; close is idempotent)::
+
+        with McapLog(path, metadata=meta) as log, exit_on_signal(log):
+            for k in range(n):
+                ...
+                log.joints(t, names, q, qd, tau)
+
+    The signal is raised as :class:`Interrupted` (a ``KeyboardInterrupt``) wherever the loop
+    is, except inside a log's own write, where it waits until the write is complete - so the
+    caller's loop needs no flag to check, and a long computation between writes is
+    interrupted too. On the way out, ``logs`` are closed (summary and index written) and
+    ``SystemExit(130)`` (SIGINT) or ``SystemExit(143)`` (SIGTERM) is raised. A plain Ctrl-C
+    without this block still closes the files through the ``with`` blocks, but then the
+    process ends as Python's KeyboardInterrupt does.
+
+    Handlers can only be installed in the main thread; elsewhere the block does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signals = tuple(signals)
+    previous = {s: signal.signal(s, _on_signal) for s in signals}
+    try:
+        yield
+    except Interrupted as exc:
+        _sig.closing = True
+        try:
+            for log in logs:
+                log.close()
+        finally:
+            _sig.closing = False
+            _sig.pending = None
+        raise SystemExit(exc.exit_code) from None
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+# --------------------------------------------------------------------------------------------
+# Run metadata
+# --------------------------------------------------------------------------------------------
+
+_REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def jsonable(obj: Any, where: str = "metadata") -> Any:
+    """``obj`` as plain JSON types; numpy arrays and scalars, dataclasses, paths, tuples allowed."""
+    if obj is None or isinstance(obj, (bool, int, str)):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, np.generic):
+        return jsonable(obj.item(), where)
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist(), where)
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return jsonable(dataclasses.asdict(obj), where)
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v, f"{where}.{k}") for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v, f"{where}[{i}]") for i, v in enumerate(obj)]
+    raise RecordError(f"{where} cannot be stored as JSON", value=type(obj).__name__,
+                      allowed="dict, list, str, number, bool, None, numpy array, dataclass")
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+
+def _git(*args: str, timeout: float) -> str | None:
+    try:
+        out = subprocess.run(["git", "-C", str(_REPO_ROOT), *args], capture_output=True, text=True,
+                             timeout=timeout, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip()
+
+
+def run_metadata(*, params: dict | None, argv: Sequence[str], timeout: float = 2.0) -> dict:
+    """The ``phr`` metadata of a run: parameters, command line, versions and git commit.
+
+    ``params`` is the nested parameter dict (dataclasses and numpy values are converted);
+    ``argv`` the command line as given. The package version comes from the installed
+    distribution (``"unknown"`` when not installed); ``git_commit`` is the commit of the
+    checkout this package runs from (``None`` when it is not a git checkout, git is missing,
+    or git takes longer than ``timeout`` seconds), and ``git_dirty`` whether tracked files
+    differ from it. Nothing here reads the clock.
+    """
+    toplevel = _git("rev-parse", "--show-toplevel", timeout=timeout)
+    commit = dirty = None
+    if toplevel and Path(toplevel).resolve() == _REPO_ROOT:
+        commit = _git("rev-parse", "HEAD", timeout=timeout)
+        if commit:
+            status = _git("status", "--porcelain", "--untracked-files=no", timeout=timeout)
+            dirty = None if status is None else bool(status)
+    versions = {d: _version(d) for d in ("numpy", "mujoco", "mcap", "foxglove-sdk", "rerun-sdk")}
+    return {
+        "params": jsonable(params or {}, "params"),
+        "argv": [str(a) for a in argv],
+        "version": _version("phr-sim") or "unknown",
+        "git_commit": commit or None,
+        "git_dirty": dirty,
+        "versions": versions,
+    }
+
+
+def encode_metadata(meta: dict) -> dict[str, str]:
+    """MCAP metadata is str -> str: every value is stored JSON-encoded, keys sorted."""
+    meta = jsonable(meta)
+    return {str(k): json.dumps(meta[k], sort_keys=True, separators=(",", ":")) for k in sorted(meta)}
+
+
+def decode_metadata(data: dict[str, str]) -> dict:
+    out = {}
+    for k, v in data.items():
+        try:
+            out[k] = json.loads(v)
+        except ValueError:
+            out[k] = v
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Quaternions (MuJoCo order w, x, y, z) and body poses
+# --------------------------------------------------------------------------------------------
+
+def quat_wxyz_to_xyzw(q) -> np.ndarray:
+    """MuJoCo's scalar-first quaternion(s) ``(..., 4)`` in the scalar-last order of Foxglove/Rerun."""
+    q = np.asarray(q, dtype=float)
+    return q[..., [1, 2, 3, 0]]
+
+
+def _quat_conj(q: np.ndarray) -> np.ndarray:
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis (np.cross is slow on small arrays)."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, av = a[..., :1], a[..., 1:]
+    bw, bv = b[..., :1], b[..., 1:]
+    w = aw * bw - np.sum(av * bv, axis=-1, keepdims=True)
+    v = aw * bv + bw * av + _cross(av, bv)
+    return np.concatenate([w, v], axis=-1)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` by unit quaternions ``q`` (wxyz): v + w t + u x t, t = 2 u x v."""
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
+
+
+def body_local_poses(model, xpos, xquat) -> tuple[np.ndarray, np.ndarray]:
+    """Each body's pose relative to its parent body, from world poses ``xpos``/``xquat``.
+
+    ``xpos`` is ``(..., nbody, 3)``, ``xquat`` ``(..., nbody, 4)`` (w, x, y, z) as in
+    ``MjData``; leading dimensions (frames) are kept. Returns ``(pos, quat_wxyz)`` such that
+    ``x_child = x_parent + R(q_parent) pos`` and ``q_child = q_parent * quat``. Body 0 (world)
+    gets the identity.
+    """
+    xpos = np.asarray(xpos, dtype=float)
+    xquat = np.asarray(xquat, dtype=float)
+    parent = np.asarray(model.body_parentid)
+    qp_conj = _quat_conj(xquat[..., parent, :])
+    pos = quat_rotate(qp_conj, xpos - xpos[..., parent, :])
+    quat = _quat_mul(qp_conj, xquat)
+    return pos, quat
+
+
+def body_names(model) -> list[str]:
+    """Body names, ``body{i}`` for unnamed ones; body 0 is ``world``."""
+    names = []
+    for i in range(model.nbody):
+        n = model.body(i).name
+        names.append(n if n else (ROOT_FRAME if i == 0 else f"body{i}"))
+    return names
+
+
+def moving_bodies(model) -> np.ndarray:
+    """Bodies whose pose relative to the parent can change: they have joints or are mocap."""
+    return (np.asarray(model.body_jntnum) > 0) | (np.asarray(model.body_mocapid) >= 0)
+
+
