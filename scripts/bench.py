@@ -25,6 +25,18 @@ def timed(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> float:
     return statistics.median(samples)
 
 
+def timed_together(fns: dict[str, Callable[[], object]], repeat: int = 7) -> dict[str, float]:
+    """Fastest seconds per call of each of ``fns``, the calls interleaved round by round, so that
+    a change in the machine's load between them reaches all alike (for ratios measured together)."""
+    samples: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            samples[name].append(time.perf_counter() - start)
+    return {name: min(ts) for name, ts in samples.items()}
+
+
 def bench_kinematics() -> None:
     from phr_sim.robot import kinematics
 
@@ -38,11 +50,36 @@ def bench_kinematics() -> None:
     print(f"  vectorised        {rate / 1e6:8.2f} M lengths/s   (target >= 1 M/s; {scalar * rate:.0f}x the scalar rate)")
 
 
+#: The commit whose MCAP writer (hand-written JSON schemas) the records section compares with.
+JSON_WRITER_COMMIT = "4198d97"
+
+
+def _module_at(commit: str, path: str, name: str):
+    """``path`` as it was at ``commit`` of this checkout, imported as module ``name``."""
+    import importlib.util
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    source = subprocess.run(["git", "-C", str(root), "show", f"{commit}:{path}"], capture_output=True, text=True, check=True).stdout
+    file = Path(tempfile.mkdtemp()) / f"{name}.py"
+    file.write_text(source)
+    spec = importlib.util.spec_from_file_location(name, file)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
 def bench_run() -> None:
-    """The main job and the cost of its records: the gait replay with and without MCAP + Rerun."""
+    """The main job and the cost of its records: the gait replay bare, with MCAP + Rerun at 100 Hz
+    (issue #18: at most 15 % more), and with each writer alone (fastest of rounds run together)."""
+    import os
     import tempfile
 
     from phr_sim import pipeline
+    from phr_sim.gait import layout
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.records import McapLog, RerunLog
     from phr_sim.records.recorder import TwinRecorder
@@ -53,19 +90,64 @@ def bench_run() -> None:
         pipeline.run(tmp, progress=lambda message: None)
         total = time.perf_counter() - start
         results = {n: optimal_stages.optimise(n) for n in (1, 2, 3, 4)}
-        bare = timed(lambda: twin_walk.gait_replay(results, 4), repeat=3)
+        windows = layout.action_windows(layout.gait_layout(results), 4)
 
-        def logged():
-            with McapLog(f"{tmp}/b.mcap") as mcap:
-                rrd = RerunLog(f"{tmp}/b.rrd")
-                twin_walk.gait_replay(results, 4, recorder=TwinRecorder(mcap, rrd))
-                rrd.close()
+        def logged(mcap: bool, rrd: bool):
+            logs = [McapLog(f"{tmp}/b.mcap") if mcap else None, RerunLog(f"{tmp}/b.rrd") if rrd else None]
+            twin_walk.gait_replay(results, 4, recorder=TwinRecorder(*logs, stages=windows))
+            for log in logs:
+                if log is not None:
+                    log.close()
 
-        with_logs = timed(logged, repeat=3)
+        t = timed_together({"bare": lambda: twin_walk.gait_replay(results, 4), "both": lambda: logged(True, True),
+                            "mcap": lambda: logged(True, False), "rrd": lambda: logged(False, True)})
+        bare, both, mcap, rrd = t["bare"], t["both"], t["mcap"], t["rrd"]
     print("phr run (4 stages optimised and replayed, 4 gait steps, MCAP + Rerun + report)")
     print(f"  wall time         {total:8.2f} s   (target <= 60 s, aim 5 s)")
     print(f"  gait replay, bare {bare:8.2f} s for 4 steps")
-    print(f"  with records      {with_logs:8.2f} s   (overhead {100 * (with_logs / bare - 1):.0f} %, target <= 25 %)")
+    print(f"  with records      {both:8.2f} s   (overhead {100 * (both / bare - 1):.0f} %, target <= 15 %); "
+          f"MCAP alone +{100 * (mcap / bare - 1):.0f} %, Rerun alone +{100 * (rrd / bare - 1):.0f} %")
+
+
+def bench_mcap() -> None:
+    """``phr run``'s MCAP record (the 4-step gait at 100 Hz) written by today's writer (Foxglove SDK)
+    and by the JSON writer of :data:`JSON_WRITER_COMMIT`, each through its own recorder: file size
+    and the time the log adds to the replay (target: no larger than the JSON file)."""
+    import os
+    import tempfile
+
+    from phr_sim.gait import layout
+    from phr_sim.optimal import stages as optimal_stages
+    from phr_sim.records import McapLog
+    from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin import walk as twin_walk
+
+    old_mcap = _module_at(JSON_WRITER_COMMIT, "phr_sim/records/mcap.py", "json_mcap")
+    old_recorder = _module_at(JSON_WRITER_COMMIT, "phr_sim/records/recorder.py", "json_recorder")
+    results = {n: optimal_stages.optimise(n) for n in (1, 2, 3, 4)}
+    windows = layout.action_windows(layout.gait_layout(results), 4)
+    with tempfile.TemporaryDirectory() as tmp:
+        writers = {
+            "Foxglove SDK": lambda path: TwinRecorder(McapLog(path), stages=windows),
+            f"JSON ({JSON_WRITER_COMMIT})": lambda path: old_recorder.TwinRecorder(old_mcap.McapLog(path)),
+        }
+        sizes: dict[str, int] = {}
+
+        def replay(name: str):
+            recorder = writers[name](f"{tmp}/{len(sizes)}.mcap")
+            twin_walk.gait_replay(results, 4, recorder=recorder)
+            recorder.logs[0].close()
+            sizes[name] = os.path.getsize(recorder.logs[0].path)
+
+        t = timed_together({"bare": lambda: twin_walk.gait_replay(results, 4),
+                            **{name: lambda name=name: replay(name) for name in writers}})
+        bare = t["bare"]
+        costs = {name: t[name] - bare for name in writers}
+    new, old = writers
+    print(f"phr run's MCAP record (4 gait steps at 100 Hz; replay bare {bare:.3f} s)")
+    for name in writers:
+        print(f"  {name:18s} {sizes[name] / 1e3:8.1f} kB   writing adds {costs[name] * 1e3:6.1f} ms")
+    print(f"  size {sizes[new] / sizes[old]:.2f}x the JSON file's (target <= 1), write time {costs[new] / costs[old]:.2f}x")
 
 
 def bench_walk(steps: int = 100) -> None:
@@ -153,6 +235,7 @@ SECTIONS = {
     "gpm": lambda: _script("bench_gpm").bench_gpm(),
     "twin": lambda: _script("bench_twin").bench_twin(),
     "run": bench_run,
+    "mcap": bench_mcap,
     "walk": bench_walk,
     "chambers": bench_chambers,
 }

@@ -17,7 +17,7 @@ from phr_sim.records.common import (
     run_metadata,
 )
 from phr_sim.records.mcap import TOPICS, McapLog, read_mcap, run_log
-from phr_sim.records.scene import scene_from_model, transforms_from_data
+from phr_sim.records.scene import scene_from_model
 
 __all__ = [
     "McapLog",
@@ -33,7 +33,6 @@ __all__ = [
     "run_log",
     "run_metadata",
     "scene_from_model",
-    "transforms_from_data",
 ]
 
 

@@ -35,9 +35,9 @@ import foxglove
 import mujoco
 import numpy as np
 import orjson
-from foxglove.channels import FrameTransformsChannel, JointStatesChannel, LogChannel, OdometryChannel, SceneUpdateChannel
+from foxglove.channels import LogChannel, OdometryChannel, SceneUpdateChannel
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
-from foxglove.messages import JointState, JointStates, Log, LogLevel, Odometry, Pose, Quaternion, Vector3
+from foxglove.messages import FrameTransforms, JointStates, Log, LogLevel, Odometry, Pose, Quaternion, Vector3
 from google.protobuf.json_format import MessageToDict
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -54,6 +54,7 @@ from phr_sim.records.common import (
     run_metadata,
     time_ns,
 )
+from phr_sim.records import wire
 from phr_sim.records.scene import TransformEncoder, scene_from_model, timestamp
 
 __all__ = ["CHUNK_SIZE", "CYLINDER_STATE_SCHEMA", "EVENT_NAMES", "McapLog", "SCHEMAS", "TOPICS", "read_mcap", "run_log"]
@@ -158,13 +159,20 @@ class McapLog:
             if encoded is not None:
                 self._writer.write_metadata(METADATA_NAME, encoded)
         ctx = self._context
+
+        def encoded(topic: str, message) -> foxglove.Channel:  # messages encoded here, in the SDK's schema
+            s = message.get_schema()
+            return foxglove.Channel(topic, schema=foxglove.Schema(name=s.name, encoding=s.encoding, data=s.data),
+                                    message_encoding="protobuf", context=ctx)
+
+        self._joint_layouts: dict[str, wire.RepeatedLayout] = {}
         self._channels = {
-            TOPICS["joints"]: JointStatesChannel(TOPICS["joints"], context=ctx),
-            TOPICS["prediction"]: JointStatesChannel(TOPICS["prediction"], context=ctx),
+            TOPICS["joints"]: encoded(TOPICS["joints"], JointStates),
+            TOPICS["prediction"]: encoded(TOPICS["prediction"], JointStates),
             TOPICS["trunk"]: OdometryChannel(TOPICS["trunk"], context=ctx),
             TOPICS["cylinders"]: foxglove.Channel(TOPICS["cylinders"], schema=CYLINDER_STATE_SCHEMA,
                                                   message_encoding="json", context=ctx),
-            TOPICS["tf"]: FrameTransformsChannel(TOPICS["tf"], context=ctx),
+            TOPICS["tf"]: encoded(TOPICS["tf"], FrameTransforms),
             TOPICS["scene"]: SceneUpdateChannel(TOPICS["scene"], context=ctx),
             TOPICS["events"]: LogChannel(TOPICS["events"], context=ctx),
         }
@@ -215,26 +223,26 @@ class McapLog:
             raise RecordError(f"{topic}: names must stay the same for the whole file", value=names, allowed=known)
         return known
 
-    def _joint_states(self, topic: str, t: float, names, position, velocity, effort=None) -> None:
+    def _joint_states(self, topic: str, t: float, names, *fields) -> None:
         ns = self._check_time(topic, t)
         names = self._check_names(topic, names)
-        n = len(names)
-        q, qd = _vector(position, n, f"{topic} position"), _vector(velocity, n, f"{topic} velocity")
-        if effort is None:
-            joints = [JointState(name=a, position=b, velocity=c) for a, b, c in zip(names, q, qd)]
-        else:
-            tau = _vector(effort, n, f"{topic} effort")
-            joints = [JointState(name=a, position=b, velocity=c, effort=d) for a, b, c, d in zip(names, q, qd, tau)]
-        self._log(topic, ns, JointStates(timestamp=timestamp(ns), joints=joints))
+        layout = self._joint_layouts.get(topic)
+        if layout is None:
+            # JointState: 1 name, 2 position, 3 velocity, 5 effort; JointStates: 1 timestamp, 2 joints.
+            layout = self._joint_layouts[topic] = wire.RepeatedLayout(
+                entries=2, heads=tuple(wire.string(1, n) for n in names), groups=(wire.Group((2, 3, 5)[:len(fields)]),), stamp=1)
+        what = ("position", "velocity", "effort")
+        values = np.column_stack([_vector(v, len(names), f"{topic} {w}") for v, w in zip(fields, what)])
+        self._log(topic, ns, layout.encode(ns, values))
 
     # -- topics -----------------------------------------------------------------------------
     def joints(self, t: float, names: Sequence[str], position, velocity, effort) -> None:
         """Twin joint states on ``/phr/joints``: angle [rad], rate [rad/s], torque [N m]."""
-        self._joint_states(TOPICS["joints"], t, names, position=position, velocity=velocity, effort=effort)
+        self._joint_states(TOPICS["joints"], t, names, position, velocity, effort)
 
     def prediction(self, t: float, names: Sequence[str], position, velocity) -> None:
         """The optimiser's predicted joint states on ``/phr/prediction`` (no effort)."""
-        self._joint_states(TOPICS["prediction"], t, names, position=position, velocity=velocity)
+        self._joint_states(TOPICS["prediction"], t, names, position, velocity)
 
     def cylinders(self, t: float, names: Sequence[str], length, velocity, force,
                   command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803 - unit in the name

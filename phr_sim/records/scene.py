@@ -1,5 +1,6 @@
 """The geoms of a MuJoCo model, and the Foxglove messages built from a model: the scene
-(``foxglove.SceneUpdate``) and every body's pose relative to its parent (``foxglove.FrameTransforms``).
+(``foxglove.SceneUpdate``) and every body's pose relative to its parent (``foxglove.FrameTransforms``,
+encoded by :mod:`phr_sim.records.wire`).
 """
 
 from __future__ import annotations
@@ -13,8 +14,6 @@ from foxglove.messages import (
     CubePrimitive,
     CylinderPrimitive,
     Duration,
-    FrameTransform,
-    FrameTransforms,
     Point3,
     Pose,
     Quaternion,
@@ -26,6 +25,7 @@ from foxglove.messages import (
     Vector3,
 )
 
+from phr_sim.records import wire
 from phr_sim.records.common import body_local_poses, body_names, quat_rotate, time_ns
 
 
@@ -165,32 +165,24 @@ def scene_from_model(model, t: float = 0.0, groups: Iterable[int] = (0, 1, 2)) -
 
 
 class TransformEncoder:
-    """The ``foxglove.FrameTransforms`` of one model: every body but the world, each relative to
-    its parent body (``parent_frame_id`` the parent's name, ``world`` for the root)."""
+    """The ``foxglove.FrameTransforms`` of one model, encoded (:mod:`phr_sim.records.wire`): every
+    body but the world, each relative to its parent body (``parent_frame_id`` the parent's name,
+    ``world`` for the root), the frame's time on each."""
 
     def __init__(self, model):
         self.model = model
         names = body_names(model)
         parent = np.asarray(model.body_parentid)
         self.pairs = [(names[parent[b]], names[b]) for b in range(1, len(names))]
+        # FrameTransform: 1 timestamp, 2 parent_frame_id, 3 child_frame_id, 4 translation (Vector3
+        # x y z = 1 2 3), 5 rotation (Quaternion x y z w = 1 2 3 4); FrameTransforms: 1 transforms.
+        self.layout = wire.RepeatedLayout(
+            entries=1, heads=tuple(wire.string(2, p) + wire.string(3, c) for p, c in self.pairs),
+            groups=(wire.Group((1, 2, 3), message=4), wire.Group((1, 2, 3, 4), message=5)), entry_stamp=1)
 
-    def messages(self, ns: Sequence[int], xpos, xquat) -> list[tuple[int, FrameTransforms]]:
-        """One message per frame: ``xpos`` (frames, nbody, 3) and ``xquat`` (frames, nbody, 4) as in
-        ``MjData``, taken at times ``ns``."""
+    def messages(self, ns: Sequence[int], xpos, xquat) -> list[tuple[int, bytes]]:
+        """One encoded message per frame: ``xpos`` (frames, nbody, 3) and ``xquat`` (frames,
+        nbody, 4) as in ``MjData``, taken at times ``ns``."""
         pos, quat = body_local_poses(self.model, xpos, xquat)
-        rows = np.concatenate([pos[:, 1:], quat[:, 1:]], axis=2).tolist()  # x y z | qw qx qy qz
-        out = []
-        for stamp_ns, frame in zip(ns, rows):
-            stamp = timestamp(stamp_ns)
-            out.append((stamp_ns, FrameTransforms(transforms=[
-                FrameTransform(timestamp=stamp, parent_frame_id=p, child_frame_id=c,
-                               translation=Vector3(x=r[0], y=r[1], z=r[2]),
-                               rotation=Quaternion(x=r[4], y=r[5], z=r[6], w=r[3]))
-                for (p, c), r in zip(self.pairs, frame)])))
-        return out
-
-
-def transforms_from_data(model, data, t: float = 0.0) -> FrameTransforms:
-    """Every body's pose relative to its parent body at time ``t`` (s), as one ``foxglove.FrameTransforms``."""
-    ns = time_ns(t)
-    return TransformEncoder(model).messages([ns], np.asarray(data.xpos)[None], np.asarray(data.xquat)[None])[0][1]
+        values = np.concatenate([pos[:, 1:], quat[:, 1:, 1:], quat[:, 1:, :1]], axis=2)  # x y z | qx qy qz qw
+        return [(stamp, self.layout.encode(stamp, frame)) for stamp, frame in zip(ns, values)]

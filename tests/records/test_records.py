@@ -41,7 +41,6 @@ from phr_sim.records import (
     read_mcap,
     run_metadata,
     scene_from_model,
-    transforms_from_data,
 )
 from phr_sim.records import common as rcommon
 from phr_sim.records import mcap as rmcap

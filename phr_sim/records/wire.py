@@ -1,0 +1,126 @@
+"""Protobuf wire encoding, with numpy, of the Foxglove messages that repeat one entry per joint or
+body every frame (``foxglove.JointStates``, ``foxglove.FrameTransforms``).
+
+Building the SDK's message objects costs some 150 Python objects a frame for the hexapod (a
+``FrameTransform`` with its ``Vector3`` and ``Quaternion`` per body); here a frame is a copy of a
+byte template with the frame's doubles and timestamp put in place. The bytes are protobuf as the
+schema defines it (https://protobuf.dev/programming-guides/encoding/): every field written, zeros
+included, each double little-endian after its tag; a test decodes them with the SDK's own schema
+and compares them with the SDK's own encoding of the same message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+_LEN, _I64, _VARINT = 2, 1, 0  # wire types
+
+
+def varint(n: int) -> bytes:
+    """``n`` >= 0 as a protobuf varint."""
+    out = bytearray()
+    while True:
+        byte, n = n & 0x7F, n >> 7
+        out.append(byte | (0x80 if n else 0))
+        if not n:
+            return bytes(out)
+
+
+def tag(number: int, wire_type: int) -> bytes:
+    return varint(number << 3 | wire_type)
+
+
+def length_delimited(number: int, payload: bytes) -> bytes:
+    return tag(number, _LEN) + varint(len(payload)) + payload
+
+
+@dataclass(frozen=True)
+class Group:
+    """Doubles of an entry: flat fields (``message`` None) or the fields of a submessage."""
+
+    fields: tuple[int, ...]
+    message: int | None = None
+
+
+@dataclass(frozen=True)
+class RepeatedLayout:
+    """A message whose field ``entries`` repeats one submessage per name.
+
+    Each entry holds its constant ``heads`` bytes (e.g. its name fields), optionally the frame's
+    timestamp as field ``entry_stamp``, and its doubles in ``groups``; the message holds the frame's
+    timestamp as field ``stamp`` if given.
+    """
+
+    entries: int
+    heads: tuple[bytes, ...]
+    groups: tuple[Group, ...]
+    stamp: int | None = None
+    entry_stamp: int | None = None
+    _templates: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def width(self) -> int:
+        """Doubles per entry."""
+        return sum(len(g.fields) for g in self.groups)
+
+    def _doubles(self) -> tuple[bytes, list[int]]:
+        """An entry's double fields with zero values, and where in it each double's 8 bytes start."""
+        out, starts = bytearray(), []
+        for g in self.groups:
+            inner, offsets = bytearray(), []
+            for number in g.fields:
+                inner += tag(number, _I64)
+                offsets.append(len(inner))
+                inner += bytes(8)
+            if g.message is None:
+                starts += [len(out) + o for o in offsets]
+                out += inner
+            else:
+                head = tag(g.message, _LEN) + varint(len(inner))
+                starts += [len(out) + len(head) + o for o in offsets]
+                out += head + inner
+        return bytes(out), starts
+
+    def _template(self, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The message with zero doubles and a timestamp of ``size`` bytes (its length is what
+        shapes the message), the index of every double's bytes, (entries, width, 8), and of every
+        copy of the timestamp's bytes, (copies, size)."""
+        doubles, starts = self._doubles()
+        stamp_head = b"" if self.stamp is None else tag(self.stamp, _LEN) + varint(size)
+        out = bytearray(stamp_head)
+        stamps = [len(out)] if self.stamp is not None else []
+        out += bytes(size) if self.stamp is not None else b""
+        index = []
+        entry_stamp = b"" if self.entry_stamp is None else tag(self.entry_stamp, _LEN) + varint(size)
+        for head in self.heads:
+            length = len(entry_stamp) + (size if self.entry_stamp is not None else 0) + len(head) + len(doubles)
+            out += tag(self.entries, _LEN) + varint(length)
+            if self.entry_stamp is not None:
+                out += entry_stamp
+                stamps.append(len(out))
+                out += bytes(size)
+            out += head
+            index.append([len(out) + s for s in starts])
+            out += doubles
+        offsets = np.asarray(index, dtype=np.int64)[..., None] + np.arange(8)
+        stamp_offsets = np.asarray(stamps, dtype=np.int64)[:, None] + np.arange(size)
+        return np.frombuffer(bytes(out), dtype=np.uint8), offsets, stamp_offsets
+
+    def encode(self, ns: int, values: np.ndarray) -> bytes:
+        """The message at time ``ns`` with ``values`` (entries, width) as its doubles."""
+        sec, nsec = divmod(int(ns), 1_000_000_000)
+        stamp = tag(1, _VARINT) + varint(sec) + tag(2, _VARINT) + varint(nsec)
+        if len(stamp) not in self._templates:
+            self._templates[len(stamp)] = self._template(len(stamp))
+        template, offsets, stamp_offsets = self._templates[len(stamp)]
+        out = template.copy()
+        out[offsets] = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(offsets.shape)
+        out[stamp_offsets] = np.frombuffer(stamp, dtype=np.uint8)
+        return out.tobytes()
+
+
+def string(number: int, text: str) -> bytes:
+    """Field ``number`` holding ``text`` (UTF-8)."""
+    return length_delimited(number, text.encode())

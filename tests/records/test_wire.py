@@ -1,0 +1,58 @@
+"""The numpy protobuf encoder gives the messages the Foxglove SDK's own encoder gives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from foxglove.messages import FrameTransform, FrameTransforms, JointState, JointStates, Quaternion, Timestamp, Vector3
+from mcap.records import Schema
+from mcap_protobuf.decoder import DecoderFactory
+
+from phr_sim.records import wire
+
+FACTORY = DecoderFactory()
+
+
+def _canonical(cls, data: bytes) -> bytes:
+    """``data`` decoded with the SDK's schema of ``cls`` and written again (canonical bytes)."""
+    s = cls.get_schema()
+    decode = FACTORY.decoder_for("protobuf", Schema(id=hash(s.name) & 0xFFFF, name=s.name, encoding=s.encoding, data=s.data))
+    return decode(data).SerializeToString()
+
+
+# Timestamps whose varints take 1 to 5 bytes, zero and a second boundary among them.
+STAMPS = [0, 5, 999_999_999, 1_000_000_000, 127_000_000_128, 1_234_567_890_123]
+
+
+@pytest.mark.parametrize("ns", STAMPS)
+def test_frame_transforms_match_the_sdk(ns):
+    pairs = [("world", "trunk"), ("trunk", "lf_thigh"), ("lf_thigh", "lf_shank")]
+    layout = wire.RepeatedLayout(entries=1, heads=tuple(wire.string(2, p) + wire.string(3, c) for p, c in pairs),
+                                 groups=(wire.Group((1, 2, 3), message=4), wire.Group((1, 2, 3, 4), message=5)), entry_stamp=1)
+    values = np.random.default_rng(ns % 97).normal(size=(3, 7))
+    # Zeros (which the SDK leaves out, and with them the sign of a -0.0: ours keeps it) and a NaN.
+    values[0, 2], values[1, 3], values[2, 6] = 0.0, 0.0, np.nan
+    sec, nsec = divmod(ns, 1_000_000_000)
+    sdk = FrameTransforms(transforms=[
+        FrameTransform(timestamp=Timestamp(sec=sec, nsec=nsec), parent_frame_id=p, child_frame_id=c,
+                       translation=Vector3(x=v[0], y=v[1], z=v[2]), rotation=Quaternion(x=v[3], y=v[4], z=v[5], w=v[6]))
+        for (p, c), v in zip(pairs, values.tolist())]).encode()
+    assert _canonical(FrameTransforms, layout.encode(ns, values)) == _canonical(FrameTransforms, sdk)
+
+
+@pytest.mark.parametrize("ns", STAMPS)
+def test_joint_states_match_the_sdk(ns):
+    names = ["lf_thigh", "lf_shank", "é"]  # UTF-8 names
+    layout = wire.RepeatedLayout(entries=2, heads=tuple(wire.string(1, n) for n in names), groups=(wire.Group((2, 3, 5)),), stamp=1)
+    values = np.random.default_rng(ns % 89).normal(size=(3, 3))
+    values[1, 1] = 0.0
+    sec, nsec = divmod(ns, 1_000_000_000)
+    sdk = JointStates(timestamp=Timestamp(sec=sec, nsec=nsec), joints=[
+        JointState(name=n, position=a, velocity=b, effort=c) for n, (a, b, c) in zip(names, values.tolist())]).encode()
+    assert _canonical(JointStates, layout.encode(ns, values)) == _canonical(JointStates, sdk)
+
+
+def test_varint_is_protobuf_s():
+    """Seven bits a byte, low first, the high bit on all bytes but the last (protobuf.dev's 150)."""
+    assert wire.varint(0) == b"\x00" and wire.varint(1) == b"\x01" and wire.varint(150) == b"\x96\x01"
+    assert wire.varint(2**63) == bytes([0x80] * 9 + [0x01])
