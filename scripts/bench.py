@@ -75,7 +75,6 @@ def _module_at(commit: str, path: str, name: str):
 def bench_run() -> None:
     """The main job and the cost of its records: the gait replay bare, with MCAP + Rerun at 100 Hz
     (issue #18: at most 15 % more), and with each writer alone (fastest of rounds run together)."""
-    import os
     import tempfile
 
     from phr_sim import pipeline

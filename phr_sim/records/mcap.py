@@ -37,13 +37,23 @@ import numpy as np
 import orjson
 from foxglove.channels import LogChannel, OdometryChannel, SceneUpdateChannel
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
-from foxglove.messages import FrameTransforms, JointStates, Log, LogLevel, Odometry, Pose, Quaternion, Vector3
+from foxglove.messages import (
+    FrameTransforms,
+    JointStates,
+    Log,
+    LogLevel,
+    Odometry,
+    Pose,
+    Quaternion,
+    Vector3,
+)
 from google.protobuf.json_format import MessageToDict
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from phr_sim.errors import RecordError
+from phr_sim.records import wire
 from phr_sim.records.common import (
     ROOT_FRAME,
     checked_time_ns,
@@ -54,10 +64,9 @@ from phr_sim.records.common import (
     run_metadata,
     time_ns,
 )
-from phr_sim.records import wire
 from phr_sim.records.scene import TransformEncoder, scene_from_model, timestamp
 
-__all__ = ["CHUNK_SIZE", "CYLINDER_STATE_SCHEMA", "EVENT_NAMES", "McapLog", "SCHEMAS", "TOPICS", "read_mcap", "run_log"]
+__all__ = ["CHUNK_SIZE", "CYLINDER_STATE_SCHEMA", "McapLog", "SCHEMAS", "TOPICS", "read_mcap", "run_log"]
 
 CHUNK_SIZE = 64 * 1024
 """Bytes of messages per MCAP chunk: what an interrupted run can lose at most."""
@@ -84,8 +93,6 @@ SCHEMAS = {
 METADATA_NAME = "phr"
 #: The metadata record of the chambers above a limit (:meth:`McapLog.over_pressure`).
 OVER_PRESSURE_NAME = "phr.over_pressure"
-#: The ``name`` of a ``/phr/events`` message: what kind of event it is.
-EVENT_NAMES = ("stage", "valve")
 TRUNK_FRAME = "trunk"
 #: Frames of ``/tf`` turned into messages at once (:meth:`McapLog.transforms`).
 TF_BATCH = 10

@@ -37,11 +37,14 @@ class TwinRecorder:
             self._next_edge += 1
             for log in self.logs:
                 log.stage(max(at, 0.0) + self.offset_s, label, edge)
-        before = np.zeros_like(commands) if self._commands is None else self._commands
-        for j in np.flatnonzero(commands != before):
-            for log in self.logs:
-                log.valve(t, chambers[j], float(commands[j]))
-        self._commands = commands.copy()
+        if self._commands is None:
+            self._commands = np.zeros_like(commands)
+        changed = commands != self._commands
+        if changed.any():
+            for j in np.flatnonzero(changed).tolist():
+                for log in self.logs:
+                    log.valve(t, chambers[j], float(commands[j]))
+            self._commands[:] = commands
 
     def frame(self, t, twin, pneumatics, prediction) -> None:
         t_local, t = t, t + self.offset_s

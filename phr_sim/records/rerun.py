@@ -337,8 +337,7 @@ class RerunLog:
                               albedo_factor=color)
         else:  # pragma: no cover - geoms_of returns only the kinds above
             return
-        self.rec.log(ent, rr.Transform3D(**pose), static=True)
-        self.rec.log(ent, shape, static=True)
+        self.rec.log(ent, rr.Transform3D(**pose), shape, static=True)
 
     # -- blueprint --------------------------------------------------------------------------
     def default_blueprint(self) -> rrb.Blueprint:

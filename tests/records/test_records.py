@@ -16,15 +16,15 @@ import sys
 import textwrap
 from pathlib import Path
 
+import foxglove.messages as fm
 import jsonschema
 import mujoco
 import numpy as np
 import pytest
 import rerun.chunk
+from google.protobuf.json_format import MessageToDict
 from hypothesis import given, settings
 from hypothesis import strategies as st
-import foxglove.messages as fm
-from google.protobuf.json_format import MessageToDict
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory

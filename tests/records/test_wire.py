@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from foxglove.messages import FrameTransform, FrameTransforms, JointState, JointStates, Quaternion, Timestamp, Vector3
+from foxglove.messages import (
+    FrameTransform,
+    FrameTransforms,
+    JointState,
+    JointStates,
+    Quaternion,
+    Timestamp,
+    Vector3,
+)
 from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory
 
