@@ -157,29 +157,29 @@ class McapLog:
         self._tf: TransformEncoder | None = None
         self._tf_pending: list[tuple[int, np.ndarray, np.ndarray]] = []
         self.messages = 0
-        encoded = None if metadata is None else encode_metadata(metadata)
+        record = None if metadata is None else encode_metadata(metadata)
         self._context = foxglove.Context()
         options = MCAPWriteOptions(compression=comp[compression], chunk_size=chunk_size, profile="", compression_threads=0)
         with critical(), self._io():
             self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context, writer_options=options)
             self.closed = False
-            if encoded is not None:
-                self._writer.write_metadata(METADATA_NAME, encoded)
+            if record is not None:
+                self._writer.write_metadata(METADATA_NAME, record)
         ctx = self._context
 
-        def encoded(topic: str, message) -> foxglove.Channel:  # messages encoded here, in the SDK's schema
+        def protobuf_channel(topic: str, message) -> foxglove.Channel:  # messages we encode, in the SDK's schema
             s = message.get_schema()
             return foxglove.Channel(topic, schema=foxglove.Schema(name=s.name, encoding=s.encoding, data=s.data),
                                     message_encoding="protobuf", context=ctx)
 
         self._joint_layouts: dict[str, wire.RepeatedLayout] = {}
         self._channels = {
-            TOPICS["joints"]: encoded(TOPICS["joints"], JointStates),
-            TOPICS["prediction"]: encoded(TOPICS["prediction"], JointStates),
+            TOPICS["joints"]: protobuf_channel(TOPICS["joints"], JointStates),
+            TOPICS["prediction"]: protobuf_channel(TOPICS["prediction"], JointStates),
             TOPICS["trunk"]: OdometryChannel(TOPICS["trunk"], context=ctx),
             TOPICS["cylinders"]: foxglove.Channel(TOPICS["cylinders"], schema=CYLINDER_STATE_SCHEMA,
                                                   message_encoding="json", context=ctx),
-            TOPICS["tf"]: encoded(TOPICS["tf"], FrameTransforms),
+            TOPICS["tf"]: protobuf_channel(TOPICS["tf"], FrameTransforms),
             TOPICS["scene"]: SceneUpdateChannel(TOPICS["scene"], context=ctx),
             TOPICS["events"]: LogChannel(TOPICS["events"], context=ctx),
         }
