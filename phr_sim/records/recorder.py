@@ -32,6 +32,8 @@ class TwinRecorder:
         self.last_t = -np.inf
 
     def _events(self, t_local: float, t: float, chambers: list[str], commands: np.ndarray) -> None:
+        """The stage edges up to this frame (``t_local`` on the replay's axis, rounding aside) and
+        the chambers whose command differs from the last frame's, to every log."""
         while self._next_edge < len(self._edges) and self._edges[self._next_edge][0] <= t_local + 1e-12:
             at, label, edge = self._edges[self._next_edge]
             self._next_edge += 1

@@ -60,11 +60,6 @@ class RepeatedLayout:
     entry_stamp: int | None = None
     _templates: dict = field(default_factory=dict, compare=False, repr=False)
 
-    @property
-    def width(self) -> int:
-        """Doubles per entry."""
-        return sum(len(g.fields) for g in self.groups)
-
     def _doubles(self) -> tuple[bytes, list[int]]:
         """An entry's double fields with zero values, and where in it each double's 8 bytes start."""
         out, starts = bytearray(), []
