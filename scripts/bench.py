@@ -26,14 +26,15 @@ def timed(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> float:
 
 
 def timed_together(fns: dict[str, Callable[[], object]], repeat: int = 7) -> dict[str, float]:
-    """Fastest seconds per call of each of ``fns``, the calls interleaved round by round, so that
-    a change in the machine's load between them reaches all alike (for ratios measured together)."""
+    """Fewest CPU seconds per call of each of ``fns`` (``time.process_time``: every thread of this
+    process, the writers' own threads included, and none of the other work on a shared machine),
+    the calls interleaved round by round so that what changes between rounds reaches all alike."""
     samples: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):
         for name, fn in fns.items():
-            start = time.perf_counter()
+            start = time.process_time()
             fn()
-            samples[name].append(time.perf_counter() - start)
+            samples[name].append(time.process_time() - start)
     return {name: min(ts) for name, ts in samples.items()}
 
 
@@ -98,14 +99,22 @@ def bench_run() -> None:
                 if log is not None:
                     log.close()
 
+        class Discard:
+            """A log that keeps nothing: what the recorder and the prediction cost by themselves."""
+
+            def __getattr__(self, name):
+                return lambda *args: None
+
         t = timed_together({"bare": lambda: twin_walk.gait_replay(results, 4), "both": lambda: logged(True, True),
-                            "mcap": lambda: logged(True, False), "rrd": lambda: logged(False, True)})
+                            "mcap": lambda: logged(True, False), "rrd": lambda: logged(False, True),
+                            "recorder": lambda: twin_walk.gait_replay(results, 4, recorder=TwinRecorder(Discard(), stages=windows))})
         bare, both, mcap, rrd = t["bare"], t["both"], t["mcap"], t["rrd"]
     print("phr run (4 stages optimised and replayed, 4 gait steps, MCAP + Rerun + report)")
     print(f"  wall time         {total:8.2f} s   (target <= 60 s, aim 5 s)")
-    print(f"  gait replay, bare {bare:8.2f} s for 4 steps")
+    print(f"  gait replay, bare {bare:8.2f} s for 4 steps (CPU time, as below)")
     print(f"  with records      {both:8.2f} s   (overhead {100 * (both / bare - 1):.0f} %, target <= 15 %); "
-          f"MCAP alone +{100 * (mcap / bare - 1):.0f} %, Rerun alone +{100 * (rrd / bare - 1):.0f} %")
+          f"MCAP alone +{100 * (mcap / bare - 1):.0f} %, Rerun alone +{100 * (rrd / bare - 1):.0f} %, "
+          f"the recorder and the prediction with no log +{100 * (t['recorder'] / bare - 1):.0f} %")
 
 
 def bench_mcap() -> None:
@@ -143,7 +152,7 @@ def bench_mcap() -> None:
         bare = t["bare"]
         costs = {name: t[name] - bare for name in writers}
     new, old = writers
-    print(f"phr run's MCAP record (4 gait steps at 100 Hz; replay bare {bare:.3f} s)")
+    print(f"phr run's MCAP record (4 gait steps at 100 Hz; replay bare {bare:.3f} s of CPU)")
     for name in writers:
         print(f"  {name:18s} {sizes[name] / 1e3:8.1f} kB   writing adds {costs[name] * 1e3:6.1f} ms")
     print(f"  size {sizes[new] / sizes[old]:.2f}x the JSON file's (target <= 1), write time {costs[new] / costs[old]:.2f}x")

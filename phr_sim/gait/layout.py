@@ -240,13 +240,17 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
     does not apply.
     """
     t_step, w = layout.step_s, layout.windows
+    # After its window a stage rests at its end angle: interpolated once, not every frame.
+    rest = {n: (float(results[n].solution.state(results[n].tf_s)[0]), 0.0) for n in (1, 2, 3, 4)}
 
     def state(n: int, tau: float) -> tuple[float, float]:
         r = results[n]
         if tau <= 0.0:
             return r.stage.theta_start, 0.0
-        x = r.solution.state(min(tau, r.tf_s))
-        return (float(x[0]), float(x[1]) if tau < r.tf_s else 0.0)
+        if tau >= r.tf_s:
+            return rest[n]
+        x = r.solution.state(tau)
+        return float(x[0]), float(x[1])
 
     knee = kinematics.stance_knee_angle(params=params)
 
