@@ -155,6 +155,14 @@ def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFA
     return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels, results[4].push, legs)
 
 
+def action_windows(layout: GaitLayout, steps: int) -> list[tuple[str, float, float]]:
+    """Every action of ``steps`` steps of :func:`gait_program` as ``(label, start_s, end_s)``, in
+    time order: ``("step 1: shank_lift", 0.0, 0.1)``, ..."""
+    windows = [(f"step {k + 1}: {name}", k * layout.step_s + a, k * layout.step_s + b)
+               for k in range(steps) for name, (a, b) in layout.windows.items()]
+    return sorted(windows, key=lambda w: (w[1], w[2]))
+
+
 def program_levels(levels, *, params: Params = DEFAULT) -> tuple[float, ...]:
     """The supply levels a program of the gait may use (gauge Pa): the optimised stages' ``levels``,
     the stance holds (:func:`tripod_holds`, a regulator each) and the parameter set's regulator
@@ -232,13 +240,17 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
     does not apply.
     """
     t_step, w = layout.step_s, layout.windows
+    # After its window a stage rests at its end angle: interpolated once, not every frame.
+    rest = {n: (float(results[n].solution.state(results[n].tf_s)[0]), 0.0) for n in (1, 2, 3, 4)}
 
     def state(n: int, tau: float) -> tuple[float, float]:
         r = results[n]
         if tau <= 0.0:
             return r.stage.theta_start, 0.0
-        x = r.solution.state(min(tau, r.tf_s))
-        return (float(x[0]), float(x[1]) if tau < r.tf_s else 0.0)
+        if tau >= r.tf_s:
+            return rest[n]
+        x = r.solution.state(tau)
+        return float(x[0]), float(x[1])
 
     knee = kinematics.stance_knee_angle(params=params)
 
@@ -250,13 +262,15 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
         push = tau - w["thigh_push"][0]
         stance_knee = (knee, 0.0) if results[4].push != "thigh+knee" or push <= 0.0 else \
             tuple(float(v) for v in results[4].knee_state(push))
+        stance_thigh = state(4, push)
         for leg in stance:
-            out[f"{leg}_thigh"] = state(4, push)
+            out[f"{leg}_thigh"] = stance_thigh
             out[f"{leg}_shank"] = stance_knee
         lower = w["shank_lower"][0]
         shank = state(1, tau) if tau < lower else state(3, tau - lower)
+        swing_thigh = state(2, tau - w["thigh_swing"][0])
         for leg in swing:
-            out[f"{leg}_thigh"] = state(2, tau - w["thigh_swing"][0])
+            out[f"{leg}_thigh"] = swing_thigh
             out[f"{leg}_shank"] = shank
         return out
 
