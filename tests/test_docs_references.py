@@ -3,7 +3,8 @@
 A quoted ``supply.corrected_range`` must be an attribute of a module of that name in the package
 (``phr_sim/pneumatics/supply.py``), a quoted ``valve.p_max_Pa`` a field of that parameter section
 (``[valve] p_max_Pa``), a quoted ``params.chamber`` a section; the names of modules the package no longer has fail. Names outside the
-package (numpy, foxglove, file names) are left alone.
+package (numpy, foxglove, file names, and an installed package whose name one of ours shares:
+``rerun.chunk`` is rerun-sdk's) are left alone.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def unknown_references(text: str) -> list[str]:
             bad.append(f"{mod}.{attr} (module {mod} no longer exists)")
         elif attr in sections.get(mod, ()):
             continue
-        elif mod in modules and not _exists(modules[mod], attr):
+        elif mod in modules and importlib.util.find_spec(mod) is None and not _exists(modules[mod], attr):
             bad.append(f"{mod}.{attr}")
     return bad
 
