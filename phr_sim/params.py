@@ -273,6 +273,14 @@ class Valve(_Checked):
     # rounded up to hold_step_Pa (a regulator's resolution).
     hold_margin: float = _p(1.5, 1.0, 10.0)
     hold_step_Pa: float = _p(0.01e6, 0.0, 10e6, open_lo=True)
+    # Not in the paper: the hardware's errors, which the twin applies and the plan does not know of
+    # (`pneumatics.program.delivered`; 0 = the hardware does what it is told, bit for bit). Each
+    # regulator delivers its setting plus a normal error of this standard deviation, one draw per
+    # regulator; each valve switch happens this much (standard deviation) late or early, one draw
+    # per switch; both drawn from error_seed.
+    level_error_std_Pa: float = _p(0.0, 0.0, 1e6)
+    switch_jitter_std_s: float = _p(0.0, 0.0, 0.1)
+    error_seed: int = _p(0, 0, 2**32 - 1)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -57,6 +57,20 @@ GAIT_DISTANCE_PER_STEP_M = (0.15, 0.25)
 GAIT_HEADING_DEG = 5.0
 
 
+#: A walk has fallen when its trunk came this close to the floor (m: on it, within MuJoCo's contact
+#: margins) or tilted beyond FALL_TILT_DEG in roll or pitch (deg): a tripod does not stand it up again.
+FALL_CLEARANCE_M = 0.005
+
+
+FALL_TILT_DEG = 45.0
+
+
+def fell(walk) -> bool:
+    """Has the walk (a :class:`phr_sim.analysis.cruise.WalkResult`) fallen: its trunk within
+    :data:`FALL_CLEARANCE_M` of the floor, or tilted beyond :data:`FALL_TILT_DEG`?"""
+    return bool(walk.trunk_clearance_m <= FALL_CLEARANCE_M or max(abs(walk.max_roll_deg), abs(walk.max_pitch_deg)) > FALL_TILT_DEG)
+
+
 def stage_passes(replay) -> bool:
     """A stage replay (:class:`phr_sim.twin.stage.StageReplay`) passes when the twin's angle at the
     optimiser's tf is within :data:`STAGE_TOLERANCE` of the stage's range and no chamber went above

@@ -136,6 +136,7 @@ class WalkResult:
     max_roll_deg: float = math.nan
     max_pitch_deg: float = math.nan
     push: str = "thigh"  # [gait] push: how the stance tripod moved the body
+    trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor
     wall_s: float = math.nan
     files: dict = field(default_factory=dict)
     # discharge -> where the bottle reached the regulator's floor ({"t_s", "steps", "distance_m"}), or None
@@ -174,6 +175,8 @@ class WalkResult:
             "touchdown_speed_m_s": self.touchdown_speed_m_s,
             "max_roll_deg": self.max_roll_deg,
             "max_pitch_deg": self.max_pitch_deg,
+            "trunk_clearance_mm": 1e3 * self.trunk_clearance_m,
+            "fell": acceptance.fell(self),
             "valve_levels_MPa": [x / 1e6 for x in self.levels_Pa],
             "bottle": self.bottle,
             "mass_balance_rel_error": self.balance_rel_error,
@@ -218,11 +221,14 @@ def _check_steps(steps) -> int:
 
 def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int = 10, *, params: Params = DEFAULT,
          chamber: str = "iso6358", recorder: Recorder | None = None, until_empty: bool = False,
-         files: dict | None = None, progress: Callable[[float, float], None] | None = None) -> WalkResult:
+         files: dict | None = None, progress: Callable[[float, float], None] | None = None,
+         plan: Params | None = None) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
 
     ``stages`` are the four optimised stages (:func:`phr_sim.optimal.stages.optimise_gait`,
-    optimised here when not given).
+    optimised here when not given). ``params`` is the robot that walks; ``plan`` the one the stages
+    (when optimised here) and the valve program are planned for (default: the same), as
+    :func:`twin_walk.gait_replay` takes it.
 
     The bottle's account records where it reaches the regulator's floor (``bottle_empty``, for an
     isothermal and an adiabatic discharge: the range walked, not extrapolated); ``until_empty``
@@ -233,15 +239,16 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
     steps = _check_steps(steps)
     if chamber not in pneumatics_chamber.CHAMBER_MODELS:
         raise ParameterError("unknown chamber model", value=chamber, allowed=", ".join(pneumatics_chamber.CHAMBER_MODELS))
-    results = optimal_stages.optimise_gait(params) if stages is None else stages
-    tm = gait_layout.gait_layout(results, params=params)
+    plan = params if plan is None else plan
+    results = optimal_stages.optimise_gait(plan) if stages is None else stages
+    tm = gait_layout.gait_layout(results, params=plan)
     budget = pneumatics_supply.bottle_budget(params=params)
     floors = {"isothermal": budget.left_isothermal_kg, "adiabatic": budget.left_adiabatic_kg}
 
     wall0 = time.perf_counter()
     rec = _Frames(recorder, budget.m0_kg, floors, tm.step_s)
     g = twin_walk.gait_replay(results, steps, params=params, chamber=chamber, layout=tm, recorder=rec,
-                              stop=rec.is_empty if until_empty else None, progress=progress)
+                              stop=rec.is_empty if until_empty else None, progress=progress, plan=plan)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
     return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))
@@ -372,6 +379,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         stance_slip_mm=1e3 * g.foot_slip_m,
         touchdown_speed_m_s=float(np.max(g.touchdown_speed_m_s)) if g.touchdown_speed_m_s.size else 0.0,
         max_roll_deg=g.max_roll_deg, max_pitch_deg=g.max_pitch_deg, push=tm.push,
+        trunk_clearance_m=g.trunk_clearance_m,
     )
 
 

@@ -2,17 +2,24 @@
 
 A spec (TOML, :func:`load_spec`) has a ``[sweep]`` table: keys with a dot name a parameter
 (``"trunk.mass_kg"``, units at the edge as in parameter files, e.g. ``"cylinder.bore_mm"``); a list
-is a grid axis, a table ``{dist = "uniform", low, high}`` (or ``{dist = "normal", mean, std}``) a
-random one. Keys without a dot are options: ``steps`` (per walk), ``chamber``, ``samples`` (draws
-per grid point) and ``seed``. The cases are the grid's product, each with ``samples`` draws of the
-random keys (one case per grid point when there are none).
+is a grid axis, a table ``{dist = "uniform", low, high}`` (or ``{dist = "normal", mean, std}``, or
+``{dist = "integers", low, high}``, whole numbers in ``[low, high)`` such as seeds) a random one.
+Keys without a dot are options: ``steps`` (per walk), ``chamber``, ``samples`` (draws per grid
+point), ``seed``, ``params`` (the design or parameter file the cases start from; default the
+command's ``--params``) and ``plan``. The cases are the grid's product, each with ``samples`` draws
+of the random keys (one case per grid point when there are none).
+
+``plan`` says which robot the valve program is planned for. ``"case"`` (the default): each case's
+own, as a designer sweeping a parameter would re-plan. ``"nominal"``: the base parameters', for
+every case: the stages are optimised and the program laid out once, on the nominal robot, and each
+case's parameters change only the twin that runs it (an open-loop program's robustness).
 
 :func:`run` walks every case (:func:`cruise.walk`) on a Dask client. The four optimised stages are
-computed once per distinct set of the parameters they depend on (all but :data:`WALK_ONLY`) and
-shared by the cases. Each finished case is written to ``<out>/cases/<id>.json`` as it arrives, so
-an interrupted sweep resumes where it stopped (a case's id hashes its inputs, steps and chamber);
-at the end all cases go to one Parquet table, one row per case: the inputs, then distance, gas per
-metre and range (or the error that stopped the case).
+computed once per distinct set of the parameters they depend on (all but :data:`WALK_ONLY`; once in
+all with ``plan = "nominal"``) and shared by the cases. Each finished case is written to ``<out>/cases/<id>.json`` as it arrives, so
+an interrupted sweep resumes where it stopped (a case's id hashes its inputs and the options);
+at the end all cases go to one Parquet table, one row per case: the inputs, then the walk's
+:data:`OUTPUTS` (or the error that stopped the case).
 """
 
 from __future__ import annotations
@@ -33,11 +40,17 @@ from phr_sim.errors import ParameterError, PhrError
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.chamber import CHAMBER_MODELS
 
-#: Parameters the stages do not depend on (the floor's friction acts only in the walk).
-WALK_ONLY = ("foot.friction",)
-#: The output columns of each case's row.
-OUTPUTS = ("distance_m", "gas_kg", "gas_per_m_kg", "range_m", "range_adiabatic_m", "wall_s", "error")
-_OPTIONS = {"steps": 2, "chamber": "iso6358", "samples": 1, "seed": 0}
+#: Parameters the stages do not depend on: the floor's friction and the hardware's errors act only
+#: in the walk.
+WALK_ONLY = ("foot.friction", "valve.level_error_std_Pa", "valve.switch_jitter_std_s", "valve.error_seed")
+#: The output columns of each case's row and their types (``error``: the error that stopped the case).
+OUTPUTS = {"distance_m": "float", "distance_per_step_m": "float", "heading_drift_deg": "float", "gas_kg": "float",
+           "gas_per_m_kg": "float", "range_m": "float", "range_adiabatic_m": "float", "max_roll_deg": "float",
+           "max_pitch_deg": "float", "trunk_drop_mm": "float", "trunk_clearance_m": "float", "fell": "bool",
+           "wall_s": "float", "error": "string"}
+#: The ways a sweep plans its valve programs (module docstring).
+PLANS = ("case", "nominal")
+_OPTIONS = {"steps": 2, "chamber": "iso6358", "samples": 1, "seed": 0, "params": "", "plan": "case"}
 
 EXAMPLE = '''\
 # phr sweep spec: every case walks `steps` steps; results go to Parquet (one row per case).
@@ -46,23 +59,28 @@ steps = 2               # steps per walk
 chamber = "iso6358"     # chamber model (iso6358, iso6358-python, lag)
 samples = 4             # Monte Carlo draws per grid point
 seed = 1                # seed of the draws
+plan = "case"           # plan the valve program per case ("case") or once on the nominal robot ("nominal")
 
 # A list is a grid axis (all combinations are walked); keys carry units as in --params files.
 "trunk.mass_kg" = [25, 30]
-# A table is a random axis: uniform between low and high, or normal with mean and std.
+# A table is a random axis: uniform between low and high, normal with mean and std, or whole
+# numbers in [low, high) (seeds of the hardware's errors, recorded with every case).
 "foot.friction" = { dist = "uniform", low = 0.6, high = 1.2 }
 '''
 
 
 @dataclass(frozen=True)
 class Dist:
-    """A random axis: ``uniform`` on [a, b] (low, high) or ``normal`` (a = mean, b = std)."""
+    """A random axis: ``uniform`` on [a, b] (low, high), ``normal`` (a = mean, b = std) or
+    ``integers`` in [a, b)."""
 
     kind: str
     a: float
     b: float
 
     def draw(self, rng: np.random.Generator) -> float:
+        if self.kind == "integers":
+            return float(rng.integers(int(self.a), int(self.b)))
         return float(rng.uniform(self.a, self.b) if self.kind == "uniform" else rng.normal(self.a, self.b))
 
 
@@ -76,20 +94,23 @@ class Spec:
     chamber: str = "iso6358"
     samples: int = 1
     seed: int = 0
+    params: str = ""  # the design or parameter file of the base parameters ("": the command's)
+    plan: str = "case"  # PLANS
 
 
 def _dist(key: str, table: dict) -> Dist:
     kind = table.get("dist")
-    need = {"uniform": ("low", "high"), "normal": ("mean", "std")}.get(kind)
+    need = {"uniform": ("low", "high"), "normal": ("mean", "std"), "integers": ("low", "high")}.get(kind)
     if need is None:
-        raise ParameterError(f"sweep key {key!r}: unknown distribution", value=kind, allowed="'uniform' or 'normal'")
+        raise ParameterError(f"sweep key {key!r}: unknown distribution", value=kind, allowed="'uniform', 'normal' or 'integers'")
     if set(table) != {"dist", *need} or not all(isinstance(table[k], (int, float)) and not isinstance(table[k], bool)
                                                 for k in need):
         raise ParameterError(f"sweep key {key!r}: a {kind} axis takes the numbers {' and '.join(need)}", value=table)
     a, b = float(table[need[0]]), float(table[need[1]])
-    if not (math.isfinite(a) and math.isfinite(b)) or (kind == "uniform" and not a < b) or (kind == "normal" and not b > 0):
+    if not (math.isfinite(a) and math.isfinite(b)) or (kind != "normal" and not a < b) or (kind == "normal" and not b > 0) \
+            or (kind == "integers" and not (a.is_integer() and b.is_integer())):
         raise ParameterError(f"sweep key {key!r}: bad bounds", value=(a, b),
-                             allowed="low < high" if kind == "uniform" else "std > 0")
+                             allowed={"uniform": "low < high", "normal": "std > 0", "integers": "whole numbers low < high"}[kind])
     return Dist(kind, a, b)
 
 
@@ -121,9 +142,16 @@ def parse_spec(table: dict) -> Spec:
         raise ParameterError("sweep samples and steps must be >= 1", value=(options["samples"], options["steps"]))
     if options["chamber"] not in CHAMBER_MODELS:
         raise ParameterError("unknown chamber model", value=options["chamber"], allowed=", ".join(CHAMBER_MODELS))
+    if options["plan"] not in PLANS:
+        raise ParameterError("unknown sweep plan", value=options["plan"], allowed=", ".join(PLANS))
     spec = Spec(tuple(grid), tuple(random), **options)
-    case_params(DEFAULT, cases(spec)[0])  # every key names a parameter, and its value is allowed
+    case_params(base_params(spec), cases(spec)[0])  # every key names a parameter, and its value is allowed
     return spec
+
+
+def base_params(spec: Spec, default: Params = DEFAULT) -> Params:
+    """The parameters a sweep's cases start from: the spec's ``params`` file or design, else ``default``."""
+    return params_mod.load(spec.params) if spec.params else default
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -151,8 +179,10 @@ def cases(spec: Spec) -> list[dict[str, float]]:
 
 
 def case_id(case: dict[str, float], spec: Spec) -> str:
-    """A stable name of a case: a hash of its inputs, the steps and the chamber model."""
-    text = json.dumps({"inputs": case, "steps": spec.steps, "chamber": spec.chamber}, sort_keys=True)
+    """A stable name of a case: a hash of its inputs, the steps, the chamber model, the base
+    parameters' file and the plan."""
+    text = json.dumps({"inputs": case, "steps": spec.steps, "chamber": spec.chamber, "params": spec.params,
+                       "plan": spec.plan}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -168,7 +198,11 @@ def case_params(base: Params, case: dict[str, float]) -> Params:
 def stage_params(*, params: Params) -> Params:
     """``params`` with the :data:`WALK_ONLY` parameters at their defaults: cases with equal
     stage parameters share one optimisation."""
-    return replace(params, foot=replace(params.foot, friction=DEFAULT.foot.friction))
+    for key in WALK_ONLY:
+        section, _, name = key.partition(".")
+        part = getattr(params, section)
+        params = replace(params, **{section: replace(part, **{name: getattr(getattr(DEFAULT, section), name)})})
+    return params
 
 
 def _stages(*, params: Params):
@@ -180,18 +214,20 @@ def _stages(*, params: Params):
         return exc
 
 
-def _walk(stages, steps: int, chamber: str, *, params: Params) -> dict[str, Any]:
-    """One case's outputs (or its error); runs on a worker."""
-    from phr_sim.analysis import cruise
+def walk_case(stages, steps: int, chamber: str, *, params: Params, plan: Params | None = None) -> dict[str, Any]:
+    """One case's outputs (:data:`OUTPUTS`, or its error): ``params`` walks the program planned for
+    ``plan`` (:func:`cruise.walk`); runs on a worker."""
+    from phr_sim.analysis import acceptance, cruise
 
     if isinstance(stages, PhrError):
         return {"error": f"stages: {stages}"}
     try:
-        w = cruise.walk(stages, steps, params=params, chamber=chamber)
+        w = cruise.walk(stages, steps, params=params, chamber=chamber, plan=plan)
     except PhrError as exc:
         return {"error": f"{type(exc).__name__}: {exc}"}
-    return {"distance_m": w.distance_m, "gas_kg": w.gas_kg, "gas_per_m_kg": w.gas_per_m_kg, "range_m": w.range_m,
-            "range_adiabatic_m": w.range_adiabatic_m, "wall_s": w.wall_s}
+    out = {k: getattr(w, k) for k in OUTPUTS if hasattr(w, k)}
+    out.update(distance_per_step_m=w.distance_m / w.steps, fell=acceptance.fell(w))
+    return out
 
 
 @dataclass(frozen=True)
@@ -214,14 +250,16 @@ def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, li
         on_case: Callable[[str, dict], None] | None = None) -> SweepResult:
     """Walk the spec's cases (the first ``limit``) on the Dask ``client``; write ``out_dir``.
 
-    Cases already in ``<out_dir>/cases`` are skipped; ``on_case(id, row)`` sees each new one.
-    Returns when all are written and the Parquet table ``<out_dir>/sweep.parquet`` holds them all.
+    The cases start from the spec's ``params`` (:func:`base_params`), else from ``params``. Cases
+    already in ``<out_dir>/cases`` are skipped; ``on_case(id, row)`` sees each new one. Returns when
+    all are written and the Parquet table ``<out_dir>/sweep.parquet`` holds them all.
     """
     import time
 
     from distributed import as_completed
 
     start = time.perf_counter()
+    params = base_params(spec, params)
     out = Path(out_dir)
     done_dir = out / "cases"
     done_dir.mkdir(parents=True, exist_ok=True)
@@ -229,16 +267,18 @@ def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, li
     ids = [case_id(c, spec) for c in todo]
     fresh = [(i, c) for i, c in zip(ids, todo) if not (done_dir / f"{i}.json").exists()]
     stage_futures, futures = {}, {}
+    nominal = params if spec.plan == "nominal" else None
     for i, c in fresh:
         try:
             p = case_params(params, c)
         except ParameterError as exc:  # e.g. a normal draw outside the parameter's range
             _save(done_dir, {"case": i, **c, "error": f"ParameterError: {exc}"}, on_case)
             continue
-        key = stage_params(params=p)
+        key = stage_params(params=p) if nominal is None else nominal
         if key not in stage_futures:
             stage_futures[key] = client.submit(_stages, params=key, pure=False)
-        futures[client.submit(_walk, stage_futures[key], spec.steps, spec.chamber, params=p, pure=False)] = (i, c)
+        futures[client.submit(walk_case, stage_futures[key], spec.steps, spec.chamber, params=p, plan=nominal,
+                              pure=False)] = (i, c)
     for future in as_completed(futures):
         i, c = futures[future]
         _save(done_dir, {"case": i, **c, **future.result()}, on_case)
@@ -264,7 +304,8 @@ def _write_table(path: Path, rows: list[dict], inputs: list[str]) -> Path:
     columns = {"case": pa.array([r["case"] for r in rows], pa.string())}
     for k in inputs:
         columns[k] = pa.array([r[k] for r in rows], pa.float64())
-    for k in OUTPUTS:
-        columns[k] = pa.array([r.get(k) for r in rows], pa.string() if k == "error" else pa.float64())
+    types = {"float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    for k, kind in OUTPUTS.items():
+        columns[k] = pa.array([r.get(k) for r in rows], types[kind])
     pq.write_table(pa.table(columns), path)
     return path

@@ -44,6 +44,9 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     if args.spec is None:
         raise ParameterError("phr sweep needs a spec file", hint="phr sweep --example prints one")
     spec = sweep.load_spec(args.spec)
+    if spec.params and args.params:
+        raise ParameterError("the sweep spec names its parameters and --params names others", value=(spec.params, args.params),
+                             hint="drop --params, or the spec's params option")
     from distributed import Client, LocalCluster
 
     if args.scheduler:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from phr_sim.errors import ParameterError
 from phr_sim.params import DEFAULT, Params
+from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.pneumatics import valve as pneumatics_valve
 
 #: Instants closer than this are one instant, and a dwell this much short of the minimum action time
@@ -123,6 +124,34 @@ class Program:
                                          hint="use a valve with a higher rating: set [valve] p_max_MPa in a parameter file")
                 program.hold(name[:-4], t, p * 1e6)
         return program
+
+
+def delivered(program: Program, *, params: Params = DEFAULT) -> Program:
+    """``program`` as the hardware of ``params`` carries it out: every supply level replaced by what
+    its regulator delivers (:func:`supply.regulator_outlets`, a regulator per distinct level in the
+    program) and every switch (an instant where an actuator's command changes; the command before
+    the program is exhaust) moved by its delay (:func:`valve.switch_delays`, numbered by actuator in
+    sorted order, then in time), never before ``t = 0`` nor before the actuator's switch before it
+    (a switch delayed onto the next one is overtaken by it). Without errors (``valve.level_error_std_Pa``
+    and ``valve.switch_jitter_std_s`` zero) it is ``program`` itself, so a nominal run is unchanged."""
+    v = params.valve
+    if v.level_error_std_Pa == 0.0 and v.switch_jitter_std_s == 0.0:
+        return program
+    outlet = pneumatics_supply.regulator_outlets(
+        [lv for levels in program.levels.values() for lv in levels if lv != 0.0], params=params)
+    outlet[0.0] = 0.0
+    switches = []  # (actuator, t, level) of every switch
+    for name in sorted(program.times):
+        previous = 0.0
+        for t, level in zip(program.times[name], program.levels[name]):
+            if level != previous:
+                switches.append((name, t, level))
+            previous = level
+    out = Program()
+    for (name, t, level), delay in zip(switches, pneumatics_valve.switch_delays(len(switches), params=params)):
+        times = out.times.get(name)
+        out.hold(name, max(t + float(delay), 0.0, times[-1] if times else 0.0), outlet[level])
+    return out
 
 
 def check_program(program: Program, levels, *, params: Params = DEFAULT, end: float | None = None) -> None:

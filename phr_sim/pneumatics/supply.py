@@ -179,6 +179,25 @@ def _step_length(step_length_m: float | None, *, params: Params) -> float:
     return L
 
 
+#: The random stream of the regulators' errors (``numpy`` seed ``[valve.error_seed, this]``), apart
+#: from the valves' (:data:`phr_sim.pneumatics.valve.JITTER_STREAM`).
+REGULATOR_STREAM = 0
+
+
+def regulator_outlets(settings, *, params: Params = DEFAULT) -> dict[float, float]:
+    """What each regulator delivers (gauge Pa), by its setting: the setting plus a normal error of
+    standard deviation ``valve.level_error_std_Pa``, one draw per regulator in the order of the
+    sorted settings, from ``valve.error_seed``. A regulator delivers no more than its inlet (the
+    main regulator, ``supply.regulator_Pa``) and no less than atmosphere. With no error every
+    outlet is its setting exactly."""
+    levels = sorted({float(x) for x in settings})
+    std = params.valve.level_error_std_Pa
+    if std == 0.0:
+        return {lv: lv for lv in levels}
+    error = np.random.default_rng([params.valve.error_seed, REGULATOR_STREAM]).normal(0.0, std, len(levels))
+    return {lv: float(np.clip(lv + e, 0.0, params.supply.regulator_Pa)) for lv, e in zip(levels, error)}
+
+
 @dataclass(frozen=True)
 class BottleBudget:
     """The bottle's gas: what it holds and what the robot can use before the regulator drops out.

@@ -91,6 +91,20 @@ class Schedule:
         return self.command(t) > 0.0
 
 
+#: The random stream of the valves' switch delays (``numpy`` seed ``[valve.error_seed, this]``).
+JITTER_STREAM = 1
+
+
+def switch_delays(count: int, *, params: Params = DEFAULT) -> np.ndarray:
+    """How late (s; negative: early) each of ``count`` valve switches happens: normal draws of
+    standard deviation ``valve.switch_jitter_std_s`` from ``valve.error_seed``, in the order the
+    caller numbers the switches; all zero without jitter."""
+    std = params.valve.switch_jitter_std_s
+    if std == 0.0:
+        return np.zeros(count)
+    return np.random.default_rng([params.valve.error_seed, JITTER_STREAM]).normal(0.0, std, count)
+
+
 def _check_levels(levels, *, params: Params) -> np.ndarray:
     v = params.valve
     try:

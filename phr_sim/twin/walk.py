@@ -20,7 +20,7 @@ from phr_sim.gait.layout import (
 )
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
-from phr_sim.pneumatics.program import Program, check_program
+from phr_sim.pneumatics.program import Program, check_program, delivered
 from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B
 from phr_sim.twin.chambers import Excursion, Pneumatics
 from phr_sim.twin.loop import Recorder, check_actuators, run
@@ -48,6 +48,7 @@ class GaitReplay:
     gas_by_chamber_kg: dict[str, float]
     gas_account_kg: dict[str, np.ndarray]  # Pneumatics.accounts at the end: drawn, air, vented, pushed, stored
     excursions: tuple[Excursion, ...] = ()  # chambers above the valve's rating or their regulator's level
+    trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor (trunk_clearance_m)
 
     @property
     def over_valve_rating(self) -> tuple[Excursion, ...]:
@@ -71,6 +72,7 @@ class GaitReplay:
             "trunk_drop_mm": float(np.max(self.trunk_drop_mm)) if self.trunk_drop_mm.size else 0.0,
             "touchdown_speed_m_s": float(np.max(self.touchdown_speed_m_s)) if self.touchdown_speed_m_s.size else 0.0,
             "gas_kg": self.gas_kg,
+            "trunk_clearance_mm": 1e3 * self.trunk_clearance_m,
             "chambers_over_valve_rating": len(self.over_valve_rating),
             "over_pressure": [e.as_dict() for e in self.excursions],
         }
@@ -82,6 +84,14 @@ def _yaw_pitch_roll(q: np.ndarray) -> tuple[float, float, float]:
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     return yaw, pitch, roll
+
+
+def trunk_clearance_m(pos: np.ndarray, quat: np.ndarray, size: tuple[float, float, float]) -> float:
+    """The lowest the trunk's box (full edges ``size``, centred on the trunk's frame) came to the
+    floor: its lowest corner's height (m) over the poses ``pos`` (n, 3) and ``quat`` (n, 4, w x y z)."""
+    w, x, y, z = (quat[:, i] for i in range(4))
+    up = np.stack((2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)), axis=1)  # R's third row
+    return float(np.min(pos[:, 2] - np.abs(up) @ (0.5 * np.asarray(size, dtype=float))))
 
 
 def stance_slip_m(t: np.ndarray, feet: np.ndarray, legs: tuple[str, ...], layout: GaitLayout, steps: int) -> float:
@@ -106,29 +116,35 @@ def stance_slip_m(t: np.ndarray, feet: np.ndarray, legs: tuple[str, ...], layout
 def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, params: Params = DEFAULT,
                 chamber: str = "iso6358", levels=None, layout: GaitLayout | None = None,
                 recorder: Recorder | None = None, stop: Callable[[], bool] | None = None,
-                program: Program | None = None, progress: Callable[[float, float], None] | None = None) -> GaitReplay:
+                program: Program | None = None, progress: Callable[[float, float], None] | None = None,
+                plan: Params | None = None) -> GaitReplay:
     """Walk ``steps`` steps of the tripod gait on the free hexapod, open loop, from ``home``.
 
+    ``params`` is the robot that walks (the twin), ``plan`` the one the valve program is laid out
+    for (default: the same): an open-loop program planned on a nominal robot, run on a perturbed one.
     ``layout`` is :func:`gait_layout`'s (computed from ``results`` and ``levels`` when not given).
     ``program`` replaces the gait's valve program by a user's (its step time is still the
     optimised stages' one, for the per-step measures); it is checked against the valve
-    (:func:`check_program`, the levels of :func:`program_levels`) before the twin runs it.
+    (:func:`check_program`, the levels of :func:`program_levels`) before the twin runs it, as
+    :func:`delivered` makes it: with the regulators' and valves' errors of ``params``.
     ``progress(t, duration)`` is called every frame with the simulated time and the walk's full
     length (s), e.g. for a progress bar.
     """
+    plan = params if plan is None else plan
     if not (isinstance(steps, int) and 1 <= steps <= 10_000):
         raise ParameterError("steps out of range", value=steps, allowed="1 to 10000")
     missing = [n for n in (1, 2, 3, 4) if n not in results or not results[n].feasible]
     if missing:
         raise ParameterError("the gait needs all four stages feasible", value=missing)
-    layout = gait_layout(results, params=params, levels=levels) if layout is None else layout
+    layout = gait_layout(results, params=plan, levels=levels) if layout is None else layout
     t_step = layout.step_s
     if program is None:
-        program = gait_program(layout, steps, params=params)  # checked as it is assembled
+        program = gait_program(layout, steps, params=plan)  # checked as it is assembled
     else:
-        check_program(program, program_levels(layout.levels_Pa, params=params), params=params, end=steps * t_step)
+        check_program(program, program_levels(layout.levels_Pa, params=plan), params=plan, end=steps * t_step)
     twin = Twin(params=params, rig="free", lag=False)
     check_actuators(program, twin)
+    program = delivered(program, params=params)
     pn = Pneumatics(twin, chamber)
     legs = twin.legs
     ts, pos, quat, foot_log = [], [], [], []
@@ -144,7 +160,7 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
             progress(t, steps * t_step)
 
     sample(0.0)
-    run(twin, pn, program, steps * t_step, None, recorder, gait_prediction(results, layout, params=params), stop, on_frame=sample)
+    run(twin, pn, program, steps * t_step, None, recorder, gait_prediction(results, layout, params=plan), stop, on_frame=sample)
     if twin.time > ts[-1] + 1e-9:
         sample(twin.time)
     t = np.array(ts)
@@ -173,5 +189,5 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         max_pitch_deg=float(np.degrees(np.max(np.abs(ypr[:, 1])))), max_roll_deg=float(np.degrees(np.max(np.abs(ypr[:, 2])))),
         foot_slip_m=slip, trunk_drop_mm=np.array(drops), touchdown_speed_m_s=np.array(speeds),
         gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())), gas_account_kg=pn.accounts(),
-        excursions=pn.excursions(),
+        excursions=pn.excursions(), trunk_clearance_m=trunk_clearance_m(pos, quat, params.trunk.size_m),
     )

@@ -30,6 +30,23 @@ def test_grid_and_draws_make_the_cases():
     assert sweep.stage_params(params=a) == sweep.stage_params(params=b) != sweep.stage_params(params=sweep.case_params(Params(), cases[0]))
 
 
+def test_integer_draws_and_the_hardware_errors_do_not_change_the_stages():
+    """Seeds are whole numbers in [low, high); the hardware's errors act only in the walk."""
+    s = spec(**{"valve.error_seed": {"dist": "integers", "low": 0, "high": 1000}, "samples": 50})
+    seeds = [c["valve.error_seed"] for c in sweep.cases(s)]
+    assert all(v.is_integer() and 0 <= v < 1000 for v in seeds) and len(set(seeds)) > 40
+    p = sweep.case_params(Params(), {"valve.error_seed": 7.0, "valve.level_error_std_MPa": 0.01,
+                                     "valve.switch_jitter_std_ms": 5.0, "foot.friction": 0.5})
+    assert p.valve.error_seed == 7 and p.valve.switch_jitter_std_s == pytest.approx(0.005)
+    assert sweep.stage_params(params=p) == Params()
+
+
+def test_the_spec_names_its_robot_and_plan():
+    s = spec(**{"trunk.mass_kg": [25.0], "params": "closed_gait", "plan": "nominal"})
+    assert sweep.base_params(s) == Params.load("closed_gait") and s.plan == "nominal"
+    assert sweep.case_id(sweep.cases(s)[0], s) != sweep.case_id(sweep.cases(s)[0], spec(**{"trunk.mass_kg": [25.0]}))
+
+
 @pytest.mark.parametrize("table, fragment", [
     ({}, "names no parameter"),
     ({"trunk.mass": [25]}, "unknown key"),
@@ -39,6 +56,9 @@ def test_grid_and_draws_make_the_cases():
     ({"trunk.mass_kg": {"dist": "uniform", "low": 3, "high": 2}}, "bad bounds"),
     ({"trunk.mass_kg": [25], "step": 2}, "unknown sweep option"),
     ({"trunk.mass_kg": [25], "chamber": "ideal"}, "unknown chamber model"),
+    ({"trunk.mass_kg": [25], "plan": "each"}, "unknown sweep plan"),
+    ({"trunk.mass_kg": [25], "params": "no_such_design"}, "no such parameter file"),
+    ({"valve.error_seed": {"dist": "integers", "low": 0.5, "high": 2}}, "bad bounds"),
 ])
 def test_bad_specs(table, fragment):
     with pytest.raises(ParameterError, match=fragment):
@@ -73,3 +93,23 @@ def test_sweep_on_dask_resumes(tmp_path):
     assert all(row["gas_per_m_kg"] == pytest.approx(row["gas_kg"] / row["distance_m"]) for row in rows)
     assert json.loads((tmp_path / "cases" / f"{seen[0]['case']}.json").read_text()) == seen[0]
     assert r.as_dict()["files"]["parquet"] == str(tmp_path / "sweep.parquet")
+
+
+def test_a_nominal_plan_optimises_once_and_perturbs_only_the_twin(tmp_path):
+    """Two trunk masses planned on the nominal robot: one stage optimisation; each case is the walk
+    of its own robot on the nominal program (``cruise.walk(..., plan=nominal)``), the same numbers."""
+    import pyarrow.parquet as pq
+    from distributed import Client, LocalCluster
+
+    from phr_sim.analysis import cruise
+    from phr_sim.optimal.stages import optimise_gait
+
+    s = spec(**{"trunk.mass_kg": [18.0, 21.0], "steps": 1, "plan": "nominal"})
+    with Client(LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None)) as client:
+        r = sweep.run(s, tmp_path, client)
+    assert (r.cases, r.stage_sets) == (2, 1)
+    rows = pq.read_table(r.parquet).to_pylist()
+    nominal = Params()
+    w = cruise.walk(optimise_gait(nominal), 1, params=sweep.case_params(nominal, {"trunk.mass_kg": 21.0}), plan=nominal)
+    assert rows[1]["distance_m"] == w.distance_m and rows[1]["heading_drift_deg"] == w.heading_drift_deg
+    assert rows[1]["fell"] is False and rows[1]["distance_per_step_m"] == w.distance_m

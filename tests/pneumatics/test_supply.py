@@ -217,3 +217,20 @@ def test_chamber_model_draws_what_stroke_mass_counts_when_isothermal():
     # After 0.2 s at the stop the chamber sits at its level to well under 1e-9 (the laminar
     # stretch decays at 1400 1/s): the two counts agree to 1e-9 relative.
     assert sim.m_drawn == pytest.approx(pneumatics_supply.stroke_mass("cap", 0.5e6, params=params), rel=1e-9)
+
+
+def test_regulator_outlets_are_their_settings_without_error():
+    assert pneumatics_supply.regulator_outlets([0.5e6, 0.2e6, 0.5e6]) == {0.2e6: 0.2e6, 0.5e6: 0.5e6}
+
+
+def test_regulator_outlets_draw_one_error_per_regulator_within_the_inlet():
+    """One normal draw per distinct setting, sorted, from the seed; a draw beyond the main regulator
+    (1 MPa) or below atmosphere delivers that bound (a 0.5 MPa standard deviation reaches both)."""
+    p = replace(P, valve=replace(P.valve, level_error_std_Pa=0.01e6, error_seed=3))
+    out = pneumatics_supply.regulator_outlets([0.5e6, 0.2e6], params=p)
+    e = np.random.default_rng([3, pneumatics_supply.REGULATOR_STREAM]).normal(0.0, 0.01e6, 2)
+    assert out == {0.2e6: 0.2e6 + e[0], 0.5e6: 0.5e6 + e[1]}
+    wide = replace(P, valve=replace(P.valve, level_error_std_Pa=0.5e6, error_seed=3))
+    outs = [v for s in range(40) for v in pneumatics_supply.regulator_outlets(
+        [0.2e6, 0.8e6], params=replace(wide, valve=replace(wide.valve, error_seed=s))).values()]
+    assert min(outs) == 0.0 and max(outs) == P.supply.regulator_Pa

@@ -1,6 +1,7 @@
 """The tripod gait replayed on the free hexapod (phr_sim.twin.walk)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -72,3 +73,29 @@ def test_compiled_chambers_walk_like_the_python_chambers(robot, paper_stages, cl
     np.testing.assert_allclose(pa + P.supply.atmosphere_Pa, pb + P.supply.atmosphere_Pa, rtol=1e-12, atol=0.0)
     np.testing.assert_allclose(da, db, rtol=1e-12, atol=1e-30)
     assert xa == pytest.approx(xb, rel=1e-12)
+
+
+def test_trunk_clearance_is_the_lowest_corner():
+    """A level box 0.1 m tall at 0.3 m clears the floor by 0.25 m; rolled a quarter turn, its
+    0.56 m width stands upright: 0.02 m."""
+    pos = np.array([[0.0, 0.0, 0.3], [0.0, 0.0, 0.3]])
+    quat = np.array([[1.0, 0.0, 0.0, 0.0], [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]])
+    assert walk.trunk_clearance_m(pos[:1], quat[:1], (1.9, 0.56, 0.1)) == pytest.approx(0.25, abs=1e-12)
+    assert walk.trunk_clearance_m(pos, quat, (1.9, 0.56, 0.1)) == pytest.approx(0.02, abs=1e-12)
+
+
+def test_a_nominal_plan_and_zero_errors_walk_bit_for_bit(paper_stages):
+    """The hardware-error keys at zero (whatever their seed) and the plan given as the same robot:
+    every frame of the default walk, exactly. A 5 ms switch jitter moves the walk; a heavier trunk
+    walks differently on the program planned for the nominal one (its stance holds) than on its own."""
+    g0 = walk.gait_replay(paper_stages, 2)
+    g1 = walk.gait_replay(paper_stages, 2, params=replace(P, valve=replace(P.valve, error_seed=77)), plan=P)
+    assert np.array_equal(g0.trunk_pos, g1.trunk_pos) and np.array_equal(g0.trunk_quat, g1.trunk_quat)
+    assert g0.gas_kg == g1.gas_kg
+    jitter = walk.gait_replay(paper_stages, 2, params=replace(P, valve=replace(P.valve, switch_jitter_std_s=0.005)))
+    assert not np.array_equal(g0.trunk_pos, jitter.trunk_pos)
+    heavy = replace(P, trunk=replace(P.trunk, mass_kg=1.2 * P.trunk.mass_kg))
+    assert gait_layout.gait_program(gait_layout.gait_layout(paper_stages, params=heavy), 2, params=heavy).levels != \
+        gait_layout.gait_program(gait_layout.gait_layout(paper_stages, params=P), 2, params=P).levels
+    on_own, on_nominal = (walk.gait_replay(paper_stages, 2, params=heavy, plan=plan) for plan in (heavy, P))
+    assert on_own.gas_kg != on_nominal.gas_kg
