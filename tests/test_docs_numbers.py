@@ -88,3 +88,53 @@ def test_readme_quotes_the_corrected_range(paper_stages):
     iso, adiab = printed("README.md", r"bring the range from 600 m to ([0-9]+) m \(([0-9]+) m for an adiabatic bottle")
     assert matches(iso, cr.line("mass_isothermal").range_m) and matches(adiab, cr.line("mass_adiabatic").range_m)
     assert cr.line("stance_hold").range_m < cr.line("dead_volume").range_m  # the holding charge is counted
+
+
+#: docs/robustness.md's robots and their studies (docs/studies/<stem>.toml and .parquet), then the
+#: controls, as scripts/robustness.py names them.
+ROBUSTNESS = {"paper's robot": "robustness-paper", "closed-gait design": "robustness-closed-gait"}
+ROBUSTNESS_CONTROLS = {"paper's robot, control": "robustness-paper-control",
+                       "closed-gait design, control": "robustness-closed-gait-control"}
+
+
+@pytest.fixture(scope="module")
+def robustness_studies():
+    """Each robot's study: its spec, its stored sweep table and its nominal walk (run now)."""
+    from phr_sim.analysis import robustness, sweep
+
+    out = {}
+    for robot, stem in {**ROBUSTNESS, **ROBUSTNESS_CONTROLS}.items():
+        spec = sweep.load_spec(ROOT / "docs" / "studies" / f"{stem}.toml")
+        out[robot] = spec, robustness.read_table(ROOT / "docs" / "studies" / f"{stem}.parquet"), robustness.nominal(spec)
+    return out
+
+
+def test_robustness_md_prints_the_tables_of_the_stored_sweeps(robustness_studies):
+    """docs/robustness.md holds the tables scripts/robustness.py makes of the stored sweeps and the
+    nominal walks walked again, to the letter."""
+    from phr_sim.analysis import robustness
+    from phr_sim.report import robustness_report
+
+    data = {robot: (rows, nom) for robot, (_, rows, nom) in robustness_studies.items()}
+    table = robustness.summaries({r: data[r] for r in ROBUSTNESS}, {r: data[r] for r in ROBUSTNESS_CONTROLS})
+    tables = robustness_report.tables(table, tuple(label for label in table if label not in ROBUSTNESS_CONTROLS))
+    assert tables in (ROOT / "docs" / "robustness.md").read_text(encoding="utf-8")
+
+
+def test_the_stored_sweeps_are_the_specs_cases_walked_by_this_code(robustness_studies):
+    """Each stored table holds its spec's cases (every input, the seeds included, as the spec draws
+    them), and two of its cases walked again give their rows (1e-9 relative: the same arithmetic)."""
+    from phr_sim.analysis import sweep
+    from phr_sim.optimal.stages import optimise_gait
+
+    for spec, rows, _ in robustness_studies.values():
+        keys = [k for k, _ in spec.grid + spec.random]
+        assert [{k: r[k] for k in keys} for r in rows] == sweep.cases(spec)
+        base = sweep.base_params(spec)
+        stages = optimise_gait(base)
+        for row in rows[:2]:
+            again = sweep.walk_case(stages, spec.steps, spec.chamber, params=sweep.case_params(base, {k: row[k] for k in keys}),
+                                    plan=base)
+            for k, v in again.items():
+                if k != "wall_s":
+                    assert v == (pytest.approx(row[k], rel=1e-9) if isinstance(v, float) else row[k]), k

@@ -137,6 +137,8 @@ class WalkResult:
     max_pitch_deg: float = math.nan
     push: str = "thigh"  # [gait] push: how the stance tripod moved the body
     trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor
+    #: regulators set within the valve's range that delivered below its minimum (the valve then does not act)
+    regulators_below_valve_min: int = 0
     wall_s: float = math.nan
     files: dict = field(default_factory=dict)
     # discharge -> where the bottle reached the regulator's floor ({"t_s", "steps", "distance_m"}), or None
@@ -177,6 +179,7 @@ class WalkResult:
             "max_pitch_deg": self.max_pitch_deg,
             "trunk_clearance_mm": 1e3 * self.trunk_clearance_m,
             "fell": acceptance.fell(self),
+            "regulators_below_valve_min": self.regulators_below_valve_min,
             "valve_levels_MPa": [x / 1e6 for x in self.levels_Pa],
             "bottle": self.bottle,
             "mass_balance_rel_error": self.balance_rel_error,
@@ -380,6 +383,8 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         touchdown_speed_m_s=float(np.max(g.touchdown_speed_m_s)) if g.touchdown_speed_m_s.size else 0.0,
         max_roll_deg=g.max_roll_deg, max_pitch_deg=g.max_pitch_deg, push=tm.push,
         trunk_clearance_m=g.trunk_clearance_m,
+        regulators_below_valve_min=sum(setting >= params.valve.p_min_Pa > outlet
+                                       for setting, outlet in g.regulator_outlets_Pa.items()),
     )
 
 

@@ -47,7 +47,7 @@ WALK_ONLY = ("foot.friction", "valve.level_error_std_Pa", "valve.switch_jitter_s
 OUTPUTS = {"distance_m": "float", "distance_per_step_m": "float", "heading_drift_deg": "float", "gas_kg": "float",
            "gas_per_m_kg": "float", "range_m": "float", "range_adiabatic_m": "float", "max_roll_deg": "float",
            "max_pitch_deg": "float", "trunk_drop_mm": "float", "trunk_clearance_m": "float", "fell": "bool",
-           "wall_s": "float", "error": "string"}
+           "regulators_below_valve_min": "int", "wall_s": "float", "error": "string"}
 #: The ways a sweep plans its valve programs (module docstring).
 PLANS = ("case", "nominal")
 _OPTIONS = {"steps": 2, "chamber": "iso6358", "samples": 1, "seed": 0, "params": "", "plan": "case"}
@@ -304,7 +304,7 @@ def _write_table(path: Path, rows: list[dict], inputs: list[str]) -> Path:
     columns = {"case": pa.array([r["case"] for r in rows], pa.string())}
     for k in inputs:
         columns[k] = pa.array([r[k] for r in rows], pa.float64())
-    types = {"float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
     for k, kind in OUTPUTS.items():
         columns[k] = pa.array([r.get(k) for r in rows], types[kind])
     pq.write_table(pa.table(columns), path)

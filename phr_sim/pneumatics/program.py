@@ -126,6 +126,11 @@ class Program:
         return program
 
 
+def regulator_settings(program: Program) -> tuple[float, ...]:
+    """The supply levels ``program`` commands (gauge Pa, sorted): a regulator each."""
+    return tuple(sorted({lv for levels in program.levels.values() for lv in levels if lv != 0.0}))
+
+
 def delivered(program: Program, *, params: Params = DEFAULT) -> Program:
     """``program`` as the hardware of ``params`` carries it out: every supply level replaced by what
     its regulator delivers (:func:`supply.regulator_outlets`, a regulator per distinct level in the
@@ -137,8 +142,7 @@ def delivered(program: Program, *, params: Params = DEFAULT) -> Program:
     v = params.valve
     if v.level_error_std_Pa == 0.0 and v.switch_jitter_std_s == 0.0:
         return program
-    outlet = pneumatics_supply.regulator_outlets(
-        [lv for levels in program.levels.values() for lv in levels if lv != 0.0], params=params)
+    outlet = pneumatics_supply.regulator_outlets(regulator_settings(program), params=params)
     outlet[0.0] = 0.0
     switches = []  # (actuator, t, level) of every switch
     for name in sorted(program.times):

@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from phr_sim.analysis.robustness import FACTORS, METRICS, metric  # noqa: E402
 from phr_sim.errors import RecordError  # noqa: E402
 from phr_sim.robot import kinematics  # noqa: E402
 
@@ -206,3 +207,56 @@ def kinematics_figures(out_dir: str | os.PathLike, *, params=None, overlay: dict
         ax.set_title(f"Fig. {number}: {title} of the body")
         save(fig, number, f"body_{title}")
     return files
+
+
+def robustness_figures(studies: dict[str, list[dict]], nominal: dict[str, dict], out_dir: str | os.PathLike) -> list[str]:
+    """The robustness study's two figures in ``out_dir``: each measure of
+    :data:`analysis.robustness.METRICS` against each perturbed factor (``robustness_factors.png``,
+    one colour per robot; a walk with a regulator below the valve's minimum as a triangle, a fallen
+    one as a cross; the nominal walk as a dashed line), and the
+    distribution of distance per step (``robustness_distance.png``). ``studies``: robot -> the
+    sweep's rows; ``nominal``: robot -> its nominal walk's row."""
+    out = check_output_dir(out_dir)
+    colours = dict(zip(studies, ("tab:blue", "tab:orange", "tab:green", "tab:red")))
+    fig, axes = plt.subplots(len(METRICS), len(FACTORS), figsize=(13.0, 8.6), sharey="row")
+    for i, (m, (name, unit, scale)) in enumerate(METRICS.items()):
+        for j, (f, label) in enumerate(FACTORS.items()):
+            ax = axes[i, j]
+            for robot, rows in studies.items():
+                done = [r for r in rows if r.get("error") is None]
+                kinds = {"": [r for r in done if not r["fell"] and not r["regulators_below_valve_min"]],
+                         " (a regulator below the valve's minimum)": [r for r in done if not r["fell"] and r["regulators_below_valve_min"]],
+                         " (fell)": [r for r in done if r["fell"]]}
+                for (kind, sel), marker in zip(kinds.items(), ("o", "^", "x")):
+                    if sel:
+                        ax.scatter([r[f] for r in sel], [scale * metric(r, m) for r in sel], s=9, marker=marker,
+                                   color=colours[robot], alpha=0.55, label=robot + kind)
+                ax.axhline(scale * metric(nominal[robot], m), color=colours[robot], ls="--", lw=0.8)
+            ax.grid(alpha=0.3)
+            if i == len(METRICS) - 1:
+                ax.set_xlabel(label)
+            if j == 0:
+                ax.set_ylabel(f"{name} ({unit})")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=8, markerscale=2)
+    fig.suptitle("Open-loop gait robustness: one program planned on the nominal robot, run on perturbed twins "
+                 "(dashed: the nominal walk)", fontsize=10)
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+    paths = [str(out / "robustness_factors.png")]
+    fig.savefig(paths[0], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    for robot, rows in studies.items():
+        d = [1e3 * metric(r, "distance_per_step_m") for r in rows if r.get("error") is None]
+        ax.hist(d, bins=30, alpha=0.6, color=colours[robot], label=f"{robot} ({len(d)} walks)")
+        ax.axvline(1e3 * metric(nominal[robot], "distance_per_step_m"), color=colours[robot], ls="--", lw=1.0)
+    ax.set_xlabel("distance per step (mm)")
+    ax.set_ylabel("walks")
+    ax.set_title("Distance per step of the perturbed walks (dashed: nominal)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(str(out / "robustness_distance.png"))
+    fig.savefig(paths[1], dpi=110)
+    plt.close(fig)
+    return paths

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -20,7 +20,8 @@ from phr_sim.gait.layout import (
 )
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
-from phr_sim.pneumatics.program import Program, check_program, delivered
+from phr_sim.pneumatics.program import Program, check_program, delivered, regulator_settings
+from phr_sim.pneumatics.supply import regulator_outlets
 from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B
 from phr_sim.twin.chambers import Excursion, Pneumatics
 from phr_sim.twin.loop import Recorder, check_actuators, run
@@ -49,6 +50,8 @@ class GaitReplay:
     gas_account_kg: dict[str, np.ndarray]  # Pneumatics.accounts at the end: drawn, air, vented, pushed, stored
     excursions: tuple[Excursion, ...] = ()  # chambers above the valve's rating or their regulator's level
     trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor (trunk_clearance_m)
+    #: each regulator's setting -> what it delivered (supply.regulator_outlets; the same without errors)
+    regulator_outlets_Pa: dict[float, float] = field(default_factory=dict)
 
     @property
     def over_valve_rating(self) -> tuple[Excursion, ...]:
@@ -144,6 +147,7 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         check_program(program, program_levels(layout.levels_Pa, params=plan), params=plan, end=steps * t_step)
     twin = Twin(params=params, rig="free", lag=False)
     check_actuators(program, twin)
+    outlets = regulator_outlets(regulator_settings(program), params=params)
     program = delivered(program, params=params)
     pn = Pneumatics(twin, chamber)
     legs = twin.legs
@@ -190,4 +194,5 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         foot_slip_m=slip, trunk_drop_mm=np.array(drops), touchdown_speed_m_s=np.array(speeds),
         gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())), gas_account_kg=pn.accounts(),
         excursions=pn.excursions(), trunk_clearance_m=trunk_clearance_m(pos, quat, params.trunk.size_m),
+        regulator_outlets_Pa=outlets,
     )

@@ -1,0 +1,51 @@
+"""The open-loop gait robustness study's tables and figures (docs/robustness.md), from its sweeps.
+
+Each robot's study is a sweep spec in ``docs/studies/robustness-<robot>.toml`` whose Parquet table,
+made by ``phr sweep`` and copied beside it as ``robustness-<robot>.parquet``, this script reads:
+
+    phr sweep docs/studies/robustness-paper.toml --workers 2 --out out/robustness-paper
+    cp out/robustness-paper/sweep.parquet docs/studies/robustness-paper.parquet   # likewise the others
+    PYTHONPATH=. python scripts/robustness.py            # the Markdown tables; figures to docs/figures
+
+It walks each robot's nominal case once (a few seconds) for the tables' nominal column.
+``tests/test_docs_numbers.py`` regenerates the tables and checks that docs/robustness.md prints them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from phr_sim.analysis import robustness, sweep
+from phr_sim.report import figures, robustness_report
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "docs" / "studies"
+#: The robots of the study, as docs/robustness.md names them, and their spec's file stem; then the
+#: controls (the floor's friction within 1e-4 of nominal, nothing else perturbed).
+ROBOTS = {"paper's robot": "robustness-paper", "closed-gait design": "robustness-closed-gait"}
+CONTROLS = {"paper's robot, control": "robustness-paper-control",
+            "closed-gait design, control": "robustness-closed-gait-control"}
+
+
+def study(stem: str) -> tuple[list[dict], dict]:
+    """A robot's sweep rows (its stored Parquet table) and its nominal walk's row."""
+    spec = sweep.load_spec(STUDIES / f"{stem}.toml")
+    return robustness.read_table(STUDIES / f"{stem}.parquet"), robustness.nominal(spec)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--figures", default=str(ROOT / "docs" / "figures"), help="folder of the figures")
+    args = ap.parse_args()
+    runs = {robot: study(stem) for robot, stem in ROBOTS.items()}
+    controls = {robot: study(stem) for robot, stem in CONTROLS.items()}
+    table = robustness.summaries(runs, controls)
+    print(robustness_report.tables(table, tuple(label for label in table if label not in CONTROLS)), end="")
+    for path in figures.robustness_figures({r: rows for r, (rows, _) in runs.items()}, {r: nom for r, (_, nom) in runs.items()},
+                                           args.figures):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
