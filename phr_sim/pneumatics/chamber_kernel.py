@@ -37,9 +37,9 @@ except ImportError:  # the Python reference path still works
 COMPILED = numba is not None
 
 
-def _qm(C, b, g_lam, p_up, p_down, T_up):
-    """:func:`chamber._qm`, operation for operation."""
-    k = C * p_up * RHO_ANR_KG_M3 * math.sqrt(T_ANR_K / T_up)
+def _qm(C, b, g_lam, p_up, p_down, root_T):
+    """:func:`chamber._qm`, operation for operation; ``root_T`` is its ``sqrt(T_ANR / T_up)``."""
+    k = C * p_up * RHO_ANR_KG_M3 * root_T
     r = p_down / p_up
     if r <= b:
         return k
@@ -49,16 +49,18 @@ def _qm(C, b, g_lam, p_up, p_down, T_up):
     return k * g_lam * (1.0 - r) / (1.0 - LAMINAR_RATIO)
 
 
-def _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w, mm, V):
-    """The ``rates`` closure of :func:`chamber._advance`: (dw/dt, qm_in, qm_out)."""
-    pp = w / V**n
+def _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w, mm, V, Vn, Vn1):
+    """The ``rates`` closure of :func:`chamber._advance`: (dw/dt, qm_in, qm_out). ``Vn`` and
+    ``Vn1`` are ``V**n`` and ``V**(n - 1)``, ``root_Ts`` is ``sqrt(T_ANR / T_s)``: the values the
+    closure computes, computed once per volume."""
+    pp = w / Vn
     if port == 0:
         return 0.0, 0.0, 0.0
     if p_port >= pp:
-        q = _qm(C, b, g_lam, p_port, pp, T_s)
-        return cn * V ** (n - 1.0) * q, q, 0.0
+        q = _qm(C, b, g_lam, p_port, pp, root_Ts)
+        return cn * Vn1 * q, q, 0.0
     T_ch = pp * V / (mm * R)
-    q = _qm(C, b, g_lam, pp, p_port, T_ch)
+    q = _qm(C, b, g_lam, pp, p_port, math.sqrt(T_ANR_K / T_ch))
     return -n * w * q / mm, 0.0, q
 
 
@@ -80,6 +82,7 @@ def _bank(consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, subs
         if is_open[i] and level[i] >= p_min and level[i] > p_reg * (1.0 + _P_TOL):
             return i
     cn = n * R * T_s
+    root_Ts = math.sqrt(T_ANR_K / T_s)
     for i in range(count):
         if is_open[i] and level[i] >= p_min:
             port, p_port = 1, level[i] + p_atm
@@ -95,20 +98,22 @@ def _bank(consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, subs
         lam = n * (R * slope * math.sqrt(T_ANR_K * T_hi) + abs(Ai * vi)) / V_lo
         steps = max(1, math.ceil(dt * lam / _LAMBDA_H))
         h = dt / steps
-        V0 = _vol(Ai, Vdi, xi, vi, 0.0)
-        w = pi * V0**n
+        Va = _vol(Ai, Vdi, xi, vi, 0.0)
+        Van, Van1 = Va**n, Va ** (n - 1.0)
+        w = pi * Van
         din = dout = 0.0
         tau = 0.0
         for _ in range(steps):
+            # a sub-step's start volume is the one before it ended on (tau + h, then tau += h)
             Vm, V1 = _vol(Ai, Vdi, xi, vi, tau + 0.5 * h), _vol(Ai, Vdi, xi, vi, tau + h)
-            Va = _vol(Ai, Vdi, xi, vi, tau)
-            k1 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w, mi, Va)
+            Vmn, Vmn1, V1n, V1n1 = Vm**n, Vm ** (n - 1.0), V1**n, V1 ** (n - 1.0)
+            k1 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w, mi, Va, Van, Van1)
             m1 = k1[1] - k1[2]
-            k2 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w + 0.5 * h * k1[0], mi + 0.5 * h * m1, Vm)
+            k2 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w + 0.5 * h * k1[0], mi + 0.5 * h * m1, Vm, Vmn, Vmn1)
             m2 = k2[1] - k2[2]
-            k3 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w + 0.5 * h * k2[0], mi + 0.5 * h * m2, Vm)
+            k3 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w + 0.5 * h * k2[0], mi + 0.5 * h * m2, Vm, Vmn, Vmn1)
             m3 = k3[1] - k3[2]
-            k4 = _rates(C, b, g_lam, n, R, T_s, cn, port, p_port, w + h * k3[0], mi + h * m3, V1)
+            k4 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w + h * k3[0], mi + h * m3, V1, V1n, V1n1)
             m4 = k4[1] - k4[2]
             c = h / 6.0
             w += c * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
@@ -116,6 +121,7 @@ def _bank(consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, subs
             din += c * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
             dout += c * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
             tau += h
+            Va, Van, Van1 = V1, V1n, V1n1
         p[i] = w / _vol(Ai, Vdi, xi, vi, dt) ** n
         m[i] = mi
         x_state[i] = x_end
@@ -155,15 +161,24 @@ class CompiledBank:
         self.m_drawn, self.m_air, self.m_vented, self.m_pushed = (np.zeros(len(states)) for _ in range(4))
         self.substeps = np.zeros(len(states), dtype=np.int64)
 
+    def arrays(self) -> tuple:
+        """The constants and state arrays :func:`_bank` advances, in its order (a compiled caller
+        passes them on)."""
+        return (self._consts, self.A, self.Vd, self.p, self.m, self.x, self.m_drawn, self.m_air, self.m_vented,
+                self.m_pushed, self.substeps)
+
     def step(self, x: np.ndarray, xdot: np.ndarray, level: np.ndarray, is_open: np.ndarray, dt: float) -> np.ndarray:
         if not dt > 0.0:
             pneumatics_chamber._check_dt(dt)
-        bad = _bank(self._consts, self.A, self.Vd, self.p, self.m, self.x, self.m_drawn, self.m_air, self.m_vented,
-                    self.m_pushed, self.substeps, x, xdot, level, is_open, float(dt))
+        bad = _bank(*self.arrays(), x, xdot, level, is_open, float(dt))
         if bad >= 0:
-            raise ParameterError("supply level above the pressure regulator's outlet", value=float(level[bad]),
-                                 allowed=f"<= {self._p_reg:g} Pa gauge", hint="raise [supply] regulator_MPa")
+            self.refuse(float(level[bad]))
         return self.p
+
+    def refuse(self, level: float) -> None:
+        """The error of a level above the regulator, which :func:`_bank` refuses."""
+        raise ParameterError("supply level above the pressure regulator's outlet", value=level,
+                             allowed=f"<= {self._p_reg:g} Pa gauge", hint="raise [supply] regulator_MPa")
 
     @property
     def m_in(self) -> np.ndarray:

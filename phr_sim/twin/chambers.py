@@ -7,15 +7,15 @@ the valve's rating or above the regulator level it is connected to is recorded a
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass
 
 import numpy as np
 
 from phr_sim.errors import ParameterError
 from phr_sim.pneumatics.chamber import CHAMBER_MODELS
-from phr_sim.pneumatics.chamber_kernel import chamber_bank
+from phr_sim.pneumatics.chamber_kernel import CompiledBank, chamber_bank
 from phr_sim.pneumatics.program import Program
+from phr_sim.twin import native
 from phr_sim.twin.twin import Twin
 
 #: What :class:`Pneumatics` records as an excursion: which limit a chamber went above.
@@ -52,7 +52,9 @@ class Pneumatics:
 
     The twin must be built with ``lag=False``: its actuators then apply the chamber pressure this
     class computes. The cap chamber's piston travel is the cylinder's extension, the rod chamber's
-    the stroke minus it.
+    the stroke minus it. :meth:`step` advances the chambers over one physics step (the caller steps
+    MuJoCo); :meth:`advance` advances chambers and MuJoCo together over many, in compiled code
+    (:mod:`phr_sim.twin.native`), where :attr:`native` says it can.
     """
 
     def __init__(self, twin: Twin, model: str = "iso6358"):
@@ -91,6 +93,11 @@ class Pneumatics:
         self._reached = np.zeros(n, dtype=bool)
         self._last_levels = np.zeros(n)
 
+    @property
+    def native(self) -> bool:
+        """Can :meth:`advance` step this bank natively (the compiled bank, and :data:`native.AVAILABLE`)?"""
+        return native.AVAILABLE and isinstance(self.bank, CompiledBank)
+
     def step(self, program: Program, t: float, dt: float) -> None:
         """Advance every chamber over ``dt`` under the program's command at ``t``; set ``ctrl``."""
         d = self.twin.data
@@ -103,36 +110,43 @@ class Pneumatics:
         d.ctrl[:] = gauge
         self._watch(gauge, t + dt, dt, levels)
 
-    def _levels(self, program: Program, t: float) -> np.ndarray:
-        """Every actuator's level at ``t``: ``program.level`` for each, from a table of the
-        program's switch instants, built again whenever the program has changed."""
+    def advance(self, program: Program, k0: int, count: int, dt: float) -> None:
+        """Physics steps ``k0 .. k0 + count - 1`` of a run (step ``k`` at ``t = k dt``): per step
+        what :meth:`step` does, then ``mj_step``, all in one compiled call (:func:`native._steps`);
+        the twin is then checked as :meth:`Twin.step` checks it. Needs :attr:`native`."""
+        twin = self.twin
+        d = twin.data
+        times, rows = self._table_of(program)
+        t0 = d.time
+        bad = native._steps(twin.model._address, d._address, d.qpos, d.qvel, d.ctrl, self.stroke_qpos, self.stroke_qvel,
+                            self._sign, self._offset, self.p_atm, times, rows, k0, count, dt, self.commands,
+                            *self.bank.arrays(), *self._watched())
+        if bad >= 0:
+            self.bank.refuse(float(self._levels(program, d.time)[bad]))
+        twin.stepped(t0, count)
+
+    def _table_of(self, program: Program) -> tuple[np.ndarray, np.ndarray]:
+        """The program's switch instants and, per interval, every actuator's level (``program.level``;
+        the first row before the first instant), built again whenever the program has changed."""
         if program is not self._program or program.revision != self._revision:
             times = sorted({s for name in self.names for s in program.times.get(name, ())})
             rows = [[program.level(name, s) for name in self.names] for s in times]
             self._program, self._revision = program, program.revision
-            self._table = times, np.array([[0.0] * len(self.names)] + rows)
-        times, rows = self._table
-        return rows[bisect.bisect_right(times, t)]
+            self._table = np.array(times, dtype=float), np.array([[0.0] * len(self.names)] + rows)
+        return self._table
+
+    def _levels(self, program: Program, t: float) -> np.ndarray:
+        """Every actuator's level at ``t``."""
+        times, rows = self._table_of(program)
+        return rows[np.searchsorted(times, t, side="right")]
+
+    def _watched(self) -> tuple:
+        """The excursion watch's limits and state, in :func:`native.watch`'s order."""
+        return (self.p_max, EXCURSION_MARGIN_PA, self._reached, self._last_levels, self._excess, self._peak, self._limit,
+                self._t_peak, self._t_first, self._above_s)
 
     def _watch(self, gauge: np.ndarray, t: float, dt: float, levels: np.ndarray) -> None:
-        # A chamber is watched against its regulator once it has come down to (or up to) the level
-        # it is connected to: one venting after a switch to a lower level is not above it, one the
-        # piston then compresses beyond it is. An exhausting chamber (level 0) has no regulator.
-        self._reached &= levels == self._last_levels
-        self._reached |= (levels > 0.0) & (gauge <= levels + EXCURSION_MARGIN_PA)
-        self._last_levels = levels
-        limit = np.vstack((np.full(len(gauge), self.p_max), np.where(self._reached, levels, np.inf)))
-        excess = gauge - limit
-        above = excess > EXCURSION_MARGIN_PA
-        if not above.any():
-            return
-        self._above_s[above] += dt
-        self._t_first[above & np.isnan(self._t_first)] = t
-        new = above & (excess > self._excess)
-        self._excess[new] = excess[new]
-        self._peak[new] = np.broadcast_to(gauge, excess.shape)[new]
-        self._limit[new] = limit[new]
-        self._t_peak[new] = t
+        native.watch(gauge, t, dt, levels, *self._watched())
 
     def excursions(self) -> tuple[Excursion, ...]:
         """Every chamber that went above the valve's rating or its regulator's level so far, by

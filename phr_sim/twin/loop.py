@@ -38,22 +38,33 @@ def run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: 
          recorder: Recorder | None, predict: Callable[[float], dict] | None, stop: Callable[[], bool] | None = None,
          on_frame: Callable[[float], None] | None = None) -> None:
     """Step chambers and physics for ``duration``: ``on_step`` after every physics step; every
-    :data:`FRAME_S`, ``on_frame``, the watchdog, the recorder, then ``stop`` (which ends the run)."""
+    :data:`FRAME_S`, ``on_frame``, the watchdog, the recorder, then ``stop`` (which ends the run).
+
+    Without ``on_step``, the physics steps from one frame to the next are taken in one compiled
+    call where the chamber bank allows it (:meth:`Pneumatics.advance`), else one by one."""
     dt = twin.timestep
     steps = int(math.ceil(duration / dt - 1e-6))
     every = max(1, int(round(FRAME_S / dt)))
-    for k in range(steps):
-        t = k * dt
-        pn.step(program, t, dt)
-        twin.step()
-        if on_step is not None:
-            on_step(t + dt)
-        if (k + 1) % every == 0:
+    native = on_step is None and pn.native
+    k = 0
+    while k < steps:
+        count = min(every - k % every, steps - k)  # to the next frame
+        if native:
+            pn.advance(program, k, count, dt)
+        else:
+            for j in range(k, k + count):
+                pn.step(program, j * dt, dt)
+                twin.step()
+                if on_step is not None:
+                    on_step(j * dt + dt)
+        k += count
+        if k % every == 0:
+            t = (k - 1) * dt + dt
             if on_frame is not None:
-                on_frame(t + dt)
+                on_frame(t)
             watchdog(twin)
             if recorder is not None:
-                recorder.frame(t + dt, twin, pn, predict(t + dt) if predict else {})
+                recorder.frame(t, twin, pn, predict(t) if predict else {})
             if stop is not None and stop():
                 break
 

@@ -131,10 +131,16 @@ class Twin:
         MuJoCo answers a bad position, velocity or acceleration by resetting the state, which shows
         as time going backwards; a full constraint or contact buffer shows in its warning counter.
         """
-        d = self.data
-        t0 = d.time
+        t0 = self.data.time
         n = int(n)
-        mujoco.mj_step(self.model, d, nstep=n)
+        mujoco.mj_step(self.model, self.data, nstep=n)
+        self.stepped(t0, n)
+
+    def stepped(self, t0: float, n: int) -> None:
+        """The state has advanced ``n`` time steps from ``t0`` (by :meth:`step`, or by compiled
+        code calling ``mj_step``): derived quantities are stale; :class:`UnstableSimulation` if
+        time did not advance by ``n`` steps or MuJoCo warned (see :meth:`step`)."""
+        d = self.data
         self._fresh = False
         if abs(d.time - t0 - n * self.model.opt.timestep) > 0.5 * self.model.opt.timestep or self._warnings() != self._warn0:
             raise UnstableSimulation(
