@@ -91,11 +91,12 @@ def bench_walk(steps: int = 100) -> None:
               f"{w.distance_m:.2f} m; {wall / walks['lag'][0]:.2f}x the lag model's {walks['lag'][0]:.1f} s")
 
 
-def bench_chambers(steps: int = 20) -> None:
+def bench_chambers(steps: int = 20, reference: bool = True) -> None:
     """Walks of ``steps`` steps with the compiled chamber bank against the Python chambers (the
-    reference) and a bare MuJoCo rollout: ``mj_step`` alone on the same model from the same state,
-    one call per physics step, fed the walk's recorded ``ctrl`` (the same contacts, so the same
-    MuJoCo work). Both robots, all in this run; the stages are optimised beforehand, not timed."""
+    reference; left out with ``reference=False``) and a bare MuJoCo rollout: ``mj_step`` alone on
+    the same model from the same state, one call per physics step, fed the walk's recorded ``ctrl``
+    (the same contacts, so the same MuJoCo work). Both robots, all in this run; the stages are
+    optimised beforehand, not timed."""
 
     import mujoco
 
@@ -113,7 +114,7 @@ def bench_chambers(steps: int = 20) -> None:
         results = optimal_stages.optimise_gait(p)
         cruise.walk(results, 1, params=p)  # compile (or load the cached kernel) untimed
         wall = {ch: timed(lambda ch=ch: cruise.walk(results, steps, params=p, chamber=ch), repeat=3)
-                for ch in ("iso6358-python", "iso6358")}
+                for ch in (("iso6358-python", "iso6358") if reference else ("iso6358",))}
         layout = gait_layout.gait_layout(results, params=p)
         twin = Twin(params=p, rig="free", lag=False)
         qpos, qvel = twin.data.qpos.copy(), twin.data.qvel.copy()
@@ -130,10 +131,14 @@ def bench_chambers(steps: int = 20) -> None:
                 mujoco.mj_step(twin.model, d)
 
         rollout = timed(bare, repeat=3)
-        fast, ref = wall["iso6358"], wall["iso6358-python"]
-        print(f"  {name:19s} walk {fast * 1e6 / n:6.1f} us/step compiled, {ref * 1e6 / n:6.1f} us/step Python "
-              f"({ref / fast:.2f}x faster); bare mj_step {rollout * 1e6 / n:5.1f} us/step: the walk is "
-              f"{fast / rollout:.2f}x a bare rollout (target <= 1.3x), {ref / rollout:.2f}x with the Python chambers")
+        fast = wall["iso6358"]
+        line = (f"  {name:19s} walk {fast * 1e6 / n:6.1f} us/step compiled; bare mj_step {rollout * 1e6 / n:5.1f} us/step: "
+                f"the walk is {fast / rollout:.2f}x a bare rollout (target <= 1.3x)")
+        if reference:
+            ref = wall["iso6358-python"]
+            line += (f"; Python chambers {ref * 1e6 / n:6.1f} us/step ({ref / fast:.2f}x slower, "
+                     f"{ref / rollout:.2f}x a bare rollout)")
+        print(line)
 
 
 def _script(name: str):
@@ -155,6 +160,7 @@ SECTIONS = {
     "run": bench_run,
     "walk": bench_walk,
     "chambers": bench_chambers,
+    "rollout": lambda: [bench_chambers(steps, reference=False) for steps in (10, 100)],
 }
 
 

@@ -251,7 +251,8 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
     wall0 = time.perf_counter()
     rec = _Frames(recorder, budget.m0_kg, floors, tm.step_s)
     g = twin_walk.gait_replay(results, steps, params=params, chamber=chamber, layout=tm, recorder=rec,
-                              stop=rec.is_empty if until_empty else None, progress=progress, plan=plan)
+                              stop=rec.is_empty if until_empty else None, progress=progress, plan=plan,
+                              predict=recorder is not None)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
     return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))

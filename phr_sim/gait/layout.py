@@ -250,13 +250,15 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
         push = tau - w["thigh_push"][0]
         stance_knee = (knee, 0.0) if results[4].push != "thigh+knee" or push <= 0.0 else \
             tuple(float(v) for v in results[4].knee_state(push))
+        stance_thigh = state(4, push)
         for leg in stance:
-            out[f"{leg}_thigh"] = state(4, push)
+            out[f"{leg}_thigh"] = stance_thigh
             out[f"{leg}_shank"] = stance_knee
         lower = w["shank_lower"][0]
         shank = state(1, tau) if tau < lower else state(3, tau - lower)
+        swing_thigh = state(2, tau - w["thigh_swing"][0])
         for leg in swing:
-            out[f"{leg}_thigh"] = state(2, tau - w["thigh_swing"][0])
+            out[f"{leg}_thigh"] = swing_thigh
             out[f"{leg}_shank"] = shank
         return out
 

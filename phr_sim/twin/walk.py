@@ -120,7 +120,7 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
                 chamber: str = "iso6358", levels=None, layout: GaitLayout | None = None,
                 recorder: Recorder | None = None, stop: Callable[[], bool] | None = None,
                 program: Program | None = None, progress: Callable[[float, float], None] | None = None,
-                plan: Params | None = None) -> GaitReplay:
+                plan: Params | None = None, predict: bool = True) -> GaitReplay:
     """Walk ``steps`` steps of the tripod gait on the free hexapod, open loop, from ``home``.
 
     ``params`` is the robot that walks (the twin), ``plan`` the one the valve program is laid out
@@ -131,7 +131,8 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
     (:func:`check_program`, the levels of :func:`program_levels`) before the twin runs it, as
     :func:`delivered` makes it: with the regulators' and valves' errors of ``params``.
     ``progress(t, duration)`` is called every frame with the simulated time and the walk's full
-    length (s), e.g. for a progress bar.
+    length (s), e.g. for a progress bar. ``predict=False`` hands the recorder an empty prediction,
+    for one that does not read it (the optimiser's prediction costs a sixth of a walk's time).
     """
     plan = params if plan is None else plan
     if not (isinstance(steps, int) and 1 <= steps <= 10_000):
@@ -164,7 +165,8 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
             progress(t, steps * t_step)
 
     sample(0.0)
-    run(twin, pn, program, steps * t_step, None, recorder, gait_prediction(results, layout, params=plan), stop, on_frame=sample)
+    prediction = gait_prediction(results, layout, params=plan) if predict else None
+    run(twin, pn, program, steps * t_step, None, recorder, prediction, stop, on_frame=sample)
     if twin.time > ts[-1] + 1e-9:
         sample(twin.time)
     t = np.array(ts)
