@@ -1,12 +1,12 @@
 """The chamber bank and MuJoCo stepped together in compiled code: many physics steps per call.
 
-:func:`steps` advances the twin ``count`` physics steps in one compiled loop: per step, what
-:meth:`phr_sim.twin.chambers.Pneumatics.step` does (each chamber's piston travel and speed from the
-twin's state, the program's levels at the step's time, the chamber bank of
-:func:`phr_sim.pneumatics.chamber_kernel._bank`, the pressures into ``ctrl``, the excursion watch
-:func:`watch`), then libmujoco's ``mj_step`` on the twin's own ``mjModel`` and ``mjData`` (the
-addresses the Python bindings hold). The arithmetic and its order are the
-per-step path's, so a walk stepped here is the same walk bit for bit (``tests/twin/test_native.py``).
+:func:`_steps` (called by :meth:`phr_sim.twin.chambers.Pneumatics.advance`) advances the twin
+``count`` physics steps in one compiled loop: per step, what :meth:`Pneumatics.step` does (each
+chamber's piston travel and speed from the twin's state, the program's levels at the step's time,
+the chamber bank of :func:`phr_sim.pneumatics.chamber_kernel._bank`, the pressures into ``ctrl``,
+the excursion watch :func:`watch`), then libmujoco's ``mj_step`` on the twin's own ``mjModel`` and
+``mjData`` (the addresses the Python bindings hold). The arithmetic and its order are the per-step
+path's, so a walk stepped here is the same walk bit for bit (``tests/twin/test_native.py``).
 
 :data:`AVAILABLE` says whether it can run: numba importable and libmujoco found beside the
 ``mujoco`` package; without it the twin steps one physics step per Python call.

@@ -11,6 +11,7 @@ import numpy as np
 from phr_sim.params import Params
 from phr_sim.pneumatics import chamber as pneumatics_chamber
 from phr_sim.pneumatics import chamber_kernel
+from phr_sim.pneumatics.flow import T_ANR_K
 from phr_sim.robot import chamber_law as law
 
 P = Params()
@@ -40,7 +41,7 @@ def test_shared_flow_equals_the_twins_float_and_compiled_paths():
     T = RNG.uniform(220.0, 340.0, r.size)
     shared = law.iso6358(law.NUMPY, p_up, p_up * r, T, C, B)
     fast = np.array([pneumatics_chamber._qm(M, a, a * rr, t) for a, rr, t in zip(p_up, r, T)])
-    kernel = np.array([chamber_kernel._qm(C, B, M.g_lam, a, a * rr, t) for a, rr, t in zip(p_up, r, T)])
+    kernel = np.array([chamber_kernel._qm(C, B, M.g_lam, a, a * rr, math.sqrt(T_ANR_K / t)) for a, rr, t in zip(p_up, r, T)])
     assert _rel(shared, fast) < 1e-12 and _rel(shared, kernel) < 1e-12
 
 
@@ -90,8 +91,8 @@ def test_chamber_derivatives_agree_with_the_integrators_rates():
         s = pneumatics_chamber.ChamberState(p, mass, 0.0, 0.0, 0.0, 0.0, area, P.chamber.dead_volume_m3, x)
         d = pneumatics_chamber.chamber_derivatives(s, x, 0.0, level, is_open, params=P)
         port, p_port = pneumatics_chamber._port(M, level, is_open)
-        dw, q_in, q_out = chamber_kernel._rates(C, B, M.g_lam, N, R, T_S, N * R * T_S, port, p_port,
-                                                p * vol**N, mass, vol)
+        dw, q_in, q_out = chamber_kernel._rates(C, B, M.g_lam, N, R, math.sqrt(T_ANR_K / T_S), N * R * T_S, port, p_port,
+                                                p * vol**N, mass, vol, vol**N, vol ** (N - 1.0))
         q_drawn = q_in if port == 1 else 0.0  # what the supply gives; from atmosphere it is air
         assert math.isclose(d.dp_dt, dw / vol**N, rel_tol=1e-12, abs_tol=1e-12 * abs(d.dp_dt) + 1e-300)
         for a, b in ((d.qm_in, q_in), (d.qm_out, q_out), (d.qm_drawn, q_drawn)):
