@@ -51,10 +51,28 @@ def design_walk(doc_inputs):
     return doc_inputs["cruise"]["design"]["simulated"]
 
 
-def test_readme_run_table_is_the_optimised_stages(paper_stages):
+@pytest.fixture(scope="module")
+def run_replays(paper_stages):
+    """``phr run``'s stage replays: each stage on its rig at the levels of all four stages."""
+    from phr_sim.twin import stage as twin_stage
+
+    levels = gait_layout.valve_levels(list(paper_stages.values()), params=P)
+    return {n: twin_stage.stage_replay(r, params=P, levels=levels) for n, r in paper_stages.items()}
+
+
+def test_readme_run_table_is_the_optimised_stages_and_their_replays(paper_stages, run_replays):
     for n, r in paper_stages.items():
-        tf, p = printed("README.md", rf"\n{n}      \w+  yes       ([0-9.]+) +([0-9.]+) ")
+        tf, p, err, rng, impact, within = printed(
+            "README.md", rf"\n{n}      \w+  yes       ([0-9.]+) +([0-9.]+) +(-?[0-9.]+) +([0-9.]+) +([0-9.]+) +(yes|no) ")
+        rep = run_replays[n]
         assert matches(tf, r.tf_s) and matches(p, r.mean_pressure_Pa / 1e6), (n, tf, p)
+        assert matches(err, rep.theta_end_error_deg) and matches(rng, rep.range_deg), (n, err, rng)
+        assert matches(impact, rep.impact_speed_m_s) and (within == "yes") == (abs(rep.theta_end_error_deg) <= 0.02 * rep.range_deg)
+    off, stage = printed("README.md", r"verdict: stages FAIL \(end angle off ([0-9.]+) % \(stage ([0-9])\)")
+    rep = run_replays[int(stage)]
+    assert matches(off, 100 * abs(rep.theta_end_error_deg) / rep.range_deg)
+    (prose,) = printed("README.md", r"The verdict is honest: the valve-shaped stage 3 ends ([0-9.]+) % of its range")
+    assert prose == off
 
 
 def test_readme_and_twin_md_quote_phr_runs_gait(run_gait):

@@ -42,6 +42,18 @@ def _sections() -> dict[str, set[str]]:
     return out
 
 
+#: The unit suffixes a parameter file's key may carry at the edge, and the SI field each stands for.
+EDGE_UNITS = {"_MPa": "_Pa", "_kPa": "_Pa", "_mm": "_m", "_ms": "_s"}
+
+
+def _si(key: str) -> str:
+    """A parameter key with its edge unit (``level_error_std_MPa``) as the SI field (``level_error_std_Pa``)."""
+    for edge, si in EDGE_UNITS.items():
+        if key.endswith(edge):
+            return key[: -len(edge)] + si
+    return key
+
+
 def _exists(names: list[str], attr: str) -> bool:
     for name in names:
         mod = importlib.import_module(name)
@@ -59,7 +71,7 @@ def unknown_references(text: str) -> list[str]:
             continue
         if mod in RETIRED:
             bad.append(f"{mod}.{attr} (module {mod} no longer exists)")
-        elif attr in sections.get(mod, ()):
+        elif _si(attr) in sections.get(mod, ()):
             continue
         elif mod in modules and importlib.util.find_spec(mod) is None and not _exists(modules[mod], attr):
             bad.append(f"{mod}.{attr}")
@@ -72,6 +84,6 @@ def test_docs_name_what_exists():
 
 
 def test_a_stale_name_is_noticed():
-    assert unknown_references("`supply.corrected_range` and `valve.p_max_Pa`") == []
+    assert unknown_references("`supply.corrected_range` and `valve.p_max_Pa` and `valve.p_max_MPa`") == []
     assert unknown_references("`gas.corrected_range`") == ["gas.corrected_range (module gas no longer exists)"]
     assert unknown_references("`supply.no_such_function`") == ["supply.no_such_function"]

@@ -397,12 +397,17 @@ def cheap_inputs(paper_stages: dict, design_stages: dict) -> dict:
     }
 
 
+#: What of a 10-step walk the fingerprint reads: the physics (new output fields leave it alone).
+_WALK_KEYS = ("distance_m", "step_displacement_m", "heading_drift_deg", "gas_kg", "gas_by_kind_per_step_kg",
+              "gas_account_kg", "trunk_drop_mm", "stance_slip_mm", "touchdown_speed_m_s", "max_roll_deg", "max_pitch_deg")
+
+
 def long_fingerprint(inputs: dict) -> str:
     """The fingerprint a long block carries: both robots' parameters and their 10-step walks."""
     from phr_sim import params as params_mod
 
     walks_ = [inputs["cruise"][k]["simulated"] for k in ("paper", "design")]
-    keep = [{k: v for k, v in w.items() if k not in ("wall_s", "files")} for w in walks_]
+    keep = [{k: w[k] for k in _WALK_KEYS} for w in walks_]
     return fingerprint(params_mod.as_dict(params_mod.Params()), params_mod.as_dict(params_mod.Params.load("closed_gait")), keep)
 
 
