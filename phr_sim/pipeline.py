@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Callable
 
 from phr_sim.analysis.run_result import RunResult
+from phr_sim.errors import ParameterError
 from phr_sim.gait import layout
 from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import Params
@@ -40,17 +41,22 @@ def run(
     progress: Callable[[str], None] = _progress_stderr,
     video: str | Path | None = None,
     gait_progress: Callable[[float, float], None] | None = None,
+    video_in_rrd: bool = False,
 ) -> RunResult:
     """The whole chain on ``params`` (the paper's robot by default); files go to ``out_dir``.
 
     ``video``: an MP4 of the gait (:class:`render.VideoRecorder`; path and OpenGL checked first).
     ``gait_progress(t, duration)``: called every frame of the gait (:func:`walk.gait_replay`).
+    ``video_in_rrd``: the video's frames also into ``run.rrd`` (needs ``video`` and ``rrd``).
     """
     params = params or Params()
     out = figures.check_output_dir(out_dir)
     paths = {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "report": out / "report.md"}
     for key in ("mcap", "rrd", "report"):
         check_writable(paths[key])
+    if video_in_rrd and (video is None or not rrd):
+        raise ParameterError("the video's frames go into the Rerun recording only with a video and the recording",
+                             value="video_in_rrd", hint="phr run --video FILE.mp4 --video-in-rrd (without --no-rrd)")
     if video is not None:
         render.VideoRecorder(video).close()  # the path and the OpenGL context, before any work
     result = RunResult()
@@ -75,6 +81,8 @@ def run(
                     gait_layout = layout.gait_layout(feasible, params=params, levels=result.levels_Pa)
                     if video is not None:
                         movie = render.VideoRecorder(video, label=render.gait_label(gait_layout))
+                        if video_in_rrd:
+                            movie.also = rerun_log.image
                     with exit_on_signal(mcap, *( [rerun_log] if rerun_log else [])):
                         recorder = FanOut(TwinRecorder(mcap, rerun_log, stages=layout.action_windows(gait_layout, steps)), movie)
                         result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,

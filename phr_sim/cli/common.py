@@ -87,8 +87,11 @@ def add_quiet(sub: argparse.ArgumentParser) -> None:
     sub.add_argument("--quiet", action="store_true", help="no progress bar or progress messages on stderr")
 
 
-def add_video(sub: argparse.ArgumentParser) -> None:
+def add_video(sub: argparse.ArgumentParser, *, rrd: bool = False) -> None:
     sub.add_argument("--video", metavar="FILE.mp4", help="render the walk to an MP4 (headless: MUJOCO_GL=egl or osmesa)")
+    if rrd:
+        sub.add_argument("--video-in-rrd", action="store_true",
+                         help="also put the video's frames into the Rerun recording (camera/video; needs --video)")
 
 
 class ProgressBar:

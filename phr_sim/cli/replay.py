@@ -35,7 +35,7 @@ def add_parser(subs) -> None:
                    help="valve: replay the stage's valve-true program (phr optimise --formulation valve) as it is")
     p.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
-    add_video(p)
+    add_video(p, rrd=True)
     p.set_defaults(run=command)
 
 
@@ -65,6 +65,9 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     if args.formulation == "valve" and (args.gait or args.schedule):
         raise ParameterError("--formulation valve replays one stage's own program", value="--gait" if args.gait else "--schedule",
                              hint="phr replay --stage N --formulation valve (the gait's valve program is not assembled from valve-true stages)")
+    if args.video_in_rrd and not (args.video and args.rrd):
+        raise ParameterError("--video-in-rrd puts the video's frames into the Rerun recording",
+                             hint="give both: --video FILE.mp4 --rrd FILE.rrd")
     for path in (args.mcap, args.rrd):
         if path:
             check_writable(path)
@@ -102,6 +105,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     else:
         layout = gait_layout(results, params=params)
         windows = action_windows(layout, args.steps)
+    if args.video_in_rrd:
+        video.also = rrd.image
     recorder = FanOut(TwinRecorder(mcap, rrd, stages=windows) if (mcap or rrd) else None, video)
     try:
         with exit_on_signal(*(log for log in (mcap, rrd) if log is not None)):  # Ctrl-C keeps the logs readable

@@ -34,7 +34,7 @@ def add_parser(subs) -> None:
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358", help="chamber model between valve and cylinder")
     p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20)
     p.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
-    add_video(p)
+    add_video(p, rrd=True)
     add_quiet(p)
     p.set_defaults(run=command)
 
@@ -60,7 +60,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     with ProgressBar(f"walking {args.steps} steps", quiet=args.quiet) as bar:
         result = pipeline.run(args.out, params=params, steps=args.steps, formulation=args.formulation,
                               actuation=args.actuation, chamber=args.chamber, nodes=args.nodes, rrd=not args.no_rrd,
-                              argv=["phr", *sys.argv[1:]], video=args.video, gait_progress=bar, **extra)
+                              argv=["phr", *sys.argv[1:]], video=args.video, gait_progress=bar,
+                              video_in_rrd=args.video_in_rrd, **extra)
     data = result.as_dict()
     verdict = acceptance.verdict(result.replays, result.gait)
     data["verdict"] = verdict.as_dict()

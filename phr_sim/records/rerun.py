@@ -296,6 +296,16 @@ class RerunLog:
         """A valve's new command for ``chamber`` on ``events/valves`` (gauge, 0 = exhaust)."""
         self._event("valves", t, f"{chamber} {level_Pa / 1e6:.3f} MPa")
 
+    def image(self, t: float, rgb: np.ndarray) -> None:
+        """A rendered frame (``height x width x 3`` uint8) on ``camera/video`` at ``t``, JPEG-compressed
+        (:class:`phr_sim.twin.render.VideoRecorder`'s ``also``: the video's frames in the recording)."""
+        ns = self._check_time("camera/video", t)
+        with critical():
+            if self.closed:
+                raise RecordError(f"{self.path} is closed; cannot log camera/video")
+            self.rec.set_time(TIMELINE, duration=np.timedelta64(ns, "ns"))
+            self.rec.log("camera/video", rr.Image(np.ascontiguousarray(rgb)).compress(jpeg_quality=80))
+
     def scene(self, model, t: float = 0.0, groups: Iterable[int] = (0, 1, 2)) -> None:
         """The model's geoms as static shapes under their bodies (``t`` is ignored: static)."""
         with critical():
@@ -358,7 +368,8 @@ class RerunLog:
         return rrb.Blueprint(
             rrb.Horizontal(
                 rrb.Vertical(rrb.Spatial3DView(name="robot", origin="/world"),
-                             rrb.TextLogView(name="stages and valves", origin="/events"), row_shares=[3, 1]),
+                             rrb.Spatial2DView(name="video", origin="/camera/video"),
+                             rrb.TextLogView(name="stages and valves", origin="/events"), row_shares=[3, 2, 1]),
                 rrb.Tabs(*[leg_tab(leg) for leg in self._legs], trunk, name="plots"),
                 column_shares=[3, 2],
             ),

@@ -119,6 +119,8 @@ class VideoRecorder:
     path and the OpenGL context are checked on construction (:class:`RecordError`), so a bad
     ``--video`` fails before the work. Call :meth:`close` (or use ``with``) to finish the file;
     ``frames`` counts what was written, ``render_s`` the wall time spent rendering and encoding.
+    ``also(t, image)``, when set, receives every frame too (e.g. ``RerunLog.image``: the video's
+    frames in the Rerun recording).
     """
 
     def __init__(self, path: str | os.PathLike, *, width: int = WIDTH, height: int = HEIGHT, fps: float = FPS,
@@ -130,6 +132,7 @@ class VideoRecorder:
         self.path = _check_path(path, ".mp4")
         check_gl()
         self.width, self.height, self.fps, self.label = width, height, float(fps), label
+        self.also: Callable[[float, np.ndarray], None] | None = None
         self.frames = 0
         self.render_s = 0.0
         self._renderer = None
@@ -152,6 +155,8 @@ class VideoRecorder:
             self._writer.send(np.ascontiguousarray(image))
         except (OSError, RuntimeError) as exc:
             raise RecordError(f"cannot write {self.path}: {exc}") from None
+        if self.also is not None:
+            self.also(t, image)
         self.frames += 1
         self._next_t = self.frames / self.fps
         self.render_s += time.perf_counter() - t0

@@ -190,6 +190,7 @@ def test_optimise_valve_prints_the_program_and_replay_judges_it_over_the_stroke(
     (("optimise", "--stage", "2", "--formulation", "valve", "--tf", "0.1"), "option not taken by --formulation valve"),
     (("optimise", "--stage", "2", "--objective", "pressure"), "--objective applies to --formulation valve only"),
     (("replay", "--gait", "--formulation", "valve"), "--formulation valve replays one stage's own program"),
+    (("replay", "--stage", "2", "--video-in-rrd"), "--video-in-rrd puts the video's frames into the Rerun recording"),
 ])
 def test_valve_formulation_refuses_what_it_does_not_take(run, args, fragment):
     code, out, err = run(*args)

@@ -58,3 +58,23 @@ def test_bad_paths_fail_first(tmp_path):
         render.VideoRecorder(tmp_path / "missing" / "x.mp4")
     with pytest.raises(ParameterError, match="must end in .mp4"):
         render.VideoRecorder(tmp_path / "x.avi")
+
+
+def test_video_frames_also_go_into_the_rerun_recording(gait, tmp_path):
+    """``also``: each frame the MP4 gets is logged on ``camera/video`` of the Rerun file at the
+    time it was rendered, the first 10 ms record frame at or after its video time (``--video-in-rrd``)."""
+    import rerun
+
+    from phr_sim.records import RerunLog
+
+    results, layout = gait
+    with RerunLog(tmp_path / "step.rrd") as rrd, render.VideoRecorder(tmp_path / "step.mp4", width=320, height=240) as video:
+        video.also = rrd.image
+        walk.gait_replay(results, 1, params=DEFAULT, layout=layout, recorder=video)
+    rows = []
+    for ch in rerun.chunk.RrdReader(str(tmp_path / "step.rrd")).stream():
+        if ch.entity_path == "/camera/video":
+            d = ch.to_record_batch().to_pydict()
+            rows += [t.total_seconds() for t in d["sim_time"] if t is not None]
+    assert len(rows) == video.frames
+    assert all(0.0 <= t - k / video.fps < 0.01 + 1e-9 for k, t in enumerate(sorted(rows)))
