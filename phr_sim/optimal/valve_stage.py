@@ -330,12 +330,6 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
             return None
         return lambda x, u, p, t: (x[2] - rig.p_atm / MPA) ** 2
 
-    def pressed(kp):
-        # on the stop the chambers must keep the joint there: the free joint's acceleration points
-        # into the stop (the braking chamber, compressed by the stroke, would otherwise push the
-        # piston back off it before the driving chamber has filled; the twin shows that rebound)
-        return lambda x, u, p, t: [-st.direction * _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=True, dl=dl)[0][1]]
-
     impact = lambda x0, xf, t0, tf, p: [dl(xf[0]) * xf[1]]  # noqa: E731
     common = dict(n_x=6, n_u=0, x_lb=x_lb, x_ub=x_ub, x_scale=x_scale)
     end_stroke = dict(xf=[st.theta_end] + [None] * 5, events=impact, n_events=1, event_lb=[-vmax], event_ub=[vmax])
@@ -344,7 +338,7 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
         gpm.Phase(dynamics=stroke_dyn(0), t0=0.0, tf=(0.005, budget), x0=list(rig.x0),
                   running_cost=cost(0, True), **end_stroke, **common),
         gpm.Phase(dynamics=stop_dyn(0), t0=(0.005, budget), tf=(T_min, big), duration=(SETTLE_S, big),
-                  x0=x_rest, running_cost=cost(0, False), path=pressed(0), n_path=1, **common),
+                  x0=x_rest, running_cost=cost(0, False), **common),
     ]
     links = [gpm.PhaseLink(0, 1, states=(0, 2, 3, 4, 5))]
     if starts_held(rig):
@@ -452,6 +446,20 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
         return replace(res, gas_kg=_gas_of(rig, res))
     return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
                             candidates={"hold": None})
+
+
+def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
+    """Whether the chambers hold the joint on its stop over the at-stop phase, as that phase
+    assumes: at each of its collocation points the free joint's acceleration points into the stop
+    (a check of the solution; as a path constraint it slowed the solves tenfold without binding)."""
+    rig = _rig(res.stage, params=params)
+    dl = _dl_function(rig.st)
+    ph = res.solution.phases[-1]
+    level = res.program.regulators_Pa[0]
+    xs = ph.state(ph.t0 + (ph.tau + 1.0) * 0.5 * (ph.tf - ph.t0))
+    accel = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=True, dl=lambda th: float(dl(th)))[0][1])
+             for i in range(ph.tau.size)]
+    return all(a * rig.st.direction >= 0.0 for a in accel)
 
 
 def _gas_of(rig: _Rig, res: ValveStageResult) -> float:

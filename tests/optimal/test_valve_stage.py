@@ -23,6 +23,7 @@ def test_the_answer_is_a_program_with_every_action_at_least_the_minimum_time(sta
     (level,) = r.program.regulators_Pa
     assert 0.15e6 <= level <= 0.8e6
     assert r.t_stop_s <= 0.1 and r.arrival_speed() <= 2.0
+    assert vs.held_on_stop(r)  # the at-stop phase's assumption holds on the answer
 
 
 def test_program_replays_exactly_and_agrees_with_its_own_numpy_simulation(stage2):
