@@ -50,8 +50,11 @@ PENETRATION_MAX_M = 0.5e-3
 LEG_CLEARANCE_MIN_M = 0.010
 
 
-#: Acceptance of the gait: distance of 4 steps and heading drift (issue targets).
-GAIT_DISTANCE_PER_STEP_M = (0.15, 0.25)
+#: Acceptance of the gait: the mean step as a fraction of the kinematic step of its push (the hip's
+#: travel over the stance foot, ``supply.push_step_length``: 195.6 mm for the thigh push of the
+#: paper's robot, 110.2 mm for its coordinated push, 206.8 mm for the closed-gait design). At least
+#: 90 % (issue #16's target); above 125 % the feet slide or hop forward.
+GAIT_STEP_OF_KINEMATIC = (0.90, 1.25)
 
 
 GAIT_HEADING_DEG = 5.0
@@ -110,8 +113,8 @@ def stage_metrics(replay) -> dict:
 
 
 def gait_passes(gait) -> bool:
-    """A gait replay (:class:`phr_sim.twin.walk.GaitReplay`) passes when its distance per step is in
-    :data:`GAIT_DISTANCE_PER_STEP_M`, its heading drifts at most :data:`GAIT_HEADING_DEG` and no
+    """A gait replay (:class:`phr_sim.twin.walk.GaitReplay`) passes when its mean step is within
+    :data:`GAIT_STEP_OF_KINEMATIC` of its kinematic step, its heading drifts at most :data:`GAIT_HEADING_DEG` and no
     chamber went above the valve's rating (which would damage the valve)."""
     return not gait_faults(gait)
 
@@ -120,11 +123,12 @@ def gait_faults(gait) -> list[str]:
     """Why a gait fails :func:`gait_passes`, in words (empty when it passes)."""
     if gait is None or gait.steps == 0:
         return ["not walked"]
-    lo, hi = GAIT_DISTANCE_PER_STEP_M
-    per_step, drift = gait.distance_m / gait.steps, gait.heading_drift_deg
+    lo, hi = GAIT_STEP_OF_KINEMATIC
+    per_step, drift, kin = gait.distance_m / gait.steps, gait.heading_drift_deg, gait.kinematic_step_m
     why = []
-    if not lo <= per_step <= hi:
-        why.append(f"{per_step:.3f} m per step outside [{lo:g}, {hi:g}] m")
+    if not lo * kin <= per_step <= hi * kin:
+        why.append(f"{per_step:.3f} m per step outside [{lo * kin:.3f}, {hi * kin:.3f}] m "
+                   f"({lo:g}-{hi:g} x the kinematic {kin:.4f} m)")
     if not abs(drift) <= GAIT_HEADING_DEG:
         why.append(f"heading drift {drift:.1f} deg beyond {GAIT_HEADING_DEG:g} deg")
     if gait.over_valve_rating:

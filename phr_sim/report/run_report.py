@@ -146,11 +146,12 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
         lines += ["Not walked (a stage is infeasible or the run was interrupted).", ""]
     else:
         m = g.metrics()
-        lo, hi = acceptance.GAIT_DISTANCE_PER_STEP_M
+        lo, hi = acceptance.GAIT_STEP_OF_KINEMATIC
+        kin = g.kinematic_step_m
         lines += [
             "| quantity | value |", "|---|---|",
             f"| steps | {m['steps']} |",
-            f"| distance (m) | {_f(m['distance_m'])} (target {lo * g.steps:g}-{hi * g.steps:g}) |",
+            f"| distance (m) | {_f(m['distance_m'])} (target {lo * kin * g.steps:.3f}-{hi * kin * g.steps:.3f}: {lo:g}-{hi:g} x the kinematic step) |",
             f"| step length (m) | {_f(m['step_length_m'])} (kinematic push: {supply.push_step_length(params=params):.3f}) |",
             f"| heading drift (deg) | {_f(m['heading_drift_deg'], 3)} (target within {acceptance.GAIT_HEADING_DEG:g}) |",
             f"| lateral drift (m) | {_f(m['lateral_drift_m'], 3)} |",

@@ -21,7 +21,7 @@ from phr_sim.gait.layout import (
 from phr_sim.optimal import stages
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.program import Program, check_program, delivered, regulator_settings
-from phr_sim.pneumatics.supply import regulator_outlets
+from phr_sim.pneumatics.supply import push_step_length, regulator_outlets
 from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B
 from phr_sim.twin.chambers import Excursion, Pneumatics
 from phr_sim.twin.loop import Recorder, check_actuators, run
@@ -52,6 +52,7 @@ class GaitReplay:
     trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor (trunk_clearance_m)
     #: each regulator's setting -> what it delivered (supply.regulator_outlets; the same without errors)
     regulator_outlets_Pa: dict[float, float] = field(default_factory=dict)
+    kinematic_step_m: float = math.nan  # the hip's travel over the stance foot in one push (supply.push_step_length)
 
     @property
     def over_valve_rating(self) -> tuple[Excursion, ...]:
@@ -75,6 +76,7 @@ class GaitReplay:
             "trunk_drop_mm": float(np.max(self.trunk_drop_mm)) if self.trunk_drop_mm.size else 0.0,
             "touchdown_speed_m_s": float(np.max(self.touchdown_speed_m_s)) if self.touchdown_speed_m_s.size else 0.0,
             "gas_kg": self.gas_kg,
+            "kinematic_step_m": self.kinematic_step_m,
             "trunk_clearance_mm": 1e3 * self.trunk_clearance_m,
             "chambers_over_valve_rating": len(self.over_valve_rating),
             "over_pressure": [e.as_dict() for e in self.excursions],
@@ -196,5 +198,5 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
         foot_slip_m=slip, trunk_drop_mm=np.array(drops), touchdown_speed_m_s=np.array(speeds),
         gas_kg=float(np.sum(drawn)), gas_by_chamber_kg=dict(zip(pn.names, drawn.tolist())), gas_account_kg=pn.accounts(),
         excursions=pn.excursions(), trunk_clearance_m=trunk_clearance_m(pos, quat, params.trunk.size_m),
-        regulator_outlets_Pa=outlets,
+        regulator_outlets_Pa=outlets, kinematic_step_m=push_step_length(params=params),
     )
