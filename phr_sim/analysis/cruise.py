@@ -139,6 +139,8 @@ class WalkResult:
     trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor
     #: regulators set within the valve's range that delivered below its minimum (the valve then does not act)
     regulators_below_valve_min: int = 0
+    #: the regulator settings the walk's valve program commands (gauge Pa, sorted; one regulator each)
+    regulators_Pa: tuple = ()
     wall_s: float = math.nan
     files: dict = field(default_factory=dict)
     # discharge -> where the bottle reached the regulator's floor ({"t_s", "steps", "distance_m"}), or None
@@ -180,6 +182,7 @@ class WalkResult:
             "trunk_clearance_mm": 1e3 * self.trunk_clearance_m,
             "fell": acceptance.fell(self),
             "regulators_below_valve_min": self.regulators_below_valve_min,
+            "regulators_MPa": [x / 1e6 for x in self.regulators_Pa],
             "valve_levels_MPa": [x / 1e6 for x in self.levels_Pa],
             "bottle": self.bottle,
             "mass_balance_rel_error": self.balance_rel_error,
@@ -386,6 +389,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         trunk_clearance_m=g.trunk_clearance_m,
         regulators_below_valve_min=sum(setting >= params.valve.p_min_Pa > outlet
                                        for setting, outlet in g.regulator_outlets_Pa.items()),
+        regulators_Pa=tuple(sorted(g.regulator_outlets_Pa)),
     )
 
 

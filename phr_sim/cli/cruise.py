@@ -13,17 +13,21 @@ from phr_sim.cli.common import (
     print_json,
     print_table,
 )
+from phr_sim.errors import ParameterError
 
 
 def add_parser(subs) -> None:
     """Register ``phr cruise`` on the subparsers ``subs``."""
     p = subs.add_parser("cruise", help="the range on one bottle: the paper's, the corrected count, the simulated walk", description="The range on one bottle: the paper's, the corrected count, the simulated walk.",
-                          epilog="examples:\n  phr cruise\n  phr cruise --steps 20 --json\n  phr cruise --sensitivity --plot range.png", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr cruise\n  phr cruise --steps 20 --json\n  phr cruise --sensitivity --plot range.png\n  phr cruise --compare", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=10, help="steps of the simulated walk (default 10)")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
     p.add_argument("--sensitivity", action="store_true", help="add the sensitivity tables (re-optimises; ~10 s)")
     p.add_argument("--plot", metavar="PNG", help="with --sensitivity: write the range against body mass here")
+    p.add_argument("--compare", action="store_true",
+                   help="instead: the two ways to close the gait side by side (the robot with the thigh push and with the "
+                        "coordinated thigh+knee push, and the closed-gait design), --steps steps each")
     p.set_defaults(run=command)
 
 
@@ -33,6 +37,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.report import figures as report_figures
 
+    if args.compare:
+        return _compare(args, params=params)
     if args.plot:
         from pathlib import Path
 
@@ -106,4 +112,22 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
                   zip(su["regulator_Pa"], su["regulator_range_isothermal_m"], su["regulator_range_adiabatic_m"])])
         if out.get("figure"):
             print(f"wrote {out['figure']}")
+    return 0
+
+
+def _compare(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    """``--compare``: the walks of the two ways to close the gait, side by side (docs/closed-gait.md)."""
+    from phr_sim.analysis import cruise as analysis_cruise
+    from phr_sim.report import doc_tables
+
+    if args.sensitivity or args.plot:
+        raise ParameterError("--compare walks three robots; --sensitivity and --plot are for one", hint="phr cruise --sensitivity")
+    robots = {"thigh push": params_mod.with_overrides(params, {"gait": {"push": "thigh"}}),
+              "coordinated push": params_mod.with_overrides(params, {"gait": {"push": "thigh+knee"}}),
+              "closed-gait design": params_mod.Params.load("closed_gait")}
+    walks = {name: analysis_cruise.walk(None, args.steps, params=p, chamber=args.chamber).as_dict() for name, p in robots.items()}
+    if args.json:
+        print_json({"walks": walks})
+    else:
+        print(doc_tables.ways_to_close(walks), end="")
     return 0

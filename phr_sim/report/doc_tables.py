@@ -51,6 +51,7 @@ BLOCKS = (
     Block("docs/cruising.md", "sensitivity-design"),
     Block("docs/closed-gait.md", "walks"),
     Block("docs/closed-gait.md", "push"),
+    Block("docs/closed-gait.md", "ways"),
     Block("docs/closed-gait.md", "contributions", long=True),
     Block("docs/closed-gait.md", "robustness", long=True),
     Block("docs/closed-gait.md", "design-check"),
@@ -233,6 +234,24 @@ def walks(named: dict[str, dict]) -> str:
                   "gas per step", "range (m)"], rows)
 
 
+def ways_to_close(named: dict[str, dict]) -> str:
+    """Walks side by side by what a designer weighs (``phr cruise --compare``): the push and its
+    kinematic step, the step walked, speed, gas per metre, range, the trunk's drop, the slip, the
+    roll, and the regulator levels the valve program needs (one regulator each)."""
+    rows = []
+    for name, d in named.items():
+        step, kin = d["step_length_m"], d["kinematic_step_m"]
+        gpm = d["gas_per_m_kg"]
+        levels = d["regulators_MPa"]
+        rows.append([name, d["push"], f"{1e3 * kin:.1f}", f"{1e3 * step:.1f} ({100 * step / kin:.0f} %)",
+                     f"{step / d['step_time_s']:.3f}", "none" if gpm is None else f"{1e3 * gpm:.1f}",
+                     _range_pair(d["range_m"], d["range_adiabatic_m"], "none: " + _no_range(d)),
+                     f'{d["trunk_drop_mm"]:.0f}', f'{d["stance_slip_mm"]:.0f}', f'{d["max_roll_deg"]:.1f}',
+                     f"{len(levels)}: " + ", ".join(f"{x:g}" for x in levels)])
+    return table(["walk", "push", "kinematic step (mm)", "step walked (mm, of kinematic)", "speed (m/s)", "gas per metre (g/m)",
+                  "range (m)", "trunk drop (mm)", "stance slip (mm)", "roll (deg)", "regulators (MPa)"], rows)
+
+
 def gas_per_action(paper: dict, design: dict) -> str:
     """Analytic against simulated gas per step, per action (``phr cruise --json``'s ``comparison.gas``)."""
 
@@ -361,6 +380,9 @@ RENDER: dict[tuple[str, str], Callable[[dict], str]] = {
                                                       "this design (`--params closed_gait`)": i["cruise"]["design"]["simulated"]}),
     ("docs/closed-gait.md", "push"): lambda i: walks({"thigh (knee on its stop, the default)": i["cruise"]["paper"]["simulated"],
                                                      "thigh+knee (coordinated)": i["coordinated"]}),
+    ("docs/closed-gait.md", "ways"): lambda i: ways_to_close({"paper's robot, thigh push": i["cruise"]["paper"]["simulated"],
+                                                             "paper's robot, coordinated push": i["coordinated"],
+                                                             "closed-gait design": i["cruise"]["design"]["simulated"]}),
     ("docs/closed-gait.md", "contributions"): lambda i: variants(i["long"]["contributions"]),
     ("docs/closed-gait.md", "robustness"): lambda i: variants(i["long"]["robustness"]),
     ("docs/closed-gait.md", "design-check"): lambda i: design_check(i["check"]),

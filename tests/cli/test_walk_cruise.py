@@ -54,3 +54,19 @@ def test_replay_log_carries_the_runs_metadata(tmp_path, capsys):
     assert main(["replay", "--stage", "1", "--mcap", str(path), "--json"]) == 0
     meta = read_mcap(path)["metadata"]
     assert meta["phr"]["params"]["trunk"]["mass_kg"] == pytest.approx(18.744) and "phr.over_pressure" in meta
+
+
+def test_cruise_compare_walks_the_two_ways_to_close_the_gait(capsys):
+    """``phr cruise --compare``: the robot with each push and the closed-gait design, each judged
+    against its own kinematic step, with the regulators its program needs."""
+    args = _parser().parse_args(["cruise", "--compare", "--steps", "2", "--json"])
+    assert args.run(args, params=P) == 0
+    walks = json.loads(capsys.readouterr().out)["walks"]
+    assert list(walks) == ["thigh push", "coordinated push", "closed-gait design"]
+    assert [w["push"] for w in walks.values()] == ["thigh", "thigh+knee", "thigh"]
+    assert walks["coordinated push"]["kinematic_step_m"] < walks["thigh push"]["kinematic_step_m"]
+    for w in walks.values():
+        assert w["steps"] == 2 and w["regulators_MPa"] == sorted(w["regulators_MPa"]) and len(w["regulators_MPa"]) >= 2
+    args = _parser().parse_args(["cruise", "--compare", "--sensitivity"])
+    with pytest.raises(ParameterError, match="--compare walks three robots"):
+        args.run(args, params=P)
