@@ -83,6 +83,13 @@ class JointModel:
         evaluate()
         return out.copy()
 
+    def __getstate__(self) -> dict:
+        """The model without its CasADi call buffer (not picklable; rebuilt on the first ``rhs``
+        after unpickling), so stage results travel to sweep workers."""
+        state = dict(self.__dict__)
+        state.pop("_buffer", None)
+        return state
+
     @cached_property
     def _buffer(self):
         buffer, evaluate = self.f.buffer()

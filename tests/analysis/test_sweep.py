@@ -113,3 +113,15 @@ def test_a_nominal_plan_optimises_once_and_perturbs_only_the_twin(tmp_path):
     w = cruise.walk(optimise_gait(nominal), 1, params=sweep.case_params(nominal, {"trunk.mass_kg": 21.0}), plan=nominal)
     assert rows[1]["distance_m"] == w.distance_m and rows[1]["heading_drift_deg"] == w.heading_drift_deg
     assert rows[1]["fell"] is False and rows[1]["distance_per_step_m"] == w.distance_m
+
+
+def test_what_a_sweep_sends_its_process_workers_pickles(paper_stages):
+    """Stage results travel to process workers (``--workers N`` on a local cluster): they pickle
+    after their models have been evaluated (a model's CasADi call buffer does not pickle; it is
+    rebuilt on the first call after unpickling) and evaluate the same afterwards."""
+    import pickle
+
+    model = paper_stages[2].stage.model
+    before = model.rhs([0.0, 0.0], 2e5)
+    back = pickle.loads(pickle.dumps(paper_stages))
+    assert (back[2].stage.model.rhs([0.0, 0.0], 2e5) == before).all()
