@@ -23,8 +23,10 @@ ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "docs" / "studies"
 #: The robots of the study, as docs/robustness.md names them, and their spec's file stem; then the
 #: controls (the floor's friction within 1e-4 of nominal, nothing else perturbed).
-ROBOTS = {"paper's robot": "robustness-paper", "closed-gait design": "robustness-closed-gait"}
+ROBOTS = {"paper's robot": "robustness-paper", "paper's robot, coordinated push": "robustness-paper-coordinated",
+          "closed-gait design": "robustness-closed-gait"}
 CONTROLS = {"paper's robot, control": "robustness-paper-control",
+            "paper's robot, coordinated push, control": "robustness-paper-coordinated-control",
             "closed-gait design, control": "robustness-closed-gait-control"}
 
 

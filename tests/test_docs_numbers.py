@@ -139,8 +139,10 @@ def test_cruising_md_quotes_the_supply_count():
 
 #: docs/robustness.md's robots and their studies (docs/studies/<stem>.toml and .parquet), then the
 #: controls, as scripts/robustness.py names them.
-ROBUSTNESS = {"paper's robot": "robustness-paper", "closed-gait design": "robustness-closed-gait"}
+ROBUSTNESS = {"paper's robot": "robustness-paper", "paper's robot, coordinated push": "robustness-paper-coordinated",
+              "closed-gait design": "robustness-closed-gait"}
 ROBUSTNESS_CONTROLS = {"paper's robot, control": "robustness-paper-control",
+                       "paper's robot, coordinated push, control": "robustness-paper-coordinated-control",
                        "closed-gait design, control": "robustness-closed-gait-control"}
 
 
