@@ -258,6 +258,16 @@ def _check(inertia: str, chamber: str) -> None:
         raise ParameterError("unknown chamber", value=chamber, allowed="'cap', 'rod' or 'net'")
 
 
+def _carried_legs(legs, carried_legs) -> int:
+    """The legs the stance carries (default: as many as stand, the other tripod), both counts checked."""
+    if not (isinstance(legs, int) and 1 <= legs <= 6):
+        raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
+    carried = legs if carried_legs is None else carried_legs
+    if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
+        raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
+    return carried
+
+
 def _shank_cylinder_on_thigh(theta_thigh, knee: ca.SX, origin: ca.SX, thigh: ca.SX, c: _Numbers, *,
                              params: Params) -> list[Part]:
     """The shank's cylinder with the knee locked at ``knee``: rigid with the thigh (hip to knee ``thigh``)."""
@@ -343,11 +353,7 @@ def stance_model(
     thigh cylinder.
     """
     _check(inertia, chamber)
-    if not (isinstance(legs, int) and 1 <= legs <= 6):
-        raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
-    carried = legs if carried_legs is None else carried_legs
-    if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
-        raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
+    carried = _carried_legs(legs, carried_legs)
     c = _Numbers()
     knee = c("knee_angle", kinematics.stance_knee_angle(params=params) if knee_angle is None else knee_angle)
     theta = ca.SX.sym("theta")
@@ -424,11 +430,7 @@ def stance_knee_model(*, params: Params = DEFAULT, legs: int = 3, carried_legs: 
     ``Q = (F_t dl_t/dtheta_t, F_s dl_s/dtheta_s)`` by virtual work (each cylinder's length depends
     on its own joint only). ``legs`` stance legs move alike, each with its two cylinders.
     """
-    if not (isinstance(legs, int) and 1 <= legs <= 6):
-        raise ParameterError("stance legs must be a whole number", value=legs, allowed="1 to 6")
-    carried = legs if carried_legs is None else carried_legs
-    if not (isinstance(carried, int) and 0 <= carried <= 6 - legs):
-        raise ParameterError("carried legs must be a whole number", value=carried, allowed=f"0 to {6 - legs}")
+    carried = _carried_legs(legs, carried_legs)
     c = _Numbers()
     th_t, th_s = ca.SX.sym("theta_t"), ca.SX.sym("theta_s")
     w_t, w_s = ca.SX.sym("omega_t"), ca.SX.sym("omega_s")
