@@ -99,16 +99,16 @@ VALVE_HEXAPOD_TOLERANCE = 0.02
 def valve_stage_passes(replay) -> bool:
     """A replay of a valve-true program passes when its largest difference over the stroke
     (``max_error_deg``) is within :data:`VALVE_STAGE_TOLERANCE` of the range (stage 4:
-    :data:`VALVE_HEXAPOD_TOLERANCE`)."""
+    :data:`VALVE_HEXAPOD_TOLERANCE`) and no chamber went above the valve's rating."""
     limit = VALVE_HEXAPOD_TOLERANCE if replay.stage == 4 else VALVE_STAGE_TOLERANCE
-    return abs(replay.max_error_deg) <= limit * replay.range_deg
+    return abs(replay.max_error_deg) <= limit * replay.range_deg and not replay.over_valve_rating
 
 
 def stage_metrics(replay) -> dict:
     """The replay's metrics with its verdict, as ``--json`` prints them: ``within_2_percent`` (the
     end angle) and ``passes``, by :func:`valve_stage_passes` for a valve-true program (the largest
     difference over the stroke), else by :func:`stage_passes`."""
-    passes = valve_stage_passes(replay) and not replay.over_valve_rating if replay.formulation == "valve" else stage_passes(replay)
+    passes = (valve_stage_passes if replay.formulation == "valve" else stage_passes)(replay)
     return {**replay.metrics(), "within_2_percent": not _end_angle_off(replay), "passes": passes}
 
 
