@@ -10,7 +10,6 @@ prints the largest difference over the stroke (start to the predicted arrival), 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -18,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from phr_sim.optimal import valve_stage  # noqa: E402
 from phr_sim.params import Params  # noqa: E402
-from phr_sim.twin import model, stage  # noqa: E402
+from phr_sim.twin import stage  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,8 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| step (ms) | " + " | ".join(f"stage {n}" for n in results) + " |")
     print("|---|" + "---|" * len(results))
     for dt_ms in args.steps_ms:
-        dt = 1e-3 * dt_ms
-        options = dataclasses.replace(stage.RIG_OPTIONS, timestep_s=dt, pin=model.Soft(timeconst_s=max(2 * dt, 2e-4)))
+        options = stage.rig_options(1e-3 * dt_ms)
         cells = []
         for n, r in results.items():
             rep = stage.stage_replay(r, params=p, options=options)

@@ -27,12 +27,17 @@ from phr_sim.twin.loop import Recorder, check_actuators, run
 from phr_sim.twin.model import Options, Soft
 from phr_sim.twin.twin import Twin
 
+def rig_options(timestep_s: float) -> Options:
+    """A stage rig's simulation options at ``timestep_s``: the loop-closing pins at twice the step
+    (MuJoCo's floor), no softer than the model's default pin."""
+    return Options(timestep_s=timestep_s, pin=Soft(timeconst_s=min(2.0 * timestep_s, Options().pin.timeconst_s)))
+
+
 #: The stage rigs step at 0.1 ms (walks at the model's 0.5 ms): the semi-implicit Euler's error over
 #: a fast stroke is of first order, about 2 % of the stroke's range per ms of step (the valve-true
 #: shank lift of the paper's robot: 1.04 % at 0.5 ms, 0.50 % at 0.25 ms, 0.20 % at 0.1 ms against the
-#: optimiser; docs/twin.md), so a rig that checks the optimiser to 0.5 % needs the finer step. The
-#: loop-closing pins at twice the step, MuJoCo's floor.
-RIG_OPTIONS = Options(timestep_s=1e-4, pin=Soft(timeconst_s=2e-4))
+#: optimiser; docs/twin.md), so a rig that checks the optimiser to 0.5 % needs the finer step.
+RIG_OPTIONS = rig_options(1e-4)
 
 
 @dataclass(frozen=True)
