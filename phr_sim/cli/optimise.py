@@ -18,6 +18,10 @@ from phr_sim.cli.common import (
 from phr_sim.errors import ParameterError
 
 
+#: Legendre-Gauss points of the pressure formulations (the valve formulation sets its own).
+NODES = 20
+
+
 def add_parser(subs) -> None:
     """Register ``phr optimise`` on the subparsers ``subs``."""
     p = subs.add_parser("optimise", help="minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method", description="Minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method.",
@@ -32,7 +36,7 @@ def add_parser(subs) -> None:
     p.add_argument("--tf", type=finite_float("--tf", 1e-3, 10.0), help="final time, s (default: the paper's, moved into the feasible window)")
     p.add_argument("--p-min", type=finite_float("--p-min", 0.0, 100.0), metavar="MPA", help="lowest valve pressure, MPa (default 0.15)")
     p.add_argument("--p-max", type=finite_float("--p-max", 0.0, 100.0), metavar="MPA", help="highest valve pressure, MPa (default 0.8)")
-    p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20, help="Legendre-Gauss points (3-200)")
+    p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=NODES, help="Legendre-Gauss points (3-200)")
     p.add_argument("--omega-limit", type=finite_float("--omega-limit", 1e-3, 1e3), metavar="RAD_S", help="|omega| bound of Sec. 7 (off by default: it excludes every one-sided swing)")
     p.add_argument("--inertia", choices=["links", "paper"], default="links", help="the twin's links or the paper's lumped Sec. 7 bodies")
     p.add_argument("--plot", metavar="DIR", help="write the equivalents of Figs. 19-22 as PNG files into DIR")
@@ -94,7 +98,7 @@ def _valve(args: argparse.Namespace, numbers: list[int], *, params: params_mod.P
     from phr_sim.optimal import valve_stage
 
     given = [f"--{k.replace('_', '-')}" for k in _NOT_VALVE if getattr(args, k) is not None]
-    given += ["--nodes"] if args.nodes != 20 else []
+    given += ["--nodes"] if args.nodes != NODES else []
     if given or args.actuation != "single":
         raise ParameterError("option not taken by --formulation valve", value=", ".join(given or ["--actuation double"]),
                              hint="the valve program sets its own times and levels: the stage time is [gait] stage_times_s, "
