@@ -404,7 +404,7 @@ def cheap_inputs(paper_stages: dict, design_stages: dict) -> dict:
     levels = layout.valve_levels(list(design_stages.values()), params=design)
     replays = {n: twin_stage.stage_replay(r, params=design, levels=levels) for n, r in design_stages.items()}
     gait = twin_walk.gait_replay(design_stages, 4, params=design, levels=levels)
-    coordinated = params_mod.with_overrides(paper, {"gait": {"push": "thigh+knee"}})
+    coordinated = params_mod.Params.load("coordinated_push")
     return {
         "params": paper,
         "corrections": supply.corrected_range(params=paper),
