@@ -11,6 +11,7 @@ smaller file than the default at the same quality). A video samples the replay's
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import time
@@ -82,21 +83,32 @@ def tracking_camera(twin: Twin) -> mujoco.MjvCamera:
     return cam
 
 
-def _caption(image: np.ndarray, lines: list[str]) -> np.ndarray:
-    """``image`` with ``lines`` written top left, white on a dark band."""
-    from PIL import Image, ImageDraw, ImageFont
+@functools.lru_cache(maxsize=4)
+def _font(size: int):
+    """Pillow's default font at ``size`` pixels, loaded once."""
+    from PIL import ImageFont
 
-    pic = Image.fromarray(image)
-    draw = ImageDraw.Draw(pic)
-    size = max(12, image.shape[0] // 30)
     try:
-        font = ImageFont.load_default(size=size)
+        return ImageFont.load_default(size=size)
     except TypeError:  # Pillow < 10.1 has one bitmap size
-        font = ImageFont.load_default()
-    draw.rectangle([0, 0, image.shape[1], int(1.4 * size * len(lines)) + 8], fill=(20, 20, 20))
+        return ImageFont.load_default()
+
+
+def _caption(image: np.ndarray, lines: list[str]) -> np.ndarray:
+    """``image`` with ``lines`` written top left, white on a dark band (drawn on the band alone:
+    a tenth of the picture's conversions)."""
+    from PIL import Image, ImageDraw
+
+    size = max(12, image.shape[0] // 30)
+    font = _font(size)
+    band_h = min(image.shape[0], int(1.4 * size * len(lines)) + 9)
+    band = Image.new("RGB", (image.shape[1], band_h), (20, 20, 20))
+    draw = ImageDraw.Draw(band)
     for i, text in enumerate(lines):
         draw.text((8, 4 + int(1.4 * size * i)), text, fill=(255, 255, 255), font=font)
-    return np.asarray(pic)
+    out = image.copy()
+    out[:band_h] = np.asarray(band)
+    return out
 
 
 def render_state(renderer: mujoco.Renderer, twin: Twin, cam: mujoco.MjvCamera, *, fast: bool) -> np.ndarray:
