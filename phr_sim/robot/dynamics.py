@@ -20,7 +20,7 @@ which pressure its input ``p`` is: ``"cap"`` (extends), ``"rod"`` (the annulus, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
 
@@ -50,9 +50,26 @@ class Part:
 
 
 @dataclass(frozen=True)
+class _Shape:
+    """A model structure's functions, each with the model's numbers ``c`` as its last input
+    (built once per structure: the symbolic work of a model is the same for all its numbers)."""
+
+    f: ca.Function  # (x[2], p, c) -> x'[2]
+    energy: ca.Function  # (x[2], c) -> T + V
+    mass: ca.Function  # (theta, c) -> M(theta)
+    generalized_force: ca.Function  # (theta, p, c) -> Q = F dl/dtheta (all driving cylinders)
+    gravity: ca.Function  # (theta, c) -> -dV/dtheta
+    length: ca.Function  # (theta, c) -> cylinder length l
+    f_c: ca.Function  # f with its common terms shared, for the optimiser's NLP
+
+
+@dataclass(frozen=True)
 class JointModel:
     """One-degree-of-freedom dynamics ``x' = f(x, p)``, ``x = [theta, omega]``, ``p`` in Pa.
 
+    ``f``, ``energy``, ``mass``, ``generalized_force`` (``Q = F dl/dtheta``, all driving cylinders),
+    ``gravity`` (``-dV/dtheta``) and ``length`` (the cylinder's pin-to-pin length) are CasADi
+    functions of the state or the angle with this model's numbers folded in, made on first use.
     ``f_c(x, p, c)`` is the same dynamics with every number the model reads (masses, inertias,
     geometry, the driving area, gravity, the held joints' angles) as the input ``c``, whose values
     for this model are ``constants`` (named in ``constant_names``): models with equal ``structure``
@@ -62,17 +79,52 @@ class JointModel:
     name: str
     joint: str
     chamber: ChamberSide
-    f: ca.Function  # (x[2], p) -> x'[2]
-    energy: ca.Function  # x[2] -> T + V
-    mass: ca.Function  # theta -> M(theta)
-    generalized_force: ca.Function  # (theta, p) -> Q = F dl/dtheta (all driving cylinders)
-    gravity: ca.Function  # theta -> -dV/dtheta
-    length: ca.Function  # theta -> cylinder length l
     parts: tuple[str, ...]
-    f_c: ca.Function  # (x[2], p, c) -> x'[2]
     constants: tuple[float, ...]
     constant_names: tuple[str, ...]
     structure: tuple  # what fixes f_c: the builder and its structural arguments
+    shape: _Shape = field(repr=False)
+
+    @property
+    def f_c(self) -> ca.Function:
+        return self.shape.f_c
+
+    def _bound(self, which: str, out_name: str) -> ca.Function:
+        """The shape's function ``which`` with this model's numbers put in for ``c`` (constants folded)."""
+        general = getattr(self.shape, which)
+        inputs = general.sx_in()[:-1]
+        at = general(*inputs, ca.DM(self.constants))
+        return ca.Function(f"{self.name}_{which}", inputs, [at], general.name_in()[:-1], [out_name])
+
+    @cached_property
+    def f(self) -> ca.Function:
+        """(x[2], p) -> x'[2]"""
+        return self._bound("f", "xdot")
+
+    @cached_property
+    def energy(self) -> ca.Function:
+        """x[2] -> T + V"""
+        return self._bound("energy", "E")
+
+    @cached_property
+    def mass(self) -> ca.Function:
+        """theta -> M(theta)"""
+        return self._bound("mass", "M")
+
+    @cached_property
+    def generalized_force(self) -> ca.Function:
+        """(theta, p) -> Q = F dl/dtheta"""
+        return self._bound("generalized_force", "Q")
+
+    @cached_property
+    def gravity(self) -> ca.Function:
+        """theta -> -dV/dtheta"""
+        return self._bound("gravity", "tau")
+
+    @cached_property
+    def length(self) -> ca.Function:
+        """theta -> cylinder length l"""
+        return self._bound("length", "l")
 
     def rhs(self, x, p) -> np.ndarray:
         """``f`` evaluated on numbers: the state derivative as a numpy array (through one CasADi
@@ -127,8 +179,12 @@ class _Numbers:
     def function(self, name: str, inputs: list, names: list[str], out, out_name: str) -> ca.Function:
         """``out`` as a function of ``inputs`` with the recorded values put in for the symbols
         (constants folded)."""
-        at = ca.Function(f"{name}_c", [*inputs, self.vector], [out])(*inputs, ca.DM(self.values))
+        at = self.general(f"{name}_c", inputs, names, out, out_name)(*inputs, ca.DM(self.values))
         return ca.Function(name, inputs, [at], names, [out_name])
+
+    def general(self, name: str, inputs: list, names: list[str], out, out_name: str) -> ca.Function:
+        """``out`` as a function of ``inputs`` and, last, the symbols (``c``)."""
+        return ca.Function(name, [*inputs, self.vector], [out], [*names, "c"], [out_name])
 
 
 def drive_area(chamber: ChamberSide, *, params: Params = DEFAULT) -> float:
@@ -204,10 +260,27 @@ def _assemble(
 ) -> JointModel:
     """Lagrange's equation for ``parts`` driven by ``cylinders`` cylinders of pin-to-pin ``length`` (eq. 22).
 
-    The expressions are built on the symbols of ``c``; the numeric functions are them at ``c``'s values."""
+    The expressions are built on the symbols of ``c`` once per ``structure`` (:class:`_Shape`); a
+    model of a structure already built only records its numbers."""
+    g = c("gravity_m_s2", params.gravity_m_s2)
+    area = c("drive_area_m2", drive_area(chamber, params=params))
+    if structure not in _SHAPES:
+        _SHAPES[structure] = _shape(name, theta, parts, length, c, g, area, cylinders)
+    return JointModel(name=name, joint=joint, chamber=chamber, parts=tuple(part.name for part in parts),
+                      constants=tuple(c.values), constant_names=tuple(c.names), structure=structure,
+                      shape=_SHAPES[structure])
+
+
+_SHAPES: dict[tuple, _Shape] = {}
+
+
+def _shape(name: str, theta: ca.SX, parts: list[Part], length: ca.SX, c: _Numbers, g: ca.SX, area: ca.SX,
+           cylinders: int) -> _Shape:
+    """Lagrange's equation (22) for ``parts`` on the symbols of ``c``, driven by ``cylinders``
+    cylinders of ``area`` at the pressure ``p``; ``f_c`` with its common terms shared (that takes
+    milliseconds, once per structure)."""
     omega = ca.SX.sym("omega")
     p = ca.SX.sym("p")
-    g = c("gravity_m_s2", params.gravity_m_s2)
     M = ca.SX(0)
     V = ca.SX(0)
     for part in parts:
@@ -215,40 +288,21 @@ def _assemble(
         dphi = ca.jacobian(part.angle, theta)
         M += part.mass * ca.dot(dc, dc) + part.inertia * dphi**2
         V += part.mass * g * part.com[1]
-    force = cylinders * (c("drive_area_m2", drive_area(chamber, params=params)) * p)
-    Q = force * ca.jacobian(length, theta)
+    Q = cylinders * (area * p) * ca.jacobian(length, theta)
     dM = ca.jacobian(M, theta)
     dV = ca.jacobian(V, theta)
     alpha = (Q - 0.5 * dM * omega**2 - dV) / M
     x = ca.vertcat(theta, omega)
-
-    return JointModel(
-        name=name,
-        joint=joint,
-        chamber=chamber,
-        f=c.function(f"{name}_f", [x, p], ["x", "p"], ca.vertcat(omega, alpha), "xdot"),
-        energy=c.function(f"{name}_energy", [x], ["x"], 0.5 * M * omega**2 + V, "E"),
-        mass=c.function(f"{name}_mass", [theta], ["theta"], M, "M"),
-        generalized_force=c.function(f"{name}_Q", [theta, p], ["theta", "p"], Q, "Q"),
-        gravity=c.function(f"{name}_gravity", [theta], ["theta"], -dV, "tau"),
-        length=c.function(f"{name}_length", [theta], ["theta"], length, "l"),
-        parts=tuple(part.name for part in parts),
-        f_c=_dynamics_on_constants(structure, name, [x, p, c.vector], ca.vertcat(omega, alpha)),
-        constants=tuple(c.values),
-        constant_names=tuple(c.names),
-        structure=structure,
+    xdot = ca.vertcat(omega, alpha)
+    return _Shape(
+        f=c.general(f"{name}_f_c", [x, p], ["x", "p"], xdot, "xdot"),
+        energy=c.general(f"{name}_energy_c", [x], ["x"], 0.5 * M * omega**2 + V, "E"),
+        mass=c.general(f"{name}_mass_c", [theta], ["theta"], M, "M"),
+        generalized_force=c.general(f"{name}_Q_c", [theta, p], ["theta", "p"], Q, "Q"),
+        gravity=c.general(f"{name}_gravity_c", [theta], ["theta"], -dV, "tau"),
+        length=c.general(f"{name}_length_c", [theta], ["theta"], length, "l"),
+        f_c=ca.Function(f"{name}_f_c", [x, p, c.vector], [xdot], ["x", "p", "c"], ["xdot"], {"cse": True}),
     )
-
-
-_F_C: dict[tuple, ca.Function] = {}
-
-
-def _dynamics_on_constants(structure: tuple, name: str, inputs: list, xdot: ca.SX) -> ca.Function:
-    """``f_c(x, p, c)``, common terms shared: one Function per model structure (the expression
-    is the same for every model of that structure; sharing its terms takes milliseconds)."""
-    if structure not in _F_C:
-        _F_C[structure] = ca.Function(f"{name}_f_c", inputs, [xdot], ["x", "p", "c"], ["xdot"], {"cse": True})
-    return _F_C[structure]
 
 
 def _check(inertia: str, chamber: str) -> None:

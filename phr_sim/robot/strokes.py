@@ -83,18 +83,21 @@ STAGE_CLAIMS = {
 #: widely, by every stage of a model structure whatever its parameters
 #: (:func:`phr_sim.optimal.stages.transcription`).
 NOT_IN_STAGE = ("foot", "valve", "chamber", "supply", "stroke_profile", "gait")
+#: The swing stages' models do not read the trunk either (the hip is held in the air).
+NOT_IN_SWING = NOT_IN_STAGE + ("trunk",)
 
 
 def stage(number: int, *, params: Params = DEFAULT, inertia: str = "links") -> Stage:
     """Stage ``number`` (1-4) of the tripod gait's swing and push (one object per distinct set of
     the parameters its model reads)."""
-    return _stage(number, inertia, params=replace(params, **{name: getattr(DEFAULT, name) for name in NOT_IN_STAGE}))
+    if number not in (1, 2, 3, 4):
+        raise ParameterError("unknown stage", value=number, allowed="1, 2, 3 or 4")
+    unread = NOT_IN_STAGE if action(number).tripod == "stance" else NOT_IN_SWING
+    return _stage(number, inertia, params=replace(params, **{name: getattr(DEFAULT, name) for name in unread}))
 
 
 @lru_cache(maxsize=32)
 def _stage(number: int, inertia: str, *, params: Params) -> Stage:
-    if number not in (1, 2, 3, 4):
-        raise ParameterError("unknown stage", value=number, allowed="1, 2, 3 or 4")
     act = action(number)
     l_thigh, l_shank = act.start_lengths(params=params)
     theta_thigh = float(kinematics.joint_angle("thigh", l_thigh, params=params))

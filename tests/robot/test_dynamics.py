@@ -17,9 +17,10 @@ THIGH_RETRACTED, THIGH_EXTENDED = kinematics.angle_range("thigh")
 SHANK_LIFTED, SHANK_STANCE = kinematics.angle_range("shank")
 
 MODELS = {
-    "shank swing": (lambda inertia: dynamics.swing_model("shank", chamber="rod", parent_angle=THIGH_RETRACTED, inertia=inertia), SHANK_STANCE),
-    "thigh swing": (lambda inertia: dynamics.swing_model("thigh", inertia=inertia), THIGH_RETRACTED),
-    "stance": (lambda inertia: dynamics.stance_model(inertia=inertia), THIGH_EXTENDED),
+    "shank swing": (lambda inertia, params=P: dynamics.swing_model("shank", chamber="rod", parent_angle=THIGH_RETRACTED,
+                                                                   inertia=inertia, params=params), SHANK_STANCE),
+    "thigh swing": (lambda inertia, params=P: dynamics.swing_model("thigh", inertia=inertia, params=params), THIGH_RETRACTED),
+    "stance": (lambda inertia, params=P: dynamics.stance_model(inertia=inertia, params=params), THIGH_EXTENDED),
 }
 
 
@@ -132,3 +133,23 @@ def test_a_parameter_changes_the_constants_not_the_structure():
     assert changed == ["trunk.mass_kg"]
     i = a.constant_names.index("trunk.mass_kg")
     assert b.constants[i] == pytest.approx(a.constants[i] + 5.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_a_model_of_a_known_structure_is_the_model_built_afresh(name, monkeypatch):
+    """Shank 3 % longer and trunk 5 kg heavier: the model built on its structure's cached shape
+    and one built with no shape cached give bit-equal f, energy, mass, Q, gravity and length."""
+    params = Params(shank=dataclasses.replace(P.shank, length_m=1.03 * P.shank.length_m),
+                    trunk=dataclasses.replace(P.trunk, mass_kg=P.trunk.mass_kg + 5.0))
+    build = MODELS[name][0]
+    build("links")
+    cached = build("links", params=params)
+    monkeypatch.setattr(dynamics, "_SHAPES", {})
+    fresh = build("links", params=params)
+    assert cached.shape is not fresh.shape and cached.constants == fresh.constants
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        x, p = rng.uniform([-2.0, -5.0], [0.0, 5.0]), rng.uniform(0.0, 8e5)
+        for f, args in (("f", (x, p)), ("energy", (x,)), ("mass", (x[0],)), ("generalized_force", (x[0], p)),
+                        ("gravity", (x[0],)), ("length", (x[0],))):
+            assert np.array_equal(np.asarray(getattr(cached, f)(*args)), np.asarray(getattr(fresh, f)(*args))), f

@@ -1,12 +1,16 @@
 """The stages' strokes (phr_sim.robot.strokes): feasibility windows and boundary values from the kinematics."""
 
+import dataclasses
 import math
 
 import pytest
 
+from phr_sim.errors import ParameterError
+from phr_sim.params import Params
 from phr_sim.robot import kinematics, strokes
 
 PMIN, PMAX = 0.15e6, 0.8e6
+P = Params()
 
 
 def test_windows_bracket_and_order():
@@ -20,3 +24,16 @@ def test_windows_bracket_and_order():
 def test_boundary_values_come_from_the_kinematics():
     assert strokes.stage(1).theta_start == pytest.approx(kinematics.stance_knee_angle())
     assert math.degrees(strokes.stage(2).theta_end) == pytest.approx(-85.557, abs=1e-3)
+
+
+def test_a_stage_is_shared_by_the_parameters_its_model_does_not_read():
+    """A trunk 5 kg heavier gives the swing stages the same object (their models do not read the
+    trunk: built with it, their constants are unchanged) and the stance stage a new one."""
+    heavy = dataclasses.replace(P, trunk=dataclasses.replace(P.trunk, mass_kg=P.trunk.mass_kg + 5.0))
+    for number in (1, 2, 3):
+        assert strokes.stage(number, params=heavy) is strokes.stage(number)
+        assert strokes._stage(number, "links", params=heavy).model.constants == strokes.stage(number).model.constants
+    assert strokes.stage(4, params=heavy) is not strokes.stage(4)
+    assert strokes.stage(4, params=heavy).model.constants != strokes.stage(4).model.constants
+    with pytest.raises(ParameterError, match="unknown stage"):
+        strokes.stage(5)
