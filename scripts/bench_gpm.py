@@ -449,6 +449,7 @@ variants = dict(
     friction=lambda k: replace(p, foot=replace(p.foot, friction=0.6 + 0.1 * k)),
     trunk_mass=lambda k: replace(p, trunk=replace(p.trunk, mass_kg=p.trunk.mass_kg * (1.0 + 0.05 * (k + 1)))),
     geometry=lambda k: replace(p, shank=replace(p.shank, length_m=p.shank.length_m * (1.0 + 0.02 * (k + 1)))),
+    shank_mass=lambda k: replace(p, shank=replace(p.shank, mass_kg=p.shank.mass_kg * (1.0 + 0.05 * (k + 1)))),
 )
 for name, make in variants.items():
     builds, runs = gpm.build_count(), []
@@ -506,8 +507,9 @@ def _best(runs: list[dict]) -> dict:
 
 def bench_parameters() -> None:
     """The four stages cold (imports apart, NLP builds included) and re-solved after a change of a
-    parameter the stage models do not read (friction), of one they read (trunk mass) and of their
-    geometry (shank length); this tree and :data:`BASELINE_REV` each in a fresh process, in
+    parameter no stage model reads (friction), of one the stance model reads (trunk mass), of
+    their geometry (shank length: the stance model reads it, the swing models' shank is its mass,
+    inertia and centre) and of one all four models read (shank mass); this tree and :data:`BASELINE_REV` each in a fresh process, in
     :data:`ROUNDS` alternating rounds of this run."""
     root = Path(__file__).resolve().parents[1]
     olds, news, loads = [], [], []
@@ -529,7 +531,8 @@ def bench_parameters() -> None:
     row("imports", new["imports"], old["imports"])
     row("cold: optimise_gait(Params())", new["cold"], old["cold"])
     print(f"  {'  NLP builds':<34} {new['cold_builds']:14d} {old['cold_builds']:18d}")
-    names = (("friction", "friction changed"), ("trunk_mass", "trunk mass changed"), ("geometry", "shank length changed"))
+    names = (("friction", "friction changed"), ("trunk_mass", "trunk mass changed"), ("geometry", "shank length changed"),
+             ("shank_mass", "shank mass changed"))
     for name, what in names:
         (four_a, slow_a, builds_a), (four_b, slow_b, builds_b) = new[name], old[name]
         row(f"{what}: four stages", four_a, four_b, "ms", 1e3)
