@@ -39,13 +39,59 @@ def time_ns(t: float) -> int:
 
 def checked_time_ns(log, topic: str, t: float) -> int:
     """``t`` in ns for ``topic`` of ``log`` (an open McapLog or RerunLog), later than its last message."""
+    return int(checked_times_ns(log, topic, float(t))[0])
+
+
+def checked_times_ns(log, topic: str, t) -> np.ndarray:
+    """``t`` for ``topic`` of ``log`` (an open McapLog or RerunLog) as int64 ns, shape (n,): a time
+    (n = 1) or a strictly increasing 1-D array of times, each later than the topic's last message.
+    Rounded as :func:`time_ns` rounds (to the nearest ns, ties to even)."""
     if log.closed:
         raise RecordError(f"{log.path} is closed; cannot log {topic}")
-    ns = time_ns(t)
+    a = np.asarray(t, dtype=float)
+    if a.ndim > 1:
+        raise RecordError(f"{topic}: times must be a number or one-dimensional", value=a.shape)
+    a = a.reshape(-1)
+    bad = ~(np.isfinite(a) & (a >= 0.0))
+    if bad.any():
+        raise RecordError("simulation time must be finite and non-negative", value=float(a[bad][0]), allowed="[0, inf) s")
+    ns = np.rint(a * 1e9).astype(np.int64)
     last = log._last_ns.get(topic)
-    if last is not None and ns <= last:
-        raise RecordError(f"{topic}: time must increase", value=ns / 1e9, allowed=f"> {last / 1e9} s")
+    steps = np.diff(ns, prepend=ns[:1] - 1 if last is None else np.int64(last))
+    if ns.size and not (steps > 0).all():
+        i = int(np.flatnonzero(steps <= 0)[0])
+        before = last if i == 0 else int(ns[i - 1])
+        raise RecordError(f"{topic}: time must increase", value=int(ns[i]) / 1e9, allowed=f"> {before / 1e9} s")
     return ns
+
+
+def rows_of(values, n: int, width: int, what: str) -> np.ndarray:
+    """``values`` as an (n, width) float array: one row per time. With one time (``n`` = 1) a 1-D
+    row of ``width`` is accepted as well."""
+    a = np.asarray(values, dtype=float)
+    if a.ndim == 1 and n == 1:
+        a = a[None, :]
+    if a.shape != (n, width):
+        raise RecordError(f"{what} has the wrong shape", value=a.shape, allowed=f"({width},) per time")
+    return a
+
+
+class Sources:
+    """The buffers that feed a log (a :class:`phr_sim.records.recorder.TwinRecorder` keeps its
+    frames until a block is full): each is emptied into the log before the log flushes or closes,
+    and a new one only after the ones before it, so that their times stay in order."""
+
+    def __init__(self) -> None:
+        self._sources: list = []
+
+    def attach(self, source) -> None:
+        """``source.flush()`` writes what ``source`` holds; it is called from :meth:`drain`."""
+        self.drain()
+        self._sources.append(source)
+
+    def drain(self) -> None:
+        for source in self._sources:
+            source.flush()
 
 
 def check_increasing(t: Sequence[float] | np.ndarray, what: str = "time") -> None:

@@ -17,15 +17,17 @@ Time base: ``log_time`` and ``publish_time`` are *simulation* time in nanosecond
 messages' timestamps; the same inputs give a byte-identical file.
 
 Crash safety: chunks are small (64 KiB of messages), and every ``flush_every_s`` of simulation
-time the chunk in progress is closed and the file flushed to the operating system. A killed
-process loses at most the last chunk or the last ``flush_every_s``; :func:`read_mcap` reads an
-unfinished file up to the first damaged record. :func:`phr_sim.records.common.exit_on_signal`
+time the queued messages are written in time order, the chunk in progress is closed and the file
+flushed to the operating system. A killed process loses at most the last chunk or the last
+``flush_every_s``, and what a recorder still held (:class:`phr_sim.records.recorder.TwinRecorder`);
+:func:`read_mcap` reads an unfinished file up to the first damaged record. :func:`phr_sim.records.common.exit_on_signal`
 turns SIGINT and SIGTERM into a properly finished file and exit status 130 / 143.
 """
 
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 from collections import defaultdict
 from pathlib import Path
@@ -35,7 +37,6 @@ import foxglove
 import mujoco
 import numpy as np
 import orjson
-from foxglove.channels import LogChannel, OdometryChannel, SceneUpdateChannel
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import (
     FrameTransforms,
@@ -45,6 +46,7 @@ from foxglove.messages import (
     Odometry,
     Pose,
     Quaternion,
+    SceneUpdate,
     Vector3,
 )
 from google.protobuf.json_format import MessageToDict
@@ -56,11 +58,13 @@ from phr_sim.errors import RecordError
 from phr_sim.records import wire
 from phr_sim.records.common import (
     ROOT_FRAME,
-    checked_time_ns,
+    Sources,
+    checked_times_ns,
     critical,
     decode_metadata,
     encode_metadata,
     quat_rotate,
+    rows_of,
     run_metadata,
     time_ns,
 )
@@ -90,12 +94,12 @@ SCHEMAS = {
     TOPICS["scene"]: "foxglove.SceneUpdate",
     TOPICS["events"]: "foxglove.Log",
 }
+#: The SDK's message type of each protobuf schema: its schema goes into the file.
+_MESSAGES = {m.get_schema().name: m for m in (JointStates, Odometry, FrameTransforms, SceneUpdate, Log)}
 METADATA_NAME = "phr"
 #: The metadata record of the chambers above a limit (:meth:`McapLog.over_pressure`).
 OVER_PRESSURE_NAME = "phr.over_pressure"
 TRUNK_FRAME = "trunk"
-#: Frames of ``/tf`` turned into messages at once (:meth:`McapLog.transforms`).
-TF_BATCH = 10
 
 CYLINDER_FIELDS = ("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")
 
@@ -122,25 +126,22 @@ def run_log(path: str | os.PathLike, *, params, argv: Sequence[str]) -> "McapLog
     return McapLog(path, metadata=run_metadata(params=as_dict(params), argv=argv))
 
 
-def _vector(values, n: int, what: str) -> list[float]:
-    a = np.asarray(values, dtype=float)
-    if a.shape != (n,):
-        raise RecordError(f"{what} has the wrong shape", value=a.shape, allowed=f"({n},)")
-    return a.tolist()
-
-
 class McapLog:
     """Writes one run to an MCAP file; use it as a context manager.
 
     ``metadata`` is stored as the ``phr`` metadata record (see :func:`run_metadata`). Every
-    method takes the simulation time ``t`` in seconds first; per topic, times must be strictly
-    increasing (on ``/phr/events``, non-decreasing). Array arguments are 1-D, one entry per name;
-    names must stay the same for the whole file. Failures (a full disk, a bad argument) raise
+    method takes the simulation time ``t`` in seconds first; the per-frame topics (joints,
+    prediction, cylinders, trunk, body poses) take one time or a strictly increasing 1-D array of
+    times, with one row of each array argument per time (a frame at a time, or a block of frames
+    at once). Per topic, times must be strictly increasing (on ``/phr/events``, non-decreasing).
+    Names must stay the same for the whole file. Failures (a full disk, a bad argument) raise
     :class:`RecordError`.
 
-    ``flush_every_s``: simulation time after which the chunk in progress is closed and the file
-    flushed, so a killed process loses at most that much (or one 64 KiB chunk). Each log has its
-    own SDK context, so two open logs never see each other's channels.
+    Messages are queued and go to the file in time order (topics in :data:`TOPICS` order at one
+    instant) once a message reaches ``flush_every_s`` of simulation time past the last write;
+    then the chunk in progress is closed and the file flushed, so a killed process loses at most
+    that much (or one 64 KiB chunk) and what a :class:`Sources` buffer held. Each log has its own
+    SDK context, so two open logs never see each other's channels.
     """
 
     def __init__(self, path: str | os.PathLike, *, metadata: dict | None = None, chunk_size: int = CHUNK_SIZE,
@@ -155,7 +156,8 @@ class McapLog:
         self._last_ns: dict[str, int] = {}
         self._names: dict[str, tuple[str, ...]] = {}
         self._tf: TransformEncoder | None = None
-        self._tf_pending: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._pending: list[tuple[int, int, bytes]] = []
+        self.sources = Sources()
         self.messages = 0
         record = None if metadata is None else encode_metadata(metadata)
         self._context = foxglove.Context()
@@ -167,22 +169,17 @@ class McapLog:
                 self._writer.write_metadata(METADATA_NAME, record)
         ctx = self._context
 
-        def protobuf_channel(topic: str, message) -> foxglove.Channel:  # messages we encode, in the SDK's schema
-            s = message.get_schema()
+        def channel(topic: str) -> foxglove.Channel:  # protobuf in the SDK's own schema, or our JSON schema
+            name = SCHEMAS[topic]
+            if name == CYLINDER_STATE_SCHEMA["title"]:
+                return foxglove.Channel(topic, schema=CYLINDER_STATE_SCHEMA, message_encoding="json", context=ctx)
+            s = _MESSAGES[name].get_schema()
             return foxglove.Channel(topic, schema=foxglove.Schema(name=s.name, encoding=s.encoding, data=s.data),
                                     message_encoding="protobuf", context=ctx)
 
         self._joint_layouts: dict[str, wire.RepeatedLayout] = {}
-        self._channels = {
-            TOPICS["joints"]: protobuf_channel(TOPICS["joints"], JointStates),
-            TOPICS["prediction"]: protobuf_channel(TOPICS["prediction"], JointStates),
-            TOPICS["trunk"]: OdometryChannel(TOPICS["trunk"], context=ctx),
-            TOPICS["cylinders"]: foxglove.Channel(TOPICS["cylinders"], schema=CYLINDER_STATE_SCHEMA,
-                                                  message_encoding="json", context=ctx),
-            TOPICS["tf"]: protobuf_channel(TOPICS["tf"], FrameTransforms),
-            TOPICS["scene"]: SceneUpdateChannel(TOPICS["scene"], context=ctx),
-            TOPICS["events"]: LogChannel(TOPICS["events"], context=ctx),
-        }
+        self._order = {topic: i for i, topic in enumerate(TOPICS.values())}
+        self._channels = [channel(topic).base for topic in TOPICS.values()]
 
     def over_pressure(self, excursions: Sequence[dict]) -> None:
         """The chambers that went above the valve's rating or their regulator's level over the run
@@ -208,19 +205,29 @@ class McapLog:
         except (OSError, RuntimeError) as exc:
             raise RecordError(f"cannot write {self.path}", hint=str(exc)) from None
 
-    def _check_time(self, topic: str, t: float) -> int:
-        return checked_time_ns(self, topic, t)
-
-    def _log(self, topic: str, ns: int, message) -> None:
+    def _add(self, topic: str, ns: np.ndarray, payloads: list[bytes]) -> None:
+        """Queue the messages ``payloads`` of ``topic`` at times ``ns``; when the first reaches the
+        flush interval, what was queued before goes to the file and the file is flushed."""
+        if not len(payloads):
+            return
         with critical(), self._io():
-            self._channels[topic].log(message, log_time=ns)
-            self.messages += 1
-            self._last_ns[topic] = ns
+            first = int(ns[0])
             if self._next_flush_ns is None:
-                self._next_flush_ns = ns + self._flush_every_ns
-            elif ns >= self._next_flush_ns:
+                self._next_flush_ns = first + self._flush_every_ns
+            elif first >= self._next_flush_ns:
+                self._write_pending()
                 self._writer.flush()
-                self._next_flush_ns = ns + self._flush_every_ns
+                self._next_flush_ns = first + self._flush_every_ns
+            self._pending.extend(zip(np.asarray(ns).tolist(), itertools.repeat(self._order[topic]), payloads))
+            self._last_ns[topic] = int(ns[-1])
+
+    def _write_pending(self) -> None:
+        pending, self._pending = self._pending, []
+        pending.sort(key=lambda m: (m[0], m[1]))  # stable: one topic's messages at one instant keep their order
+        channels = self._channels
+        for ns, order, data in pending:
+            channels[order].log(data, ns, None)
+        self.messages += len(pending)
 
     def _check_names(self, topic: str, names) -> tuple[str, ...]:
         """``names`` as given first on ``topic``; a different list is refused."""
@@ -230,8 +237,8 @@ class McapLog:
             raise RecordError(f"{topic}: names must stay the same for the whole file", value=names, allowed=known)
         return known
 
-    def _joint_states(self, topic: str, t: float, names, *fields) -> None:
-        ns = self._check_time(topic, t)
+    def _joint_states(self, topic: str, t, names, *fields) -> None:
+        ns = checked_times_ns(self, topic, t)
         names = self._check_names(topic, names)
         layout = self._joint_layouts.get(topic)
         if layout is None:
@@ -239,78 +246,77 @@ class McapLog:
             layout = self._joint_layouts[topic] = wire.RepeatedLayout(
                 entries=2, heads=tuple(wire.string(1, n) for n in names), groups=(wire.Group((2, 3, 5)[:len(fields)]),), stamp=1)
         what = ("position", "velocity", "effort")
-        values = np.column_stack([_vector(v, len(names), f"{topic} {w}") for v, w in zip(fields, what)])
-        self._log(topic, ns, layout.encode(ns, values))
+        values = np.stack([rows_of(v, len(ns), len(names), f"{topic} {w}") for v, w in zip(fields, what)], axis=-1)
+        self._add(topic, ns, layout.encode_many(ns, values))
 
     # -- topics -----------------------------------------------------------------------------
-    def joints(self, t: float, names: Sequence[str], position, velocity, effort) -> None:
+    def joints(self, t, names: Sequence[str], position, velocity, effort) -> None:
         """Twin joint states on ``/phr/joints``: angle [rad], rate [rad/s], torque [N m]."""
         self._joint_states(TOPICS["joints"], t, names, position, velocity, effort)
 
-    def prediction(self, t: float, names: Sequence[str], position, velocity) -> None:
+    def prediction(self, t, names: Sequence[str], position, velocity) -> None:
         """The optimiser's predicted joint states on ``/phr/prediction`` (no effort)."""
         self._joint_states(TOPICS["prediction"], t, names, position, velocity)
 
-    def cylinders(self, t: float, names: Sequence[str], length, velocity, force,
+    def cylinders(self, t, names: Sequence[str], length, velocity, force,
                   command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803 - unit in the name
-        """Chambers on ``/phr/cylinders``, one entry per chamber (SI; pressures in Pa)."""
+        """Chambers on ``/phr/cylinders``, one entry per chamber (SI; pressures in Pa), as orjson
+        writes ``{"name": [...], "length": [...], ...}``: each field's rows are serialised at once."""
         topic = TOPICS["cylinders"]
-        ns = self._check_time(topic, t)
+        ns = checked_times_ns(self, topic, t)
         names = self._check_names(topic, names)
-        n = len(names)
-        body = {"name": names}
-        for key, values in zip(CYLINDER_FIELDS, (length, velocity, force, command_Pa, pressure_Pa, gas_kg)):
-            a = np.asarray(values, dtype=float)
-            if a.shape != (n,):
-                raise RecordError(f"{topic} {key} has the wrong shape", value=a.shape, allowed=f"({n},)")
-            body[key] = a
-        self._log(topic, ns, orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY))
+        n = len(ns)
+        columns = [_json_rows(rows_of(v, n, len(names), f"{topic} {key}"))
+                   for key, v in zip(CYLINDER_FIELDS, (length, velocity, force, command_Pa, pressure_Pa, gas_kg))]
+        head = orjson.dumps({"name": names})[:-1]
+        keys = [b',"' + key.encode() + b'":[' for key in CYLINDER_FIELDS]
+        self._add(topic, ns, [head + b"".join(key + rows[k] + b"]" for key, rows in zip(keys, columns)) + b"}"
+                              for k in range(n)])
 
-    def trunk(self, t: float, position, quat_wxyz, linvel, angvel) -> None:
+    def trunk(self, t, position, quat_wxyz, linvel, angvel) -> None:
         """Trunk pose in ``world`` and twist on ``/phr/trunk``; ``linvel`` and ``angvel`` are given
         in the world frame and written in the trunk's, as ``foxglove.Odometry`` defines them."""
         topic = TOPICS["trunk"]
-        ns = self._check_time(topic, t)
-        p = _vector(position, 3, "trunk position")
-        q = np.asarray(_vector(quat_wxyz, 4, "trunk orientation"))
+        ns = checked_times_ns(self, topic, t)
+        n = len(ns)
+        pos, quat = rows_of(position, n, 3, "trunk position"), rows_of(quat_wxyz, n, 4, "trunk orientation")
+        lin, ang = rows_of(linvel, n, 3, "trunk linear velocity"), rows_of(angvel, n, 3, "trunk angular velocity")
         inverse, v, w = np.empty(4), np.empty(3), np.empty(3)
-        mujoco.mju_negQuat(inverse, q)
-        mujoco.mju_rotVecQuat(v, np.asarray(_vector(linvel, 3, "trunk linear velocity")), inverse)
-        mujoco.mju_rotVecQuat(w, np.asarray(_vector(angvel, 3, "trunk angular velocity")), inverse)
-        v, w = v.tolist(), w.tolist()
-        qw, qx, qy, qz = q.tolist()
-        self._log(topic, ns, Odometry(
-            timestamp=timestamp(ns), frame_id=ROOT_FRAME, body_frame_id=TRUNK_FRAME,
-            pose=Pose(position=Vector3(x=p[0], y=p[1], z=p[2]), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
-            linear_velocity=Vector3(x=v[0], y=v[1], z=v[2]), angular_velocity=Vector3(x=w[0], y=w[1], z=w[2])))
+        payloads = []
+        for stamp, p, q, lv, av in zip(ns.tolist(), pos.tolist(), quat, lin, ang):
+            mujoco.mju_negQuat(inverse, q)
+            mujoco.mju_rotVecQuat(v, lv, inverse)
+            mujoco.mju_rotVecQuat(w, av, inverse)
+            (vx, vy, vz), (wx, wy, wz), (qw, qx, qy, qz) = v.tolist(), w.tolist(), q.tolist()
+            payloads.append(Odometry(
+                timestamp=timestamp(stamp), frame_id=ROOT_FRAME, body_frame_id=TRUNK_FRAME,
+                pose=Pose(position=Vector3(x=p[0], y=p[1], z=p[2]), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
+                linear_velocity=Vector3(x=vx, y=vy, z=vz), angular_velocity=Vector3(x=wx, y=wy, z=wz)).encode())
+        self._add(topic, ns, payloads)
 
     def transforms(self, t: float, model, data) -> None:
-        """Every body's pose relative to its parent on ``/tf``, one ``foxglove.FrameTransforms`` per
-        call. The poses are buffered and turned into messages :data:`TF_BATCH` frames at a time
-        (and on :meth:`flush` and :meth:`close`): the relative poses of many frames at once."""
-        topic = TOPICS["tf"]
-        ns = self._check_time(topic, t)
-        if self._tf is None or self._tf.model is not model:
-            self._write_tf()
-            self._tf = TransformEncoder(model)
-        self._last_ns[topic] = ns
-        self._tf_pending.append((ns, np.array(data.xpos), np.array(data.xquat)))
-        if len(self._tf_pending) >= TF_BATCH:
-            self._write_tf()
+        """Every body's pose relative to its parent on ``/tf`` (one ``foxglove.FrameTransforms``),
+        from ``data``'s world poses."""
+        self.body_poses(t, model, data.xpos, data.xquat)
 
-    def _write_tf(self) -> None:
-        if not self._tf_pending:
-            return
-        pending, self._tf_pending = self._tf_pending, []
-        for ns, message in self._tf.messages([p[0] for p in pending], np.stack([p[1] for p in pending]),
-                                             np.stack([p[2] for p in pending])):
-            self._log(TOPICS["tf"], ns, message)
+    def body_poses(self, t, model, xpos, xquat) -> None:
+        """:meth:`transforms` from world poses as ``MjData`` holds them, ``xpos`` (nbody, 3) and
+        ``xquat`` (nbody, 4), or (n, nbody, 3) and (n, nbody, 4) for n times: one
+        ``foxglove.FrameTransforms`` per time, the relative poses of all computed at once."""
+        topic = TOPICS["tf"]
+        ns = checked_times_ns(self, topic, t)
+        if self._tf is None or self._tf.model is not model:
+            self._tf = TransformEncoder(model)
+        n, nbody = len(ns), model.nbody
+        pos = rows_of(np.reshape(xpos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3)
+        quat = rows_of(np.reshape(xquat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4)
+        self._add(topic, ns, self._tf.messages(ns, pos, quat))
 
     def scene(self, model, t: float = 0.0, groups: Iterable[int] = (0, 1, 2)) -> None:
         """The model's geoms as one ``foxglove.SceneUpdate`` on ``/phr/scene``."""
         topic = TOPICS["scene"]
-        ns = self._check_time(topic, t)
-        self._log(topic, ns, scene_from_model(model, t, groups))
+        ns = checked_times_ns(self, topic, t)
+        self._add(topic, ns, [scene_from_model(model, t, groups).encode()])
 
     def _event(self, t: float, name: str, message: str) -> None:
         topic = TOPICS["events"]
@@ -320,7 +326,7 @@ class McapLog:
         last = self._last_ns.get(topic, 0)
         if ns < last:
             raise RecordError(f"{topic}: time must not decrease", value=ns / 1e9, allowed=f">= {last / 1e9} s")
-        self._log(topic, ns, Log(timestamp=timestamp(ns), level=LogLevel.Info, name=name, message=message))
+        self._add(topic, np.array([ns]), [Log(timestamp=timestamp(ns), level=LogLevel.Info, name=name, message=message).encode()])
 
     def stage(self, t: float, label: str, edge: str) -> None:
         """A stage's ``start`` or ``end`` (``edge``) at ``t`` on ``/phr/events``: message ``"<label> <edge>"``."""
@@ -335,22 +341,35 @@ class McapLog:
 
     # -- end --------------------------------------------------------------------------------
     def flush(self) -> None:
-        """Close the chunk in progress and hand everything to the operating system."""
+        """Write what the sources and the queue hold, close the chunk in progress and hand
+        everything to the operating system."""
         if not self.closed:
+            self.sources.drain()
             with critical(), self._io():
-                self._write_tf()
+                self._write_pending()
                 self._writer.flush()
 
     def close(self) -> None:
-        """Write the summary and index and close the file; safe to call more than once."""
+        """Write what the sources and the queue hold, the summary and index, and close the file;
+        safe to call more than once."""
         if self.closed:
             return
-        with critical(), self._io():
-            try:
-                self._write_tf()
-            finally:
-                self.closed = True
-                self._writer.close()
+        try:
+            self.sources.drain()
+        finally:
+            with critical(), self._io():
+                try:
+                    self._write_pending()
+                finally:
+                    self.closed = True
+                    self._writer.close()
+
+
+def _json_rows(a: np.ndarray) -> list[bytes]:
+    """Each row of ``a`` (n, k) as orjson writes a 1-D array, without its brackets (NaN and
+    infinities as ``null``)."""
+    text = orjson.dumps(np.ascontiguousarray(a), option=orjson.OPT_SERIALIZE_NUMPY)
+    return text[2:-2].split(b"],[") if len(a) else []
 
 
 # --------------------------------------------------------------------------------------------

@@ -180,9 +180,9 @@ class TransformEncoder:
             entries=1, heads=tuple(wire.string(2, p) + wire.string(3, c) for p, c in self.pairs),
             groups=(wire.Group((1, 2, 3), message=4), wire.Group((1, 2, 3, 4), message=5)), entry_stamp=1)
 
-    def messages(self, ns: Sequence[int], xpos, xquat) -> list[tuple[int, bytes]]:
+    def messages(self, ns: Sequence[int], xpos, xquat) -> list[bytes]:
         """One encoded message per frame: ``xpos`` (frames, nbody, 3) and ``xquat`` (frames,
         nbody, 4) as in ``MjData``, taken at times ``ns``."""
         pos, quat = body_local_poses(self.model, xpos, xquat)
         values = np.concatenate([pos[:, 1:], quat[:, 1:, 1:], quat[:, 1:, :1]], axis=2)  # x y z | qx qy qz qw
-        return [(stamp, self.layout.encode(stamp, frame)) for stamp, frame in zip(ns, values)]
+        return self.layout.encode_many(ns, values)

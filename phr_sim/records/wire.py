@@ -105,15 +105,35 @@ class RepeatedLayout:
 
     def encode(self, ns: int, values: np.ndarray) -> bytes:
         """The message at time ``ns`` with ``values`` (entries, width) as its doubles."""
-        sec, nsec = divmod(int(ns), 1_000_000_000)
-        stamp = tag(1, _VARINT) + varint(sec) + tag(2, _VARINT) + varint(nsec)
-        if len(stamp) not in self._templates:
-            self._templates[len(stamp)] = self._template(len(stamp))
-        template, offsets, stamp_offsets = self._templates[len(stamp)]
-        out = template.copy()
-        out[offsets] = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(offsets.shape)
-        out[stamp_offsets] = np.frombuffer(stamp, dtype=np.uint8)
-        return out.tobytes()
+        return self.encode_many([ns], np.asarray(values)[None])[0]
+
+    def encode_many(self, ns, values: np.ndarray) -> list[bytes]:
+        """One message per time of ``ns`` (n,), frame ``k`` with ``values[k]`` (entries, width) as
+        its doubles: the frames whose timestamps take as many bytes share a template, filled for
+        all of them at once."""
+        stamps = [timestamp(int(t)) for t in ns]
+        doubles = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(len(stamps), -1)
+        out: list[bytes] = [b""] * len(stamps)
+        for size in sorted({len(st) for st in stamps}):
+            if size not in self._templates:
+                self._templates[size] = self._template(size)
+            template, offsets, stamp_offsets = self._templates[size]
+            rows = [k for k, st in enumerate(stamps) if len(st) == size]
+            block = np.tile(template, (len(rows), 1))
+            block[:, offsets.reshape(-1)] = doubles[rows]
+            stamp_bytes = np.frombuffer(b"".join(stamps[k] for k in rows), dtype=np.uint8).reshape(len(rows), size)
+            block[:, stamp_offsets.reshape(-1)] = np.tile(stamp_bytes, (1, stamp_offsets.shape[0]))
+            data, width = block.tobytes(), block.shape[1]
+            for i, k in enumerate(rows):
+                out[k] = data[i * width:(i + 1) * width]
+        return out
+
+
+def timestamp(ns: int) -> bytes:
+    """A ``foxglove.Timestamp`` of ``ns`` nanoseconds: ``sec`` (field 1) and ``nsec`` (field 2),
+    both written, zeros included."""
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return tag(1, _VARINT) + varint(sec) + tag(2, _VARINT) + varint(nsec)
 
 
 def string(number: int, text: str) -> bytes:
