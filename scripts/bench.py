@@ -82,6 +82,7 @@ def bench_run() -> None:
     from phr_sim.gait import layout
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.records import McapLog, RerunLog
+    from phr_sim.records.common import Sources
     from phr_sim.records.recorder import TwinRecorder
     from phr_sim.twin import walk as twin_walk
 
@@ -101,6 +102,9 @@ def bench_run() -> None:
 
         class Discard:
             """A log that keeps nothing: what the recorder and the prediction cost by themselves."""
+
+            def __init__(self):
+                self.sources = Sources()
 
             def __getattr__(self, name):
                 return lambda *args: None

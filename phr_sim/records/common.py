@@ -66,9 +66,9 @@ def checked_times_ns(log, topic: str, t) -> np.ndarray:
 
 
 def rows_of(values, n: int, width: int, what: str) -> np.ndarray:
-    """``values`` as an (n, width) float array: one row per time. With one time (``n`` = 1) a 1-D
-    row of ``width`` is accepted as well."""
-    a = np.asarray(values, dtype=float)
+    """A copy of ``values`` as an (n, width) float array: one row per time (a caller may change
+    its own array afterwards). With one time (``n`` = 1) a 1-D row of ``width`` is accepted as well."""
+    a = np.array(values, dtype=float)
     if a.ndim == 1 and n == 1:
         a = a[None, :]
     if a.shape != (n, width):

@@ -1,10 +1,59 @@
-"""The bridge from a replay to its records: one call per frame fans out to MCAP and Rerun."""
+"""The bridge from a replay to its records: each frame's state is copied into arrays, and the
+records of a block of frames are computed from them at once and fanned out to MCAP and Rerun."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+
+from phr_sim.errors import RecordError
+from phr_sim.records.common import critical, time_ns
+
+#: Simulation time a block of frames spans before it goes to the logs (s).
+BLOCK_S = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """Where a replay's records sit in the state of its twin and its chambers."""
+
+    model: object
+    joints: list[str]
+    chambers: list[str]
+    hinge_qpos: np.ndarray
+    hinge_qvel: np.ndarray
+    stroke_qpos: np.ndarray
+    stroke_qvel: np.ndarray
+    length_min_m: float
+    root_qpos: int | None
+    root_qvel: int | None
+    predicted: list[str]
+
+
+class _Frames:
+    """Rows of saved state, one per frame, in arrays that double as they fill."""
+
+    def __init__(self, widths: dict[str, tuple[int, ...]], capacity: int = 128):
+        self.widths = widths
+        self.n = 0
+        self.arrays = {key: np.empty((capacity, *shape)) for key, shape in widths.items()}
+
+    def append(self, **rows) -> None:
+        if self.n == len(self.arrays["t"]):
+            # a new dict at once: an interrupted growth leaves the old arrays whole
+            self.arrays = {key: np.concatenate([a, np.empty_like(a)]) for key, a in self.arrays.items()}
+        k = self.n
+        for key, row in rows.items():
+            self.arrays[key][k] = row
+        self.n = k + 1  # last: a frame cut off half-way is not there
+
+    def take(self) -> dict[str, np.ndarray]:
+        """The frames so far (copies), the buffer emptied."""
+        out = {key: a[:self.n].copy() for key, a in self.arrays.items()}
+        self.n = 0
+        return out
 
 
 class TwinRecorder:
@@ -14,72 +63,131 @@ class TwinRecorder:
     a joint is the constraint torque on its hinge: what the cylinder's pin and the stops apply.
     ``offset_s`` shifts the time axis, so several replays can share one log.
 
+    A frame only copies the state it needs into arrays; every ``block_s`` of simulation time the
+    frames so far are turned into records at once (joint and chamber arrays indexed, the relative
+    body poses, the events) and go to the logs, a block of rows per topic. The logs empty the
+    recorder before they flush or close (their ``sources``), so a file is complete when it is
+    closed; a process killed without closing loses the last block as well.
+
     Events: ``stages`` are ``(label, start_s, end_s)`` windows on the replay's own time axis
     (e.g. :func:`phr_sim.gait.layout.action_windows`); each start and end is logged at its own
-    time, at the first frame that reaches it. A change of a chamber's valve command is logged at
-    the first frame that sees it (frames every :data:`phr_sim.gait.layout.FRAME_S`), with the new
-    level; the first frame reports every chamber whose command is not exhaust.
+    time, once a frame reaches it. A change of a chamber's valve command is logged at the first
+    frame that sees it (frames every :data:`phr_sim.gait.layout.FRAME_S`), with the new level; the
+    first frame reports every chamber whose command is not exhaust.
     """
 
-    def __init__(self, *logs, offset_s: float = 0.0, stages: Sequence[tuple[str, float, float]] = ()):
+    def __init__(self, *logs, offset_s: float = 0.0, stages: Sequence[tuple[str, float, float]] = (),
+                 block_s: float = BLOCK_S):
         self.logs = [log for log in logs if log is not None]
         self.offset_s = offset_s
+        self.block_s = block_s
         edges = [(start, label, "start") for label, start, _ in stages] + [(end, label, "end") for label, _, end in stages]
         self._edges = sorted(edges, key=lambda e: (e[0], e[2] == "start"))  # an end before a start at one instant
         self._next_edge = 0
         self._commands: np.ndarray | None = None
-        self._scene_done = False
+        self._scene_t: float | None = None
+        self._layout: _Layout | None = None
+        self._frames: _Frames | None = None
+        self._block_end = -np.inf
         self.last_t = -np.inf
+        for log in self.logs:
+            log.sources.attach(self)
 
-    def _events(self, t_local: float, t: float, chambers: list[str], commands: np.ndarray) -> None:
-        """The stage edges up to this frame (``t_local`` on the replay's axis, rounding aside) and
-        the chambers whose command differs from the last frame's, to every log."""
-        while self._next_edge < len(self._edges) and self._edges[self._next_edge][0] <= t_local + 1e-12:
-            at, label, edge = self._edges[self._next_edge]
-            self._next_edge += 1
-            for log in self.logs:
-                log.stage(max(at, 0.0) + self.offset_s, label, edge)
-        if self._commands is None:
-            self._commands = np.zeros_like(commands)
-        changed = commands != self._commands
-        if changed.any():
-            for j in np.flatnonzero(changed).tolist():
-                for log in self.logs:
-                    log.valve(t, chambers[j], float(commands[j]))
-            self._commands[:] = commands
+    def _start(self, t: float, twin, pneumatics, prediction) -> None:
+        """The layout of the state and the arrays that keep it, on the first frame."""
+        model = twin.model
+        joints = list(twin.joints)
+        self._layout = _Layout(
+            model=model, joints=joints, chambers=list(pneumatics.names),
+            hinge_qpos=twin.hinge_qpos, hinge_qvel=twin.hinge_qvel,
+            stroke_qpos=pneumatics.stroke_qpos, stroke_qvel=pneumatics.stroke_qvel,
+            length_min_m=twin.params.cylinder.length_min_m, root_qpos=twin.root_qpos, root_qvel=twin.root_qvel,
+            predicted=[n for n in joints if n in prediction])
+        m = len(self._layout.chambers)
+        widths = {"t": (), "t_local": (), "qpos": (model.nq,), "qvel": (model.nv,), "qfrc": (model.nv,),
+                  "force": (model.nu,), "pressure": (m,), "gas": (m,), "command": (m,),
+                  "xpos": (model.nbody, 3), "xquat": (model.nbody, 4),
+                  "prediction": (len(self._layout.predicted), 2), "predicted": ()}
+        if twin.root_qpos is None:
+            widths["trunk"] = (13,)
+        self._frames = _Frames(widths)
+        self._scene_t = t
 
     def frame(self, t, twin, pneumatics, prediction) -> None:
         t_local, t = t, t + self.offset_s
         if t <= self.last_t:
             return
         self.last_t = t
-        d = twin.data
-        if not self._scene_done:
+        if self._layout is None:
+            self._start(t, twin, pneumatics, prediction)
+        lay, d = self._layout, twin.data
+        if prediction and len(prediction) != len(lay.predicted) and [n for n in lay.joints if n in prediction] != lay.predicted:
+            raise RecordError("/phr/prediction: names must stay the same for the whole file",
+                              value=sorted(prediction), allowed=lay.predicted)
+        extra = {}
+        if lay.root_qpos is None:  # a fixed rig: the trunk's pose from the model
+            pos, quat = twin.trunk_pose()
+            extra["trunk"] = np.concatenate([pos, quat, *twin.trunk_velocity()])
+        self._frames.append(
+            t=t, t_local=t_local, qpos=d.qpos, qvel=d.qvel, qfrc=d.qfrc_constraint, force=d.actuator_force,
+            pressure=pneumatics.gauge(), gas=pneumatics.drawn_kg(), command=pneumatics.commands,
+            xpos=d.xpos, xquat=d.xquat, predicted=bool(prediction),
+            prediction=[prediction[n] for n in lay.predicted] if prediction else 0.0, **extra)
+        if t >= self._block_end:
+            if np.isfinite(self._block_end):
+                self.flush()
+            self._block_end = t + self.block_s
+
+    def flush(self) -> None:
+        """Turn the frames so far into records and write them to every log."""
+        if self._frames is None or not self._frames.n:
+            return
+        with critical():
+            self._write(self._frames.take())
+
+    def _write(self, f: dict[str, np.ndarray]) -> None:
+        lay = self._layout
+        t = f["t"]
+        if self._scene_t is not None:
             for log in self.logs:
-                log.scene(twin.model, t)
-            self._scene_done = True
-        names = list(twin.joints)
-        pos = d.qpos[twin.hinge_qpos]
-        vel = d.qvel[twin.hinge_qvel]
-        effort = d.qfrc_constraint[twin.hinge_qvel]
-        chambers = list(pneumatics.names)
-        ext = d.qpos[pneumatics.stroke_qpos] + twin.params.cylinder.length_min_m
-        rate = d.qvel[pneumatics.stroke_qvel]
-        mujoco_force = d.actuator_force
-        pressure = pneumatics.gauge()
-        gas = pneumatics.drawn_kg()
-        root = twin.root_qpos
-        if root is None:
-            tpos, tquat = twin.trunk_pose()
-        else:  # the free joint's coordinates are the trunk's pose: no extra mj_forward per frame
-            tpos, tquat = d.qpos[root:root + 3].copy(), d.qpos[root + 3:root + 7].copy()
-        linvel, angvel = twin.trunk_velocity()
-        predicted = [n for n in names if n in prediction]
-        self._events(t_local, t, chambers, pneumatics.commands)
+                log.scene(lay.model, self._scene_t)
+            self._scene_t = None
+        self._events(f["t_local"][-1], t, lay.chambers, f["command"])
+        qpos, qvel = f["qpos"], f["qvel"]
+        if lay.root_qpos is None:
+            trunk = f["trunk"]
+            tpos, tquat, linvel, angvel = trunk[:, :3], trunk[:, 3:7], trunk[:, 7:10], trunk[:, 10:]
+        else:  # the free joint's coordinates are the trunk's pose and twist
+            r, v = lay.root_qpos, lay.root_qvel
+            tpos, tquat, linvel, angvel = qpos[:, r:r + 3], qpos[:, r + 3:r + 7], qvel[:, v:v + 3], qvel[:, v + 3:v + 6]
+        ext = qpos[:, lay.stroke_qpos] + lay.length_min_m
+        predicted = f["predicted"].astype(bool)
         for log in self.logs:
-            log.joints(t, names, pos, vel, effort)
-            log.cylinders(t, chambers, ext, rate, mujoco_force, pneumatics.commands, pressure, gas)
+            log.joints(t, lay.joints, qpos[:, lay.hinge_qpos], qvel[:, lay.hinge_qvel], f["qfrc"][:, lay.hinge_qvel])
+            log.cylinders(t, lay.chambers, ext, qvel[:, lay.stroke_qvel], f["force"], f["command"], f["pressure"], f["gas"])
             log.trunk(t, tpos, tquat, linvel, angvel)
-            if predicted:
-                log.prediction(t, predicted, [prediction[n][0] for n in predicted], [prediction[n][1] for n in predicted])
-            log.transforms(t, twin.model, d)
+            if predicted.any():
+                log.prediction(t[predicted], lay.predicted, f["prediction"][predicted, :, 0], f["prediction"][predicted, :, 1])
+            log.body_poses(t, lay.model, f["xpos"], f["xquat"])
+
+    def _events(self, t_local: float, t: np.ndarray, chambers: list[str], commands: np.ndarray) -> None:
+        """The stage edges up to the block's last frame (``t_local`` on the replay's axis, rounding
+        aside) and, frame by frame, the chambers whose command differs from the frame before, to
+        every log in time order (a stage edge before a valve at one instant)."""
+        events = []
+        while self._next_edge < len(self._edges) and self._edges[self._next_edge][0] <= t_local + 1e-12:
+            at, label, edge = self._edges[self._next_edge]
+            self._next_edge += 1
+            events.append((max(at, 0.0) + self.offset_s, 0, label, edge))
+        before = np.zeros_like(commands[0]) if self._commands is None else self._commands
+        changed = np.diff(commands, axis=0, prepend=before[None]) != 0
+        for k, j in zip(*np.nonzero(changed)):
+            events.append((float(t[k]), 1, chambers[j], float(commands[k, j])))
+        self._commands = commands[-1].copy()
+        events.sort(key=lambda e: (time_ns(e[0]), e[1]))
+        for at, kind, name, value in events:
+            for log in self.logs:
+                if kind == 0:
+                    log.stage(at, name, value)
+                else:
+                    log.valve(at, name, value)

@@ -37,12 +37,15 @@ import rerun.blueprint as rrb
 from phr_sim.errors import RecordError
 from phr_sim.outputs import check_writable
 from phr_sim.records.common import (
+    Sources,
     body_local_poses,
     body_names,
     checked_time_ns,
+    checked_times_ns,
     critical,
     moving_bodies,
     quat_wxyz_to_xyzw,
+    rows_of,
     time_ns,
 )
 from phr_sim.records.scene import geoms_of
@@ -76,12 +79,13 @@ def _group_of(name: str) -> str:
 
 
 class _Series:
-    """A buffered scalar time series: one row per call, plotted as one entity per group of columns."""
+    """A buffered scalar time series: a block of rows per call, plotted as one entity per group of
+    columns."""
 
     def __init__(self, groups: list[tuple[str, list[int]]]):
         self.groups = groups        # (entity, the columns of the row it plots)
         self.width = sum(len(c) for _, c in groups)
-        self.t: list[int] = []
+        self.t: list[np.ndarray] = []
         self.rows: list[np.ndarray] = []
 
 
@@ -90,8 +94,10 @@ class RerunLog:
 
     ``model`` (an ``mujoco.MjModel``), when given, logs the scene at once. ``recording_id``
     fixes the recording's id (default: a random one, Rerun's choice). Times ``t`` are
-    simulation seconds. What is buffered goes to the file every ``flush_every_s`` of
-    simulation time and on :meth:`close`; a killed process loses the rest.
+    simulation seconds; the per-frame topics take one time or a strictly increasing 1-D array of
+    times with one row of each array per time, as :class:`phr_sim.records.McapLog` does. What is
+    buffered goes to the file every ``flush_every_s`` of simulation time and on :meth:`close`
+    (first what its :attr:`sources` hold); a killed process loses the rest.
     """
 
     def __init__(self, path: str | os.PathLike, model=None, *, application_id: str = "phr_sim",
@@ -107,10 +113,11 @@ class RerunLog:
         self._legs: list[str] = []
         self._events: dict[str, tuple[list[int], list[str]]] = {"stages": ([], []), "valves": ([], [])}
         self._tree_model = None
-        self._tf_t: list[int] = []
+        self._tf_t: list[np.ndarray] = []
         self._tf_pos: list[np.ndarray] = []
         self._tf_quat: list[np.ndarray] = []
         self._last_ns: dict[str, int] = {}
+        self.sources = Sources()
         with critical():
             self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
             # No wall clock and no log counter on our static rows: the only timeline is sim_time.
@@ -132,9 +139,10 @@ class RerunLog:
         self.close()
 
     # -- plumbing ---------------------------------------------------------------------------
-    def _check_time(self, what: str, t: float) -> int:
-        ns = checked_time_ns(self, what, t)
-        self._last_ns[what] = ns
+    def _check_times(self, what: str, t) -> np.ndarray:
+        ns = checked_times_ns(self, what, t)
+        if ns.size:
+            self._last_ns[what] = int(ns[-1])
         return ns
 
     def _declare(self, base: str, names: Sequence[str], suffix: str = "", per_leg: bool = True) -> _Series:
@@ -153,30 +161,31 @@ class RerunLog:
             out.append((entity, columns))
         return _Series(out)
 
-    def _push(self, key: tuple, make, ns: int, values) -> None:
-        """Buffer one row of the series ``key``; ``make()`` declares it on first use."""
+    def _push(self, key: tuple, make, ns: np.ndarray, values) -> None:
+        """Buffer rows of the series ``key``, one per time of ``ns``; ``make()`` declares it on first use."""
         series = self._series.get(key)
         if series is None:
             series = self._series[key] = make()
-        row = np.asarray(values, dtype=float).reshape(-1)
-        if row.shape[0] != series.width:
-            raise RecordError(f"{key[0]} has the wrong length", value=row.shape[0], allowed=series.width)
         series.t.append(ns)
-        series.rows.append(row)
+        series.rows.append(rows_of(values, len(ns), series.width, key[0]))
 
     _MAX_PENDING = 20_000  # calls: bounds the buffer whatever the time step
 
-    def _tick(self, ns: int) -> None:
-        self._pending += 1
+    def _tick(self, ns: np.ndarray) -> None:
+        self._pending += len(ns)
+        if not ns.size:
+            return
+        last = int(ns[-1])
         if self._next_flush_ns is None:
-            self._next_flush_ns = ns + self._flush_every_ns
-        elif ns >= self._next_flush_ns or self._pending >= self._MAX_PENDING:
+            self._next_flush_ns = last + self._flush_every_ns
+        elif last >= self._next_flush_ns or self._pending >= self._MAX_PENDING:
             self._flush()
-            self._next_flush_ns = ns + self._flush_every_ns
+            self._next_flush_ns = last + self._flush_every_ns
 
     @staticmethod
-    def _time_column(t: list[int]) -> rr.TimeColumn:
-        return rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=np.int64).astype("timedelta64[ns]"))
+    def _time_column(t: list) -> rr.TimeColumn:
+        return rr.TimeColumn(TIMELINE, duration=np.concatenate([np.asarray(b, dtype=np.int64).reshape(-1) for b in t])
+                             .astype("timedelta64[ns]"))
 
     def _flush(self) -> None:
         for s in self._series.values():
@@ -194,7 +203,7 @@ class RerunLog:
                 text.clear()
         if self._tf_t:
             model = self._tree_model
-            pos, quat = body_local_poses(model, np.stack(self._tf_pos), np.stack(self._tf_quat))
+            pos, quat = body_local_poses(model, np.concatenate(self._tf_pos), np.concatenate(self._tf_quat))
             xyzw = quat_wxyz_to_xyzw(quat)
             tc = self._time_column(self._tf_t)
             for b in self._moving:
@@ -225,59 +234,65 @@ class RerunLog:
                     static=True)
 
     # -- topics -----------------------------------------------------------------------------
-    def joints(self, t: float, names: Sequence[str], position, velocity, effort=None) -> None:
+    def joints(self, t, names: Sequence[str], position, velocity, effort=None) -> None:
         """Twin joint angles [rad] and rates [rad/s], per leg (the effort goes to the MCAP only)."""
         with critical():
-            ns = self._check_time("joints", t)
+            ns = self._check_times("joints", t)
             key = tuple(names)
             self._push(("joints", key), lambda: self._declare("plots/joint_rad", names, "twin"), ns, position)
             self._push(("joint rates", key), lambda: self._declare("plots/joint_rate_rad_s", names), ns, velocity)
             self._tick(ns)
 
-    def prediction(self, t: float, names: Sequence[str], position, velocity=None) -> None:
+    def prediction(self, t, names: Sequence[str], position, velocity=None) -> None:
         """The optimiser's predicted joint angles [rad], plotted beside the twin's."""
         with critical():
-            ns = self._check_time("prediction", t)
+            ns = self._check_times("prediction", t)
             self._push(("prediction", tuple(names)), lambda: self._declare("plots/joint_rad", names, "prediction"),
                        ns, position)
             self._tick(ns)
 
-    def cylinders(self, t: float, names: Sequence[str], length, velocity, force,
+    def cylinders(self, t, names: Sequence[str], length, velocity, force,
                   command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803
         """Per leg: chamber pressures (measured and commanded) [Pa], actuator forces [N], cylinder
         lengths [m] and gas drawn [kg]; and the gas drawn by all chambers together."""
         with critical():
-            ns = self._check_time("cylinders", t)
+            ns = self._check_times("cylinders", t)
             key = tuple(names)
-            gas = np.asarray(gas_kg, dtype=float)
+            gas = rows_of(gas_kg, len(ns), len(key), "gas")
             self._push(("pressure", key), lambda: self._declare("plots/pressure_Pa", names, "measured"), ns, pressure_Pa)
             self._push(("command", key), lambda: self._declare("plots/pressure_Pa", names, "command"), ns, command_Pa)
             self._push(("force", key), lambda: self._declare("plots/force_N", names), ns, force)
             self._push(("length", key), lambda: self._declare("plots/length_m", names), ns, length)
             self._push(("gas", key), lambda: self._declare("plots/gas_kg", names), ns, gas)
             self._push(("gas total",), lambda: self._declare("plots/gas_kg", ["total"], "total", per_leg=False),
-                       ns, [gas.sum()])
+                       ns, gas.sum(axis=1, keepdims=True))
             self._tick(ns)
 
-    def trunk(self, t: float, position, quat_wxyz=None, linvel=None, angvel=None) -> None:
+    def trunk(self, t, position, quat_wxyz=None, linvel=None, angvel=None) -> None:
         """Trunk position x, y, z [m] and speed [m/s] (its pose is in the body transforms)."""
         with critical():
-            ns = self._check_time("trunk", t)
-            v = np.asarray(linvel, dtype=float)
+            ns = self._check_times("trunk", t)
+            v = rows_of(linvel, len(ns), 3, "trunk linear velocity")
             self._push(("trunk",), lambda: self._declare("plots/trunk/position_m", list("xyz"), per_leg=False),
                        ns, position)
             self._push(("speed",), lambda: self._declare("plots/trunk/speed_m_s", ["speed", "horizontal"], per_leg=False),
-                       ns, [np.linalg.norm(v), np.hypot(v[0], v[1])])
+                       ns, np.column_stack([np.sqrt(np.vecdot(v, v)), np.hypot(v[:, 0], v[:, 1])]))  # vecdot: as norm of one row
             self._tick(ns)
 
     def transforms(self, t: float, model, data) -> None:
-        """Body poses relative to their parents, for the bodies that can move."""
+        """Body poses relative to their parents, for the bodies that can move, from ``data``."""
+        self.body_poses(t, model, data.xpos, data.xquat)
+
+    def body_poses(self, t, model, xpos, xquat) -> None:
+        """:meth:`transforms` from world poses as ``MjData`` holds them, ``xpos`` (nbody, 3) and
+        ``xquat`` (nbody, 4), or (n, nbody, 3) and (n, nbody, 4) for n times."""
         with critical():
-            ns = self._check_time("transforms", t)
+            ns = self._check_times("transforms", t)
             self._ensure_tree(model)
+            n, nbody = len(ns), model.nbody
             self._tf_t.append(ns)
-            self._tf_pos.append(np.array(data.xpos, dtype=float))
-            self._tf_quat.append(np.array(data.xquat, dtype=float))
+            self._tf_pos.append(rows_of(np.reshape(xpos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3))
+            self._tf_quat.append(rows_of(np.reshape(xquat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4))
             self._tick(ns)
 
     def _event(self, kind: str, t: float, text: str) -> None:
@@ -299,7 +314,8 @@ class RerunLog:
     def image(self, t: float, rgb: np.ndarray) -> None:
         """A rendered frame (``height x width x 3`` uint8) on ``camera/video`` at ``t``, JPEG-compressed
         (:class:`phr_sim.twin.render.VideoRecorder`'s ``also``: the video's frames in the recording)."""
-        ns = self._check_time("camera/video", t)
+        ns = checked_time_ns(self, "camera/video", t)
+        self._last_ns["camera/video"] = ns
         with critical():
             if self.closed:
                 raise RecordError(f"{self.path} is closed; cannot log camera/video")
@@ -378,16 +394,24 @@ class RerunLog:
 
     # -- end --------------------------------------------------------------------------------
     def flush(self) -> None:
-        """Send what is buffered to the file now."""
+        """Send what the sources and the buffers hold to the file now."""
         if not self.closed:
+            self.sources.drain()
             with critical():
                 self._flush()
                 self.rec.flush()
 
     def close(self) -> None:
-        """Send what is buffered, write the file's footer and close it; idempotent."""
+        """Send what the sources and the buffers hold, write the file's footer and close it;
+        idempotent."""
         if self.closed:
             return
+        try:
+            self.sources.drain()
+        finally:
+            self._finish()
+
+    def _finish(self) -> None:
         with critical():
             self.closed = True
             try:
