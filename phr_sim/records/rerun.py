@@ -36,6 +36,7 @@ import rerun.blueprint as rrb
 
 from phr_sim.errors import RecordError
 from phr_sim.outputs import check_writable
+from phr_sim.records import arrow
 from phr_sim.records.common import (
     Sources,
     body_local_poses,
@@ -53,6 +54,9 @@ from phr_sim.records.scene import geoms_of
 __all__ = ["RerunLog", "TIMELINE", "body_paths"]
 
 TIMELINE = "sim_time"
+_SCALARS = rr.Scalars.descriptor_scalars()
+_TRANSLATION = rr.Transform3D.descriptor_translation()
+_QUATERNION = rr.Transform3D.descriptor_quaternion()
 
 
 def _esc(name: str) -> str:
@@ -118,6 +122,7 @@ class RerunLog:
         self._tf_quat: list[np.ndarray] = []
         self._last_ns: dict[str, int] = {}
         self.sources = Sources()
+        self._static: list[arrow.Column] = []
         with critical():
             self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
             # No wall clock and no log counter on our static rows: the only timeline is sim_time.
@@ -157,7 +162,8 @@ class RerunLog:
             if per_leg and leg not in self._legs:
                 self._legs.append(leg)
             entity = "/".join(p for p in (base, _esc(leg) if leg else "", suffix) if p)
-            self.rec.log(entity, rr.SeriesLines(names=[names[j] for j in columns]), static=True)
+            self._static.append(arrow.rows(entity, rr.SeriesLines.descriptor_names(), rr.components.Name,
+                                           np.array([[names[j] for j in columns]])))
             out.append((entity, columns))
         return _Series(out)
 
@@ -182,36 +188,43 @@ class RerunLog:
             self._flush()
             self._next_flush_ns = last + self._flush_every_ns
 
-    @staticmethod
-    def _time_column(t: list) -> rr.TimeColumn:
-        return rr.TimeColumn(TIMELINE, duration=np.concatenate([np.asarray(b, dtype=np.int64).reshape(-1) for b in t])
-                             .astype("timedelta64[ns]"))
-
     def _flush(self) -> None:
+        """Everything buffered as record batches (:mod:`phr_sim.records.arrow`): the static rows
+        in one, the time series, transforms and events in one per time axis."""
+        arrow.send(self.rec, self._static)
+        self._static = []
+        blocks: dict[bytes, tuple[np.ndarray, list[arrow.Column]]] = {}
+
+        def add(ns: np.ndarray, column: arrow.Column) -> None:
+            blocks.setdefault(ns.tobytes(), (ns, []))[1].append(column)
+
         for s in self._series.values():
             if s.t:
-                tc, values = self._time_column(s.t), np.vstack(s.rows)
+                ns, values = np.concatenate(s.t), np.vstack(s.rows)
                 for entity, columns in s.groups:
-                    self.rec.send_columns(entity, indexes=[tc], columns=rr.Scalars.columns(scalars=values[:, columns]))
+                    add(ns, arrow.rows(entity, _SCALARS, rr.components.Scalar, values[:, columns]))
                 s.t.clear()
                 s.rows.clear()
         for kind, (t, text) in self._events.items():
             if t:
-                self.rec.send_columns(f"events/{kind}", indexes=[self._time_column(t)],
-                                      columns=rr.TextLog.columns(text=text, level=["INFO"] * len(text)))
+                ns, entity = np.array(t, dtype=np.int64), f"events/{kind}"
+                add(ns, arrow.rows(entity, rr.TextLog.descriptor_text(), rr.components.Text, np.array(text)[:, None]))
+                add(ns, arrow.rows(entity, rr.TextLog.descriptor_level(), rr.components.TextLogLevel,
+                                   np.full((len(text), 1), "INFO")))
                 t.clear()
                 text.clear()
         if self._tf_t:
-            model = self._tree_model
-            pos, quat = body_local_poses(model, np.concatenate(self._tf_pos), np.concatenate(self._tf_quat))
+            ns = np.concatenate(self._tf_t)
+            pos, quat = body_local_poses(self._tree_model, np.concatenate(self._tf_pos), np.concatenate(self._tf_quat))
             xyzw = quat_wxyz_to_xyzw(quat)
-            tc = self._time_column(self._tf_t)
             for b in self._moving:
-                self.rec.send_columns(self._paths[b], indexes=[tc], columns=rr.Transform3D.columns(
-                    translation=pos[:, b], quaternion=xyzw[:, b]))
+                add(ns, arrow.rows(self._paths[b], _TRANSLATION, rr.components.Translation3D, pos[:, b, None]))
+                add(ns, arrow.rows(self._paths[b], _QUATERNION, rr.components.RotationQuat, xyzw[:, b, None]))
             self._tf_t.clear()
             self._tf_pos.clear()
             self._tf_quat.clear()
+        for ns, columns in blocks.values():
+            arrow.send(self.rec, columns, ns, TIMELINE)
         if self._blueprint and not self._blueprint_sent:
             self.rec.send_blueprint(self.default_blueprint(), make_active=True, make_default=True)
             self._blueprint_sent = True
@@ -229,9 +242,10 @@ class RerunLog:
         self._moving = [b for b in range(1, model.nbody) if moving[b]]
         for b in range(1, model.nbody):
             if not moving[b]:
-                self.rec.log(self._paths[b], rr.Transform3D(
-                    translation=model.body_pos[b], quaternion=quat_wxyz_to_xyzw(model.body_quat[b])),
-                    static=True)
+                self._static += [
+                    arrow.rows(self._paths[b], _TRANSLATION, rr.components.Translation3D, model.body_pos[None, None, b]),
+                    arrow.rows(self._paths[b], _QUATERNION, rr.components.RotationQuat,
+                               quat_wxyz_to_xyzw(model.body_quat[b])[None, None])]
 
     # -- topics -----------------------------------------------------------------------------
     def joints(self, t, names: Sequence[str], position, velocity, effort=None) -> None:
@@ -363,7 +377,7 @@ class RerunLog:
                               albedo_factor=color)
         else:  # pragma: no cover - geoms_of returns only the kinds above
             return
-        self.rec.log(ent, rr.Transform3D(**pose), shape, static=True)
+        self._static += arrow.archetype_columns(ent, rr.Transform3D(**pose)) + arrow.archetype_columns(ent, shape)
 
     # -- blueprint --------------------------------------------------------------------------
     def default_blueprint(self) -> rrb.Blueprint:
