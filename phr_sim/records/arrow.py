@@ -5,7 +5,7 @@ of Python each); a record batch whose columns name their entity and component in
 metadata (``rerun:entity_path``, ``rerun:archetype``, ``rerun:component``,
 ``rerun:component_type``) becomes one chunk per entity in one call
 (``rerun.chunk.Chunk.from_record_batch``), the same chunks ``send_columns`` makes. Component
-types and descriptors are Rerun's own (``Component.arrow_type()``, ``Archetype.descriptor_x()``).
+types and descriptors are Rerun's own (``Archetype.descriptor_x()``, the component batch's Arrow type).
 """
 
 from __future__ import annotations
@@ -31,35 +31,27 @@ def column(entity: str, descriptor, instances: pa.Array, offsets: np.ndarray) ->
     ``offsets[i + 1]``."""
     metadata = {"rerun:kind": "data", "rerun:entity_path": entity, "rerun:archetype": descriptor.archetype,
                 "rerun:component": descriptor.component, "rerun:component_type": descriptor.component_type}
-    rows = pa.ListArray.from_arrays(pa.array(offsets, type=pa.int32()), instances)
+    rows = pa.ListArray.from_arrays(pa.array(np.asarray(offsets, dtype=np.int32)), instances)
     return Column(pa.field(f"{entity}:{descriptor.component}", rows.type, metadata=metadata), rows)
 
 
-def instances(component, values: np.ndarray) -> pa.Array:
-    """``values`` (m, ...) as m instances of ``component`` (``rr.components.Scalar``, ...), in
-    its Arrow type: a fixed-size list of floats for vectors and quaternions, else flat."""
-    kind = component.arrow_type()
-    if pa.types.is_fixed_size_list(kind):
-        flat = pa.array(np.ascontiguousarray(values).reshape(-1), type=kind.value_type)
-        return pa.FixedSizeListArray.from_arrays(flat, type=kind)
-    return pa.array(np.ascontiguousarray(values).reshape(-1), type=kind)
+def instances(descriptor, values: np.ndarray) -> pa.Array:
+    """``values`` (m, ...) as m instances of the component of ``descriptor``, in its Arrow type
+    (that of its batch type ``rr.components.XBatch``, which enumerations have too): a fixed-size
+    list for vectors, quaternions and triangles, else flat; colours are packed ``0xRRGGBBAA``
+    already, enumerations given by their number."""
+    kind = getattr(rr.components, descriptor.component_type.rsplit(".", 1)[1] + "Batch")._ARROW_DATATYPE
+    inner = kind.value_type if pa.types.is_fixed_size_list(kind) else kind
+    flat = pa.array(np.ascontiguousarray(values, dtype=inner.to_pandas_dtype()).reshape(-1), type=inner)
+    return pa.FixedSizeListArray.from_arrays(flat, type=kind) if inner is not kind else flat
 
 
-def rows(entity: str, descriptor, component, values: np.ndarray) -> Column:
+def rows(entity: str, descriptor, values) -> Column:
     """``values`` (n, width, ...) as n rows of ``width`` instances each."""
+    values = np.asarray(values)
     n, width = values.shape[:2]
-    return column(entity, descriptor, instances(component, values.reshape(n * width, *values.shape[2:])),
-                  np.arange(0, n * width + 1, width))
-
-
-def archetype_columns(entity: str, archetype) -> list[Column]:
-    """An archetype (``rr.Boxes3D(...)``, ...) as one row of each of its components, as
-    ``log`` would write it."""
-    out = []
-    for batch in archetype.as_component_batches():
-        array = batch.as_arrow_array()
-        out.append(column(entity, batch.component_descriptor(), array, np.array([0, len(array)])))
-    return out
+    return column(entity, descriptor, instances(descriptor, values.reshape(n * width, *values.shape[2:])),
+                  np.arange(0, n * width + 1, width, dtype=np.int32))
 
 
 def send(rec: rr.RecordingStream, columns: Iterable[Column], times_ns: np.ndarray | None = None,

@@ -57,6 +57,7 @@ TIMELINE = "sim_time"
 _SCALARS = rr.Scalars.descriptor_scalars()
 _TRANSLATION = rr.Transform3D.descriptor_translation()
 _QUATERNION = rr.Transform3D.descriptor_quaternion()
+_SOLID = rr.components.FillModeBatch(rr.components.FillMode.Solid).as_arrow_array()[0].as_py()
 
 
 def _esc(name: str) -> str:
@@ -75,6 +76,29 @@ def body_paths(model, root: str = "world") -> list[str]:
 
 def _rgba8(rgba) -> np.ndarray:
     return np.clip(np.round(np.asarray(rgba, dtype=float) * 255.0), 0, 255).astype(np.uint8)
+
+
+def _geom_columns(entity: str, g) -> list[arrow.Column]:
+    """One geom's static columns: its pose (``Transform3D``) and its shape, as the archetype
+    of its kind writes them (an infinite plane has none: the 3D view's grid stands in for it)."""
+    sx, sy, sz = g.size
+    color = [int.from_bytes(_rgba8(g.rgba).tobytes(), "big")]  # Rerun's colour: 0xRRGGBBAA
+    style = {"colors": color, "fill_mode": [_SOLID]}
+    if g.kind == "plane" and not (sx > 0 and sy > 0):
+        return []
+    shapes = {
+        "box": (rr.Boxes3D, {"half_sizes": [g.size], **style}),
+        "plane": (rr.Boxes3D, {"half_sizes": [[sx, sy, 5e-4]], "centers": [[0, 0, -5e-4]], **style}),
+        "sphere": (rr.Ellipsoids3D, {"half_sizes": [[sx, sx, sx]], **style}),
+        "ellipsoid": (rr.Ellipsoids3D, {"half_sizes": [g.size], **style}),
+        "cylinder": (rr.Cylinders3D, {"lengths": [2 * sy], "radii": [sx], **style}),
+        # Rerun's capsule runs from its origin along +z; MuJoCo's is centred on the geom.
+        "capsule": (rr.Capsules3D, {"lengths": [2 * sy], "radii": [sx], "translations": [[0, 0, -sy]], **style}),
+        "mesh": (rr.Mesh3D, {"vertex_positions": g.vertices, "triangle_indices": g.faces, "albedo_factor": color}),
+    }
+    archetype, fields = shapes[g.kind]
+    pose = [arrow.rows(entity, _TRANSLATION, [[g.pos]]), arrow.rows(entity, _QUATERNION, [[quat_wxyz_to_xyzw(g.quat)]])]
+    return pose + [arrow.rows(entity, getattr(archetype, f"descriptor_{name}")(), [values]) for name, values in fields.items()]
 
 
 def _group_of(name: str) -> str:
@@ -162,8 +186,7 @@ class RerunLog:
             if per_leg and leg not in self._legs:
                 self._legs.append(leg)
             entity = "/".join(p for p in (base, _esc(leg) if leg else "", suffix) if p)
-            self._static.append(arrow.rows(entity, rr.SeriesLines.descriptor_names(), rr.components.Name,
-                                           np.array([[names[j] for j in columns]])))
+            self._static.append(arrow.rows(entity, rr.SeriesLines.descriptor_names(), [[names[j] for j in columns]]))
             out.append((entity, columns))
         return _Series(out)
 
@@ -202,15 +225,14 @@ class RerunLog:
             if s.t:
                 ns, values = np.concatenate(s.t), np.vstack(s.rows)
                 for entity, columns in s.groups:
-                    add(ns, arrow.rows(entity, _SCALARS, rr.components.Scalar, values[:, columns]))
+                    add(ns, arrow.rows(entity, _SCALARS, values[:, columns]))
                 s.t.clear()
                 s.rows.clear()
         for kind, (t, text) in self._events.items():
             if t:
                 ns, entity = np.array(t, dtype=np.int64), f"events/{kind}"
-                add(ns, arrow.rows(entity, rr.TextLog.descriptor_text(), rr.components.Text, np.array(text)[:, None]))
-                add(ns, arrow.rows(entity, rr.TextLog.descriptor_level(), rr.components.TextLogLevel,
-                                   np.full((len(text), 1), "INFO")))
+                add(ns, arrow.rows(entity, rr.TextLog.descriptor_text(), np.array(text)[:, None]))
+                add(ns, arrow.rows(entity, rr.TextLog.descriptor_level(), np.full((len(text), 1), "INFO")))
                 t.clear()
                 text.clear()
         if self._tf_t:
@@ -218,8 +240,8 @@ class RerunLog:
             pos, quat = body_local_poses(self._tree_model, np.concatenate(self._tf_pos), np.concatenate(self._tf_quat))
             xyzw = quat_wxyz_to_xyzw(quat)
             for b in self._moving:
-                add(ns, arrow.rows(self._paths[b], _TRANSLATION, rr.components.Translation3D, pos[:, b, None]))
-                add(ns, arrow.rows(self._paths[b], _QUATERNION, rr.components.RotationQuat, xyzw[:, b, None]))
+                add(ns, arrow.rows(self._paths[b], _TRANSLATION, pos[:, b, None]))
+                add(ns, arrow.rows(self._paths[b], _QUATERNION, xyzw[:, b, None]))
             self._tf_t.clear()
             self._tf_pos.clear()
             self._tf_quat.clear()
@@ -242,10 +264,8 @@ class RerunLog:
         self._moving = [b for b in range(1, model.nbody) if moving[b]]
         for b in range(1, model.nbody):
             if not moving[b]:
-                self._static += [
-                    arrow.rows(self._paths[b], _TRANSLATION, rr.components.Translation3D, model.body_pos[None, None, b]),
-                    arrow.rows(self._paths[b], _QUATERNION, rr.components.RotationQuat,
-                               quat_wxyz_to_xyzw(model.body_quat[b])[None, None])]
+                self._static += [arrow.rows(self._paths[b], _TRANSLATION, model.body_pos[None, None, b]),
+                                 arrow.rows(self._paths[b], _QUATERNION, quat_wxyz_to_xyzw(model.body_quat[b])[None, None])]
 
     # -- topics -----------------------------------------------------------------------------
     def joints(self, t, names: Sequence[str], position, velocity, effort=None) -> None:
@@ -348,36 +368,7 @@ class RerunLog:
                 # Unnamed or duplicate names stay apart.
                 ent = base if base not in names else f"{base}_{len(names)}"
                 names[ent] = g
-                self._log_geom(ent, g)
-
-    def _log_geom(self, ent: str, g) -> None:
-        color = _rgba8(g.rgba)
-        sx, sy, sz = g.size
-        pose = {"translation": g.pos, "quaternion": quat_wxyz_to_xyzw(g.quat)}
-        solid = rr.components.FillMode.Solid
-        if g.kind == "box":
-            shape = rr.Boxes3D(half_sizes=[g.size], colors=[color], fill_mode=solid)
-        elif g.kind == "plane":
-            if not (sx > 0 and sy > 0):
-                return  # infinite plane: the 3D view's grid stands in for it
-            shape = rr.Boxes3D(half_sizes=[[sx, sy, 5e-4]], centers=[[0, 0, -5e-4]], colors=[color],
-                               fill_mode=solid)
-        elif g.kind == "sphere":
-            shape = rr.Ellipsoids3D(half_sizes=[[sx, sx, sx]], colors=[color], fill_mode=solid)
-        elif g.kind == "ellipsoid":
-            shape = rr.Ellipsoids3D(half_sizes=[g.size], colors=[color], fill_mode=solid)
-        elif g.kind == "cylinder":
-            shape = rr.Cylinders3D(lengths=[2 * sy], radii=[sx], colors=[color], fill_mode=solid)
-        elif g.kind == "capsule":
-            # Rerun's capsule runs from its origin along +z; MuJoCo's is centred on the geom.
-            shape = rr.Capsules3D(lengths=[2 * sy], radii=[sx], translations=[[0, 0, -sy]],
-                                  colors=[color], fill_mode=solid)
-        elif g.kind == "mesh":
-            shape = rr.Mesh3D(vertex_positions=g.vertices, triangle_indices=g.faces,
-                              albedo_factor=color)
-        else:  # pragma: no cover - geoms_of returns only the kinds above
-            return
-        self._static += arrow.archetype_columns(ent, rr.Transform3D(**pose)) + arrow.archetype_columns(ent, shape)
+                self._static += _geom_columns(ent, g)
 
     # -- blueprint --------------------------------------------------------------------------
     def default_blueprint(self) -> rrb.Blueprint:
