@@ -76,6 +76,7 @@ def _module_at(commit: str, path: str, name: str):
 def bench_run() -> None:
     """The main job and the cost of its records: the gait replay bare, with MCAP + Rerun at 100 Hz
     (issue #18: at most 15 % more), and with each writer alone (fastest of rounds run together)."""
+    import contextlib
     import tempfile
 
     from phr_sim import pipeline
@@ -105,6 +106,9 @@ def bench_run() -> None:
 
             def __init__(self):
                 self.sources = Sources()
+
+            def block(self):
+                return contextlib.nullcontext()
 
             def __getattr__(self, name):
                 return lambda *args: None

@@ -157,6 +157,7 @@ class McapLog:
         self._names: dict[str, tuple[str, ...]] = {}
         self._tf: TransformEncoder | None = None
         self._pending: list[tuple[int, int, bytes]] = []
+        self._held = 0
         self.sources = Sources()
         self.messages = 0
         record = None if metadata is None else encode_metadata(metadata)
@@ -205,29 +206,47 @@ class McapLog:
         except (OSError, RuntimeError) as exc:
             raise RecordError(f"cannot write {self.path}", hint=str(exc)) from None
 
+    @contextlib.contextmanager
+    def block(self) -> Iterator[None]:
+        """Within it, nothing goes to the file: the calls of a block of frames (topic after topic,
+        see :class:`phr_sim.records.recorder.TwinRecorder`) are written together at its end, in
+        time order, and the file flushed."""
+        self._held += 1
+        try:
+            yield
+        finally:
+            self._held -= 1
+            if not self._held and self._pending and not self.closed:
+                with critical(), self._io():
+                    self._next_flush_ns = self._write_pending() + self._flush_every_ns
+                    self._writer.flush()
+
     def _add(self, topic: str, ns: np.ndarray, payloads: list[bytes]) -> None:
         """Queue the messages ``payloads`` of ``topic`` at times ``ns``; when the first reaches the
-        flush interval, what was queued before goes to the file and the file is flushed."""
+        flush interval (outside a :meth:`block`), what was queued before goes to the file and the
+        file is flushed."""
         if not len(payloads):
             return
         with critical(), self._io():
             first = int(ns[0])
             if self._next_flush_ns is None:
                 self._next_flush_ns = first + self._flush_every_ns
-            elif first >= self._next_flush_ns:
+            elif first >= self._next_flush_ns and not self._held:
                 self._write_pending()
                 self._writer.flush()
                 self._next_flush_ns = first + self._flush_every_ns
             self._pending.extend(zip(np.asarray(ns).tolist(), itertools.repeat(self._order[topic]), payloads))
             self._last_ns[topic] = int(ns[-1])
 
-    def _write_pending(self) -> None:
+    def _write_pending(self) -> int:
+        """The queued messages to the file in time order; the time of the last (ns), 0 if none."""
         pending, self._pending = self._pending, []
         pending.sort(key=lambda m: (m[0], m[1]))  # stable: one topic's messages at one instant keep their order
         channels = self._channels
         for ns, order, data in pending:
             channels[order].log(data, ns, None)
         self.messages += len(pending)
+        return pending[-1][0] if pending else 0
 
     def _check_names(self, topic: str, names) -> tuple[str, ...]:
         """``names`` as given first on ``topic``; a different list is refused."""

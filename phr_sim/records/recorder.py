@@ -3,6 +3,7 @@ records of a block of frames are computed from them at once and fanned out to MC
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -139,10 +140,12 @@ class TwinRecorder:
             self._block_end = t + self.block_s
 
     def flush(self) -> None:
-        """Turn the frames so far into records and write them to every log."""
+        """Turn the frames so far into records and write them to every log, one block each."""
         if self._frames is None or not self._frames.n:
             return
-        with critical():
+        with critical(), contextlib.ExitStack() as blocks:
+            for log in self.logs:
+                blocks.enter_context(log.block())
             self._write(self._frames.take())
 
     def _write(self, f: dict[str, np.ndarray]) -> None:

@@ -27,8 +27,9 @@ We write our own geom logging instead of using ``rerun-loader-mjcf``: see docs/r
 
 from __future__ import annotations
 
+import contextlib
 import os
-from typing import Iterable, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 import rerun as rr
@@ -134,6 +135,7 @@ class RerunLog:
         self.closed = False
         self._flush_every_ns = max(1, time_ns(flush_every_s))
         self._next_flush_ns: int | None = None
+        self._last_tick_ns: int | None = None
         self._pending = 0
         self._blueprint = blueprint
         self._blueprint_sent = False
@@ -146,6 +148,7 @@ class RerunLog:
         self._tf_quat: list[np.ndarray] = []
         self._last_ns: dict[str, int] = {}
         self.sources = Sources()
+        self._held = 0
         self._static: list[arrow.Column] = []
         with critical():
             self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
@@ -200,11 +203,25 @@ class RerunLog:
 
     _MAX_PENDING = 20_000  # calls: bounds the buffer whatever the time step
 
+    @contextlib.contextmanager
+    def block(self) -> Iterator[None]:
+        """Within it, nothing is sent: a flush that falls due waits for its end (the calls of a
+        block of frames go out together, as :meth:`phr_sim.records.McapLog.block` writes them)."""
+        self._held += 1
+        try:
+            yield
+        finally:
+            self._held -= 1
+            if not self._held and not self.closed:
+                self._tick(np.zeros(0, dtype=np.int64))
+
     def _tick(self, ns: np.ndarray) -> None:
         self._pending += len(ns)
-        if not ns.size:
+        if ns.size:
+            self._last_tick_ns = int(ns[-1])
+        if self._held or self._last_tick_ns is None:
             return
-        last = int(ns[-1])
+        last = self._last_tick_ns
         if self._next_flush_ns is None:
             self._next_flush_ns = last + self._flush_every_ns
         elif last >= self._next_flush_ns or self._pending >= self._MAX_PENDING:
