@@ -115,6 +115,8 @@ class TwinRecorder:
         self._scene_t = t
 
     def frame(self, t, twin, pneumatics, prediction) -> None:
+        """Keep frame ``t`` (the replay's time; ``offset_s`` is added) of ``twin`` and its chambers,
+        and ``prediction`` (joint: (angle, rate)); a frame at or before the last is ignored."""
         t_local, t = t, t + self.offset_s
         if t <= self.last_t:
             return

@@ -16,10 +16,11 @@ Written to a file only (no viewer is spawned, nothing goes over the network); op
 - ``events/stages`` and ``events/valves``: ``TextLog`` of each stage's start and end and of
   every valve command change.
 
-Everything runs on the ``sim_time`` timeline (a duration, nanosecond exact). Time series, events
-and body transforms are buffered and sent with ``send_columns`` every ``flush_every_s`` of
-simulation time and on close (one call per entity and flush, not one ``log`` per value); a
-default blueprint (3D view and events, a tab per leg, trunk and gas) is sent with the first
+Everything runs on the ``sim_time`` timeline (a duration, nanosecond exact). Time series, events,
+body transforms and the static rows (geoms, fixed bodies, series names) are buffered and sent
+every ``flush_every_s`` of simulation time and on close as Arrow record batches, one for the
+static rows and one per time axis (:mod:`phr_sim.records.arrow`: a chunk per entity, as
+``send_columns`` makes them, without a call per entity); a default blueprint (3D view and events, a tab per leg, trunk and gas) is sent with the first
 flush. Method names match :class:`phr_sim.records.McapLog`, so a caller can fan out to both.
 
 We write our own geom logging instead of using ``rerun-loader-mjcf``: see docs/records.md.
