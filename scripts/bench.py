@@ -76,12 +76,14 @@ def _module_at(commit: str, path: str, name: str):
 def bench_run() -> None:
     """The main job and the cost of its records: the gait replay bare, with MCAP + Rerun at 100 Hz
     (issue #18: at most 15 % more), and with each writer alone (fastest of rounds run together)."""
+    import contextlib
     import tempfile
 
     from phr_sim import pipeline
     from phr_sim.gait import layout
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.records import McapLog, RerunLog
+    from phr_sim.records.common import Sources
     from phr_sim.records.recorder import TwinRecorder
     from phr_sim.twin import walk as twin_walk
 
@@ -101,6 +103,12 @@ def bench_run() -> None:
 
         class Discard:
             """A log that keeps nothing: what the recorder and the prediction cost by themselves."""
+
+            def __init__(self):
+                self.sources = Sources()
+
+            def block(self):
+                return contextlib.nullcontext()
 
             def __getattr__(self, name):
                 return lambda *args: None

@@ -16,10 +16,11 @@ Written to a file only (no viewer is spawned, nothing goes over the network); op
 - ``events/stages`` and ``events/valves``: ``TextLog`` of each stage's start and end and of
   every valve command change.
 
-Everything runs on the ``sim_time`` timeline (a duration, nanosecond exact). Time series, events
-and body transforms are buffered and sent with ``send_columns`` every ``flush_every_s`` of
-simulation time and on close (one call per entity and flush, not one ``log`` per value); a
-default blueprint (3D view and events, a tab per leg, trunk and gas) is sent with the first
+Everything runs on the ``sim_time`` timeline (a duration, nanosecond exact). Time series, events,
+body transforms and the static rows (geoms, fixed bodies, series names) are buffered and sent
+every ``flush_every_s`` of simulation time and on close as Arrow record batches, one for the
+static rows and one per time axis (:mod:`phr_sim.records.arrow`: a chunk per entity, as
+``send_columns`` makes them, without a call per entity); a default blueprint (3D view and events, a tab per leg, trunk and gas) is sent with the first
 flush. Method names match :class:`phr_sim.records.McapLog`, so a caller can fan out to both.
 
 We write our own geom logging instead of using ``rerun-loader-mjcf``: see docs/records.md.
@@ -27,8 +28,9 @@ We write our own geom logging instead of using ``rerun-loader-mjcf``: see docs/r
 
 from __future__ import annotations
 
+import contextlib
 import os
-from typing import Iterable, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 import rerun as rr
@@ -36,13 +38,17 @@ import rerun.blueprint as rrb
 
 from phr_sim.errors import RecordError
 from phr_sim.outputs import check_writable
+from phr_sim.records import arrow
 from phr_sim.records.common import (
+    Sources,
     body_local_poses,
     body_names,
     checked_time_ns,
+    checked_times_ns,
     critical,
     moving_bodies,
     quat_wxyz_to_xyzw,
+    rows_of,
     time_ns,
 )
 from phr_sim.records.scene import geoms_of
@@ -50,6 +56,10 @@ from phr_sim.records.scene import geoms_of
 __all__ = ["RerunLog", "TIMELINE", "body_paths"]
 
 TIMELINE = "sim_time"
+_SCALARS = rr.Scalars.descriptor_scalars()
+_TRANSLATION = rr.Transform3D.descriptor_translation()
+_QUATERNION = rr.Transform3D.descriptor_quaternion()
+_SOLID = rr.components.FillModeBatch(rr.components.FillMode.Solid).as_arrow_array()[0].as_py()
 
 
 def _esc(name: str) -> str:
@@ -70,18 +80,42 @@ def _rgba8(rgba) -> np.ndarray:
     return np.clip(np.round(np.asarray(rgba, dtype=float) * 255.0), 0, 255).astype(np.uint8)
 
 
+def _geom_columns(entity: str, g) -> list[arrow.Column]:
+    """One geom's static columns: its pose (``Transform3D``) and its shape, as the archetype
+    of its kind writes them (an infinite plane has none: the 3D view's grid stands in for it)."""
+    sx, sy, sz = g.size
+    color = [int.from_bytes(_rgba8(g.rgba).tobytes(), "big")]  # Rerun's colour: 0xRRGGBBAA
+    style = {"colors": color, "fill_mode": [_SOLID]}
+    if g.kind == "plane" and not (sx > 0 and sy > 0):
+        return []
+    shapes = {
+        "box": (rr.Boxes3D, {"half_sizes": [g.size], **style}),
+        "plane": (rr.Boxes3D, {"half_sizes": [[sx, sy, 5e-4]], "centers": [[0, 0, -5e-4]], **style}),
+        "sphere": (rr.Ellipsoids3D, {"half_sizes": [[sx, sx, sx]], **style}),
+        "ellipsoid": (rr.Ellipsoids3D, {"half_sizes": [g.size], **style}),
+        "cylinder": (rr.Cylinders3D, {"lengths": [2 * sy], "radii": [sx], **style}),
+        # Rerun's capsule runs from its origin along +z; MuJoCo's is centred on the geom.
+        "capsule": (rr.Capsules3D, {"lengths": [2 * sy], "radii": [sx], "translations": [[0, 0, -sy]], **style}),
+        "mesh": (rr.Mesh3D, {"vertex_positions": g.vertices, "triangle_indices": g.faces, "albedo_factor": color}),
+    }
+    archetype, fields = shapes[g.kind]
+    pose = [arrow.rows(entity, _TRANSLATION, [[g.pos]]), arrow.rows(entity, _QUATERNION, [[quat_wxyz_to_xyzw(g.quat)]])]
+    return pose + [arrow.rows(entity, getattr(archetype, f"descriptor_{name}")(), [values]) for name, values in fields.items()]
+
+
 def _group_of(name: str) -> str:
     """Plot group of a joint or chamber: its leg prefix (``lf_thigh_cap`` -> ``lf``)."""
     return name.split("_", 1)[0] if "_" in name else "other"
 
 
 class _Series:
-    """A buffered scalar time series: one row per call, plotted as one entity per group of columns."""
+    """A buffered scalar time series: a block of rows per call, plotted as one entity per group of
+    columns."""
 
     def __init__(self, groups: list[tuple[str, list[int]]]):
         self.groups = groups        # (entity, the columns of the row it plots)
         self.width = sum(len(c) for _, c in groups)
-        self.t: list[int] = []
+        self.t: list[np.ndarray] = []
         self.rows: list[np.ndarray] = []
 
 
@@ -90,8 +124,10 @@ class RerunLog:
 
     ``model`` (an ``mujoco.MjModel``), when given, logs the scene at once. ``recording_id``
     fixes the recording's id (default: a random one, Rerun's choice). Times ``t`` are
-    simulation seconds. What is buffered goes to the file every ``flush_every_s`` of
-    simulation time and on :meth:`close`; a killed process loses the rest.
+    simulation seconds; the per-frame topics take one time or a strictly increasing 1-D array of
+    times with one row of each array per time, as :class:`phr_sim.records.McapLog` does. What is
+    buffered goes to the file every ``flush_every_s`` of simulation time and on :meth:`close`
+    (first what its :attr:`sources` hold); a killed process loses the rest.
     """
 
     def __init__(self, path: str | os.PathLike, model=None, *, application_id: str = "phr_sim",
@@ -100,6 +136,7 @@ class RerunLog:
         self.closed = False
         self._flush_every_ns = max(1, time_ns(flush_every_s))
         self._next_flush_ns: int | None = None
+        self._last_tick_ns: int | None = None
         self._pending = 0
         self._blueprint = blueprint
         self._blueprint_sent = False
@@ -107,10 +144,13 @@ class RerunLog:
         self._legs: list[str] = []
         self._events: dict[str, tuple[list[int], list[str]]] = {"stages": ([], []), "valves": ([], [])}
         self._tree_model = None
-        self._tf_t: list[int] = []
+        self._tf_t: list[np.ndarray] = []
         self._tf_pos: list[np.ndarray] = []
         self._tf_quat: list[np.ndarray] = []
         self._last_ns: dict[str, int] = {}
+        self.sources = Sources()
+        self._held = 0
+        self._static: list[arrow.Column] = []
         with critical():
             self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
             # No wall clock and no log counter on our static rows: the only timeline is sim_time.
@@ -132,9 +172,10 @@ class RerunLog:
         self.close()
 
     # -- plumbing ---------------------------------------------------------------------------
-    def _check_time(self, what: str, t: float) -> int:
-        ns = checked_time_ns(self, what, t)
-        self._last_ns[what] = ns
+    def _check_times(self, what: str, t) -> np.ndarray:
+        ns = checked_times_ns(self, what, t)
+        if ns.size:
+            self._last_ns[what] = int(ns[-1])
         return ns
 
     def _declare(self, base: str, names: Sequence[str], suffix: str = "", per_leg: bool = True) -> _Series:
@@ -149,60 +190,81 @@ class RerunLog:
             if per_leg and leg not in self._legs:
                 self._legs.append(leg)
             entity = "/".join(p for p in (base, _esc(leg) if leg else "", suffix) if p)
-            self.rec.log(entity, rr.SeriesLines(names=[names[j] for j in columns]), static=True)
+            self._static.append(arrow.rows(entity, rr.SeriesLines.descriptor_names(), [[names[j] for j in columns]]))
             out.append((entity, columns))
         return _Series(out)
 
-    def _push(self, key: tuple, make, ns: int, values) -> None:
-        """Buffer one row of the series ``key``; ``make()`` declares it on first use."""
+    def _push(self, key: tuple, make, ns: np.ndarray, values) -> None:
+        """Buffer rows of the series ``key``, one per time of ``ns``; ``make()`` declares it on first use."""
         series = self._series.get(key)
         if series is None:
             series = self._series[key] = make()
-        row = np.asarray(values, dtype=float).reshape(-1)
-        if row.shape[0] != series.width:
-            raise RecordError(f"{key[0]} has the wrong length", value=row.shape[0], allowed=series.width)
         series.t.append(ns)
-        series.rows.append(row)
+        series.rows.append(rows_of(values, len(ns), series.width, key[0]))
 
     _MAX_PENDING = 20_000  # calls: bounds the buffer whatever the time step
 
-    def _tick(self, ns: int) -> None:
-        self._pending += 1
-        if self._next_flush_ns is None:
-            self._next_flush_ns = ns + self._flush_every_ns
-        elif ns >= self._next_flush_ns or self._pending >= self._MAX_PENDING:
-            self._flush()
-            self._next_flush_ns = ns + self._flush_every_ns
+    @contextlib.contextmanager
+    def block(self) -> Iterator[None]:
+        """Within it, nothing is sent: a flush that falls due waits for its end (the calls of a
+        block of frames go out together, as :meth:`phr_sim.records.McapLog.block` writes them)."""
+        self._held += 1
+        try:
+            yield
+        finally:
+            self._held -= 1
+            if not self._held and not self.closed:
+                self._tick(np.zeros(0, dtype=np.int64))
 
-    @staticmethod
-    def _time_column(t: list[int]) -> rr.TimeColumn:
-        return rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=np.int64).astype("timedelta64[ns]"))
+    def _tick(self, ns: np.ndarray) -> None:
+        self._pending += len(ns)
+        if ns.size:
+            self._last_tick_ns = int(ns[-1])
+        if self._held or self._last_tick_ns is None:
+            return
+        last = self._last_tick_ns
+        if self._next_flush_ns is None:
+            self._next_flush_ns = last + self._flush_every_ns
+        elif last >= self._next_flush_ns or self._pending >= self._MAX_PENDING:
+            self._flush()
+            self._next_flush_ns = last + self._flush_every_ns
 
     def _flush(self) -> None:
+        """Everything buffered as record batches (:mod:`phr_sim.records.arrow`): the static rows
+        in one, the time series, transforms and events in one per time axis."""
+        arrow.send(self.rec, self._static)
+        self._static = []
+        blocks: dict[bytes, tuple[np.ndarray, list[arrow.Column]]] = {}
+
+        def add(ns: np.ndarray, column: arrow.Column) -> None:
+            blocks.setdefault(ns.tobytes(), (ns, []))[1].append(column)
+
         for s in self._series.values():
             if s.t:
-                tc, values = self._time_column(s.t), np.vstack(s.rows)
+                ns, values = np.concatenate(s.t), np.vstack(s.rows)
                 for entity, columns in s.groups:
-                    self.rec.send_columns(entity, indexes=[tc], columns=rr.Scalars.columns(scalars=values[:, columns]))
+                    add(ns, arrow.rows(entity, _SCALARS, values[:, columns]))
                 s.t.clear()
                 s.rows.clear()
         for kind, (t, text) in self._events.items():
             if t:
-                self.rec.send_columns(f"events/{kind}", indexes=[self._time_column(t)],
-                                      columns=rr.TextLog.columns(text=text, level=["INFO"] * len(text)))
+                ns, entity = np.array(t, dtype=np.int64), f"events/{kind}"
+                add(ns, arrow.rows(entity, rr.TextLog.descriptor_text(), np.array(text)[:, None]))
+                add(ns, arrow.rows(entity, rr.TextLog.descriptor_level(), np.full((len(text), 1), "INFO")))
                 t.clear()
                 text.clear()
         if self._tf_t:
-            model = self._tree_model
-            pos, quat = body_local_poses(model, np.stack(self._tf_pos), np.stack(self._tf_quat))
+            ns = np.concatenate(self._tf_t)
+            pos, quat = body_local_poses(self._tree_model, np.concatenate(self._tf_pos), np.concatenate(self._tf_quat))
             xyzw = quat_wxyz_to_xyzw(quat)
-            tc = self._time_column(self._tf_t)
             for b in self._moving:
-                self.rec.send_columns(self._paths[b], indexes=[tc], columns=rr.Transform3D.columns(
-                    translation=pos[:, b], quaternion=xyzw[:, b]))
+                add(ns, arrow.rows(self._paths[b], _TRANSLATION, pos[:, b, None]))
+                add(ns, arrow.rows(self._paths[b], _QUATERNION, xyzw[:, b, None]))
             self._tf_t.clear()
             self._tf_pos.clear()
             self._tf_quat.clear()
+        for ns, columns in blocks.values():
+            arrow.send(self.rec, columns, ns, TIMELINE)
         if self._blueprint and not self._blueprint_sent:
             self.rec.send_blueprint(self.default_blueprint(), make_active=True, make_default=True)
             self._blueprint_sent = True
@@ -220,64 +282,69 @@ class RerunLog:
         self._moving = [b for b in range(1, model.nbody) if moving[b]]
         for b in range(1, model.nbody):
             if not moving[b]:
-                self.rec.log(self._paths[b], rr.Transform3D(
-                    translation=model.body_pos[b], quaternion=quat_wxyz_to_xyzw(model.body_quat[b])),
-                    static=True)
+                self._static += [arrow.rows(self._paths[b], _TRANSLATION, model.body_pos[None, None, b]),
+                                 arrow.rows(self._paths[b], _QUATERNION, quat_wxyz_to_xyzw(model.body_quat[b])[None, None])]
 
     # -- topics -----------------------------------------------------------------------------
-    def joints(self, t: float, names: Sequence[str], position, velocity, effort=None) -> None:
+    def joints(self, t, names: Sequence[str], position, velocity, effort=None) -> None:
         """Twin joint angles [rad] and rates [rad/s], per leg (the effort goes to the MCAP only)."""
         with critical():
-            ns = self._check_time("joints", t)
+            ns = self._check_times("joints", t)
             key = tuple(names)
             self._push(("joints", key), lambda: self._declare("plots/joint_rad", names, "twin"), ns, position)
             self._push(("joint rates", key), lambda: self._declare("plots/joint_rate_rad_s", names), ns, velocity)
             self._tick(ns)
 
-    def prediction(self, t: float, names: Sequence[str], position, velocity=None) -> None:
+    def prediction(self, t, names: Sequence[str], position, velocity=None) -> None:
         """The optimiser's predicted joint angles [rad], plotted beside the twin's."""
         with critical():
-            ns = self._check_time("prediction", t)
+            ns = self._check_times("prediction", t)
             self._push(("prediction", tuple(names)), lambda: self._declare("plots/joint_rad", names, "prediction"),
                        ns, position)
             self._tick(ns)
 
-    def cylinders(self, t: float, names: Sequence[str], length, velocity, force,
+    def cylinders(self, t, names: Sequence[str], length, velocity, force,
                   command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803
         """Per leg: chamber pressures (measured and commanded) [Pa], actuator forces [N], cylinder
         lengths [m] and gas drawn [kg]; and the gas drawn by all chambers together."""
         with critical():
-            ns = self._check_time("cylinders", t)
+            ns = self._check_times("cylinders", t)
             key = tuple(names)
-            gas = np.asarray(gas_kg, dtype=float)
+            gas = rows_of(gas_kg, len(ns), len(key), "gas")
             self._push(("pressure", key), lambda: self._declare("plots/pressure_Pa", names, "measured"), ns, pressure_Pa)
             self._push(("command", key), lambda: self._declare("plots/pressure_Pa", names, "command"), ns, command_Pa)
             self._push(("force", key), lambda: self._declare("plots/force_N", names), ns, force)
             self._push(("length", key), lambda: self._declare("plots/length_m", names), ns, length)
             self._push(("gas", key), lambda: self._declare("plots/gas_kg", names), ns, gas)
             self._push(("gas total",), lambda: self._declare("plots/gas_kg", ["total"], "total", per_leg=False),
-                       ns, [gas.sum()])
+                       ns, gas.sum(axis=1, keepdims=True))
             self._tick(ns)
 
-    def trunk(self, t: float, position, quat_wxyz=None, linvel=None, angvel=None) -> None:
+    def trunk(self, t, position, quat_wxyz=None, linvel=None, angvel=None) -> None:
         """Trunk position x, y, z [m] and speed [m/s] (its pose is in the body transforms)."""
         with critical():
-            ns = self._check_time("trunk", t)
-            v = np.asarray(linvel, dtype=float)
+            ns = self._check_times("trunk", t)
+            v = rows_of(linvel, len(ns), 3, "trunk linear velocity")
             self._push(("trunk",), lambda: self._declare("plots/trunk/position_m", list("xyz"), per_leg=False),
                        ns, position)
             self._push(("speed",), lambda: self._declare("plots/trunk/speed_m_s", ["speed", "horizontal"], per_leg=False),
-                       ns, [np.linalg.norm(v), np.hypot(v[0], v[1])])
+                       ns, np.column_stack([np.sqrt(np.vecdot(v, v)), np.hypot(v[:, 0], v[:, 1])]))  # vecdot: as norm of one row
             self._tick(ns)
 
     def transforms(self, t: float, model, data) -> None:
-        """Body poses relative to their parents, for the bodies that can move."""
+        """Body poses relative to their parents, for the bodies that can move, from ``data``."""
+        self.body_poses(t, model, data.xpos, data.xquat)
+
+    def body_poses(self, t, model, xpos, xquat) -> None:
+        """:meth:`transforms` from world poses as ``MjData`` holds them, ``xpos`` (nbody, 3) and
+        ``xquat`` (nbody, 4), or (n, nbody, 3) and (n, nbody, 4) for n times."""
         with critical():
-            ns = self._check_time("transforms", t)
+            ns = self._check_times("transforms", t)
             self._ensure_tree(model)
+            n, nbody = len(ns), model.nbody
             self._tf_t.append(ns)
-            self._tf_pos.append(np.array(data.xpos, dtype=float))
-            self._tf_quat.append(np.array(data.xquat, dtype=float))
+            self._tf_pos.append(rows_of(np.reshape(xpos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3))
+            self._tf_quat.append(rows_of(np.reshape(xquat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4))
             self._tick(ns)
 
     def _event(self, kind: str, t: float, text: str) -> None:
@@ -299,7 +366,8 @@ class RerunLog:
     def image(self, t: float, rgb: np.ndarray) -> None:
         """A rendered frame (``height x width x 3`` uint8) on ``camera/video`` at ``t``, JPEG-compressed
         (:class:`phr_sim.twin.render.VideoRecorder`'s ``also``: the video's frames in the recording)."""
-        ns = self._check_time("camera/video", t)
+        ns = checked_time_ns(self, "camera/video", t)
+        self._last_ns["camera/video"] = ns
         with critical():
             if self.closed:
                 raise RecordError(f"{self.path} is closed; cannot log camera/video")
@@ -318,36 +386,7 @@ class RerunLog:
                 # Unnamed or duplicate names stay apart.
                 ent = base if base not in names else f"{base}_{len(names)}"
                 names[ent] = g
-                self._log_geom(ent, g)
-
-    def _log_geom(self, ent: str, g) -> None:
-        color = _rgba8(g.rgba)
-        sx, sy, sz = g.size
-        pose = {"translation": g.pos, "quaternion": quat_wxyz_to_xyzw(g.quat)}
-        solid = rr.components.FillMode.Solid
-        if g.kind == "box":
-            shape = rr.Boxes3D(half_sizes=[g.size], colors=[color], fill_mode=solid)
-        elif g.kind == "plane":
-            if not (sx > 0 and sy > 0):
-                return  # infinite plane: the 3D view's grid stands in for it
-            shape = rr.Boxes3D(half_sizes=[[sx, sy, 5e-4]], centers=[[0, 0, -5e-4]], colors=[color],
-                               fill_mode=solid)
-        elif g.kind == "sphere":
-            shape = rr.Ellipsoids3D(half_sizes=[[sx, sx, sx]], colors=[color], fill_mode=solid)
-        elif g.kind == "ellipsoid":
-            shape = rr.Ellipsoids3D(half_sizes=[g.size], colors=[color], fill_mode=solid)
-        elif g.kind == "cylinder":
-            shape = rr.Cylinders3D(lengths=[2 * sy], radii=[sx], colors=[color], fill_mode=solid)
-        elif g.kind == "capsule":
-            # Rerun's capsule runs from its origin along +z; MuJoCo's is centred on the geom.
-            shape = rr.Capsules3D(lengths=[2 * sy], radii=[sx], translations=[[0, 0, -sy]],
-                                  colors=[color], fill_mode=solid)
-        elif g.kind == "mesh":
-            shape = rr.Mesh3D(vertex_positions=g.vertices, triangle_indices=g.faces,
-                              albedo_factor=color)
-        else:  # pragma: no cover - geoms_of returns only the kinds above
-            return
-        self.rec.log(ent, rr.Transform3D(**pose), shape, static=True)
+                self._static += _geom_columns(ent, g)
 
     # -- blueprint --------------------------------------------------------------------------
     def default_blueprint(self) -> rrb.Blueprint:
@@ -378,16 +417,24 @@ class RerunLog:
 
     # -- end --------------------------------------------------------------------------------
     def flush(self) -> None:
-        """Send what is buffered to the file now."""
+        """Send what the sources and the buffers hold to the file now."""
         if not self.closed:
+            self.sources.drain()
             with critical():
                 self._flush()
                 self.rec.flush()
 
     def close(self) -> None:
-        """Send what is buffered, write the file's footer and close it; idempotent."""
+        """Send what the sources and the buffers hold, write the file's footer and close it;
+        idempotent."""
         if self.closed:
             return
+        try:
+            self.sources.drain()
+        finally:
+            self._finish()
+
+    def _finish(self) -> None:
         with critical():
             self.closed = True
             try:
