@@ -39,6 +39,7 @@ from phr_sim.pneumatics import chamber as pneumatics_chamber
 from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.robot import actions, statics
 from phr_sim.twin import walk as twin_walk
+from phr_sim.twin import loop as twin_loop
 from phr_sim.twin.loop import Recorder
 
 STEPS_RANGE = (1, 1000)
@@ -64,6 +65,7 @@ class _Frames:
 
     def __init__(self, inner=None, m0_kg: float = 0.0, floors_kg: dict | None = None, step_s: float = math.inf):
         self.inner = inner
+        self.positions_only = inner is None or not twin_loop.needs_forward(inner)  # reads the trunk's pose alone
         self.step_s = step_s
         self.t, self.pos, self.quat, self.ext, self.drawn, self.pushed = [], [], [], [], [], []
         self.bottle_kg = m0_kg

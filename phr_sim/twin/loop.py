@@ -18,9 +18,18 @@ from phr_sim.twin.twin import Twin
 
 
 class Recorder(Protocol):
-    """What a replay calls once per frame (e.g. an MCAP or Rerun writer, or a list)."""
+    """What a replay calls once per frame (e.g. an MCAP or Rerun writer, or a list).
+
+    :func:`run` hands it the twin after ``mj_forward`` (its forces and contacts of that instant may
+    be read from ``twin.data`` directly), unless the recorder has an attribute ``positions_only``
+    that is true: it then reads positions through the twin's readings alone (:func:`needs_forward`)."""
 
     def frame(self, t: float, twin: Twin, pneumatics: Pneumatics, prediction: dict[str, tuple[float, float]]) -> None: ...
+
+
+def needs_forward(recorder: Recorder) -> bool:
+    """Does ``recorder`` read what ``mj_forward`` derives (no true ``positions_only`` attribute)?"""
+    return not getattr(recorder, "positions_only", False)
 
 
 class FanOut:
@@ -28,6 +37,7 @@ class FanOut:
 
     def __init__(self, *recorders: Recorder | None):
         self.recorders = [r for r in recorders if r is not None]
+        self.positions_only = not any(needs_forward(r) for r in self.recorders)
 
     def frame(self, t, twin, pneumatics, prediction) -> None:
         for r in self.recorders:
@@ -38,7 +48,8 @@ def run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: 
          recorder: Recorder | None, predict: Callable[[float], dict] | None, stop: Callable[[], bool] | None = None,
          on_frame: Callable[[float], None] | None = None) -> None:
     """Step chambers and physics for ``duration``: ``on_step`` after every physics step; every
-    :data:`FRAME_S`, ``on_frame``, the watchdog, the recorder, then ``stop`` (which ends the run).
+    :data:`FRAME_S`, ``on_frame``, the watchdog, the recorder (after ``mj_forward`` where it
+    :func:`needs_forward`), then ``stop`` (which ends the run).
 
     Without ``on_step``, the physics steps from one frame to the next are taken in one compiled
     call where the chamber bank allows it (:meth:`Pneumatics.advance`), else one by one."""
@@ -46,6 +57,7 @@ def run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: 
     steps = int(math.ceil(duration / dt - 1e-6))
     every = max(1, int(round(FRAME_S / dt)))
     native = on_step is None and pn.native
+    forward = recorder is not None and needs_forward(recorder)
     k = 0
     while k < steps:
         count = min(every - k % every, steps - k)  # to the next frame
@@ -64,6 +76,8 @@ def run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: 
                 on_frame(t)
             watchdog(twin)
             if recorder is not None:
+                if forward:
+                    twin.forward()
                 recorder.frame(t, twin, pn, predict(t) if predict else {})
             if stop is not None and stop():
                 break
@@ -82,8 +96,7 @@ def check_actuators(program: Program, twin: Twin) -> None:
 def watchdog(twin: Twin) -> None:
     """:class:`UnstableSimulation` when a cylinder's loop opens beyond :data:`PIN_LIMIT_M` or the
     trunk is below the ground; NaN and MuJoCo's warnings are caught by :meth:`Twin.step`."""
-    errors = twin.pin_errors()
-    name, worst = max(errors.items(), key=lambda kv: kv[1])
+    name, worst = twin.worst_pin()
     if not worst <= PIN_LIMIT_M:
         raise UnstableSimulation(f"the loop of cylinder {name} opened at t = {twin.time:.4f} s", value=f"{worst * 1e3:.3g} mm",
                                  allowed=f"<= {PIN_LIMIT_M * 1e3:g} mm", hint="soften the stops or lower the pressures")

@@ -9,9 +9,12 @@ Pressures are gauge, in Pa, per actuator ``{leg}_{joint}_{cap|rod}``. With ``lag
 follows the command with the valve's first-order lag (MuJoCo activation); with ``lag=False`` the
 command *is* the chamber pressure, for a valve/chamber model that computes it itself.
 
-Readings are of the current state: after :meth:`Twin.step` the derived quantities (site positions,
-forces, contacts) are recomputed on the first read (one ``mj_forward``), so positions and the
-forces that go with them always belong to the same instant. Nothing here prints or writes files.
+Readings are of the current state: after :meth:`Twin.step` the derived quantities are recomputed
+on the first read, so positions and the forces that go with them always belong to the same
+instant: forces and contacts by one ``mj_forward``, a reading of positions alone (the trunk's
+pose, the feet, the pins) by ``mj_kinematics``, a fifteenth of its cost, unless ``mj_forward``
+has already run for that state. Neither changes what the next ``mj_step`` computes (it reads the
+state alone). Nothing here prints or writes files.
 """
 
 from __future__ import annotations
@@ -34,6 +37,10 @@ _WATCHED = tuple(int(w) for w in (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWAR
 
 
 _WATCHED_INDEX = np.array(_WATCHED)
+
+#: How much of the state's derived quantities are current (:attr:`Twin._fresh`): none, the
+#: positions of bodies and sites (``mj_kinematics``), everything (``mj_forward``).
+_STALE, _POSED, _FORWARD = 0, 1, 2
 
 
 class Twin:
@@ -88,7 +95,7 @@ class Twin:
         self.root_qvel = self.qvel_adr.get("root")
         self._slide_v = [self.qvel_adr.get(f"root_{axis}") for axis in "xyz"]  # the stance rig's trunk
         self._p_max = self.params.valve.p_max_Pa
-        self._fresh = False
+        self._fresh = _STALE
         self.reset()
 
     # ----- state -----
@@ -115,15 +122,22 @@ class Twin:
                 raise ParameterError("unknown keyframe", value=keyframe, allowed="home")
             mujoco.mj_resetDataKeyframe(m, d, kid)
         d.eq_active[:] = m.eq_active0
-        self._fresh = False
+        self._fresh = _STALE
         self._warn0 = self._warnings()
 
     def forward(self, force: bool = False) -> None:
         """Recompute everything derived from the state (``mj_forward``) if it changed through this
         class; ``force=True`` after writing to :attr:`data` directly."""
-        if force or not self._fresh:
+        if force or self._fresh < _FORWARD:
             mujoco.mj_forward(self.model, self.data)
-            self._fresh = True
+            self._fresh = _FORWARD
+
+    def kinematics(self) -> None:
+        """Recompute the positions and orientations of bodies and sites (``mj_kinematics``) if they
+        are stale: what the readings of positions alone need."""
+        if self._fresh < _POSED:
+            mujoco.mj_kinematics(self.model, self.data)
+            self._fresh = _POSED
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps; :class:`UnstableSimulation` on NaN or a MuJoCo warning.
@@ -141,7 +155,7 @@ class Twin:
         code calling ``mj_step``): derived quantities are stale; :class:`UnstableSimulation` if
         time did not advance by ``n`` steps or MuJoCo warned (see :meth:`step`)."""
         d = self.data
-        self._fresh = False
+        self._fresh = _STALE
         if abs(d.time - t0 - n * self.model.opt.timestep) > 0.5 * self.model.opt.timestep or self._warnings() != self._warn0:
             raise UnstableSimulation(
                 "the MuJoCo simulation went unstable",
@@ -197,7 +211,7 @@ class Twin:
                 if not (-1e-9 <= value <= self._p_max * (1 + 1e-12)):
                     raise ParameterError(f"pressure of {act} out of range", value=value, allowed=f"[0, {self._p_max:g}] Pa")
                 ctrl[self.actuator_index[act]] = min(max(value, 0.0), self._p_max)
-        self._fresh = False
+        self._fresh = _STALE
 
     def pressures(self) -> dict[str, float]:
         """The commanded pressures (``ctrl``), Pa."""
@@ -221,14 +235,14 @@ class Twin:
         target = float(self.data.qpos[adr]) if value is None else float(value)
         self.model.eq_data[eq, 0] = target - float(self.model.qpos0[adr])
         self.data.eq_active[eq] = 1
-        self._fresh = False
+        self._fresh = _STALE
 
     def unlock(self, joint: str | None = None) -> None:
         """Release the lock of ``joint``, or all locks."""
         for name, eq in self._eq.items():
             if name.endswith("_lock") and (joint is None or name == f"{joint}_lock"):
                 self.data.eq_active[eq] = 0
-        self._fresh = False
+        self._fresh = _STALE
 
     def set_leg(self, leg: str, l_thigh: float, l_shank: float) -> None:
         """Put ``leg`` in the loop-closed pose of cylinder lengths ``l_thigh``, ``l_shank`` (m), at rest."""
@@ -238,7 +252,7 @@ class Twin:
             name = f"{leg}_{key}"
             self.data.qpos[self.qpos_adr[name]] = value
             self.data.qvel[self.qvel_adr[name]] = 0.0
-        self._fresh = False
+        self._fresh = _STALE
 
     def set_trunk(self, pos=None, quat=None) -> None:
         """Place the free trunk (world position, quaternion w x y z); its velocity is zeroed."""
@@ -249,7 +263,7 @@ class Twin:
         if quat is not None:
             self.data.qpos[self.root_qpos + 3 : self.root_qpos + 7] = np.asarray(quat, float) / np.linalg.norm(quat)
         self.data.qvel[self.root_qvel : self.root_qvel + 6] = 0.0
-        self._fresh = False
+        self._fresh = _STALE
 
     # ----- readings -----
 
@@ -268,7 +282,7 @@ class Twin:
 
     def cylinder_lengths(self) -> dict[str, float]:
         """Pin-to-pin lengths |O3 - O2| (m), from the sites on the parent link and the driven link."""
-        self.forward()
+        self.kinematics()
         x = self.data.site_xpos
         return dict(zip(self.joints, np.linalg.norm(x[self._end] - x[self._base], axis=1).tolist()))
 
@@ -282,9 +296,18 @@ class Twin:
 
     def pin_errors(self) -> dict[str, float]:
         """Distance (m) between each rod's end and its pin on the driven link: the loop's violation."""
-        self.forward()
+        return dict(zip(self.joints, self._pin_distances().tolist()))
+
+    def worst_pin(self) -> tuple[str, float]:
+        """The cylinder whose loop is open the most (the first NaN if any) and its :meth:`pin_errors` distance (m)."""
+        errors = self._pin_distances()
+        i = int(np.argmax(errors))
+        return self.joints[i], float(errors[i])
+
+    def _pin_distances(self) -> np.ndarray:
+        self.kinematics()
         x = self.data.site_xpos
-        return dict(zip(self.joints, np.linalg.norm(x[self._end] - x[self._rod_end], axis=1).tolist()))
+        return np.linalg.norm(x[self._end] - x[self._rod_end], axis=1)
 
     def actuator_forces(self) -> dict[str, float]:
         """Each chamber's force on its rod along the stroke (N): + extends, - retracts."""
@@ -308,17 +331,17 @@ class Twin:
 
     def foot_positions(self) -> dict[str, np.ndarray]:
         """World position of each foot tip (the foot sphere's centre), m."""
-        self.forward()
+        self.kinematics()
         return {leg: self.data.site_xpos[s].copy() for leg, s in self._foot_site.items()}
 
     def hip_positions(self) -> dict[str, np.ndarray]:
         """World position of each hip (the thigh joint), m."""
-        self.forward()
+        self.kinematics()
         return {leg: self.data.site_xpos[s].copy() for leg, s in self._hip_site.items()}
 
     def trunk_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The trunk's world position (m) and orientation quaternion (w, x, y, z)."""
-        self.forward()
+        self.kinematics()
         return self.data.xpos[self._trunk].copy(), self.data.xquat[self._trunk].copy()
 
     def trunk_velocity(self) -> tuple[np.ndarray, np.ndarray]:
