@@ -19,6 +19,9 @@ state alone). Nothing here prints or writes files.
 
 from __future__ import annotations
 
+import copy
+import functools
+
 import mujoco
 import numpy as np
 
@@ -38,6 +41,21 @@ _WATCHED = tuple(int(w) for w in (_W.mjWARN_BADQPOS, _W.mjWARN_BADQVEL, _W.mjWAR
 
 _WATCHED_INDEX = np.array(_WATCHED)
 
+#: How many compiled models :func:`_compiled` keeps (a model with the scene's textures is 6 MB).
+COMPILED_MODELS = 8
+
+
+@functools.lru_cache(maxsize=COMPILED_MODELS)
+def _compiled(params: Params, rig: str, lag: bool, legs: tuple[str, ...] | None,
+              options: twin_model.Options) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
+    """The spec (:func:`twin_model.build` and its scene) and its compiled model, made once for the
+    same arguments: compiling the scene's textures is most of a twin's construction (14 of 20 ms).
+    Shared by every twin of those arguments; a twin copies the model."""
+    spec = twin_model.build(params=params, rig=rig, lag=lag, legs=legs, options=options)
+    twin_model.add_scene(spec)
+    return spec, spec.compile()
+
+
 #: How much of the state's derived quantities are current (:attr:`Twin._fresh`): none, the
 #: positions of bodies and sites (``mj_kinematics``), everything (``mj_forward``).
 _STALE, _POSED, _FORWARD = 0, 1, 2
@@ -45,6 +63,9 @@ _STALE, _POSED, _FORWARD = 0, 1, 2
 
 class Twin:
     """One MuJoCo model and its state.
+
+    The model is the twin's own copy of one compiled once per set of arguments (:func:`_compiled`);
+    :attr:`spec`, the spec it was compiled from, is shared by those twins and is not to be modified.
 
     ``rig="free"``: the hexapod with a free trunk on a floor. ``rig="single_leg"``: the trunk welded
     to the world, hips 1 m up, only ``legs`` (default ``("lf",)``); :meth:`lock` holds a joint, so a
@@ -66,10 +87,8 @@ class Twin:
         self.rig = rig
         self.lag = lag
         self.options = twin_model.Options() if options is None else options
-        spec = twin_model.build(params=self.params, rig=rig, lag=lag, legs=legs, options=self.options)
-        twin_model.add_scene(spec)
-        self.spec = spec
-        self.model = spec.compile()
+        self.spec, model = _compiled(self.params, rig, lag, None if legs is None else tuple(legs), self.options)
+        self.model = copy.copy(model)  # its own: lock() writes to it
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.legs = tuple(leg for leg in actions.LEGS if mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, f"{leg}_thigh") >= 0)
