@@ -49,19 +49,33 @@ def _qm(C, b, g_lam, p_up, p_down, root_T):
     return k * g_lam * (1.0 - r) / (1.0 - LAMINAR_RATIO)
 
 
-def _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w, mm, V, Vn, Vn1):
-    """The ``rates`` closure of :func:`chamber._advance`: (dw/dt, qm_in, qm_out). ``Vn`` and
-    ``Vn1`` are ``V**n`` and ``V**(n - 1)``, ``root_Ts`` is ``sqrt(T_ANR / T_s)``: the values the
-    closure computes, computed once per volume."""
+#: A power ``V**(n - 1)`` not computed yet (a power of a volume is positive).
+_NOT_YET = -1.0
+
+
+def _pow(V, Vd, Vd_pow, e):
+    """``V**e``, where ``Vd_pow`` is ``Vd**e``: a piston at its stop leaves the dead volume ``Vd``,
+    whose power is computed once (a third of the chamber steps of a walk)."""
+    return Vd_pow if V == Vd else V**e
+
+
+def _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w, mm, V, Vn, Vn1, Vd, Vdn1):
+    """The ``rates`` closure of :func:`chamber._advance`: (dw/dt, qm_in, qm_out, ``V**(n - 1)``).
+    ``Vn`` is ``V**n`` and ``root_Ts`` is ``sqrt(T_ANR / T_s)``: values the closure computes, here
+    computed once per volume. ``Vn1`` is ``V**(n - 1)`` or :data:`_NOT_YET`; only an inflow needs
+    it, so it is computed then (:func:`_pow`, ``Vdn1`` being ``Vd**(n - 1)``), once per volume
+    (returned for the next call at ``V``)."""
     pp = w / Vn
     if port == 0:
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, Vn1
     if p_port >= pp:
         q = _qm(C, b, g_lam, p_port, pp, root_Ts)
-        return cn * Vn1 * q, q, 0.0
+        if Vn1 == _NOT_YET:
+            Vn1 = _pow(V, Vd, Vdn1, n - 1.0)
+        return cn * Vn1 * q, q, 0.0, Vn1
     T_ch = pp * V / (mm * R)
     q = _qm(C, b, g_lam, pp, p_port, math.sqrt(T_ANR_K / T_ch))
-    return -n * w * q / mm, 0.0, q
+    return -n * w * q / mm, 0.0, q, Vn1
 
 
 def _vol(A, Vd, x, xdot, tau):
@@ -69,11 +83,27 @@ def _vol(A, Vd, x, xdot, tau):
     return A * xx + Vd if xx > 0.0 else Vd
 
 
-def _bank(consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps, x, xdot, level, is_open, dt):
+#: Rows of a bank's scratch array (``work``, :data:`_WORK_ROWS` x chambers) that :func:`_bank`
+#: keeps each chamber's step in while it advances all chambers stage by stage.
+(_PORT, _P_PORT, _STEPS, _H, _W, _M, _DIN, _DOUT, _TAU, _VA, _VAN, _VAN1, _VM, _VMN, _VMN1, _V1, _V1N, _V1N1,
+ _K1W, _K1I, _K1O, _K2W, _K2I, _K2O, _K3W, _K3I, _K3O) = range(27)
+_WORK_ROWS = _K3O + 1
+
+
+def _bank(consts, A, Vd, Vd_pow, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps, work, x, xdot, level,
+          is_open, dt):
     """Advance every chamber by ``dt`` in place (:func:`chamber._advance` per chamber).
 
-    ``consts``: C, b, g_lam, n, R, T_s, p_atm, p_min, p_reg, slope. Returns -1, or the index of the
-    first chamber whose open port's level is above the regulator (then nothing has moved).
+    ``consts``: C, b, g_lam, n, R, T_s, p_atm, p_min, p_reg, slope. ``Vd_pow``: ``Vd**n`` and
+    ``Vd**(n - 1)`` per chamber (:attr:`CompiledBank.Vd_pow`). ``work``: scratch, rows as
+    named above. Returns -1, or the index of the first chamber whose open port's level is above the
+    regulator (then nothing has moved).
+
+    Each chamber's arithmetic is :func:`chamber._advance`'s in its order; the chambers are taken
+    together, one RK4 stage of every chamber after another, not one chamber's whole step after
+    another: a stage is a chain of divisions and square roots each waiting on the last, and the
+    chains of different chambers then overlap in the processor (a chamber's step alone is too long
+    for it to look ahead to the next one).
     """
     C, b, g_lam, n, R, T_s, p_atm, p_min, p_reg, slope = (consts[0], consts[1], consts[2], consts[3], consts[4],
                                                          consts[5], consts[6], consts[7], consts[8], consts[9])
@@ -83,55 +113,79 @@ def _bank(consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, subs
             return i
     cn = n * R * T_s
     root_Ts = math.sqrt(T_ANR_K / T_s)
+    most = 0
     for i in range(count):
         if is_open[i] and level[i] >= p_min:
-            port, p_port = 1, level[i] + p_atm
+            work[_PORT, i], work[_P_PORT, i] = 1.0, level[i] + p_atm
         else:
-            port, p_port = -1, p_atm
+            work[_PORT, i], work[_P_PORT, i] = -1.0, p_atm
         Ai, Vdi, xi, vi = A[i], Vd[i], x[i], xdot[i]
         pi, mi = p[i], m[i]
         if xi != x_state[i]:
-            pi *= ((Ai * max(x_state[i], 0.0) + Vdi) / (Ai * max(xi, 0.0) + Vdi)) ** n
+            ratio = (Ai * max(x_state[i], 0.0) + Vdi) / (Ai * max(xi, 0.0) + Vdi)
+            if ratio != 1.0:  # 1**n is 1 (both at the stop)
+                pi *= ratio**n
         x_end = xi + vi * dt
         V_lo = Ai * max(min(xi, x_end), 0.0) + Vdi
         T_hi = max(T_s, pi * (Ai * max(xi, 0.0) + Vdi) / (mi * R))
         lam = n * (R * slope * math.sqrt(T_ANR_K * T_hi) + abs(Ai * vi)) / V_lo
         steps = max(1, math.ceil(dt * lam / _LAMBDA_H))
-        h = dt / steps
+        most = max(most, steps)
+        work[_STEPS, i], work[_H, i] = steps, dt / steps
         Va = _vol(Ai, Vdi, xi, vi, 0.0)
-        Van, Van1 = Va**n, Va ** (n - 1.0)
-        w = pi * Van
-        din = dout = 0.0
-        tau = 0.0
-        for _ in range(steps):
-            # a sub-step's start volume is the one before it ended on (tau + h, then tau += h)
-            Vm, V1 = _vol(Ai, Vdi, xi, vi, tau + 0.5 * h), _vol(Ai, Vdi, xi, vi, tau + h)
-            Vmn, Vmn1, V1n, V1n1 = Vm**n, Vm ** (n - 1.0), V1**n, V1 ** (n - 1.0)
-            k1 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w, mi, Va, Van, Van1)
-            m1 = k1[1] - k1[2]
-            k2 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w + 0.5 * h * k1[0], mi + 0.5 * h * m1, Vm, Vmn, Vmn1)
-            m2 = k2[1] - k2[2]
-            k3 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w + 0.5 * h * k2[0], mi + 0.5 * h * m2, Vm, Vmn, Vmn1)
-            m3 = k3[1] - k3[2]
-            k4 = _rates(C, b, g_lam, n, R, root_Ts, cn, port, p_port, w + h * k3[0], mi + h * m3, V1, V1n, V1n1)
-            m4 = k4[1] - k4[2]
-            c = h / 6.0
-            w += c * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
-            mi += c * (m1 + 2.0 * (m2 + m3) + m4)
-            din += c * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
-            dout += c * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
-            tau += h
-            Va, Van, Van1 = V1, V1n, V1n1
-        p[i] = w / _vol(Ai, Vdi, xi, vi, dt) ** n
-        m[i] = mi
-        x_state[i] = x_end
-        if port == 1:  # chamber._credit
-            m_drawn[i] += din
-            m_pushed[i] += dout
+        work[_VA, i], work[_VAN, i], work[_VAN1, i] = Va, _pow(Va, Vdi, Vd_pow[0, i], n), _NOT_YET
+        work[_W, i], work[_M, i] = pi * work[_VAN, i], mi
+        work[_DIN, i] = work[_DOUT, i] = work[_TAU, i] = 0.0
+    for j in range(most):
+        for i in range(count):
+            if j < work[_STEPS, i]:
+                # a sub-step's start volume is the one before it ended on (tau + h, then tau += h)
+                tau, h = work[_TAU, i], work[_H, i]
+                Vm, V1 = _vol(A[i], Vd[i], x[i], xdot[i], tau + 0.5 * h), _vol(A[i], Vd[i], x[i], xdot[i], tau + h)
+                work[_VM, i], work[_VMN, i], work[_VMN1, i] = Vm, _pow(Vm, Vd[i], Vd_pow[0, i], n), _NOT_YET
+                work[_V1, i], work[_V1N, i], work[_V1N1, i] = V1, _pow(V1, Vd[i], Vd_pow[0, i], n), _NOT_YET
+        for i in range(count):
+            if j < work[_STEPS, i]:
+                r = _rates(C, b, g_lam, n, R, root_Ts, cn, work[_PORT, i], work[_P_PORT, i], work[_W, i], work[_M, i],
+                           work[_VA, i], work[_VAN, i], work[_VAN1, i], Vd[i], Vd_pow[1, i])
+                work[_K1W, i], work[_K1I, i], work[_K1O, i], work[_VAN1, i] = r
+        for k in (_K1W, _K2W):  # the midpoint stages: k2 from k1, k3 from k2 (rows k + 3 ..)
+            for i in range(count):
+                if j < work[_STEPS, i]:
+                    h = work[_H, i]
+                    r = _rates(C, b, g_lam, n, R, root_Ts, cn, work[_PORT, i], work[_P_PORT, i],
+                               work[_W, i] + 0.5 * h * work[k, i], work[_M, i] + 0.5 * h * (work[k + 1, i] - work[k + 2, i]),
+                               work[_VM, i], work[_VMN, i], work[_VMN1, i], Vd[i], Vd_pow[1, i])
+                    work[k + 3, i], work[k + 4, i], work[k + 5, i], work[_VMN1, i] = r
+        for i in range(count):
+            if j < work[_STEPS, i]:
+                h = work[_H, i]
+                k4 = _rates(C, b, g_lam, n, R, root_Ts, cn, work[_PORT, i], work[_P_PORT, i],
+                            work[_W, i] + h * work[_K3W, i], work[_M, i] + h * (work[_K3I, i] - work[_K3O, i]),
+                            work[_V1, i], work[_V1N, i], work[_V1N1, i], Vd[i], Vd_pow[1, i])
+                work[_V1N1, i] = k4[3]
+                m1, m2, m3 = work[_K1I, i] - work[_K1O, i], work[_K2I, i] - work[_K2O, i], work[_K3I, i] - work[_K3O, i]
+                m4 = k4[1] - k4[2]
+                c = h / 6.0
+                work[_W, i] += c * (work[_K1W, i] + 2.0 * (work[_K2W, i] + work[_K3W, i]) + k4[0])
+                work[_M, i] += c * (m1 + 2.0 * (m2 + m3) + m4)
+                work[_DIN, i] += c * (work[_K1I, i] + 2.0 * (work[_K2I, i] + work[_K3I, i]) + k4[1])
+                work[_DOUT, i] += c * (work[_K1O, i] + 2.0 * (work[_K2O, i] + work[_K3O, i]) + k4[2])
+                work[_TAU, i] += h
+                work[_VA, i], work[_VAN, i], work[_VAN1, i] = work[_V1, i], work[_V1N, i], work[_V1N1, i]
+    for i in range(count):
+        # the sub-steps' times summed to dt (always for one or two): the end volume is the last one's
+        Vn = work[_VAN, i] if work[_TAU, i] == dt else _pow(_vol(A[i], Vd[i], x[i], xdot[i], dt), Vd[i], Vd_pow[0, i], n)
+        p[i] = work[_W, i] / Vn
+        m[i] = work[_M, i]
+        x_state[i] = x[i] + xdot[i] * dt
+        if work[_PORT, i] == 1.0:  # chamber._credit
+            m_drawn[i] += work[_DIN, i]
+            m_pushed[i] += work[_DOUT, i]
         else:
-            m_air[i] += din
-            m_vented[i] += dout
-        substeps[i] += steps
+            m_air[i] += work[_DIN, i]
+            m_vented[i] += work[_DOUT, i]
+        substeps[i] += int(work[_STEPS, i])
     return -1
 
 
@@ -139,6 +193,7 @@ if COMPILED:
     _qm = numba.njit(cache=True)(_qm)
     _rates = numba.njit(cache=True)(_rates)
     _vol = numba.njit(cache=True)(_vol)
+    _pow = numba.njit(cache=True)(_pow)
     _bank = numba.njit(cache=True)(_bank)
 
 
@@ -155,17 +210,20 @@ class CompiledBank:
         self._p_reg = M.p_reg
         self.A = np.array([s.area_m2 for s in states])
         self.Vd = np.array([s.dead_volume_m3 for s in states])
+        #: Each chamber's ``Vd**n`` and ``Vd**(n - 1)`` (the same libm ``pow`` as the compiled code's).
+        self.Vd_pow = np.array([[float(v) ** M.n for v in self.Vd], [float(v) ** (M.n - 1.0) for v in self.Vd]])
         self.x = np.array([s.x_m for s in states])
         self.p = np.array([s.p_abs_Pa for s in states])
         self.m = np.array([s.m_kg for s in states])
         self.m_drawn, self.m_air, self.m_vented, self.m_pushed = (np.zeros(len(states)) for _ in range(4))
         self.substeps = np.zeros(len(states), dtype=np.int64)
+        self._work = np.zeros((_WORK_ROWS, len(states)))
 
     def arrays(self) -> tuple:
         """The constants and state arrays :func:`_bank` advances, in its order (a compiled caller
         passes them on)."""
-        return (self._consts, self.A, self.Vd, self.p, self.m, self.x, self.m_drawn, self.m_air, self.m_vented,
-                self.m_pushed, self.substeps)
+        return (self._consts, self.A, self.Vd, self.Vd_pow, self.p, self.m, self.x, self.m_drawn, self.m_air, self.m_vented,
+                self.m_pushed, self.substeps, self._work)
 
     def step(self, x: np.ndarray, xdot: np.ndarray, level: np.ndarray, is_open: np.ndarray, dt: float) -> np.ndarray:
         if not dt > 0.0:

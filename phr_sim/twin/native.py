@@ -71,7 +71,7 @@ def watch(gauge, t, dt, levels, p_max, margin, reached, last_levels, excess, pea
 
 
 def _steps(model, data, qpos, qvel, ctrl, sq, sv, sign, offset, p_atm, times, rows, k0, count, dt, commands,
-           consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps,
+           consts, A, Vd, Vd_pow, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps, work,
            p_max, margin, reached, last_levels, excess, peak, limit, t_peak, t_first, above_s):
     """Physics steps ``k0 .. k0 + count - 1`` of a run (step k at ``t = k dt``, as the Python loop
     counts it). Returns -1, or the index of a chamber whose level is above the regulator (the
@@ -88,8 +88,8 @@ def _steps(model, data, qpos, qvel, ctrl, sq, sv, sign, offset, p_atm, times, ro
         levels = rows[np.searchsorted(times, t, side="right")]
         for i in range(n):
             is_open[i] = levels[i] > 0.0
-        bad = chamber_kernel._bank(consts, A, Vd, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps, x, xdot,
-                                   levels, is_open, dt)
+        bad = chamber_kernel._bank(consts, A, Vd, Vd_pow, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps, work,
+                                   x, xdot, levels, is_open, dt)
         if bad >= 0:
             return bad
         for i in range(n):
