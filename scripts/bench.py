@@ -181,14 +181,18 @@ def bench_walk(steps: int = 100) -> None:
               f"{w.distance_m:.2f} m; {wall / walks['lag'][0]:.2f}x the lag model's {walks['lag'][0]:.1f} s")
 
 
-def bench_chambers(steps: int = 20, reference: bool = True) -> None:
+def bench_chambers(steps: int = 20, reference: bool = True, repeat: int = 5) -> None:
     """Walks of ``steps`` steps with the compiled chamber bank against the Python chambers (the
-    reference; left out with ``reference=False``) and a bare MuJoCo rollout: ``mj_step`` alone on
-    the same model from the same state, one call per physics step, fed the walk's recorded ``ctrl``
-    (the same contacts, so the same MuJoCo work). Both robots, all in this run; the stages are
-    optimised beforehand, not timed."""
+    reference; left out with ``reference=False``) and two bare MuJoCo rollouts of the same model
+    from the same state, fed the walk's recorded ``ctrl`` (the same contacts, so the same MuJoCo
+    work; checked: both end on the walk's state): ``mj_step`` called once per physics step from
+    Python, and ``mujoco.rollout.rollout`` (MuJoCo's C loop; the stricter baseline, which issue
+    #18's target is judged on). Both robots, all in this run; the stages are optimised and the
+    model compiled beforehand, not timed. CPU time, fewest of ``repeat`` rounds run in turn
+    (:func:`timed_together`)."""
 
     import mujoco
+    from mujoco import rollout as mj_rollout
 
     from phr_sim import params
     from phr_sim.analysis import cruise
@@ -199,19 +203,27 @@ def bench_chambers(steps: int = 20, reference: bool = True) -> None:
     from phr_sim.twin.twin import Twin
 
     design = "closed_gait"
-    print(f"chamber bank, {steps}-step walks (one core; issue #18 target: a walk within 1.3x of a bare rollout)")
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    print(f"chamber bank, {steps}-step walks (one core; issue #18 target: a walk within 1.3x of a bare rollout, "
+          f"judged on mujoco.rollout)")
     for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(design))):
         results = optimal_stages.optimise_gait(p)
         cruise.walk(results, 1, params=p)  # compile (or load the cached kernel) untimed
-        wall = {ch: timed(lambda ch=ch: cruise.walk(results, steps, params=p, chamber=ch), repeat=3)
-                for ch in (("iso6358-python", "iso6358") if reference else ("iso6358",))}
         layout = gait_layout.gait_layout(results, params=p)
         twin = Twin(params=p, rig="free", lag=False)
         qpos, qvel = twin.data.qpos.copy(), twin.data.qvel.copy()
+        state0 = np.empty(mujoco.mj_stateSize(twin.model, full))
+        mujoco.mj_getState(twin.model, twin.data, state0, full)
         ctrls = []
         loop.run(twin, Pneumatics(twin), gait_layout.gait_program(layout, steps, params=p), steps * layout.step_s,
                  lambda t: ctrls.append(twin.data.ctrl.copy()), None, None)
         n = len(ctrls)
+        control = np.array(ctrls)[None]
+        end = np.empty_like(state0)
+        mujoco.mj_getState(twin.model, twin.data, end, full)
+        states = np.zeros((1, n, state0.size))  # the C rollout's output, allocated and touched once
+        rollout_data = mujoco.MjData(twin.model)
+        bare_data = []
 
         def bare():
             d = mujoco.MjData(twin.model)
@@ -219,15 +231,23 @@ def bench_chambers(steps: int = 20, reference: bool = True) -> None:
             for c in ctrls:
                 d.ctrl[:] = c
                 mujoco.mj_step(twin.model, d)
+            bare_data[:] = [d]
 
-        rollout = timed(bare, repeat=3)
-        fast = wall["iso6358"]
-        line = (f"  {name:19s} walk {fast * 1e6 / n:6.1f} us/step compiled; bare mj_step {rollout * 1e6 / n:5.1f} us/step: "
-                f"the walk is {fast / rollout:.2f}x a bare rollout (target <= 1.3x)")
+        fns = {"walk": lambda: cruise.walk(results, steps, params=p), "python": bare,
+               "rollout": lambda: mj_rollout.rollout(twin.model, rollout_data, state0, control, state=states)}
         if reference:
-            ref = wall["iso6358-python"]
-            line += (f"; Python chambers {ref * 1e6 / n:6.1f} us/step ({ref / fast:.2f}x slower, "
-                     f"{ref / rollout:.2f}x a bare rollout)")
+            fns["reference"] = lambda: cruise.walk(results, steps, params=p, chamber="iso6358-python")
+        t = timed_together(fns, repeat=repeat)
+        bare_end = np.empty_like(state0)
+        mujoco.mj_getState(twin.model, bare_data[0], bare_end, full)
+        same = np.array_equal(states[0, -1], end) and np.array_equal(bare_end, end)
+        fast, py, c = t["walk"], t["python"], t["rollout"]
+        line = (f"  {name:19s} walk {fast * 1e6 / n:5.1f} us/step; mujoco.rollout {c * 1e6 / n:5.1f}, mj_step from Python "
+                f"{py * 1e6 / n:5.1f} us/step (same end state: {'yes' if same else 'NO'}): the walk is {fast / c:.2f}x "
+                f"mujoco.rollout, {fast / py:.2f}x the Python loop (target <= 1.3x)")
+        if reference:
+            ref = t["reference"]
+            line += f"; Python chambers {ref * 1e6 / n:6.1f} us/step ({ref / fast:.2f}x slower, {ref / c:.2f}x mujoco.rollout)"
         print(line)
 
 
@@ -251,7 +271,7 @@ SECTIONS = {
     "mcap": bench_mcap,
     "walk": bench_walk,
     "chambers": bench_chambers,
-    "rollout": lambda: [bench_chambers(steps, reference=False) for steps in (10, 100)],
+    "rollout": lambda: [bench_chambers(steps, reference=False, repeat=r) for steps, r in ((10, 7), (100, 3))],
 }
 
 

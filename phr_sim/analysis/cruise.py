@@ -83,8 +83,8 @@ class _Frames:
 
     def _debit(self, drawn: np.ndarray) -> None:
         prev = np.zeros_like(drawn) if self._last is None else self._last
-        for d in (drawn - prev):  # one debit per chamber: what it drew since the last frame
-            self.bottle_kg -= float(d)
+        for d in (drawn - prev).tolist():  # one debit per chamber: what it drew since the last frame
+            self.bottle_kg -= d
         self._last = drawn
 
     def frame(self, t, twin, pn, prediction) -> None:

@@ -81,6 +81,7 @@ class Pneumatics:
         self._m0 = np.array(self.bank.m, dtype=float)
         self.commands = np.zeros(len(self.names))
         self._program, self._revision, self._table = None, -1, None
+        self._args = None  # (the program's table, native._steps's arguments for it)
         n = len(self.names)
         # per limit (rows: LIMITS) and chamber: the largest excess, its pressure, limit and time,
         # the first time above, the time spent above
@@ -115,15 +116,23 @@ class Pneumatics:
         what :meth:`step` does, then ``mj_step``, all in one compiled call (:func:`native._steps`);
         the twin is then checked as :meth:`Twin.step` checks it. Needs :attr:`native`."""
         twin = self.twin
-        d = twin.data
-        times, rows = self._table_of(program)
-        t0 = d.time
-        bad = native._steps(twin.model._address, d._address, d.qpos, d.qvel, d.ctrl, self.stroke_qpos, self.stroke_qvel,
-                            self._sign, self._offset, self.p_atm, times, rows, k0, count, dt, self.commands,
-                            *self.bank.arrays(), *self._watched())
+        t0 = twin.data.time
+        before, after = self._native_args(program)
+        bad = native._steps(*before, k0, count, dt, *after)
         if bad >= 0:
-            self.bank.refuse(float(self._levels(program, d.time)[bad]))
+            self.bank.refuse(float(self._levels(program, twin.data.time)[bad]))
         twin.stepped(t0, count)
+
+    def _native_args(self, program: Program) -> tuple[tuple, tuple]:
+        """:func:`native._steps`'s arguments before ``k0, count, dt`` and after them, made again
+        when the program's table is (they name arrays that are then updated in place)."""
+        table = self._table_of(program)
+        if self._args is None or self._args[0] is not table:
+            twin, d = self.twin, self.twin.data
+            before = (twin.model._address, d._address, d.qpos, d.qvel, d.ctrl, self.stroke_qpos, self.stroke_qvel,
+                      self._sign, self._offset, self.p_atm, *table)
+            self._args = table, (before, (self.commands, *self.bank.arrays(), *self._watched()))
+        return self._args[1]
 
     def _table_of(self, program: Program) -> tuple[np.ndarray, np.ndarray]:
         """The program's switch instants and, per interval, every actuator's level (``program.level``;

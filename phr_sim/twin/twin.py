@@ -326,7 +326,8 @@ class Twin:
     def _pin_distances(self) -> np.ndarray:
         self.kinematics()
         x = self.data.site_xpos
-        return np.linalg.norm(x[self._end] - x[self._rod_end], axis=1)
+        gap = x[self._end] - x[self._rod_end]
+        return np.sqrt(np.add.reduce(gap * gap, axis=1))  # np.linalg.norm(gap, axis=1), without its checks
 
     def actuator_forces(self) -> dict[str, float]:
         """Each chamber's force on its rod along the stroke (N): + extends, - retracts."""
