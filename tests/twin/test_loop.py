@@ -47,3 +47,31 @@ def test_nan_state_is_unstable(in_tmp):  # MuJoCo logs the NaN to ./MUJOCO_LOG.T
     twin.data.qvel[0] = float("nan")
     with pytest.raises(UnstableSimulation):
         twin.step()
+
+
+def test_a_recorder_gets_mj_forward_unless_it_reads_positions_only(monkeypatch):
+    """One ``mj_forward`` per frame before a recorder (it may read forces from ``twin.data``), none
+    for one with ``positions_only`` (the walk's bottle account), nor for a FanOut of only such."""
+    import mujoco
+
+    from phr_sim.twin.twin import Twin
+
+    calls = []
+    forward = mujoco.mj_forward
+    monkeypatch.setattr(mujoco, "mj_forward", lambda m, d: (calls.append(d.time), forward(m, d)))
+
+    class Frames:
+        def __init__(self, positions_only: bool):
+            self.positions_only = positions_only
+
+        def frame(self, t, twin, pn, prediction):
+            twin.trunk_pose()
+
+    _, program = factories.gait_program(steps=1)
+    counts = []
+    for recorder in (Frames(False), Frames(True), loop.FanOut(Frames(True), None), loop.FanOut(Frames(True), Frames(False))):
+        twin = Twin(rig="free", lag=False)
+        calls.clear()
+        loop.run(twin, chambers.Pneumatics(twin), program, 0.05, None, recorder, None)
+        counts.append(len(calls))
+    assert counts == [5, 0, 0, 5]

@@ -365,6 +365,34 @@ def test_lock_holds_and_releases():
     assert abs(twin.extensions()["lf_shank"] - STROKE) < 5e-4
 
 
+def test_twins_of_the_same_build_share_the_compiled_model_not_its_state():
+    """Two twins of one build: the same compiled model once (``_compiled``), each its own copy, so
+    a lock (which writes to the model) in one leaves the other as built."""
+    a, b = Twin(rig="single_leg", lag=False), Twin(rig="single_leg", lag=False)
+    assert a.spec is b.spec and a.model is not b.model
+    a.lock("lf_shank", 0.3)
+    eq = mujoco.mj_name2id(a.model, mujoco.mjtObj.mjOBJ_EQUALITY, "lf_shank_lock")
+    assert a.model.eq_data[eq, 0] != b.model.eq_data[eq, 0]
+    assert np.array_equal(b.model.eq_data, Twin(rig="single_leg", lag=False).model.eq_data)
+
+
+def test_positions_alone_need_no_mj_forward():
+    """After a step, the trunk's pose, the feet and the pins come from ``mj_kinematics``: the same
+    values to the last bit as after ``mj_forward``, and the next step is the same either way
+    (``mj_step`` reads the state alone)."""
+    twins = Twin(), Twin()
+    readings = []
+    for twin, full in zip(twins, (False, True)):
+        twin.step(20)
+        if full:
+            twin.forward()
+        readings.append((*twin.trunk_pose(), *twin.foot_positions().values(), *twin.pin_errors().values()))
+        twin.step(20)
+    for x, y in zip(*readings):
+        assert np.array_equal(x, y)
+    assert np.array_equal(twins[0].data.qpos, twins[1].data.qpos) and np.array_equal(twins[0].data.qvel, twins[1].data.qvel)
+
+
 def test_reset_and_readings():
     twin = Twin()
     twin.run(0.05)
