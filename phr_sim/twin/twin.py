@@ -46,7 +46,7 @@ COMPILED_MODELS = 8
 
 
 @functools.lru_cache(maxsize=COMPILED_MODELS)
-def _compiled(params: Params, rig: str, lag: bool, legs: tuple[str, ...] | None,
+def _compiled(*, params: Params, rig: str, lag: bool, legs: tuple[str, ...] | None,
               options: twin_model.Options) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
     """The spec (:func:`twin_model.build` and its scene) and its compiled model, made once for the
     same arguments: compiling the scene's textures is most of a twin's construction (14 of 20 ms).
@@ -87,7 +87,8 @@ class Twin:
         self.rig = rig
         self.lag = lag
         self.options = twin_model.Options() if options is None else options
-        self.spec, model = _compiled(self.params, rig, lag, None if legs is None else tuple(legs), self.options)
+        self.spec, model = _compiled(params=self.params, rig=rig, lag=lag,
+                                       legs=None if legs is None else tuple(legs), options=self.options)
         self.model = copy.copy(model)  # its own: lock() writes to it
         self.data = mujoco.MjData(self.model)
         m = self.model

@@ -91,8 +91,9 @@ def test_chamber_derivatives_agree_with_the_integrators_rates():
         s = pneumatics_chamber.ChamberState(p, mass, 0.0, 0.0, 0.0, 0.0, area, P.chamber.dead_volume_m3, x)
         d = pneumatics_chamber.chamber_derivatives(s, x, 0.0, level, is_open, params=P)
         port, p_port = pneumatics_chamber._port(M, level, is_open)
-        dw, q_in, q_out = chamber_kernel._rates(C, B, M.g_lam, N, R, math.sqrt(T_ANR_K / T_S), N * R * T_S, port, p_port,
-                                                p * vol**N, mass, vol, vol**N, vol ** (N - 1.0))
+        Vd = P.chamber.dead_volume_m3
+        dw, q_in, q_out, _ = chamber_kernel._rates(C, B, M.g_lam, N, R, math.sqrt(T_ANR_K / T_S), N * R * T_S, port, p_port,
+                                                   p * vol**N, mass, vol, vol**N, vol ** (N - 1.0), Vd, Vd ** (N - 1.0))
         q_drawn = q_in if port == 1 else 0.0  # what the supply gives; from atmosphere it is air
         assert math.isclose(d.dp_dt, dw / vol**N, rel_tol=1e-12, abs_tol=1e-12 * abs(d.dp_dt) + 1e-300)
         for a, b in ((d.qm_in, q_in), (d.qm_out, q_out), (d.qm_drawn, q_drawn)):
