@@ -88,12 +88,12 @@ class _Frames:
         self._last = drawn
 
     def frame(self, t, twin, pn, prediction) -> None:
-        p, q = twin.trunk_pose()
+        p, q = twin.trunk_pose()  # copies, as the extensions (an index array's) are
         drawn = pn.drawn_kg()
         self.t.append(t)
-        self.pos.append(np.array(p, dtype=float))
-        self.quat.append(np.array(q, dtype=float))
-        self.ext.append(np.array(twin.data.qpos[pn.stroke_qpos], dtype=float))
+        self.pos.append(p)
+        self.quat.append(q)
+        self.ext.append(twin.data.qpos[pn.stroke_qpos])
         self.drawn.append(drawn)
         self.pushed.append(float(np.sum(pn.bank.m_pushed)))
         self._debit(drawn)
