@@ -186,8 +186,8 @@ def bench_chambers(steps: int = 20, reference: bool = True, repeat: int = 5) -> 
     reference; left out with ``reference=False``) and two bare MuJoCo rollouts of the same model
     from the same state, fed the walk's recorded ``ctrl`` (the same contacts, so the same MuJoCo
     work; checked: both end on the walk's state): ``mj_step`` called once per physics step from
-    Python, and ``mujoco.rollout.rollout`` (MuJoCo's C loop; the stricter baseline, which issue
-    #18's target is judged on). Both robots, all in this run; the stages are optimised and the
+    Python, and ``mujoco.rollout.rollout`` (MuJoCo's C loop, which also records each step's state).
+    Issue #18's target is judged against both (the larger ratio). Both robots, all in this run; the stages are optimised and the
     model compiled beforehand, not timed. CPU time, fewest of ``repeat`` rounds run in turn
     (:func:`timed_together`)."""
 
@@ -205,7 +205,7 @@ def bench_chambers(steps: int = 20, reference: bool = True, repeat: int = 5) -> 
     design = "closed_gait"
     full = mujoco.mjtState.mjSTATE_FULLPHYSICS
     print(f"chamber bank, {steps}-step walks (one core; issue #18 target: a walk within 1.3x of a bare rollout, "
-          f"judged on mujoco.rollout)")
+          f"of each of the two)")
     for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(design))):
         results = optimal_stages.optimise_gait(p)
         cruise.walk(results, 1, params=p)  # compile (or load the cached kernel) untimed
@@ -244,7 +244,7 @@ def bench_chambers(steps: int = 20, reference: bool = True, repeat: int = 5) -> 
         fast, py, c = t["walk"], t["python"], t["rollout"]
         line = (f"  {name:19s} walk {fast * 1e6 / n:5.1f} us/step; mujoco.rollout {c * 1e6 / n:5.1f}, mj_step from Python "
                 f"{py * 1e6 / n:5.1f} us/step (same end state: {'yes' if same else 'NO'}): the walk is {fast / c:.2f}x "
-                f"mujoco.rollout, {fast / py:.2f}x the Python loop (target <= 1.3x)")
+                f"mujoco.rollout, {fast / py:.2f}x the Python loop (target <= 1.3x of each)")
         if reference:
             ref = t["reference"]
             line += f"; Python chambers {ref * 1e6 / n:6.1f} us/step ({ref / fast:.2f}x slower, {ref / c:.2f}x mujoco.rollout)"
