@@ -39,6 +39,7 @@ from phr_sim.pneumatics import chamber as pneumatics_chamber
 from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.robot import actions, statics
 from phr_sim.twin import walk as twin_walk
+from phr_sim.twin import loop as twin_loop
 from phr_sim.twin.loop import Recorder
 
 STEPS_RANGE = (1, 1000)
@@ -64,6 +65,7 @@ class _Frames:
 
     def __init__(self, inner=None, m0_kg: float = 0.0, floors_kg: dict | None = None, step_s: float = math.inf):
         self.inner = inner
+        self.positions_only = inner is None or not twin_loop.needs_forward(inner)  # reads the trunk's pose alone
         self.step_s = step_s
         self.t, self.pos, self.quat, self.ext, self.drawn, self.pushed = [], [], [], [], [], []
         self.bottle_kg = m0_kg
@@ -81,17 +83,17 @@ class _Frames:
 
     def _debit(self, drawn: np.ndarray) -> None:
         prev = np.zeros_like(drawn) if self._last is None else self._last
-        for d in (drawn - prev):  # one debit per chamber: what it drew since the last frame
-            self.bottle_kg -= float(d)
+        for d in (drawn - prev).tolist():  # one debit per chamber: what it drew since the last frame
+            self.bottle_kg -= d
         self._last = drawn
 
     def frame(self, t, twin, pn, prediction) -> None:
-        p, q = twin.trunk_pose()
+        p, q = twin.trunk_pose()  # copies, as the extensions (an index array's) are
         drawn = pn.drawn_kg()
         self.t.append(t)
-        self.pos.append(np.array(p, dtype=float))
-        self.quat.append(np.array(q, dtype=float))
-        self.ext.append(np.array(twin.data.qpos[pn.stroke_qpos], dtype=float))
+        self.pos.append(p)
+        self.quat.append(q)
+        self.ext.append(twin.data.qpos[pn.stroke_qpos])
         self.drawn.append(drawn)
         self.pushed.append(float(np.sum(pn.bank.m_pushed)))
         self._debit(drawn)
