@@ -63,6 +63,27 @@ class _Shape:
     f_c: ca.Function  # f with its common terms shared, for the optimiser's NLP
 
 
+class _Bound:
+    """A :class:`JointModel` function: its shape's function of the same name with the model's
+    numbers put in for ``c`` (constants folded), made on first use and kept."""
+
+    def __init__(self, doc: str):
+        self.__doc__ = doc
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __get__(self, model, owner=None):
+        if model is None:
+            return self
+        general = getattr(model.shape, self.name)
+        inputs = general.sx_in()[:-1]
+        at = general(*inputs, ca.DM(model.constants))
+        bound = ca.Function(f"{model.name}_{self.name}", inputs, [at], general.name_in()[:-1], general.name_out())
+        model.__dict__[self.name] = bound
+        return bound
+
+
 @dataclass(frozen=True)
 class JointModel:
     """One-degree-of-freedom dynamics ``x' = f(x, p)``, ``x = [theta, omega]``, ``p`` in Pa.
@@ -89,42 +110,12 @@ class JointModel:
     def f_c(self) -> ca.Function:
         return self.shape.f_c
 
-    def _bound(self, which: str, out_name: str) -> ca.Function:
-        """The shape's function ``which`` with this model's numbers put in for ``c`` (constants folded)."""
-        general = getattr(self.shape, which)
-        inputs = general.sx_in()[:-1]
-        at = general(*inputs, ca.DM(self.constants))
-        return ca.Function(f"{self.name}_{which}", inputs, [at], general.name_in()[:-1], [out_name])
-
-    @cached_property
-    def f(self) -> ca.Function:
-        """(x[2], p) -> x'[2]"""
-        return self._bound("f", "xdot")
-
-    @cached_property
-    def energy(self) -> ca.Function:
-        """x[2] -> T + V"""
-        return self._bound("energy", "E")
-
-    @cached_property
-    def mass(self) -> ca.Function:
-        """theta -> M(theta)"""
-        return self._bound("mass", "M")
-
-    @cached_property
-    def generalized_force(self) -> ca.Function:
-        """(theta, p) -> Q = F dl/dtheta"""
-        return self._bound("generalized_force", "Q")
-
-    @cached_property
-    def gravity(self) -> ca.Function:
-        """theta -> -dV/dtheta"""
-        return self._bound("gravity", "tau")
-
-    @cached_property
-    def length(self) -> ca.Function:
-        """theta -> cylinder length l"""
-        return self._bound("length", "l")
+    f = _Bound("(x[2], p) -> x'[2]")
+    energy = _Bound("x[2] -> T + V")
+    mass = _Bound("theta -> M(theta)")
+    generalized_force = _Bound("(theta, p) -> Q = F dl/dtheta")
+    gravity = _Bound("theta -> -dV/dtheta")
+    length = _Bound("theta -> cylinder length l")
 
     def rhs(self, x, p) -> np.ndarray:
         """``f`` evaluated on numbers: the state derivative as a numpy array (through one CasADi
