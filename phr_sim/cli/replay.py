@@ -120,8 +120,12 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             else:
                 rep = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
                 data = {"gait": rep.metrics()}
+            if args.formulation == "valve":
+                data["program"] = results[args.stage].program.as_dict()
             if mcap is not None:
                 mcap.over_pressure([e.as_dict() for e in rep.excursions])
+                if args.formulation == "valve":
+                    mcap.valve_program(data["program"])
     finally:
         for log in (mcap, rrd, video):
             if log is not None:

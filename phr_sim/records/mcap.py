@@ -99,6 +99,8 @@ _MESSAGES = {m.get_schema().name: m for m in (JointStates, Odometry, FrameTransf
 METADATA_NAME = "phr"
 #: The metadata record of the chambers above a limit (:meth:`McapLog.over_pressure`).
 OVER_PRESSURE_NAME = "phr.over_pressure"
+#: The metadata record of the valve program a replay ran (:meth:`McapLog.valve_program`).
+VALVE_PROGRAM_NAME = "phr.valve_program"
 TRUNK_FRAME = "trunk"
 
 CYLINDER_FIELDS = ("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")
@@ -190,6 +192,13 @@ class McapLog:
         record = {"count": len(excursions), **{f"{e['chamber']}/{e['limit']}": e for e in excursions}}
         with critical(), self._io():
             self._writer.write_metadata(OVER_PRESSURE_NAME, encode_metadata(record))
+
+    def valve_program(self, program: dict) -> None:
+        """The valve-true program the twin replayed (``ValveProgram.as_dict()``: ``actions``, each
+        ``{port, start_s, end_s, level_MPa, regulator}``, ``regulators_MPa``, ``min_dwell_s``,
+        ``valves``), as the MCAP metadata record ``phr.valve_program``, one key each."""
+        with critical(), self._io():
+            self._writer.write_metadata(VALVE_PROGRAM_NAME, encode_metadata(program))
 
     # -- context manager --------------------------------------------------------------------
     def __enter__(self) -> McapLog:

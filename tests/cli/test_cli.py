@@ -7,6 +7,7 @@ import json
 import pytest
 
 from phr_sim import cli
+from phr_sim.records.mcap import read_mcap
 
 
 @pytest.fixture
@@ -166,10 +167,11 @@ def test_json_is_strict_and_says_null_for_what_is_not_a_number(capsys):
 
 
 @pytest.mark.xdist_group("valve_cli")
-def test_optimise_valve_prints_the_program_and_replay_judges_it_over_the_stroke(run):
+def test_optimise_valve_prints_the_program_and_replay_judges_it_over_the_stroke(run, tmp_path):
     """``--formulation valve``: the answer is the program (actions, regulators, minimum dwell,
     valves) in JSON and as a table; ``phr replay --formulation valve`` replays it and passes by the
-    largest difference over the stroke."""
+    largest difference over the stroke; the replay's JSON and its MCAP (``phr.valve_program``) hold
+    the program optimised."""
     code, out, err = run("optimise", "--stage", "2", "--formulation", "valve", "--json")
     assert code == 0, err
     stage = json.loads(out)["stages"][0]
@@ -179,11 +181,15 @@ def test_optimise_valve_prints_the_program_and_replay_judges_it_over_the_stroke(
     assert 0.15 <= prog["regulators_MPa"][0] <= 0.8 and stage["gas_kg"] > 0.0
     code, out, err = run("optimise", "--stage", "2", "--formulation", "valve")
     assert code == 0 and "the valve programs" in out and "regulator 0 at" in out
-    code, out, err = run("replay", "--stage", "2", "--formulation", "valve", "--json")
+    mcap = tmp_path / "valve.mcap"
+    code, out, err = run("replay", "--stage", "2", "--formulation", "valve", "--json", "--mcap", str(mcap))
     assert code == 0, err
-    rep = json.loads(out)["replay"]
+    replayed = json.loads(out)
+    rep = replayed["replay"]
     assert rep["formulation"] == "valve" and rep["passes"]
     assert rep["max_error_deg"] <= 0.005 * rep["range_deg"]
+    assert replayed["program"] == prog  # the program optimised is the program replayed
+    assert read_mcap(mcap)["metadata"]["phr.valve_program"] == prog  # and the one the MCAP holds
 
 
 @pytest.mark.parametrize("args, fragment", [
