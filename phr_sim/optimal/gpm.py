@@ -36,7 +36,7 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any, Callable, Mapping, Sequence
 
 import casadi as ca
@@ -503,21 +503,32 @@ class Solution:
 # --------------------------------------------------------------------------------------------
 def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function, type]:
     """CasADi Functions f(x, u, t, c), g(x, u, t, c) and Phi(x0, xf, t0, tf, c) built from the
-    callables (c: the OCP's constants, passed on only where it has any).
+    callables (c: the OCP's constants, passed on only where it has any); made once per callables
+    and sizes where the callables can be hashed (a stage's OCP is made anew for every solve).
 
     SX is tried first (fast, fully expanded NLP); MX is used where a callable needs it.
     """
+    key = (ocp.dynamics, ocp.running_cost, ocp.terminal_cost, ocp.n_x, ocp.n_u, len(ocp.constants))
+    try:
+        hash(key)
+    except TypeError:  # a callable that cannot be hashed: built each time
+        return _symbolic(*key)
+    return _symbolic_cached(*key)
+
+
+def _symbolic(dynamics, running_cost, terminal_cost, n_x: int, n_u: int, n_c: int):
+    """:func:`_symbolic_functions` of these callables and sizes."""
     last = None
     for sym in (ca.SX, ca.MX):
         try:
-            x, u, t, c = sym.sym("x", ocp.n_x), sym.sym("u", ocp.n_u), sym.sym("t"), sym.sym("c", len(ocp.constants))
-            x0, xf, t0, tf = sym.sym("x0", ocp.n_x), sym.sym("xf", ocp.n_x), sym.sym("t0"), sym.sym("tf")
-            extra = (c,) if ocp.constants else ()
-            fx = _as_column(ocp.dynamics(x, u, t, *extra), ocp.n_x, "dynamics")
-            gx = (_as_column(ocp.running_cost(x, u, t, *extra), 1, "running_cost")
-                  if ocp.running_cost is not None else sym(1, 1))
-            phi = (_as_column(ocp.terminal_cost(x0, xf, t0, tf, *extra), 1, "terminal_cost")
-                   if ocp.terminal_cost is not None else sym(1, 1))
+            x, u, t, c = sym.sym("x", n_x), sym.sym("u", n_u), sym.sym("t"), sym.sym("c", n_c)
+            x0, xf, t0, tf = sym.sym("x0", n_x), sym.sym("xf", n_x), sym.sym("t0"), sym.sym("tf")
+            extra = (c,) if n_c else ()
+            fx = _as_column(dynamics(x, u, t, *extra), n_x, "dynamics")
+            gx = (_as_column(running_cost(x, u, t, *extra), 1, "running_cost")
+                  if running_cost is not None else sym(1, 1))
+            phi = (_as_column(terminal_cost(x0, xf, t0, tf, *extra), 1, "terminal_cost")
+                   if terminal_cost is not None else sym(1, 1))
             return (ca.Function("f", [x, u, t, c], [fx]), ca.Function("g", [x, u, t, c], [gx]),
                     ca.Function("phi", [x0, xf, t0, tf, c], [phi]), sym)
         except ParameterError:
@@ -526,6 +537,9 @@ def _symbolic_functions(ocp: OCP) -> tuple[ca.Function, ca.Function, ca.Function
             last = exc
     raise ParameterError("OCP callables cannot be evaluated on CasADi symbols",
                          value=repr(last), hint="write them with casadi/operator arithmetic")
+
+
+_symbolic_cached = lru_cache(maxsize=64)(_symbolic)
 
 
 def _scales(ocp: OCP) -> tuple[np.ndarray, np.ndarray, float]:

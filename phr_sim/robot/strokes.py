@@ -117,9 +117,10 @@ def _stage(number: int, inertia: str, *, params: Params) -> Stage:
 
 @dataclass(frozen=True)
 class IntegratedStroke:
-    """A solution of ``x' = f(x, p)``: dense in ``[0, t_end]``, ended at the stop if one was given."""
+    """A solution of ``x' = f(x, p)``: dense in ``[0, t_end]`` (unless integrated with ``dense=False``),
+    ended at the stop if one was given."""
 
-    sol: object  # scipy's OdeResult, with dense output
+    sol: object  # scipy's OdeResult, with dense output unless dense=False
     t_end: float  # where it ended: the stop, a stall, or the requested end
     t_stop: float | None  # the time the stop angle was reached; None if it was not (or none was given)
     omega_stop: float  # the joint's rate at the stop (nan if not reached)
@@ -145,9 +146,12 @@ def integrate_stroke(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     max_step: float = math.inf,
+    dense: bool = True,
 ) -> IntegratedStroke:
     """Integrate ``model`` from ``x0 = [theta, omega]`` under the pressure ``p`` (Pa, or a function of
     time) to ``t_end``, or until ``theta`` reaches ``stop`` (rad; the cylinder's end stop).
+    ``dense=False`` keeps no interpolant (the stop's time and rate are the same; ``state`` is then
+    not available).
 
     ``direction`` is the sign of the stroke (the event is ``(theta - stop) direction``); with
     ``stall`` the integration also ends where the joint turns back before the stop (a pressure too
@@ -172,7 +176,7 @@ def integrate_stroke(
         stalled.direction = -1
         events.append(stalled)
     sol = solve_ivp(rhs, (0.0, float(t_end)), list(map(float, x0)), method=method, events=events or None,
-                    rtol=rtol, atol=atol, max_step=max_step, dense_output=True)
+                    rtol=rtol, atol=atol, max_step=max_step, dense_output=dense)
     hit = stop is not None and sol.t_events[0].size > 0
     return IntegratedStroke(sol=sol, t_end=float(sol.t[-1]), t_stop=float(sol.t_events[0][0]) if hit else None,
                             omega_stop=float(sol.y_events[0][0][1]) if hit else math.nan)
@@ -193,7 +197,7 @@ class Stroke:
 def constant_stroke(st: Stage, p_Pa: float, horizon_s: float = 3.0) -> Stroke:
     """The stage at constant pressure from rest until it reaches its end angle (the stop)."""
     run = integrate_stroke(st.model, [st.theta_start, 0.0], p_Pa, horizon_s, st.theta_end, direction=st.direction,
-                           stall=True, max_step=horizon_s / 50)
+                           stall=True, max_step=horizon_s / 50, dense=False)
     if run.t_stop is None:
         return Stroke(p_Pa, math.inf, math.nan)
     return Stroke(p_Pa, run.t_stop, run.omega_stop)
