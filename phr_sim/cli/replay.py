@@ -124,7 +124,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
                 data["program"] = results[args.stage].program.as_dict()
             if mcap is not None:
                 mcap.over_pressure([e.as_dict() for e in rep.excursions])
-                if args.formulation == "valve":
+                if "program" in data:
                     mcap.valve_program(data["program"])
     finally:
         for log in (mcap, rrd, video):

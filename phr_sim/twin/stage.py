@@ -27,6 +27,7 @@ from phr_sim.twin.loop import Recorder, check_actuators, run
 from phr_sim.twin.model import Options, Soft
 from phr_sim.twin.twin import Twin
 
+
 def rig_options(timestep_s: float) -> Options:
     """A stage rig's simulation options at ``timestep_s``: the loop-closing pins at twice the step
     (MuJoCo's floor), no softer than the model's default pin."""

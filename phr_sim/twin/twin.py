@@ -302,9 +302,7 @@ class Twin:
 
     def cylinder_lengths(self) -> dict[str, float]:
         """Pin-to-pin lengths |O3 - O2| (m), from the sites on the parent link and the driven link."""
-        self.kinematics()
-        x = self.data.site_xpos
-        return dict(zip(self.joints, np.linalg.norm(x[self._end] - x[self._base], axis=1).tolist()))
+        return dict(zip(self.joints, self._site_distances(self._end, self._base).tolist()))
 
     def cylinder_velocities(self) -> dict[str, float]:
         """Each cylinder's rate of extension (m/s), the slide's ``qvel``."""
@@ -316,18 +314,19 @@ class Twin:
 
     def pin_errors(self) -> dict[str, float]:
         """Distance (m) between each rod's end and its pin on the driven link: the loop's violation."""
-        return dict(zip(self.joints, self._pin_distances().tolist()))
+        return dict(zip(self.joints, self._site_distances(self._end, self._rod_end).tolist()))
 
     def worst_pin(self) -> tuple[str, float]:
         """The cylinder whose loop is open the most (the first NaN if any) and its :meth:`pin_errors` distance (m)."""
-        errors = self._pin_distances()
+        errors = self._site_distances(self._end, self._rod_end)
         i = int(np.argmax(errors))
         return self.joints[i], float(errors[i])
 
-    def _pin_distances(self) -> np.ndarray:
+    def _site_distances(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Distances (m) between the sites ``a`` and ``b`` (index arrays), pair by pair, now."""
         self.kinematics()
         x = self.data.site_xpos
-        gap = x[self._end] - x[self._rod_end]
+        gap = x[a] - x[b]
         return np.sqrt(np.add.reduce(gap * gap, axis=1))  # np.linalg.norm(gap, axis=1), without its checks
 
     def actuator_forces(self) -> dict[str, float]:
