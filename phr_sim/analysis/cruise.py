@@ -58,16 +58,16 @@ def stage_means_Pa(results: dict[int, optimal_stages.StageResult]) -> tuple[floa
 
 
 class _Frames:
-    """The walk's recorder: the trunk, the cylinders, every chamber's draw and the gas all chambers
-    have pushed back to the regulator per frame, and the bottle debited with each frame's draws (so
+    """The walk's recorder: the cylinders, every chamber's draw and the gas all chambers have pushed
+    back to the regulator per frame (the trunk's path is the gait replay's own), and the bottle debited with each frame's draws (so
     the bottle is an account of its own, not a sum taken at the end). Fans out to ``inner`` (e.g.
     a TwinRecorder writing MCAP)."""
 
     def __init__(self, inner=None, m0_kg: float = 0.0, floors_kg: dict | None = None, step_s: float = math.inf):
         self.inner = inner
-        self.positions_only = inner is None or not twin_loop.needs_forward(inner)  # reads the trunk's pose alone
+        self.positions_only = inner is None or not twin_loop.needs_forward(inner)  # reads positions alone
         self.step_s = step_s
-        self.t, self.pos, self.quat, self.ext, self.drawn, self.pushed = [], [], [], [], [], []
+        self.t, self.ext, self.drawn, self.pushed = [], [], [], []
         self.bottle_kg = m0_kg
         self._last = None
         self.floors_kg = floors_kg or {}  # discharge -> the mass left in the bottle at the regulator's floor
@@ -88,18 +88,15 @@ class _Frames:
         self._last = drawn
 
     def frame(self, t, twin, pn, prediction) -> None:
-        p, q = twin.trunk_pose()  # copies, as the extensions (an index array's) are
         drawn = pn.drawn_kg()
         self.t.append(t)
-        self.pos.append(p)
-        self.quat.append(q)
-        self.ext.append(twin.data.qpos[pn.stroke_qpos])
+        self.ext.append(twin.data.qpos[pn.stroke_qpos])  # a copy (an index array's)
         self.drawn.append(drawn)
         self.pushed.append(float(np.sum(pn.bank.m_pushed)))
         self._debit(drawn)
         for discharge, floor in self.floors_kg.items():
             if discharge not in self.empty and self.bottle_kg <= floor:
-                self.empty[discharge] = (t, self.pos[-1])
+                self.empty[discharge] = (t, twin.trunk_pose()[0])
         if self.inner is not None:
             self.inner.frame(t, twin, pn, prediction)
 
