@@ -335,6 +335,15 @@ def body_local_poses(model, xpos, xquat) -> tuple[np.ndarray, np.ndarray]:
     return pos, quat
 
 
+def pose_rows(n: int, model, pos, quat) -> tuple[np.ndarray, np.ndarray]:
+    """Copies of the body poses of ``n`` frames, positions ``(n, nbody, 3)`` and quaternions
+    ``(n, nbody, 4)`` (a single frame may come as ``(nbody, 3)`` and ``(nbody, 4)``)."""
+    nbody = model.nbody
+    pos = rows_of(np.reshape(pos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3)
+    quat = rows_of(np.reshape(quat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4)
+    return pos, quat
+
+
 def body_names(model) -> list[str]:
     """Body names, ``body{i}`` for unnamed ones; body 0 is ``world``."""
     names = []

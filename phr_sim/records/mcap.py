@@ -59,10 +59,12 @@ from phr_sim.records import wire
 from phr_sim.records.common import (
     ROOT_FRAME,
     Sources,
+    body_local_poses,
     checked_times_ns,
     critical,
     decode_metadata,
     encode_metadata,
+    pose_rows,
     quat_rotate,
     rows_of,
     run_metadata,
@@ -331,14 +333,20 @@ class McapLog:
         """:meth:`transforms` from world poses as ``MjData`` holds them, ``xpos`` (nbody, 3) and
         ``xquat`` (nbody, 4), or (n, nbody, 3) and (n, nbody, 4) for n times: one
         ``foxglove.FrameTransforms`` per time, the relative poses of all computed at once."""
-        topic = TOPICS["tf"]
-        ns = checked_times_ns(self, topic, t)
+        ns = checked_times_ns(self, TOPICS["tf"], t)
+        self._tf_messages(ns, model, *body_local_poses(model, *pose_rows(len(ns), model, xpos, xquat)))
+
+    def local_poses(self, t, model, pos, quat_wxyz) -> None:
+        """:meth:`body_poses` from poses already relative to the parent bodies, as
+        :func:`phr_sim.records.common.body_local_poses` returns them (a caller writing several
+        logs computes them once)."""
+        ns = checked_times_ns(self, TOPICS["tf"], t)
+        self._tf_messages(ns, model, *pose_rows(len(ns), model, pos, quat_wxyz))
+
+    def _tf_messages(self, ns: np.ndarray, model, pos: np.ndarray, quat: np.ndarray) -> None:
         if self._tf is None or self._tf.model is not model:
             self._tf = TransformEncoder(model)
-        n, nbody = len(ns), model.nbody
-        pos = rows_of(np.reshape(xpos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3)
-        quat = rows_of(np.reshape(xquat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4)
-        self._add(topic, ns, self._tf.messages(ns, pos, quat))
+        self._add(TOPICS["tf"], ns, self._tf.messages(ns, pos, quat))
 
     def scene(self, model, t: float = 0.0, groups: Iterable[int] = (0, 1, 2)) -> None:
         """The model's geoms as one ``foxglove.SceneUpdate`` on ``/phr/scene``."""

@@ -10,7 +10,7 @@ from typing import Sequence
 import numpy as np
 
 from phr_sim.errors import RecordError
-from phr_sim.records.common import critical, time_ns
+from phr_sim.records.common import body_local_poses, critical, time_ns
 
 #: Simulation time a block of frames spans before it goes to the logs (s).
 BLOCK_S = 1.0
@@ -167,13 +167,14 @@ class TwinRecorder:
             tpos, tquat, linvel, angvel = qpos[:, r:r + 3], qpos[:, r + 3:r + 7], qvel[:, v:v + 3], qvel[:, v + 3:v + 6]
         ext = qpos[:, lay.stroke_qpos] + lay.length_min_m
         predicted = f["predicted"].astype(bool)
+        local_pos, local_quat = body_local_poses(lay.model, f["xpos"], f["xquat"])  # once for every log
         for log in self.logs:
             log.joints(t, lay.joints, qpos[:, lay.hinge_qpos], qvel[:, lay.hinge_qvel], f["qfrc"][:, lay.hinge_qvel])
             log.cylinders(t, lay.chambers, ext, qvel[:, lay.stroke_qvel], f["force"], f["command"], f["pressure"], f["gas"])
             log.trunk(t, tpos, tquat, linvel, angvel)
             if predicted.any():
                 log.prediction(t[predicted], lay.predicted, f["prediction"][predicted, :, 0], f["prediction"][predicted, :, 1])
-            log.body_poses(t, lay.model, f["xpos"], f["xquat"])
+            log.local_poses(t, lay.model, local_pos, local_quat)
 
     def _events(self, t_local: float, t: np.ndarray, chambers: list[str], commands: np.ndarray) -> None:
         """The stage edges up to the block's last frame (``t_local`` on the replay's axis, rounding

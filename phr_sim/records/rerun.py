@@ -47,6 +47,7 @@ from phr_sim.records.common import (
     checked_times_ns,
     critical,
     moving_bodies,
+    pose_rows,
     quat_wxyz_to_xyzw,
     rows_of,
     time_ns,
@@ -255,7 +256,7 @@ class RerunLog:
                 text.clear()
         if self._tf_t:
             ns = np.concatenate(self._tf_t)
-            pos, quat = body_local_poses(self._tree_model, np.concatenate(self._tf_pos), np.concatenate(self._tf_quat))
+            pos, quat = np.concatenate(self._tf_pos), np.concatenate(self._tf_quat)
             xyzw = quat_wxyz_to_xyzw(quat)
             for b in self._moving:
                 add(ns, arrow.rows(self._paths[b], _TRANSLATION, pos[:, b, None]))
@@ -338,13 +339,24 @@ class RerunLog:
     def body_poses(self, t, model, xpos, xquat) -> None:
         """:meth:`transforms` from world poses as ``MjData`` holds them, ``xpos`` (nbody, 3) and
         ``xquat`` (nbody, 4), or (n, nbody, 3) and (n, nbody, 4) for n times."""
+        self._local_poses(t, model, xpos, xquat, world=True)
+
+    def local_poses(self, t, model, pos, quat_wxyz) -> None:
+        """:meth:`body_poses` from poses already relative to the parent bodies, as
+        :func:`phr_sim.records.common.body_local_poses` returns them (a caller writing several
+        logs computes them once)."""
+        self._local_poses(t, model, pos, quat_wxyz, world=False)
+
+    def _local_poses(self, t, model, pos, quat, world: bool) -> None:
         with critical():
             ns = self._check_times("transforms", t)
             self._ensure_tree(model)
-            n, nbody = len(ns), model.nbody
+            pos, quat = pose_rows(len(ns), model, pos, quat)
+            if world:
+                pos, quat = body_local_poses(model, pos, quat)
             self._tf_t.append(ns)
-            self._tf_pos.append(rows_of(np.reshape(xpos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3))
-            self._tf_quat.append(rows_of(np.reshape(xquat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4))
+            self._tf_pos.append(pos)
+            self._tf_quat.append(quat)
             self._tick(ns)
 
     def _event(self, kind: str, t: float, text: str) -> None:

@@ -26,7 +26,7 @@ from foxglove.messages import (
 )
 
 from phr_sim.records import wire
-from phr_sim.records.common import body_local_poses, body_names, quat_rotate, time_ns
+from phr_sim.records.common import body_names, quat_rotate, time_ns
 
 
 @dataclasses.dataclass(frozen=True)
@@ -180,9 +180,9 @@ class TransformEncoder:
             entries=1, heads=tuple(wire.string(2, p) + wire.string(3, c) for p, c in self.pairs),
             groups=(wire.Group((1, 2, 3), message=4), wire.Group((1, 2, 3, 4), message=5)), entry_stamp=1)
 
-    def messages(self, ns: Sequence[int], xpos, xquat) -> list[bytes]:
-        """One encoded message per frame: ``xpos`` (frames, nbody, 3) and ``xquat`` (frames,
-        nbody, 4) as in ``MjData``, taken at times ``ns``."""
-        pos, quat = body_local_poses(self.model, xpos, xquat)
+    def messages(self, ns: Sequence[int], pos, quat) -> list[bytes]:
+        """One encoded message per frame: the bodies' poses relative to their parents
+        (:func:`phr_sim.records.common.body_local_poses`), ``pos`` (frames, nbody, 3) and ``quat``
+        (frames, nbody, 4, w first), at times ``ns``."""
         values = np.concatenate([pos[:, 1:], quat[:, 1:, 1:], quat[:, 1:, :1]], axis=2)  # x y z | qx qy qz qw
         return self.layout.encode_many(ns, values)

@@ -45,6 +45,7 @@ from phr_sim.records import (
 from phr_sim.records import common as rcommon
 from phr_sim.records import mcap as rmcap
 from phr_sim.records import scene as rscene
+from phr_sim.records.rerun import body_paths as rerun_body_paths
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -762,3 +763,35 @@ def test_real_hexapod_scene_logs_to_both(tmp_path):
     spheres = sum({"sphere": 1, "ellipsoid": 1, "capsule": 2}.get(g.kind, 0) for g in rscene.geoms_of(model))
     assert sum(len(e["spheres"]) for e in msg["entities"]) == spheres  # the feet among them
 
+
+
+def test_local_poses_write_what_body_poses_write(tmp_path, tiny):
+    """The recorder hands both logs the relative poses it computed once (``local_poses``): the
+    files hold what ``body_poses`` writes from the world poses."""
+    data = mujoco.MjData(tiny)
+    frames = _frames(5)
+    xpos, xquat = [], []
+    for f in frames:
+        data.qpos[7:] = f["q"][:2]
+        mujoco.mj_kinematics(tiny, data)
+        xpos.append(data.xpos.copy())
+        xquat.append(data.xquat.copy())
+    t, xpos, xquat = np.array([f["t"] for f in frames]), np.array(xpos), np.array(xquat)
+    pos, quat = body_local_poses(tiny, xpos, xquat)
+    for name, local in (("world", False), ("local", True)):
+        with McapLog(tmp_path / f"{name}.mcap") as log, RerunLog(tmp_path / f"{name}.rrd", tiny) as rl:
+            for one in (log, rl):
+                if local:
+                    one.local_poses(t[:2], tiny, pos[:2], quat[:2])
+                    one.local_poses(t[2:], tiny, pos[2:], quat[2:])
+                else:
+                    one.body_poses(t, tiny, xpos, xquat)
+    a, b = read_mcap(tmp_path / "world.mcap")["/tf"], read_mcap(tmp_path / "local.mcap")["/tf"]
+    np.testing.assert_array_equal(a["translation"], b["translation"])
+    np.testing.assert_array_equal(a["rotation"], b["rotation"])
+    assert a["child_frame_id"] == b["child_frame_id"] and a["t_ns"].tolist() == b["t_ns"].tolist()
+    entity = rerun_body_paths(tiny)[int(np.flatnonzero(rcommon.moving_bodies(tiny))[-1])]
+    entity = "/" + entity
+    for column in ("Transform3D:translation", "Transform3D:quaternion"):
+        rows = _rrd_rows(tmp_path / "world.rrd", entity, column)
+        assert len(rows) == len(frames) and rows == _rrd_rows(tmp_path / "local.rrd", entity, column)
