@@ -37,7 +37,6 @@ class _Frames:
     """Rows of saved state, one per frame, in arrays that double as they fill."""
 
     def __init__(self, widths: dict[str, tuple[int, ...]], capacity: int = 128):
-        self.widths = widths
         self.n = 0
         self.arrays = {key: np.empty((capacity, *shape)) for key, shape in widths.items()}
 
