@@ -37,11 +37,6 @@ def time_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
-def checked_time_ns(log, topic: str, t: float) -> int:
-    """``t`` in ns for ``topic`` of ``log`` (an open McapLog or RerunLog), later than its last message."""
-    return int(checked_times_ns(log, topic, float(t))[0])
-
-
 def checked_times_ns(log, topic: str, t) -> np.ndarray:
     """``t`` for ``topic`` of ``log`` (an open McapLog or RerunLog) as int64 ns, shape (n,): a time
     (n = 1) or a strictly increasing 1-D array of times, each later than the topic's last message.

@@ -43,7 +43,6 @@ from phr_sim.records.common import (
     Sources,
     body_local_poses,
     body_names,
-    checked_time_ns,
     checked_times_ns,
     critical,
     moving_bodies,
@@ -378,11 +377,8 @@ class RerunLog:
     def image(self, t: float, rgb: np.ndarray) -> None:
         """A rendered frame (``height x width x 3`` uint8) on ``camera/video`` at ``t``, JPEG-compressed
         (:class:`phr_sim.twin.render.VideoRecorder`'s ``also``: the video's frames in the recording)."""
-        ns = checked_time_ns(self, "camera/video", t)
-        self._last_ns["camera/video"] = ns
         with critical():
-            if self.closed:
-                raise RecordError(f"{self.path} is closed; cannot log camera/video")
+            ns = int(self._check_times("camera/video", float(t))[0])
             self.rec.set_time(TIMELINE, duration=np.timedelta64(ns, "ns"))
             self.rec.log("camera/video", rr.Image(np.ascontiguousarray(rgb)).compress(jpeg_quality=80))
 
