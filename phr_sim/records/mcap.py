@@ -417,7 +417,7 @@ _JOINT_FIELDS = {TOPICS["joints"]: ("position", "velocity", "effort"), TOPICS["p
 
 def _joint_columns(topic: str, msgs: list) -> dict:
     out: dict[str, Any] = {"name": [j.name for j in msgs[0].joints]}
-    for key in _JOINT_FIELDS.get(topic, ("position", "velocity", "effort")):
+    for key in _JOINT_FIELDS[topic]:
         out[key] = np.array([[getattr(j, key) for j in m.joints] for m in msgs], dtype=float).reshape(len(msgs), -1)
     return out
 
@@ -439,7 +439,7 @@ def _trunk_columns(msgs: list) -> dict:
     return {"position": pos, "orientation": quat, "linear_velocity": world[:, 0], "angular_velocity": world[:, 1]}
 
 
-def _tf_columns(times: list[int], msgs: list) -> dict:
+def _tf_columns(msgs: list) -> dict:
     first = msgs[0].transforms
     children = [m.child_frame_id for m in first]
     parents = [m.parent_frame_id for m in first]
@@ -453,9 +453,7 @@ def _tf_columns(times: list[int], msgs: list) -> dict:
             if i is not None:
                 trans[k, i] = (tr.translation.x, tr.translation.y, tr.translation.z)
                 rot[k, i] = (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w)
-    t_ns = np.array(times, dtype=np.int64)
-    return {"t_ns": t_ns, "t": t_ns / 1e9, "parent_frame_id": parents, "child_frame_id": children,
-            "translation": trans, "rotation": rot}
+    return {"parent_frame_id": parents, "child_frame_id": children, "translation": trans, "rotation": rot}
 
 
 def _event_columns(msgs: list) -> dict:
@@ -528,11 +526,10 @@ def read_mcap(path: str | os.PathLike, topics: Iterable[str] | None = None) -> d
     for topic, items in raw.items():
         t_ns = np.array([ns for ns, _ in items], dtype=np.int64)
         msgs = [decoders[topic](d) for _, d in items]
-        if topic == TOPICS["tf"]:
-            out[topic] = _tf_columns(t_ns.tolist(), msgs)
-            continue
         entry: dict[str, Any] = {"t_ns": t_ns, "t": t_ns / 1e9}
-        if topic in _JOINT_FIELDS:
+        if topic == TOPICS["tf"]:
+            entry.update(_tf_columns(msgs))
+        elif topic in _JOINT_FIELDS:
             entry.update(_joint_columns(topic, msgs))
         elif topic == TOPICS["cylinders"]:
             entry.update(_cylinder_columns(msgs))
