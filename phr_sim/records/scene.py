@@ -26,7 +26,7 @@ from foxglove.messages import (
 )
 
 from phr_sim.records import wire
-from phr_sim.records.common import body_names, quat_rotate, time_ns
+from phr_sim.records.common import body_names, quat_rotate, quat_wxyz_to_xyzw, time_ns
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,5 +184,5 @@ class TransformEncoder:
         """One encoded message per frame: the bodies' poses relative to their parents
         (:func:`phr_sim.records.common.body_local_poses`), ``pos`` (frames, nbody, 3) and ``quat``
         (frames, nbody, 4, w first), at times ``ns``."""
-        values = np.concatenate([pos[:, 1:], quat[:, 1:, 1:], quat[:, 1:, :1]], axis=2)  # x y z | qx qy qz qw
+        values = np.concatenate([pos[:, 1:], quat_wxyz_to_xyzw(quat[:, 1:])], axis=2)  # x y z | qx qy qz qw
         return self.layout.encode_many(ns, values)
