@@ -37,11 +37,6 @@ def time_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
-def checked_time_ns(log, topic: str, t: float) -> int:
-    """``t`` in ns for ``topic`` of ``log`` (an open McapLog or RerunLog), later than its last message."""
-    return int(checked_times_ns(log, topic, float(t))[0])
-
-
 def checked_times_ns(log, topic: str, t) -> np.ndarray:
     """``t`` for ``topic`` of ``log`` (an open McapLog or RerunLog) as int64 ns, shape (n,): a time
     (n = 1) or a strictly increasing 1-D array of times, each later than the topic's last message.
@@ -332,6 +327,15 @@ def body_local_poses(model, xpos, xquat) -> tuple[np.ndarray, np.ndarray]:
     qp_conj = _quat_conj(xquat[..., parent, :])
     pos = quat_rotate(qp_conj, xpos - xpos[..., parent, :])
     quat = _quat_mul(qp_conj, xquat)
+    return pos, quat
+
+
+def pose_rows(n: int, model, pos, quat) -> tuple[np.ndarray, np.ndarray]:
+    """Copies of the body poses of ``n`` frames, positions ``(n, nbody, 3)`` and quaternions
+    ``(n, nbody, 4)`` (a single frame may come as ``(nbody, 3)`` and ``(nbody, 4)``)."""
+    nbody = model.nbody
+    pos = rows_of(np.reshape(pos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3)
+    quat = rows_of(np.reshape(quat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4)
     return pos, quat
 
 

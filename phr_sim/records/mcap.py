@@ -59,10 +59,12 @@ from phr_sim.records import wire
 from phr_sim.records.common import (
     ROOT_FRAME,
     Sources,
+    body_local_poses,
     checked_times_ns,
     critical,
     decode_metadata,
     encode_metadata,
+    pose_rows,
     quat_rotate,
     rows_of,
     run_metadata,
@@ -331,14 +333,20 @@ class McapLog:
         """:meth:`transforms` from world poses as ``MjData`` holds them, ``xpos`` (nbody, 3) and
         ``xquat`` (nbody, 4), or (n, nbody, 3) and (n, nbody, 4) for n times: one
         ``foxglove.FrameTransforms`` per time, the relative poses of all computed at once."""
-        topic = TOPICS["tf"]
-        ns = checked_times_ns(self, topic, t)
+        ns = checked_times_ns(self, TOPICS["tf"], t)
+        self._tf_messages(ns, model, *body_local_poses(model, *pose_rows(len(ns), model, xpos, xquat)))
+
+    def local_poses(self, t, model, pos, quat_wxyz) -> None:
+        """:meth:`body_poses` from poses already relative to the parent bodies, as
+        :func:`phr_sim.records.common.body_local_poses` returns them (a caller writing several
+        logs computes them once)."""
+        ns = checked_times_ns(self, TOPICS["tf"], t)
+        self._tf_messages(ns, model, *pose_rows(len(ns), model, pos, quat_wxyz))
+
+    def _tf_messages(self, ns: np.ndarray, model, pos: np.ndarray, quat: np.ndarray) -> None:
         if self._tf is None or self._tf.model is not model:
             self._tf = TransformEncoder(model)
-        n, nbody = len(ns), model.nbody
-        pos = rows_of(np.reshape(xpos, (n, -1)), n, 3 * nbody, "body positions").reshape(n, nbody, 3)
-        quat = rows_of(np.reshape(xquat, (n, -1)), n, 4 * nbody, "body orientations").reshape(n, nbody, 4)
-        self._add(topic, ns, self._tf.messages(ns, pos, quat))
+        self._add(TOPICS["tf"], ns, self._tf.messages(ns, pos, quat))
 
     def scene(self, model, t: float = 0.0, groups: Iterable[int] = (0, 1, 2)) -> None:
         """The model's geoms as one ``foxglove.SceneUpdate`` on ``/phr/scene``."""
@@ -409,7 +417,7 @@ _JOINT_FIELDS = {TOPICS["joints"]: ("position", "velocity", "effort"), TOPICS["p
 
 def _joint_columns(topic: str, msgs: list) -> dict:
     out: dict[str, Any] = {"name": [j.name for j in msgs[0].joints]}
-    for key in _JOINT_FIELDS.get(topic, ("position", "velocity", "effort")):
+    for key in _JOINT_FIELDS[topic]:
         out[key] = np.array([[getattr(j, key) for j in m.joints] for m in msgs], dtype=float).reshape(len(msgs), -1)
     return out
 
@@ -431,7 +439,7 @@ def _trunk_columns(msgs: list) -> dict:
     return {"position": pos, "orientation": quat, "linear_velocity": world[:, 0], "angular_velocity": world[:, 1]}
 
 
-def _tf_columns(times: list[int], msgs: list) -> dict:
+def _tf_columns(msgs: list) -> dict:
     first = msgs[0].transforms
     children = [m.child_frame_id for m in first]
     parents = [m.parent_frame_id for m in first]
@@ -445,9 +453,7 @@ def _tf_columns(times: list[int], msgs: list) -> dict:
             if i is not None:
                 trans[k, i] = (tr.translation.x, tr.translation.y, tr.translation.z)
                 rot[k, i] = (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w)
-    t_ns = np.array(times, dtype=np.int64)
-    return {"t_ns": t_ns, "t": t_ns / 1e9, "parent_frame_id": parents, "child_frame_id": children,
-            "translation": trans, "rotation": rot}
+    return {"parent_frame_id": parents, "child_frame_id": children, "translation": trans, "rotation": rot}
 
 
 def _event_columns(msgs: list) -> dict:
@@ -520,11 +526,10 @@ def read_mcap(path: str | os.PathLike, topics: Iterable[str] | None = None) -> d
     for topic, items in raw.items():
         t_ns = np.array([ns for ns, _ in items], dtype=np.int64)
         msgs = [decoders[topic](d) for _, d in items]
-        if topic == TOPICS["tf"]:
-            out[topic] = _tf_columns(t_ns.tolist(), msgs)
-            continue
         entry: dict[str, Any] = {"t_ns": t_ns, "t": t_ns / 1e9}
-        if topic in _JOINT_FIELDS:
+        if topic == TOPICS["tf"]:
+            entry.update(_tf_columns(msgs))
+        elif topic in _JOINT_FIELDS:
             entry.update(_joint_columns(topic, msgs))
         elif topic == TOPICS["cylinders"]:
             entry.update(_cylinder_columns(msgs))
