@@ -123,7 +123,7 @@ class TwinRecorder:
         if self._layout is None:
             self._start(t, twin, pneumatics, prediction)
         lay, d = self._layout, twin.data
-        if prediction and len(prediction) != len(lay.predicted) and [n for n in lay.joints if n in prediction] != lay.predicted:
+        if prediction and [n for n in lay.joints if n in prediction] != lay.predicted:
             raise RecordError("/phr/prediction: names must stay the same for the whole file",
                               value=sorted(prediction), allowed=lay.predicted)
         extra = {}

@@ -795,3 +795,20 @@ def test_local_poses_write_what_body_poses_write(tmp_path, tiny):
     for column in ("Transform3D:translation", "Transform3D:quaternion"):
         rows = _rrd_rows(tmp_path / "world.rrd", entity, column)
         assert len(rows) == len(frames) and rows == _rrd_rows(tmp_path / "local.rrd", entity, column)
+
+
+def test_recorder_refuses_a_prediction_of_other_joints(tmp_path):
+    """A prediction that names other joints than the first frame's (here as many of them) is a
+    RecordError, not a KeyError."""
+    from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin.chambers import Pneumatics
+    from phr_sim.twin.twin import Twin
+
+    twin = Twin(rig="single_leg", lag=False, legs=("lf",))
+    pn = Pneumatics(twin)
+    with McapLog(tmp_path / "p.mcap") as log:
+        recorder = TwinRecorder(log)
+        twin.forward()
+        recorder.frame(0.01, twin, pn, {"lf_thigh": (0.0, 0.0)})
+        with pytest.raises(RecordError, match="names must stay the same"):
+            recorder.frame(0.02, twin, pn, {"lf_shank": (0.0, 0.0)})
