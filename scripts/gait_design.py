@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = [design_variants.walk_row(n, t, args.steps, c) for n, (t, c) in design_variants.robustness_cases(design).items()]
     else:
         rows = [design_variants.walk_row(n, t, args.steps) for n, t in design_variants.variants(design).items()]
-    print(json.dumps(rows, indent=2) if args.json else doc_tables.variants(rows).replace("10 steps", f"{args.steps} steps"), end="\n")
+    print(json.dumps(rows, indent=2) if args.json else doc_tables.variants(rows, args.steps))
     return 0
 
 

@@ -314,9 +314,9 @@ def sensitivity_design(sens: dict) -> str:
 
 # ---- docs/closed-gait.md ------------------------------------------------------------------------
 
-def variants(rows: list[dict]) -> str:
-    """Design variants walked 10 steps (:func:`analysis.design_variants.walk_row` rows)."""
-    return table(["design", "10 steps (m)", "mean step (mm)", "shortest step (mm)", "heading (deg)", "gas per step (g)",
+def variants(rows: list[dict], steps: int = 10) -> str:
+    """Design variants walked ``steps`` steps (:func:`analysis.design_variants.walk_row` rows)."""
+    return table(["design", f"{steps} steps (m)", "mean step (mm)", "shortest step (mm)", "heading (deg)", "gas per step (g)",
                   "range (m)"],
                  [[r["design"], f'{r["distance_m"]:.2f}', f'{1e3 * r["mean_step_m"]:.0f}', f'{1e3 * r["shortest_step_m"]:.0f}',
                    f'{r["heading_drift_deg"]:.1f}', f'{r["gas_per_step_g"]:.2f}', _f(r["range_m"], 1, "-")] for r in rows])
