@@ -21,13 +21,6 @@ from phr_sim.report import figures, robustness_report
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "docs" / "studies"
-#: The robots of the study, as docs/robustness.md names them, and their spec's file stem; then the
-#: controls (the floor's friction within 1e-4 of nominal, nothing else perturbed).
-ROBOTS = {"paper's robot": "robustness-paper", "paper's robot, coordinated push": "robustness-paper-coordinated",
-          "closed-gait design": "robustness-closed-gait"}
-CONTROLS = {"paper's robot, control": "robustness-paper-control",
-            "paper's robot, coordinated push, control": "robustness-paper-coordinated-control",
-            "closed-gait design, control": "robustness-closed-gait-control"}
 
 
 def study(stem: str) -> tuple[list[dict], dict]:
@@ -40,10 +33,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--figures", default=str(ROOT / "docs" / "figures"), help="folder of the figures")
     args = ap.parse_args()
-    runs = {robot: study(stem) for robot, stem in ROBOTS.items()}
-    controls = {robot: study(stem) for robot, stem in CONTROLS.items()}
-    table = robustness.summaries(runs, controls)
-    print(robustness_report.tables(table, tuple(label for label in table if label not in CONTROLS)), end="")
+    runs = {robot: study(stem) for robot, stem in robustness.ROBOTS.items()}
+    controls = {robot: study(stem) for robot, stem in robustness.CONTROLS.items()}
+    print(robustness_report.study_tables(runs, controls), end="")
     for path in figures.robustness_figures({r: rows for r, (rows, _) in runs.items()}, {r: nom for r, (_, nom) in runs.items()},
                                            args.figures):
         print(f"wrote {path}")

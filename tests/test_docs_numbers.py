@@ -137,22 +137,13 @@ def test_cruising_md_quotes_the_supply_count():
     assert matches(step, supply.push_step_length(params=P))
 
 
-#: docs/robustness.md's robots and their studies (docs/studies/<stem>.toml and .parquet), then the
-#: controls, as scripts/robustness.py names them.
-ROBUSTNESS = {"paper's robot": "robustness-paper", "paper's robot, coordinated push": "robustness-paper-coordinated",
-              "closed-gait design": "robustness-closed-gait"}
-ROBUSTNESS_CONTROLS = {"paper's robot, control": "robustness-paper-control",
-                       "paper's robot, coordinated push, control": "robustness-paper-coordinated-control",
-                       "closed-gait design, control": "robustness-closed-gait-control"}
-
-
 @pytest.fixture(scope="module")
 def robustness_studies():
     """Each robot's study: its spec, its stored sweep table and its nominal walk (run now)."""
     from phr_sim.analysis import robustness, sweep
 
     out = {}
-    for robot, stem in {**ROBUSTNESS, **ROBUSTNESS_CONTROLS}.items():
+    for robot, stem in {**robustness.ROBOTS, **robustness.CONTROLS}.items():
         spec = sweep.load_spec(ROOT / "docs" / "studies" / f"{stem}.toml")
         out[robot] = spec, robustness.read_table(ROOT / "docs" / "studies" / f"{stem}.parquet"), robustness.nominal(spec)
     return out
@@ -165,8 +156,8 @@ def test_robustness_md_prints_the_tables_of_the_stored_sweeps(robustness_studies
     from phr_sim.report import robustness_report
 
     data = {robot: (rows, nom) for robot, (_, rows, nom) in robustness_studies.items()}
-    table = robustness.summaries({r: data[r] for r in ROBUSTNESS}, {r: data[r] for r in ROBUSTNESS_CONTROLS})
-    tables = robustness_report.tables(table, tuple(label for label in table if label not in ROBUSTNESS_CONTROLS))
+    tables = robustness_report.study_tables({r: data[r] for r in robustness.ROBOTS},
+                                            {r: data[r] for r in robustness.CONTROLS})
     assert tables in (ROOT / "docs" / "robustness.md").read_text(encoding="utf-8")
 
 

@@ -27,6 +27,14 @@ FACTORS = {"foot.friction": "floor friction", "trunk.mass_kg": "trunk mass (kg)"
 #: from SI to it); heading drift as its magnitude.
 METRICS = {"distance_per_step_m": ("distance per step", "mm", 1e3), "heading_drift_deg": ("heading drift, absolute", "deg", 1.0),
            "gas_per_m_kg": ("gas per metre", "g/m", 1e3)}
+#: docs/robustness.md's robots and the file stem of each one's study (``docs/studies/<stem>.toml``, its
+#: sweep's table ``<stem>.parquet`` beside it); then the controls (the floor's friction within 1e-4
+#: of nominal, nothing else perturbed).
+ROBOTS = {"paper's robot": "robustness-paper", "paper's robot, coordinated push": "robustness-paper-coordinated",
+          "closed-gait design": "robustness-closed-gait"}
+CONTROLS = {"paper's robot, control": "robustness-paper-control",
+            "paper's robot, coordinated push, control": "robustness-paper-coordinated-control",
+            "closed-gait design, control": "robustness-closed-gait-control"}
 #: The quantiles a spread reports (5th, 50th, 95th percentile).
 QUANTILES = (0.05, 0.5, 0.95)
 
