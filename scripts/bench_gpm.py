@@ -83,14 +83,15 @@ class Trapezoid:
     """Trapezoidal collocation of a stage's ``paper`` problem with N intervals and a fixed tf.
 
     w = [X_0 .. X_N (column by column), U_0 .. U_N], scaled like the GPM (``x_scale``, ``u_scale``
-    of ``stages._ocp``); defects X_{k+1} - X_k - h/2 (f_k + f_{k+1}) = 0 divided by x_scale;
+    of ``stages._solved_ocp``, the problem ``stages.optimise`` solves); defects
+    X_{k+1} - X_k - h/2 (f_k + f_{k+1}) = 0 divided by x_scale;
     J = sum h/2 (u_k^2 + u_{k+1}^2) with u in MPa (the GPM's cost), divided by a cost scale
     passed as a parameter (|J| at the guess, as the GPM does).
     """
 
     def __init__(self, st: strokes.Stage, n: int, tf: float, p_bounds_Pa: tuple[float, float]):
         t_start = time.perf_counter()
-        ocp = stages._ocp(st, "paper", tf, p_bounds_Pa[0], p_bounds_Pa[1], None)
+        ocp = stages._solved_ocp(st, "paper", tf, p_bounds_Pa, None)
         self.st, self.n, self.tf, self.ocp = st, n, tf, ocp
         self.xs = np.asarray(ocp.x_scale, float)
         self.us = float(ocp.u_scale[0])
@@ -169,7 +170,7 @@ def bench_gpm() -> None:
             tr = gpm.transcribe(stages._ocp(st, "paper", st.claim.tf_s, 0.0, MPA, None), NODES)
             builds.append(time.perf_counter() - t0)
         tr = stages.transcription(st, "paper", NODES)   # the prebuilt one stages.optimise uses
-        sol, wall, ipopt = _median_gpm_solve(tr, stages._ocp(st, "paper", tf, *bounds, None, u_scale=1.0))
+        sol, wall, ipopt = _median_gpm_solve(tr, stages._solved_ocp(st, "paper", tf, bounds, None))
         xr = replay_gpm(st, sol)
         e_th, e_om = abs(xr[0] - st.theta_end), abs(xr[1] - sol.x[1, -1])
         rows.append(dict(number=number, st=st, tf=tf, bounds=bounds, build=statistics.median(builds),

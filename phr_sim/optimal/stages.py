@@ -185,6 +185,13 @@ def _ocp(st: Stage, formulation: str, tf, p_lo: float, p_hi: float, omega_limit:
     )
 
 
+def _solved_ocp(st: Stage, formulation: str, tf, bounds: tuple[float, float], omega_limit: float | None) -> gpm.OCP:
+    """The problem :func:`optimise` solves: :func:`_ocp` with the control scaled in MPa and the final
+    time in the paper's stage time (10 s where it is free)."""
+    time_scale = 10.0 if formulation == "min-time" else st.claim.tf_s
+    return _ocp(st, formulation, tf, *bounds, omega_limit, u_scale=1.0, tf_scale=time_scale)
+
+
 def _infeasible(st, formulation, actuation, reason, tf, bounds, win, note="") -> StageResult:
     return StageResult(st, formulation, actuation, False, reason, tf, bounds, win, note=note)
 
@@ -271,9 +278,7 @@ def optimise(
         guess, tf_guess = _guess_from_stroke(st, p_max, win.fastest.t_s), win.fastest.t_s
     else:
         guess, tf_guess = None, None
-    # scales: the control in MPa, the final time in the paper's stage time (10 s free)
-    time_scale = 10.0 if formulation == "min-time" else st.claim.tf_s
-    ocp = _ocp(st, formulation, tf_arg, *bounds, omega_limit, u_scale=1.0, tf_scale=time_scale)
+    ocp = _solved_ocp(st, formulation, tf_arg, bounds, omega_limit)
     try:
         sol = gpm.transcription(ocp, nodes).solve_ocp(ocp, guess, tf_guess=tf_guess)
     except (Infeasible, NotConverged) as exc:
@@ -283,7 +288,8 @@ def optimise(
             reason += f"; the |omega| <= {omega_limit:g} rad/s bound excludes every one-sided swing"
         return _infeasible(st, formulation, actuation, reason, float(tf_arg) if not isinstance(tf_arg, tuple) else math.nan, bounds, win, note)
     t = np.linspace(0.0, sol.tf, 201)
-    samples = {"t": t, "theta": sol.state(t)[0], "omega": sol.state(t)[1], "p_Pa": MPA * sol.u[0]}
+    x = sol.state(t)
+    samples = {"t": t, "theta": x[0], "omega": x[1], "p_Pa": MPA * sol.u[0]}
     return StageResult(st, formulation, actuation, True, "", float(sol.tf), bounds, win, sol,
                        float(sol.objective), int(sol.iterations), float(sol.solve_time), note, samples)
 
