@@ -76,12 +76,16 @@ class _Bound:
     def __get__(self, model, owner=None):
         if model is None:
             return self
-        general = getattr(model.shape, self.name)
-        inputs = general.sx_in()[:-1]
-        at = general(*inputs, ca.DM(model.constants))
-        bound = ca.Function(f"{model.name}_{self.name}", inputs, [at], general.name_in()[:-1], general.name_out())
+        bound = _folded(getattr(model.shape, self.name), model.constants, f"{model.name}_{self.name}")
         model.__dict__[self.name] = bound
         return bound
+
+
+def _folded(general: ca.Function, values, name: str) -> ca.Function:
+    """``general`` with ``values`` put in for its last input ``c`` (constants folded), as ``name``."""
+    inputs = general.sx_in()[:-1]
+    at = general(*inputs, ca.DM(list(values)))
+    return ca.Function(name, inputs, [at], general.name_in()[:-1], general.name_out())
 
 
 @dataclass(frozen=True)
@@ -170,8 +174,7 @@ class _Numbers:
     def function(self, name: str, inputs: list, names: list[str], out, out_name: str) -> ca.Function:
         """``out`` as a function of ``inputs`` with the recorded values put in for the symbols
         (constants folded)."""
-        at = self.general(f"{name}_c", inputs, names, out, out_name)(*inputs, ca.DM(self.values))
-        return ca.Function(name, inputs, [at], names, [out_name])
+        return _folded(self.general(f"{name}_c", inputs, names, out, out_name), self.values, name)
 
     def general(self, name: str, inputs: list, names: list[str], out, out_name: str) -> ca.Function:
         """``out`` as a function of ``inputs`` and, last, the symbols (``c``)."""
