@@ -218,16 +218,18 @@ def robustness_figures(studies: dict[str, list[dict]], nominal: dict[str, dict],
     sweep's rows; ``nominal``: robot -> its nominal walk's row."""
     out = check_output_dir(out_dir)
     colours = dict(zip(studies, ("tab:blue", "tab:orange", "tab:green", "tab:red")))
+    kinds = {}  # robot -> its finished walks by marker: as planned, a regulator below the valve's minimum, fell
+    for robot, rows in studies.items():
+        done = [r for r in rows if r.get("error") is None]
+        kinds[robot] = {"": [r for r in done if not r["fell"] and not r["regulators_below_valve_min"]],
+                        " (a regulator below the valve's minimum)": [r for r in done if not r["fell"] and r["regulators_below_valve_min"]],
+                        " (fell)": [r for r in done if r["fell"]]}
     fig, axes = plt.subplots(len(METRICS), len(FACTORS), figsize=(13.0, 8.6), sharey="row")
     for i, (m, (name, unit, scale)) in enumerate(METRICS.items()):
         for j, (f, label) in enumerate(FACTORS.items()):
             ax = axes[i, j]
-            for robot, rows in studies.items():
-                done = [r for r in rows if r.get("error") is None]
-                kinds = {"": [r for r in done if not r["fell"] and not r["regulators_below_valve_min"]],
-                         " (a regulator below the valve's minimum)": [r for r in done if not r["fell"] and r["regulators_below_valve_min"]],
-                         " (fell)": [r for r in done if r["fell"]]}
-                for (kind, sel), marker in zip(kinds.items(), ("o", "^", "x")):
+            for robot in studies:
+                for (kind, sel), marker in zip(kinds[robot].items(), ("o", "^", "x")):
                     if sel:
                         ax.scatter([r[f] for r in sel], [scale * metric(r, m) for r in sel], s=9, marker=marker,
                                    color=colours[robot], alpha=0.55, label=robot + kind)
