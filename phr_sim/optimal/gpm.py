@@ -314,7 +314,9 @@ class OCP(_Arc):
 class SolverOptions:
     """IPOPT settings. ``tol`` is IPOPT's overall (scaled) tolerance, ``feasibility_tol`` the
     largest scaled constraint violation still called feasible when IPOPT fails, ``ipopt``
-    extra IPOPT options as (name, value) pairs or a mapping."""
+    extra IPOPT options as (name, value) pairs or a mapping. ``fallbacks``: after a failed
+    attempt from the given guess, retry from the integrated and the linear guess and with IPOPT's
+    adaptive barrier (False: the one attempt, for a caller that has its own ladder)."""
 
     tol: float = 1e-10
     acceptable_tol: float = 1e-8
@@ -323,6 +325,7 @@ class SolverOptions:
     feasibility_tol: float = 1e-6
     linear_solver: str = "mumps"
     ipopt: tuple[tuple[str, Any], ...] | Mapping[str, Any] = ()
+    fallbacks: bool = True
 
     def __post_init__(self) -> None:
         for name in ("tol", "acceptable_tol", "constr_viol_tol", "feasibility_tol"):
@@ -349,7 +352,7 @@ class SolverOptions:
                 "show_eval_warnings": False, "calc_lam_p": False, "no_nlp_grad": True}
 
 
-def _derivatives(nlp: dict, linear, nonlinear: Sequence) -> dict:
+def _derivatives(nlp: dict, linear, nonlinear: Sequence, exact_hessian: bool = True) -> dict:
     """IPOPT's derivative functions (the ``grad_f``, ``jac_g`` and ``hess_lag`` options of
     ``nlpsol``) for an NLP whose constraints are ``g = linear - vertcat(*nonlinear)``.
 
@@ -363,6 +366,10 @@ def _derivatives(nlp: dict, linear, nonlinear: Sequence) -> dict:
     sym = type(x)
     lam_f, lam_g = sym.sym("lam_f"), sym.sym("lam_g", g.numel())
     jac = ca.jacobian(linear, x) - ca.vertcat(*[ca.jacobian(part, x) for part in nonlinear])
+    out = {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
+           "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"])}
+    if not exact_hessian:
+        return out
     hess = ca.triu(ca.hessian(lam_f * f - ca.dot(lam_g, ca.vertcat(*nonlinear)), x)[0])
     return {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
             "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
@@ -958,6 +965,38 @@ class Phase(_Arc):
         return xs, us, ts if ts > 0.0 else 1.0
 
 
+@dataclass(frozen=True, eq=False)
+class PhaseGuess:
+    """A phase's guess as GPOPS-II takes it: the times ``time`` (rising; the first and last are the
+    guessed t0 and tf), the state at them (``state``, n_x x len(time)) and the control
+    (``control``, n_u x len(time); None for a phase without controls), interpolated linearly
+    onto the collocation points."""
+
+    time: np.ndarray
+    state: np.ndarray
+    control: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.time, float).ravel()
+        x = np.atleast_2d(np.asarray(self.state, float))
+        if t.size < 2 or np.any(np.diff(t) <= 0.0) or not np.all(np.isfinite(t)):
+            raise ParameterError("PhaseGuess.time must hold at least two rising finite times", value=t[:5])
+        if x.shape[1] != t.size:
+            raise ParameterError("PhaseGuess.state needs one column per time", value=x.shape, allowed=f"(n_x, {t.size})")
+        object.__setattr__(self, "time", t)
+        object.__setattr__(self, "state", x)
+        if self.control is not None:
+            u = np.atleast_2d(np.asarray(self.control, float))
+            if u.shape[1] != t.size:
+                raise ParameterError("PhaseGuess.control needs one column per time", value=u.shape,
+                                     allowed=f"(n_u, {t.size})")
+            object.__setattr__(self, "control", u)
+
+    def at(self, t: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """``rows`` (state or control) interpolated at the times ``t`` (held beyond the ends)."""
+        return np.vstack([np.interp(t, self.time, r) for r in rows]) if rows.size else np.zeros((0, np.size(t)))
+
+
 @dataclass(frozen=True)
 class PhaseLink:
     """Phase ``b`` starts where phase ``a`` ends: x0_b[i] = xf_a[i] for i in ``states`` (all
@@ -1166,9 +1205,10 @@ class MeshTranscription:
                 Xk, Uk = X[:, col:col + n + 1], U[:, uc:uc + n]
                 end = X[:, col + n + 1] if k + 1 < m.intervals else Xf
                 F = fn["f"].map(n)(Xk[:, 1:], Uk, pvar, tk)
-                coll = (ca.mtimes(Xk, D.T) - half * F) / ca.repmat(xs, 1, n)            # eq. (53)
-                quad = (end - Xk[:, 0] - half * ca.mtimes(F, ca.DM(wk))) / xs           # eq. (55)
-                g_rows += [ca.vec(coll), quad]
+                xsn = ca.repmat(xs, 1, n)
+                # eq. (53) and eq. (55), each as its linear part minus its nonlinear part
+                g_rows += [(ca.vec(ca.mtimes(Xk, D.T) / xsn), ca.vec(half * F / xsn)),
+                           ((end - Xk[:, 0]) / xs, half * ca.mtimes(F, ca.DM(wk)) / xs)]
                 rows_i.append((row, row + nx * n, row + nx * n + nx))
                 row += nx * n + nx
                 if ph.running_cost is not None:
@@ -1186,14 +1226,14 @@ class MeshTranscription:
             extra = {}
             if ph.n_path:
                 Cm = ca.horzcat(*path) / ca.repmat(ca.DM(cs), 1, lay["nlg"])
-                g_rows.append(ca.vec(Cm))
+                g_rows.append((None, -ca.vec(Cm)))
                 extra["path"] = (row, row + ph.n_path * lay["nlg"])
                 row += ph.n_path * lay["nlg"]
             if ph.n_events:
-                g_rows.append(fn["e"](X0, Xf, t0, tf, pvar) / ca.DM(es))
+                g_rows.append((None, -fn["e"](X0, Xf, t0, tf, pvar) / ca.DM(es)))
                 extra["events"] = (row, row + ph.n_events)
                 row += ph.n_events
-            g_rows.append((tf - t0) / ts)
+            g_rows.append(((tf - t0) / ts, None))
             extra["duration"] = (row, row + 1)
             row += 1
             self._rows.append((rows_i, extra, cs, es))
@@ -1203,17 +1243,24 @@ class MeshTranscription:
             idx = list(range(problem.phases[ln.a].n_x)) if ln.states is None else list(ln.states)
             xs_a = self.scales[ln.a][0]
             if idx:
-                g_rows.append((ends[ln.b][0][idx] - ends[ln.a][1][idx]) / ca.DM(xs_a[idx]))
+                g_rows.append(((ends[ln.b][0][idx] - ends[ln.a][1][idx]) / ca.DM(xs_a[idx]), None))
                 row += len(idx)
             if ln.time:
-                g_rows.append((ends[ln.b][2] - ends[ln.a][3]) / max(self.scales[ln.a][2], self.scales[ln.b][2]))
+                g_rows.append(((ends[ln.b][2] - ends[ln.a][3]) / max(self.scales[ln.a][2], self.scales[ln.b][2]), None))
                 row += 1
         self._link_rows = (self._link_rows[0], row)
-        g = ca.vertcat(*g_rows)
+        # every row is (linear part, nonlinear part): g = linear - nonlinear (either may be absent)
+        parts = [(lin if lin is not None else sym.zeros(non.numel()), non if non is not None else sym.zeros(lin.numel()))
+                 for lin, non in g_rows]
+        linear = ca.vertcat(*[lin for lin, _ in parts])
+        g = linear - ca.vertcat(*[non for _, non in parts])
         self.n_g = row
         nlp = {"x": w, "p": P, "f": J_total / P[0], "g": g}
         self._nlp = nlp
-        self._solvers: dict[str, Any] = {"default": ca.nlpsol("gpm_mesh", "ipopt", nlp, options.casadi_options())}
+        self._derivatives = _derivatives(nlp, linear, [non for _, non in parts],
+                                         dict(options.ipopt).get("hessian_approximation", "exact") == "exact")
+        self._solvers: dict[str, Any] = {"default": ca.nlpsol("gpm_mesh", "ipopt", nlp,
+                                                              {**options.casadi_options(), **self._derivatives})}
         self._J = ca.Function("J", [w, P], [J_total])
         self._J_phase = ca.Function("Jp", [w, P], [ca.vertcat(*[sym(1, 1) if isinstance(j, int) else j
                                                                    for j in J_phase])])
@@ -1285,12 +1332,15 @@ class MeshTranscription:
         """X columns (with X_f last) and U for phase i under guess ``kind``: 'linear' (x0 -> xf,
         controls mid-bound), 'integrated' (the dynamics integrated from x0 under those controls,
         RK4, the fixed end components then met by a linear correction: dynamically consistent
-        up to that correction) or 'given' (``user``: callable t -> (x, u) or a Solution)."""
+        up to that correction) or 'given' (``user``: callable t -> (x, u) over the guessed phase times, a Solution or a
+        :class:`PhaseGuess`, which also guesses the phase's t0 and tf)."""
         ph = problem.phases[i]
         p = np.asarray(problem.p_guess, float)
         prev_tf, prev_x = prev if prev is not None else (None, None)
         if isinstance(user, Solution) and kind == "given":
             t0, tf = user.t0, user.tf
+        elif isinstance(user, PhaseGuess) and kind == "given":
+            t0, tf = float(user.time[0]), float(user.time[-1])
         else:
             t0, tf = self._times_guess(problem, prev_tf, ph)
         tau_cols, tau_lg = self._taus[i]
@@ -1303,6 +1353,13 @@ class MeshTranscription:
                 X = user.state(s)
                 X[:, -1] = user.x_f
                 U = user.control(user.t0 + (t_lg - t0) / (tf - t0) * (user.tf - user.t0))
+            elif isinstance(user, PhaseGuess):
+                if user.state.shape[0] != nx or (user.control.shape[0] if user.control is not None else 0) != nu:
+                    raise ParameterError(f"PhaseGuess of phase {i} has other state/control sizes",
+                                         value=(user.state.shape[0], 0 if user.control is None else user.control.shape[0]),
+                                         allowed=(nx, nu))
+                X = user.at(t_cols, user.state)
+                U = user.at(t_lg, user.control) if nu else np.zeros((0, t_lg.size))
             else:
                 X = np.column_stack([np.reshape(np.asarray(user(float(t))[0], float), nx) for t in t_cols])
                 U = (np.column_stack([np.reshape(np.asarray(user(float(t))[1], float), nu) for t in t_lg])
@@ -1345,12 +1402,14 @@ class MeshTranscription:
             users, p = guess.phases, guess.parameters
         elif isinstance(guess, Solution):
             users, p = (guess,), (guess.parameters if guess.parameters is not None else None)
+        elif isinstance(guess, PhaseGuess):
+            users, p = (guess,), None
         elif guess is None or callable(guess):
             users, p = (guess,) * len(problem.phases), None
         elif isinstance(guess, (list, tuple)):
             users, p = tuple(guess), None
         else:
-            raise ParameterError("guess must be None, a callable t -> (x, u), a Solution, a ProblemSolution "
+            raise ParameterError("guess must be None, a callable t -> (x, u), a Solution, a PhaseGuess, a ProblemSolution "
                                  "or one of these per phase", value=type(guess).__name__)
         if len(users) != len(problem.phases):
             raise ParameterError("guess needs one entry per phase", value=len(users), allowed=len(problem.phases))
@@ -1382,7 +1441,8 @@ class MeshTranscription:
 
         Retry ladder, until one converges: the given ``guess`` (if any), the integrated
         (dynamically consistent) guess, the linear guess, then the integrated guess with IPOPT's
-        adaptive barrier update. Raises :class:`Infeasible` where IPOPT reported local
+        adaptive barrier update (only the first of these without ``SolverOptions.fallbacks``).
+        Raises :class:`Infeasible` where IPOPT reported local
         infeasibility, :class:`NotConverged` where every attempt stopped otherwise.
         """
         problem = self.problem if problem is None else problem
@@ -1396,6 +1456,8 @@ class MeshTranscription:
         P = np.concatenate([[1.0], *[np.asarray(m.boundaries) for m in self.meshes]])
         rungs = ([("given", "default")] if guess is not None else []) + [
             ("integrated", "default"), ("linear", "default"), ("integrated", "adaptive")]
+        if not self.options.fallbacks:
+            rungs = rungs[:1]
         attempts, best = [], None
         for kind, solver_name in rungs:
             w0 = self._guess(problem, kind, guess)
@@ -1425,7 +1487,7 @@ class MeshTranscription:
         if name not in self._solvers:
             opts = self.options.casadi_options()
             opts["ipopt"] = {**opts["ipopt"], "mu_strategy": "adaptive", "max_iter": 3 * self.options.max_iter}
-            self._solvers[name] = ca.nlpsol("gpm_mesh_" + name, "ipopt", self._nlp, opts)
+            self._solvers[name] = ca.nlpsol("gpm_mesh_" + name, "ipopt", self._nlp, {**opts, **self._derivatives})
         solver = self._solvers[name]
         t_start = time.perf_counter()
         try:

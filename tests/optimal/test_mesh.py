@@ -369,3 +369,41 @@ def test_problem_parameter_errors():
         solve_problem(Problem([ph]), mesh_tol=2.0)
     with pytest.raises(ParameterError, match="Mesh"):
         Mesh((-1.0, 0.5), (4,))
+
+
+def test_phase_guess_sets_the_phase_times_and_states():
+    """A PhaseGuess (GPOPS-II's time/state/control arrays) guesses the phase times too: on the
+    two-phase double integrator, the exact solution as PhaseGuesses (t1 = 0.35, the optimum of
+    J = 12 for any split) starts IPOPT there: after one iteration the split is near the
+    guessed 0.35 and the constraints hold to 1e-3, where a callable guess starts from the bounds'
+    midpoint 0.5 (the flat objective lets IPOPT centre the split later). A guess of other sizes
+    is refused with the sizes."""
+    p1 = Phase(dynamics=_di_p, n_x=2, n_u=1, t0=0.0, tf=(0.2, 0.8), x0=[0.0, 0.0], running_cost=_u2_p)
+    p2 = Phase(dynamics=_di_p, n_x=2, n_u=1, t0=(0.2, 0.8), tf=1.0, xf=[1.0, 0.0], running_cost=_u2_p)
+    problem = Problem([p1, p2])
+
+    def exact(t0, tf):
+        t = np.linspace(t0, tf, 50)
+        return gpm.PhaseGuess(t, np.vstack([3 * t**2 - 2 * t**3, 6 * t - 6 * t**2]), (6 - 12 * t)[None, :])
+
+    guess = [exact(0.0, 0.35), exact(0.35, 1.0)]
+    assert abs(solve_problem(problem, nodes=6, guess=guess).objective - 12.0) < 1e-8
+    one = gpm.SolverOptions(max_iter=1, fallbacks=False)
+    first = solve_problem(problem, nodes=6, guess=guess, options=one, raise_on_failure=False)
+    default = solve_problem(problem, nodes=6, guess=lambda t: ([0.0, 0.0], [0.0]), options=one, raise_on_failure=False)
+    assert abs(first.phases[0].tf - 0.35) < 0.02 and first.max_violation < 1e-3
+    assert abs(default.phases[0].tf - 0.5) < 0.05
+    with pytest.raises(ParameterError, match="other state/control sizes"):
+        solve_problem(problem, nodes=6, guess=[gpm.PhaseGuess([0.0, 0.35], np.zeros((3, 2))), exact(0.35, 1.0)])
+    with pytest.raises(ParameterError, match="rising"):
+        gpm.PhaseGuess([0.0, 0.0], np.zeros((2, 2)))
+
+
+def test_without_fallbacks_one_attempt_is_made():
+    """SolverOptions(fallbacks=False): a failed attempt from the given guess is reported as it is,
+    with no retry from other guesses (the ladder of a caller that has its own)."""
+    ph = Phase(dynamics=_di_p, n_x=2, n_u=1, t0=0.0, tf=1.0, x0=[0.0, 0.0], xf=[1.0, 0.0], running_cost=_u2_p)
+    options = gpm.SolverOptions(max_iter=1, fallbacks=False)
+    with pytest.raises(NotConverged) as exc:
+        solve_problem(Problem([ph]), nodes=6, guess=lambda t: ([0.0, 0.0], [0.0]), options=options)
+    assert exc.value.attempts == ("given guess: Maximum_Iterations_Exceeded",)
