@@ -33,6 +33,7 @@ the physical cost; ``"pressure"``, the paper's ``int p_d^2 dt`` (MPa^2 s, gauge)
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Literal
@@ -43,7 +44,7 @@ from scipy.integrate import solve_ivp
 
 from phr_sim.errors import Infeasible, NotConverged, ParameterError
 from phr_sim.optimal import gpm
-from phr_sim.optimal.nodes import lg_nodes
+from phr_sim.optimal.nodes import Mesh, lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import chamber_law as law
 from phr_sim.robot import kinematics
@@ -121,6 +122,7 @@ class ValveStageResult:
     solve_time_s: float = 0.0
     candidates: dict = field(default_factory=dict)  # topology -> objective (None: infeasible or not tried)
     phase_kinds: tuple[tuple[str, int], ...] = ()  # per phase: ("held" | "stroke" | "stop", regulator)
+    hold_Pa: float | None = None  # stage 4: the thigh cap chambers' holding pressure before the push
 
     formulation = "valve"
 
@@ -182,7 +184,7 @@ class _Rig:
         return l - self.l_min if side_sign > 0 else self.l_max - l
 
 
-def _rig(st: Stage, *, params: Params) -> _Rig:
+def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None) -> _Rig:
     cyl, sup, ch, v = params.cylinder, params.supply, params.chamber, params.valve
     legs = 3 if st.number == 4 else 1
     l0 = float(st.model.length(st.theta_start))
@@ -196,7 +198,7 @@ def _rig(st: Stage, *, params: Params) -> _Rig:
     if st.number == 4:
         # the stance legs' thigh cap chambers start at their holding pressure (the twin's settle):
         # filled from atmosphere at the start volume through the valve
-        hold = tripod_holds(params=params)["lf_thigh_cap"]
+        hold = tripod_holds(params=params)["lf_thigh_cap"] if hold_Pa is None else hold_Pa
         p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, 0.3, params=params)
     x0 = (st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G)
     return _Rig(st, legs, A_d, A_b, Vd, l_min, l_max, p_atm, ch.polytropic_index, R, T_s,
@@ -266,22 +268,33 @@ def _dl_function(st: Stage) -> ca.Function:
 # ----- a numpy simulation of a program: the guess, and the independent check -----
 
 
+@functools.lru_cache(maxsize=16)
+def _compiled_rates(rig: _Rig) -> tuple[ca.Function, ca.Function]:
+    """The state derivative of the free and of the held joint, ``f(x, p_port_d)`` (Pa abs), as
+    CasADi functions of the expressions the NLP collocates (the braking port to atmosphere)."""
+    x, port = ca.SX.sym("x", 6), ca.SX.sym("p_port")
+    dl = _dl_function(rig.st)
+    return tuple(ca.Function(name, [x, port], [ca.vertcat(*_rates(rig, law.CASADI, x, port, None, free=free, dl=dl)[0])])
+                 for name, free in (("free", True), ("held", False)))
+
+
 def simulate(rig: _Rig, actions: list[tuple[float, float | None]], t_end: float) -> tuple[object, float | None]:
     """Integrate the stage under the driving port's ``actions`` ``[(start_s, level_Pa or None)]``
     (the braking port to atmosphere) with scipy until ``t_end``, or the stop. Returns scipy's dense
     solution and the stop time (None if not reached)."""
     st = rig.st
-    dl = lambda th: float(kinematics.length_gradient(st.joint, th))  # noqa: E731
+    free_f, held_f = _compiled_rates(rig)
 
     def port(t):
         level = [lv for s, lv in actions if s <= t][-1]
-        return None if level is None else level + rig.p_atm
+        return rig.p_atm if level is None else level + rig.p_atm
 
     def rhs(t, y):
-        d = np.array(_rates(rig, law.NUMPY, y, port(t), None, free=True, dl=dl)[0], float)
+        p = port(t)
+        d = np.asarray(free_f(y, p), float).ravel()
         if (y[0] - st.theta_start) * st.direction <= 0.0 and d[1] * st.direction <= 0.0:
             # on the start stop, pushed against it: held (the twin's cylinder sits on its end stop)
-            d = np.array(_rates(rig, law.NUMPY, y, port(t), None, free=False)[0], float)
+            d = np.asarray(held_f(y, p), float).ravel()
         return d
 
     def reached(t, y):
@@ -297,6 +310,44 @@ def simulate(rig: _Rig, actions: list[tuple[float, float | None]], t_end: float)
 # ----- the NLP of a topology -----
 
 
+@dataclass(frozen=True)
+class _Callables:
+    """The NLP's functions of one rig and objective, made once (:func:`_callables`), so that
+    problems of the same stage share their transcription (it is cached by its callables)."""
+
+    stroke: object
+    stop: object
+    stroke_cost: object
+    stop_cost: object
+    impact: object
+    release: object
+
+
+@functools.lru_cache(maxsize=32)
+def _callables(rig: _Rig, cheap: bool) -> _Callables:
+    """The ``hold`` topology's dynamics, running costs (``cheap``: the gas drawn, else the paper's
+    ``(p_d - p_atm)^2`` over the stroke) and events, the driving port on the level ``p[0]``."""
+    dl = _dl_function(rig.st)
+
+    def port(p):
+        return MPA * p[0] + rig.p_atm
+
+    def rates(x, p, free: bool):
+        return _rates(rig, law.CASADI, x, port(p), None, free=free, dl=dl)
+
+    def gas(free: bool):
+        return lambda x, u, p, t: rates(x, p, free)[1] / _G
+
+    return _Callables(
+        stroke=lambda x, u, p, t: rates(x, p, True)[0],
+        stop=lambda x, u, p, t: rates(x, p, False)[0],
+        stroke_cost=gas(True) if cheap else (lambda x, u, p, t: (x[2] - rig.p_atm / MPA) ** 2),
+        stop_cost=gas(False) if cheap else None,
+        impact=lambda x0, xf, t0, tf, p: [dl(xf[0]) * xf[1]],
+        release=lambda x0, xf, t0, tf, p: [rates(xf, p, True)[0][1]],
+    )
+
+
 def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Params,
              level_fixed: float | None = None) -> gpm.Problem:
     """The ``hold`` topology's NLP: [held on the start stop,] stroke, at-stop; the level a parameter."""
@@ -305,49 +356,28 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
     # IPOPT may relax an active bound by 1e-8 relative: the NLP asks for a microsecond more, so
     # every action of the answer lasts at least the minimum action time itself.
     T_min = v.min_action_time_s + DWELL_MARGIN_S
-    dl = _dl_function(st)
     lo, hi = sorted((st.theta_start, st.theta_end))
-    cheap = objective == "gas"
+    fn = _callables(rig, objective == "gas")
     vmax = params.gait.max_impact_m_s
     big = 10.0
     x_lb = [lo, -200.0, 0.5 * rig.p_atm / MPA, 1e-6, 0.5 * rig.p_atm / MPA, 1e-6]
     x_ub = [hi, 200.0, 2.0, 1.0, 2.0, 1.0]
     x_scale = [max(abs(lo), abs(hi)), 10.0, 0.5, 0.05, 0.5, 0.05]
-
-    def port_of(k):
-        return lambda p: MPA * p[k] + rig.p_atm
-
-    def stroke_dyn(kp):
-        return lambda x, u, p, t: _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=True, dl=dl)[0]
-
-    def stop_dyn(kp):
-        return lambda x, u, p, t: _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=False)[0]
-
-    def cost(kp, stroke: bool):
-        if cheap:
-            return lambda x, u, p, t: _rates(rig, law.CASADI, x, port_of(kp)(p), None, free=stroke, dl=dl)[1] / _G
-        if not stroke:
-            return None
-        return lambda x, u, p, t: (x[2] - rig.p_atm / MPA) ** 2
-
-    impact = lambda x0, xf, t0, tf, p: [dl(xf[0]) * xf[1]]  # noqa: E731
     common = dict(n_x=6, n_u=0, x_lb=x_lb, x_ub=x_ub, x_scale=x_scale)
-    end_stroke = dict(xf=[st.theta_end] + [None] * 5, events=impact, n_events=1, event_lb=[-vmax], event_ub=[vmax])
+    end_stroke = dict(xf=[st.theta_end] + [None] * 5, events=fn.impact, n_events=1, event_lb=[-vmax], event_ub=[vmax])
     x_rest = [None, 0.0, None, None, None, None]
     phases = [
-        gpm.Phase(dynamics=stroke_dyn(0), t0=0.0, tf=(0.005, budget), x0=list(rig.x0),
-                  running_cost=cost(0, True), **end_stroke, **common),
-        gpm.Phase(dynamics=stop_dyn(0), t0=(0.005, budget), tf=(T_min, big), duration=(SETTLE_S, big),
-                  x0=x_rest, running_cost=cost(0, False), **common),
+        gpm.Phase(dynamics=fn.stroke, t0=0.0, tf=(0.005, budget), x0=list(rig.x0),
+                  running_cost=fn.stroke_cost, **end_stroke, **common),
+        gpm.Phase(dynamics=fn.stop, t0=(0.005, budget), tf=(T_min, big), duration=(SETTLE_S, big),
+                  x0=x_rest, running_cost=fn.stop_cost, **common),
     ]
     links = [gpm.PhaseLink(0, 1, states=(0, 2, 3, 4, 5))]
     if starts_held(rig):
         # held on the start stop while the driving chamber fills, until the net torque turns
         # towards the stroke (the event: the free joint's acceleration is zero there)
-        release = lambda x0, xf, t0, tf, p: [_rates(rig, law.CASADI, xf, port_of(0)(p), None, free=True,  # noqa: E731
-                                                    dl=dl)[0][1]]
-        held = gpm.Phase(dynamics=stop_dyn(0), t0=0.0, tf=(0.0, budget), x0=list(rig.x0), running_cost=cost(0, False),
-                         events=release, n_events=1, **common)
+        held = gpm.Phase(dynamics=fn.stop, t0=0.0, tf=(0.0, budget), x0=list(rig.x0), running_cost=fn.stop_cost,
+                         events=fn.release, n_events=1, **common)
         phases = [held, replace(phases[0], t0=(0.0, budget), x0=None)] + phases[1:]
         links = [gpm.PhaseLink(0, 1)] + [gpm.PhaseLink(ln.a + 1, ln.b + 1, ln.states) for ln in links]
     # the level sits a hair above p_min: a command below p_min does not open the valve
@@ -374,29 +404,57 @@ def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
     return hi
 
 
-def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list:
-    """Per-phase guesses from the numpy simulation of the ``hold`` program at ``level``."""
-    T_min = params.valve.min_action_time_s
+def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params) -> str:
+    """Why the ``hold`` stroke at ``level`` cannot meet the stage's limits ('' if it can): the
+    stroke is then determined, and its simulation shows it."""
+    v = params.valve
+    if not v.p_min_Pa <= level <= v.p_max_Pa:
+        return f"level {level / MPA:.3f} MPa outside the valve's [{v.p_min_Pa / MPA:g}, {v.p_max_Pa / MPA:g}] MPa"
+    sol, t_stop = simulate(rig, [(0.0, level)], budget)
+    if t_stop is None:
+        return f"at {level / MPA:.3f} MPa the stroke does not reach its stop within {budget:.3f} s (simulated)"
+    speed = abs(float(kinematics.length_gradient(rig.st.joint, rig.st.theta_end)) * float(sol.sol(t_stop)[1]))
+    if speed > params.gait.max_impact_m_s:
+        return (f"at {level / MPA:.3f} MPa the rod reaches its stop at {speed:.2f} m/s, above [gait] "
+                f"max_impact_m_s = {params.gait.max_impact_m_s:g} (simulated)")
+    return ""
+
+
+def level_fault(number: int, level_Pa: float, *, params: Params = DEFAULT, hold_Pa: float | None = None,
+                inertia: str = "links") -> str:
+    """Why stage ``number`` cannot run its ``hold`` program at ``level_Pa`` within its time budget
+    and impact limit ('' if it can): a simulation, no NLP (:func:`optimise_valve` checks it first)."""
+    st = stage(number, params=params, inertia=inertia)
+    budget = max(params.gait.stage_times_s[number - 1], params.valve.min_action_time_s)
+    return _fixed_level_fault(_rig(st, params=params, hold_Pa=hold_Pa), float(level_Pa), budget, params=params)
+
+
+def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gpm.PhaseGuess]:
+    """Per-phase guesses (times and states) from the numpy simulation of the ``hold`` program at
+    ``level``: [held,] stroke up to the stop, then the at-stop phase integrated on the stop until
+    the action's end."""
+    st = rig.st
+    free_f, held_f = _compiled_rates(rig)
     sol, t_stop = simulate(rig, [(0.0, level)], max(budget, 3.0))
     t_stop = t_stop if t_stop is not None else float(sol.t[-1])
-    xf = sol.sol(t_stop)
-    end = max(T_min, t_stop + SETTLE_S)
-    rest = np.array(xf, float)
+    end = max(params.valve.min_action_time_s, t_stop + SETTLE_S)
+    port = level + rig.p_atm
+    t_release = 0.0
+    if starts_held(rig):
+        ts = np.linspace(0.0, t_stop, 400)
+        free = [float(free_f(sol.sol(t), port)[1]) * st.direction > 0.0 for t in ts]
+        t_release = float(ts[int(np.argmax(free))]) if any(free) else 0.0
+    rest = np.array(sol.sol(t_stop), float)
     rest[1] = 0.0
-    V_d = rig.A_d * rig.travel(1.0 if rig.st.drive == "cap" else -1.0, float(rig.st.model.length(rig.st.theta_end))) + rig.Vd
-    p_e, m_e = _filled(MPA * xf[2], _G * xf[3], V_d, level + rig.p_atm, end - t_stop, params=params)
+    settle = solve_ivp(lambda t, y: np.asarray(held_f(y, port), float).ravel(), (t_stop, end), rest,
+                       method="LSODA", rtol=1e-9, atol=1e-10, dense_output=True)
 
-    def stroke(t):
-        return sol.sol(min(max(t, 0.0), t_stop)), np.zeros(0)
+    def arc(fn, t0: float, tf: float) -> gpm.PhaseGuess:
+        t = t0 + (tf - t0) * np.linspace(0.0, 1.0, 200) ** 2  # dense at the start: the fill transient
+        return gpm.PhaseGuess(t, np.column_stack([fn(v) for v in t]))
 
-    def at_stop(t):
-        s = (t - t_stop) / max(end - t_stop, 1e-9)
-        x = rest.copy()
-        x[2] += s * (p_e / MPA - rest[2])
-        x[3] += s * (m_e / _G - rest[3])
-        return x, np.zeros(0)
-
-    return ([stroke] if starts_held(rig) else []) + [stroke, at_stop]
+    phases = [arc(sol.sol, t_release, t_stop), arc(settle.sol, t_stop, end)]
+    return ([arc(sol.sol, 0.0, max(t_release, 1e-4))] if starts_held(rig) else []) + phases
 
 
 def _program(rig: _Rig, sol: gpm.ProblemSolution, *, params: Params) -> ValveProgram:
@@ -409,33 +467,64 @@ def _program(rig: _Rig, sol: gpm.ProblemSolution, *, params: Params) -> ValvePro
     return ValveProgram(actions, (level,), params.valve.min_action_time_s, valves)
 
 
-#: Node counts tried in turn when a solve fails (the fill transient into the dead volume is stiff).
-NODE_LADDER = (20, 12, 30)
+def _graded_mesh(fractions: tuple[float, ...], nodes: int) -> Mesh:
+    """A phase mesh whose interval ends sit at ``fractions`` of the phase (0 < f < 1, rising) and
+    carry ``nodes`` LG points each: short intervals at the start, where a chamber fills its dead
+    volume (time constant about 0.1 ms against strokes of 40-300 ms)."""
+    return Mesh(tuple([-1.0] + [2.0 * f - 1.0 for f in fractions] + [1.0]), (nodes,) * (len(fractions) + 1))
 
 
+#: The meshes tried in turn (every phase on the same one) until one solves: each attempt gets
+#: :data:`ATTEMPT_OPTIONS` and the simulated guess, no fallbacks. Measured on both robots' four
+#: stages (``docs/gpm.md``): the first solves most stages, the others catch the rest.
+MESH_LADDER = (
+    _graded_mesh((0.005, 0.03, 0.15, 0.5), 4),
+    _graded_mesh((0.01, 0.1, 0.4), 5),
+    _graded_mesh((0.003, 0.02, 0.1, 0.4), 5),
+    _graded_mesh((0.001, 0.005, 0.02, 0.08, 0.3), 4),
+)
+
+
+#: IPOPT per attempt: the adaptive barrier (it converged more of the stages than the monotone one)
+#: and few iterations, since from the simulated guess a solve takes 10-60; a stalled attempt gives
+#: way to the next mesh.
+ATTEMPT_OPTIONS = gpm.SolverOptions(max_iter=150, fallbacks=False, ipopt={"mu_strategy": "adaptive"})
+
+
+@functools.lru_cache(maxsize=128)
 def optimise_valve(number: int, *, objective: Objective = "gas", params: Params = DEFAULT,
-                   level_Pa: float | None = None, inertia: str = "links") -> ValveStageResult:
+                   level_Pa: float | None = None, inertia: str = "links", hold_Pa: float | None = None) -> ValveStageResult:
     """The valve program of stage ``number`` that draws the least gas (or, ``objective="pressure"``,
     the paper's cost), its stroke ending on the stop within the stage time (``[gait]
     stage_times_s``, or the minimum action time if that is longer) at no more than ``[gait]
-    max_impact_m_s``. ``level_Pa`` fixes the regulator instead of optimising it. Each node count
-    of :data:`NODE_LADDER` is tried until one solves. Never raises for an infeasible stage."""
+    max_impact_m_s``. ``level_Pa`` fixes the regulator instead of optimising it; ``hold_Pa`` sets
+    the stance thigh cap chambers' holding pressure before the push (stage 4; default
+    :func:`tripod_holds`), as a gait whose hold shares a regulator sets it. Each mesh of
+    :data:`MESH_LADDER` is tried until one solves. Never raises for an infeasible stage. Results
+    are immutable and kept (the last 128 calls), so a gait search or a second command in the same
+    process solves each stage once per set of arguments."""
     if objective not in ("gas", "pressure"):
         raise ParameterError("unknown objective", value=objective, allowed="'gas' or 'pressure'")
     st = stage(number, params=params, inertia=inertia)
-    rig = _rig(st, params=params)
+    rig = _rig(st, params=params, hold_Pa=hold_Pa)
     T_min = params.valve.min_action_time_s
     budget = max(params.gait.stage_times_s[number - 1], T_min)
     level = _constant_level_for(rig, budget, params=params) if level_Pa is None else float(level_Pa)
+    if level_Pa is not None:
+        # with the level fixed the stroke is determined: its simulation shows whether it is feasible
+        why = _fixed_level_fault(rig, level, budget, params=params)
+        if why:
+            return ValveStageResult(st, objective, False, why, topology="hold", candidates={"hold": None})
     problem = _problem(rig, objective, budget, [level / MPA], params=params, level_fixed=level_Pa)
     guesses = _guess(rig, level, budget, params=params)
     reasons, spent = [], 0.0
-    for nodes in NODE_LADDER:
+    for k, mesh in enumerate(MESH_LADDER):
+        meshed = replace(problem, phases=tuple(replace(ph, mesh=mesh) for ph in problem.phases))
         try:
-            sol = gpm.solve_problem(problem, nodes=nodes, guess=guesses)
+            sol = gpm.solve_problem(meshed, guess=guesses, options=ATTEMPT_OPTIONS)
         except (Infeasible, NotConverged) as exc:
             spent += float(exc.solve_time) if hasattr(exc, "solve_time") else 0.0
-            reasons.append(f"{nodes} nodes: {exc.status}" + (f" (binding: {exc.binding})" if exc.binding else ""))
+            reasons.append(f"mesh {k + 1}: {exc.status}" + (f" (binding: {exc.binding})" if exc.binding else ""))
             continue
         stroke = sol.phases[-2]
         kinds = ((("held", 0),) if starts_held(rig) else ()) + (("stroke", 0), ("stop", 0))
@@ -443,7 +532,7 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
                                float(sol.phases[-1].tf), float(stroke.tf), float(stroke.x_f[1]), math.nan,
                                float(sol.objective), int(sol.iterations), spent + float(sol.solve_time),
                                {"hold": float(sol.objective)}, kinds)
-        return replace(res, gas_kg=_gas_of(rig, res))
+        return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa)
     return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
                             candidates={"hold": None})
 
@@ -452,7 +541,7 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
     """Whether the chambers hold the joint on its stop over the at-stop phase, as that phase
     assumes: at each of its collocation points the free joint's acceleration points into the stop
     (a check of the solution; as a path constraint it slowed the solves tenfold without binding)."""
-    rig = _rig(res.stage, params=params)
+    rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa)
     dl = _dl_function(rig.st)
     ph = res.solution.phases[-1]
     level = res.program.regulators_Pa[0]
@@ -463,16 +552,19 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
 
 
 def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
-    """The supply gas drawn over the program (kg, all the stage's cylinders): the Gauss quadrature
-    of the drawn flow over every phase."""
+    """The supply gas drawn over the program (kg, all the stage's cylinders): the drawn flow
+    integrated by each mesh interval's Gauss quadrature, over every phase."""
     dl = _dl_function(rig.st)
     total = 0.0
     regs = res.program.regulators_Pa
     for ph, (kind, reg) in zip(res.solution.phases, res.phase_kinds):
         level, free = regs[reg], kind == "stroke"
-        _, w = lg_nodes(ph.tau.size)
-        xs = ph.state(ph.t0 + (ph.tau + 1.0) * 0.5 * (ph.tf - ph.t0))
-        q = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=free,
-                          dl=lambda th: float(dl(th)))[1]) for i in range(ph.tau.size)]
-        total += 0.5 * (ph.tf - ph.t0) * float(np.dot(w, q))
+        b = ph.mesh.boundaries
+        for k, n in enumerate(ph.mesh.nodes):
+            tau, w = lg_nodes(n)
+            tau_g = b[k] + (b[k + 1] - b[k]) * (tau + 1.0) / 2.0
+            xs = ph.state(ph.t0 + (tau_g + 1.0) * 0.5 * (ph.tf - ph.t0))
+            q = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=free,
+                              dl=lambda th: float(dl(th)))[1]) for i in range(n)]
+            total += 0.25 * (ph.tf - ph.t0) * (b[k + 1] - b[k]) * float(np.dot(w, q))
     return total
