@@ -1,0 +1,163 @@
+"""The gait's valve program: the four valve-true stages (:mod:`phr_sim.optimal.valve_stage`) on
+``n`` shared regulators (issue 15; ``docs/gpm.md``, "The gait's valve program").
+
+Every driven chamber of the gait connects, per action, to one of the ``n`` supply levels (the
+paper's "at least two gas pressure stages", Sec. 7), and so do the stance holds
+(:func:`phr_sim.robot.statics.tripod_holds`). Which level serves which stage is a discrete
+choice; it is searched exactly, not relaxed:
+
+1. each stage is solved with its level free (:func:`valve_stage.optimise_valve`): ``L_k``, the
+   lowest level whose stroke reaches its stop in time at a permitted impact speed, and its gas;
+2. a stage served by a level above ``L_k`` draws more gas (the chamber fills to a higher density;
+   the gas objective is monotone in the level), and a hold needs at least its pressure, so an
+   optimal set of settings is drawn from the candidates ``{L_k} U {holds}`` (any setting between
+   two candidates can be lowered to the candidate below it without a loss) and holds the largest;
+3. every such set of at most ``n`` settings is enumerated; each stage takes the lowest setting
+   at or above its ``L_k``, solved with the level fixed (the stroke is then determined: a stroke
+   too fast for ``[gait] max_impact_m_s`` is shown infeasible by its simulation); the set whose
+   step draws the least gas wins.
+
+With ``levels_Pa`` the user fixes the settings instead (``[valve] levels_MPa``); a stage or hold
+no setting can serve is reported infeasible with what it needs.
+
+Gas per step: the swing stages' gas per cylinder times the tripod's three legs, plus the push
+(three cylinders, counted by its stage). The holds' own fill is not in the objective: every
+candidate set serves them at their pressure.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+
+from phr_sim.errors import ParameterError
+from phr_sim.optimal.valve_stage import Objective, ValveStageResult, level_fault, optimise_valve
+from phr_sim.params import DEFAULT, MPA, Params
+from phr_sim.robot.actions import ACTIONS, TRIPOD_A
+from phr_sim.robot.statics import tripod_holds
+
+#: Settings closer than this (Pa) are one regulator.
+SAME_LEVEL_PA = 1.0
+
+
+@dataclass(frozen=True)
+class ValveGait:
+    """The gait's valve program: its stages as the twin replays them, the regulator settings
+    (gauge Pa, rising), which setting serves each stage and each hold, and the search."""
+
+    feasible: bool
+    reason: str
+    regulators_Pa: tuple[float, ...] = ()
+    stages: dict = field(default_factory=dict)  # stage number -> ValveStageResult at its setting
+    stage_regulator: dict = field(default_factory=dict)  # stage number -> index into regulators_Pa
+    holds_Pa: dict = field(default_factory=dict)  # chamber -> the setting that holds it (gauge Pa)
+    gas_per_step_kg: float = math.nan
+    candidates: tuple = ()  # ((settings in MPa), gas per step in g or None, why not), as searched
+    solve_time_s: float = 0.0
+    objective_kind: str = "gas"
+
+    def as_dict(self) -> dict:
+        return {
+            "feasible": self.feasible, "reason": self.reason, "objective_kind": self.objective_kind,
+            "regulators_MPa": [p / MPA for p in self.regulators_Pa],
+            "stage_regulator": {str(k): v for k, v in self.stage_regulator.items()},
+            "holds_MPa": {k: v / MPA for k, v in self.holds_Pa.items()},
+            "gas_per_step_g": self.gas_per_step_kg * 1e3 if self.feasible else None,
+            "candidates": [{"regulators_MPa": list(c), "gas_per_step_g": g, "infeasible": why or None}
+                           for c, g, why in self.candidates],
+            "solve_time_s": self.solve_time_s,
+            "stages": [self.stages[k].as_dict() for k in sorted(self.stages)],
+        }
+
+
+def step_gas_kg(stages: dict[int, ValveStageResult]) -> float:
+    """Gas drawn per step (kg): each swing stage's gas per cylinder times the tripod's legs, plus
+    the push's (all its cylinders)."""
+    return sum(r.gas_kg * (len(TRIPOD_A) if ACTIONS[k - 1].tripod == "swing" else 1) for k, r in stages.items())
+
+
+def _hold_needs(params: Params) -> dict[str, float]:
+    return {k: p for k, p in tripod_holds(params=params).items() if p > 0.0}
+
+
+def _distinct(levels) -> tuple[float, ...]:
+    out: list[float] = []
+    for p in sorted(levels):
+        if not out or p - out[-1] > SAME_LEVEL_PA:
+            out.append(float(p))
+    return tuple(out)
+
+
+def _served(need: float, settings: tuple[float, ...]) -> int | None:
+    """The lowest setting at or above ``need`` (its index), None if none is."""
+    return next((i for i, p in enumerate(settings) if p >= need - SAME_LEVEL_PA), None)
+
+
+def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int = 2, objective: Objective = "gas",
+                        levels_Pa: tuple[float, ...] | None = None) -> ValveGait:
+    """The gait's valve program on at most ``regulators`` shared settings chosen to draw the least
+    gas per step (module docstring), or on the user's ``levels_Pa``. Never raises for an
+    infeasible gait: ``reason`` says which stage or hold and why."""
+    if isinstance(regulators, bool) or not isinstance(regulators, int) or not 1 <= regulators <= 8:
+        raise ParameterError("regulators out of range", value=regulators, allowed="an integer in [1, 8]")
+    start = time.perf_counter()
+    free = {a.stage: optimise_valve(a.stage, objective=objective, params=params) for a in ACTIONS}
+    bad = [k for k, r in free.items() if not r.feasible]
+    if bad:
+        return ValveGait(False, "; ".join(f"stage {k}: {free[k].reason}" for k in bad),
+                         solve_time_s=time.perf_counter() - start, objective_kind=objective)
+    needs = {k: r.program.regulators_Pa[0] for k, r in free.items()}
+    holds = _hold_needs(params)
+    push_hold = holds.get(f"{TRIPOD_A[0]}_thigh_cap")
+    solved: dict[tuple, ValveStageResult] = {}
+
+    def at(k: int, level: float, hold: float | None) -> ValveStageResult:
+        """Stage k at ``level`` (the push also with the thigh cap hold it starts from)."""
+        hold = hold if k == 4 and push_hold is not None and abs(hold - push_hold) > SAME_LEVEL_PA else None
+        if abs(level - needs[k]) <= SAME_LEVEL_PA and hold is None:
+            return free[k]
+        key = (k, level, hold)
+        if key not in solved:
+            solved[key] = optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold)
+        return solved[key]
+
+    def evaluate(settings: tuple[float, ...]) -> tuple[dict | None, str]:
+        missing = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in holds.items() if _served(p, settings) is None]
+        missing += [f"stage {k} needs {p / MPA:.3f} MPa" for k, p in needs.items() if _served(p, settings) is None]
+        if missing:
+            return None, "no setting serves " + ", ".join(missing)
+        level = {k: settings[_served(p, settings)] for k, p in needs.items()}
+        hold = settings[_served(push_hold, settings)] if push_hold is not None else None
+        # the cheap check first: a stroke too fast or too slow at its setting, simulated
+        faults = [f"stage {k}: {why}" for k in needs
+                  if abs(level[k] - needs[k]) > SAME_LEVEL_PA and (why := level_fault(k, level[k], params=params))]
+        if faults:
+            return None, "; ".join(faults)
+        chosen = {k: at(k, level[k], hold) for k in needs}
+        failed = [f"stage {k} at {level[k] / MPA:.3f} MPa: {r.reason}" for k, r in chosen.items() if not r.feasible]
+        return (None, "; ".join(failed)) if failed else (chosen, "")
+
+    if levels_Pa is not None:
+        sets = [_distinct(float(p) for p in levels_Pa)]
+    else:
+        candidates = _distinct([*needs.values(), *holds.values()])
+        top = candidates[-1]
+        sets = [s for n in range(1, regulators + 1) for s in itertools.combinations(candidates, n) if s[-1] == top]
+    searched, best, reasons = [], None, []
+    for settings in sets:
+        chosen, why = evaluate(settings)
+        gas = step_gas_kg(chosen) if chosen is not None else None
+        searched.append((tuple(p / MPA for p in settings), gas * 1e3 if gas is not None else None, why))
+        if chosen is None:
+            reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
+        elif best is None or gas < best[0]:
+            best = (gas, settings, chosen)
+    spent = time.perf_counter() - start
+    if best is None:
+        return ValveGait(False, "no set of settings serves the gait: " + "; ".join(reasons), candidates=tuple(searched),
+                         solve_time_s=spent, objective_kind=objective)
+    gas, settings, chosen = best
+    return ValveGait(True, "", settings, chosen, {k: _served(needs[k], settings) for k in needs},
+                     {c: settings[_served(p, settings)] for c, p in holds.items()}, gas, tuple(searched), spent, objective)

@@ -1,0 +1,62 @@
+"""The gait's valve program (phr_sim.optimal.valve_gait): the four valve-true stages on shared
+regulators, the settings and the stage-to-setting choice searched exactly."""
+
+from __future__ import annotations
+
+import pytest
+
+from phr_sim.optimal import valve_gait as vg
+from phr_sim.optimal import valve_stage as vs
+from phr_sim.params import DEFAULT
+from phr_sim.robot.statics import tripod_holds
+
+
+@pytest.fixture(scope="module")
+def two():
+    return vg.optimise_valve_gait(regulators=2)
+
+
+def test_two_regulators_serve_every_stage_and_hold(two):
+    """On the paper's robot two settings serve the gait: the valve's 0.15 MPa minimum for the
+    swing stages and the thigh holds, the knees' 0.55 MPa hold, which the push shares (its own
+    0.515 MPa would be a third regulator). Every action of every stage lasts at least the valve's
+    0.1 s, each stage's setting is the one it was solved at, and each hold is served at or above
+    its need."""
+    g = two
+    assert g.feasible and len(g.regulators_Pa) == 2
+    assert g.regulators_Pa[0] == pytest.approx(0.15e6, rel=1e-5) and g.regulators_Pa[1] == pytest.approx(0.55e6)
+    assert [g.stage_regulator[k] for k in (1, 2, 3, 4)] == [0, 0, 0, 1]
+    for k, r in g.stages.items():
+        assert r.feasible and r.program.dwell_ok()
+        assert r.program.regulators_Pa[0] == pytest.approx(g.regulators_Pa[g.stage_regulator[k]], rel=1e-5)
+    needs = {c: p for c, p in tripod_holds().items() if p > 0.0}
+    assert set(g.holds_Pa) == set(needs) and all(g.holds_Pa[c] >= p - 1.0 for c, p in needs.items())
+    assert g.gas_per_step_kg == pytest.approx(vg.step_gas_kg(g.stages))
+
+
+def test_more_regulators_never_cost_more_and_one_is_shown_infeasible(two):
+    """A third setting lets the push run at its own level: the step draws less gas (it cannot draw
+    more: the two-setting sets are among the three-setting search's candidates). One setting must
+    be the knees' 0.55 MPa, and at it the swing strokes hit their stops faster than [gait]
+    max_impact_m_s: infeasible, and the reason says so (shown by the simulated stroke)."""
+    three = vg.optimise_valve_gait(regulators=3)
+    assert three.feasible and len(three.regulators_Pa) == 3
+    assert three.gas_per_step_kg < two.gas_per_step_kg
+    one = vg.optimise_valve_gait(regulators=1)
+    assert not one.feasible and "max_impact_m_s" in one.reason and "simulated" in one.reason
+    assert vs.level_fault(1, 0.55e6)
+
+
+def test_user_settings_are_used_as_they_are(two):
+    """``levels_Pa`` fixes the settings: the optimum's own pair reproduces it; a pair without a
+    setting for the knees' hold is refused with what it needs."""
+    same = vg.optimise_valve_gait(levels_Pa=two.regulators_Pa)
+    assert same.feasible and same.regulators_Pa == two.regulators_Pa
+    assert same.gas_per_step_kg == pytest.approx(two.gas_per_step_kg, rel=1e-9)
+    low = vg.optimise_valve_gait(levels_Pa=(0.15e6, 0.5e6))
+    assert not low.feasible and "hold" in low.reason and "0.550 MPa" in low.reason
+
+
+def test_regulator_count_is_checked():
+    with pytest.raises(vg.ParameterError, match="regulators"):
+        vg.optimise_valve_gait(DEFAULT, regulators=0)
