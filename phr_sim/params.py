@@ -264,6 +264,9 @@ class Valve(_Checked):
     # pressures (0.15 MPa swing, 0.5 MPa push; "at least two gas pressure stages"); the optimised
     # stages replace them in `phr run`.
     levels_Pa: tuple[float, ...] = _p((0.15e6, 0.5e6), 0.0, 10e6, open_lo=True)
+    # Sec. 7's "at least two gas pressure stages": how many regulators the valve-true gait's
+    # program may use (`phr optimise --gait --formulation valve`; the settings are optimised).
+    regulators: int = _p(2, 1, 8)
     # Not in the paper: time constant of the simple first-order chamber model.
     lag_time_constant_s: float = _p(0.010, 0.0, 10.0, open_lo=True)
     # Not in the paper: the regulators are set in steps of this (the optimised stages' levels are
@@ -288,6 +291,8 @@ class Valve(_Checked):
             raise ParameterError(
                 "valve.p_min_Pa must be below valve.p_max_Pa", value=self.p_min_Pa, allowed=f"[0, {self.p_max_Pa:g})"
             )
+        if not isinstance(self.regulators, int):
+            raise ParameterError("valve.regulators must be an integer", value=self.regulators, allowed="1 to 8")
         if not self.levels_Pa or any(not self.p_min_Pa <= lv <= self.p_max_Pa for lv in self.levels_Pa):
             raise ParameterError(
                 "valve.levels_Pa must lie within the valve's range", value=self.levels_Pa, allowed=f"[{self.p_min_Pa:g}, {self.p_max_Pa:g}] Pa"

@@ -83,9 +83,13 @@ def _hold_needs(params: Params) -> dict[str, float]:
 
 
 def _distinct(levels) -> tuple[float, ...]:
+    """The levels, rising, those within :data:`SAME_LEVEL_PA` of each other as one setting: the
+    highest of them, which serves them all."""
     out: list[float] = []
     for p in sorted(levels):
-        if not out or p - out[-1] > SAME_LEVEL_PA:
+        if out and p - out[-1] <= SAME_LEVEL_PA:
+            out[-1] = float(p)
+        else:
             out.append(float(p))
     return tuple(out)
 
@@ -95,11 +99,12 @@ def _served(need: float, settings: tuple[float, ...]) -> int | None:
     return next((i for i, p in enumerate(settings) if p >= need - SAME_LEVEL_PA), None)
 
 
-def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int = 2, objective: Objective = "gas",
+def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int | None = None, objective: Objective = "gas",
                         levels_Pa: tuple[float, ...] | None = None) -> ValveGait:
-    """The gait's valve program on at most ``regulators`` shared settings chosen to draw the least
-    gas per step (module docstring), or on the user's ``levels_Pa``. Never raises for an
-    infeasible gait: ``reason`` says which stage or hold and why."""
+    """The gait's valve program on at most ``regulators`` shared settings (default ``[valve]
+    regulators``) chosen to draw the least gas per step (module docstring), or on the user's
+    ``levels_Pa``. Never raises for an infeasible gait: ``reason`` says which stage or hold and why."""
+    regulators = params.valve.regulators if regulators is None else regulators
     if isinstance(regulators, bool) or not isinstance(regulators, int) or not 1 <= regulators <= 8:
         raise ParameterError("regulators out of range", value=regulators, allowed="an integer in [1, 8]")
     start = time.perf_counter()
@@ -116,8 +121,8 @@ def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int = 2, object
     def at(k: int, level: float, hold: float | None) -> ValveStageResult:
         """Stage k at ``level`` (the push also with the thigh cap hold it starts from)."""
         hold = hold if k == 4 and push_hold is not None and abs(hold - push_hold) > SAME_LEVEL_PA else None
-        if abs(level - needs[k]) <= SAME_LEVEL_PA and hold is None:
-            return free[k]
+        if level == needs[k] and hold is None:
+            return free[k]  # its own optimum; any other setting, however close, is solved at it exactly
         key = (k, level, hold)
         if key not in solved:
             solved[key] = optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold)
@@ -132,7 +137,7 @@ def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int = 2, object
         hold = settings[_served(push_hold, settings)] if push_hold is not None else None
         # the cheap check first: a stroke too fast or too slow at its setting, simulated
         faults = [f"stage {k}: {why}" for k in needs
-                  if abs(level[k] - needs[k]) > SAME_LEVEL_PA and (why := level_fault(k, level[k], params=params))]
+                  if level[k] != needs[k] and (why := level_fault(k, level[k], params=params))]
         if faults:
             return None, "; ".join(faults)
         chosen = {k: at(k, level[k], hold) for k in needs}
