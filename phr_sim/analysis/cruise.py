@@ -135,6 +135,7 @@ class WalkResult:
     max_roll_deg: float = math.nan
     max_pitch_deg: float = math.nan
     push: str = "thigh"  # [gait] push: how the stance tripod moved the body
+    formulation: str = "paper"  # whose program walked: the paper's shaped pressures or the valve-true one
     trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor
     #: regulators set within the valve's range that delivered below its minimum (the valve then does not act)
     regulators_below_valve_min: int = 0
@@ -173,6 +174,7 @@ class WalkResult:
             "strokes_at_stop": self.strokes_at_stop,
             "kinematic_step_m": self.kinematic_step_m,
             "push": self.push,
+            "formulation": self.formulation,
             "trunk_drop_mm": self.trunk_drop_mm,
             "stance_slip_mm": self.stance_slip_mm,
             "touchdown_speed_m_s": self.touchdown_speed_m_s,
@@ -227,7 +229,7 @@ def _check_steps(steps) -> int:
 def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int = 10, *, params: Params = DEFAULT,
          chamber: str = "iso6358", recorder: Recorder | None = None, until_empty: bool = False,
          files: dict | None = None, progress: Callable[[float, float], None] | None = None,
-         plan: Params | None = None) -> WalkResult:
+         plan: Params | None = None, layout: gait_layout.GaitLayout | None = None) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
 
     ``stages`` are the four optimised stages (:func:`phr_sim.optimal.stages.optimise_gait`,
@@ -240,13 +242,15 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
     stops the walk there (``steps`` is then the most it may take). ``recorder`` (e.g. a
     :class:`phr_sim.records.recorder.TwinRecorder` writing MCAP) sees every frame; ``files`` names
     what it writes, for the result; ``progress(t, duration)`` is :func:`twin_walk.gait_replay`'s.
+    ``layout`` is the step's (:func:`gait_layout.gait_layout` of ``stages`` when not given; a
+    valve-true gait's is :func:`gait_layout.valve_gait_layout`).
     """
     steps = _check_steps(steps)
     if chamber not in pneumatics_chamber.CHAMBER_MODELS:
         raise ParameterError("unknown chamber model", value=chamber, allowed=", ".join(pneumatics_chamber.CHAMBER_MODELS))
     plan = params if plan is None else plan
     results = optimal_stages.optimise_gait(plan) if stages is None else stages
-    tm = gait_layout.gait_layout(results, params=plan)
+    tm = gait_layout.gait_layout(results, params=plan) if layout is None else layout
     budget = pneumatics_supply.bottle_budget(params=params)
     floors = {"isothermal": budget.left_isothermal_kg, "adiabatic": budget.left_adiabatic_kg}
 
@@ -384,7 +388,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         trunk_drop_mm=float(np.max(g.trunk_drop_mm)) if g.trunk_drop_mm.size else 0.0,
         stance_slip_mm=1e3 * g.foot_slip_m,
         touchdown_speed_m_s=float(np.max(g.touchdown_speed_m_s)) if g.touchdown_speed_m_s.size else 0.0,
-        max_roll_deg=g.max_roll_deg, max_pitch_deg=g.max_pitch_deg, push=tm.push,
+        max_roll_deg=g.max_roll_deg, max_pitch_deg=g.max_pitch_deg, push=tm.push, formulation=tm.formulation,
         trunk_clearance_m=g.trunk_clearance_m,
         regulators_below_valve_min=sum(setting >= params.valve.p_min_Pa > outlet
                                        for setting, outlet in g.regulator_outlets_Pa.items()),

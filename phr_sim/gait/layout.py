@@ -19,17 +19,20 @@ Two experiments:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
 
+from phr_sim.errors import ParameterError
 from phr_sim.optimal import stages
+from phr_sim.optimal.valve_gait import ValveGait
+from phr_sim.optimal.valve_stage import ValveStageResult
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve as pneumatics_valve
-from phr_sim.pneumatics.program import Program, check_program
+from phr_sim.pneumatics.program import Program, check_program, valves_needed
 from phr_sim.robot import kinematics
-from phr_sim.robot.actions import action, tripods
+from phr_sim.robot.actions import ACTIONS, action, tripods
 from phr_sim.robot.statics import (
     landing_time,
     round_pressure,
@@ -117,6 +120,14 @@ def braking(result, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Sch
     return pneumatics_valve.shape(t, np.clip(-p / ratio, 0.0, params.valve.p_max_Pa), levels, params=params, rounding="up")
 
 
+def program_schedule(result: ValveStageResult, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Schedule:
+    """The valve-true stage's driving action as a schedule, exactly as optimised: its level from 0
+    to the action's end (no shaping, no rounding; ``levels`` are the gait's regulator settings)."""
+    (drive,) = [a for a in result.program.actions if a.port == result.stage.drive]
+    return pneumatics_valve.Schedule(np.array([drive.start_s, drive.end_s]), np.array([drive.level_Pa]), (), 0.0, 0.0,
+                                     tuple(levels), result.program.min_dwell_s)
+
+
 @dataclass(frozen=True)
 class GaitLayout:
     """Where the four actions sit in one step of :func:`gait_program`, and their valve schedules."""
@@ -130,6 +141,10 @@ class GaitLayout:
     #: chamber (:func:`push_schedules`), which replace ``schedules[4]`` for the stance legs.
     push: str = "thigh"
     push_legs: dict = field(default_factory=dict)
+    #: The stance holds (chamber -> gauge Pa) where a valve-true gait serves them from its
+    #: regulators (:class:`phr_sim.optimal.valve_gait.ValveGait`); None: :func:`tripod_holds`.
+    holds_Pa: dict | None = None
+    formulation: str = "paper"
 
     @property
     def stage_levels_Pa(self) -> dict:
@@ -141,18 +156,64 @@ def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFA
     """The step's timing: each swing stage gets a slot of at least the valve's minimum action time;
     the push waits until the trunk has come down on the new tripod (:func:`landing_time`), and the
     shank lower ends with the push (not before it), so the swinging tripod touches down as the
-    stance tripod stops moving the body."""
+    stance tripod stops moving the body. Stages of the paper's formulation are shaped through the
+    valve (:func:`shaped`); valve-true ones (:func:`valve_gait_layout`) keep their programs."""
     levels = valve_levels(list(results.values()), params=params) if levels is None else tuple(levels)
-    sched = {n: shaped(results[n], levels, params=params) for n in (1, 2, 3, 4)}
+    return _layout(results, {n: shaped(results[n], levels, params=params) for n in (1, 2, 3, 4)},
+                   {n: braking(results[n], levels, params=params) for n in (1, 2, 3, 4)}, levels, params=params)
+
+
+def valve_gait_layout(gait: ValveGait, *, params: Params = DEFAULT) -> GaitLayout:
+    """:func:`gait_layout` of the valve-true gait: each stage's program as it was optimised
+    (:func:`program_schedule`; the braking ports vent), on the gait's regulators, the stance holds
+    at the settings that serve them."""
+    if not gait.feasible:
+        raise ParameterError("the valve-true gait is infeasible", value=gait.reason)
+    levels = gait.regulators_Pa
+    return replace(_layout(gait.stages, {n: program_schedule(gait.stages[n], levels, params=params) for n in (1, 2, 3, 4)},
+                           dict.fromkeys((1, 2, 3, 4)), levels, params=params),
+                   holds_Pa=dict(gait.holds_Pa), formulation="valve")
+
+
+def _layout(results, sched: dict, brakes: dict, levels, *, params: Params) -> GaitLayout:
     slot = [max(float(sched[n].switch_times[-1]), params.valve.min_action_time_s) for n in (1, 2, 3)]
     push = float(sched[4].switch_times[-1])
     wait = max(slot[0], math.ceil(landing_time(params=params) / FRAME_S - 1e-9) * FRAME_S)  # on a frame
     lower = max(slot[0] + slot[1], wait + push - slot[2])
     windows = {"shank_lift": (0.0, slot[0]), "thigh_swing": (slot[0], slot[0] + slot[1]),
                "shank_lower": (lower, lower + slot[2]), "thigh_push": (wait, wait + push)}
-    brakes = {n: braking(results[n], levels, params=params) for n in (1, 2, 3, 4)}
     legs = push_schedules(results[4], levels, params=params) if results[4].push == "thigh+knee" else {}
     return GaitLayout(max(wait + push, lower + slot[2]), windows, sched, brakes, levels, results[4].push, legs)
+
+
+def step_actions(layout: GaitLayout, results) -> list[dict]:
+    """One step of a valve-true gait as its actions, in time order: per stage the tripod that
+    runs it, the chamber and each valve action at its place in the step (s; each at least the
+    valve's minimum action time, the last staying on), level and regulator as optimised."""
+    out = []
+    for a in ACTIONS:
+        start = layout.windows[a.name][0]
+        for act in results[a.stage].program.actions:
+            regulator = None if act.regulator is None else \
+                _served_index(act.level_Pa, layout.levels_Pa)
+            out.append({"stage": a.stage, "action": a.name, "tripod": a.tripod, "chamber": f"{a.joint}_{act.port}",
+                        "start_s": start + act.start_s, "end_s": start + act.end_s, "level_MPa": act.level_Pa / 1e6,
+                        "regulator": regulator})
+    return sorted(out, key=lambda d: (d["start_s"], d["stage"]))
+
+
+def step_program(layout: GaitLayout, gait: ValveGait, *, params: Params = DEFAULT) -> dict:
+    """A valve-true gait's program as ``--json`` prints it: one step's actions
+    (:func:`step_actions`), the regulator settings, the minimum action time, the holds, the valves
+    the walk's program needs (:func:`valves_needed`, read off two steps of :func:`gait_program`)
+    and the step's length."""
+    return {"actions": step_actions(layout, gait.stages), "regulators_MPa": [p / 1e6 for p in layout.levels_Pa],
+            "min_dwell_s": params.valve.min_action_time_s, "holds_MPa": {k: v / 1e6 for k, v in gait.holds_Pa.items()},
+            "valves": list(valves_needed(gait_program(layout, 2, params=params))), "step_s": layout.step_s}
+
+
+def _served_index(level: float, settings) -> int:
+    return min(range(len(settings)), key=lambda i: abs(settings[i] - level))
 
 
 def action_windows(layout: GaitLayout, steps: int) -> list[tuple[str, float, float]]:
@@ -188,7 +249,7 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
     """
     sched, brakes, levels, t_step = layout.schedules, layout.brakes, layout.levels_Pa, layout.step_s
     (s2_off, _), (s3_off, _), (wait, _) = (layout.windows[a] for a in ("thigh_swing", "shank_lower", "thigh_push"))
-    holds = tripod_holds(params=params)
+    holds = tripod_holds(params=params) if layout.holds_Pa is None else layout.holds_Pa
     swing_hold = min(levels)
     program = Program()
 
@@ -227,7 +288,9 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
             program.hold(f"{leg}_shank_rod", s3, 0.0)
             program.schedule(f"{leg}_shank_cap", s3, sched[3], then=holds[f"{leg}_shank_cap"])
             brake(f"{leg}_shank_rod", s3, 3)
-    check_program(program, program_levels(levels, params=params), params=params)
+    # a valve-true gait's program uses its regulators and nothing else
+    check_program(program, tuple(levels) if layout.formulation == "valve" else program_levels(levels, params=params),
+                  params=params)
     return program
 
 
@@ -241,7 +304,7 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
     """
     t_step, w = layout.step_s, layout.windows
     # After its window a stage rests at its end angle: interpolated once, not every frame.
-    rest = {n: (float(results[n].solution.state(results[n].tf_s)[0]), 0.0) for n in (1, 2, 3, 4)}
+    rest = {n: (results[n].joint_state(results[n].tf_s)[0], 0.0) for n in (1, 2, 3, 4)}
 
     def state(n: int, tau: float) -> tuple[float, float]:
         r = results[n]
@@ -249,8 +312,7 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
             return r.stage.theta_start, 0.0
         if tau >= r.tf_s:
             return rest[n]
-        x = r.solution.state(tau)
-        return float(x[0]), float(x[1])
+        return r.joint_state(tau)
 
     knee = kinematics.stance_knee_angle(params=params)
 

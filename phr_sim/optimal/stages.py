@@ -79,6 +79,11 @@ class StageResult:
         """The optimised driving-chamber pressure in Pa, polynomial interpolation (eq. 50)."""
         return MPA * np.asarray(self.solution.control(t))[0]
 
+    def joint_state(self, t: float) -> tuple[float, float]:
+        """The driven joint's predicted ``(theta, omega)`` (rad, rad/s) at ``t`` in [0, tf]."""
+        x = self.solution.state(t)
+        return float(x[0]), float(x[1])
+
     def knee_pressure(self, t) -> np.ndarray:
         """A coordinated push's knee pressure in Pa: signed, cap-equivalent (positive in the cap
         chamber, which holds the knee against its load; negative in the rod chamber)."""

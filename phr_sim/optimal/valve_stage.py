@@ -125,6 +125,8 @@ class ValveStageResult:
     hold_Pa: float | None = None  # stage 4: the thigh cap chambers' holding pressure before the push
 
     formulation = "valve"
+    push = "thigh"  # the valve-true push moves the thigh alone, the knee on its stop
+    actuation = "single"  # the braking port vents to atmosphere
 
     def state(self, t) -> np.ndarray:
         """The predicted state ``[theta, omega, p_d, m_d, p_b, m_b]`` (rad, rad/s, MPa abs, g) at
@@ -140,6 +142,12 @@ class ValveStageResult:
             if np.any(sel):
                 out[:, sel] = ph.state(np.clip(t[sel], ph.t0, ph.tf))
         return out
+
+    def joint_state(self, t: float) -> tuple[float, float]:
+        """The driven joint's predicted ``(theta, omega)`` (rad, rad/s) at ``t``: on the stop, at
+        rest, from the stroke's end on."""
+        x = self.state(t)[:, 0]
+        return float(x[0]), float(x[1])
 
     def arrival_speed(self) -> float:
         """The rod's speed at the stop (m/s)."""

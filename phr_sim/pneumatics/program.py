@@ -131,6 +131,27 @@ def regulator_settings(program: Program) -> tuple[float, ...]:
     return tuple(sorted({lv for levels in program.levels.values() for lv in levels if lv != 0.0}))
 
 
+def valves_needed(program: Program) -> tuple[str, ...]:
+    """The valves a program needs, by chamber kind (``thigh_cap``, ...; the actuator names end in
+    it): each chamber a 3/2 valve (to its supply line or to exhaust), and where it uses more than
+    one supply level a selector between those regulators' lines, e.g. ``"shank_cap: 3/2 valve +
+    selector 0.15 / 0.55 MPa"``."""
+    kinds: dict[str, set[float]] = {}
+    for actuator, levels in program.levels.items():
+        kind = "_".join(actuator.split("_")[-2:])
+        kinds.setdefault(kind, set()).update(round(lv / LEVEL_TOL_PA) * LEVEL_TOL_PA for lv in levels if lv > 0.0)
+    out = []
+    for kind in sorted(kinds):
+        used = sorted(kinds[kind])
+        if not used:
+            out.append(f"{kind}: 3/2 valve to exhaust only")
+        elif len(used) == 1:
+            out.append(f"{kind}: 3/2 valve on {used[0] / 1e6:g} MPa")
+        else:
+            out.append(f"{kind}: 3/2 valve + selector " + " / ".join(f"{lv / 1e6:g}" for lv in used) + " MPa")
+    return tuple(out)
+
+
 def delivered(program: Program, *, params: Params = DEFAULT) -> Program:
     """``program`` as the hardware of ``params`` carries it out: every supply level replaced by what
     its regulator delivers (:func:`supply.regulator_outlets`, a regulator per distinct level in the

@@ -44,3 +44,45 @@ def test_layout_lands_the_swinging_tripod_as_the_push_ends(paper_stages):
     assert lower[1] == pytest.approx(push[1]) and lay.step_s == pytest.approx(push[1])
     program = gait_layout.gait_program(lay, 1)
     assert program.level("rf_shank_cap", lower[0] + 1e-6) > 0.0 and program.level("rf_shank_cap", swing[1] + 1e-6) == 0.0
+
+
+@pytest.fixture(scope="module")
+def valve_gait():
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+
+    return optimise_valve_gait()
+
+
+def test_the_valve_true_walk_runs_each_stage_program_exactly(valve_gait):
+    """The walk's program on the valve-true layout commands each stage's optimised action as it
+    is: the driving chamber of every leg of the stage's tripod switches to the stage's level at
+    the start of its window and keeps it to the action's end (bit for bit, no shaping), the
+    program commands the gait's regulator settings and nothing else, and each valve action lasts
+    at least the minimum action time (check_program, which the assembly runs)."""
+    from phr_sim.pneumatics.program import regulator_settings, valves_needed
+    from phr_sim.robot.actions import ACTIONS, tripods
+
+    lay = gait_layout.valve_gait_layout(valve_gait)
+    program = gait_layout.gait_program(lay, 2)
+    assert lay.formulation == "valve" and regulator_settings(program) == valve_gait.regulators_Pa
+    stance, swing = tripods(0)
+    for a in ACTIONS:
+        r = valve_gait.stages[a.stage]
+        (drive,) = [x for x in r.program.actions if x.port == a.drive]
+        start = lay.windows[a.name][0]
+        for leg in stance if a.tripod == "stance" else swing:
+            name = f"{leg}_{a.chamber}"
+            k = program.times[name].index(start + drive.start_s)
+            assert program.levels[name][k] == drive.level_Pa
+            assert program.times[name][k + 1] == pytest.approx(start + drive.end_s, abs=1e-12)
+    valves = dict(v.split(": ") for v in valves_needed(program))
+    assert "selector 0.15 / 0.55 MPa" in valves["shank_cap"]  # the shank lower, then the knee's hold
+
+
+def test_step_actions_place_each_program_in_its_window(valve_gait):
+    lay = gait_layout.valve_gait_layout(valve_gait)
+    acts = gait_layout.step_actions(lay, valve_gait.stages)
+    assert len(acts) == 8 and [a["start_s"] for a in acts] == sorted(a["start_s"] for a in acts)
+    for a in acts:
+        assert a["end_s"] - a["start_s"] >= P.valve.min_action_time_s
+        assert a["regulator"] is None or lay.levels_Pa[a["regulator"]] == pytest.approx(1e6 * a["level_MPa"])
