@@ -12,6 +12,7 @@ from phr_sim.cli.common import (
     finite_float,
     fmt,
     int_in,
+    opt,
     print_json,
     print_table,
 )
@@ -25,13 +26,17 @@ NODES = 20
 def add_parser(subs) -> None:
     """Register ``phr optimise`` on the subparsers ``subs``."""
     p = subs.add_parser("optimise", help="minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method", description="Minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method.",
-                          epilog="examples:\n  phr optimise\n  phr optimise --stage 4 --formulation min-time --p-max 0.5\n  phr optimise --stage 2 --tf 0.1 --plot figs\n  phr optimise --stage 2 --formulation valve", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr optimise\n  phr optimise --stage 4 --formulation min-time --p-max 0.5\n  phr optimise --stage 2 --tf 0.1 --plot figs\n  phr optimise --stage 2 --formulation valve\n  phr optimise --formulation valve --gait --regulators 3", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--stage", choices=["1", "2", "3", "4", "all"], default="all")
     p.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time", "valve"], default="paper",
                    help="valve: chamber pressures as states, the valve's actions and regulator levels as the answer (docs/gpm.md)")
     p.add_argument("--objective", choices=["gas", "pressure"], default="gas",
                    help="--formulation valve only: supply gas drawn, or the paper's integral of p^2")
+    p.add_argument("--gait", action="store_true",
+                   help="--formulation valve only: the gait's program on shared regulators (docs/gpm.md)")
+    p.add_argument("--regulators", type=int_in("--regulators", 1, 8), metavar="N",
+                   help="--gait only: how many regulators the program may use (default [valve] regulators, 2)")
     p.add_argument("--actuation", choices=["single", "double"], default="single")
     p.add_argument("--tf", type=finite_float("--tf", 1e-3, 10.0), help="final time, s (default: the paper's, moved into the feasible window)")
     p.add_argument("--p-min", type=finite_float("--p-min", 0.0, 100.0), metavar="MPA", help="lowest valve pressure, MPa (default 0.15)")
@@ -48,6 +53,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.optimal import stages as optimal_stages
 
     numbers = [1, 2, 3, 4] if args.stage == "all" else [int(args.stage)]
+    if (args.gait or args.regulators is not None) and args.formulation != "valve":
+        raise ParameterError("--gait and --regulators apply to --formulation valve only", value=args.formulation)
+    if args.regulators is not None and not args.gait:
+        raise ParameterError("--regulators applies to --gait only", value=args.regulators)
     if args.formulation == "valve":
         return _valve(args, numbers, params=params)
     if args.objective != "gas":
@@ -103,6 +112,12 @@ def _valve(args: argparse.Namespace, numbers: list[int], *, params: params_mod.P
         raise ParameterError("option not taken by --formulation valve", value=", ".join(given or ["--actuation double"]),
                              hint="the valve program sets its own times and levels: the stage time is [gait] stage_times_s, "
                                   "the levels lie in [valve] p_min_Pa..p_max_Pa")
+    if args.gait:
+        if args.stage != "all" or args.inertia != "links":
+            raise ParameterError("--gait optimises all four stages with the twin's links",
+                                 value=" ".join(a for a, on in (("--stage", args.stage != "all"),
+                                                                ("--inertia paper", args.inertia != "links")) if on))
+        return _valve_gait(args, params=params)
     results = [valve_stage.optimise_valve(n, objective=args.objective, params=params, inertia=args.inertia) for n in numbers]
     if args.json:
         print_json({"stages": [r.as_dict() for r in results]})
@@ -126,3 +141,38 @@ def _valve(args: argparse.Namespace, numbers: list[int], *, params: params_mod.P
         print("\nthe valve programs (each action at least the valve's minimum action time; the last stays on)")
         print_table(["stage", "port", "start_s", "end_s", "connected to"], actions)
     return 0 if all(r.feasible for r in results) else 3
+
+
+def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    """``--formulation valve --gait``: the gait's program on shared regulators
+    (:func:`phr_sim.optimal.valve_gait.optimise_valve_gait`), laid out in one step."""
+    from phr_sim.gait import layout as gait_layout
+    from phr_sim.optimal import valve_gait
+
+    gait = valve_gait.optimise_valve_gait(params, regulators=args.regulators, objective=args.objective)
+    out = {"gait": gait.as_dict()}
+    if gait.feasible:
+        lay = gait_layout.valve_gait_layout(gait, params=params)
+        out["program"] = gait_layout.step_program(lay, gait, params=params)
+    if args.json:
+        print_json(out)
+        return 0 if gait.feasible else 3
+    d = out["gait"]
+    print(f"formulation valve, the gait on at most {args.regulators or params.valve.regulators} regulators, "
+          f"objective {args.objective}; searched in {fmt(d['solve_time_s'])} s")
+    print_table(["regulators_MPa", "gas_per_step_g", "infeasible because"],
+                [[" / ".join(fmt(x) for x in c["regulators_MPa"]), opt(c["gas_per_step_g"]), c["infeasible"] or ""]
+                 for c in d["candidates"]])
+    if not gait.feasible:
+        print(f"\ninfeasible: {gait.reason}")
+        return 3
+    prog = out["program"]
+    print(f"\nchosen: {' / '.join(fmt(x) for x in prog['regulators_MPa'])} MPa, "
+          f"{fmt(d['gas_per_step_g'])} g of gas per step in the stages, a step of {fmt(prog['step_s'])} s")
+    print_table(["stage", "action", "tripod", "chamber", "start_s", "end_s", "connected to"],
+                [[a["stage"], a["action"], a["tripod"], a["chamber"], fmt(a["start_s"]), fmt(a["end_s"]),
+                  "atmosphere" if a["regulator"] is None else f"regulator {a['regulator']} at {fmt(a['level_MPa'])} MPa"]
+                 for a in prog["actions"]])
+    print("\nholds: " + ", ".join(f"{k} {fmt(v)} MPa" for k, v in sorted(prog["holds_MPa"].items())))
+    print("valves: " + "; ".join(prog["valves"]))
+    return 0

@@ -25,7 +25,7 @@ from phr_sim.cli.common import (
 def add_parser(subs) -> None:
     """Register ``phr walk`` on the subparsers ``subs``."""
     p = subs.add_parser("walk", help="walk N steps of the tripod gait with the chamber model; gas, bottle, range", description="Walk N steps of the tripod gait with the chamber model; gas, bottle, range.",
-                          epilog="examples:\n  phr walk --steps 10\n  phr walk --steps 10 --params closed_gait\n  phr walk --until-empty --params phr_sim/designs/closed_gait.toml", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr walk --steps 10\n  phr walk --steps 10 --params closed_gait\n  phr walk --steps 10 --formulation valve\n  phr walk --until-empty --params phr_sim/designs/closed_gait.toml", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=None,
                    help="steps (1-1000; default 10, or 1000 with --until-empty)")
@@ -33,6 +33,11 @@ def add_parser(subs) -> None:
                    help="walk until the bottle reaches the regulator's floor (both discharge bounds): the range walked")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358",
                    help="chamber model between valve and cylinder")
+    p.add_argument("--formulation", choices=["paper", "valve"], default="paper",
+                   help="whose valve program walks: the paper's optimised pressures shaped through the valve, or the "
+                        "valve-true gait program (phr optimise --formulation valve --gait)")
+    p.add_argument("--regulators", type=int_in("--regulators", 1, 8), metavar="N",
+                   help="--formulation valve: how many regulators the program may use (default [valve] regulators)")
     p.add_argument("--mcap", metavar="FILE", help="write the walk as an MCAP log (Foxglove)")
     add_video(p)
     add_quiet(p)
@@ -44,8 +49,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
     from phr_sim.analysis import acceptance
     from phr_sim.analysis import cruise as analysis_cruise
-    from phr_sim.gait.layout import action_windows, gait_layout
-    from phr_sim.optimal.stages import optimise_gait
+    from phr_sim.gait.layout import action_windows
     from phr_sim.twin.loop import FanOut
 
     steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
@@ -67,8 +71,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             log = stack.enter_context(run_log(args.mcap, params=params, argv=["phr", *sys.argv[1:]]))
             stack.enter_context(exit_on_signal(log))
             files = {"mcap": str(args.mcap)}
-        results = optimise_gait(params)
-        layout = gait_layout(results, params=params)
+        results, layout = _gait(args, params=params)
         if args.mcap:
             recorder = TwinRecorder(log, stages=action_windows(layout, steps))
         if video is not None:
@@ -78,7 +81,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         what = "walking until the bottle is empty" if args.until_empty else f"walking {steps} steps"
         bar = stack.enter_context(ProgressBar(what, quiet=args.quiet))
         r = analysis_cruise.walk(results, steps, params=params, chamber=args.chamber, recorder=FanOut(recorder, video),
-                                 files=files, until_empty=args.until_empty, progress=bar)
+                                 files=files, until_empty=args.until_empty, progress=bar, layout=layout)
         if args.mcap:
             log.over_pressure([e.as_dict() for e in r.excursions])
     verdict = acceptance.verdict(None, r)  # a walk replays no stage on its rig; phr run does
@@ -88,6 +91,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         print_json(d)
         return 0
     print_table(["quantity", "value"], [
+        ["formulation", d["formulation"]], ["regulators_MPa", " / ".join(f"{x:.4g}" for x in d["regulators_MPa"])],
         ["steps", d["steps"]], ["distance_m", opt(d["distance_m"])], ["step_length_m", opt(d["step_length_m"])],
         ["heading_drift_deg", opt(d["heading_drift_deg"])], ["gas_kg", opt(d["gas_kg"])],
         ["gas_per_step_kg", opt(d["gas_per_step_kg"])], ["gas_per_m_kg", opt(d["gas_per_m_kg"])],
@@ -105,3 +109,21 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         print(f"{k}: {v}")
     print(verdict.line)
     return 0
+
+
+def _gait(args: argparse.Namespace, *, params: params_mod.Params):
+    """The four stages and the step's layout of ``--formulation``."""
+    from phr_sim.errors import ParameterError
+    from phr_sim.gait.layout import gait_layout, valve_gait_layout
+
+    if args.formulation == "paper":
+        if args.regulators is not None:
+            raise ParameterError("--regulators applies to --formulation valve only", value=args.regulators)
+        from phr_sim.optimal.stages import optimise_gait
+
+        results = optimise_gait(params)
+        return results, gait_layout(results, params=params)
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+
+    gait = optimise_valve_gait(params, regulators=args.regulators)
+    return gait.stages, valve_gait_layout(gait, params=params)

@@ -192,7 +192,31 @@ def test_optimise_valve_prints_the_program_and_replay_judges_it_over_the_stroke(
     assert read_mcap(mcap)["metadata"]["phr.valve_program"] == prog  # and the one the MCAP holds
 
 
+@pytest.mark.xdist_group("valve_cli")
+def test_the_gaits_valve_program_is_printed_and_walks(run):
+    """``phr optimise --formulation valve --gait``: the searched settings, the chosen ones, one
+    step's actions (each at least the minimum action time), the holds and the valves; ``phr walk
+    --formulation valve`` walks that program on the same regulators and says so."""
+    code, out, err = run("optimise", "--formulation", "valve", "--gait", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    prog, gait = d["program"], d["gait"]
+    assert {"actions", "regulators_MPa", "min_dwell_s", "valves", "holds_MPa", "step_s"} <= set(prog)
+    assert gait["feasible"] and len(prog["regulators_MPa"]) <= 2 and gait["candidates"]
+    assert all(a["end_s"] - a["start_s"] >= prog["min_dwell_s"] - 1e-9 for a in prog["actions"])
+    code, out, err = run("optimise", "--formulation", "valve", "--gait")
+    assert code == 0 and "chosen:" in out and "valves:" in out and "regulator 1 at" in out
+    code, out, err = run("walk", "--steps", "1", "--formulation", "valve", "--json", "--quiet")
+    assert code == 0, err
+    walked = json.loads(out)
+    assert walked["formulation"] == "valve" and walked["regulators_MPa"] == prog["regulators_MPa"]
+
+
 @pytest.mark.parametrize("args, fragment", [
+    (("optimise", "--gait"), "--gait and --regulators apply to --formulation valve only"),
+    (("optimise", "--formulation", "valve", "--regulators", "3"), "--regulators applies to --gait only"),
+    (("optimise", "--formulation", "valve", "--gait", "--stage", "2"), "--gait optimises all four stages"),
+    (("walk", "--regulators", "3"), "--regulators applies to --formulation valve only"),
     (("optimise", "--stage", "2", "--formulation", "valve", "--tf", "0.1"), "option not taken by --formulation valve"),
     (("optimise", "--stage", "2", "--objective", "pressure"), "--objective applies to --formulation valve only"),
     (("replay", "--gait", "--formulation", "valve"), "--formulation valve replays one stage's own program"),
