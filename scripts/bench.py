@@ -259,6 +259,52 @@ def bench_chambers(steps: int = 20, reference: bool = True, repeat: int = 5) -> 
         print(line)
 
 
+#: Timed in a fresh process: the valve-true gait's search, nothing cached (imports not counted).
+_COLD_VALVE_GAIT = """
+import sys, time
+from phr_sim.params import load
+from phr_sim.optimal.valve_gait import optimise_valve_gait
+params = load(sys.argv[1] or None)
+start = time.perf_counter()
+gait = optimise_valve_gait(params)
+print(time.perf_counter() - start, gait.feasible)
+"""
+
+
+def bench_gas(steps: int = 10) -> None:
+    """Issue #15: the valve-true gait program against today's programs (the paper's optimised
+    pressures shaped through the valve), side by side: 10-step walks of both robots, gas per metre
+    walked (target: at least 15 % less); and the valve-true gait's search, cold, in a fresh process
+    (target: 2 s)."""
+    import subprocess
+
+    from phr_sim.analysis import cruise
+    from phr_sim.gait import layout
+    from phr_sim.optimal import stages
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+    from phr_sim.params import DEFAULT, load
+
+    print(f"gas per metre, {steps}-step walks: the paper's shaped programs against the valve-true gait")
+    print(f"  {'robot':<20} {'program':<8} {'regulators (MPa)':<24} {'distance m':>10} {'g/step':>7} {'g/m':>6} "
+          f"{'range m':>8} {'g/m change':>10}")
+    for name, path in (("paper's robot", ""), ("closed-gait design", "phr_sim/designs/closed_gait.toml")):
+        params = load(path) if path else DEFAULT
+        shaped = stages.optimise_gait(params)
+        gait = optimise_valve_gait(params)
+        walks = {"paper": cruise.walk(shaped, steps, params=params),
+                 "valve": cruise.walk(gait.stages, steps, params=params, layout=layout.valve_gait_layout(gait, params=params))}
+        for kind, w in walks.items():
+            change = "" if kind == "paper" else f"{100 * (w.gas_per_m_kg / walks['paper'].gas_per_m_kg - 1):+.1f} %"
+            regs = " / ".join(f"{x / 1e6:.3g}" for x in w.regulators_Pa)
+            print(f"  {name:<20} {kind:<8} {regs:<24} {w.distance_m:>10.3f} {1e3 * w.gas_per_step_kg:>7.3f} "
+                  f"{1e3 * w.gas_per_m_kg:>6.2f} {w.range_m:>8.1f} {change:>10}")
+    print("valve-true gait search, cold (fresh process, target <= 2 s)")
+    for name, path in (("paper's robot", ""), ("closed-gait design", "phr_sim/designs/closed_gait.toml")):
+        out = subprocess.run([sys.executable, "-c", _COLD_VALVE_GAIT, path], capture_output=True, text=True, check=True)
+        seconds, feasible = out.stdout.split()
+        print(f"  {name:<20} {float(seconds):6.2f} s ({'feasible' if feasible == 'True' else 'INFEASIBLE'})")
+
+
 def _script(name: str):
     """A sibling benchmark script (scripts/bench_*.py) as a module."""
     import importlib.util
@@ -280,6 +326,7 @@ SECTIONS = {
     "walk": bench_walk,
     "chambers": bench_chambers,
     "rollout": lambda: [bench_chambers(steps, reference=False, repeat=r) for steps, r in ((10, 7), (100, 3))],
+    "gas": bench_gas,
 }
 
 
