@@ -422,7 +422,7 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
     of :data:`NODE_LADDER` is tried until one solves. Never raises for an infeasible stage."""
     if objective not in ("gas", "pressure"):
         raise ParameterError("unknown objective", value=objective, allowed="'gas' or 'pressure'")
-    st = stage(number, params=params, inertia=inertia)
+    st = stage(number, params=params, inertia=inertia, feet="rolling")  # the twin's feet roll (docs/gpm.md)
     rig = _rig(st, params=params)
     T_min = params.valve.min_action_time_s
     budget = max(params.gait.stage_times_s[number - 1], T_min)

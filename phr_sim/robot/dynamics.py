@@ -388,6 +388,7 @@ def stance_model(
     knee_angle: float | None = None,
     inertia: Inertia = "links",
     carried_legs: int | None = None,
+    foot_radius: float = 0.0,
 ) -> JointModel:
     """Body moving over ``legs`` stance legs (Sec. 4.2, eqs. 25-33), generalised coordinate ``theta_t``.
 
@@ -399,6 +400,11 @@ def stance_model(
     30 kg in all (Sec. 7, conclusions), so the m_b of the paper's eq. (30) is all of it that is not a
     stance leg, the trunk and the other tripod). Default chamber ``"rod"``: the push retracts the
     thigh cylinder.
+
+    ``foot_radius`` > 0: each foot is a sphere of that radius rolling on the floor without slip
+    (the free hexapod's feet) instead of a fixed point: its centre, the legs' pivot, advances
+    ``-r`` per radian of the leg unit's turn, so eq. (12) becomes ``hip = -(r theta, 0) - R0 (r01
+    + R1 r12)`` (a constant offset dropped). The paper's model is ``foot_radius = 0``.
     """
     _check(inertia, chamber)
     carried = _carried_legs(legs, carried_legs)
@@ -409,6 +415,8 @@ def stance_model(
     thigh = c.along("thigh.length_m", params.thigh.length_m)
     leg_vec = thigh + _R(knee) @ c.along("shank.length_m", params.shank.length_m)
     hip = -R0 @ leg_vec  # eq. (12), the stance foot at the origin
+    if foot_radius:
+        hip = hip - ca.vertcat(c("foot.radius_m", foot_radius) * theta, 0.0)
     trunk_mass = params.trunk.mass_kg + carried * leg_mass(params=params)
     trunk_com = hip + ca.vertcat(0.0, c("trunk.com_height_m", params.trunk.com_height_m))
     trunk = Part("trunk", c("trunk.mass_kg", trunk_mass), 0.0, trunk_com, ca.SX(0))
@@ -428,7 +436,7 @@ def stance_model(
         ]
     # The stance legs move alike (the trunk does not rotate): one leg's parts, ``legs`` times heavier.
     parts = [trunk] + [Part(p.name, legs * p.mass, legs * p.inertia, p.com, p.angle) for p in leg + cylinder]
-    return _assemble("stance", "thigh", theta, parts, l, chamber, c, ("stance", legs, carried, inertia),
+    return _assemble("stance", "thigh", theta, parts, l, chamber, c, ("stance", legs, carried, inertia, bool(foot_radius)),
                      params=params, cylinders=legs)
 
 

@@ -48,6 +48,7 @@ class Stage:
     theta_end: float
     drive: str  # the chamber that drives the stroke: "cap" or "rod"
     claim: StageClaim
+    feet: str = "pinned"  # the stance feet: "pinned" (a point, the paper's eq. 12) or "rolling"
 
     @property
     def direction(self) -> float:
@@ -87,29 +88,41 @@ NOT_IN_STAGE = ("foot", "valve", "chamber", "supply", "stroke_profile", "gait")
 NOT_IN_SWING = NOT_IN_STAGE + ("trunk",)
 
 
-def stage(number: int, *, params: Params = DEFAULT, inertia: str = "links") -> Stage:
+def stage(number: int, *, params: Params = DEFAULT, inertia: str = "links", feet: str = "pinned") -> Stage:
     """Stage ``number`` (1-4) of the tripod gait's swing and push (one object per distinct set of
-    the parameters its model reads)."""
+    the parameters its model reads).
+
+    ``feet`` (the push only; a swing's foot is in the air): ``"pinned"``, each stance foot a fixed
+    point (the paper's eq. 12), or ``"rolling"``, the free hexapod's: each foot a sphere of
+    ``[foot] radius_m`` rolling on the floor, so the hips advance ``r`` farther per radian of the
+    leg's turn (:func:`dynamics.stance_model`'s ``foot_radius``)."""
     if number not in (1, 2, 3, 4):
         raise ParameterError("unknown stage", value=number, allowed="1, 2, 3 or 4")
-    unread = NOT_IN_STAGE if action(number).tripod == "stance" else NOT_IN_SWING
-    return _stage(number, inertia, params=replace(params, **{name: getattr(DEFAULT, name) for name in unread}))
+    if feet not in ("pinned", "rolling"):
+        raise ParameterError("unknown stance feet", value=feet, allowed="'pinned' or 'rolling'")
+    stance = action(number).tripod == "stance"
+    feet = feet if stance else "pinned"
+    unread = NOT_IN_STAGE if stance else NOT_IN_SWING
+    if feet == "rolling":
+        unread = tuple(name for name in unread if name != "foot")
+    return _stage(number, inertia, feet, params=replace(params, **{name: getattr(DEFAULT, name) for name in unread}))
 
 
 @lru_cache(maxsize=32)
-def _stage(number: int, inertia: str, *, params: Params) -> Stage:
+def _stage(number: int, inertia: str, feet: str = "pinned", *, params: Params) -> Stage:
     act = action(number)
     l_thigh, l_shank = act.start_lengths(params=params)
     theta_thigh = float(kinematics.joint_angle("thigh", l_thigh, params=params))
     theta_shank = float(kinematics.joint_angle("shank", l_shank, params=params))
     if act.tripod == "stance":
-        model = dynamics.stance_model(params=params, chamber=act.drive, inertia=inertia)
+        model = dynamics.stance_model(params=params, chamber=act.drive, inertia=inertia,
+                                      foot_radius=params.foot.radius_m if feet == "rolling" else 0.0)
     elif act.joint == "shank":
         model = dynamics.swing_model("shank", params=params, chamber=act.drive, parent_angle=theta_thigh, inertia=inertia)
     else:
         model = dynamics.swing_model("thigh", params=params, chamber=act.drive, knee_angle=theta_shank, inertia=inertia)
     start, end = (float(kinematics.joint_angle(act.joint, length, params=params)) for length in act.stroke_lengths(params=params))
-    return Stage(number, act.title, act.joint, model, start, end, act.drive, STAGE_CLAIMS[number])
+    return Stage(number, act.title, act.joint, model, start, end, act.drive, STAGE_CLAIMS[number], feet)
 
 
 # ----- the one integration -----

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,41 @@ def test_twin_follows_the_prediction_over_the_whole_stroke(stage2):
     assert abs(rep.t_stop_s - rep.t_stop_predicted_s) < 1e-3
     assert abs(rep.impact_speed_m_s / rep.impact_speed_predicted_m_s - 1.0) < 0.05
     assert rep.after_stop_error_deg < 0.02 * rep.range_deg
+
+
+@dataclass(frozen=True)
+class _Simulated(vs.ValveStageResult):
+    """A ``hold`` program at a fixed level with the OCP's model integrated by :func:`vs.simulate`
+    as its prediction (no NLP solve): what the twin's replay is compared with."""
+
+    sim: object = None
+
+    def state(self, t):
+        return self.sim.sol(np.minimum(np.atleast_1d(np.asarray(t, float)), self.t_stop_s))
+
+
+def _hold_program(st, level: float, end: float) -> vs.ValveProgram:
+    actions = (vs.ValveAction(st.drive, 0.0, end, level, 0), vs.ValveAction(st.brake, 0.0, end, 0.0, None))
+    return vs.ValveProgram(actions, (level,), 0.1, ())
+
+
+def test_push_model_follows_the_free_hexapod_on_the_closed_gait_design():
+    """Stage 4 of the closed-gait design (tripod loads equal, 0.7 s push): the OCP's model (the
+    one-angle stance model with the feet rolling, ``stage(4, feet="rolling")``) under the ``hold``
+    program at 0.2 MPa against the free hexapod replaying it: within 0.5 % of the range over the
+    whole stroke (measured 0.22 %; with pinned feet, the paper's eq. 12, 9.0 %); the twin's rod
+    comes within 1 mm of its stop (its arrival) 4 ms before the prediction's angle reaches it."""
+    from phr_sim.params import Params
+    from phr_sim.robot.strokes import stage
+    from phr_sim.twin import stage as twin_stage
+
+    p = Params.load("closed_gait")
+    st = stage(4, params=p, feet="rolling")
+    level = 0.2e6
+    sol, t_stop = vs.simulate(vs._rig(st, params=p), [(0.0, level)], 2.0)
+    end = t_stop + vs.SETTLE_S
+    res = _Simulated(st, "gas", True, "", "hold", _hold_program(st, level, end), tf_s=end, t_stop_s=t_stop,
+                     omega_stop=float(sol.sol(t_stop)[1]), sim=sol)
+    rep = twin_stage.stage_replay(res, params=p)
+    assert rep.max_error_deg <= 0.005 * rep.range_deg, rep.max_error_deg / rep.range_deg
+    assert 0.0 < t_stop - rep.t_stop_s < 6e-3
