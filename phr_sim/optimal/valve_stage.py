@@ -47,7 +47,7 @@ from phr_sim.optimal.nodes import lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import chamber_law as law
 from phr_sim.robot import kinematics
-from phr_sim.robot.statics import tripod_holds
+from phr_sim.robot import statics
 from phr_sim.robot.strokes import Stage, stage
 
 Objective = Literal["gas", "pressure"]
@@ -196,7 +196,7 @@ def _rig(st: Stage, *, params: Params) -> _Rig:
     if st.number == 4:
         # the stance legs' thigh cap chambers start at their holding pressure (the twin's settle):
         # filled from atmosphere at the start volume through the valve
-        hold = tripod_holds(params=params)["lf_thigh_cap"]
+        hold = statics.tripod_holds(params=params)["lf_thigh_cap"]
         p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, 0.3, params=params)
     x0 = (st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G)
     return _Rig(st, legs, A_d, A_b, Vd, l_min, l_max, p_atm, ch.polytropic_index, R, T_s,
@@ -476,3 +476,16 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
                           dl=lambda th: float(dl(th)))[1]) for i in range(ph.tau.size)]
         total += 0.5 * (ph.tf - ph.t0) * float(np.dot(w, q))
     return total
+
+
+def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT) -> dict[str, np.ndarray]:
+    """Stage 4: the friction coefficient each stance foot needs (``|F| / N`` of
+    :func:`statics.tripod_foot_forces`, ``inf`` where the foot would lift, ``N <= 0``) at the
+    stroke's states ``xs`` (6 x n, e.g. ``res.state(t)``) with the driving port on ``level_Pa``. The
+    one-angle model, and so the prediction, holds where every value is within ``[foot] friction``:
+    a foot that needs more slips (the paper's 0.3 s push, its front foot; docs/gpm.md)."""
+    dl = lambda th: float(kinematics.length_gradient(rig.st.joint, th))  # noqa: E731
+    alpha = [float(_rates(rig, law.NUMPY, xs[:, i], level_Pa + rig.p_atm, None, free=True, dl=dl)[0][1])
+             for i in range(xs.shape[1])]
+    forces = statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet)
+    return {leg: np.where(N > 0.0, np.abs(F) / np.where(N > 0.0, N, 1.0), np.inf) for leg, (F, N) in forces.items()}

@@ -15,7 +15,7 @@ from phr_sim.params import DEFAULT, Params
 from phr_sim.robot import actions, kinematics
 from phr_sim.robot.actions import JOINTS, LEGS, TRIPOD_A, TRIPOD_B
 from phr_sim.robot.kinematics import hip_position, home_lengths
-from phr_sim.robot.mass import leg_mass, machine_mass
+from phr_sim.robot.mass import leg_body, leg_mass, machine_mass
 from phr_sim.robot.strokes import Stage
 
 
@@ -181,3 +181,46 @@ def tripod_load_shares(*, params: Params = DEFAULT) -> dict[str, float]:
     A = np.vstack([np.ones(3), feet[:, 0], feet[:, 1]])
     shares = np.linalg.solve(A, [1.0, com_x, 0.0])
     return {leg[1]: float(x) for leg, x in zip(TRIPOD_A, shares)}
+
+
+
+def tripod_foot_forces(theta, omega, alpha, *, params: Params = DEFAULT, feet: str = "rolling") -> dict[str, np.ndarray]:
+    """The floor's force on each stance foot of tripod A, ``(forward F, up N)`` (N), in a push of
+    the one-angle stance model (Sec. 4.2) at thigh angle, rate and acceleration ``theta, omega,
+    alpha`` (arrays alike), all three feet planted: what the push asks of the floor.
+
+    The machine (mass ``M``; its centre of mass at the hips' height, offset by the trunk's and the
+    legs' own, the legs taken in the stance legs' pose) accelerates with the hips, ``a = d^2 hip /
+    dt^2`` of eq. (12) (the feet ``"rolling"``, as :func:`phr_sim.robot.strokes.stage` has them, or
+    ``"pinned"``). The vertical loads follow from the vertical balance and the moments about the
+    centre of mass (a tripod is statically determinate; accelerating forward moves ``M z_c a_x``
+    of moment onto the rear foot). The three legs stand alike and their cylinders pull alike, so
+    each leg's moment about its hip, ``-(H F_i + d N_i)`` (the contact point ``d`` ahead of and
+    ``H`` below the hip), is the same for all three: with ``sum F_i = M a_x``,
+    ``F_i = M a_x / 3 + (d / H) (sum N / 3 - N_i)``. A foot slips where ``|F_i| > mu N_i``."""
+    theta, omega, alpha = np.broadcast_arrays(*(np.asarray(v, float) for v in (theta, omega, alpha)))
+    knee = kinematics.stance_knee_angle(params=params)
+    r = params.foot.radius_m
+    step = 1e-5
+
+    def hip(th, rolled: bool):  # the hip over its foot's contact point (forward, up), the roll's advance with it
+        tip = kinematics.foot_position(th, knee, params=params)
+        return np.array([tip[0] + (r * th if rolled else 0.0), r - tip[1]])
+
+    fwd, H = hip(theta, False)
+    rolled = feet == "rolling"
+    d1 = (hip(theta + step, rolled) - hip(theta - step, rolled)) / (2.0 * step)
+    d2 = (hip(theta + step, rolled) - 2.0 * hip(theta, rolled) + hip(theta - step, rolled)) / step**2
+    a_x, a_z = d1 * alpha + d2 * omega**2
+    M = machine_mass(params=params)
+    m_leg, _, leg_com, _, _ = leg_body(knee, params=params)
+    legs_z = np.sin(theta) * leg_com[0] + np.cos(theta) * leg_com[1]  # a leg's centre below its hip
+    z_c = H + (params.trunk.mass_kg * params.trunk.com_height_m + 6.0 * m_leg * legs_z) / M
+    x_c = params.trunk.mass_kg * params.trunk.com_forward_m / M
+    W = M * (params.gravity_m_s2 + a_z)
+    hips = np.array([hip_position(leg, params=params)[:2] for leg in TRIPOD_A])
+    N = np.empty((3,) + theta.shape)
+    for k in np.ndindex(theta.shape):
+        A = np.vstack([np.ones(3), hips[:, 0] - fwd[k], hips[:, 1]])
+        N[(slice(None),) + k] = np.linalg.solve(A, [W[k], W[k] * x_c - M * z_c[k] * a_x[k], 0.0])
+    return {leg: np.array([M * a_x / 3.0 + (-fwd / H) * (W / 3.0 - N[i]), N[i]]) for i, leg in enumerate(TRIPOD_A)}

@@ -95,3 +95,27 @@ def test_push_model_follows_the_free_hexapod_on_the_closed_gait_design():
     rep = twin_stage.stage_replay(res, params=p)
     assert rep.max_error_deg <= 0.005 * rep.range_deg, rep.max_error_deg / rep.range_deg
     assert 0.0 < t_stop - rep.t_stop_s < 6e-3
+
+
+@pytest.mark.parametrize("name, level, front, lifts", [("paper", 0.515e6, 4.0, (0.20, 0.24)), ("closed_gait", 0.2e6, None, None)])
+def test_the_push_holds_where_the_feet_hold(name, level, front, lifts):
+    """The one-angle model's push (feet planted) asks of the floor: on the closed-gait design every
+    foot at most 0.62 of its load in friction over the stroke, within the twin's friction 1 (the
+    twin follows to 0.22 %); on the paper's robot at 0.515 MPa the front foot 4.5 times its load
+    and more from 20 ms, and none of it from 0.22 s (the acceleration's pitch lifts it), so the
+    twin's front foot slips and the stroke departs from the prediction (27.9 %, docs/gpm.md); the
+    middle and rear feet need at most 0.80 and 0.59."""
+    from phr_sim.params import Params
+    from phr_sim.robot.strokes import stage
+
+    p = Params() if name == "paper" else Params.load(name)
+    rig = vs._rig(stage(4, params=p, feet="rolling"), params=p)
+    sol, t_stop = vs.simulate(rig, [(0.0, level)], 2.0)
+    t = np.linspace(0.02, t_stop, 200)
+    mu = vs.foot_traction(rig, sol.sol(t), level, params=p)
+    assert max(float(np.max(mu[leg])) for leg in ("rm", "lr")) < 0.85
+    if front is None:
+        assert float(np.max(mu["lf"])) < 0.65 < p.foot.friction
+    else:
+        assert float(np.min(mu["lf"])) > front * p.foot.friction
+        assert lifts[0] < float(t[np.argmax(np.isinf(mu["lf"]))]) < lifts[1]
