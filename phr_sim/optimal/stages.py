@@ -114,8 +114,7 @@ class StageResult:
         """The rod's speed when the stroke reaches its end (m/s): the impact on the stop."""
         if self.solution is None:
             return math.nan
-        grad = float(kinematics.length_gradient(self.stage.joint, self.theta_end()))
-        return abs(grad * self.omega_end())
+        return abs(self.stage.lever(self.theta_end()) * self.omega_end())
 
     def as_dict(self) -> dict:
         """The JSON result of ``phr optimise`` for this stage."""

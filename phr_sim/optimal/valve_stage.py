@@ -46,7 +46,6 @@ from phr_sim.optimal import gpm
 from phr_sim.optimal.nodes import lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import chamber_law as law
-from phr_sim.robot import kinematics
 from phr_sim.robot import statics
 from phr_sim.robot.strokes import Stage, stage
 
@@ -141,8 +140,7 @@ class ValveStageResult:
 
     def arrival_speed(self) -> float:
         """The rod's speed at the stop (m/s)."""
-        grad = float(kinematics.length_gradient(self.stage.joint, self.stage.theta_end))
-        return abs(grad * self.omega_stop)
+        return abs(self.stage.lever(self.stage.theta_end) * self.omega_stop)
 
     def as_dict(self) -> dict:
         return {
@@ -254,7 +252,7 @@ def starts_held(rig: _Rig) -> bool:
     """Whether the joint, chambers at their start state, is pushed onto its start stop (gravity
     against the stroke): the program then starts with an at-start phase."""
     d = _rates(rig, law.NUMPY, np.array(rig.x0), None, None, free=True,
-               dl=lambda th: float(kinematics.length_gradient(rig.st.joint, th)))[0]
+               dl=rig.st.lever)[0]
     return float(d[1]) * rig.st.direction < 0.0
 
 
@@ -271,7 +269,7 @@ def simulate(rig: _Rig, actions: list[tuple[float, float | None]], t_end: float)
     (the braking port to atmosphere) with scipy until ``t_end``, or the stop. Returns scipy's dense
     solution and the stop time (None if not reached)."""
     st = rig.st
-    dl = lambda th: float(kinematics.length_gradient(st.joint, th))  # noqa: E731
+    dl = st.lever
 
     def port(t):
         level = [lv for s, lv in actions if s <= t][-1]
@@ -484,8 +482,7 @@ def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params 
     stroke's states ``xs`` (6 x n, e.g. ``res.state(t)``) with the driving port on ``level_Pa``. The
     one-angle model, and so the prediction, holds where every value is within ``[foot] friction``:
     a foot that needs more slips (the paper's 0.3 s push, its front foot; docs/gpm.md)."""
-    dl = lambda th: float(kinematics.length_gradient(rig.st.joint, th))  # noqa: E731
-    alpha = [float(_rates(rig, law.NUMPY, xs[:, i], level_Pa + rig.p_atm, None, free=True, dl=dl)[0][1])
+    alpha = [float(_rates(rig, law.NUMPY, xs[:, i], level_Pa + rig.p_atm, None, free=True, dl=rig.st.lever)[0][1])
              for i in range(xs.shape[1])]
     forces = statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet)
     return {leg: np.where(N > 0.0, np.abs(F) / np.where(N > 0.0, N, 1.0), np.inf) for leg, (F, N) in forces.items()}

@@ -13,7 +13,7 @@ check of an optimised control, the twin's comparisons) is this one integration.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Callable
 
@@ -49,6 +49,13 @@ class Stage:
     drive: str  # the chamber that drives the stroke: "cap" or "rod"
     claim: StageClaim
     feet: str = "pinned"  # the stance feet: "pinned" (a point, the paper's eq. 12) or "rolling"
+    #: the parameters the model was built with (not part of the stage's identity: the model is)
+    params: Params = field(default=DEFAULT, repr=False, compare=False)
+
+    def lever(self, theta) -> float:
+        """The driving cylinder's ``dl/dtheta`` at ``theta`` with the stage's own geometry
+        (:func:`kinematics.length_gradient`): the rod's speed is ``lever(theta) omega``."""
+        return float(kinematics.length_gradient(self.joint, theta, params=self.params))
 
     @property
     def direction(self) -> float:
@@ -122,7 +129,7 @@ def _stage(number: int, inertia: str, feet: str = "pinned", *, params: Params) -
     else:
         model = dynamics.swing_model("thigh", params=params, chamber=act.drive, knee_angle=theta_shank, inertia=inertia)
     start, end = (float(kinematics.joint_angle(act.joint, length, params=params)) for length in act.stroke_lengths(params=params))
-    return Stage(number, act.title, act.joint, model, start, end, act.drive, STAGE_CLAIMS[number], feet)
+    return Stage(number, act.title, act.joint, model, start, end, act.drive, STAGE_CLAIMS[number], feet, params)
 
 
 # ----- the one integration -----

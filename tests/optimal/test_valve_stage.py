@@ -79,8 +79,9 @@ def test_push_model_follows_the_free_hexapod_on_the_closed_gait_design():
     """Stage 4 of the closed-gait design (tripod loads equal, 0.7 s push): the OCP's model (the
     one-angle stance model with the feet rolling, ``stage(4, feet="rolling")``) under the ``hold``
     program at 0.2 MPa against the free hexapod replaying it: within 0.5 % of the range over the
-    whole stroke (measured 0.22 %; with pinned feet, the paper's eq. 12, 9.0 %); the twin's rod
-    comes within 1 mm of its stop (its arrival) 4 ms before the prediction's angle reaches it."""
+    whole stroke (measured 0.15 %; with pinned feet, the paper's eq. 12, 8.8 %); the twin's rod
+    comes within 1 mm of its stop (its arrival) 4 ms before the prediction's angle reaches it, at
+    the predicted speed within 5 % (0.219 against 0.222 m/s)."""
     from phr_sim.params import Params
     from phr_sim.robot.strokes import stage
     from phr_sim.twin import stage as twin_stage
@@ -95,13 +96,14 @@ def test_push_model_follows_the_free_hexapod_on_the_closed_gait_design():
     rep = twin_stage.stage_replay(res, params=p)
     assert rep.max_error_deg <= 0.005 * rep.range_deg, rep.max_error_deg / rep.range_deg
     assert 0.0 < t_stop - rep.t_stop_s < 6e-3
+    assert abs(rep.impact_speed_m_s / rep.impact_speed_predicted_m_s - 1.0) < 0.05
 
 
 @pytest.mark.parametrize("name, level, front, lifts", [("paper", 0.515e6, 4.0, (0.20, 0.24)), ("closed_gait", 0.2e6, None, None)])
 def test_the_push_holds_where_the_feet_hold(name, level, front, lifts):
     """The one-angle model's push (feet planted) asks of the floor: on the closed-gait design every
     foot at most 0.62 of its load in friction over the stroke, within the twin's friction 1 (the
-    twin follows to 0.22 %); on the paper's robot at 0.515 MPa the front foot 4.5 times its load
+    twin follows to 0.15 %); on the paper's robot at 0.515 MPa the front foot 4.5 times its load
     and more from 20 ms, and none of it from 0.22 s (the acceleration's pitch lifts it), so the
     twin's front foot slips and the stroke departs from the prediction (27.9 %, docs/gpm.md); the
     middle and rear feet need at most 0.80 and 0.59."""

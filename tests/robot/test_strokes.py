@@ -55,3 +55,20 @@ def test_rolling_feet_change_only_the_push_and_only_its_inertia():
         assert float(rolling.model.mass(theta)) > float(pinned.model.mass(theta))
     with pytest.raises(ParameterError, match="unknown stance feet"):
         strokes.stage(4, feet="sliding")
+
+
+def test_a_stage_s_lever_is_its_own_geometry():
+    """``Stage.lever`` is the derivative of the stage's own cylinder length (the closed-gait
+    design's thigh pivot, not the paper's: there the paper's lever is 31 % short at the push's end)."""
+    import casadi as ca
+
+    closed = Params.load("closed_gait")
+    for params in (P, closed):
+        for number in (2, 4):
+            st = strokes.stage(number, params=params)
+            th = ca.SX.sym("theta")
+            dl = ca.Function("dl", [th], [ca.jacobian(st.model.length(th), th)])
+            for theta in (st.theta_start, st.theta_end):
+                assert st.lever(theta) == pytest.approx(float(dl(theta)), rel=1e-9)
+    st = strokes.stage(4, params=closed)
+    assert kinematics.length_gradient("thigh", st.theta_end) / st.lever(st.theta_end) < 0.7
