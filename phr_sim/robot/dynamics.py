@@ -20,7 +20,7 @@ which pressure its input ``p`` is: ``"cap"`` (extends), ``"rod"`` (the annulus, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Literal
 
@@ -415,8 +415,9 @@ def stance_model(
     thigh = c.along("thigh.length_m", params.thigh.length_m)
     leg_vec = thigh + _R(knee) @ c.along("shank.length_m", params.shank.length_m)
     hip = -R0 @ leg_vec  # eq. (12), the stance foot at the origin
-    if foot_radius:
-        hip = hip - ca.vertcat(c("foot.radius_m", foot_radius) * theta, 0.0)
+    roll = ca.vertcat(-c("foot.radius_m", foot_radius) * theta, 0.0) if foot_radius else None  # the feet's centres
+    if roll is not None:
+        hip = roll + hip
     trunk_mass = params.trunk.mass_kg + carried * leg_mass(params=params)
     trunk_com = hip + ca.vertcat(0.0, c("trunk.com_height_m", params.trunk.com_height_m))
     trunk = Part("trunk", c("trunk.mass_kg", trunk_mass), 0.0, trunk_com, ca.SX(0))
@@ -426,7 +427,8 @@ def stance_model(
     if inertia == "paper":
         lumped = params.paper
         unit_angle = np.pi + theta + knee  # eq. (25), signed angles
-        leg = [_lumped_part("leg", lumped.leg_mass_kg, lumped.leg_inertia_foot_kg_m2, lumped.leg_com_foot_m, unit_angle, c)]
+        unit = _lumped_part("leg", lumped.leg_mass_kg, lumped.leg_inertia_foot_kg_m2, lumped.leg_com_foot_m, unit_angle, c)
+        leg = [unit if roll is None else replace(unit, com=roll + unit.com)]
     else:
         knee_pos = hip + R0 @ thigh
         leg = [

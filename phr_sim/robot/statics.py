@@ -183,7 +183,6 @@ def tripod_load_shares(*, params: Params = DEFAULT) -> dict[str, float]:
     return {leg[1]: float(x) for leg, x in zip(TRIPOD_A, shares)}
 
 
-
 def tripod_foot_forces(theta, omega, alpha, *, params: Params = DEFAULT, feet: str = "rolling") -> dict[str, np.ndarray]:
     """The floor's force on each stance foot of tripod A, ``(forward F, up N)`` (N), in a push of
     the one-angle stance model (Sec. 4.2) at thigh angle, rate and acceleration ``theta, omega,

@@ -42,17 +42,19 @@ def test_a_stage_is_shared_by_the_parameters_its_model_does_not_read():
 def test_rolling_feet_change_only_the_push_and_only_its_inertia():
     """``feet="rolling"`` (the free hexapod's spherical feet rolling on the floor) gives the swing
     stages their pinned object (a swing's foot is in the air) and the push a model whose gravity
-    and lever are the pinned one's (the foot's centre rolls at its height) but whose mass is larger:
-    the hips advance ``r`` farther per radian."""
+    and lever are the pinned one's (the foot's centre rolls at its height) but whose mass is larger,
+    with either inertia model: the hips (and the paper's lumped leg) advance ``r`` farther per
+    radian."""
     for number in (1, 2, 3):
         assert strokes.stage(number, feet="rolling") is strokes.stage(number)
-    pinned, rolling = strokes.stage(4), strokes.stage(4, feet="rolling")
-    assert rolling.feet == "rolling" and pinned.feet == "pinned"
-    assert (rolling.theta_start, rolling.theta_end) == (pinned.theta_start, pinned.theta_end)
-    for theta in (pinned.theta_start, 0.5 * (pinned.theta_start + pinned.theta_end), pinned.theta_end):
-        assert float(rolling.model.gravity(theta)) == pytest.approx(float(pinned.model.gravity(theta)), rel=1e-12)
-        assert float(rolling.model.generalized_force(theta, 1.0)) == pytest.approx(float(pinned.model.generalized_force(theta, 1.0)), rel=1e-12)
-        assert float(rolling.model.mass(theta)) > float(pinned.model.mass(theta))
+    for inertia in ("links", "paper"):
+        pinned, rolling = strokes.stage(4, inertia=inertia), strokes.stage(4, inertia=inertia, feet="rolling")
+        assert rolling.feet == "rolling" and pinned.feet == "pinned"
+        assert (rolling.theta_start, rolling.theta_end) == (pinned.theta_start, pinned.theta_end)
+        for theta in (pinned.theta_start, 0.5 * (pinned.theta_start + pinned.theta_end), pinned.theta_end):
+            assert float(rolling.model.gravity(theta)) == pytest.approx(float(pinned.model.gravity(theta)), rel=1e-12)
+            assert float(rolling.model.generalized_force(theta, 1.0)) == pytest.approx(float(pinned.model.generalized_force(theta, 1.0)), rel=1e-12)
+            assert float(rolling.model.mass(theta)) > float(pinned.model.mass(theta))
     with pytest.raises(ParameterError, match="unknown stance feet"):
         strokes.stage(4, feet="sliding")
 
