@@ -47,8 +47,7 @@ from phr_sim.optimal import gpm
 from phr_sim.optimal.nodes import Mesh, lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import chamber_law as law
-from phr_sim.robot import kinematics
-from phr_sim.robot.statics import tripod_holds
+from phr_sim.robot import statics
 from phr_sim.robot.strokes import Stage, stage
 
 Objective = Literal["gas", "pressure"]
@@ -151,8 +150,7 @@ class ValveStageResult:
 
     def arrival_speed(self) -> float:
         """The rod's speed at the stop (m/s)."""
-        grad = float(kinematics.length_gradient(self.stage.joint, self.stage.theta_end))
-        return abs(grad * self.omega_stop)
+        return abs(self.stage.lever(self.stage.theta_end) * self.omega_stop)
 
     def as_dict(self) -> dict:
         return {
@@ -206,7 +204,7 @@ def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None) -> _Rig:
     if st.number == 4:
         # the stance legs' thigh cap chambers start at their holding pressure (the twin's settle):
         # filled from atmosphere at the start volume through the valve
-        hold = tripod_holds(params=params)["lf_thigh_cap"] if hold_Pa is None else hold_Pa
+        hold = statics.tripod_holds(params=params)["lf_thigh_cap"] if hold_Pa is None else hold_Pa
         p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, 0.3, params=params)
     x0 = (st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G)
     return _Rig(st, legs, A_d, A_b, Vd, l_min, l_max, p_atm, ch.polytropic_index, R, T_s,
@@ -264,7 +262,7 @@ def starts_held(rig: _Rig) -> bool:
     """Whether the joint, chambers at their start state, is pushed onto its start stop (gravity
     against the stroke): the program then starts with an at-start phase."""
     d = _rates(rig, law.NUMPY, np.array(rig.x0), None, None, free=True,
-               dl=lambda th: float(kinematics.length_gradient(rig.st.joint, th)))[0]
+               dl=rig.st.lever)[0]
     return float(d[1]) * rig.st.direction < 0.0
 
 
@@ -421,18 +419,24 @@ def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params
     sol, t_stop = simulate(rig, [(0.0, level)], budget)
     if t_stop is None:
         return f"at {level / MPA:.3f} MPa the stroke does not reach its stop within {budget:.3f} s (simulated)"
-    speed = abs(float(kinematics.length_gradient(rig.st.joint, rig.st.theta_end)) * float(sol.sol(t_stop)[1]))
+    speed = abs(float(rig.st.lever(rig.st.theta_end)) * float(sol.sol(t_stop)[1]))
     if speed > params.gait.max_impact_m_s:
         return (f"at {level / MPA:.3f} MPa the rod reaches its stop at {speed:.2f} m/s, above [gait] "
                 f"max_impact_m_s = {params.gait.max_impact_m_s:g} (simulated)")
     return ""
 
 
+def _stage(number: int, *, params: Params, inertia: str) -> Stage:
+    """The stage's joint model as the valve-true optimiser uses it: the twin's feet roll on the
+    floor in the push (``docs/gpm.md``)."""
+    return stage(number, params=params, inertia=inertia, feet="rolling")
+
+
 def level_fault(number: int, level_Pa: float, *, params: Params = DEFAULT, hold_Pa: float | None = None,
                 inertia: str = "links") -> str:
     """Why stage ``number`` cannot run its ``hold`` program at ``level_Pa`` within its time budget
     and impact limit ('' if it can): a simulation, no NLP (:func:`optimise_valve` checks it first)."""
-    st = stage(number, params=params, inertia=inertia)
+    st = _stage(number, params=params, inertia=inertia)
     budget = max(params.gait.stage_times_s[number - 1], params.valve.min_action_time_s)
     return _fixed_level_fault(_rig(st, params=params, hold_Pa=hold_Pa), float(level_Pa), budget, params=params)
 
@@ -513,7 +517,7 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
     process solves each stage once per set of arguments."""
     if objective not in ("gas", "pressure"):
         raise ParameterError("unknown objective", value=objective, allowed="'gas' or 'pressure'")
-    st = stage(number, params=params, inertia=inertia)
+    st = _stage(number, params=params, inertia=inertia)
     rig = _rig(st, params=params, hold_Pa=hold_Pa)
     T_min = params.valve.min_action_time_s
     budget = max(params.gait.stage_times_s[number - 1], T_min)
@@ -576,3 +580,15 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
                               dl=lambda th: float(dl(th)))[1]) for i in range(n)]
             total += 0.25 * (ph.tf - ph.t0) * (b[k + 1] - b[k]) * float(np.dot(w, q))
     return total
+
+
+def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT) -> dict[str, np.ndarray]:
+    """Stage 4: the friction coefficient each stance foot needs (``|F| / N`` of
+    :func:`statics.tripod_foot_forces`, ``inf`` where the foot would lift, ``N <= 0``) at the
+    stroke's states ``xs`` (6 x n, e.g. ``res.state(t)``) with the driving port on ``level_Pa``. The
+    one-angle model, and so the prediction, holds where every value is within ``[foot] friction``:
+    a foot that needs more slips (the paper's 0.3 s push, its front foot; docs/gpm.md)."""
+    alpha = [float(_rates(rig, law.NUMPY, xs[:, i], level_Pa + rig.p_atm, None, free=True, dl=rig.st.lever)[0][1])
+             for i in range(xs.shape[1])]
+    forces = statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet)
+    return {leg: np.where(N > 0.0, np.abs(F) / np.where(N > 0.0, N, 1.0), np.inf) for leg, (F, N) in forces.items()}

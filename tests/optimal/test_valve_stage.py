@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,67 @@ def test_twin_follows_the_prediction_over_the_whole_stroke(stage2):
     assert abs(rep.t_stop_s - rep.t_stop_predicted_s) < 1e-3
     assert abs(rep.impact_speed_m_s / rep.impact_speed_predicted_m_s - 1.0) < 0.05
     assert rep.after_stop_error_deg < 0.02 * rep.range_deg
+
+
+@dataclass(frozen=True)
+class _Simulated(vs.ValveStageResult):
+    """A ``hold`` program at a fixed level with the OCP's model integrated by :func:`vs.simulate`
+    as its prediction (no NLP solve): what the twin's replay is compared with."""
+
+    sim: object = None
+
+    def state(self, t):
+        return self.sim.sol(np.minimum(np.atleast_1d(np.asarray(t, float)), self.t_stop_s))
+
+
+def _hold_program(st, level: float, end: float) -> vs.ValveProgram:
+    actions = (vs.ValveAction(st.drive, 0.0, end, level, 0), vs.ValveAction(st.brake, 0.0, end, 0.0, None))
+    return vs.ValveProgram(actions, (level,), 0.1, ())
+
+
+def test_push_model_follows_the_free_hexapod_on_the_closed_gait_design():
+    """Stage 4 of the closed-gait design (tripod loads equal, 0.7 s push): the OCP's model (the
+    one-angle stance model with the feet rolling, ``stage(4, feet="rolling")``) under the ``hold``
+    program at 0.2 MPa against the free hexapod replaying it: within 0.5 % of the range over the
+    whole stroke (measured 0.15 %; with pinned feet, the paper's eq. 12, 8.8 %); the twin's rod
+    comes within 1 mm of its stop (its arrival) 4 ms before the prediction's angle reaches it, at
+    the predicted speed within 5 % (0.219 against 0.222 m/s)."""
+    from phr_sim.params import Params
+    from phr_sim.robot.strokes import stage
+    from phr_sim.twin import stage as twin_stage
+
+    p = Params.load("closed_gait")
+    st = stage(4, params=p, feet="rolling")
+    level = 0.2e6
+    sol, t_stop = vs.simulate(vs._rig(st, params=p), [(0.0, level)], 2.0)
+    end = t_stop + vs.SETTLE_S
+    res = _Simulated(st, "gas", True, "", "hold", _hold_program(st, level, end), tf_s=end, t_stop_s=t_stop,
+                     omega_stop=float(sol.sol(t_stop)[1]), sim=sol)
+    rep = twin_stage.stage_replay(res, params=p)
+    assert rep.max_error_deg <= 0.005 * rep.range_deg, rep.max_error_deg / rep.range_deg
+    assert 0.0 < t_stop - rep.t_stop_s < 6e-3
+    assert abs(rep.impact_speed_m_s / rep.impact_speed_predicted_m_s - 1.0) < 0.05
+
+
+@pytest.mark.parametrize("name, level, front, lifts", [("paper", 0.515e6, 4.0, (0.20, 0.24)), ("closed_gait", 0.2e6, None, None)])
+def test_the_push_holds_where_the_feet_hold(name, level, front, lifts):
+    """The one-angle model's push (feet planted) asks of the floor: on the closed-gait design every
+    foot at most 0.62 of its load in friction over the stroke, within the twin's friction 1 (the
+    twin follows to 0.15 %); on the paper's robot at 0.515 MPa the front foot 4.5 times its load
+    and more from 20 ms, and none of it from 0.22 s (the acceleration's pitch lifts it), so the
+    twin's front foot slips and the stroke departs from the prediction (27.9 %, docs/gpm.md); the
+    middle and rear feet need at most 0.80 and 0.59."""
+    from phr_sim.params import Params
+    from phr_sim.robot.strokes import stage
+
+    p = Params() if name == "paper" else Params.load(name)
+    rig = vs._rig(stage(4, params=p, feet="rolling"), params=p)
+    sol, t_stop = vs.simulate(rig, [(0.0, level)], 2.0)
+    t = np.linspace(0.02, t_stop, 200)
+    mu = vs.foot_traction(rig, sol.sol(t), level, params=p)
+    assert max(float(np.max(mu[leg])) for leg in ("rm", "lr")) < 0.85
+    if front is None:
+        assert float(np.max(mu["lf"])) < 0.65 < p.foot.friction
+    else:
+        assert float(np.min(mu["lf"])) > front * p.foot.friction
+        assert lifts[0] < float(t[np.argmax(np.isinf(mu["lf"]))]) < lifts[1]
