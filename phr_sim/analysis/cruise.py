@@ -32,6 +32,7 @@ from phr_sim.analysis.acceptance import (
     RANGE_TOLERANCE,
 )
 from phr_sim.errors import ParameterError
+from phr_sim.gait import gas as gait_gas
 from phr_sim.gait import layout as gait_layout
 from phr_sim.optimal import stages as optimal_stages
 from phr_sim.params import DEFAULT, Params
@@ -43,6 +44,10 @@ from phr_sim.twin import loop as twin_loop
 from phr_sim.twin.loop import Recorder
 
 STEPS_RANGE = (1, 1000)
+
+#: The steady steps of a walk start with this one (0-based): the first two start from the home
+#: pose, where the tripods have not yet swapped their roles once each.
+STEADY_FROM = 2
 
 
 KINDS = ("thigh_cap", "thigh_rod", "shank_cap", "shank_rod")
@@ -136,6 +141,10 @@ class WalkResult:
     max_pitch_deg: float = math.nan
     push: str = "thigh"  # [gait] push: how the stance tripod moved the body
     formulation: str = "paper"  # whose program walked: the paper's shaped pressures or the valve-true one
+    #: gas per steady step (from the third on): the twin's count, and the optimiser's model's for the
+    #: same program (:func:`phr_sim.gait.gas.predicted_gas_per_step`; NaN where not asked for)
+    gas_per_step_steady_kg: float = math.nan
+    gas_predicted_per_step_kg: float = math.nan
     trunk_clearance_m: float = math.nan  # the lowest the trunk's box came to the floor
     #: regulators set within the valve's range that delivered below its minimum (the valve then does not act)
     regulators_below_valve_min: int = 0
@@ -175,6 +184,9 @@ class WalkResult:
             "kinematic_step_m": self.kinematic_step_m,
             "push": self.push,
             "formulation": self.formulation,
+            "gas_per_step_steady_kg": self.gas_per_step_steady_kg,
+            "gas_predicted_per_step_kg": self.gas_predicted_per_step_kg,
+            "gas_predicted_rel_error": self.gas_predicted_per_step_kg / self.gas_per_step_steady_kg - 1.0,
             "trunk_drop_mm": self.trunk_drop_mm,
             "stance_slip_mm": self.stance_slip_mm,
             "touchdown_speed_m_s": self.touchdown_speed_m_s,
@@ -229,7 +241,8 @@ def _check_steps(steps) -> int:
 def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int = 10, *, params: Params = DEFAULT,
          chamber: str = "iso6358", recorder: Recorder | None = None, until_empty: bool = False,
          files: dict | None = None, progress: Callable[[float, float], None] | None = None,
-         plan: Params | None = None, layout: gait_layout.GaitLayout | None = None) -> WalkResult:
+         plan: Params | None = None, layout: gait_layout.GaitLayout | None = None,
+         predict_gas: bool = False) -> WalkResult:
     """Walk ``steps`` steps of the tripod gait with the chamber model and debit one bottle.
 
     ``stages`` are the four optimised stages (:func:`phr_sim.optimal.stages.optimise_gait`,
@@ -243,7 +256,8 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
     :class:`phr_sim.records.recorder.TwinRecorder` writing MCAP) sees every frame; ``files`` names
     what it writes, for the result; ``progress(t, duration)`` is :func:`twin_walk.gait_replay`'s.
     ``layout`` is the step's (:func:`gait_layout.gait_layout` of ``stages`` when not given; a
-    valve-true gait's is :func:`gait_layout.valve_gait_layout`).
+    valve-true gait's is :func:`gait_layout.valve_gait_layout`). ``predict_gas`` adds the
+    optimiser's model's gas per steady step for the same program (:mod:`phr_sim.gait.gas`, about 2 s).
     """
     steps = _check_steps(steps)
     if chamber not in pneumatics_chamber.CHAMBER_MODELS:
@@ -261,7 +275,11 @@ def walk(stages: dict[int, optimal_stages.StageResult] | None = None, steps: int
                               predict=recorder is not None)
     rec._debit(np.array(list(g.gas_by_chamber_kg.values())))  # what the chambers drew after the last frame
     wall = time.perf_counter() - wall0
-    return _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))
+    result = _evaluate(rec, g, tm, chamber, budget, params=params, wall=wall, files=dict(files or {}))
+    if predict_gas:
+        result = replace(result, gas_predicted_per_step_kg=gait_gas.predicted_gas_per_step(
+            results, tm, params=plan, warmup=STEADY_FROM))
+    return result
 
 
 def push_back_per_step(t, drawn, pushed, step_s: float, steps: int) -> tuple[float, ...]:
@@ -320,6 +338,11 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
             role[sel] = action
         for r in set(role.tolist()):
             roles[r] = roles.get(r, 0.0) + float(np.sum(d[role == r, i]))
+    # the steady steps' gas, from the start of step STEADY_FROM to the walk's end
+    frames_total = d.sum(axis=1).cumsum()
+    at = int(np.searchsorted(t, STEADY_FROM * tm.step_s - 1e-9))
+    steady = ((frames_total[-1] - (frames_total[at - 1] if at > 0 else 0.0)) / (steps - STEADY_FROM)
+              if steps > STEADY_FROM and at < len(t) else math.nan)
     # residual after the last frame (none when the run ends on a frame) goes to holds
     rest = total - sum(kinds.values())
     kinds = {kd: v / steps for kd, v in kinds.items()}
@@ -392,7 +415,7 @@ def _evaluate(rec: _Frames, g, tm: gait_layout.GaitLayout, chamber: str, budget,
         trunk_clearance_m=g.trunk_clearance_m,
         regulators_below_valve_min=sum(setting >= params.valve.p_min_Pa > outlet
                                        for setting, outlet in g.regulator_outlets_Pa.items()),
-        regulators_Pa=tuple(sorted(g.regulator_outlets_Pa)),
+        regulators_Pa=tuple(sorted(g.regulator_outlets_Pa)), gas_per_step_steady_kg=steady,
     )
 
 

@@ -81,7 +81,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         what = "walking until the bottle is empty" if args.until_empty else f"walking {steps} steps"
         bar = stack.enter_context(ProgressBar(what, quiet=args.quiet))
         r = analysis_cruise.walk(results, steps, params=params, chamber=args.chamber, recorder=FanOut(recorder, video),
-                                 files=files, until_empty=args.until_empty, progress=bar, layout=layout)
+                                 files=files, until_empty=args.until_empty, progress=bar, layout=layout,
+                                 predict_gas=True)
         if args.mcap:
             log.over_pressure([e.as_dict() for e in r.excursions])
     verdict = acceptance.verdict(None, r)  # a walk replays no stage on its rig; phr run does
@@ -94,7 +95,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         ["formulation", d["formulation"]], ["regulators_MPa", " / ".join(f"{x:.4g}" for x in d["regulators_MPa"])],
         ["steps", d["steps"]], ["distance_m", opt(d["distance_m"])], ["step_length_m", opt(d["step_length_m"])],
         ["heading_drift_deg", opt(d["heading_drift_deg"])], ["gas_kg", opt(d["gas_kg"])],
-        ["gas_per_step_kg", opt(d["gas_per_step_kg"])], ["gas_per_m_kg", opt(d["gas_per_m_kg"])],
+        ["gas_per_step_kg", opt(d["gas_per_step_kg"])],
+        ["gas per steady step_kg (twin / optimiser's model)",
+         f"{opt(d['gas_per_step_steady_kg'])} / {opt(d['gas_predicted_per_step_kg'])}"],
+        ["gas_per_m_kg", opt(d["gas_per_m_kg"])],
         ["range_m (isothermal)", opt(d["range_m"])], ["range_m (adiabatic)", opt(d["range_adiabatic_m"])],
         ["bottle loss_kg", opt(d["bottle"]["loss_kg"])], ["mass balance (rel.)", opt(d["mass_balance_rel_error"], ".2e")],
         *[[f"bottle empty ({k})", "not reached" if e is None else f"{e['distance_m']:.2f} m in {e['steps']:.1f} steps"]
