@@ -15,6 +15,7 @@ from phr_sim.analysis.run_result import RunResult
 from phr_sim.errors import ParameterError
 from phr_sim.gait import layout
 from phr_sim.optimal import stages as optimal_stages
+from phr_sim.optimal import valve_gait
 from phr_sim.params import Params
 from phr_sim.records import check_writable, exit_on_signal, run_log
 from phr_sim.records.recorder import TwinRecorder
@@ -48,7 +49,12 @@ def run(
     ``video``: an MP4 of the gait (:class:`render.VideoRecorder`; path and OpenGL checked first).
     ``gait_progress(t, duration)``: called every frame of the gait (:func:`walk.gait_replay`).
     ``video_in_rrd``: the video's frames also into ``run.rrd`` (needs ``video`` and ``rrd``).
+    ``formulation="valve"``: the gait's valve-true program (:func:`valve_gait.optimise_valve_gait`,
+    on ``[valve] regulators``); each stage replays its program as optimised and the gait walks it.
     """
+    if formulation == "valve" and (actuation != "single" or nodes != 20):
+        raise ParameterError("the valve-true formulation sets its own meshes and vents the braking port",
+                             value=f"actuation={actuation}, nodes={nodes}", allowed="actuation single, nodes 20 (the default)")
     params = params or Params()
     out = figures.check_output_dir(out_dir)
     paths = {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "report": out / "report.md"}
@@ -59,12 +65,22 @@ def run(
                              value="video_in_rrd", hint="phr run --video FILE.mp4 --video-in-rrd (without --no-rrd)")
     if video is not None:
         render.VideoRecorder(video).close()  # the path and the OpenGL context, before any work
-    result = RunResult()
+    result = RunResult(formulation=formulation)
     try:
-        progress(f"optimising the four stages ({formulation}, {actuation})")
-        result.stages = [optimal_stages.optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)]
-        feasible = {r.stage.number: r for r in result.stages if r.feasible}
-        result.levels_Pa = layout.valve_levels(list(feasible.values()), params=params)
+        gait_layout = None
+        if formulation == "valve":
+            progress(f"optimising the gait's valve program (valve-true, {params.valve.regulators} regulators at most)")
+            gait = valve_gait.optimise_valve_gait(params=params)
+            result.stages = [gait.stages[n] for n in (1, 2, 3, 4)]
+            result.valve_gait = gait
+            feasible = dict(gait.stages) if gait.feasible else {}
+            result.levels_Pa = gait.regulators_Pa
+            gait_layout = layout.valve_gait_layout(gait, params=params) if gait.feasible else None
+        else:
+            progress(f"optimising the four stages ({formulation}, {actuation})")
+            result.stages = [optimal_stages.optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)]
+            feasible = {r.stage.number: r for r in result.stages if r.feasible}
+            result.levels_Pa = layout.valve_levels(list(feasible.values()), params=params)
         for n, r in feasible.items():
             progress(f"replaying stage {n} ({r.stage.name}) in MuJoCo")
             result.replays[n] = twin_stage.stage_replay(r, params=params, chamber=chamber, levels=result.levels_Pa)
@@ -78,7 +94,8 @@ def run(
                     rerun_log = RerunLog(paths["rrd"])
                 movie = None
                 try:
-                    gait_layout = layout.gait_layout(feasible, params=params, levels=result.levels_Pa)
+                    if gait_layout is None:
+                        gait_layout = layout.gait_layout(feasible, params=params, levels=result.levels_Pa)
                     if video is not None:
                         movie = render.VideoRecorder(video, label=render.gait_label(gait_layout))
                         if video_in_rrd:

@@ -266,7 +266,7 @@ from phr_sim.params import load
 from phr_sim.optimal.valve_gait import optimise_valve_gait
 params = load(sys.argv[1] or None)
 start = time.perf_counter()
-gait = optimise_valve_gait(params)
+gait = optimise_valve_gait(params=params)
 print(time.perf_counter() - start, gait.feasible)
 """
 
@@ -290,7 +290,7 @@ def bench_gas(steps: int = 10) -> None:
     for name, path in (("paper's robot", ""), ("closed-gait design", "phr_sim/designs/closed_gait.toml")):
         params = load(path) if path else DEFAULT
         shaped = stages.optimise_gait(params)
-        gait = optimise_valve_gait(params)
+        gait = optimise_valve_gait(params=params)
         walks = {"paper": cruise.walk(shaped, steps, params=params),
                  "valve": cruise.walk(gait.stages, steps, params=params, layout=layout.valve_gait_layout(gait, params=params))}
         for kind, w in walks.items():

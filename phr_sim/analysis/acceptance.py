@@ -104,12 +104,25 @@ def valve_stage_passes(replay) -> bool:
     return abs(replay.max_error_deg) <= limit * replay.range_deg and not replay.over_valve_rating
 
 
+def replay_passes(replay) -> bool:
+    """The stage rule of the replay's formulation: :func:`valve_stage_passes` for a valve-true
+    program (the largest difference over the stroke), else :func:`stage_passes` (the end angle)."""
+    return (valve_stage_passes if replay.formulation == "valve" else stage_passes)(replay)
+
+
+def _off(replay) -> float | None:
+    """How far a replay that misses its rule is off, a fraction of its range (None if it passes)."""
+    if replay.formulation == "valve":
+        limit = VALVE_HEXAPOD_TOLERANCE if replay.stage == 4 else VALVE_STAGE_TOLERANCE
+        f = abs(replay.max_error_deg) / replay.range_deg
+        return f if f > limit else None
+    return abs(replay.theta_end_error_deg) / replay.range_deg if _end_angle_off(replay) else None
+
+
 def stage_metrics(replay) -> dict:
     """The replay's metrics with its verdict, as ``--json`` prints them: ``within_2_percent`` (the
-    end angle) and ``passes``, by :func:`valve_stage_passes` for a valve-true program (the largest
-    difference over the stroke), else by :func:`stage_passes`."""
-    passes = (valve_stage_passes if replay.formulation == "valve" else stage_passes)(replay)
-    return {**replay.metrics(), "within_2_percent": not _end_angle_off(replay), "passes": passes}
+    end angle) and ``passes`` (:func:`replay_passes`)."""
+    return {**replay.metrics(), "within_2_percent": not _end_angle_off(replay), "passes": replay_passes(replay)}
 
 
 def gait_passes(gait) -> bool:
@@ -143,7 +156,7 @@ STAGE_RTOL = 0.10
 
 @dataclass(frozen=True)
 class Verdict:
-    """The acceptance of a run: the stage replays (:func:`stage_passes`) and the gait
+    """The acceptance of a run: the stage replays (:func:`replay_passes`) and the gait
     (:func:`gait_passes`), each with the reason in words."""
 
     stages: bool | None  # None: the run replayed no stage (phr walk)
@@ -171,18 +184,24 @@ def verdict(replays: dict | None, gait, stages: tuple[int, ...] = (1, 2, 3, 4)) 
         stages_ok, stages_why = None, "phr run replays them"
     else:
         missing = [n for n in stages if n not in replays]
-        off = {n: abs(r.theta_end_error_deg) / r.range_deg for n, r in replays.items() if _end_angle_off(r)}
+        off = {n: f for n, r in replays.items() if (f := _off(r)) is not None}
+        valve = any(r.formulation == "valve" for r in replays.values())
         over = sorted(n for n, r in replays.items() if r.over_valve_rating)
         why = []
         if missing:
             why.append("no solution for stage " + ", ".join(map(str, missing)))
-        if off:
+        if off and valve:
+            why.append("largest difference over the stroke " + ", ".join(f"{100 * f:.1f} % (stage {n})" for n, f in sorted(off.items()))
+                       + f" > {100 * VALVE_STAGE_TOLERANCE:g} % of range (stage 4: {100 * VALVE_HEXAPOD_TOLERANCE:g} %)")
+        elif off:
             why.append("end angle off " + ", ".join(f"{100 * f:.1f} % (stage {n})" for n, f in sorted(off.items()))
                        + f" > {100 * STAGE_TOLERANCE:g} % of range")
         if over:
             why.append("a chamber above the valve's rating in stage " + ", ".join(map(str, over)))
         stages_ok = not why
-        stages_why = "; ".join(why) if why else f"{len(replays)}/{len(stages)} end angles within {100 * STAGE_TOLERANCE:g} % of range"
+        stages_why = "; ".join(why) if why else (
+            f"{len(replays)}/{len(stages)} strokes within their tolerance over the whole stroke" if valve else
+            f"{len(replays)}/{len(stages)} end angles within {100 * STAGE_TOLERANCE:g} % of range")
     faults = gait_faults(gait)
     gait_why = "; ".join(faults) if faults else \
         f"{gait.distance_m / gait.steps:.3f} m per step, heading drift {gait.heading_drift_deg:.1f} deg"

@@ -18,6 +18,9 @@ class RunResult:
     files: dict = field(default_factory=dict)
     levels_Pa: tuple = ()
     interrupted: bool = False
+    formulation: str = "paper"
+    #: the valve-true gait's search (``formulation == "valve"``): settings, holds, candidates
+    valve_gait: object = None
 
     def as_dict(self) -> dict:
         stages = []
@@ -27,14 +30,19 @@ class RunResult:
             d["replay"] = acceptance.stage_metrics(rep) if rep is not None else None
             stages.append(d)
         g = self.gait.metrics() if self.gait is not None else None
-        return {"stages": stages, "levels_MPa": [lv / 1e6 for lv in self.levels_Pa], "gait": g,
-                "files": self.files, "interrupted": self.interrupted}
+        out = {"formulation": self.formulation, "stages": stages, "levels_MPa": [lv / 1e6 for lv in self.levels_Pa],
+               "gait": g, "files": self.files, "interrupted": self.interrupted}
+        if self.valve_gait is not None:
+            v = self.valve_gait.as_dict()
+            out["program"] = {k: v[k] for k in ("regulators_MPa", "stage_regulator", "holds_MPa", "gas_per_step_g",
+                                                "candidates", "solve_time_s", "feasible", "reason")}
+        return out
 
 
     def stage_passes(self, number: int) -> bool:
-        """Did stage ``number``'s replay pass (:func:`phr_sim.analysis.acceptance.stage_passes`)?"""
+        """Did stage ``number``'s replay pass (:func:`phr_sim.analysis.acceptance.replay_passes`)?"""
         rep = self.replays.get(number)
-        return rep is not None and acceptance.stage_passes(rep)
+        return rep is not None and acceptance.replay_passes(rep)
 
     def gait_passes(self) -> bool:
         """Did the gait pass (:func:`phr_sim.analysis.acceptance.gait_passes`)?"""

@@ -149,7 +149,7 @@ def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.gait import layout as gait_layout
     from phr_sim.optimal import valve_gait
 
-    gait = valve_gait.optimise_valve_gait(params, regulators=args.regulators, objective=args.objective)
+    gait = valve_gait.optimise_valve_gait(params=params, regulators=args.regulators, objective=args.objective)
     out = {"gait": gait.as_dict()}
     if gait.feasible:
         lay = gait_layout.valve_gait_layout(gait, params=params)

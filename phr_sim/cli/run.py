@@ -29,10 +29,14 @@ def add_parser(subs) -> None:
     add_common(p)
     p.add_argument("--out", default="out", metavar="DIR", help="folder for run.mcap, run.rrd, report.md and figures (default ./out)")
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4, help="steps of tripod gait (default 4)")
-    p.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time"], default="paper")
+    p.add_argument("--formulation", choices=["valve", "paper", "rest-to-rest", "min-time"], default="valve",
+                   help="valve: the gait's valve-true program (chamber pressures as states, valve actions and regulator "
+                        "settings as the answer), replayed as optimised; paper: the paper's minimum-pressure inputs, "
+                        "shaped through the valve (the reproduction)")
     p.add_argument("--actuation", choices=["single", "double"], default="single")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358", help="chamber model between valve and cylinder")
-    p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20)
+    p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20,
+                   help="Legendre-Gauss points of the pressure formulations (the valve formulation sets its own meshes)")
     p.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     add_video(p, rrd=True)
     add_quiet(p)
@@ -67,6 +71,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     data["verdict"] = verdict.as_dict()
     if args.json:
         print_json(data)
+    elif result.formulation == "valve":
+        _valve_table(data)
     else:
         rows = []
         for s in data["stages"]:
@@ -81,6 +87,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         if any(_impact(s["replay"] or {}) == NO_STOP for s in data["stages"]):
             print(f"{NO_STOP}: the stroke did not reach its cylinder's stop within the replay (no arrival "
                   "speed; t_stop_s and impact_speed_m_s are null in --json)")
+    if not args.json:
         g = data["gait"]
         if g:
             print(f"\ngait: {g['steps']} steps, {g['distance_m']:.3f} m, heading drift {g['heading_drift_deg']:.2f} deg, "
@@ -95,3 +102,20 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             print(f"{key}: {path}")
         print(verdict.line)
     return 0 if all(s["feasible"] for s in data["stages"]) else 3
+
+
+def _valve_table(data: dict) -> None:
+    """The stage table of a valve-true run: each stage's program and its replay over the whole stroke."""
+    prog = data.get("program") or {}
+    print(f"valve-true program: regulators {' / '.join(fmt(x) for x in prog.get('regulators_MPa', []))} MPa, "
+          f"{fmt(prog.get('gas_per_step_g') or math.nan)} g of gas per step in the stages")
+    rows = []
+    for s in data["stages"]:
+        rep = s["replay"] or {}
+        level = s["program"]["regulators_MPa"][0] if s.get("program") else math.nan
+        rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", fmt(level), fmt(s["tf_s"]),
+                     fmt(rep.get("t_stop_predicted_s", math.nan)), fmt(rep.get("t_stop_s", math.nan)),
+                     fmt(rep.get("max_error_deg", math.nan)), fmt(rep.get("range_deg", math.nan)),
+                     "yes" if rep.get("passes") else "no", rep.get("chambers_over_valve_rating", "")])
+    print_table(["stage", "joint", "feasible", "level_MPa", "program_end_s", "t_stop_pred_s", "t_stop_twin_s",
+                 "max_error_deg", "range_deg", "pass", "over_valve_rating"], rows)

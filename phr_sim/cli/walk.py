@@ -33,9 +33,9 @@ def add_parser(subs) -> None:
                    help="walk until the bottle reaches the regulator's floor (both discharge bounds): the range walked")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358",
                    help="chamber model between valve and cylinder")
-    p.add_argument("--formulation", choices=["paper", "valve"], default="paper",
-                   help="whose valve program walks: the paper's optimised pressures shaped through the valve, or the "
-                        "valve-true gait program (phr optimise --formulation valve --gait)")
+    p.add_argument("--formulation", choices=["valve", "paper"], default="valve",
+                   help="whose valve program walks: the valve-true gait program (phr optimise --formulation valve "
+                        "--gait), or the paper's optimised pressures shaped through the valve (the reproduction)")
     p.add_argument("--regulators", type=int_in("--regulators", 1, 8), metavar="N",
                    help="--formulation valve: how many regulators the program may use (default [valve] regulators)")
     p.add_argument("--mcap", metavar="FILE", help="write the walk as an MCAP log (Foxglove)")
@@ -129,5 +129,5 @@ def _gait(args: argparse.Namespace, *, params: params_mod.Params):
         return results, gait_layout(results, params=params)
     from phr_sim.optimal.valve_gait import optimise_valve_gait
 
-    gait = optimise_valve_gait(params, regulators=args.regulators)
+    gait = optimise_valve_gait(params=params, regulators=args.regulators)
     return gait.stages, valve_gait_layout(gait, params=params)

@@ -50,7 +50,8 @@ class ValveGait:
     feasible: bool
     reason: str
     regulators_Pa: tuple[float, ...] = ()
-    stages: dict = field(default_factory=dict)  # stage number -> ValveStageResult at its setting
+    #: stage number -> ValveStageResult at its setting (an infeasible gait: each stage at its own optimum)
+    stages: dict = field(default_factory=dict)
     stage_regulator: dict = field(default_factory=dict)  # stage number -> index into regulators_Pa
     holds_Pa: dict = field(default_factory=dict)  # chamber -> the setting that holds it (gauge Pa)
     gas_per_step_kg: float = math.nan
@@ -78,7 +79,7 @@ def step_gas_kg(stages: dict[int, ValveStageResult]) -> float:
     return sum(r.gas_kg * (len(TRIPOD_A) if ACTIONS[k - 1].tripod == "swing" else 1) for k, r in stages.items())
 
 
-def _hold_needs(params: Params) -> dict[str, float]:
+def _hold_needs(*, params: Params) -> dict[str, float]:
     return {k: p for k, p in tripod_holds(params=params).items() if p > 0.0}
 
 
@@ -99,7 +100,7 @@ def _served(need: float, settings: tuple[float, ...]) -> int | None:
     return next((i for i, p in enumerate(settings) if p >= need - SAME_LEVEL_PA), None)
 
 
-def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int | None = None, objective: Objective = "gas",
+def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = None, objective: Objective = "gas",
                         levels_Pa: tuple[float, ...] | None = None) -> ValveGait:
     """The gait's valve program on at most ``regulators`` shared settings (default ``[valve]
     regulators``) chosen to draw the least gas per step (module docstring), or on the user's
@@ -111,10 +112,10 @@ def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int | None = No
     free = {a.stage: optimise_valve(a.stage, objective=objective, params=params) for a in ACTIONS}
     bad = [k for k, r in free.items() if not r.feasible]
     if bad:
-        return ValveGait(False, "; ".join(f"stage {k}: {free[k].reason}" for k in bad),
+        return ValveGait(False, "; ".join(f"stage {k}: {free[k].reason}" for k in bad), stages=free,
                          solve_time_s=time.perf_counter() - start, objective_kind=objective)
     needs = {k: r.program.regulators_Pa[0] for k, r in free.items()}
-    holds = _hold_needs(params)
+    holds = _hold_needs(params=params)
     push_hold = holds.get(f"{TRIPOD_A[0]}_thigh_cap")
     solved: dict[tuple, ValveStageResult] = {}
 
@@ -161,8 +162,8 @@ def optimise_valve_gait(params: Params = DEFAULT, *, regulators: int | None = No
             best = (gas, settings, chosen)
     spent = time.perf_counter() - start
     if best is None:
-        return ValveGait(False, "no set of settings serves the gait: " + "; ".join(reasons), candidates=tuple(searched),
-                         solve_time_s=spent, objective_kind=objective)
+        return ValveGait(False, "no set of settings serves the gait: " + "; ".join(reasons), stages=free,
+                         candidates=tuple(searched), solve_time_s=spent, objective_kind=objective)
     gas, settings, chosen = best
     return ValveGait(True, "", settings, chosen, {k: _served(needs[k], settings) for k in needs},
                      {c: settings[_served(p, settings)] for c, p in holds.items()}, gas, tuple(searched), spent, objective)

@@ -20,7 +20,7 @@ from phr_sim.robot import statics
 matplotlib.use("Agg")
 
 
-def _stage_figure(r: stages.StageResult, rep, out: Path) -> str:
+def _stage_figure(r: stages.StageResult, rep, out: Path, *, params: Params) -> str:
     fig, (a, b) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     fig.suptitle(f"{report_figures.PAPER_FIGURE[r.stage.number]}: stage {r.stage.number}, {r.stage.name}: optimiser vs MuJoCo")
     a.plot(rep.t, np.degrees(rep.theta_pred), label="optimiser (prediction)")
@@ -29,8 +29,15 @@ def _stage_figure(r: stages.StageResult, rep, out: Path) -> str:
     a.set_ylabel(f"{r.stage.joint} angle (deg)")
     a.legend(fontsize=8)
     t = np.linspace(0.0, r.tf_s, 200)
-    b.plot(t, r.pressure(t) / 1e6, label="optimised pressure")
-    b.step(rep.schedule.switch_times, np.append(rep.schedule.levels, rep.schedule.levels[-1]) / 1e6, where="post", label="valve command")
+    if r.formulation == "valve":
+        p_atm = params.supply.atmosphere_Pa
+        b.plot(t, (1e6 * r.state(t)[2] - p_atm) / 1e6, label="predicted chamber pressure (gauge)")
+        (drive,) = [x for x in r.program.actions if x.port == r.stage.drive]
+        b.step([drive.start_s, drive.end_s], [drive.level_Pa / 1e6] * 2, where="post", label="valve command (the program)")
+    else:
+        b.plot(t, r.pressure(t) / 1e6, label="optimised pressure")
+        b.step(rep.schedule.switch_times, np.append(rep.schedule.levels, rep.schedule.levels[-1]) / 1e6, where="post",
+               label="valve command")
     b.set_ylabel(f"{r.stage.drive}-side pressure (MPa)")
     b.set_xlabel("time (s)")
     b.legend(fontsize=8)
@@ -103,12 +110,26 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
     lines = ["# phr run report", ""]
     if result.interrupted:
         lines += ["**The run was interrupted; this report holds what was finished.**", ""]
-    lines += [f"Valve supply levels: {', '.join(f'{lv / 1e6:g}' for lv in result.levels_Pa) or '-'} MPa "
-              f"(each stage's pressure averaged over {params.valve.min_action_time_s:g} s windows, rounded up to 0.05 MPa).", ""]
-    lines += ["## Stages: the paper, the optimiser, the twin", "",
-              f"Pass: the twin's angle at the optimiser's tf within {100 * acceptance.STAGE_TOLERANCE:g} % of the stage's range.", "",
-              "| stage | paper | optimiser tf (s) | p mean (MPa) | arrival (m/s) | twin end error (deg) | RMS (deg) | twin t stop (s) | impact (m/s) | pass |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+    valve = result.formulation == "valve"
+    levels = ", ".join(f"{lv / 1e6:.4g}" for lv in result.levels_Pa) or "-"
+    if valve:
+        lines += [f"Formulation: valve-true (the optimiser's answer is the valve program the twin replays). "
+                  f"Regulators: {levels} MPa, at most {params.valve.regulators} ([valve] regulators), chosen to draw "
+                  "the least gas per step (docs/gpm.md).", ""]
+    else:
+        lines += [f"Valve supply levels: {levels} MPa (each stage's pressure averaged over "
+                  f"{params.valve.min_action_time_s:g} s windows, rounded up to 0.05 MPa).", ""]
+    lines += ["## Stages: the paper, the optimiser, the twin", ""]
+    if valve:
+        lines += [f"Pass: the twin's angle within {100 * acceptance.VALVE_STAGE_TOLERANCE:g} % of the stage's range of "
+                  f"the prediction over the whole stroke (stage 4, on the hexapod: "
+                  f"{100 * acceptance.VALVE_HEXAPOD_TOLERANCE:g} %).", "",
+                  "| stage | paper | level (MPa) | program end (s) | at the stop, predicted / twin (s) | impact, predicted / twin (m/s) | largest difference (deg) | RMS (deg) | pass |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+    else:
+        lines += [f"Pass: the twin's angle at the optimiser's tf within {100 * acceptance.STAGE_TOLERANCE:g} % of the stage's range.", "",
+                  "| stage | paper | optimiser tf (s) | p mean (MPa) | arrival (m/s) | twin end error (deg) | RMS (deg) | twin t stop (s) | impact (m/s) | pass |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
     figures = []
     for r in result.stages:
         d = r.as_dict()
@@ -117,12 +138,20 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
             lines.append(f"| {r.stage.number} {r.stage.name} | {r.stage.claim.text} | infeasible: {r.reason} | | | | | | | no |")
             continue
         m = rep.metrics()
-        lines.append(
-            f"| {r.stage.number} {r.stage.name} | {r.stage.claim.text} | {_f(r.tf_s)} | {_f(d['p_mean_MPa'], 3)} | {_f(d['arrival_speed_m_s'], 3)} | "
-            f"{_f(m['theta_end_error_deg'], 3)} of {_f(m['range_deg'], 4)} | {_f(m['rms_error_deg'], 3)} | {_f(m['t_stop_s'], 3)} | "
-            f"{_f(m['impact_speed_m_s'], 3)} | {'yes' if result.stage_passes(r.stage.number) else 'no'} |")
-        figures.append((f"Stage {r.stage.number}", _stage_figure(r, rep, out)))
-    notes = [r for r in result.stages if r.note]
+        passed = "yes" if result.stage_passes(r.stage.number) else "no"
+        if valve:
+            lines.append(
+                f"| {r.stage.number} {r.stage.name} | {r.stage.claim.text} | {_f(d['program']['regulators_MPa'][0], 4)} | "
+                f"{_f(r.tf_s, 3)} | {_f(m['t_stop_predicted_s'], 3)} / {_f(m['t_stop_s'], 3)} | "
+                f"{_f(m['impact_speed_predicted_m_s'], 3)} / {_f(m['impact_speed_m_s'], 3)} | "
+                f"{_f(m['max_error_deg'], 3)} of {_f(m['range_deg'], 4)} | {_f(m['rms_error_deg'], 3)} | {passed} |")
+        else:
+            lines.append(
+                f"| {r.stage.number} {r.stage.name} | {r.stage.claim.text} | {_f(r.tf_s)} | {_f(d['p_mean_MPa'], 3)} | {_f(d['arrival_speed_m_s'], 3)} | "
+                f"{_f(m['theta_end_error_deg'], 3)} of {_f(m['range_deg'], 4)} | {_f(m['rms_error_deg'], 3)} | {_f(m['t_stop_s'], 3)} | "
+                f"{_f(m['impact_speed_m_s'], 3)} | {passed} |")
+        figures.append((f"Stage {r.stage.number}", _stage_figure(r, rep, out, params=params)))
+    notes = [r for r in result.stages if getattr(r, "note", "")]
     if notes:
         lines += [""] + [f"- Stage {r.stage.number}: {r.note}." for r in notes]
     causes = {
@@ -132,14 +161,21 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
                 "analytic model shares the load equally under a trunk that does not turn (the stance rig of "
                 "tests/twin/test_twin.py agrees with it to 0.1 %)",
     }
+    if valve:
+        causes = {"swing": "the twin's stroke against the valve-true prediction of the same program",
+                  "push": "a stance foot that slips or lifts (the one-angle push model holds every foot; "
+                          "docs/gpm.md, the valve-true stage's factor table)"}
     for r in result.stages:
         if r.stage.number in result.replays and not result.stage_passes(r.stage.number):
             lines.append(f"- Stage {r.stage.number} misses the tolerance: "
                          f"{causes['push' if r.stage.number == 4 else 'swing']}.")
     for number, rep in sorted(result.replays.items()):
         lines += _over_pressure(rep.excursions, f"Stage {number}: ")
-    lines += ["", "Where the twin leads the prediction, the command was rounded up to a supply level and held for "
-              "the valve's minimum action time.", ""]
+    if not valve:
+        lines += ["", "Where the twin leads the prediction, the command was rounded up to a supply level and held for "
+                  "the valve's minimum action time.", ""]
+    else:
+        lines += [""]
     g = result.gait
     lines += ["## Gait", ""]
     if g is None:

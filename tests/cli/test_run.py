@@ -97,13 +97,13 @@ def test_the_log_has_an_event_for_every_stage_edge_and_valve_change(run_dir):
     own time, and a valve event for every change of a chamber's command on /phr/cylinders, at the
     frame that first shows it, with the new level exactly."""
     from phr_sim.gait import layout
-    from phr_sim.optimal import stages
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
 
     out, _ = run_dir
     log = read_mcap(out / "run.mcap")
     ev = log["/phr/events"]
     assert (np.diff(ev["t_ns"]) >= 0).all()
-    windows = layout.action_windows(layout.gait_layout({n: stages.optimise(n) for n in (1, 2, 3, 4)}), 2)
+    windows = layout.action_windows(layout.valve_gait_layout(optimise_valve_gait()), 2)  # phr run's default
     assert len(windows) == 2 * 4
     stage_events = [(t, m) for t, n, m in zip(ev["t"], ev["name"], ev["message"]) if n == "stage"]
     end = log["/phr/joints"]["t"][-1]

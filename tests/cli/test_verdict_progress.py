@@ -11,7 +11,7 @@ from phr_sim.params import DEFAULT
 
 
 def _stage(error_deg, range_deg=20.0):
-    return SimpleNamespace(theta_end_error_deg=error_deg, range_deg=range_deg, over_valve_rating=())
+    return SimpleNamespace(theta_end_error_deg=error_deg, range_deg=range_deg, over_valve_rating=(), formulation="paper")
 
 
 def test_verdict_names_the_failing_stage_and_the_gait_reason():
@@ -67,7 +67,7 @@ def test_verdict_fails_a_chamber_above_the_valve_rating():
     v = acceptance.verdict({n: _stage(0.1) for n in (1, 2, 3, 4)},
                            SimpleNamespace(steps=4, distance_m=0.8, heading_drift_deg=1.0, kinematic_step_m=0.1956, over_valve_rating=over))
     assert v.stages and not v.gait and "1 chambers above the valve's rating" in v.gait_why
-    stage = SimpleNamespace(theta_end_error_deg=0.1, range_deg=20.0, over_valve_rating=over)
+    stage = SimpleNamespace(theta_end_error_deg=0.1, range_deg=20.0, over_valve_rating=over, formulation="paper")
     v = acceptance.verdict({1: stage, 2: _stage(0.1), 3: _stage(0.1), 4: _stage(0.1)}, None)
     assert not v.stages and "valve's rating in stage 1" in v.stages_why
 

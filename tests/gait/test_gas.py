@@ -16,7 +16,7 @@ def test_the_valve_true_gaits_gas_is_predicted_within_3_percent_of_the_twins(clo
     twin draws within 3 % of what the optimiser's model predicts for the same program (measured
     0.8 %); the prediction exceeds the stages' own gas by the holds and the fills after the actions'
     ends, which the stage objectives leave out."""
-    gait = optimise_valve_gait(closed_gait)
+    gait = optimise_valve_gait(params=closed_gait)
     lay = gait_layout.valve_gait_layout(gait, params=closed_gait)
     w = cruise.walk(gait.stages, 10, params=closed_gait, layout=lay, predict_gas=True)
     assert w.formulation == "valve" and w.distance_m > 0.9 * 10 * w.kinematic_step_m

@@ -59,4 +59,4 @@ def test_user_settings_are_used_as_they_are(two):
 
 def test_regulator_count_is_checked():
     with pytest.raises(vg.ParameterError, match="regulators"):
-        vg.optimise_valve_gait(DEFAULT, regulators=0)
+        vg.optimise_valve_gait(params=DEFAULT, regulators=0)
