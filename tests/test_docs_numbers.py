@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from phr_sim.analysis import acceptance
 from phr_sim.gait import layout as gait_layout
 from phr_sim.params import Params
 from phr_sim.pneumatics import supply
@@ -39,44 +40,74 @@ def matches(text: str, value: float) -> bool:
 
 
 @pytest.fixture(scope="module")
-def run_gait(paper_stages):
-    """``phr run``'s four steps of the paper's robot (the levels of all four stages)."""
-    levels = gait_layout.valve_levels(list(paper_stages.values()), params=P)
-    return walk.gait_replay(paper_stages, 4, params=P, levels=levels)
+def valve_run():
+    """``phr run``'s valve-true gait (its default): the program, each stage replayed on its rig and
+    the four steps of gait."""
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+    from phr_sim.twin import stage as twin_stage
+
+    gait = optimise_valve_gait(params=P)
+    replays = {n: twin_stage.stage_replay(r, params=P) for n, r in gait.stages.items()}
+    lay = gait_layout.valve_gait_layout(gait, params=P)
+    return gait, replays, walk.gait_replay(gait.stages, 4, params=P, layout=lay)
 
 
 @pytest.fixture(scope="module")
 def design_walk(doc_inputs):
-    """``phr walk --steps 10 --params closed_gait --json`` (the walk the docs' tables read)."""
+    """``phr walk --steps 10 --params closed_gait --formulation paper --json`` (the walk the docs' tables read)."""
     return doc_inputs["cruise"]["design"]["simulated"]
 
 
 @pytest.fixture(scope="module")
-def run_replays(paper_stages):
-    """``phr run``'s stage replays: each stage on its rig at the levels of all four stages."""
+def design_valve_walk(closed_gait):
+    """``phr walk --steps 10 --params closed_gait --json``: the design's valve-true gait (the default)."""
+    from phr_sim.analysis import cruise
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+
+    gait = optimise_valve_gait(params=closed_gait)
+    lay = gait_layout.valve_gait_layout(gait, params=closed_gait)
+    return cruise.walk(gait.stages, 10, params=closed_gait, layout=lay).as_dict()
+
+
+@pytest.fixture(scope="module")
+def paper_replays(paper_stages):
+    """``phr run --formulation paper``'s stage replays: each stage on its rig at the levels of all four stages."""
     from phr_sim.twin import stage as twin_stage
 
     levels = gait_layout.valve_levels(list(paper_stages.values()), params=P)
     return {n: twin_stage.stage_replay(r, params=P, levels=levels) for n, r in paper_stages.items()}
 
 
-def test_readme_run_table_is_the_optimised_stages_and_their_replays(paper_stages, run_replays):
-    for n, r in paper_stages.items():
-        tf, p, err, rng, impact, within = printed(
-            "README.md", rf"\n{n}      \w+  yes       ([0-9.]+) +([0-9.]+) +(-?[0-9.]+) +([0-9.]+) +([0-9.]+) +(yes|no) ")
-        rep = run_replays[n]
-        assert matches(tf, r.tf_s) and matches(p, r.mean_pressure_Pa / 1e6), (n, tf, p)
-        assert matches(err, rep.theta_end_error_deg) and matches(rng, rep.range_deg), (n, err, rng)
-        assert matches(impact, rep.impact_speed_m_s) and (within == "yes") == (abs(rep.theta_end_error_deg) <= 0.02 * rep.range_deg)
-    off, stage = printed("README.md", r"verdict: stages FAIL \(end angle off ([0-9.]+) % \(stage ([0-9])\)")
-    rep = run_replays[int(stage)]
-    assert matches(off, 100 * abs(rep.theta_end_error_deg) / rep.range_deg)
-    (prose,) = printed("README.md", r"The verdict is honest: the valve-shaped stage 3 ends ([0-9.]+) % of its range")
-    assert prose == off
+def test_readme_run_table_is_the_valve_program_and_its_replays(valve_run):
+    gait, replays, _ = valve_run
+    (regs, gas) = printed("README.md", r"valve-true program: regulators ([0-9./ ]+) MPa, ([0-9.]+) g of gas per step")
+    assert [float(x) for x in regs.split(" / ")] == pytest.approx([p / 1e6 for p in gait.regulators_Pa], abs=5e-5)
+    assert matches(gas, 1e3 * gait.gas_per_step_kg)
+    for n, r in gait.stages.items():
+        level, end, t_pred, t_twin, err, rng, ok = printed(
+            "README.md", rf"\n{n}      \w+  yes       ([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+) +(yes|no) ")
+        rep = replays[n]
+        assert matches(level, r.program.regulators_Pa[0] / 1e6) and matches(end, r.tf_s), (n, level, end)
+        assert matches(t_pred, rep.t_stop_predicted_s) and matches(t_twin, rep.t_stop_s), (n, t_pred, t_twin)
+        assert matches(err, rep.max_error_deg) and matches(rng, rep.range_deg), (n, err, rng)
+        assert (ok == "yes") == acceptance.replay_passes(rep)
+    off, stage = printed("README.md", r"verdict: stages FAIL \(largest difference over the stroke ([0-9.]+) % \(stage ([0-9])\)")
+    rep = replays[int(stage)]
+    assert matches(off, 100 * rep.max_error_deg / rep.range_deg)
+    (swing,) = printed("README.md", r"the swing stages agree with the prediction within ([0-9.]+) % of their range")
+    assert max(replays[n].max_error_deg / replays[n].range_deg for n in (1, 2, 3)) <= float(swing) / 100
+    (push,) = printed("README.md", r"The push \(stage 4\) is off by ([0-9.]+) %")
+    assert push == off
 
 
-def test_readme_and_twin_md_quote_phr_runs_gait(run_gait):
-    m = run_gait.metrics()
+def test_readme_quotes_the_reproductions_stage_3(paper_replays):
+    (prose,) = printed("README.md", r"whose stage 3 ends ([0-9.]+) % of its range from the optimiser's angle")
+    rep = paper_replays[3]
+    assert matches(prose, 100 * abs(rep.theta_end_error_deg) / rep.range_deg)
+
+
+def test_readme_and_twin_md_quote_phr_runs_gait(valve_run):
+    m = valve_run[2].metrics()
     dist, heading, lateral, drop, touchdown, gas = printed(
         "README.md", r"gait: 4 steps, ([0-9.]+) m, heading drift (-?[0-9.]+) deg, lateral (-?[0-9.]+) mm, "
                      r"trunk drop ([0-9.]+) mm, touchdown ([0-9.]+) m/s, gas ([0-9.]+) g")
@@ -90,14 +121,17 @@ def test_readme_and_twin_md_quote_phr_runs_gait(run_gait):
 
 
 @pytest.mark.xdist_group("docs")
-def test_readme_quotes_the_design_walk(design_walk):
-    d = design_walk
-    dist, lo, hi, heading, gas = printed(
+def test_readme_quotes_the_design_walk(design_walk, design_valve_walk):
+    d = design_valve_walk
+    dist, lo, hi, heading, gas, regs = printed(
         "README.md", r"walks ([0-9.]+) m in 10 steps \(every step ([0-9]+)-([0-9]+) mm, heading drift (-?[0-9.]+) deg\) "
-                     r"on ([0-9.]+) g of nitrogen")
+                     r"on ([0-9.]+) g of nitrogen a\nstep, the valve-true program on ([0-9]) regulators")
     steps_mm = [1e3 * s for s in d["step_displacement_m"]]
     assert matches(dist, d["distance_m"]) and matches(heading, d["heading_drift_deg"])
     assert matches(lo, min(steps_mm)) and matches(hi, max(steps_mm)) and matches(gas, 1e3 * d["gas_per_step_kg"])
+    assert int(regs) == len(d["regulators_MPa"])
+    dist, gas = printed("README.md", r"with\s+`--formulation paper`, the paper's pressures shaped through the valve, ([0-9.]+) m on\s+([0-9.]+) g")
+    assert matches(dist, design_walk["distance_m"]) and matches(gas, 1e3 * design_walk["gas_per_step_kg"])
 
 
 def test_readme_quotes_the_corrected_range(paper_stages):
