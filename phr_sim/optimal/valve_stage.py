@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -118,7 +119,7 @@ class ValveStageResult:
     gas_kg: float = math.nan  # supply gas drawn over [0, tf], all the stage's cylinders
     objective: float = math.nan
     iterations: int = 0
-    solve_time_s: float = 0.0
+    solve_time_s: float = 0.0  # the whole optimise_valve call: guess, every mesh tried, the gas count
     candidates: dict = field(default_factory=dict)  # topology -> objective (None: infeasible or not tried)
     phase_kinds: tuple[tuple[str, int], ...] = ()  # per phase: ("held" | "stroke" | "stop", regulator)
     hold_Pa: float | None = None  # stage 4: the thigh cap chambers' holding pressure before the push
@@ -394,9 +395,14 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
     return gpm.Problem(phases, n_p=1, p_lb=p_lb, p_ub=p_ub, p_scale=[0.5], p_guess=p_guess, links=links)
 
 
+#: Halvings of the valve's range for the guess's level (0.65 MPa / 2^6 = 10 kPa): the NLP refines it.
+GUESS_BISECTIONS = 6
+
+
 def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
-    """The lowest regulator level whose ``hold`` stroke reaches the stop within ``budget`` (a guess;
-    bisection on the numpy simulation), or p_max when none does."""
+    """The lowest regulator level whose ``hold`` stroke reaches the stop within ``budget`` (a guess:
+    :data:`GUESS_BISECTIONS` halvings on the numpy simulation, a level that arrives, within 10 kPa
+    above the lowest), or p_max when none does."""
     v = params.valve
     lo, hi = v.p_min_Pa, v.p_max_Pa
     arrives = lambda p: (simulate(rig, [(0.0, p)], budget)[1] or math.inf) <= budget  # noqa: E731
@@ -404,7 +410,7 @@ def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
         return lo
     if not arrives(hi):
         return hi
-    for _ in range(12):
+    for _ in range(GUESS_BISECTIONS):
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if arrives(mid) else (mid, hi)
     return hi
@@ -487,13 +493,14 @@ def _graded_mesh(fractions: tuple[float, ...], nodes: int) -> Mesh:
 
 
 #: The meshes tried in turn (every phase on the same one) until one solves: each attempt gets
-#: :data:`ATTEMPT_OPTIONS` and the simulated guess, no fallbacks. Measured on both robots' four
-#: stages (``docs/gpm.md``): the first solves most stages, the others catch the rest.
+#: :data:`ATTEMPT_OPTIONS` and the simulated guess, no fallbacks. In this order the first solves
+#: seven of both robots' eight stages, the second the paper's push (``docs/gpm.md``, measured per
+#: mesh); each mesh tried costs its transcription once per stage and process (about 0.5 s).
 MESH_LADDER = (
-    _graded_mesh((0.005, 0.03, 0.15, 0.5), 4),
-    _graded_mesh((0.01, 0.1, 0.4), 5),
-    _graded_mesh((0.003, 0.02, 0.1, 0.4), 5),
     _graded_mesh((0.001, 0.005, 0.02, 0.08, 0.3), 4),
+    _graded_mesh((0.01, 0.1, 0.4), 5),
+    _graded_mesh((0.005, 0.03, 0.15, 0.5), 4),
+    _graded_mesh((0.003, 0.02, 0.1, 0.4), 5),
 )
 
 
@@ -517,6 +524,7 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
     process solves each stage once per set of arguments."""
     if objective not in ("gas", "pressure"):
         raise ParameterError("unknown objective", value=objective, allowed="'gas' or 'pressure'")
+    start = time.perf_counter()
     st = _stage(number, params=params, inertia=inertia)
     rig = _rig(st, params=params, hold_Pa=hold_Pa)
     T_min = params.valve.min_action_time_s
@@ -529,24 +537,23 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
             return ValveStageResult(st, objective, False, why, topology="hold", candidates={"hold": None})
     problem = _problem(rig, objective, budget, [level / MPA], params=params, level_fixed=level_Pa)
     guesses = _guess(rig, level, budget, params=params)
-    reasons, spent = [], 0.0
+    reasons = []
     for k, mesh in enumerate(MESH_LADDER):
         meshed = replace(problem, phases=tuple(replace(ph, mesh=mesh) for ph in problem.phases))
         try:
             sol = gpm.solve_problem(meshed, guess=guesses, options=ATTEMPT_OPTIONS)
         except (Infeasible, NotConverged) as exc:
-            spent += float(exc.solve_time) if hasattr(exc, "solve_time") else 0.0
             reasons.append(f"mesh {k + 1}: {exc.status}" + (f" (binding: {exc.binding})" if exc.binding else ""))
             continue
         stroke = sol.phases[-2]
         kinds = ((("held", 0),) if starts_held(rig) else ()) + (("stroke", 0), ("stop", 0))
         res = ValveStageResult(st, objective, True, "", "hold", _program(rig, sol, params=params), sol,
                                float(sol.phases[-1].tf), float(stroke.tf), float(stroke.x_f[1]), math.nan,
-                               float(sol.objective), int(sol.iterations), spent + float(sol.solve_time),
+                               float(sol.objective), int(sol.iterations), math.nan,
                                {"hold": float(sol.objective)}, kinds)
-        return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa)
+        return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa, solve_time_s=time.perf_counter() - start)
     return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
-                            candidates={"hold": None})
+                            candidates={"hold": None}, solve_time_s=time.perf_counter() - start)
 
 
 def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:

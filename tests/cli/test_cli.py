@@ -216,7 +216,7 @@ def test_the_gaits_valve_program_is_printed_and_walks(run):
     (("optimise", "--gait"), "--gait and --regulators apply to --formulation valve only"),
     (("optimise", "--formulation", "valve", "--regulators", "3"), "--regulators applies to --gait only"),
     (("optimise", "--formulation", "valve", "--gait", "--stage", "2"), "--gait optimises all four stages"),
-    (("walk", "--regulators", "3"), "--regulators applies to --formulation valve only"),
+    (("walk", "--formulation", "paper", "--regulators", "3"), "--regulators applies to --formulation valve only"),
     (("optimise", "--stage", "2", "--formulation", "valve", "--tf", "0.1"), "option not taken by --formulation valve"),
     (("optimise", "--stage", "2", "--objective", "pressure"), "--objective applies to --formulation valve only"),
     (("replay", "--gait", "--formulation", "valve"), "--formulation valve replays one stage's own program"),
