@@ -76,6 +76,8 @@ def run(
             feasible = dict(gait.stages) if gait.feasible else {}
             result.levels_Pa = gait.regulators_Pa
             gait_layout = layout.valve_gait_layout(gait, params=params) if gait.feasible else None
+            if gait_layout is not None:
+                result.program = layout.step_program(gait_layout, gait, params=params)
         else:
             progress(f"optimising the four stages ({formulation}, {actuation})")
             result.stages = [optimal_stages.optimise(n, formulation, actuation, nodes=nodes, params=params) for n in (1, 2, 3, 4)]
@@ -105,6 +107,8 @@ def run(
                         result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,
                                                          layout=gait_layout, recorder=recorder, progress=gait_progress)
                     mcap.over_pressure([e.as_dict() for e in result.gait.excursions])
+                    if result.program is not None:
+                        mcap.valve_program(result.program)
                 finally:
                     if rerun_log is not None:
                         rerun_log.close()

@@ -21,6 +21,8 @@ class RunResult:
     formulation: str = "paper"
     #: the valve-true gait's search (``formulation == "valve"``): settings, holds, candidates
     valve_gait: object = None
+    #: and its program, one step as the walk runs it (:func:`phr_sim.gait.layout.step_program`)
+    program: dict | None = None
 
     def as_dict(self) -> dict:
         stages = []
@@ -34,8 +36,9 @@ class RunResult:
                "gait": g, "files": self.files, "interrupted": self.interrupted}
         if self.valve_gait is not None:
             v = self.valve_gait.as_dict()
-            out["program"] = {k: v[k] for k in ("regulators_MPa", "stage_regulator", "holds_MPa", "gas_per_step_g",
-                                                "candidates", "solve_time_s", "feasible", "reason")}
+            out["program"] = {**(self.program or {}),
+                              **{k: v[k] for k in ("regulators_MPa", "stage_regulator", "holds_MPa", "gas_per_step_g",
+                                                   "candidates", "solve_time_s", "feasible", "reason")}}
         return out
 
 

@@ -198,7 +198,8 @@ class McapLog:
     def valve_program(self, program: dict) -> None:
         """The valve-true program the twin replayed (``ValveProgram.as_dict()``: ``actions``, each
         ``{port, start_s, end_s, level_MPa, regulator}``, ``regulators_MPa``, ``min_dwell_s``,
-        ``valves``), as the MCAP metadata record ``phr.valve_program``, one key each."""
+        ``valves``; or a gait's, :func:`phr_sim.gait.layout.step_program`, one step's actions), as
+        the MCAP metadata record ``phr.valve_program``, one key each."""
         with critical(), self._io():
             self._writer.write_metadata(VALVE_PROGRAM_NAME, encode_metadata(program))
 

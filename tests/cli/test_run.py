@@ -53,6 +53,20 @@ def test_json_and_files(run_dir):
         assert (out / name).stat().st_size > 10_000
 
 
+def test_the_run_prints_and_logs_the_valve_program_it_walked(run_dir):
+    """``phr run`` (the valve-true gait by default): its JSON holds the program, every action at
+    least the valve's minimum action time on one of at most [valve] regulators settings, and the
+    MCAP's ``phr.valve_program`` record holds the same actions and settings."""
+    out, data = run_dir
+    prog = data["program"]
+    assert data["formulation"] == "valve" and prog["feasible"]
+    assert 1 <= len(prog["regulators_MPa"]) <= P.valve.regulators
+    assert all(a["end_s"] - a["start_s"] >= prog["min_dwell_s"] - 1e-9 for a in prog["actions"])
+    assert {a["level_MPa"] for a in prog["actions"] if a["regulator"] is not None} <= set(prog["regulators_MPa"])
+    record = read_mcap(out / "run.mcap")["metadata"]["phr.valve_program"]
+    assert record["actions"] == prog["actions"] and record["regulators_MPa"] == prog["regulators_MPa"]
+
+
 def test_log_holds_12_joints_in_time_order(run_dir):
     out, _ = run_dir
     log = read_mcap(out / "run.mcap")
