@@ -12,10 +12,13 @@ choice; it is searched exactly, not relaxed:
    the gas objective is monotone in the level), and a hold needs at least its pressure, so an
    optimal set of settings is drawn from the candidates ``{L_k} U {holds}`` (any setting between
    two candidates can be lowered to the candidate below it without a loss) and holds the largest;
-3. every such set of at most ``n`` settings is enumerated; each stage takes the lowest setting
-   at or above its ``L_k``, solved with the level fixed (the stroke is then determined: a stroke
-   too fast for ``[gait] max_impact_m_s`` is shown infeasible by its simulation); the set whose
-   step draws the least gas wins.
+3. adding a setting to a set serves every stage and hold at the same or a lower one: no more gas,
+   and no stroke made infeasible (a lower level arrives later but within the time its ``L_k``
+   met, and slower; a lower hold brakes the push less), so only the sets of ``min(n, #candidates)``
+   settings are enumerated; each stage takes the lowest setting at or above its ``L_k``, solved
+   with the level fixed (the stroke is then determined: a stroke too fast for ``[gait]
+   max_impact_m_s`` or too slow is shown infeasible by its simulation, before any NLP); the set
+   whose step draws the least gas wins.
 
 With ``levels_Pa`` the user fixes the settings instead (``[valve] levels_MPa``); a stage or hold
 no setting can serve is reported infeasible with what it needs.
@@ -126,7 +129,8 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
             return free[k]  # its own optimum; any other setting, however close, is solved at it exactly
         key = (k, level, hold)
         if key not in solved:
-            solved[key] = optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold)
+            solved[key] = optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold,
+                                         mesh_first=free[k].mesh)
         return solved[key]
 
     def evaluate(settings: tuple[float, ...]) -> tuple[dict | None, str]:
@@ -136,9 +140,11 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
             return None, "no setting serves " + ", ".join(missing)
         level = {k: settings[_served(p, settings)] for k, p in needs.items()}
         hold = settings[_served(push_hold, settings)] if push_hold is not None else None
-        # the cheap check first: a stroke too fast or too slow at its setting, simulated
-        faults = [f"stage {k}: {why}" for k in needs
-                  if level[k] != needs[k] and (why := level_fault(k, level[k], params=params))]
+        # the cheap check first: a stroke too fast or too slow at its setting (the push also from
+        # the thigh-cap hold the set gives it), simulated
+        moved = [k for k in needs if level[k] != needs[k] or (k == 4 and hold is not None and hold != push_hold)]
+        faults = [f"stage {k}: {why}" for k in moved
+                  if (why := level_fault(k, level[k], params=params, hold_Pa=hold if k == 4 else None))]
         if faults:
             return None, "; ".join(faults)
         chosen = {k: at(k, level[k], hold) for k in needs}
@@ -148,9 +154,12 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
     if levels_Pa is not None:
         sets = [_distinct(float(p) for p in levels_Pa)]
     else:
+        # a superset of settings serves every stage and hold at the same or a lower one: no more gas,
+        # and no stroke it makes infeasible (a lower level arrives later and slower, a lower hold
+        # brakes the push less); so only the sets of the largest size need trying
         candidates = _distinct([*needs.values(), *holds.values()])
-        top = candidates[-1]
-        sets = [s for n in range(1, regulators + 1) for s in itertools.combinations(candidates, n) if s[-1] == top]
+        size = min(regulators, len(candidates))
+        sets = [s for s in itertools.combinations(candidates, size) if s[-1] == candidates[-1]]
     searched, best, reasons = [], None, []
     for settings in sets:
         chosen, why = evaluate(settings)

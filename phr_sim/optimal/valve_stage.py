@@ -123,6 +123,7 @@ class ValveStageResult:
     candidates: dict = field(default_factory=dict)  # topology -> objective (None: infeasible or not tried)
     phase_kinds: tuple[tuple[str, int], ...] = ()  # per phase: ("held" | "stroke" | "stop", regulator)
     hold_Pa: float | None = None  # stage 4: the thigh cap chambers' holding pressure before the push
+    mesh: int | None = None  # the index in MESH_LADDER of the mesh that solved it
 
     formulation = "valve"
     push = "thigh"  # the valve-true push moves the thigh alone, the knee on its stop
@@ -512,14 +513,16 @@ ATTEMPT_OPTIONS = gpm.SolverOptions(max_iter=150, fallbacks=False, ipopt={"mu_st
 
 @functools.lru_cache(maxsize=128)
 def optimise_valve(number: int, *, objective: Objective = "gas", params: Params = DEFAULT,
-                   level_Pa: float | None = None, inertia: str = "links", hold_Pa: float | None = None) -> ValveStageResult:
+                   level_Pa: float | None = None, inertia: str = "links", hold_Pa: float | None = None,
+                   mesh_first: int = 0) -> ValveStageResult:
     """The valve program of stage ``number`` that draws the least gas (or, ``objective="pressure"``,
     the paper's cost), its stroke ending on the stop within the stage time (``[gait]
     stage_times_s``, or the minimum action time if that is longer) at no more than ``[gait]
     max_impact_m_s``. ``level_Pa`` fixes the regulator instead of optimising it; ``hold_Pa`` sets
     the stance thigh cap chambers' holding pressure before the push (stage 4; default
     :func:`tripod_holds`), as a gait whose hold shares a regulator sets it. Each mesh of
-    :data:`MESH_LADDER` is tried until one solves. Never raises for an infeasible stage. Results
+    :data:`MESH_LADDER` is tried until one solves, from ``mesh_first`` on (then the others in
+    order: a problem near one solved, the same stage at another level, starts on its mesh). Never raises for an infeasible stage. Results
     are immutable and kept (the last 128 calls), so a gait search or a second command in the same
     process solves each stage once per set of arguments."""
     if objective not in ("gas", "pressure"):
@@ -538,7 +541,11 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
     problem = _problem(rig, objective, budget, [level / MPA], params=params, level_fixed=level_Pa)
     guesses = _guess(rig, level, budget, params=params)
     reasons = []
-    for k, mesh in enumerate(MESH_LADDER):
+    if not (isinstance(mesh_first, int) and 0 <= mesh_first < len(MESH_LADDER)):
+        raise ParameterError("mesh_first out of range", value=mesh_first, allowed=f"0 to {len(MESH_LADDER) - 1}")
+    order = [mesh_first] + [k for k in range(len(MESH_LADDER)) if k != mesh_first]
+    for k in order:
+        mesh = MESH_LADDER[k]
         meshed = replace(problem, phases=tuple(replace(ph, mesh=mesh) for ph in problem.phases))
         try:
             sol = gpm.solve_problem(meshed, guess=guesses, options=ATTEMPT_OPTIONS)
@@ -551,7 +558,7 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
                                float(sol.phases[-1].tf), float(stroke.tf), float(stroke.x_f[1]), math.nan,
                                float(sol.objective), int(sol.iterations), math.nan,
                                {"hold": float(sol.objective)}, kinds)
-        return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa, solve_time_s=time.perf_counter() - start)
+        return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa, mesh=k, solve_time_s=time.perf_counter() - start)
     return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
                             candidates={"hold": None}, solve_time_s=time.perf_counter() - start)
 
