@@ -57,6 +57,8 @@ BLOCKS = (
     Block("docs/closed-gait.md", "design-check"),
     Block("docs/closed-gait.md", "design-gas"),
     Block("docs/closed-gait.md", "design-run"),
+    Block("docs/gpm.md", "valve-run"),
+    Block("docs/gpm.md", "valve-gas"),
 )
 
 
@@ -366,6 +368,40 @@ def design_run(run: dict) -> str:
     return table(["stage", "time (s)", "mean pressure (MPa)", "twin's end against the optimiser (deg)", "of range", "passes"], rows)
 
 
+def valve_run(valve: dict) -> str:
+    """Each robot's valve-true gait (``phr run --json``): per stage the setting, the largest
+    difference between the twin and the prediction over the stroke, and the gas drawn."""
+    names = list(valve)
+    rows = []
+    for n in (1, 2, 3, 4):
+        row = [f"{n} {actions.action(n).title}"]
+        for name in names:
+            st, rep = valve[name]["stages"][n - 1], valve[name]["stages"][n - 1]["replay"]
+            row.append(f'{st["program"]["regulators_MPa"][0]:.3f} MPa, {rep["max_error_deg"]:.3f} of {rep["range_deg"]:.2f} deg '
+                       f'({100 * rep["max_error_deg"] / rep["range_deg"]:.2f} %), {1e6 * rep["gas_kg"]:.1f} / '
+                       f'{1e6 * st["gas_kg"]:.1f} mg')
+        rows.append(row)
+    return table(["stage"] + [f"{name}: setting, largest difference, gas twin / predicted" for name in names], rows)
+
+
+def valve_gas(shaped: dict[str, dict], valve: dict[str, dict]) -> str:
+    """10-step walks of each robot on the paper's shaped programs and on the valve-true gait, side
+    by side (``phr walk --steps 10 --json`` and ``--formulation paper``)."""
+    rows = []
+    for name in shaped:
+        base = shaped[name]["gas_per_m_kg"]
+        for kind, d in (("shaped", shaped[name]), ("valve-true", valve[name]["walk"])):
+            change = "" if kind == "shaped" else f"{100 * (d['gas_per_m_kg'] / base - 1):+.1f} %"
+            predicted = d.get("gas_predicted_per_step_kg")
+            rows.append([name, kind, " / ".join(f"{x:.3g}" for x in d["regulators_MPa"]), f'{d["distance_m"]:.3f}',
+                         f'{1e3 * d["gas_per_step_kg"]:.3f}', f'{1e3 * d["gas_per_m_kg"]:.2f}', change,
+                         _range_pair(d["range_m"], d["range_adiabatic_m"], "none"),
+                         "" if predicted is None or math.isnan(predicted) else
+                         f'{1e3 * d["gas_per_step_steady_kg"]:.3f} / {1e3 * predicted:.3f}'])
+    return table(["robot", "program", "regulators (MPa)", "distance (m)", "g per step", "g per m", "g per m against shaped",
+                  "range (m)", "g per steady step, twin / predicted"], rows)
+
+
 #: How each block's body is made from the inputs (:func:`cheap_inputs`, :func:`long_inputs`).
 RENDER: dict[tuple[str, str], Callable[[dict], str]] = {
     ("docs/cruising.md", "corrections"): lambda i: corrections(i["corrections"]),
@@ -388,12 +424,32 @@ RENDER: dict[tuple[str, str], Callable[[dict], str]] = {
     ("docs/closed-gait.md", "design-check"): lambda i: design_check(i["check"]),
     ("docs/closed-gait.md", "design-gas"): lambda i: design_gas(i["cruise"]["design"]),
     ("docs/closed-gait.md", "design-run"): lambda i: design_run(i["design_run"]),
+    ("docs/gpm.md", "valve-run"): lambda i: valve_run(i["valve"]),
+    ("docs/gpm.md", "valve-gas"): lambda i: valve_gas({"paper's robot": i["cruise"]["paper"]["simulated"],
+                                                      "closed-gait design": i["cruise"]["design"]["simulated"]}, i["valve"]),
 }
+
+
+def valve_inputs(params) -> dict:
+    """A robot's valve-true gait as ``phr run`` and ``phr walk`` give it: each stage with its replay
+    on its rig, and a 10-step walk with the gas its program is predicted to draw."""
+    from phr_sim.analysis import acceptance, cruise
+    from phr_sim.gait import layout
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+    from phr_sim.twin import stage as twin_stage
+
+    gait = optimise_valve_gait(params=params)
+    stages = [{**r.as_dict(), "replay": acceptance.stage_metrics(twin_stage.stage_replay(r, params=params))}
+              for _, r in sorted(gait.stages.items())]
+    walk = cruise.walk(gait.stages, 10, params=params, layout=layout.valve_gait_layout(gait, params=params),
+                       predict_gas=True)
+    return {"stages": stages, "walk": walk.as_dict()}
 
 
 def cheap_inputs(paper_stages: dict, design_stages: dict) -> dict:
     """What the cheap blocks are computed from (seconds: two 10-step walks, the sensitivities, the
-    design check, the design's four stage replays and four gait steps, one coordinated walk)."""
+    design check, the design's four stage replays and four gait steps, one coordinated walk, and
+    both robots' valve-true gaits, their stage replays and a 10-step walk each)."""
     from phr_sim import params as params_mod
     from phr_sim.analysis import acceptance, cruise, design_check as check_mod
     from phr_sim.gait import layout
@@ -416,6 +472,7 @@ def cheap_inputs(paper_stages: dict, design_stages: dict) -> dict:
                   "closed-gait design": check_mod.check(params=design).as_dict()},
         "design_run": {"stages": [{**r.as_dict(), "replay": acceptance.stage_metrics(replays[n])}
                                   for n, r in design_stages.items()], "gait": gait.metrics()},
+        "valve": {"paper's robot": valve_inputs(paper), "closed-gait design": valve_inputs(design)},
     }
 
 
