@@ -24,7 +24,7 @@ from phr_sim.errors import Infeasible, ParameterError
 def add_parser(subs) -> None:
     """Register ``phr replay`` on the subparsers ``subs``."""
     p = subs.add_parser("replay", help="replay one stage or the gait open loop in MuJoCo, from the optimiser or a schedule file", description="Replay one stage or the gait open loop in MuJoCo, from the optimiser or a schedule file.",
-                          epilog="examples:\n  phr replay --stage 4\n  phr replay --gait --steps 4 --mcap gait.mcap\n  phr replay --stage 2 --schedule valve_log.csv\n  phr replay --stage 2 --formulation valve", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr replay --stage 4\n  phr replay --gait --steps 4 --mcap gait.mcap\n  phr replay --stage 2 --schedule valve_log.csv\n  phr replay --stage 2 --formulation valve\n  phr replay --gait --steps 4 --formulation valve", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--stage", type=int_in("--stage", 1, 4), help="replay stage 1-4 on its rig")
     p.add_argument("--gait", action="store_true", help="replay the tripod gait on the free hexapod")
@@ -32,7 +32,7 @@ def add_parser(subs) -> None:
     p.add_argument("--schedule", metavar="FILE", help="CSV: time_s,<actuator>_MPa,... (a valve controller's log), instead of the optimiser's pressures")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
     p.add_argument("--formulation", choices=["paper", "valve"], default="paper",
-                   help="valve: replay the stage's valve-true program (phr optimise --formulation valve) as it is")
+                   help="valve: replay the stage's or (--gait) the gait's valve-true program (phr optimise --formulation valve [--gait]) as it is")
     p.add_argument("--mcap", metavar="FILE", help="write an MCAP log")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     add_video(p, rrd=True)
@@ -62,9 +62,9 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
     if (args.stage is None) == (not args.gait):
         raise ParameterError("choose one of --stage N and --gait", hint="e.g. phr replay --stage 4, or phr replay --gait --steps 4")
-    if args.formulation == "valve" and (args.gait or args.schedule):
-        raise ParameterError("--formulation valve replays one stage's own program", value="--gait" if args.gait else "--schedule",
-                             hint="phr replay --stage N --formulation valve (the gait's valve program is not assembled from valve-true stages)")
+    if args.formulation == "valve" and args.schedule:
+        raise ParameterError("--formulation valve replays the optimiser's own program, not a schedule", value="--schedule",
+                             hint="phr replay --stage N --formulation valve, or --gait --formulation valve")
     if args.video_in_rrd and not (args.video and args.rrd):
         raise ParameterError("--video-in-rrd puts the video's frames into the Rerun recording",
                              hint="give both: --video FILE.mp4 --rrd FILE.rrd")
@@ -84,7 +84,16 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             raise ParameterError(f"cannot read schedule {args.schedule!r}: {exc.strerror}") from None
         program = pneumatics_program.Program.from_csv(text, params=params)
     numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
-    if args.formulation == "valve":
+    layout = valve_gait = None
+    if args.formulation == "valve" and args.gait:
+        from phr_sim.gait.layout import step_program, valve_gait_layout
+        from phr_sim.optimal.valve_gait import optimise_valve_gait
+
+        valve_gait = optimise_valve_gait(params=params)
+        if not valve_gait.feasible:
+            raise Infeasible(f"the gait has no valve program to replay: {valve_gait.reason}")
+        results, layout = valve_gait.stages, valve_gait_layout(valve_gait, params=params)
+    elif args.formulation == "valve":
         from phr_sim.optimal import valve_stage
 
         results = {n: valve_stage.optimise_valve(n, params=params) for n in numbers}
@@ -103,7 +112,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         stage = results[args.stage]
         windows = [(f"stage {args.stage}: {stage.stage.name}", 0.0, stage.tf_s)]
     else:
-        layout = gait_layout(results, params=params)
+        layout = gait_layout(results, params=params) if layout is None else layout
         windows = action_windows(layout, args.steps)
     if args.video_in_rrd:
         video.also = rrd.image
@@ -118,9 +127,12 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
                 rep = twin_stage.stage_replay(results[args.stage], params=params, chamber=args.chamber, recorder=recorder, program=program)
                 data = {"stage": args.stage, "replay": acceptance.stage_metrics(rep)}
             else:
-                rep = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder, program=program)
+                rep = twin_walk.gait_replay(results, args.steps, params=params, chamber=args.chamber, recorder=recorder,
+                                            program=program, layout=layout)
                 data = {"gait": rep.metrics()}
-            if args.formulation == "valve":
+            if valve_gait is not None:
+                data["program"] = step_program(layout, valve_gait, params=params)
+            elif args.formulation == "valve":
                 data["program"] = results[args.stage].program.as_dict()
             if mcap is not None:
                 mcap.over_pressure([e.as_dict() for e in rep.excursions])

@@ -210,6 +210,9 @@ def test_the_gaits_valve_program_is_printed_and_walks(run):
     assert code == 0, err
     walked = json.loads(out)
     assert walked["formulation"] == "valve" and walked["regulators_MPa"] == prog["regulators_MPa"]
+    code, out, err = run("replay", "--gait", "--steps", "1", "--formulation", "valve", "--json")
+    assert code == 0, err
+    assert json.loads(out)["program"] == prog  # the program optimised is the program replayed
 
 
 @pytest.mark.parametrize("args, fragment", [
@@ -219,7 +222,7 @@ def test_the_gaits_valve_program_is_printed_and_walks(run):
     (("walk", "--formulation", "paper", "--regulators", "3"), "--regulators applies to --formulation valve only"),
     (("optimise", "--stage", "2", "--formulation", "valve", "--tf", "0.1"), "option not taken by --formulation valve"),
     (("optimise", "--stage", "2", "--objective", "pressure"), "--objective applies to --formulation valve only"),
-    (("replay", "--gait", "--formulation", "valve"), "--formulation valve replays one stage's own program"),
+    (("replay", "--stage", "2", "--formulation", "valve", "--schedule", "x.csv"), "--formulation valve replays the optimiser's own program"),
     (("replay", "--stage", "2", "--video-in-rrd"), "--video-in-rrd puts the video's frames into the Rerun recording"),
 ])
 def test_valve_formulation_refuses_what_it_does_not_take(run, args, fragment):
