@@ -73,17 +73,39 @@ def _module_at(commit: str, path: str, name: str):
     return module
 
 
+class _Discard:
+    """A log that keeps nothing: what the recorder and the prediction cost by themselves."""
+
+    def __init__(self):
+        from phr_sim.records.common import Sources
+
+        self.sources = Sources()
+
+    def block(self):
+        import contextlib
+
+        return contextlib.nullcontext()
+
+    def __getattr__(self, name):
+        return lambda *args: None
+
+
+def _load() -> str:
+    """The 1-minute load average, for the line of a timing (the machine is shared)."""
+    import os
+
+    return f"load {os.getloadavg()[0]:.2f}"
+
+
 def bench_run() -> None:
     """The main job and the cost of its records: the gait replay bare, with MCAP + Rerun at 100 Hz
     (issue #18: at most 15 % more), and with each writer alone (fastest of rounds run together)."""
-    import contextlib
     import tempfile
 
     from phr_sim import pipeline
     from phr_sim.gait import layout
     from phr_sim.optimal import stages as optimal_stages
     from phr_sim.records import McapLog, RerunLog
-    from phr_sim.records.common import Sources
     from phr_sim.records.recorder import TwinRecorder
     from phr_sim.twin import walk as twin_walk
 
@@ -101,21 +123,9 @@ def bench_run() -> None:
                 if log is not None:
                     log.close()
 
-        class Discard:
-            """A log that keeps nothing: what the recorder and the prediction cost by themselves."""
-
-            def __init__(self):
-                self.sources = Sources()
-
-            def block(self):
-                return contextlib.nullcontext()
-
-            def __getattr__(self, name):
-                return lambda *args: None
-
         t = timed_together({"bare": lambda: twin_walk.gait_replay(results, 4), "both": lambda: logged(True, True),
                             "mcap": lambda: logged(True, False), "rrd": lambda: logged(False, True),
-                            "recorder": lambda: twin_walk.gait_replay(results, 4, recorder=TwinRecorder(Discard(), stages=windows))})
+                            "recorder": lambda: twin_walk.gait_replay(results, 4, recorder=TwinRecorder(_Discard(), stages=windows))})
         bare, both, mcap, rrd = t["bare"], t["both"], t["mcap"], t["rrd"]
     print("phr run (4 stages optimised and replayed, 4 gait steps, MCAP + Rerun + report)")
     print(f"  wall time         {total:8.2f} s   (target <= 60 s, aim 5 s)")
@@ -123,6 +133,76 @@ def bench_run() -> None:
     print(f"  with records      {both:8.2f} s   (overhead {100 * (both / bare - 1):.0f} %, target <= 15 %); "
           f"MCAP alone +{100 * (mcap / bare - 1):.0f} %, Rerun alone +{100 * (rrd / bare - 1):.0f} %, "
           f"the recorder and the prediction with no log +{100 * (t['recorder'] / bare - 1):.0f} %")
+
+
+def bench_records(steps: tuple[int, ...] = (10, 100), repeat: int = 3) -> None:
+    """Issue #18's records target as it states it: walks of ``steps`` steps of both robots
+    (``cruise.walk``, as ``phr walk --mcap`` runs it: ``run_log`` and a ``TwinRecorder`` with the
+    gait's action windows) bare, with MCAP + Rerun at 100 Hz, with each alone, and with the
+    recorder writing to a log that keeps nothing (the ``mj_forward`` and the prediction a recorder
+    brings); and the fixed part, what files with no frame cost (opened, the scene written, closed),
+    against the rest per frame. CPU time, fewest of ``repeat`` rounds run in turn
+    (:func:`timed_together`); the stages are optimised and the chamber kernel compiled untimed."""
+    import tempfile
+
+    from phr_sim import params
+    from phr_sim.analysis import cruise
+    from phr_sim.gait import layout as gait_layout
+    from phr_sim.gait.layout import FRAME_S
+    from phr_sim.optimal import stages as optimal_stages
+    from phr_sim.records import RerunLog, run_log
+    from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin.twin import Twin
+
+    argv = ["phr", "walk", "--mcap", "walk.mcap"]
+    print(f"records of phr walk (MCAP + Rerun at 100 Hz; issue #18 target: at most 15 % more than the bare walk; "
+          f"CPU time, {_load()})")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, p in (("paper's robot", params.Params()), ("closed-gait design", params.load(params.design_path("closed_gait")))):
+            results = optimal_stages.optimise_gait(p)
+            layout = gait_layout.gait_layout(results, params=p)
+            cruise.walk(results, 1, params=p)  # compile (or load the cached kernel) untimed
+            model = Twin(params=p, rig="free", lag=False).model
+
+            def logs(mcap: bool, rrd: bool) -> list:
+                return [log for log, on in ((run_log(f"{tmp}/w.mcap", params=p, argv=argv), mcap), (RerunLog(f"{tmp}/w.rrd"), rrd)) if on]
+
+            def empty(mcap: bool, rrd: bool) -> None:
+                for log in logs(mcap, rrd):
+                    log.scene(model)
+                    log.close()
+
+            for n in steps:
+                windows = gait_layout.action_windows(layout, n)
+
+                def walked(mcap: bool, rrd: bool, n=n, windows=windows) -> None:
+                    opened = logs(mcap, rrd)
+                    cruise.walk(results, n, params=p, recorder=TwinRecorder(*opened, stages=windows))
+                    for log in opened:
+                        log.close()
+
+                t = timed_together({
+                    "bare": lambda n=n: cruise.walk(results, n, params=p), "both": lambda: walked(True, True),
+                    "mcap": lambda: walked(True, False), "rrd": lambda: walked(False, True),
+                    "recorder": lambda n=n, windows=windows: cruise.walk(results, n, params=p, recorder=TwinRecorder(_Discard(), stages=windows)),
+                }, repeat=repeat)
+                fixed = timed_together({"both": lambda: empty(True, True), "mcap": lambda: empty(True, False),
+                                        "rrd": lambda: empty(False, True)})
+                frames = round(n * layout.step_s / FRAME_S)
+                bare = t["bare"]
+
+                def share(key: str) -> str:
+                    return f"+{100 * (t[key] / bare - 1):.0f} %"
+
+                def part(key: str) -> str:
+                    return f"{fixed[key] * 1e3:.0f} ms + {(t[key] - bare - fixed[key]) / frames * 1e6:.0f} us/frame"
+
+                print(f"  {name:19s} {n:3d} steps ({frames} frames): bare {bare:6.2f} s, with records {t['both']:6.2f} s "
+                      f"({share('both')}, target <= +15 %); MCAP alone {share('mcap')}, Rerun alone {share('rrd')}, "
+                      f"recorder and prediction with no log {share('recorder')}")
+                print(f"  {'':19s} fixed (files with no frame) + per frame: both {part('both')}, MCAP {part('mcap')}, "
+                      f"Rerun {part('rrd')}, recorder with no log {(t['recorder'] - bare) / frames * 1e6:.0f} us/frame "
+                      f"({_load()})")
 
 
 def bench_mcap() -> None:
@@ -275,7 +355,8 @@ SECTIONS = {
     "kinematics": bench_kinematics,
     "gpm": lambda: _script("bench_gpm").main([]),
     "twin": lambda: _script("bench_twin").bench_twin(),
-    "run": bench_run,
+    "run": lambda: (bench_run(), bench_records()),
+    "records": bench_records,
     "mcap": bench_mcap,
     "walk": bench_walk,
     "chambers": bench_chambers,
@@ -284,7 +365,7 @@ SECTIONS = {
 
 
 def main(argv: list[str]) -> int:
-    names = argv or list(SECTIONS)
+    names = argv or [n for n in SECTIONS if n != "records"]  # "run" prints the walks' records too
     unknown = [n for n in names if n not in SECTIONS]
     if unknown:
         print(f"unknown section(s) {unknown}; choose from {list(SECTIONS)}", file=sys.stderr)
