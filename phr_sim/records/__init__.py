@@ -1,7 +1,7 @@
 """Records of a run: an MCAP log (Foxglove) and a Rerun recording, written side by side.
 
 ``McapLog`` and ``RerunLog`` share their method names (``joints``, ``cylinders``, ``trunk``,
-``prediction``, ``transforms``, ``body_poses``, ``local_poses``, ``scene``, ``stage``, ``valve``, ``block``,
+``prediction``, ``transforms``, ``body_poses``, ``local_poses``, ``scene``, ``stage``, ``valve``, ``events``, ``block``,
 ``flush``, ``close``) and a ``sources`` list of buffers to empty before they flush or close, so a
 caller can fan out to both; the per-frame topics take a frame or a block of frames. The Rerun SDK is imported only when ``RerunLog`` is first used. See docs/records.md.
 """

@@ -354,26 +354,32 @@ class McapLog:
         ns = checked_times_ns(self, topic, t)
         self._add(topic, ns, [scene_from_model(model, t, groups).encode()])
 
-    def _event(self, t: float, name: str, message: str) -> None:
+    def events(self, rows: Iterable[tuple[float, str, str, Any]]) -> None:
+        """Stage edges and valve commands on ``/phr/events``, in the order given (times must not
+        decrease): each row ``(t, "stage", label, edge)`` or ``(t, "valve", chamber, level_Pa)``,
+        written as :meth:`stage` and :meth:`valve` write one; a block of events queued at once."""
         topic = TOPICS["events"]
         if self.closed:
             raise RecordError(f"{self.path} is closed; cannot log {topic}")
-        ns = time_ns(t)
         last = self._last_ns.get(topic, 0)
-        if ns < last:
-            raise RecordError(f"{topic}: time must not decrease", value=ns / 1e9, allowed=f">= {last / 1e9} s")
-        self._add(topic, np.array([ns]), [Log(timestamp=timestamp(ns), level=LogLevel.Info, name=name, message=message).encode()])
+        ns, payloads = [], []
+        for t, kind, name, value in rows:
+            at = time_ns(t)
+            if at < last:
+                raise RecordError(f"{topic}: time must not decrease", value=at / 1e9, allowed=f">= {last / 1e9} s")
+            payloads.append(Log(timestamp=timestamp(at), level=LogLevel.Info, name=kind,
+                                message=_event_message(kind, name, value)).encode())
+            ns.append(last := at)
+        self._add(topic, np.array(ns, dtype=np.int64), payloads)
 
     def stage(self, t: float, label: str, edge: str) -> None:
         """A stage's ``start`` or ``end`` (``edge``) at ``t`` on ``/phr/events``: message ``"<label> <edge>"``."""
-        if edge not in ("start", "end"):
-            raise RecordError("a stage event is its start or its end", value=edge, allowed="start, end")
-        self._event(t, "stage", f"{label} {edge}")
+        self.events([(t, "stage", label, edge)])
 
     def valve(self, t: float, chamber: str, level_Pa: float) -> None:  # noqa: N803 - unit in the name
         """A valve's new command for ``chamber`` at ``t`` on ``/phr/events``: ``"<chamber> <level> Pa"``
         (gauge, 0 = exhaust; the level as ``repr`` writes it, so it reads back exactly)."""
-        self._event(t, "valve", f"{chamber} {float(level_Pa)!r} Pa")
+        self.events([(t, "valve", chamber, level_Pa)])
 
     # -- end --------------------------------------------------------------------------------
     def flush(self) -> None:
@@ -399,6 +405,17 @@ class McapLog:
                 finally:
                     self.closed = True
                     self._writer.close()
+
+
+def _event_message(kind: str, name: str, value) -> str:
+    """The message of a ``/phr/events`` row (:meth:`McapLog.events`)."""
+    if kind == "stage":
+        if value not in ("start", "end"):
+            raise RecordError("a stage event is its start or its end", value=value, allowed="start, end")
+        return f"{name} {value}"
+    if kind == "valve":
+        return f"{name} {float(value)!r} Pa"
+    raise RecordError("an event is a stage edge or a valve command", value=kind, allowed="stage, valve")
 
 
 def _json_rows(a: np.ndarray) -> list[bytes]:

@@ -183,16 +183,14 @@ class TwinRecorder:
         while self._next_edge < len(self._edges) and self._edges[self._next_edge][0] <= t_local + 1e-12:
             at, label, edge = self._edges[self._next_edge]
             self._next_edge += 1
-            events.append((max(at, 0.0) + self.offset_s, 0, label, edge))
+            events.append((max(at, 0.0) + self.offset_s, "stage", label, edge))
         before = np.zeros_like(commands[0]) if self._commands is None else self._commands
         changed = np.diff(commands, axis=0, prepend=before[None]) != 0
-        for k, j in zip(*np.nonzero(changed)):
-            events.append((float(t[k]), 1, chambers[j], float(commands[k, j])))
+        rows, columns = np.nonzero(changed)
+        events += zip(t[rows].tolist(), ["valve"] * len(rows), [chambers[j] for j in columns.tolist()],
+                      commands[rows, columns].tolist())
         self._commands = commands[-1].copy()
-        events.sort(key=lambda e: (time_ns(e[0]), e[1]))
-        for at, kind, name, value in events:
+        events.sort(key=lambda e: (time_ns(e[0]), e[1] == "valve"))
+        if events:
             for log in self.logs:
-                if kind == 0:
-                    log.stage(at, name, value)
-                else:
-                    log.valve(at, name, value)
+                log.events(events)

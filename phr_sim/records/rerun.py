@@ -358,21 +358,30 @@ class RerunLog:
             self._tf_quat.append(quat)
             self._tick(ns)
 
-    def _event(self, kind: str, t: float, text: str) -> None:
+    def events(self, rows: Iterable[tuple[float, str, str, object]]) -> None:
+        """Stage edges and valve commands: each row ``(t, "stage", label, edge)`` or ``(t, "valve",
+        chamber, level_Pa)``, buffered as :meth:`stage` and :meth:`valve` buffer one."""
         with critical():
             if self.closed:
-                raise RecordError(f"{self.path} is closed; cannot log events/{kind}")
-            times, texts = self._events[kind]
-            times.append(time_ns(t))
-            texts.append(text)
+                raise RecordError(f"{self.path} is closed; cannot log events")
+            rows = list(rows)
+            unknown = [kind for _, kind, _, _ in rows if kind not in ("stage", "valve")]
+            if unknown:
+                raise RecordError("an event is a stage edge or a valve command", value=unknown[0], allowed="stage, valve")
+            rows = [(f"{kind}s", time_ns(t), f"{name} {value}" if kind == "stage" else f"{name} {value / 1e6:.3f} MPa")
+                    for t, kind, name, value in rows]
+            for kind, ns, text in rows:  # all of them or none
+                times, texts = self._events[kind]
+                times.append(ns)
+                texts.append(text)
 
     def stage(self, t: float, label: str, edge: str) -> None:
         """A stage's ``start`` or ``end`` on ``events/stages`` (the timeline shows it)."""
-        self._event("stages", t, f"{label} {edge}")
+        self.events([(t, "stage", label, edge)])
 
     def valve(self, t: float, chamber: str, level_Pa: float) -> None:  # noqa: N803
         """A valve's new command for ``chamber`` on ``events/valves`` (gauge, 0 = exhaust)."""
-        self._event("valves", t, f"{chamber} {level_Pa / 1e6:.3f} MPa")
+        self.events([(t, "valve", chamber, level_Pa)])
 
     def image(self, t: float, rgb: np.ndarray) -> None:
         """A rendered frame (``height x width x 3`` uint8) on ``camera/video`` at ``t``, JPEG-compressed

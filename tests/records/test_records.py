@@ -320,6 +320,31 @@ def test_stage_and_valve_events_are_foxglove_logs_in_time_order(tmp_path):
                              "step 1: shank_lift end"]
 
 
+def test_a_block_of_events_is_written_as_its_events_one_by_one(tmp_path):
+    """``events`` (the recorder's block of stage edges and valve commands) gives the messages and
+    rows that ``stage`` and ``valve`` give called in turn; a bad row refuses the whole block."""
+    rows = [(0.0, "stage", "step 1: shank_lift", "start"), (0.01, "valve", "lf_shank_cap", 350000.0),
+            (0.01, "valve", "rf_shank_cap", 0.0), (0.1, "stage", "step 1: shank_lift", "end")]
+    for name in ("block", "calls"):
+        with McapLog(tmp_path / f"{name}.mcap") as log, RerunLog(tmp_path / f"{name}.rrd") as rl:
+            for target in (log, rl):
+                if name == "block":
+                    target.events(rows)
+                else:
+                    for t, kind, who, value in rows:
+                        getattr(target, kind)(t, who, value)
+                with pytest.raises(RecordError, match="stage edge or a valve"):
+                    target.events([(0.2, "valve", "lf_shank_cap", 0.0), (0.2, "pump", "p", 1.0)])
+    block, calls = (read_mcap(tmp_path / f"{name}.mcap")["/phr/events"] for name in ("block", "calls"))
+    assert block["t_ns"].tolist() == calls["t_ns"].tolist() == [0, 10_000_000, 10_000_000, 100_000_000]
+    assert block["name"] == calls["name"] and block["message"] == calls["message"]
+    for entity in ("/events/stages", "/events/valves"):
+        block, calls = (_rrd_rows(tmp_path / f"{name}.rrd", entity, "TextLog:text") for name in ("block", "calls"))
+        assert block == calls and len(block) == 2
+    assert [r[0][0] for r in _rrd_rows(tmp_path / "block.rrd", "/events/valves", "TextLog:text")] == \
+        ["lf_shank_cap 0.350 MPa", "rf_shank_cap 0.000 MPa"]
+
+
 def test_foxglove_layout_is_the_sdk_s_and_refers_to_what_the_log_writes():
     """docs/foxglove_layout.json is the layout built from the Foxglove SDK's layout types (the
     current format: ``version``, ``content`` split/tab tree, typed panels), and every plotted path
