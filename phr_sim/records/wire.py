@@ -111,29 +111,47 @@ class RepeatedLayout:
         """One message per time of ``ns`` (n,), frame ``k`` with ``values[k]`` (entries, width) as
         its doubles: the frames whose timestamps take as many bytes share a template, filled for
         all of them at once."""
-        stamps = [timestamp(int(t)) for t in ns]
-        doubles = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(len(stamps), -1)
-        out: list[bytes] = [b""] * len(stamps)
-        for size in sorted({len(st) for st in stamps}):
+        sizes, stamps = timestamps(ns)
+        doubles = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(len(sizes), -1)
+        out: list[bytes] = [b""] * len(sizes)
+        for size in np.unique(sizes).tolist():
             if size not in self._templates:
                 self._templates[size] = self._template(size)
             template, offsets, stamp_offsets = self._templates[size]
-            rows = [k for k, st in enumerate(stamps) if len(st) == size]
+            rows = np.flatnonzero(sizes == size)
             block = np.tile(template, (len(rows), 1))
             block[:, offsets.reshape(-1)] = doubles[rows]
-            stamp_bytes = np.frombuffer(b"".join(stamps[k] for k in rows), dtype=np.uint8).reshape(len(rows), size)
-            block[:, stamp_offsets.reshape(-1)] = np.tile(stamp_bytes, (1, stamp_offsets.shape[0]))
+            block[:, stamp_offsets.reshape(-1)] = np.tile(stamps[rows, :size], (1, stamp_offsets.shape[0]))
             data, width = block.tobytes(), block.shape[1]
-            for i, k in enumerate(rows):
+            for i, k in enumerate(rows.tolist()):
                 out[k] = data[i * width:(i + 1) * width]
         return out
 
 
-def timestamp(ns: int) -> bytes:
-    """A ``foxglove.Timestamp`` of ``ns`` nanoseconds: ``sec`` (field 1) and ``nsec`` (field 2),
-    both written, zeros included."""
-    sec, nsec = divmod(ns, 1_000_000_000)
-    return tag(1, _VARINT) + varint(sec) + tag(2, _VARINT) + varint(nsec)
+def varints(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`varint` of each of ``v`` (n,) >= 0 at once: the lengths (n,) and the bytes, (n, 10)
+    uint8, each row's varint first and zeros after it."""
+    groups = (np.asarray(v, dtype=np.uint64)[:, None] >> (7 * np.arange(10, dtype=np.uint64))) & np.uint64(0x7F)
+    used = groups != 0
+    lengths = np.where(used.any(axis=1), 10 - np.argmax(used[:, ::-1], axis=1), 1)  # past the last group in use
+    more = np.arange(10) < lengths[:, None] - 1
+    return lengths, (groups | (more * 0x80).astype(np.uint64)).astype(np.uint8)
+
+
+def timestamps(ns) -> tuple[np.ndarray, np.ndarray]:
+    """The ``foxglove.Timestamp`` of each of ``ns`` (n,) nanoseconds: ``sec`` (field 1) and
+    ``nsec`` (field 2), both written, zeros included. Returns the sizes (n,) and the bytes, (n,
+    22) uint8, each row's timestamp first."""
+    sec, nsec = np.divmod(np.asarray(ns, dtype=np.int64).reshape(-1), 1_000_000_000)
+    (ls, sb), (ln, nb) = varints(sec), varints(nsec)
+    out = np.zeros((len(ls), 22), dtype=np.uint8)
+    out[:, 0] = tag(1, _VARINT)[0]
+    for length in np.unique(ls).tolist():  # the seconds' varint places the rest
+        rows = ls == length
+        out[rows, 1:1 + length] = sb[rows, :length]
+        out[rows, 1 + length] = tag(2, _VARINT)[0]
+        out[rows, 2 + length:12 + length] = nb[rows]
+    return 2 + ls + ln, out
 
 
 def string(number: int, text: str) -> bytes:

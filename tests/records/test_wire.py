@@ -64,3 +64,20 @@ def test_varint_is_protobuf_s():
     """Seven bits a byte, low first, the high bit on all bytes but the last (protobuf.dev's 150)."""
     assert wire.varint(0) == b"\x00" and wire.varint(1) == b"\x01" and wire.varint(150) == b"\x96\x01"
     assert wire.varint(2**63) == bytes([0x80] * 9 + [0x01])
+
+
+def test_varints_and_timestamps_at_once_are_the_scalar_ones():
+    """The vectorised varints and timestamps give, row by row, what :func:`wire.varint` gives
+    (zeros after each), and a block of frames whose timestamps differ in size encodes as its
+    frames one by one."""
+    values = np.array([0, 1, 127, 128, 150, 16383, 16384, 999_999_999, 2**35, 2**63], dtype=np.uint64)
+    lengths, rows = wire.varints(values)
+    for v, n, row in zip(values.tolist(), lengths.tolist(), rows):
+        assert bytes(row[:n]) == wire.varint(v) and not row[n:].any()
+    sizes, stamps = wire.timestamps(STAMPS)
+    for ns, size, row in zip(STAMPS, sizes.tolist(), stamps):
+        sec, nsec = divmod(ns, 1_000_000_000)
+        assert bytes(row[:size]) == b"\x08" + wire.varint(sec) + b"\x10" + wire.varint(nsec)
+    layout = wire.RepeatedLayout(entries=2, heads=(wire.string(1, "a"), wire.string(1, "b")), groups=(wire.Group((2, 3)),), stamp=1)
+    values = np.random.default_rng(3).normal(size=(len(STAMPS), 2, 2))
+    assert layout.encode_many(STAMPS, values) == [layout.encode(ns, v) for ns, v in zip(STAMPS, values)]
