@@ -34,26 +34,31 @@ class _Layout:
 
 
 class _Frames:
-    """Rows of saved state, one per frame, in arrays that double as they fill."""
+    """Rows of saved state, one per frame, side by side in one array that doubles as it fills:
+    a frame is one copy, of the parts in the order of ``widths`` (key: shape of its part)."""
 
     def __init__(self, widths: dict[str, tuple[int, ...]], capacity: int = 128):
         self.n = 0
-        self.arrays = {key: np.empty((capacity, *shape)) for key, shape in widths.items()}
+        self.parts, start = {}, 0
+        for key, shape in widths.items():
+            size = int(np.prod(shape, dtype=int))
+            self.parts[key] = (start, start + size, shape)
+            start += size
+        self.rows = np.empty((capacity, start))
 
-    def append(self, **rows) -> None:
-        if self.n == len(self.arrays["t"]):
-            # a new dict at once: an interrupted growth leaves the old arrays whole
-            self.arrays = {key: np.concatenate([a, np.empty_like(a)]) for key, a in self.arrays.items()}
-        k = self.n
-        for key, row in rows.items():
-            self.arrays[key][k] = row
-        self.n = k + 1  # last: a frame cut off half-way is not there
+    def append(self, parts: Sequence) -> None:
+        """One frame: ``parts`` (arrays or sequences of floats, of the sizes of ``widths``, in its order)."""
+        if self.n == len(self.rows):
+            # a new array at once: an interrupted growth leaves the old one whole
+            self.rows = np.concatenate([self.rows, np.empty_like(self.rows)])
+        np.concatenate(parts, out=self.rows[self.n])
+        self.n += 1  # last: a frame cut off half-way is not there
 
     def take(self) -> dict[str, np.ndarray]:
-        """The frames so far (copies), the buffer emptied."""
-        out = {key: a[:self.n].copy() for key, a in self.arrays.items()}
+        """The frames so far (copies), by key in their shapes, the buffer emptied."""
+        rows, n = self.rows[:self.n], self.n
         self.n = 0
-        return out
+        return {key: rows[:, a:b].reshape(n, *shape).copy() for key, (a, b, shape) in self.parts.items()}
 
 
 class TwinRecorder:
@@ -104,13 +109,13 @@ class TwinRecorder:
             length_min_m=twin.params.cylinder.length_min_m, root_qpos=twin.root_qpos, root_qvel=twin.root_qvel,
             predicted=[n for n in joints if n in prediction])
         m = len(self._layout.chambers)
-        widths = {"t": (), "t_local": (), "qpos": (model.nq,), "qvel": (model.nv,), "qfrc": (model.nv,),
+        widths = {"t": (), "t_local": (), "predicted": (), "qpos": (model.nq,), "qvel": (model.nv,), "qfrc": (model.nv,),
                   "force": (model.nu,), "pressure": (m,), "gas": (m,), "command": (m,),
-                  "xpos": (model.nbody, 3), "xquat": (model.nbody, 4),
-                  "prediction": (len(self._layout.predicted), 2), "predicted": ()}
+                  "xpos": (model.nbody, 3), "xquat": (model.nbody, 4), "prediction": (len(self._layout.predicted), 2)}
         if twin.root_qpos is None:
             widths["trunk"] = (13,)
         self._frames = _Frames(widths)
+        self._prediction_keys = set(prediction)
         self._scene_t = t
 
     def frame(self, t, twin, pneumatics, prediction) -> None:
@@ -123,18 +128,17 @@ class TwinRecorder:
         if self._layout is None:
             self._start(t, twin, pneumatics, prediction)
         lay, d = self._layout, twin.data
-        if prediction and [n for n in lay.joints if n in prediction] != lay.predicted:
-            raise RecordError("/phr/prediction: names must stay the same for the whole file",
-                              value=sorted(prediction), allowed=lay.predicted)
-        extra = {}
+        if prediction and prediction.keys() != self._prediction_keys:  # the same names as the last frame's pass
+            if [n for n in lay.joints if n in prediction] != lay.predicted:
+                raise RecordError("/phr/prediction: names must stay the same for the whole file",
+                                  value=sorted(prediction), allowed=lay.predicted)
+            self._prediction_keys = set(prediction)
+        parts = [(t, t_local, 1.0 if prediction else 0.0), d.qpos, d.qvel, d.qfrc_constraint, d.actuator_force,
+                 pneumatics.gauge(), pneumatics.drawn_kg(), pneumatics.commands, d.xpos.reshape(-1), d.xquat.reshape(-1),
+                 [v for n in lay.predicted for v in prediction[n]] if prediction else np.zeros(2 * len(lay.predicted))]
         if lay.root_qpos is None:  # a fixed rig: the trunk's pose from the model
-            pos, quat = twin.trunk_pose()
-            extra["trunk"] = np.concatenate([pos, quat, *twin.trunk_velocity()])
-        self._frames.append(
-            t=t, t_local=t_local, qpos=d.qpos, qvel=d.qvel, qfrc=d.qfrc_constraint, force=d.actuator_force,
-            pressure=pneumatics.gauge(), gas=pneumatics.drawn_kg(), command=pneumatics.commands,
-            xpos=d.xpos, xquat=d.xquat, predicted=bool(prediction),
-            prediction=[prediction[n] for n in lay.predicted] if prediction else 0.0, **extra)
+            parts += [*twin.trunk_pose(), *twin.trunk_velocity()]
+        self._frames.append(parts)
         if t >= self._block_end:
             if np.isfinite(self._block_end):
                 self.flush()
