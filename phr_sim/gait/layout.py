@@ -29,7 +29,7 @@ from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve as pneumatics_valve
 from phr_sim.pneumatics.program import Program, check_program
 from phr_sim.robot import kinematics
-from phr_sim.robot.actions import action, tripods
+from phr_sim.robot.actions import TRIPOD_A, TRIPOD_B, action, tripods
 from phr_sim.robot.statics import (
     landing_time,
     round_pressure,
@@ -231,7 +231,60 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
     return program
 
 
-def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, *, params: Params = DEFAULT) -> Callable[[float], dict]:
+@dataclass(frozen=True, eq=False)
+class GaitPrediction:
+    """The optimiser's prediction of every joint during the gait of :func:`gait_program`
+    (:func:`gait_prediction`): called with a time, ``{joint: (angle, rate)}``; :meth:`many` gives
+    the same for an array of times at once (each stage's trajectory interpolated once for all)."""
+
+    results: dict
+    step_s: float
+    windows: dict
+    knee: float
+    #: per stage: where it rests after its window, interpolated once
+    rest: dict
+
+    def _states(self, n: int, tau: np.ndarray) -> np.ndarray:
+        """Stage ``n``'s (angle, rate) at times ``tau`` (m,) into its window, (m, 2): its start
+        angle before, its end angle after."""
+        r = self.results[n]
+        out = np.empty((len(tau), 2))
+        before, after = tau <= 0.0, tau >= r.tf_s
+        inside = ~(before | after)
+        out[before] = (r.stage.theta_start, 0.0)
+        out[after] = self.rest[n]
+        if inside.any():
+            out[inside] = np.asarray(r.solution.state(tau[inside]))[:2].T
+        return out
+
+    def many(self, t) -> dict[str, np.ndarray]:
+        """``{joint: (m, 2)}``: each joint's (angle, rate) at the times ``t`` (m,) (s)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        k = t // self.step_s
+        tau = t - k * self.step_s
+        w = self.windows
+        push = tau - w["thigh_push"][0]
+        stance_knee = np.tile((self.knee, 0.0), (len(t), 1))
+        if self.results[4].push == "thigh+knee":
+            pushing = push > 0.0
+            stance_knee[pushing] = np.asarray(self.results[4].knee_state(push[pushing])).T
+        stance_thigh = self._states(4, push)
+        lower = w["shank_lower"][0]
+        shank = np.where((tau < lower)[:, None], self._states(1, tau), self._states(3, tau - lower))
+        swing_thigh = self._states(2, tau - w["thigh_swing"][0])
+        a_stands = (k % 2 == 0)[:, None]  # tripod A pushes on even steps (actions.tripods)
+        out = {}
+        for leg in TRIPOD_A + TRIPOD_B:
+            stands = a_stands if leg in TRIPOD_A else ~a_stands
+            out[f"{leg}_thigh"] = np.where(stands, stance_thigh, swing_thigh)
+            out[f"{leg}_shank"] = np.where(stands, stance_knee, shank)
+        return out
+
+    def __call__(self, t: float) -> dict[str, tuple[float, float]]:
+        return {name: (float(v[0, 0]), float(v[0, 1])) for name, v in self.many([t]).items()}
+
+
+def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, *, params: Params = DEFAULT) -> GaitPrediction:
     """The optimiser's prediction of every joint during the gait of :func:`gait_program`.
 
     Each joint follows its stage's optimised trajectory from the start of its window, rests at the
@@ -239,39 +292,6 @@ def gait_prediction(results: dict[int, stages.StageResult], layout: GaitLayout, 
     starts from ``home`` with its thigh extended, where the prediction of its backward return
     does not apply.
     """
-    t_step, w = layout.step_s, layout.windows
-    # After its window a stage rests at its end angle: interpolated once, not every frame.
     rest = {n: (float(results[n].solution.state(results[n].tf_s)[0]), 0.0) for n in (1, 2, 3, 4)}
-
-    def state(n: int, tau: float) -> tuple[float, float]:
-        r = results[n]
-        if tau <= 0.0:
-            return r.stage.theta_start, 0.0
-        if tau >= r.tf_s:
-            return rest[n]
-        x = r.solution.state(tau)
-        return float(x[0]), float(x[1])
-
-    knee = kinematics.stance_knee_angle(params=params)
-
-    def predict(t: float) -> dict:
-        k = int(t // t_step)
-        tau = t - k * t_step
-        stance, swing = tripods(k)
-        out = {}
-        push = tau - w["thigh_push"][0]
-        stance_knee = (knee, 0.0) if results[4].push != "thigh+knee" or push <= 0.0 else \
-            tuple(float(v) for v in results[4].knee_state(push))
-        stance_thigh = state(4, push)
-        for leg in stance:
-            out[f"{leg}_thigh"] = stance_thigh
-            out[f"{leg}_shank"] = stance_knee
-        lower = w["shank_lower"][0]
-        shank = state(1, tau) if tau < lower else state(3, tau - lower)
-        swing_thigh = state(2, tau - w["thigh_swing"][0])
-        for leg in swing:
-            out[f"{leg}_thigh"] = swing_thigh
-            out[f"{leg}_shank"] = shank
-        return out
-
-    return predict
+    return GaitPrediction(results=results, step_s=layout.step_s, windows=layout.windows,
+                          knee=kinematics.stance_knee_angle(params=params), rest=rest)

@@ -61,6 +61,17 @@ class _Frames:
         return {key: rows[:, a:b].reshape(n, *shape).copy() for key, (a, b, shape) in self.parts.items()}
 
 
+#: How a frame's prediction is kept: none, its values, or its time (evaluated with its block).
+_NONE, _GIVEN, _LATER = 0.0, 1.0, 2.0
+
+
+def _check_names(prediction, lay: _Layout) -> None:
+    """A prediction must name the joints of the first frame's, in the twin's order."""
+    if [n for n in lay.joints if n in prediction] != lay.predicted:
+        raise RecordError("/phr/prediction: names must stay the same for the whole file",
+                          value=sorted(prediction), allowed=lay.predicted)
+
+
 class TwinRecorder:
     """Writes each replay frame of a :class:`phr_sim.twin.Twin` to any of ``logs``.
 
@@ -72,7 +83,10 @@ class TwinRecorder:
     frames so far are turned into records at once (joint and chamber arrays indexed, the relative
     body poses, the events) and go to the logs, a block of rows per topic. The logs empty the
     recorder before they flush or close (their ``sources``), so a file is complete when it is
-    closed; a process killed without closing loses the last block as well.
+    closed; a process killed without closing loses the last block as well. A frame's prediction
+    that can wait (a :class:`phr_sim.twin.loop.Prediction` whose predictor has ``many``, as the
+    gait's has) is not read: its time is kept and the block's predictions are evaluated at once
+    (the same values to round-off, some 1e-15 rad).
 
     Events: ``stages`` are ``(label, start_s, end_s)`` windows on the replay's own time axis
     (e.g. :func:`phr_sim.gait.layout.action_windows`); each start and end is logged at its own
@@ -116,6 +130,7 @@ class TwinRecorder:
             widths["trunk"] = (13,)
         self._frames = _Frames(widths)
         self._prediction_keys = set(prediction)
+        self._many = None
         self._scene_t = t
 
     def frame(self, t, twin, pneumatics, prediction) -> None:
@@ -128,14 +143,22 @@ class TwinRecorder:
         if self._layout is None:
             self._start(t, twin, pneumatics, prediction)
         lay, d = self._layout, twin.data
-        if prediction and prediction.keys() != self._prediction_keys:  # the same names as the last frame's pass
-            if [n for n in lay.joints if n in prediction] != lay.predicted:
-                raise RecordError("/phr/prediction: names must stay the same for the whole file",
-                                  value=sorted(prediction), allowed=lay.predicted)
-            self._prediction_keys = set(prediction)
-        parts = [(t, t_local, 1.0 if prediction else 0.0), d.qpos, d.qvel, d.qfrc_constraint, d.actuator_force,
+        many = getattr(prediction, "many", None)
+        if many is not None:  # evaluated with the block, at once (_LATER)
+            if self._many is not None and many != self._many:
+                self.flush()  # a block's predictions come from one predictor
+            self._many = many
+            predicted, values = _LATER, np.zeros(2 * len(lay.predicted))
+        elif prediction:
+            if prediction.keys() != self._prediction_keys:  # the same names as the last frame's pass
+                _check_names(prediction, lay)
+                self._prediction_keys = set(prediction)
+            predicted, values = _GIVEN, [v for n in lay.predicted for v in prediction[n]]
+        else:
+            predicted, values = _NONE, np.zeros(2 * len(lay.predicted))
+        parts = [(t, t_local, predicted), d.qpos, d.qvel, d.qfrc_constraint, d.actuator_force,
                  pneumatics.gauge(), pneumatics.drawn_kg(), pneumatics.commands, d.xpos.reshape(-1), d.xquat.reshape(-1),
-                 [v for n in lay.predicted for v in prediction[n]] if prediction else np.zeros(2 * len(lay.predicted))]
+                 values]
         if lay.root_qpos is None:  # a fixed rig: the trunk's pose from the model
             parts += [*twin.trunk_pose(), *twin.trunk_velocity()]
         self._frames.append(parts)
@@ -169,7 +192,12 @@ class TwinRecorder:
             r, v = lay.root_qpos, lay.root_qvel
             tpos, tquat, linvel, angvel = qpos[:, r:r + 3], qpos[:, r + 3:r + 7], qvel[:, v:v + 3], qvel[:, v + 3:v + 6]
         ext = qpos[:, lay.stroke_qpos] + lay.length_min_m
-        predicted = f["predicted"].astype(bool)
+        later = f["predicted"] == _LATER
+        if later.any():
+            prediction = self._many(f["t_local"][later])
+            _check_names(prediction, lay)
+            f["prediction"][later] = np.stack([prediction[n] for n in lay.predicted], axis=1)
+        predicted = f["predicted"] != _NONE
         local_pos, local_quat = body_local_poses(lay.model, f["xpos"], f["xquat"])  # once for every log
         for log in self.logs:
             log.joints(t, lay.joints, qpos[:, lay.hinge_qpos], qvel[:, lay.hinge_qvel], f["qfrc"][:, lay.hinge_qvel])

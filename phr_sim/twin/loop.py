@@ -8,7 +8,7 @@ stop`` (``stop``). Stage replays, walks and recorders all plug into :func:`run`.
 from __future__ import annotations
 
 import math
-from typing import Callable, Protocol
+from typing import Callable, Iterator, Mapping, Protocol
 
 from phr_sim.errors import ParameterError, UnstableSimulation
 from phr_sim.gait.layout import FRAME_S
@@ -22,9 +22,37 @@ class Recorder(Protocol):
 
     :func:`run` hands it the twin after ``mj_forward`` (its forces and contacts of that instant may
     be read from ``twin.data`` directly), unless the recorder has an attribute ``positions_only``
-    that is true: it then reads positions through the twin's readings alone (:func:`needs_forward`)."""
+    that is true: it then reads positions through the twin's readings alone (:func:`needs_forward`).
+    ``prediction`` maps each predicted joint to its (angle, rate): a :class:`Prediction`, or ``{}``."""
 
-    def frame(self, t: float, twin: Twin, pneumatics: Pneumatics, prediction: dict[str, tuple[float, float]]) -> None: ...
+    def frame(self, t: float, twin: Twin, pneumatics: Pneumatics, prediction: Mapping[str, tuple[float, float]]) -> None: ...
+
+
+class Prediction(Mapping):
+    """The prediction at frame time ``t``, ``predict(t)``, evaluated when it is first read.
+
+    :attr:`many` is the predictor's vectorised form where it has one (``predict.many``: times (m,)
+    -> ``{joint: (m, 2)}``, e.g. :class:`phr_sim.gait.layout.GaitPrediction`), else None: a
+    recorder that keeps its frames (:class:`phr_sim.records.recorder.TwinRecorder`) evaluates
+    the prediction of a block of them at once instead of reading each frame's."""
+
+    def __init__(self, predict: Callable[[float], dict], t: float):
+        self.predict, self.t, self._value = predict, t, None
+        self.many = getattr(predict, "many", None)
+
+    def _evaluated(self) -> dict:
+        if self._value is None:
+            self._value = self.predict(self.t)
+        return self._value
+
+    def __getitem__(self, joint: str) -> tuple[float, float]:
+        return self._evaluated()[joint]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._evaluated())
+
+    def __len__(self) -> int:
+        return len(self._evaluated())
 
 
 def needs_forward(recorder: Recorder) -> bool:
@@ -78,7 +106,7 @@ def run(twin: Twin, pn: Pneumatics, program: Program, duration: float, on_step: 
             if recorder is not None:
                 if forward:
                     twin.forward()
-                recorder.frame(t, twin, pn, predict(t) if predict else {})
+                recorder.frame(t, twin, pn, Prediction(predict, t) if predict else {})
             if stop is not None and stop():
                 break
 

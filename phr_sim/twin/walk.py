@@ -134,7 +134,8 @@ def gait_replay(results: dict[int, stages.StageResult], steps: int = 4, *, param
     :func:`delivered` makes it: with the regulators' and valves' errors of ``params``.
     ``progress(t, duration)`` is called every frame with the simulated time and the walk's full
     length (s), e.g. for a progress bar. ``predict=False`` hands the recorder an empty prediction,
-    for one that does not read it (the optimiser's prediction costs a sixth of a walk's time).
+    for one that does not read it (a :class:`phr_sim.twin.loop.Prediction` costs only when read,
+    and a ``TwinRecorder`` evaluates a block of frames' predictions at once).
     """
     plan = params if plan is None else plan
     if not (isinstance(steps, int) and 1 <= steps <= 10_000):

@@ -44,3 +44,34 @@ def test_layout_lands_the_swinging_tripod_as_the_push_ends(paper_stages):
     assert lower[1] == pytest.approx(push[1]) and lay.step_s == pytest.approx(push[1])
     program = gait_layout.gait_program(lay, 1)
     assert program.level("rf_shank_cap", lower[0] + 1e-6) > 0.0 and program.level("rf_shank_cap", swing[1] + 1e-6) == 0.0
+
+
+@pytest.mark.parametrize("push", ["thigh", "thigh+knee"])
+def test_prediction_of_many_times_is_each_time_s(paper_stages, push):
+    """``GaitPrediction.many`` (a recorder's block of frames at once) gives what a call per time
+    gives, to round-off (a batch's interpolation sums in another order), over three steps, both
+    tripods pushing in turn; inside a window a joint follows its stage's trajectory."""
+    from dataclasses import replace
+
+    from phr_sim.optimal import stages
+
+    p, results = P, paper_stages
+    if push == "thigh+knee":
+        p = replace(P, gait=replace(P.gait, push=push))
+        results = {**paper_stages, 4: stages.optimise_push(params=p)}
+    lay = gait_layout.gait_layout(results, params=p)
+    predict = gait_layout.gait_prediction(results, lay, params=p)
+    t = np.arange(1, round(3 * lay.step_s / gait_layout.FRAME_S) + 1) * gait_layout.FRAME_S
+    many = predict.many(t)
+    for k, tk in enumerate(t):
+        one = predict(tk)
+        assert one.keys() == many.keys() and len(one) == 12
+        for joint, state in one.items():
+            assert many[joint][k] == pytest.approx(state, rel=1e-14, abs=1e-14)
+    push0, lift = lay.windows["thigh_push"][0], lay.windows["shank_lift"]
+    inside = (t > push0) & (t < push0 + results[4].tf_s)  # step 0: lf (tripod A) pushes
+    assert inside.any()
+    np.testing.assert_allclose(many["lf_thigh"][inside], results[4].solution.state(t[inside] - push0)[:2].T, rtol=1e-14, atol=1e-14)
+    lifting = (t > lift[0]) & (t < results[1].tf_s)  # rf (tripod B) lifts
+    np.testing.assert_allclose(many["rf_shank"][lifting], results[1].solution.state(t[lifting])[:2].T, rtol=1e-14, atol=1e-14)
+    assert np.ptp(many["rf_thigh"][:, 0]) > 0.1  # it swings

@@ -837,3 +837,39 @@ def test_recorder_refuses_a_prediction_of_other_joints(tmp_path):
         recorder.frame(0.01, twin, pn, {"lf_thigh": (0.0, 0.0)})
         with pytest.raises(RecordError, match="names must stay the same"):
             recorder.frame(0.02, twin, pn, {"lf_shank": (0.0, 0.0)})
+
+
+def test_recorder_evaluates_a_block_s_prediction_at_once(tmp_path, paper_stages):
+    """A frame's :class:`phr_sim.twin.loop.Prediction` of a predictor with a vectorised form is
+    not read: the recorder evaluates its block's times at once (``many``) and writes those values;
+    a plain dict is written as given; a predictor without ``many`` is read frame by frame."""
+    from phr_sim.gait import layout as gait_layout
+    from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin.chambers import Pneumatics
+    from phr_sim.twin.loop import Prediction
+    from phr_sim.twin.twin import Twin
+
+    predict = gait_layout.gait_prediction(paper_stages, gait_layout.gait_layout(paper_stages))
+    twin = Twin(rig="single_leg", lag=False, legs=("lf",))
+    pn = Pneumatics(twin)
+    t = np.arange(1, 31) * 0.01
+    read = []
+
+    def scalar(at):
+        read.append(at)
+        return predict(at)
+
+    for name, wrap in (("many", lambda at: Prediction(predict, at)), ("dict", predict), ("scalar", lambda at: Prediction(scalar, at))):
+        with McapLog(tmp_path / f"{name}.mcap") as log:
+            recorder = TwinRecorder(log, block_s=0.1)
+            twin.forward()
+            for at in t:
+                recorder.frame(float(at), twin, pn, wrap(float(at)))
+        got = read_mcap(tmp_path / f"{name}.mcap")["/phr/prediction"]
+        assert got["name"] == ["lf_thigh", "lf_shank"] and got["t"] == pytest.approx(t)
+        want = predict.many(t) if name == "many" else {j: np.array([predict(float(at))[j] for at in t]) for j in ("lf_thigh", "lf_shank")}
+        tol = 1e-14 if name == "many" else 0.0  # a block's batch rounds as it sums (GaitPrediction.many)
+        for k, joint in enumerate(got["name"]):
+            np.testing.assert_allclose(got["position"][:, k], want[joint][:, 0], rtol=tol, atol=tol)
+            np.testing.assert_allclose(got["velocity"][:, k], want[joint][:, 1], rtol=tol, atol=tol)
+    assert read == [float(at) for at in t]
