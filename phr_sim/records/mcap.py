@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import operator
 import os
 from collections import defaultdict
 from pathlib import Path
@@ -252,7 +253,7 @@ class McapLog:
     def _write_pending(self) -> int:
         """The queued messages to the file in time order; the time of the last (ns), 0 if none."""
         pending, self._pending = self._pending, []
-        pending.sort(key=lambda m: (m[0], m[1]))  # stable: one topic's messages at one instant keep their order
+        pending.sort(key=operator.itemgetter(0, 1))  # stable: one topic's messages at one instant keep their order
         channels = self._channels
         for ns, order, data in pending:
             channels[order].log(data, ns, None)
@@ -291,17 +292,16 @@ class McapLog:
     def cylinders(self, t, names: Sequence[str], length, velocity, force,
                   command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803 - unit in the name
         """Chambers on ``/phr/cylinders``, one entry per chamber (SI; pressures in Pa), as orjson
-        writes ``{"name": [...], "length": [...], ...}``: each field's rows are serialised at once."""
+        writes ``{"name": [...], "length": [...], ...}`` (a row of each field's array, non-finite
+        values as ``null``)."""
         topic = TOPICS["cylinders"]
         ns = checked_times_ns(self, topic, t)
-        names = self._check_names(topic, names)
+        names = list(self._check_names(topic, names))
         n = len(ns)
-        columns = [_json_rows(rows_of(v, n, len(names), f"{topic} {key}"))
+        columns = [np.ascontiguousarray(rows_of(v, n, len(names), f"{topic} {key}"))  # orjson: C order
                    for key, v in zip(CYLINDER_FIELDS, (length, velocity, force, command_Pa, pressure_Pa, gas_kg))]
-        head = orjson.dumps({"name": names})[:-1]
-        keys = [b',"' + key.encode() + b'":[' for key in CYLINDER_FIELDS]
-        self._add(topic, ns, [head + b"".join(key + rows[k] + b"]" for key, rows in zip(keys, columns)) + b"}"
-                              for k in range(n)])
+        self._add(topic, ns, [orjson.dumps({"name": names, **dict(zip(CYLINDER_FIELDS, rows))}, option=orjson.OPT_SERIALIZE_NUMPY)
+                              for rows in zip(*columns)])
 
     def trunk(self, t, position, quat_wxyz, linvel, angvel) -> None:
         """Trunk pose in ``world`` and twist on ``/phr/trunk``; ``linvel`` and ``angvel`` are given
@@ -416,13 +416,6 @@ def _event_message(kind: str, name: str, value) -> str:
     if kind == "valve":
         return f"{name} {float(value)!r} Pa"
     raise RecordError("an event is a stage edge or a valve command", value=kind, allowed="stage, valve")
-
-
-def _json_rows(a: np.ndarray) -> list[bytes]:
-    """Each row of ``a`` (n, k) as orjson writes a 1-D array, without its brackets (NaN and
-    infinities as ``null``)."""
-    text = orjson.dumps(np.ascontiguousarray(a), option=orjson.OPT_SERIALIZE_NUMPY)
-    return text[2:-2].split(b"],[") if len(a) else []
 
 
 # --------------------------------------------------------------------------------------------
