@@ -10,6 +10,7 @@ types and descriptors are Rerun's own (``Archetype.descriptor_x()``, the compone
 
 from __future__ import annotations
 
+import functools
 from typing import Iterable, NamedTuple
 
 import numpy as np
@@ -40,10 +41,18 @@ def instances(descriptor, values: np.ndarray) -> pa.Array:
     (that of its batch type ``rr.components.XBatch``, which enumerations have too): a fixed-size
     list for vectors, quaternions and triangles, else flat; colours are packed ``0xRRGGBBAA``
     already, enumerations given by their number."""
-    kind = getattr(rr.components, descriptor.component_type.rsplit(".", 1)[1] + "Batch")._ARROW_DATATYPE
-    inner = kind.value_type if pa.types.is_fixed_size_list(kind) else kind
-    flat = pa.array(np.ascontiguousarray(values, dtype=inner.to_pandas_dtype()).reshape(-1), type=inner)
+    kind, inner, dtype = _arrow_type(descriptor.component_type)
+    flat = pa.array(np.ascontiguousarray(values, dtype=dtype).reshape(-1), type=inner)
     return pa.FixedSizeListArray.from_arrays(flat, type=kind) if inner is not kind else flat
+
+
+@functools.cache
+def _arrow_type(component_type: str) -> tuple[pa.DataType, pa.DataType, np.dtype]:
+    """The Arrow type of a component (``rerun.components.Translation3D``), the type of its values
+    (the same, or the fixed-size list's items) and their numpy dtype: looked up once per type."""
+    kind = getattr(rr.components, component_type.rsplit(".", 1)[1] + "Batch")._ARROW_DATATYPE
+    inner = kind.value_type if pa.types.is_fixed_size_list(kind) else kind
+    return kind, inner, np.dtype(inner.to_pandas_dtype())
 
 
 def rows(entity: str, descriptor, values) -> Column:
