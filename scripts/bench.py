@@ -90,6 +90,14 @@ class _Discard:
         return lambda *args: None
 
 
+class _Forward:
+    """A recorder that reads nothing but is handed the twin after ``mj_forward``, as a
+    ``TwinRecorder`` is: what that forward costs alone."""
+
+    def frame(self, t, twin, pneumatics, prediction) -> None:
+        pass
+
+
 def _load() -> str:
     """The 1-minute load average, for the line of a timing (the machine is shared)."""
     import os
@@ -140,7 +148,7 @@ def bench_records(steps: tuple[int, ...] = (10, 100), repeat: int = 3) -> None:
     (``cruise.walk``, as ``phr walk --mcap`` runs it: ``run_log`` and a ``TwinRecorder`` with the
     gait's action windows) bare, with MCAP + Rerun at 100 Hz, with each alone, and with the
     recorder writing to a log that keeps nothing (the ``mj_forward`` and the prediction a recorder
-    brings); and the fixed part, what files with no frame cost (opened, the scene written, closed),
+    brings), and with a recorder that only makes the loop run ``mj_forward``; and the fixed part, what files with no frame cost (opened, the scene written, closed),
     against the rest per frame. CPU time, fewest of ``repeat`` rounds run in turn
     (:func:`timed_together`); the stages are optimised and the chamber kernel compiled untimed."""
     import tempfile
@@ -185,6 +193,7 @@ def bench_records(steps: tuple[int, ...] = (10, 100), repeat: int = 3) -> None:
                     "bare": lambda n=n: cruise.walk(results, n, params=p), "both": lambda: walked(True, True),
                     "mcap": lambda: walked(True, False), "rrd": lambda: walked(False, True),
                     "recorder": lambda n=n, windows=windows: cruise.walk(results, n, params=p, recorder=TwinRecorder(_Discard(), stages=windows)),
+                    "forward": lambda n=n: cruise.walk(results, n, params=p, recorder=_Forward()),
                 }, repeat=repeat)
                 fixed = timed_together({"both": lambda: empty(True, True), "mcap": lambda: empty(True, False),
                                         "rrd": lambda: empty(False, True)})
@@ -202,7 +211,7 @@ def bench_records(steps: tuple[int, ...] = (10, 100), repeat: int = 3) -> None:
                       f"recorder and prediction with no log {share('recorder')}")
                 print(f"  {'':19s} fixed (files with no frame) + per frame: both {part('both')}, MCAP {part('mcap')}, "
                       f"Rerun {part('rrd')}, recorder with no log {(t['recorder'] - bare) / frames * 1e6:.0f} us/frame "
-                      f"({_load()})")
+                      f"(of which mj_forward {(t['forward'] - bare) / frames * 1e6:.0f}) ({_load()})")
 
 
 def bench_mcap() -> None:
