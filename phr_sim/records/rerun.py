@@ -131,7 +131,7 @@ class RerunLog:
     """
 
     def __init__(self, path: str | os.PathLike, model=None, *, application_id: str = "phr_sim",
-                 recording_id: str | None = None, flush_every_s: float = 5.0, blueprint: bool = True):
+                 recording_id: str | None = None, flush_every_s: float = 10.0, blueprint: bool = True):
         self.path = check_writable(path)
         self.closed = False
         self._flush_every_ns = max(1, time_ns(flush_every_s))
