@@ -80,8 +80,8 @@ class RepeatedLayout:
 
     def _template(self, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The message with zero doubles and a timestamp of ``size`` bytes (its length is what
-        shapes the message), the index of every double's bytes, (entries, width, 8), and of every
-        copy of the timestamp's bytes, (copies, size)."""
+        shapes the message), where each double's 8 bytes start, (entries * width,), and the index
+        of every copy of the timestamp's bytes, (copies, size)."""
         doubles, starts = self._doubles()
         stamp_head = b"" if self.stamp is None else tag(self.stamp, _LEN) + varint(size)
         out = bytearray(stamp_head)
@@ -99,9 +99,8 @@ class RepeatedLayout:
             out += head
             index.append([len(out) + s for s in starts])
             out += doubles
-        offsets = np.asarray(index, dtype=np.int64)[..., None] + np.arange(8)
         stamp_offsets = np.asarray(stamps, dtype=np.int64)[:, None] + np.arange(size)
-        return np.frombuffer(bytes(out), dtype=np.uint8), offsets, stamp_offsets
+        return np.frombuffer(bytes(out), dtype=np.uint8), np.asarray(index, dtype=np.int64).reshape(-1), stamp_offsets
 
     def encode(self, ns: int, values: np.ndarray) -> bytes:
         """The message at time ``ns`` with ``values`` (entries, width) as its doubles."""
@@ -112,17 +111,21 @@ class RepeatedLayout:
         its doubles: the frames whose timestamps take as many bytes share a template, filled for
         all of them at once."""
         sizes, stamps = timestamps(ns)
-        doubles = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(len(sizes), -1)
+        doubles = np.asarray(values, dtype=float).reshape(len(sizes), -1)
         out: list[bytes] = [b""] * len(sizes)
         for size in np.unique(sizes).tolist():
             if size not in self._templates:
                 self._templates[size] = self._template(size)
-            template, offsets, stamp_offsets = self._templates[size]
+            template, starts, stamp_offsets = self._templates[size]
             rows = np.flatnonzero(sizes == size)
             block = np.tile(template, (len(rows), 1))
-            block[:, offsets.reshape(-1)] = doubles[rows]
+            width = block.shape[1]
+            # every byte offset of a row seen as the start of a little-endian double (unaligned,
+            # overlapping): one index per double puts its 8 bytes in place, its bits unchanged
+            at = np.ndarray((len(rows), width - 7), dtype="<f8", buffer=block, strides=(width, 1))
+            at[:, starts] = doubles[rows]
             block[:, stamp_offsets.reshape(-1)] = np.tile(stamps[rows, :size], (1, stamp_offsets.shape[0]))
-            data, width = block.tobytes(), block.shape[1]
+            data = block.tobytes()
             for i, k in enumerate(rows.tolist()):
                 out[k] = data[i * width:(i + 1) * width]
         return out
