@@ -81,3 +81,12 @@ def test_varints_and_timestamps_at_once_are_the_scalar_ones():
     layout = wire.RepeatedLayout(entries=2, heads=(wire.string(1, "a"), wire.string(1, "b")), groups=(wire.Group((2, 3)),), stamp=1)
     values = np.random.default_rng(3).normal(size=(len(STAMPS), 2, 2))
     assert layout.encode_many(STAMPS, values) == [layout.encode(ns, v) for ns, v in zip(STAMPS, values)]
+
+
+def test_doubles_keep_their_bits():
+    """A double goes into the message as its 8 bytes: a NaN's payload and the sign of -0.0 kept."""
+    layout = wire.RepeatedLayout(entries=2, heads=(wire.string(1, "a"),), groups=(wire.Group((2,)),), stamp=1)
+    bits = np.array([0x7FF8000000000123, 0x8000000000000000, 0x3FF0000000000001], dtype=np.uint64)
+    values = bits.view(np.float64).reshape(3, 1, 1)
+    for message, word in zip(layout.encode_many([0, 1, 2], values), bits.tolist()):
+        assert message.endswith(word.to_bytes(8, "little"))
