@@ -57,11 +57,10 @@ def predicted_gas_per_step(results, layout: GaitLayout, *, params: Params = DEFA
 
     t_end = total * layout.step_s
     grid = np.linspace(0.0, t_end, int(np.ceil(t_end / GRID_S)) + 1)
-    states = [predict(float(t)) for t in grid]
+    states = predict.many(grid)
     l, dl = np.empty((len(names), grid.size)), np.empty((len(names), grid.size))
     for i, j in enumerate(joints):
-        theta = np.array([st[j][0] for st in states])
-        omega = np.array([st[j][1] for st in states])
+        theta, omega = states[j][:, 0], states[j][:, 1]
         kind = j.split("_")[1]
         l[i] = kinematics.cylinder_length(kind, theta, params=params)
         dl[i] = kinematics.length_gradient(kind, theta, params=params) * omega

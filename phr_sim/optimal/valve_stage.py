@@ -144,11 +144,10 @@ class ValveStageResult:
                 out[:, sel] = ph.state(np.clip(t[sel], ph.t0, ph.tf))
         return out
 
-    def joint_state(self, t: float) -> tuple[float, float]:
-        """The driven joint's predicted ``(theta, omega)`` (rad, rad/s) at ``t``: on the stop, at
-        rest, from the stroke's end on."""
-        x = self.state(t)[:, 0]
-        return float(x[0]), float(x[1])
+    def joint_states(self, t) -> np.ndarray:
+        """The driven joint's predicted ``(theta, omega)`` (rad, rad/s) at the times ``t``, one row
+        each: on the stop, at rest, from the stroke's end on."""
+        return self.state(t)[:2].T
 
     def arrival_speed(self) -> float:
         """The rod's speed at the stop (m/s)."""

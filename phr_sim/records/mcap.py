@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import operator
 import os
 from collections import defaultdict
 from pathlib import Path
@@ -253,7 +254,7 @@ class McapLog:
     def _write_pending(self) -> int:
         """The queued messages to the file in time order; the time of the last (ns), 0 if none."""
         pending, self._pending = self._pending, []
-        pending.sort(key=lambda m: (m[0], m[1]))  # stable: one topic's messages at one instant keep their order
+        pending.sort(key=operator.itemgetter(0, 1))  # stable: one topic's messages at one instant keep their order
         channels = self._channels
         for ns, order, data in pending:
             channels[order].log(data, ns, None)
@@ -292,17 +293,16 @@ class McapLog:
     def cylinders(self, t, names: Sequence[str], length, velocity, force,
                   command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803 - unit in the name
         """Chambers on ``/phr/cylinders``, one entry per chamber (SI; pressures in Pa), as orjson
-        writes ``{"name": [...], "length": [...], ...}``: each field's rows are serialised at once."""
+        writes ``{"name": [...], "length": [...], ...}`` (a row of each field's array, non-finite
+        values as ``null``)."""
         topic = TOPICS["cylinders"]
         ns = checked_times_ns(self, topic, t)
-        names = self._check_names(topic, names)
+        names = list(self._check_names(topic, names))
         n = len(ns)
-        columns = [_json_rows(rows_of(v, n, len(names), f"{topic} {key}"))
+        columns = [np.ascontiguousarray(rows_of(v, n, len(names), f"{topic} {key}"))  # orjson: C order
                    for key, v in zip(CYLINDER_FIELDS, (length, velocity, force, command_Pa, pressure_Pa, gas_kg))]
-        head = orjson.dumps({"name": names})[:-1]
-        keys = [b',"' + key.encode() + b'":[' for key in CYLINDER_FIELDS]
-        self._add(topic, ns, [head + b"".join(key + rows[k] + b"]" for key, rows in zip(keys, columns)) + b"}"
-                              for k in range(n)])
+        self._add(topic, ns, [orjson.dumps({"name": names, **dict(zip(CYLINDER_FIELDS, rows))}, option=orjson.OPT_SERIALIZE_NUMPY)
+                              for rows in zip(*columns)])
 
     def trunk(self, t, position, quat_wxyz, linvel, angvel) -> None:
         """Trunk pose in ``world`` and twist on ``/phr/trunk``; ``linvel`` and ``angvel`` are given
@@ -355,26 +355,32 @@ class McapLog:
         ns = checked_times_ns(self, topic, t)
         self._add(topic, ns, [scene_from_model(model, t, groups).encode()])
 
-    def _event(self, t: float, name: str, message: str) -> None:
+    def events(self, rows: Iterable[tuple[float, str, str, Any]]) -> None:
+        """Stage edges and valve commands on ``/phr/events``, in the order given (times must not
+        decrease): each row ``(t, "stage", label, edge)`` or ``(t, "valve", chamber, level_Pa)``,
+        written as :meth:`stage` and :meth:`valve` write one; a block of events queued at once."""
         topic = TOPICS["events"]
         if self.closed:
             raise RecordError(f"{self.path} is closed; cannot log {topic}")
-        ns = time_ns(t)
         last = self._last_ns.get(topic, 0)
-        if ns < last:
-            raise RecordError(f"{topic}: time must not decrease", value=ns / 1e9, allowed=f">= {last / 1e9} s")
-        self._add(topic, np.array([ns]), [Log(timestamp=timestamp(ns), level=LogLevel.Info, name=name, message=message).encode()])
+        ns, payloads = [], []
+        for t, kind, name, value in rows:
+            at = time_ns(t)
+            if at < last:
+                raise RecordError(f"{topic}: time must not decrease", value=at / 1e9, allowed=f">= {last / 1e9} s")
+            payloads.append(Log(timestamp=timestamp(at), level=LogLevel.Info, name=kind,
+                                message=_event_message(kind, name, value)).encode())
+            ns.append(last := at)
+        self._add(topic, np.array(ns, dtype=np.int64), payloads)
 
     def stage(self, t: float, label: str, edge: str) -> None:
         """A stage's ``start`` or ``end`` (``edge``) at ``t`` on ``/phr/events``: message ``"<label> <edge>"``."""
-        if edge not in ("start", "end"):
-            raise RecordError("a stage event is its start or its end", value=edge, allowed="start, end")
-        self._event(t, "stage", f"{label} {edge}")
+        self.events([(t, "stage", label, edge)])
 
     def valve(self, t: float, chamber: str, level_Pa: float) -> None:  # noqa: N803 - unit in the name
         """A valve's new command for ``chamber`` at ``t`` on ``/phr/events``: ``"<chamber> <level> Pa"``
         (gauge, 0 = exhaust; the level as ``repr`` writes it, so it reads back exactly)."""
-        self._event(t, "valve", f"{chamber} {float(level_Pa)!r} Pa")
+        self.events([(t, "valve", chamber, level_Pa)])
 
     # -- end --------------------------------------------------------------------------------
     def flush(self) -> None:
@@ -402,11 +408,15 @@ class McapLog:
                     self._writer.close()
 
 
-def _json_rows(a: np.ndarray) -> list[bytes]:
-    """Each row of ``a`` (n, k) as orjson writes a 1-D array, without its brackets (NaN and
-    infinities as ``null``)."""
-    text = orjson.dumps(np.ascontiguousarray(a), option=orjson.OPT_SERIALIZE_NUMPY)
-    return text[2:-2].split(b"],[") if len(a) else []
+def _event_message(kind: str, name: str, value) -> str:
+    """The message of a ``/phr/events`` row (:meth:`McapLog.events`)."""
+    if kind == "stage":
+        if value not in ("start", "end"):
+            raise RecordError("a stage event is its start or its end", value=value, allowed="start, end")
+        return f"{name} {value}"
+    if kind == "valve":
+        return f"{name} {float(value)!r} Pa"
+    raise RecordError("an event is a stage edge or a valve command", value=kind, allowed="stage, valve")
 
 
 # --------------------------------------------------------------------------------------------

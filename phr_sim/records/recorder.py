@@ -34,26 +34,42 @@ class _Layout:
 
 
 class _Frames:
-    """Rows of saved state, one per frame, in arrays that double as they fill."""
+    """Rows of saved state, one per frame, side by side in one array that doubles as it fills:
+    a frame is one copy, of the parts in the order of ``widths`` (key: shape of its part)."""
 
     def __init__(self, widths: dict[str, tuple[int, ...]], capacity: int = 128):
         self.n = 0
-        self.arrays = {key: np.empty((capacity, *shape)) for key, shape in widths.items()}
+        self.parts, start = {}, 0
+        for key, shape in widths.items():
+            size = int(np.prod(shape, dtype=int))
+            self.parts[key] = (start, start + size, shape)
+            start += size
+        self.rows = np.empty((capacity, start))
 
-    def append(self, **rows) -> None:
-        if self.n == len(self.arrays["t"]):
-            # a new dict at once: an interrupted growth leaves the old arrays whole
-            self.arrays = {key: np.concatenate([a, np.empty_like(a)]) for key, a in self.arrays.items()}
-        k = self.n
-        for key, row in rows.items():
-            self.arrays[key][k] = row
-        self.n = k + 1  # last: a frame cut off half-way is not there
+    def append(self, parts: Sequence) -> None:
+        """One frame: ``parts`` (arrays or sequences of floats, of the sizes of ``widths``, in its order)."""
+        if self.n == len(self.rows):
+            # a new array at once: an interrupted growth leaves the old one whole
+            self.rows = np.concatenate([self.rows, np.empty_like(self.rows)])
+        np.concatenate(parts, out=self.rows[self.n])
+        self.n += 1  # last: a frame cut off half-way is not there
 
     def take(self) -> dict[str, np.ndarray]:
-        """The frames so far (copies), the buffer emptied."""
-        out = {key: a[:self.n].copy() for key, a in self.arrays.items()}
+        """The frames so far (copies), by key in their shapes, the buffer emptied."""
+        rows, n = self.rows[:self.n], self.n
         self.n = 0
-        return out
+        return {key: rows[:, a:b].reshape(n, *shape).copy() for key, (a, b, shape) in self.parts.items()}
+
+
+#: How a frame's prediction is kept: none, its values, or its time (evaluated with its block).
+_NONE, _GIVEN, _LATER = 0.0, 1.0, 2.0
+
+
+def _check_names(prediction, lay: _Layout) -> None:
+    """A prediction must name the joints of the first frame's, in the twin's order."""
+    if [n for n in lay.joints if n in prediction] != lay.predicted:
+        raise RecordError("/phr/prediction: names must stay the same for the whole file",
+                          value=sorted(prediction), allowed=lay.predicted)
 
 
 class TwinRecorder:
@@ -67,7 +83,10 @@ class TwinRecorder:
     frames so far are turned into records at once (joint and chamber arrays indexed, the relative
     body poses, the events) and go to the logs, a block of rows per topic. The logs empty the
     recorder before they flush or close (their ``sources``), so a file is complete when it is
-    closed; a process killed without closing loses the last block as well.
+    closed; a process killed without closing loses the last block as well. A frame's prediction
+    that can wait (a :class:`phr_sim.twin.loop.Prediction` whose predictor has ``many``, as the
+    gait's has) is not read: its time is kept and the block's predictions are evaluated at once
+    (the same values to round-off, some 1e-15 rad).
 
     Events: ``stages`` are ``(label, start_s, end_s)`` windows on the replay's own time axis
     (e.g. :func:`phr_sim.gait.layout.action_windows`); each start and end is logged at its own
@@ -104,13 +123,14 @@ class TwinRecorder:
             length_min_m=twin.params.cylinder.length_min_m, root_qpos=twin.root_qpos, root_qvel=twin.root_qvel,
             predicted=[n for n in joints if n in prediction])
         m = len(self._layout.chambers)
-        widths = {"t": (), "t_local": (), "qpos": (model.nq,), "qvel": (model.nv,), "qfrc": (model.nv,),
+        widths = {"t": (), "t_local": (), "predicted": (), "qpos": (model.nq,), "qvel": (model.nv,), "qfrc": (model.nv,),
                   "force": (model.nu,), "pressure": (m,), "gas": (m,), "command": (m,),
-                  "xpos": (model.nbody, 3), "xquat": (model.nbody, 4),
-                  "prediction": (len(self._layout.predicted), 2), "predicted": ()}
+                  "xpos": (model.nbody, 3), "xquat": (model.nbody, 4), "prediction": (len(self._layout.predicted), 2)}
         if twin.root_qpos is None:
             widths["trunk"] = (13,)
         self._frames = _Frames(widths)
+        self._prediction_keys = set(prediction)
+        self._many = None
         self._scene_t = t
 
     def frame(self, t, twin, pneumatics, prediction) -> None:
@@ -123,18 +143,25 @@ class TwinRecorder:
         if self._layout is None:
             self._start(t, twin, pneumatics, prediction)
         lay, d = self._layout, twin.data
-        if prediction and [n for n in lay.joints if n in prediction] != lay.predicted:
-            raise RecordError("/phr/prediction: names must stay the same for the whole file",
-                              value=sorted(prediction), allowed=lay.predicted)
-        extra = {}
+        many = getattr(prediction, "many", None)
+        if many is not None:  # evaluated with the block, at once (_LATER)
+            if self._many is not None and many != self._many:
+                self.flush()  # a block's predictions come from one predictor
+            self._many = many
+            predicted, values = _LATER, np.zeros(2 * len(lay.predicted))
+        elif prediction:
+            if prediction.keys() != self._prediction_keys:  # the same names as the last frame's pass
+                _check_names(prediction, lay)
+                self._prediction_keys = set(prediction)
+            predicted, values = _GIVEN, [v for n in lay.predicted for v in prediction[n]]
+        else:
+            predicted, values = _NONE, np.zeros(2 * len(lay.predicted))
+        parts = [(t, t_local, predicted), d.qpos, d.qvel, d.qfrc_constraint, d.actuator_force,
+                 pneumatics.gauge(), pneumatics.drawn_kg(), pneumatics.commands, d.xpos.reshape(-1), d.xquat.reshape(-1),
+                 values]
         if lay.root_qpos is None:  # a fixed rig: the trunk's pose from the model
-            pos, quat = twin.trunk_pose()
-            extra["trunk"] = np.concatenate([pos, quat, *twin.trunk_velocity()])
-        self._frames.append(
-            t=t, t_local=t_local, qpos=d.qpos, qvel=d.qvel, qfrc=d.qfrc_constraint, force=d.actuator_force,
-            pressure=pneumatics.gauge(), gas=pneumatics.drawn_kg(), command=pneumatics.commands,
-            xpos=d.xpos, xquat=d.xquat, predicted=bool(prediction),
-            prediction=[prediction[n] for n in lay.predicted] if prediction else 0.0, **extra)
+            parts += [*twin.trunk_pose(), *twin.trunk_velocity()]
+        self._frames.append(parts)
         if t >= self._block_end:
             if np.isfinite(self._block_end):
                 self.flush()
@@ -165,7 +192,12 @@ class TwinRecorder:
             r, v = lay.root_qpos, lay.root_qvel
             tpos, tquat, linvel, angvel = qpos[:, r:r + 3], qpos[:, r + 3:r + 7], qvel[:, v:v + 3], qvel[:, v + 3:v + 6]
         ext = qpos[:, lay.stroke_qpos] + lay.length_min_m
-        predicted = f["predicted"].astype(bool)
+        later = f["predicted"] == _LATER
+        if later.any():
+            prediction = self._many(f["t_local"][later])
+            _check_names(prediction, lay)
+            f["prediction"][later] = np.stack([prediction[n] for n in lay.predicted], axis=1)
+        predicted = f["predicted"] != _NONE
         local_pos, local_quat = body_local_poses(lay.model, f["xpos"], f["xquat"])  # once for every log
         for log in self.logs:
             log.joints(t, lay.joints, qpos[:, lay.hinge_qpos], qvel[:, lay.hinge_qvel], f["qfrc"][:, lay.hinge_qvel])
@@ -183,16 +215,14 @@ class TwinRecorder:
         while self._next_edge < len(self._edges) and self._edges[self._next_edge][0] <= t_local + 1e-12:
             at, label, edge = self._edges[self._next_edge]
             self._next_edge += 1
-            events.append((max(at, 0.0) + self.offset_s, 0, label, edge))
+            events.append((max(at, 0.0) + self.offset_s, "stage", label, edge))
         before = np.zeros_like(commands[0]) if self._commands is None else self._commands
         changed = np.diff(commands, axis=0, prepend=before[None]) != 0
-        for k, j in zip(*np.nonzero(changed)):
-            events.append((float(t[k]), 1, chambers[j], float(commands[k, j])))
+        rows, columns = np.nonzero(changed)
+        events += zip(t[rows].tolist(), ["valve"] * len(rows), [chambers[j] for j in columns.tolist()],
+                      commands[rows, columns].tolist())
         self._commands = commands[-1].copy()
-        events.sort(key=lambda e: (time_ns(e[0]), e[1]))
-        for at, kind, name, value in events:
+        events.sort(key=lambda e: (time_ns(e[0]), e[1] == "valve"))
+        if events:
             for log in self.logs:
-                if kind == 0:
-                    log.stage(at, name, value)
-                else:
-                    log.valve(at, name, value)
+                log.events(events)

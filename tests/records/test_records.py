@@ -320,6 +320,31 @@ def test_stage_and_valve_events_are_foxglove_logs_in_time_order(tmp_path):
                              "step 1: shank_lift end"]
 
 
+def test_a_block_of_events_is_written_as_its_events_one_by_one(tmp_path):
+    """``events`` (the recorder's block of stage edges and valve commands) gives the messages and
+    rows that ``stage`` and ``valve`` give called in turn; a bad row refuses the whole block."""
+    rows = [(0.0, "stage", "step 1: shank_lift", "start"), (0.01, "valve", "lf_shank_cap", 350000.0),
+            (0.01, "valve", "rf_shank_cap", 0.0), (0.1, "stage", "step 1: shank_lift", "end")]
+    for name in ("block", "calls"):
+        with McapLog(tmp_path / f"{name}.mcap") as log, RerunLog(tmp_path / f"{name}.rrd") as rl:
+            for target in (log, rl):
+                if name == "block":
+                    target.events(rows)
+                else:
+                    for t, kind, who, value in rows:
+                        getattr(target, kind)(t, who, value)
+                with pytest.raises(RecordError, match="stage edge or a valve"):
+                    target.events([(0.2, "valve", "lf_shank_cap", 0.0), (0.2, "pump", "p", 1.0)])
+    block, calls = (read_mcap(tmp_path / f"{name}.mcap")["/phr/events"] for name in ("block", "calls"))
+    assert block["t_ns"].tolist() == calls["t_ns"].tolist() == [0, 10_000_000, 10_000_000, 100_000_000]
+    assert block["name"] == calls["name"] and block["message"] == calls["message"]
+    for entity in ("/events/stages", "/events/valves"):
+        block, calls = (_rrd_rows(tmp_path / f"{name}.rrd", entity, "TextLog:text") for name in ("block", "calls"))
+        assert block == calls and len(block) == 2
+    assert [r[0][0] for r in _rrd_rows(tmp_path / "block.rrd", "/events/valves", "TextLog:text")] == \
+        ["lf_shank_cap 0.350 MPa", "rf_shank_cap 0.000 MPa"]
+
+
 def test_foxglove_layout_is_the_sdk_s_and_refers_to_what_the_log_writes():
     """docs/foxglove_layout.json is the layout built from the Foxglove SDK's layout types (the
     current format: ``version``, ``content`` split/tab tree, typed panels), and every plotted path
@@ -812,3 +837,39 @@ def test_recorder_refuses_a_prediction_of_other_joints(tmp_path):
         recorder.frame(0.01, twin, pn, {"lf_thigh": (0.0, 0.0)})
         with pytest.raises(RecordError, match="names must stay the same"):
             recorder.frame(0.02, twin, pn, {"lf_shank": (0.0, 0.0)})
+
+
+def test_recorder_evaluates_a_block_s_prediction_at_once(tmp_path, paper_stages):
+    """A frame's :class:`phr_sim.twin.loop.Prediction` of a predictor with a vectorised form is
+    not read: the recorder evaluates its block's times at once (``many``) and writes those values;
+    a plain dict is written as given; a predictor without ``many`` is read frame by frame."""
+    from phr_sim.gait import layout as gait_layout
+    from phr_sim.records.recorder import TwinRecorder
+    from phr_sim.twin.chambers import Pneumatics
+    from phr_sim.twin.loop import Prediction
+    from phr_sim.twin.twin import Twin
+
+    predict = gait_layout.gait_prediction(paper_stages, gait_layout.gait_layout(paper_stages))
+    twin = Twin(rig="single_leg", lag=False, legs=("lf",))
+    pn = Pneumatics(twin)
+    t = np.arange(1, 31) * 0.01
+    read = []
+
+    def scalar(at):
+        read.append(at)
+        return predict(at)
+
+    for name, wrap in (("many", lambda at: Prediction(predict, at)), ("dict", predict), ("scalar", lambda at: Prediction(scalar, at))):
+        with McapLog(tmp_path / f"{name}.mcap") as log:
+            recorder = TwinRecorder(log, block_s=0.1)
+            twin.forward()
+            for at in t:
+                recorder.frame(float(at), twin, pn, wrap(float(at)))
+        got = read_mcap(tmp_path / f"{name}.mcap")["/phr/prediction"]
+        assert got["name"] == ["lf_thigh", "lf_shank"] and got["t"] == pytest.approx(t)
+        want = predict.many(t) if name == "many" else {j: np.array([predict(float(at))[j] for at in t]) for j in ("lf_thigh", "lf_shank")}
+        tol = 1e-14 if name == "many" else 0.0  # a block's batch rounds as it sums (GaitPrediction.many)
+        for k, joint in enumerate(got["name"]):
+            np.testing.assert_allclose(got["position"][:, k], want[joint][:, 0], rtol=tol, atol=tol)
+            np.testing.assert_allclose(got["velocity"][:, k], want[joint][:, 1], rtol=tol, atol=tol)
+    assert read == [float(at) for at in t]
