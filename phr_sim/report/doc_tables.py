@@ -430,7 +430,7 @@ RENDER: dict[tuple[str, str], Callable[[dict], str]] = {
 }
 
 
-def valve_inputs(params) -> dict:
+def valve_inputs(*, params) -> dict:
     """A robot's valve-true gait as ``phr run`` and ``phr walk`` give it: each stage with its replay
     on its rig, and a 10-step walk with the gas its program is predicted to draw."""
     from phr_sim.analysis import acceptance, cruise
@@ -472,7 +472,7 @@ def cheap_inputs(paper_stages: dict, design_stages: dict) -> dict:
                   "closed-gait design": check_mod.check(params=design).as_dict()},
         "design_run": {"stages": [{**r.as_dict(), "replay": acceptance.stage_metrics(replays[n])}
                                   for n, r in design_stages.items()], "gait": gait.metrics()},
-        "valve": {"paper's robot": valve_inputs(paper), "closed-gait design": valve_inputs(design)},
+        "valve": {"paper's robot": valve_inputs(params=paper), "closed-gait design": valve_inputs(params=design)},
     }
 
 
