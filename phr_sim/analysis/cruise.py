@@ -80,11 +80,13 @@ class _Frames:
 
     def is_empty(self) -> bool:
         """Has the bottle reached every floor, and has the step it happened in ended (the walk can
-        stop: the gas and the distance then cover whole steps)?"""
+        stop: the gas and the distance then cover whole steps, to the frame after the step's end
+        where a step is not a whole number of frames)?"""
         if not self.floors_kg or len(self.empty) < len(self.floors_kg):
             return False
-        k = self.t[-1] / self.step_s
-        return abs(k - round(k)) < 1e-6
+        t_empty = max(t for t, _ in self.empty.values())
+        end = math.ceil(t_empty / self.step_s - 1e-6) * self.step_s
+        return self.t[-1] >= end - 1e-6 * self.step_s
 
     def _debit(self, drawn: np.ndarray) -> None:
         prev = np.zeros_like(drawn) if self._last is None else self._last

@@ -116,3 +116,19 @@ def test_walk_until_the_bottle_is_empty_meets_the_extrapolated_range(results):
     assert iso["distance_m"] == pytest.approx(r.range_m, rel=0.05)
     assert adiabatic["distance_m"] == pytest.approx(r.range_adiabatic_m, rel=0.05)
     assert r.bottle["loss_kg"] >= r.bottle["usable_isothermal_kg"] and r.balance_rel_error <= 1e-9
+
+
+@pytest.mark.slow
+def test_a_valve_true_walk_stops_when_the_bottle_is_empty():
+    """The valve-true gait's step is not a whole number of 10 ms frames (its actions end where
+    the optimiser put them): the walk still stops at the end of the step the bottle ran out in."""
+    from phr_sim.gait import layout
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+
+    small = factories.robot(design="closed_gait", bottle_volume_m3=0.5e-3)
+    gait = optimise_valve_gait(params=small)
+    lay = layout.valve_gait_layout(gait, params=small)
+    assert abs(lay.step_s / 0.01 - round(lay.step_s / 0.01)) > 1e-6  # the case in point
+    r = cruise.walk(gait.stages, 100, params=small, until_empty=True, layout=lay)
+    iso = r.bottle_empty["isothermal"]
+    assert iso is not None and r.steps == math.ceil(iso["steps"]) < 100
