@@ -1,8 +1,10 @@
-"""The main job, ``phr run``: optimise the four stages, shape them through the valve, replay each
-stage and N steps of gait in MuJoCo, record the gait to MCAP and Rerun, and write a report.
+"""The main job, ``phr run``: optimise the gait's valve program (``formulation="valve"``; or the
+four stages of the paper's formulation, shaped through the valve), replay each stage and N steps of
+gait in MuJoCo, record the gait to MCAP and Rerun, and write a report.
 
 This is an edge module: it writes files and reports progress through a callback; the numerics it
-calls live in :mod:`phr_sim.optimal.stages`, :mod:`phr_sim.pneumatics.valve` and :mod:`phr_sim.twin.stage`.
+calls live in :mod:`phr_sim.optimal.valve_gait`, :mod:`phr_sim.optimal.stages`,
+:mod:`phr_sim.pneumatics.valve` and :mod:`phr_sim.twin.stage`.
 """
 
 from __future__ import annotations

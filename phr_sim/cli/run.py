@@ -24,7 +24,7 @@ from phr_sim.cli.common import (
 
 def add_parser(subs) -> None:
     """Register ``phr run`` on the subparsers ``subs``."""
-    p = subs.add_parser("run", help="the main job: optimise, shape through the valve, replay in MuJoCo, log, report", description="The main job: optimise, shape through the valve, replay in MuJoCo, log, report.",
+    p = subs.add_parser("run", help="the main job: optimise the valve program, replay it in MuJoCo, log, report", description="The main job: optimise the gait's valve program (or, --formulation paper, the paper's pressures shaped through the valve), replay it in MuJoCo, log, report.",
                           epilog="examples:\n  phr run\n  phr run --out out --steps 10\n  phr run --params phr_sim/designs/closed_gait.toml --json", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--out", default="out", metavar="DIR", help="folder for run.mcap, run.rrd, report.md and figures (default ./out)")
