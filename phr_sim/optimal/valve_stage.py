@@ -416,17 +416,23 @@ def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
     return hi
 
 
+#: The simulated check of a fixed-level stroke allows its time budget and impact limit this much
+#: more (relative): the NLP's arrival and the simulation's agree to about 5e-5 (the collocation's
+#: error), and a stroke solved with its level free ends on its budget.
+CHECK_RTOL = 1e-3
+
+
 def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params) -> str:
     """Why the ``hold`` stroke at ``level`` cannot meet the stage's limits ('' if it can): the
     stroke is then determined, and its simulation shows it."""
     v = params.valve
     if not v.p_min_Pa <= level <= v.p_max_Pa:
         return f"level {level / MPA:.3f} MPa outside the valve's [{v.p_min_Pa / MPA:g}, {v.p_max_Pa / MPA:g}] MPa"
-    sol, t_stop = simulate(rig, [(0.0, level)], budget)
+    sol, t_stop = simulate(rig, [(0.0, level)], budget * (1.0 + CHECK_RTOL))
     if t_stop is None:
         return f"at {level / MPA:.3f} MPa the stroke does not reach its stop within {budget:.3f} s (simulated)"
     speed = abs(float(rig.st.lever(rig.st.theta_end)) * float(sol.sol(t_stop)[1]))
-    if speed > params.gait.max_impact_m_s:
+    if speed > params.gait.max_impact_m_s * (1.0 + CHECK_RTOL):
         return (f"at {level / MPA:.3f} MPa the rod reaches its stop at {speed:.2f} m/s, above [gait] "
                 f"max_impact_m_s = {params.gait.max_impact_m_s:g} (simulated)")
     return ""

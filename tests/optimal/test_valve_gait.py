@@ -60,3 +60,21 @@ def test_user_settings_are_used_as_they_are(two):
 def test_regulator_count_is_checked():
     with pytest.raises(vg.ParameterError, match="regulators"):
         vg.optimise_valve_gait(params=DEFAULT, regulators=0)
+
+
+def test_a_push_on_its_time_budget_passes_its_own_simulated_check():
+    """A stage solved with its level free ends its stroke on its time budget; the simulated check
+    of the same level, run again where a hold differs by a fraction of a pascal, agrees with the
+    NLP's arrival to about 5e-5 and so allows the budget CHECK_RTOL more (the closed-gait design
+    with a 35 kg trunk: its push at 0.224 MPa arrives at 0.70003 s in the simulation, 0.7 in the
+    NLP; the gait was refused as infeasible before)."""
+    from dataclasses import replace
+
+    from phr_sim.params import Params
+
+    base = Params.load("closed_gait")
+    heavy = replace(base, trunk=replace(base.trunk, mass_kg=35.0))
+    push = vs.optimise_valve(4, params=heavy)
+    assert push.feasible and push.t_stop_s == pytest.approx(heavy.gait.stage_times_s[3], abs=1e-6)
+    assert vs.level_fault(4, push.program.regulators_Pa[0], params=heavy) == ""
+    assert vg.optimise_valve_gait(params=heavy).feasible
