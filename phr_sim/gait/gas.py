@@ -60,8 +60,9 @@ def predicted_gas_per_step(results, layout: GaitLayout, *, params: Params = DEFA
     states = predict.many(grid)
     l, dl = np.empty((len(names), grid.size)), np.empty((len(names), grid.size))
     for i, j in enumerate(joints):
-        theta, omega = states[j][:, 0], states[j][:, 1]
         kind = j.split("_")[1]
+        # an interpolated trajectory may pass its stop by round-off: the piston stands on it
+        theta, omega = np.clip(states[j][:, 0], *sorted(kinematics.angle_range(kind, params=params))), states[j][:, 1]
         l[i] = kinematics.cylinder_length(kind, theta, params=params)
         dl[i] = kinematics.length_gradient(kind, theta, params=params) * omega
     travel = np.where(cap[:, None], l - cyl.length_min_m, cyl.length_min_m + cyl.stroke_m - l)

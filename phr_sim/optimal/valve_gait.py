@@ -108,6 +108,9 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
     """The gait's valve program on at most ``regulators`` shared settings (default ``[valve]
     regulators``) chosen to draw the least gas per step (module docstring), or on the user's
     ``levels_Pa``. Never raises for an infeasible gait: ``reason`` says which stage or hold and why."""
+    if params.gait.push != "thigh":
+        raise ParameterError("the valve-true gait pushes with the thigh alone", value=f'[gait] push = "{params.gait.push}"',
+                             hint="the coordinated push runs in the paper's formulation (--formulation paper)")
     regulators = params.valve.regulators if regulators is None else regulators
     if isinstance(regulators, bool) or not isinstance(regulators, int) or not 1 <= regulators <= 8:
         raise ParameterError("regulators out of range", value=regulators, allowed="an integer in [1, 8]")

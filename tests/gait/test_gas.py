@@ -31,3 +31,15 @@ def test_a_tripods_legs_count_as_one_chamber_each(paper_stages):
     grouped = predicted_gas_per_step(paper_stages, lay, warmup=1, steps=1)
     assert grouped > 0.0
     assert predicted_gas_per_step(paper_stages, lay, warmup=1, steps=1, group=False) == pytest.approx(grouped, rel=1e-6)
+
+
+def test_a_prediction_past_a_stop_by_round_off_is_counted_on_the_stop():
+    """The coordinated push's interpolated thigh passes its stop by 6e-4 deg: the count puts the
+    piston on the stop (it raised OutOfReach, and ``phr walk --params coordinated_push`` with it)."""
+    from phr_sim.optimal.stages import optimise_gait
+    from phr_sim.params import Params
+
+    params = Params.load("coordinated_push")
+    results = optimise_gait(params)
+    lay = gait_layout.gait_layout(results, params=params)
+    assert predicted_gas_per_step(results, lay, params=params, warmup=1, steps=1) > 0.0

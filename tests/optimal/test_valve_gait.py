@@ -57,9 +57,13 @@ def test_user_settings_are_used_as_they_are(two):
     assert not low.feasible and "hold" in low.reason and "0.550 MPa" in low.reason
 
 
-def test_regulator_count_is_checked():
+def test_regulator_count_and_the_push_are_checked():
+    from phr_sim.params import Params
+
     with pytest.raises(vg.ParameterError, match="regulators"):
         vg.optimise_valve_gait(params=DEFAULT, regulators=0)
+    with pytest.raises(vg.ParameterError, match="pushes with the thigh alone"):
+        vg.optimise_valve_gait(params=Params.load("coordinated_push"))
 
 
 def test_a_push_on_its_time_budget_passes_its_own_simulated_check():
