@@ -573,11 +573,10 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
     assumes: at each of its collocation points the free joint's acceleration points into the stop
     (a check of the solution; as a path constraint it slowed the solves tenfold without binding)."""
     rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa)
-    dl = _dl_function(rig.st)
     ph = res.solution.phases[-1]
     level = res.program.regulators_Pa[0]
     xs = ph.state(ph.t0 + (ph.tau + 1.0) * 0.5 * (ph.tf - ph.t0))
-    accel = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=True, dl=lambda th: float(dl(th)))[0][1])
+    accel = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=True, dl=rig.st.lever)[0][1])
              for i in range(ph.tau.size)]
     return all(a * rig.st.direction >= 0.0 for a in accel)
 
@@ -585,7 +584,6 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
 def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     """The supply gas drawn over the program (kg, all the stage's cylinders): the drawn flow
     integrated by each mesh interval's Gauss quadrature, over every phase."""
-    dl = _dl_function(rig.st)
     total = 0.0
     regs = res.program.regulators_Pa
     for ph, (kind, reg) in zip(res.solution.phases, res.phase_kinds):
@@ -595,8 +593,8 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
             tau, w = lg_nodes(n)
             tau_g = b[k] + (b[k + 1] - b[k]) * (tau + 1.0) / 2.0
             xs = ph.state(ph.t0 + (tau_g + 1.0) * 0.5 * (ph.tf - ph.t0))
-            q = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=free,
-                              dl=lambda th: float(dl(th)))[1]) for i in range(n)]
+            q = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=free, dl=rig.st.lever)[1])
+                 for i in range(n)]
             total += 0.25 * (ph.tf - ph.t0) * (b[k + 1] - b[k]) * float(np.dot(w, q))
     return total
 
