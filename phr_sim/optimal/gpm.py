@@ -32,6 +32,7 @@ pseudospectral costate mapping (Benson 2006; Garg et al. 2010), see :func:`phr_s
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
 from collections import OrderedDict
@@ -1266,10 +1267,15 @@ class MeshTranscription:
                                                                    for j in J_phase])])
         self._grids = [[(lg_nodes(n)[1], differentiation_matrix(n)) for n in m.nodes] for m in meshes]
         self._taus = [_mesh_taus(m) for m in meshes]
-        self._sims = [_simulator(fn["f"], ph.n_x, ph.n_u, n_p, lay["ncol"]) for fn, ph, lay in
-                      zip(self.funcs, problem.phases, self._layout)]
         _BUILDS[0] += 1
         self.build_time = time.perf_counter() - t_start
+
+    @functools.cached_property
+    def _sims(self) -> list:
+        """Each phase's RK4 simulator for the integrated guess, made on first use (a solve from a
+        given guess without fallbacks never needs it)."""
+        return [_simulator(fn["f"], ph.n_x, ph.n_u, self.problem.n_p, lay["ncol"])
+                for fn, ph, lay in zip(self.funcs, self.problem.phases, self._layout)]
 
     def remeshed(self, meshes: Sequence[Mesh]) -> "MeshTranscription":
         """The same NLP on meshes with the same node counts but other interval boundaries (NLP
