@@ -100,8 +100,12 @@ def valve_stage_passes(replay) -> bool:
     """A replay of a valve-true program passes when its largest difference over the stroke
     (``max_error_deg``) is within :data:`VALVE_STAGE_TOLERANCE` of the range (stage 4:
     :data:`VALVE_HEXAPOD_TOLERANCE`) and no chamber went above the valve's rating."""
-    limit = VALVE_HEXAPOD_TOLERANCE if replay.stage == 4 else VALVE_STAGE_TOLERANCE
-    return abs(replay.max_error_deg) <= limit * replay.range_deg and not replay.over_valve_rating
+    return abs(replay.max_error_deg) <= _valve_limit(replay) * replay.range_deg and not replay.over_valve_rating
+
+
+def _valve_limit(replay) -> float:
+    """A valve-true replay's tolerance, a fraction of its range: on the rig or on the hexapod."""
+    return VALVE_HEXAPOD_TOLERANCE if replay.stage == 4 else VALVE_STAGE_TOLERANCE
 
 
 def replay_passes(replay) -> bool:
@@ -113,9 +117,8 @@ def replay_passes(replay) -> bool:
 def _off(replay) -> float | None:
     """How far a replay that misses its rule is off, a fraction of its range (None if it passes)."""
     if replay.formulation == "valve":
-        limit = VALVE_HEXAPOD_TOLERANCE if replay.stage == 4 else VALVE_STAGE_TOLERANCE
         f = abs(replay.max_error_deg) / replay.range_deg
-        return f if f > limit else None
+        return f if f > _valve_limit(replay) else None
     return abs(replay.theta_end_error_deg) / replay.range_deg if _end_angle_off(replay) else None
 
 
