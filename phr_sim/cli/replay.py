@@ -90,8 +90,6 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         from phr_sim.optimal.valve_gait import optimise_valve_gait
 
         valve_gait = optimise_valve_gait(params=params)
-        if not valve_gait.feasible:
-            raise Infeasible(f"the gait has no valve program to replay: {valve_gait.reason}")
         results, layout = valve_gait.stages, valve_gait_layout(valve_gait, params=params)
     elif args.formulation == "valve":
         from phr_sim.optimal import valve_stage

@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from phr_sim.errors import ParameterError
+from phr_sim.errors import Infeasible
 from phr_sim.optimal import stages
 from phr_sim.optimal.valve_gait import ValveGait
 from phr_sim.optimal.valve_stage import ValveStageResult
@@ -168,7 +168,7 @@ def valve_gait_layout(gait: ValveGait, *, params: Params = DEFAULT) -> GaitLayou
     (:func:`program_schedule`; the braking ports vent), on the gait's regulators, the stance holds
     at the settings that serve them."""
     if not gait.feasible:
-        raise ParameterError("the valve-true gait is infeasible", value=gait.reason)
+        raise Infeasible(f"the gait has no valve program: {gait.reason}")
     levels = gait.regulators_Pa
     return replace(_layout(gait.stages, {n: program_schedule(gait.stages[n], levels, params=params) for n in (1, 2, 3, 4)},
                            dict.fromkeys((1, 2, 3, 4)), levels, params=params),
@@ -194,8 +194,8 @@ def step_actions(layout: GaitLayout, results) -> list[dict]:
     for a in ACTIONS:
         start = layout.windows[a.name][0]
         for act in results[a.stage].program.actions:
-            regulator = None if act.regulator is None else \
-                _served_index(act.level_Pa, layout.levels_Pa)
+            # each stage was solved at its setting exactly (valve_gait): the setting is its level
+            regulator = None if act.regulator is None else layout.levels_Pa.index(act.level_Pa)
             out.append({"stage": a.stage, "action": a.name, "tripod": a.tripod, "chamber": f"{a.joint}_{act.port}",
                         "start_s": start + act.start_s, "end_s": start + act.end_s, "level_MPa": act.level_Pa / 1e6,
                         "regulator": regulator})
@@ -210,10 +210,6 @@ def step_program(layout: GaitLayout, gait: ValveGait, *, params: Params = DEFAUL
     return {"actions": step_actions(layout, gait.stages), "regulators_MPa": [p / 1e6 for p in layout.levels_Pa],
             "min_dwell_s": params.valve.min_action_time_s, "holds_MPa": {k: v / 1e6 for k, v in gait.holds_Pa.items()},
             "valves": list(valves_needed(gait_program(layout, 2, params=params))), "step_s": layout.step_s}
-
-
-def _served_index(level: float, settings) -> int:
-    return min(range(len(settings)), key=lambda i: abs(settings[i] - level))
 
 
 def action_windows(layout: GaitLayout, steps: int) -> list[tuple[str, float, float]]:
