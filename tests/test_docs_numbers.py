@@ -15,7 +15,6 @@ from pathlib import Path
 
 import pytest
 
-from phr_sim.analysis import acceptance
 from phr_sim.gait import layout as gait_layout
 from phr_sim.params import Params
 from phr_sim.pneumatics import supply
@@ -40,16 +39,14 @@ def matches(text: str, value: float) -> bool:
 
 
 @pytest.fixture(scope="module")
-def valve_run():
-    """``phr run``'s valve-true gait (its default): the program, each stage replayed on its rig and
-    the four steps of gait."""
+def valve_run(doc_inputs):
+    """``phr run``'s valve-true gait (its default): the program and each stage replayed on its rig
+    (the docs' tables' inputs), and the four steps of gait."""
     from phr_sim.optimal.valve_gait import optimise_valve_gait
-    from phr_sim.twin import stage as twin_stage
 
-    gait = optimise_valve_gait(params=P)
-    replays = {n: twin_stage.stage_replay(r, params=P) for n, r in gait.stages.items()}
+    gait = optimise_valve_gait(params=P)  # solved for the docs' inputs already: kept in process
     lay = gait_layout.valve_gait_layout(gait, params=P)
-    return gait, replays, walk.gait_replay(gait.stages, 4, params=P, layout=lay)
+    return doc_inputs["valve"]["paper's robot"], walk.gait_replay(gait.stages, 4, params=P, layout=lay)
 
 
 @pytest.fixture(scope="module")
@@ -59,14 +56,9 @@ def design_walk(doc_inputs):
 
 
 @pytest.fixture(scope="module")
-def design_valve_walk(closed_gait):
+def design_valve_walk(doc_inputs):
     """``phr walk --steps 10 --params closed_gait --json``: the design's valve-true gait (the default)."""
-    from phr_sim.analysis import cruise
-    from phr_sim.optimal.valve_gait import optimise_valve_gait
-
-    gait = optimise_valve_gait(params=closed_gait)
-    lay = gait_layout.valve_gait_layout(gait, params=closed_gait)
-    return cruise.walk(gait.stages, 10, params=closed_gait, layout=lay).as_dict()
+    return doc_inputs["valve"]["closed-gait design"]["walk"]
 
 
 @pytest.fixture(scope="module")
@@ -79,23 +71,26 @@ def paper_replays(paper_stages):
 
 
 def test_readme_run_table_is_the_valve_program_and_its_replays(valve_run):
-    gait, replays, _ = valve_run
+    run, _ = valve_run
+    gait = run["gait"]
+    replays = {s["stage"]: s["replay"] for s in run["stages"]}
     (regs, gas) = printed("README.md", r"valve-true program: regulators ([0-9./ ]+) MPa, ([0-9.]+) g of gas per step")
-    assert [float(x) for x in regs.split(" / ")] == pytest.approx([p / 1e6 for p in gait.regulators_Pa], abs=5e-5)
-    assert matches(gas, 1e3 * gait.gas_per_step_kg)
-    for n, r in gait.stages.items():
+    assert [float(x) for x in regs.split(" / ")] == pytest.approx(gait["regulators_MPa"], abs=5e-5)
+    assert matches(gas, gait["gas_per_step_g"])
+    for r in run["stages"]:
+        n = r["stage"]
         level, end, t_pred, t_twin, err, rng, ok = printed(
             "README.md", rf"\n{n}      \w+  yes       ([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+) +(yes|no) ")
         rep = replays[n]
-        assert matches(level, r.program.regulators_Pa[0] / 1e6) and matches(end, r.tf_s), (n, level, end)
-        assert matches(t_pred, rep.t_stop_predicted_s) and matches(t_twin, rep.t_stop_s), (n, t_pred, t_twin)
-        assert matches(err, rep.max_error_deg) and matches(rng, rep.range_deg), (n, err, rng)
-        assert (ok == "yes") == acceptance.replay_passes(rep)
+        assert matches(level, r["program"]["regulators_MPa"][0]) and matches(end, r["tf_s"]), (n, level, end)
+        assert matches(t_pred, rep["t_stop_predicted_s"]) and matches(t_twin, rep["t_stop_s"]), (n, t_pred, t_twin)
+        assert matches(err, rep["max_error_deg"]) and matches(rng, rep["range_deg"]), (n, err, rng)
+        assert (ok == "yes") == rep["passes"]  # acceptance.replay_passes, in stage_metrics
     off, stage = printed("README.md", r"verdict: stages FAIL \(largest difference over the stroke ([0-9.]+) % \(stage ([0-9])\)")
     rep = replays[int(stage)]
-    assert matches(off, 100 * rep.max_error_deg / rep.range_deg)
+    assert matches(off, 100 * rep["max_error_deg"] / rep["range_deg"])
     (swing,) = printed("README.md", r"the swing stages agree with the prediction within ([0-9.]+) % of their range")
-    assert max(replays[n].max_error_deg / replays[n].range_deg for n in (1, 2, 3)) <= float(swing) / 100
+    assert max(replays[n]["max_error_deg"] / replays[n]["range_deg"] for n in (1, 2, 3)) <= float(swing) / 100
     (push,) = printed("README.md", r"The push \(stage 4\) is off by ([0-9.]+) %")
     assert push == off
 
@@ -107,7 +102,7 @@ def test_readme_quotes_the_reproductions_stage_3(paper_replays):
 
 
 def test_readme_and_twin_md_quote_phr_runs_gait(valve_run):
-    m = valve_run[2].metrics()
+    m = valve_run[1].metrics()
     dist, heading, lateral, drop, touchdown, gas = printed(
         "README.md", r"gait: 4 steps, ([0-9.]+) m, heading drift (-?[0-9.]+) deg, lateral (-?[0-9.]+) mm, "
                      r"trunk drop ([0-9.]+) mm, touchdown ([0-9.]+) m/s, gas ([0-9.]+) g")

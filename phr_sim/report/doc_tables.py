@@ -443,7 +443,7 @@ def valve_inputs(*, params) -> dict:
               for _, r in sorted(gait.stages.items())]
     walk = cruise.walk(gait.stages, 10, params=params, layout=layout.valve_gait_layout(gait, params=params),
                        predict_gas=True)
-    return {"stages": stages, "walk": walk.as_dict()}
+    return {"gait": {k: v for k, v in gait.as_dict().items() if k != "stages"}, "stages": stages, "walk": walk.as_dict()}
 
 
 def cheap_inputs(paper_stages: dict, design_stages: dict) -> dict:
