@@ -82,6 +82,7 @@ class Pneumatics:
         self.commands = np.zeros(len(self.names))
         self._program, self._revision, self._table = None, -1, None
         self._args = None  # (the program's table, native._steps's arguments for it)
+        self._can_skip = native.AVAILABLE and native.can_skip(twin.model)
         n = len(self.names)
         # per limit (rows: LIMITS) and chamber: the largest excess, its pressure, limit and time,
         # the first time above, the time spent above
@@ -114,11 +115,13 @@ class Pneumatics:
     def advance(self, program: Program, k0: int, count: int, dt: float) -> None:
         """Physics steps ``k0 .. k0 + count - 1`` of a run (step ``k`` at ``t = k dt``): per step
         what :meth:`step` does, then ``mj_step``, all in one compiled call (:func:`native._steps`);
-        the twin is then checked as :meth:`Twin.step` checks it. Needs :attr:`native`."""
+        the twin is then checked as :meth:`Twin.step` checks it. Needs :attr:`native`. A first step
+        from a state ``mj_forward`` has seen (:attr:`Twin.forwarded`, e.g. a recorder's frame) keeps
+        that forward's positions and velocities (:func:`native.can_skip`)."""
         twin = self.twin
         t0 = twin.data.time
         before, after = self._native_args(program)
-        bad = native._steps(*before, k0, count, dt, *after)
+        bad = native._steps(*before, k0, count, dt, self._can_skip and twin.forwarded, *after)
         if bad >= 0:
             self.bank.refuse(float(self._levels(program, twin.data.time)[bad]))
         twin.stepped(t0, count)

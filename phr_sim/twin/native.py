@@ -8,6 +8,13 @@ the excursion watch :func:`watch`), then libmujoco's ``mj_step`` on the twin's o
 ``mjData`` (the addresses the Python bindings hold). The arithmetic and its order are the per-step
 path's, so a walk stepped here is the same walk bit for bit (``tests/twin/test_native.py``).
 
+A run's first step after an ``mj_forward`` of the same state (a recorder's frame) need not compute
+positions and velocities again: with ``posed``, it is ``mj_step``'s sequence (checks, forward,
+integration) with the forward from the actuation on (``mj_forwardSkip`` past ``mjSTAGE_VEL``): the
+chamber bank changes ``ctrl`` alone, which the skipped stages do not read. Only for the Euler
+integrator (``mj_Euler`` integrates what the forward left) and without ``mjENBL_FWDINV``
+(:func:`can_skip`); the same step to the bit (``tests/twin/test_native.py``).
+
 :data:`AVAILABLE` says whether it can run: numba importable and libmujoco found beside the
 ``mujoco`` package; without it the twin steps one physics step per Python call.
 """
@@ -25,23 +32,41 @@ from phr_sim.pneumatics import chamber_kernel
 numba = chamber_kernel.numba
 
 
-def _mj_step():
-    """libmujoco's ``mj_step(const mjModel*, mjData*)`` for compiled code, taking the two addresses
-    as integers (on the C ABI a pointer and a ``size_t`` pass alike), or None where numba or the
-    library is not found. The library the bindings loaded is loaded again by name (the same one, its
-    symbols resolved at link time, so the compiled loop can be cached)."""
+#: libmujoco's functions the compiled loop calls: name, the C types after ``(const mjModel*, mjData*)``.
+_FUNCTIONS = {"mj_step": (), "mj_checkPos": (), "mj_checkVel": (), "mj_checkAcc": (), "mj_Euler": (),
+              "mj_forwardSkip": ("int32", "int32")}
+
+
+def _libmujoco() -> dict | None:
+    """libmujoco's :data:`_FUNCTIONS` for compiled code, each taking the model's and the data's
+    addresses as integers (on the C ABI a pointer and a ``size_t`` pass alike), or None where numba
+    or the library is not found. The library the bindings loaded is loaded again by name (the same
+    one, its symbols resolved at link time, so the compiled loop can be cached)."""
     found = sorted(Path(mujoco.__file__).parent.glob("libmujoco*"))
     if numba is None or not found:
         return None
     import llvmlite.binding
 
     llvmlite.binding.load_library_permanently(str(found[0]))
-    return numba.types.ExternalFunction("mj_step", numba.types.void(numba.types.uintp, numba.types.uintp))
+    types = numba.types
+    return {name: types.ExternalFunction(name, types.void(types.uintp, types.uintp, *(getattr(types, a) for a in extra)))
+            for name, extra in _FUNCTIONS.items()}
 
 
-_MJ_STEP = _mj_step()
+_LIB = _libmujoco()
 #: Can the twin be stepped here (numba and libmujoco)?
-AVAILABLE = _MJ_STEP is not None
+AVAILABLE = _LIB is not None
+if AVAILABLE:
+    _MJ_STEP, _MJ_FORWARD_SKIP, _MJ_EULER = _LIB["mj_step"], _LIB["mj_forwardSkip"], _LIB["mj_Euler"]
+    _MJ_CHECK_POS, _MJ_CHECK_VEL, _MJ_CHECK_ACC = _LIB["mj_checkPos"], _LIB["mj_checkVel"], _LIB["mj_checkAcc"]
+_SKIP_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+
+
+def can_skip(model: mujoco.MjModel) -> bool:
+    """Can a step after an ``mj_forward`` of its state skip the position and velocity stages
+    (module docstring): the Euler integrator, and no forward-inverse comparison."""
+    return (model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+            and not model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_FWDINV)
 
 
 def watch(gauge, t, dt, levels, p_max, margin, reached, last_levels, excess, peak, limit, t_peak, t_first, above_s):
@@ -70,12 +95,13 @@ def watch(gauge, t, dt, levels, p_max, margin, reached, last_levels, excess, pea
                     t_peak[k, i] = t
 
 
-def _steps(model, data, qpos, qvel, ctrl, sq, sv, sign, offset, p_atm, times, rows, k0, count, dt, commands,
+def _steps(model, data, qpos, qvel, ctrl, sq, sv, sign, offset, p_atm, times, rows, k0, count, dt, posed, commands,
            consts, A, Vd, Vd_pow, p, m, x_state, m_drawn, m_air, m_vented, m_pushed, substeps, work,
            p_max, margin, reached, last_levels, excess, peak, limit, t_peak, t_first, above_s):
     """Physics steps ``k0 .. k0 + count - 1`` of a run (step k at ``t = k dt``, as the Python loop
-    counts it). Returns -1, or the index of a chamber whose level is above the regulator (the
-    bank's refusal; nothing of that step has moved)."""
+    counts it); ``posed``: the first step's state has had its ``mj_forward`` (module docstring).
+    Returns -1, or the index of a chamber whose level is above the regulator (the bank's refusal;
+    nothing of that step has moved)."""
     n = p.shape[0]
     x = np.empty(n)
     xdot = np.empty(n)
@@ -96,7 +122,14 @@ def _steps(model, data, qpos, qvel, ctrl, sq, sv, sign, offset, p_atm, times, ro
             commands[i] = levels[i]
             ctrl[i] = p[i] - p_atm
         watch(ctrl, t + dt, dt, levels, p_max, margin, reached, last_levels, excess, peak, limit, t_peak, t_first, above_s)
-        _MJ_STEP(model, data)
+        if posed and k == k0:  # mj_step's sequence, the forward's position and velocity stages kept
+            _MJ_CHECK_POS(model, data)
+            _MJ_CHECK_VEL(model, data)
+            _MJ_FORWARD_SKIP(model, data, _SKIP_VEL, 0)
+            _MJ_CHECK_ACC(model, data)
+            _MJ_EULER(model, data)
+        else:
+            _MJ_STEP(model, data)
     return -1
 
 

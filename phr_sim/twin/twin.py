@@ -152,6 +152,11 @@ class Twin:
             mujoco.mj_forward(self.model, self.data)
             self._fresh = _FORWARD
 
+    @property
+    def forwarded(self) -> bool:
+        """Has ``mj_forward`` run on the current state (through :meth:`forward` or a reading)?"""
+        return self._fresh == _FORWARD
+
     def kinematics(self) -> None:
         """Recompute the positions and orientations of bodies and sites (``mj_kinematics``) if they
         are stale: what the readings of positions alone need."""

@@ -52,3 +52,31 @@ def test_a_level_above_the_regulator_is_refused_natively():
     with pytest.raises(ParameterError, match="above the pressure regulator"):
         loop.run(twin, pn, program, 0.02, None, None, None)
     assert twin.time == pytest.approx(9 * twin.timestep, abs=1e-12)  # nothing of the refused step moved
+
+
+class _Forwarded:
+    """A recorder that keeps nothing: the loop runs ``mj_forward`` before each of its frames."""
+
+    def __init__(self):
+        self.frames = 0
+
+    def frame(self, t, twin, pneumatics, prediction) -> None:
+        assert twin.forwarded
+        self.frames += 1
+
+
+def test_a_step_after_a_recorders_mj_forward_is_the_same_step_bit_for_bit(paper_stages):
+    """The first step after a frame's ``mj_forward`` keeps its position and velocity stages
+    (native.can_skip): a 4-step walk with such a recorder is the walk without, to the last bit."""
+    params = Params()
+    layout = gait_layout.gait_layout(paper_stages, params=params)
+    runs = []
+    for recorder in (None, _Forwarded()):
+        twin = Twin(params=params, rig="free", lag=False)
+        pn = Pneumatics(twin)
+        loop.run(twin, pn, gait_layout.gait_program(layout, 4, params=params), 4 * layout.step_s, None, recorder, None)
+        runs.append((twin, pn))
+    (t1, p1), (t2, p2) = runs
+    assert p2.native and native.can_skip(t2.model) and recorder.frames > 100  # the posed first steps ran
+    assert np.array_equal(t1.data.qpos, t2.data.qpos) and np.array_equal(t1.data.qvel, t2.data.qvel)
+    assert np.array_equal(p1.bank.p, p2.bank.p) and np.array_equal(p1.bank.m_drawn, p2.bank.m_drawn)
