@@ -34,6 +34,17 @@ MIN_STEP_FRACTION = 0.1
 GAS_TOLERANCE = 0.05
 
 
+#: Issue 15: the gas the optimiser's model predicts for a gait's valve program and the gas the twin
+#: draws walking it agree within this fraction (``phr run``'s ``gait.gas_predicted_rel_error``,
+#: ``phr walk``'s ``gas_predicted_rel_error``).
+GAS_PREDICTED_TOLERANCE = 0.03
+
+
+def gas_predicted_agrees(rel_error: float) -> bool:
+    """Is a predicted gas ``rel_error`` (prediction / twin - 1) within :data:`GAS_PREDICTED_TOLERANCE`?"""
+    return bool(abs(rel_error) <= GAS_PREDICTED_TOLERANCE)
+
+
 #: Simulated and analytic ranges "agree" within this fraction (the acceptance target).
 RANGE_TOLERANCE = 0.2
 

@@ -9,8 +9,14 @@ at rest on its stop after it), evolved by the chamber law the twin and the optim
 stages' programs leave out: the holds (a landing knee charged to its holding pressure) and the
 fills that go on after an action's end. A command of 0 vents the chamber; it draws nothing.
 
-The walk starts from the home pose, which the prediction does not describe for the first step,
-so the count is a steady step's: the program from ``warmup`` steps on, per step.
+:func:`predicted_gas_by_step` counts each step of a walk from a start: ``"atmosphere"`` (every
+chamber vented) or ``"home"``, the chamber pressures of the twin's home keyframe
+(:func:`phr_sim.robot.statics.holding_pressures`, at the supply temperature), as ``phr run``'s
+gait replay starts. The prediction's pose at ``t = 0`` is the optimiser's: the first step's
+swinging tripod stands at home with its thighs extended, where the prediction puts them retracted,
+ready for their swing; a chamber starts at the home pressure in the prediction's volume.
+:func:`predicted_gas_per_step` is a steady step's count: the program from ``warmup`` steps on,
+per step, from atmosphere.
 """
 
 from __future__ import annotations
@@ -18,25 +24,42 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from phr_sim.errors import ParameterError
 from phr_sim.gait.layout import GaitLayout, gait_prediction, gait_program
 from phr_sim.params import DEFAULT, Params
 from phr_sim.robot import chamber_law as law
 from phr_sim.robot import kinematics
 from phr_sim.robot.actions import CHAMBERS, JOINTS, LEGS, TRIPOD_A
+from phr_sim.robot.statics import holding_pressures
 
 #: The prediction's joint states are read on this grid (s) and interpolated linearly between.
 GRID_S = 5e-4
+
+#: Where a count's chambers start (module docstring).
+STARTS = ("atmosphere", "home")
 
 
 def predicted_gas_per_step(results, layout: GaitLayout, *, params: Params = DEFAULT, warmup: int = 2,
                            steps: int = 2, group: bool = True) -> float:
     """Gas (kg) the program of ``layout`` draws per step by the optimiser's model (module
-    docstring): ``warmup + steps`` steps simulated from atmosphere, the last ``steps`` counted.
+    docstring): ``warmup + steps`` steps simulated from atmosphere, the last ``steps`` counted."""
+    by_step = predicted_gas_by_step(results, layout, params=params, steps=warmup + steps, group=group)
+    return float(np.sum(by_step[warmup:])) / steps
+
+
+def predicted_gas_by_step(results, layout: GaitLayout, *, params: Params = DEFAULT, steps: int,
+                          start: str = "atmosphere", group: bool = True) -> np.ndarray:
+    """Gas (kg) the program of ``layout`` draws in each of the first ``steps`` steps by the
+    optimiser's model (module docstring), its chambers starting from ``start`` (:data:`STARTS`).
     ``group``: chambers under the same commands whose joints move alike are simulated once
     (``False``: each of the 24 on its own, three times slower, the same count)."""
-    total = warmup + steps
-    program = gait_program(layout, total, params=params)
+    if start not in STARTS:
+        raise ParameterError("unknown start of the gas count", value=start, allowed=", ".join(STARTS))
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise ParameterError("steps out of range", value=steps, allowed="a whole number >= 1")
+    program = gait_program(layout, steps, params=params)
     predict = gait_prediction(results, layout, params=params)
+    p_start = holding_pressures(params=params) if start == "home" else {}
     # chambers under the same commands whose joints the prediction moves alike (a tripod's legs)
     # are one chamber counted as often
     groups: dict[tuple, list[str]] = {}
@@ -44,8 +67,8 @@ def predicted_gas_per_step(results, layout: GaitLayout, *, params: Params = DEFA
         for joint in JOINTS:
             for side in CHAMBERS:
                 name = f"{leg}_{joint}_{side}"
-                key = (leg in TRIPOD_A if group else leg, joint, side, tuple(program.times.get(name, ())),
-                       tuple(program.levels.get(name, ())))
+                key = (leg in TRIPOD_A if group else leg, joint, side, p_start.get(name, 0.0),
+                       tuple(program.times.get(name, ())), tuple(program.levels.get(name, ())))
                 groups.setdefault(key, []).append(name)
     names = [members[0] for members in groups.values()]
     counts = np.array([len(members) for members in groups.values()], dtype=float)
@@ -55,7 +78,7 @@ def predicted_gas_per_step(results, layout: GaitLayout, *, params: Params = DEFA
     area = np.where(cap, cyl.area_m2("cap"), cyl.area_m2("rod"))
     p_atm, R, T_s, n = sup.atmosphere_Pa, sup.gas_constant_J_kg_K, sup.temperature_K, ch.polytropic_index
 
-    t_end = total * layout.step_s
+    t_end = steps * layout.step_s
     grid = np.linspace(0.0, t_end, int(np.ceil(t_end / GRID_S)) + 1)
     states = predict.many(grid)
     l, dl = np.empty((len(names), grid.size)), np.empty((len(names), grid.size))
@@ -84,16 +107,18 @@ def predicted_gas_per_step(results, layout: GaitLayout, *, params: Params = DEFA
         return np.concatenate([dp, dm, np.where(draws, q_in, 0.0)])
 
     atol = np.concatenate([np.full(len(names), 1.0), np.full(2 * len(names), 1e-12)])
-    switches = sorted({t for times in program.times.values() for t in times if 0.0 < t < t_end} | {0.0, t_end})
+    # every step's end is a switch instant: the count is read there
+    ends = {k * layout.step_s for k in range(1, steps)}
+    switches = sorted({t for times in program.times.values() for t in times if 0.0 < t < t_end} | ends | {0.0, t_end})
     V0, _ = geometry(0.0)
-    y = np.concatenate([np.full(len(names), p_atm), p_atm * V0 / (R * T_s), np.zeros(len(names))])
-    t_count, drawn_at_count = warmup * layout.step_s, None
+    p0 = p_atm + np.array([p_start.get(name, 0.0) for name in names])
+    y = np.concatenate([p0, p0 * V0 / (R * T_s), np.zeros(len(names))])
+    drawn = [0.0]  # the gas drawn by the end of each step
     for a, b in zip(switches[:-1], switches[1:]):
-        if b - a < 1e-12:
-            continue
-        levels = np.array([program.level(name, a) for name in names])
-        port, draws = np.where(levels > 0.0, levels + p_atm, p_atm), levels > 0.0
-        if drawn_at_count is None and a >= t_count - 1e-12:
-            drawn_at_count = float(counts @ y[2 * len(names):])
-        y = solve_ivp(rhs, (a, b), y, args=(port, draws), method="LSODA", rtol=1e-8, atol=atol).y[:, -1]
-    return (float(counts @ y[2 * len(names):]) - drawn_at_count) / steps
+        if b - a >= 1e-12:
+            levels = np.array([program.level(name, a) for name in names])
+            port, draws = np.where(levels > 0.0, levels + p_atm, p_atm), levels > 0.0
+            y = solve_ivp(rhs, (a, b), y, args=(port, draws), method="LSODA", rtol=1e-8, atol=atol).y[:, -1]
+        if len(drawn) <= steps and b >= len(drawn) * layout.step_s - 1e-9:
+            drawn.append(float(counts @ y[2 * len(names):]))
+    return np.diff(drawn)

@@ -4,24 +4,68 @@ from __future__ import annotations
 
 import pytest
 
-from phr_sim.analysis import cruise
+from phr_sim.analysis import acceptance, cruise
+from phr_sim.errors import ParameterError
 from phr_sim.gait import layout as gait_layout
-from phr_sim.gait.gas import predicted_gas_per_step
+from phr_sim.gait.gas import predicted_gas_by_step, predicted_gas_per_step
 from phr_sim.optimal.valve_gait import optimise_valve_gait
+from phr_sim.twin import walk as twin_walk
+
+
+@pytest.fixture(scope="module")
+def closed_valve_gait(closed_gait):
+    """The closed-gait design's valve-true gait and its step's layout (as ``phr run`` and ``phr walk`` lay it out)."""
+    gait = optimise_valve_gait(params=closed_gait)
+    return gait, gait_layout.valve_gait_layout(gait, params=closed_gait)
 
 
 @pytest.mark.slow
-def test_the_valve_true_gaits_gas_is_predicted_within_3_percent_of_the_twins(closed_gait):
+def test_the_valve_true_gaits_gas_is_predicted_within_3_percent_of_the_twins(closed_gait, closed_valve_gait):
     """Issue 15's gas target on the design that walks: over the steady steps of a 10-step walk the
     twin draws within 3 % of what the optimiser's model predicts for the same program (measured
     0.8 %); the prediction exceeds the stages' own gas by the holds and the fills after the actions'
     ends, which the stage objectives leave out."""
-    gait = optimise_valve_gait(params=closed_gait)
-    lay = gait_layout.valve_gait_layout(gait, params=closed_gait)
+    gait, lay = closed_valve_gait
     w = cruise.walk(gait.stages, 10, params=closed_gait, layout=lay, predict_gas=True)
     assert w.formulation == "valve" and w.distance_m > 0.9 * 10 * w.kinematic_step_m
-    assert w.gas_predicted_per_step_kg == pytest.approx(w.gas_per_step_steady_kg, rel=0.03)
+    assert w.gas_predicted_per_step_kg == pytest.approx(w.gas_per_step_steady_kg, rel=acceptance.GAS_PREDICTED_TOLERANCE)
     assert w.gas_predicted_per_step_kg > gait.gas_per_step_kg * 1.2
+
+
+@pytest.mark.slow
+def test_phr_runs_gait_from_home_is_predicted_within_3_percent_after_its_first_step(closed_gait, closed_valve_gait):
+    """``phr run --params closed_gait``'s gait, four steps from home, against the prediction from
+    the home keyframe's chamber pressures. Steps 2-4 agree within 3 % (measured: 6.100 g predicted,
+    6.238 g drawn, -2.2 %); the first step does not, so neither does the run (-4.0 %: 8.238 against
+    8.581 g). At home the swinging tripod's thighs stand extended, their rod chambers empty, where
+    the prediction has them retracted, each rod full of air at atmosphere: the twin fills each rod
+    to the swing's hold from its dead volume (102 mg against the prediction's 61 mg), and its first
+    step draws 2.342 g against the prediction's 2.138 (more than 3 % above, which this asserts)."""
+    gait, lay = closed_valve_gait
+    four = twin_walk.gait_replay(gait.stages, 4, params=closed_gait, layout=lay, predict=False)
+    first = twin_walk.gait_replay(gait.stages, 1, params=closed_gait, layout=lay, predict=False)
+    predicted = predicted_gas_by_step(gait.stages, lay, params=closed_gait, steps=4, start="home")
+    assert sum(predicted[1:]) == pytest.approx(four.gas_kg - first.gas_kg, rel=acceptance.GAS_PREDICTED_TOLERANCE)
+    assert first.gas_kg > predicted[0] * (1.0 + acceptance.GAS_PREDICTED_TOLERANCE)
+
+
+def test_the_start_changes_only_the_first_steps_count(paper_stages):
+    """From home the chambers start charged (the keyframe's holding pressures), so the first step
+    draws less than from atmosphere; by its end the program has set every chamber, and the steps
+    after it are the steady count of :func:`predicted_gas_per_step` (to the integrator's 1e-8)."""
+    lay = gait_layout.gait_layout(paper_stages)
+    home = predicted_gas_by_step(paper_stages, lay, steps=2, start="home")
+    atmosphere = predicted_gas_by_step(paper_stages, lay, steps=2)
+    assert 0.0 < home[0] < atmosphere[0]
+    steady = predicted_gas_per_step(paper_stages, lay, warmup=1, steps=1)
+    assert home[1] == pytest.approx(steady, rel=1e-6) and atmosphere[1] == pytest.approx(steady, rel=1e-6)
+
+
+@pytest.mark.parametrize("bad", [{"start": "rest"}, {"steps": 0}, {"steps": 1.5}])
+def test_a_count_that_cannot_start_is_refused(paper_stages, bad):
+    lay = gait_layout.gait_layout(paper_stages)
+    with pytest.raises(ParameterError):
+        predicted_gas_by_step(paper_stages, lay, **{"steps": 1, **bad})
 
 
 def test_a_tripods_legs_count_as_one_chamber_each(paper_stages):
