@@ -15,6 +15,7 @@ from typing import Callable
 
 from phr_sim.analysis.run_result import RunResult
 from phr_sim.errors import ParameterError
+from phr_sim.gait import gas as gait_gas
 from phr_sim.gait import layout
 from phr_sim.optimal import stages as optimal_stages
 from phr_sim.optimal import valve_gait
@@ -53,6 +54,8 @@ def run(
     ``video_in_rrd``: the video's frames also into ``run.rrd`` (needs ``video`` and ``rrd``).
     ``formulation="valve"``: the gait's valve-true program (:func:`valve_gait.optimise_valve_gait`,
     on ``[valve] regulators``); each stage replays its program as optimised and the gait walks it.
+    The gait's gas is also predicted by the optimiser's model for the same steps from the same
+    start (:func:`gait_gas.predicted_gas_by_step` from ``"home"``; ``RunResult.gas_predicted_kg``).
     """
     if formulation == "valve" and (actuation != "single" or nodes != 20):
         raise ParameterError("the valve-true formulation sets its own meshes and vents the braking port",
@@ -108,6 +111,9 @@ def run(
                         recorder = FanOut(TwinRecorder(mcap, rerun_log, stages=layout.action_windows(gait_layout, steps)), movie)
                         result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,
                                                          layout=gait_layout, recorder=recorder, progress=gait_progress)
+                    progress("predicting the gait's gas by the optimiser's model")
+                    result.gas_predicted_kg = float(sum(gait_gas.predicted_gas_by_step(
+                        feasible, gait_layout, params=params, steps=steps, start="home")))
                     mcap.over_pressure([e.as_dict() for e in result.gait.excursions])
                     if result.program is not None:
                         mcap.valve_program(result.program)

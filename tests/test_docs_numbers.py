@@ -39,13 +39,19 @@ def matches(text: str, value: float) -> bool:
 
 
 @pytest.fixture(scope="module")
-def valve_run(doc_inputs):
-    """``phr run``'s valve-true gait (its default): the program and each stage replayed on its rig
-    (the docs' tables' inputs), and the four steps of gait."""
+def valve_gait():
+    """``phr run``'s valve-true gait (its default) and its step's layout."""
     from phr_sim.optimal.valve_gait import optimise_valve_gait
 
     gait = optimise_valve_gait(params=P)  # solved for the docs' inputs already: kept in process
-    lay = gait_layout.valve_gait_layout(gait, params=P)
+    return gait, gait_layout.valve_gait_layout(gait, params=P)
+
+
+@pytest.fixture(scope="module")
+def valve_run(doc_inputs, valve_gait):
+    """``phr run``'s valve-true gait: the program and each stage replayed on its rig (the docs'
+    tables' inputs), and the four steps of gait."""
+    gait, lay = valve_gait
     return doc_inputs["valve"]["paper's robot"], walk.gait_replay(gait.stages, 4, params=P, layout=lay)
 
 
@@ -93,6 +99,18 @@ def test_readme_run_table_is_the_valve_program_and_its_replays(valve_run):
     assert max(replays[n]["max_error_deg"] / replays[n]["range_deg"] for n in (1, 2, 3)) <= float(swing) / 100
     (push,) = printed("README.md", r"The push \(stage 4\) is off by ([0-9.]+) %")
     assert push == off
+
+
+def test_readme_quotes_the_gas_predicted_for_phr_runs_gait(valve_gait, valve_run):
+    """The line after the gait's: the optimiser's model's gas for the same four steps from home
+    (:func:`phr_sim.gait.gas.predicted_gas_by_step`, as the pipeline counts it) against the twin's."""
+    from phr_sim.gait.gas import predicted_gas_by_step
+
+    gait, lay = valve_gait
+    predicted = sum(predicted_gas_by_step(gait.stages, lay, params=P, steps=4, start="home"))
+    gas, off = printed("README.md", r"gait: gas predicted ([0-9.]+) g by the optimiser's model for the same 4 steps from home, "
+                                    r"(-?[0-9.]+) % against the twin's")
+    assert matches(gas, 1e3 * predicted) and matches(off, 100 * (predicted / valve_run[1].gas_kg - 1.0))
 
 
 def test_readme_quotes_the_reproductions_stage_3(paper_replays):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from phr_sim.analysis import acceptance
@@ -23,6 +24,14 @@ class RunResult:
     valve_gait: object = None
     #: and its program, one step as the walk runs it (:func:`phr_sim.gait.layout.step_program`)
     program: dict | None = None
+    #: the gas the optimiser's model predicts for the gait's replay: the same program and steps,
+    #: from the home keyframe's chamber pressures (:func:`phr_sim.gait.gas.predicted_gas_by_step`)
+    gas_predicted_kg: float = math.nan
+
+    @property
+    def gas_predicted_rel_error(self) -> float:
+        """The prediction against the gas the twin's gait drew, relative (NaN before the gait)."""
+        return self.gas_predicted_kg / self.gait.gas_kg - 1.0 if self.gait is not None else math.nan
 
     def as_dict(self) -> dict:
         stages = []
@@ -32,6 +41,9 @@ class RunResult:
             d["replay"] = acceptance.stage_metrics(rep) if rep is not None else None
             stages.append(d)
         g = self.gait.metrics() if self.gait is not None else None
+        if g is not None:
+            g.update(gas_predicted_kg=self.gas_predicted_kg, gas_predicted_rel_error=self.gas_predicted_rel_error,
+                     gas_predicted_within_tolerance=acceptance.gas_predicted_agrees(self.gas_predicted_rel_error))
         out = {"formulation": self.formulation, "stages": stages, "levels_MPa": [lv / 1e6 for lv in self.levels_Pa],
                "gait": g, "files": self.files, "interrupted": self.interrupted}
         if self.valve_gait is not None:
@@ -40,7 +52,6 @@ class RunResult:
                               **{k: v[k] for k in ("regulators_MPa", "stage_regulator", "holds_MPa", "gas_per_step_g",
                                                    "candidates", "solve_time_s", "feasible", "reason")}}
         return out
-
 
     def stage_passes(self, number: int) -> bool:
         """Did stage ``number``'s replay pass (:func:`phr_sim.analysis.acceptance.replay_passes`)?"""

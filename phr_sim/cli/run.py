@@ -94,6 +94,9 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
                   f"lateral {g['lateral_drift_m'] * 1e3:.1f} mm, trunk drop {g['trunk_drop_mm']:.1f} mm, "
                   f"touchdown {g['touchdown_speed_m_s']:.2f} m/s, gas {g['gas_kg'] * 1e3:.2f} g, "
                   f"{g['chambers_over_valve_rating']} chambers above the valve's rating")
+            print(f"gait: gas predicted {g['gas_predicted_kg'] * 1e3:.2f} g by the optimiser's model for the same {g['steps']} steps "
+                  f"from home, {100 * g['gas_predicted_rel_error']:+.1f} % against the twin's "
+                  f"(target within {100 * acceptance.GAS_PREDICTED_TOLERANCE:g} %)")
         for s in data["stages"]:
             print_over_pressure(f"stage {s['stage']}", (s["replay"] or {}).get("over_pressure", []))
         if g:

@@ -105,6 +105,14 @@ def _f(x, digits=4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _predicted_gas(result: RunResult) -> str:
+    """The gait's predicted gas and its difference from the twin's, a table cell ("-" before it is predicted)."""
+    if not math.isfinite(result.gas_predicted_kg):
+        return "-"
+    return (f"{_f(1e3 * result.gas_predicted_kg)} ({100 * result.gas_predicted_rel_error:+.1f} % against the twin; "
+            f"target within {100 * acceptance.GAS_PREDICTED_TOLERANCE:g} %)")
+
+
 def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
     """Write ``report.md`` (and its PNG figures) for what ``result`` holds so far."""
     lines = ["# phr run report", ""]
@@ -196,6 +204,7 @@ def write(result: RunResult, out: Path, path: Path, *, params: Params) -> None:
             f"| trunk drop at the tripod swap (mm) | {_f(m['trunk_drop_mm'], 3)} |",
             f"| touchdown speed (m/s) | {_f(m['touchdown_speed_m_s'], 3)} |",
             f"| gas drawn (g) | {_f(1e3 * m['gas_kg'], 4)} |",
+            f"| gas predicted by the optimiser's model, the same steps from home (g) | {_predicted_gas(result)} |",
             f"| chambers above the valve's rating ({params.valve.p_max_Pa / 1e6:g} MPa) | {m['chambers_over_valve_rating']} |",
             f"| pass | {'yes' if result.gait_passes() else 'no'} |", "", _gait_verdict(m, params=params), "",
         ]

@@ -45,10 +45,12 @@ def test_json_and_files(run_dir):
         assert {"theta_end_error_deg", "range_deg", "rms_error_deg", "t_stop_s", "impact_speed_m_s"} <= set(s["replay"])
     assert {"steps", "distance_m", "step_length_m", "heading_drift_deg", "lateral_drift_m", "trunk_drop_mm",
             "touchdown_speed_m_s"} <= set(data["gait"])
+    g = data["gait"]  # the optimiser's model's gas for the same steps, against the twin's
+    assert g["gas_predicted_kg"] > 0.0 and g["gas_predicted_rel_error"] == pytest.approx(g["gas_predicted_kg"] / g["gas_kg"] - 1.0)
     for key in ("mcap", "rrd", "report"):
         assert os.path.getsize(data["files"][key]) > 1000
     report = (out / "report.md").read_text()
-    assert "| stage |" in report and "## Gait" in report
+    assert "| stage |" in report and "## Gait" in report and "| gas predicted by the optimiser's model" in report
     for name in ("replay_stage1.png", "replay_stage4.png", "gait.png"):
         assert (out / name).stat().st_size > 10_000
 
