@@ -20,7 +20,8 @@ choice; it is searched exactly, not relaxed:
    max_impact_m_s`` or too slow is shown infeasible by its simulation, before any NLP); the set
    whose step draws the least gas wins.
 
-With ``levels_Pa`` the user fixes the settings instead (``[valve] levels_MPa``); a stage or hold
+With ``levels_Pa`` the user fixes the settings instead (``--levels-MPa`` of ``phr optimise
+--formulation valve --gait``, ``phr walk`` and ``phr run``; :func:`check_levels`); a stage or hold
 no setting can serve is reported infeasible with what it needs.
 
 Gas per step: the swing stages' gas per cylinder times the tripod's three legs, plus the push
@@ -32,6 +33,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
 import time
 from dataclasses import dataclass, field
 
@@ -43,6 +45,9 @@ from phr_sim.robot.statics import tripod_holds
 
 #: Settings closer than this (Pa) are one regulator.
 SAME_LEVEL_PA = 1.0
+
+#: The most regulators a gait's program may use, searched (``regulators``) or fixed (``levels_Pa``).
+MAX_REGULATORS = 8
 
 
 @dataclass(frozen=True)
@@ -103,17 +108,39 @@ def _served(need: float, settings: tuple[float, ...]) -> int | None:
     return next((i for i, p in enumerate(settings) if p >= need - SAME_LEVEL_PA), None)
 
 
+def check_levels(levels_Pa, *, params: Params = DEFAULT) -> tuple[float, ...]:
+    """The user's regulator settings (gauge Pa) as :func:`optimise_valve_gait` takes them: one to
+    :data:`MAX_REGULATORS` finite numbers, each within the valve's ``[p_min_Pa, p_max_Pa]``; returned
+    rising, those within :data:`SAME_LEVEL_PA` of each other as one. :class:`ParameterError` otherwise."""
+    levels = tuple(levels_Pa)
+    if not 1 <= len(levels) <= MAX_REGULATORS:
+        raise ParameterError("wrong number of regulator settings", value=len(levels), allowed=f"1 to {MAX_REGULATORS}")
+    lo, hi = params.valve.p_min_Pa, params.valve.p_max_Pa
+    number = lambda p: isinstance(p, numbers.Real) and not isinstance(p, bool)  # noqa: E731
+    bad = [p for p in levels if not (number(p) and lo <= p <= hi)]
+    if bad:
+        raise ParameterError("regulator setting outside the valve's range",
+                             value=", ".join(f"{p / MPA:g} MPa" if number(p) else repr(p) for p in bad),
+                             allowed=f"[{lo / MPA:g}, {hi / MPA:g}] MPa ([valve] p_min_MPa, p_max_MPa)")
+    return _distinct(float(p) for p in levels)
+
+
 def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = None, objective: Objective = "gas",
                         levels_Pa: tuple[float, ...] | None = None) -> ValveGait:
     """The gait's valve program on at most ``regulators`` shared settings (default ``[valve]
     regulators``) chosen to draw the least gas per step (module docstring), or on the user's
-    ``levels_Pa``. Never raises for an infeasible gait: ``reason`` says which stage or hold and why."""
+    ``levels_Pa`` (:func:`check_levels`; they are the regulators, so not with ``regulators``).
+    Never raises for an infeasible gait: ``reason`` says which stage or hold and why."""
     if params.gait.push != "thigh":
         raise ParameterError("the valve-true gait pushes with the thigh alone", value=f'[gait] push = "{params.gait.push}"',
                              hint="the coordinated push runs in the paper's formulation (--formulation paper)")
+    if levels_Pa is not None and regulators is not None:
+        raise ParameterError("fixed regulator settings are the regulators: give their number or their settings, not both",
+                             value=f"regulators={regulators}, levels_Pa={tuple(levels_Pa)}")
+    fixed = check_levels(levels_Pa, params=params) if levels_Pa is not None else None
     regulators = params.valve.regulators if regulators is None else regulators
-    if isinstance(regulators, bool) or not isinstance(regulators, int) or not 1 <= regulators <= 8:
-        raise ParameterError("regulators out of range", value=regulators, allowed="an integer in [1, 8]")
+    if isinstance(regulators, bool) or not isinstance(regulators, int) or not 1 <= regulators <= MAX_REGULATORS:
+        raise ParameterError("regulators out of range", value=regulators, allowed=f"an integer in [1, {MAX_REGULATORS}]")
     start = time.perf_counter()
     free = {a.stage: optimise_valve(a.stage, objective=objective, params=params) for a in ACTIONS}
     bad = [k for k, r in free.items() if not r.feasible]
@@ -154,8 +181,8 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         failed = [f"stage {k} at {level[k] / MPA:.3f} MPa: {r.reason}" for k, r in chosen.items() if not r.feasible]
         return (None, "; ".join(failed)) if failed else (chosen, "")
 
-    if levels_Pa is not None:
-        sets = [_distinct(float(p) for p in levels_Pa)]
+    if fixed is not None:
+        sets = [fixed]
     else:
         # a superset of settings serves every stage and hold at the same or a lower one: no more gas,
         # and no stroke it makes infeasible (a lower level arrives later and slower, a lower hold

@@ -62,8 +62,17 @@ def test_regulator_count_and_the_push_are_checked():
 
     with pytest.raises(vg.ParameterError, match="regulators"):
         vg.optimise_valve_gait(params=DEFAULT, regulators=0)
+    with pytest.raises(vg.ParameterError, match="give their number or their settings, not both"):
+        vg.optimise_valve_gait(params=DEFAULT, regulators=2, levels_Pa=(0.15e6, 0.55e6))
+    with pytest.raises(vg.ParameterError, match="outside the valve's range"):
+        vg.optimise_valve_gait(params=DEFAULT, levels_Pa=(0.15e6, 0.9e6))
     with pytest.raises(vg.ParameterError, match="pushes with the thigh alone"):
         vg.optimise_valve_gait(params=Params.load("coordinated_push"))
+
+
+def test_fixed_settings_come_rising_and_distinct():
+    """Settings within a pascal of each other are one regulator (the highest of them); the order given does not matter."""
+    assert vg.check_levels((0.55e6, 0.15e6, 0.15e6 + 0.5)) == (0.15e6 + 0.5, 0.55e6)
 
 
 def test_a_push_on_its_time_budget_passes_its_own_simulated_check():
