@@ -19,7 +19,7 @@ from phr_sim.gait import gas as gait_gas
 from phr_sim.gait import layout
 from phr_sim.optimal import stages as optimal_stages
 from phr_sim.optimal import valve_gait
-from phr_sim.params import Params
+from phr_sim.params import MPA, Params
 from phr_sim.records import check_writable, exit_on_signal, run_log
 from phr_sim.records.recorder import TwinRecorder
 from phr_sim.report import figures
@@ -46,6 +46,8 @@ def run(
     video: str | Path | None = None,
     gait_progress: Callable[[float, float], None] | None = None,
     video_in_rrd: bool = False,
+    regulators: int | None = None,
+    levels_Pa: tuple[float, ...] | None = None,
 ) -> RunResult:
     """The whole chain on ``params`` (the paper's robot by default); files go to ``out_dir``.
 
@@ -53,14 +55,19 @@ def run(
     ``gait_progress(t, duration)``: called every frame of the gait (:func:`walk.gait_replay`).
     ``video_in_rrd``: the video's frames also into ``run.rrd`` (needs ``video`` and ``rrd``).
     ``formulation="valve"``: the gait's valve-true program (:func:`valve_gait.optimise_valve_gait`,
-    on ``[valve] regulators``); each stage replays its program as optimised and the gait walks it.
-    The gait's gas is also predicted by the optimiser's model for the same steps from the same
+    on at most ``regulators`` settings, default ``[valve] regulators``, or on the fixed ``levels_Pa``);
+    each stage replays its program as optimised and the gait walks it. The gait's gas is also predicted by the optimiser's model for the same steps from the same
     start (:func:`gait_gas.predicted_gas_by_step` from ``"home"``; ``RunResult.gas_predicted_kg``).
     """
     if formulation == "valve" and (actuation != "single" or nodes != 20):
         raise ParameterError("the valve-true formulation sets its own meshes and vents the braking port",
                              value=f"actuation={actuation}, nodes={nodes}", allowed="actuation single, nodes 20 (the default)")
+    if formulation != "valve" and (regulators is not None or levels_Pa is not None):
+        raise ParameterError("regulators and levels_Pa apply to the valve-true formulation only", value=formulation,
+                             allowed="valve")
     params = params or Params()
+    if levels_Pa is not None:
+        valve_gait.check_levels(levels_Pa, params=params)  # before any file is written
     out = figures.check_output_dir(out_dir)
     paths = {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "report": out / "report.md"}
     for key in ("mcap", "rrd", "report"):
@@ -74,13 +81,15 @@ def run(
     try:
         gait_layout = None
         if formulation == "valve":
-            progress(f"optimising the gait's valve program (valve-true, {params.valve.regulators} regulators at most)")
-            gait = valve_gait.optimise_valve_gait(params=params)
+            on = (f"on the settings {' / '.join(f'{p / MPA:g}' for p in levels_Pa)} MPa" if levels_Pa is not None
+                  else f"{regulators or params.valve.regulators} regulators at most")
+            progress(f"optimising the gait's valve program (valve-true, {on})")
+            gait, gait_layout = layout.valve_gait_plan(params=params, regulators=regulators, levels_Pa=levels_Pa,
+                                                       require=False)
             result.stages = [gait.stages[n] for n in (1, 2, 3, 4)]
             result.valve_gait = gait
             feasible = dict(gait.stages) if gait.feasible else {}
             result.levels_Pa = gait.regulators_Pa
-            gait_layout = layout.valve_gait_layout(gait, params=params) if gait.feasible else None
             if gait_layout is not None:
                 result.program = layout.step_program(gait_layout, gait, params=params)
         else:

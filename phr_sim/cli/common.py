@@ -9,6 +9,7 @@ import sys
 from typing import Any, Callable
 
 from phr_sim.errors import ParameterError
+from phr_sim.params import MPA
 
 
 class Parser(argparse.ArgumentParser):
@@ -51,6 +52,47 @@ def int_in(name: str, lo: int, hi: int) -> Callable[[str], int]:
         return value
 
     return parse
+
+
+def mpa_list(name: str) -> Callable[[str], tuple[float, ...]]:
+    """An argparse type: numbers separated by commas, in MPa (``0.15,0.55``), returned in Pa; their
+    range is the caller's to check (it depends on the parameters)."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            return tuple(float(part) * MPA for part in text.split(","))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be numbers in MPa separated by commas, e.g. 0.15,0.55 (got {text!r})") from None
+
+    return parse
+
+
+def add_regulators(sub: argparse.ArgumentParser, *, applies: str) -> None:
+    """The valve-true gait's regulators, one option or the other: ``--regulators N`` (how many, their
+    settings searched) or ``--levels-MPa A,B,...`` (the settings fixed; ``args.levels_Pa``, Pa).
+    ``applies`` says where they apply, e.g. ``"--gait only"``."""
+    group = sub.add_mutually_exclusive_group()
+    group.add_argument("--regulators", type=int_in("--regulators", 1, 8), metavar="N",
+                       help=f"{applies}: how many regulators the program may use, their settings searched for the "
+                            "least gas per step (default [valve] regulators)")
+    group.add_argument("--levels-MPa", dest="levels_Pa", type=mpa_list("--levels-MPa"), metavar="A,B[,...]",
+                       help=f"{applies}: the regulators' settings, fixed instead of searched (gauge MPa, one regulator "
+                            "each, 1 to 8 of them, each within [valve] p_min..p_max, e.g. 0.15,0.55); each stage and "
+                            "hold takes the lowest setting that serves it, or the program is infeasible (exit 3)")
+
+
+def regulator_option(args: argparse.Namespace) -> str | None:
+    """Which of :func:`add_regulators`'s options was given (``"--regulators"``, ``"--levels-MPa"``), None for neither."""
+    if args.regulators is not None:
+        return "--regulators"
+    return "--levels-MPa" if args.levels_Pa is not None else None
+
+
+def check_valve_only(args: argparse.Namespace) -> None:
+    """:class:`ParameterError` when :func:`add_regulators`'s option comes with a formulation other than ``valve``."""
+    option = regulator_option(args)
+    if option is not None and args.formulation != "valve":
+        raise ParameterError(f"{option} applies to --formulation valve only", value=f"--formulation {args.formulation}")
 
 
 def print_table(headers: list[str], rows: list[list[Any]]) -> None:

@@ -9,14 +9,17 @@ from phr_sim import params as params_mod
 from phr_sim.cli.common import (
     HelpFormatter,
     add_common,
+    add_regulators,
     finite_float,
     fmt,
     int_in,
     opt,
     print_json,
     print_table,
+    regulator_option,
 )
 from phr_sim.errors import ParameterError
+from phr_sim.params import MPA
 
 
 #: Legendre-Gauss points of the pressure formulations (the valve formulation sets its own).
@@ -26,7 +29,7 @@ NODES = 20
 def add_parser(subs) -> None:
     """Register ``phr optimise`` on the subparsers ``subs``."""
     p = subs.add_parser("optimise", help="minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method", description="Minimum-pressure input of each gait stage (Sec. 7) by the Gauss pseudospectral method.",
-                          epilog="examples:\n  phr optimise\n  phr optimise --stage 4 --formulation min-time --p-max 0.5\n  phr optimise --stage 2 --tf 0.1 --plot figs\n  phr optimise --stage 2 --formulation valve\n  phr optimise --formulation valve --gait --regulators 3", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr optimise\n  phr optimise --stage 4 --formulation min-time --p-max 0.5\n  phr optimise --stage 2 --tf 0.1 --plot figs\n  phr optimise --stage 2 --formulation valve\n  phr optimise --formulation valve --gait --regulators 3\n  phr optimise --formulation valve --gait --levels-MPa 0.15,0.55", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--stage", choices=["1", "2", "3", "4", "all"], default="all")
     p.add_argument("--formulation", choices=["paper", "rest-to-rest", "min-time", "valve"], default="paper",
@@ -35,8 +38,7 @@ def add_parser(subs) -> None:
                    help="--formulation valve only: supply gas drawn, or the paper's integral of p^2")
     p.add_argument("--gait", action="store_true",
                    help="--formulation valve only: the gait's program on shared regulators (docs/gpm.md)")
-    p.add_argument("--regulators", type=int_in("--regulators", 1, 8), metavar="N",
-                   help="--gait only: how many regulators the program may use (default [valve] regulators, 2)")
+    add_regulators(p, applies="--gait only")
     p.add_argument("--actuation", choices=["single", "double"], default="single")
     p.add_argument("--tf", type=finite_float("--tf", 1e-3, 10.0), help="final time, s (default: the paper's, moved into the feasible window)")
     p.add_argument("--p-min", type=finite_float("--p-min", 0.0, 100.0), metavar="MPA", help="lowest valve pressure, MPa (default 0.15)")
@@ -53,10 +55,11 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.optimal import stages as optimal_stages
 
     numbers = [1, 2, 3, 4] if args.stage == "all" else [int(args.stage)]
-    if (args.gait or args.regulators is not None) and args.formulation != "valve":
-        raise ParameterError("--gait and --regulators apply to --formulation valve only", value=args.formulation)
-    if args.regulators is not None and not args.gait:
-        raise ParameterError("--regulators applies to --gait only", value=args.regulators)
+    regulators = regulator_option(args)
+    if (args.gait or regulators) and args.formulation != "valve":
+        raise ParameterError("--gait, --regulators and --levels-MPa apply to --formulation valve only", value=args.formulation)
+    if regulators and not args.gait:
+        raise ParameterError(f"{regulators} applies to --gait only", value=args.formulation)
     if args.formulation == "valve":
         return _valve(args, numbers, params=params)
     if args.objective != "gas":
@@ -147,19 +150,19 @@ def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     """``--formulation valve --gait``: the gait's program on shared regulators
     (:func:`phr_sim.optimal.valve_gait.optimise_valve_gait`), laid out in one step."""
     from phr_sim.gait import layout as gait_layout
-    from phr_sim.optimal import valve_gait
 
-    gait = valve_gait.optimise_valve_gait(params=params, regulators=args.regulators, objective=args.objective)
+    gait, lay = gait_layout.valve_gait_plan(params=params, regulators=args.regulators, levels_Pa=args.levels_Pa,
+                                            objective=args.objective, require=False)
     out = {"gait": gait.as_dict()}
-    if gait.feasible:
-        lay = gait_layout.valve_gait_layout(gait, params=params)
+    if lay is not None:
         out["program"] = gait_layout.step_program(lay, gait, params=params)
     if args.json:
         print_json(out)
         return 0 if gait.feasible else 3
     d = out["gait"]
-    print(f"formulation valve, the gait on at most {args.regulators or params.valve.regulators} regulators, "
-          f"objective {args.objective}; searched in {fmt(d['solve_time_s'])} s")
+    on = (f"on the settings {' / '.join(fmt(p / MPA) for p in args.levels_Pa)} MPa" if args.levels_Pa is not None
+          else f"on at most {args.regulators or params.valve.regulators} regulators")
+    print(f"formulation valve, the gait {on}, objective {args.objective}; searched in {fmt(d['solve_time_s'])} s")
     print_table(["regulators_MPa", "gas_per_step_g", "infeasible because"],
                 [[" / ".join(fmt(x) for x in c["regulators_MPa"]), opt(c["gas_per_step_g"]), c["infeasible"] or ""]
                  for c in d["candidates"]])

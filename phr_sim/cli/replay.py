@@ -86,11 +86,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
     layout = valve_gait = None
     if args.formulation == "valve" and args.gait:
-        from phr_sim.gait.layout import step_program, valve_gait_layout
-        from phr_sim.optimal.valve_gait import optimise_valve_gait
+        from phr_sim.gait.layout import step_program, valve_gait_plan
 
-        valve_gait = optimise_valve_gait(params=params)
-        results, layout = valve_gait.stages, valve_gait_layout(valve_gait, params=params)
+        valve_gait, layout = valve_gait_plan(params=params)
+        results = valve_gait.stages
     elif args.formulation == "valve":
         from phr_sim.optimal import valve_stage
 

@@ -12,8 +12,10 @@ from phr_sim.cli.common import (
     ProgressBar,
     add_common,
     add_quiet,
+    add_regulators,
     add_video,
     check_mujoco_gl,
+    check_valve_only,
     fmt,
     int_in,
     print_json,
@@ -25,7 +27,7 @@ from phr_sim.cli.common import (
 def add_parser(subs) -> None:
     """Register ``phr run`` on the subparsers ``subs``."""
     p = subs.add_parser("run", help="the main job: optimise the valve program, replay it in MuJoCo, log, report", description="The main job: optimise the gait's valve program (or, --formulation paper, the paper's pressures shaped through the valve), replay it in MuJoCo, log, report.",
-                          epilog="examples:\n  phr run\n  phr run --out out --steps 10\n  phr run --params phr_sim/designs/closed_gait.toml --json", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr run\n  phr run --out out --steps 10\n  phr run --levels-MPa 0.15,0.55\n  phr run --params phr_sim/designs/closed_gait.toml --json", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--out", default="out", metavar="DIR", help="folder for run.mcap, run.rrd, report.md and figures (default ./out)")
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4, help="steps of tripod gait (default 4)")
@@ -33,6 +35,7 @@ def add_parser(subs) -> None:
                    help="valve: the gait's valve-true program (chamber pressures as states, valve actions and regulator "
                         "settings as the answer), replayed as optimised; paper: the paper's minimum-pressure inputs, "
                         "shaped through the valve (the reproduction)")
+    add_regulators(p, applies="--formulation valve only")
     p.add_argument("--actuation", choices=["single", "double"], default="single")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358", help="chamber model between valve and cylinder")
     p.add_argument("--nodes", type=int_in("--nodes", 3, 200), default=20,
@@ -55,6 +58,7 @@ def _impact(replay: dict) -> str:
 
 
 def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
+    check_valve_only(args)
     if args.video:
         check_mujoco_gl()  # a bad MUJOCO_GL fails MuJoCo's import
     from phr_sim import pipeline
@@ -65,7 +69,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         result = pipeline.run(args.out, params=params, steps=args.steps, formulation=args.formulation,
                               actuation=args.actuation, chamber=args.chamber, nodes=args.nodes, rrd=not args.no_rrd,
                               argv=["phr", *sys.argv[1:]], video=args.video, gait_progress=bar,
-                              video_in_rrd=args.video_in_rrd, **extra)
+                              video_in_rrd=args.video_in_rrd, regulators=args.regulators, levels_Pa=args.levels_Pa,
+                              **extra)
     data = result.as_dict()
     verdict = acceptance.verdict(result.replays, result.gait)
     data["verdict"] = verdict.as_dict()
@@ -104,7 +109,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         for key, path in data["files"].items():
             print(f"{key}: {path}")
         print(verdict.line)
-    return 0 if all(s["feasible"] for s in data["stages"]) else 3
+    program_feasible = (data.get("program") or {}).get("feasible", True)  # a valve-true gait's set of settings
+    return 0 if program_feasible and all(s["feasible"] for s in data["stages"]) else 3
 
 
 def _valve_table(data: dict) -> None:
@@ -122,3 +128,5 @@ def _valve_table(data: dict) -> None:
                      "yes" if rep.get("passes") else "no", rep.get("chambers_over_valve_rating", "")])
     print_table(["stage", "joint", "feasible", "level_MPa", "program_end_s", "t_stop_pred_s", "t_stop_twin_s",
                  "max_error_deg", "range_deg", "pass", "over_valve_rating"], rows)
+    if not prog.get("feasible", True):
+        print(f"\nthe gait has no valve program (nothing replayed): {prog['reason']}")

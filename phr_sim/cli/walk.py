@@ -12,8 +12,10 @@ from phr_sim.cli.common import (
     ProgressBar,
     add_common,
     add_quiet,
+    add_regulators,
     add_video,
     check_mujoco_gl,
+    check_valve_only,
     int_in,
     opt,
     print_json,
@@ -25,7 +27,7 @@ from phr_sim.cli.common import (
 def add_parser(subs) -> None:
     """Register ``phr walk`` on the subparsers ``subs``."""
     p = subs.add_parser("walk", help="walk N steps of the tripod gait with the chamber model; gas, bottle, range", description="Walk N steps of the tripod gait with the chamber model; gas, bottle, range.",
-                          epilog="examples:\n  phr walk --steps 10\n  phr walk --steps 10 --params closed_gait\n  phr walk --steps 10 --formulation valve\n  phr walk --until-empty --params phr_sim/designs/closed_gait.toml", formatter_class=HelpFormatter)
+                          epilog="examples:\n  phr walk --steps 10\n  phr walk --steps 10 --params closed_gait\n  phr walk --steps 10 --formulation valve\n  phr walk --steps 10 --levels-MPa 0.15,0.55\n  phr walk --until-empty --params phr_sim/designs/closed_gait.toml", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=None,
                    help="steps (1-1000; default 10, or 1000 with --until-empty)")
@@ -36,8 +38,7 @@ def add_parser(subs) -> None:
     p.add_argument("--formulation", choices=["valve", "paper"], default="valve",
                    help="whose valve program walks: the valve-true gait program (phr optimise --formulation valve "
                         "--gait), or the paper's optimised pressures shaped through the valve (the reproduction)")
-    p.add_argument("--regulators", type=int_in("--regulators", 1, 8), metavar="N",
-                   help="--formulation valve: how many regulators the program may use (default [valve] regulators)")
+    add_regulators(p, applies="--formulation valve only")
     p.add_argument("--mcap", metavar="FILE", help="write the walk as an MCAP log (Foxglove)")
     add_video(p)
     add_quiet(p)
@@ -52,6 +53,11 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from phr_sim.gait.layout import action_windows
     from phr_sim.twin.loop import FanOut
 
+    check_valve_only(args)
+    if args.levels_Pa is not None:
+        from phr_sim.optimal.valve_gait import check_levels
+
+        check_levels(args.levels_Pa, params=params)  # before any file is written
     steps = args.steps if args.steps is not None else (analysis_cruise.STEPS_RANGE[1] if args.until_empty else 10)
     with contextlib.ExitStack() as stack:
         recorder, files, video = None, {}, None
@@ -117,17 +123,12 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
 def _gait(args: argparse.Namespace, *, params: params_mod.Params):
     """The four stages and the step's layout of ``--formulation``."""
-    from phr_sim.errors import ParameterError
-    from phr_sim.gait.layout import gait_layout, valve_gait_layout
+    from phr_sim.gait.layout import gait_layout, valve_gait_plan
 
     if args.formulation == "paper":
-        if args.regulators is not None:
-            raise ParameterError("--regulators applies to --formulation valve only", value=args.regulators)
         from phr_sim.optimal.stages import optimise_gait
 
         results = optimise_gait(params)
         return results, gait_layout(results, params=params)
-    from phr_sim.optimal.valve_gait import optimise_valve_gait
-
-    gait = optimise_valve_gait(params=params, regulators=args.regulators)
-    return gait.stages, valve_gait_layout(gait, params=params)
+    gait, layout = valve_gait_plan(params=params, regulators=args.regulators, levels_Pa=args.levels_Pa)
+    return gait.stages, layout

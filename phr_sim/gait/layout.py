@@ -26,8 +26,8 @@ import numpy as np
 
 from phr_sim.errors import Infeasible
 from phr_sim.optimal import stages
-from phr_sim.optimal.valve_gait import ValveGait
-from phr_sim.optimal.valve_stage import ValveStageResult
+from phr_sim.optimal.valve_gait import ValveGait, optimise_valve_gait
+from phr_sim.optimal.valve_stage import Objective, ValveStageResult
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve as pneumatics_valve
 from phr_sim.pneumatics.program import Program, check_program, valves_needed
@@ -173,6 +173,18 @@ def valve_gait_layout(gait: ValveGait, *, params: Params = DEFAULT) -> GaitLayou
     return replace(_layout(gait.stages, {n: program_schedule(gait.stages[n], levels, params=params) for n in (1, 2, 3, 4)},
                            dict.fromkeys((1, 2, 3, 4)), levels, params=params),
                    holds_Pa=dict(gait.holds_Pa), formulation="valve")
+
+
+def valve_gait_plan(*, params: Params = DEFAULT, regulators: int | None = None, levels_Pa: tuple[float, ...] | None = None,
+                    objective: Objective = "gas", require: bool = True) -> tuple[ValveGait, GaitLayout | None]:
+    """The valve-true gait (:func:`optimise_valve_gait` on at most ``regulators`` settings, or on
+    the fixed ``levels_Pa``) and its step's layout (:func:`valve_gait_layout`). An infeasible gait
+    raises :class:`Infeasible`, or with ``require=False`` comes without a layout (None), for a
+    caller that reports it."""
+    gait = optimise_valve_gait(params=params, regulators=regulators, objective=objective, levels_Pa=levels_Pa)
+    if not gait.feasible and not require:
+        return gait, None
+    return gait, valve_gait_layout(gait, params=params)
 
 
 def _layout(results, sched: dict, brakes: dict, levels, *, params: Params) -> GaitLayout:

@@ -216,7 +216,12 @@ def test_the_gaits_valve_program_is_printed_and_walks(run):
 
 
 @pytest.mark.parametrize("args, fragment", [
-    (("optimise", "--gait"), "--gait and --regulators apply to --formulation valve only"),
+    (("optimise", "--gait"), "--gait, --regulators and --levels-MPa apply to --formulation valve only"),
+    (("optimise", "--levels-MPa", "0.15,0.55"), "--gait, --regulators and --levels-MPa apply to --formulation valve only"),
+    (("optimise", "--formulation", "valve", "--levels-MPa", "0.15,0.55"), "--levels-MPa applies to --gait only"),
+    (("walk", "--formulation", "paper", "--levels-MPa", "0.15,0.55"), "--levels-MPa applies to --formulation valve only"),
+    (("run", "--formulation", "paper", "--levels-MPa", "0.15,0.55"), "--levels-MPa applies to --formulation valve only"),
+    (("run", "--formulation", "paper", "--regulators", "3"), "--regulators applies to --formulation valve only"),
     (("optimise", "--formulation", "valve", "--regulators", "3"), "--regulators applies to --gait only"),
     (("optimise", "--formulation", "valve", "--gait", "--stage", "2"), "--gait optimises all four stages"),
     (("walk", "--formulation", "paper", "--regulators", "3"), "--regulators applies to --formulation valve only"),
@@ -228,3 +233,64 @@ def test_the_gaits_valve_program_is_printed_and_walks(run):
 def test_valve_formulation_refuses_what_it_does_not_take(run, args, fragment):
     code, out, err = run(*args)
     assert code == 2 and fragment in err and "Traceback" not in err
+
+
+NINE = ",".join(["0.2"] * 9)
+
+
+@pytest.mark.parametrize("command", [("optimise", "--formulation", "valve", "--gait"), ("walk",), ("run",)])
+@pytest.mark.parametrize("levels, fragment", [
+    ("0.15,abc", "must be numbers in MPa separated by commas"),
+    ("", "must be numbers in MPa separated by commas"),
+    ("0.15,0.9", "regulator setting outside the valve's range (got '0.9 MPa', allowed [0.15, 0.8] MPa"),
+    ("0.1,0.55", "regulator setting outside the valve's range (got '0.1 MPa'"),
+    ("0.15,nan", "regulator setting outside the valve's range (got 'nan MPa'"),
+    (NINE, "wrong number of regulator settings (got 9, allowed 1 to 8)"),
+])
+def test_fixed_regulator_settings_are_checked_before_any_work(run, in_tmp, command, levels, fragment):
+    """``--levels-MPa``: numbers, within the valve's [p_min, p_max] (0.15-0.8 MPa), at most eight
+    (``valve_gait.check_levels``, which the search itself applies): one line, exit 2, before any
+    solve and before any file is written."""
+    code, out, err = run(*command, f"--levels-MPa={levels}")
+    assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1, err
+    assert not any(in_tmp.iterdir())
+
+
+@pytest.mark.parametrize("command", [("optimise", "--formulation", "valve", "--gait"), ("walk",), ("run",)])
+def test_the_regulators_are_searched_or_fixed_not_both(run, command):
+    code, out, err = run(*command, "--regulators", "2", "--levels-MPa", "0.15,0.55")
+    assert code == 2 and "not allowed with argument" in err
+
+
+@pytest.mark.parametrize("command", [("walk", "--steps", "1"), ("run", "--steps", "1")])
+def test_walk_and_run_hand_the_fixed_settings_to_the_search(run, monkeypatch, command):
+    """``phr walk`` and ``phr run`` pass ``--levels-MPa`` in Pa to ``optimise_valve_gait`` (here a
+    stand-in that records its arguments and raises Infeasible: exit 3)."""
+    from phr_sim.errors import Infeasible
+    from phr_sim.gait import layout
+
+    seen = {}
+
+    def search(**kw):
+        seen.update(kw)
+        raise Infeasible("stand-in")
+
+    monkeypatch.setattr(layout, "optimise_valve_gait", search)
+    code, out, err = run(*command, "--levels-MPa", "0.55,0.15", "--quiet")
+    assert code == 3 and "stand-in" in out + err
+    assert seen["levels_Pa"] == pytest.approx((0.55e6, 0.15e6)) and seen["regulators"] is None
+
+
+@pytest.mark.xdist_group("valve_cli")
+def test_fixed_settings_are_the_set_searched(run):
+    """``phr optimise --formulation valve --gait --levels-MPa 0.15,0.5`` on the paper's robot: the
+    search tries that set alone, and it serves no knee's 0.55 MPa hold: infeasible (exit 3), and
+    the reason says what is missing (the stages' own solves as in the test above). ``phr run``
+    on it replays nothing and exits 3 too."""
+    code, out, err = run("optimise", "--formulation", "valve", "--gait", "--levels-MPa", "0.15,0.5", "--json")
+    gait = json.loads(out)["gait"]
+    assert code == 3 and not gait["feasible"] and "program" not in json.loads(out)
+    assert [c["regulators_MPa"] for c in gait["candidates"]] == [pytest.approx([0.15, 0.5])]
+    assert "hold" in gait["reason"] and "0.550 MPa" in gait["reason"]
+    code, out, err = run("run", "--levels-MPa", "0.15,0.5", "--quiet")
+    assert code == 3 and "the gait has no valve program (nothing replayed): no set of settings serves the gait" in out
