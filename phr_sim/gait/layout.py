@@ -27,7 +27,7 @@ import numpy as np
 from phr_sim.errors import Infeasible
 from phr_sim.optimal import stages
 from phr_sim.optimal.valve_gait import ValveGait, optimise_valve_gait
-from phr_sim.optimal.valve_stage import Objective, ValveStageResult
+from phr_sim.optimal.valve_stage import ROLES, Objective, ValveStageResult
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve as pneumatics_valve
 from phr_sim.pneumatics.program import Program, check_program, valves_needed
@@ -123,8 +123,12 @@ def braking(result, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Sch
 def program_schedule(result: ValveStageResult, levels, *, params: Params = DEFAULT) -> pneumatics_valve.Schedule:
     """The valve-true stage's driving action as a schedule, exactly as optimised: its level from 0
     to the action's end (no shaping, no rounding; ``levels`` are the gait's regulator settings)."""
-    (drive,) = [a for a in result.program.actions if a.port == result.stage.drive]
-    return pneumatics_valve.Schedule(np.array([drive.start_s, drive.end_s]), np.array([drive.level_Pa]), (), 0.0, 0.0,
+    return _action_schedule(result.driving_action(), result, levels)
+
+
+def _action_schedule(act, result: ValveStageResult, levels) -> pneumatics_valve.Schedule:
+    """One valve action of ``result``'s program as a schedule: its level from its start to its end."""
+    return pneumatics_valve.Schedule(np.array([act.start_s, act.end_s]), np.array([act.level_Pa]), (), 0.0, 0.0,
                                      tuple(levels), result.program.min_dwell_s)
 
 
@@ -166,13 +170,21 @@ def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFA
 def valve_gait_layout(gait: ValveGait, *, params: Params = DEFAULT) -> GaitLayout:
     """:func:`gait_layout` of the valve-true gait: each stage's program as it was optimised
     (:func:`program_schedule`; the braking ports vent), on the gait's regulators, the stance holds
-    at the settings that serve them."""
+    at the settings that serve them. A push with passive legs (``ValveStageResult.passive``) gives
+    each stance leg its own thigh rod schedule by hip position (``push_legs``): the pushing legs'
+    level, the passive legs' vent."""
     if not gait.feasible:
         raise Infeasible(f"the gait has no valve program: {gait.reason}")
     levels = gait.regulators_Pa
+    push = gait.stages[4]
+    legs = {}
+    if push.passive:
+        rod = [a for a in push.program.actions if a.port == push.stage.drive]
+        legs = {role: {f"thigh_{push.stage.drive}": _action_schedule(next(a for a in rod if a.serves(role)), push, levels)}
+                for role in ROLES}
     return replace(_layout(gait.stages, {n: program_schedule(gait.stages[n], levels, params=params) for n in (1, 2, 3, 4)},
                            dict.fromkeys((1, 2, 3, 4)), levels, params=params),
-                   holds_Pa=dict(gait.holds_Pa), formulation="valve")
+                   holds_Pa=dict(gait.holds_Pa), formulation="valve", push_legs=legs)
 
 
 def valve_gait_plan(*, params: Params = DEFAULT, regulators: int | None = None, levels_Pa: tuple[float, ...] | None = None,
@@ -200,8 +212,9 @@ def _layout(results, sched: dict, brakes: dict, levels, *, params: Params) -> Ga
 
 def step_actions(layout: GaitLayout, results) -> list[dict]:
     """One step of a valve-true gait as its actions, in time order: per stage the tripod that
-    runs it, the chamber and each valve action at its place in the step (s; each at least the
-    valve's minimum action time, the last staying on), level and regulator as optimised."""
+    runs it, the chamber, the legs by hip position it commands (``roles``, empty: all) and each
+    valve action at its place in the step (s; each at least the valve's minimum action time, the
+    last staying on), level and regulator as optimised."""
     out = []
     for a in ACTIONS:
         start = layout.windows[a.name][0]
@@ -209,8 +222,8 @@ def step_actions(layout: GaitLayout, results) -> list[dict]:
             # each stage was solved at its setting exactly (valve_gait): the setting is its level
             regulator = None if act.regulator is None else layout.levels_Pa.index(act.level_Pa)
             out.append({"stage": a.stage, "action": a.name, "tripod": a.tripod, "chamber": f"{a.joint}_{act.port}",
-                        "start_s": start + act.start_s, "end_s": start + act.end_s, "level_MPa": act.level_Pa / 1e6,
-                        "regulator": regulator})
+                        "roles": list(act.roles), "start_s": start + act.start_s, "end_s": start + act.end_s,
+                        "level_MPa": act.level_Pa / 1e6, "regulator": regulator})
     return sorted(out, key=lambda d: (d["start_s"], d["stage"]))
 
 

@@ -38,7 +38,8 @@ import time
 from dataclasses import dataclass, field
 
 from phr_sim.errors import ParameterError
-from phr_sim.optimal.valve_stage import Objective, ValveStageResult, level_fault, optimise_valve
+from phr_sim.optimal.valve_stage import (Objective, ValveStageResult, level_fault, optimise_valve, push_slip,
+                                         simulated_push_slip)
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot.actions import ACTIONS, TRIPOD_A
 from phr_sim.robot.statics import tripod_holds
@@ -85,6 +86,30 @@ def step_gas_kg(stages: dict[int, ValveStageResult]) -> float:
     """Gas drawn per step (kg): each swing stage's gas per cylinder times the tripod's legs, plus
     the push's (all its cylinders)."""
     return sum(r.gas_kg * (len(TRIPOD_A) if ACTIONS[k - 1].tripod == "swing" else 1) for k, r in stages.items())
+
+
+#: The push's kinds in the order they are tried (:func:`push_of`): every leg pushing, then the
+#: tripod's front leg left out (its foot carries the least load on the paper's rectangle).
+PUSH_KINDS = ((), ("f",))
+
+
+def push_of(*, objective: Objective = "gas", params: Params = DEFAULT) -> ValveStageResult:
+    """The gait's push (stage 4, its level free): the first of :data:`PUSH_KINDS` whose pushing
+    feet stay planted (:func:`valve_stage.simulated_push_slip` before its NLP, then
+    :func:`valve_stage.push_slip` of the answer), else every leg pushing, feasible or not (its
+    slip is then for :func:`push_slip` to tell: the twin shows it). Every leg pushing
+    is the one-angle model's own case (the closed-gait design: 0.15 % of its range against the
+    twin; leaving its front leg out would draw 10 % less gas for the push and agree to 1.2 %,
+    docs/gpm.md); a leg is left out where the whole tripod's push cannot keep its feet planted
+    (the paper's robot: its front foot lifts, 27.9 % against the twin; without it 2.3 %)."""
+    for kind in PUSH_KINDS:
+        # the simulation at the level the budget needs tells which kind to solve
+        if simulated_push_slip(kind, params=params):
+            continue
+        res = optimise_valve(4, objective=objective, params=params, passive=kind)
+        if res.feasible and not push_slip(res, params=params):
+            return res
+    return optimise_valve(4, objective=objective, params=params)  # kept (lru_cache) where it was solved
 
 
 def _hold_needs(*, params: Params) -> dict[str, float]:
@@ -142,7 +167,9 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
     if isinstance(regulators, bool) or not isinstance(regulators, int) or not 1 <= regulators <= MAX_REGULATORS:
         raise ParameterError("regulators out of range", value=regulators, allowed=f"an integer in [1, {MAX_REGULATORS}]")
     start = time.perf_counter()
-    free = {a.stage: optimise_valve(a.stage, objective=objective, params=params) for a in ACTIONS}
+    free = {a.stage: optimise_valve(a.stage, objective=objective, params=params) for a in ACTIONS if a.stage != 4}
+    free[4] = push_of(objective=objective, params=params)
+    passive = free[4].passive
     bad = [k for k, r in free.items() if not r.feasible]
     if bad:
         return ValveGait(False, "; ".join(f"stage {k}: {free[k].reason}" for k in bad), stages=free,
@@ -160,6 +187,7 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         key = (k, level, hold)
         if key not in solved:
             solved[key] = optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold,
+                                         passive=passive if k == 4 else (),
                                          mesh_first=free[k].mesh)
         return solved[key]
 
@@ -174,7 +202,8 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         # the thigh-cap hold the set gives it), simulated
         moved = [k for k in needs if level[k] != needs[k] or (k == 4 and hold is not None and hold != push_hold)]
         faults = [f"stage {k}: {why}" for k in moved
-                  if (why := level_fault(k, level[k], params=params, hold_Pa=hold if k == 4 else None))]
+                  if (why := level_fault(k, level[k], params=params, hold_Pa=hold if k == 4 else None,
+                                         passive=passive if k == 4 else ()))]
         if faults:
             return None, "; ".join(faults)
         chosen = {k: at(k, level[k], hold) for k in needs}

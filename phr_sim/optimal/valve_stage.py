@@ -27,6 +27,16 @@ the cheapest feasible kept:
     at least the minimum action time: a fast start and a lower holding level. Only for strokes
     that last more than twice the minimum action time (the switch falls inside the stroke).
 
+The push (stage 4) may leave ``passive`` legs of its tripod out (:data:`PUSH_KINDS`): their thigh
+cylinders vent both chambers, and the feet that carry little load are not asked for a push they
+cannot transmit (the paper's robot's front foot; docs/gpm.md). The joint model is the same one
+angle (the three feet planted, the trunk translating, the legs' torques adding up). A passive
+leg's driving chamber is taken at atmosphere and draws nothing: vented through the valve, it
+stays within :data:`PASSIVE_CHAMBER_PA` of it (docs/gpm.md gives the measurement; with its own
+states the NLP's laminar-stretch kink at atmosphere stopped IPOPT converging). :func:`push_slip`
+tells whether the driving feet stay planted within ``[foot] friction`` (:func:`foot_traction`,
+each leg's own cylinder torque).
+
 Objective: ``"gas"`` (default), the supply gas drawn per stroke (kg, all the stage's cylinders),
 the physical cost; ``"pressure"``, the paper's ``int p_d^2 dt`` (MPa^2 s, gauge) over the stroke.
 """
@@ -49,6 +59,7 @@ from phr_sim.optimal.nodes import Mesh, lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import chamber_law as law
 from phr_sim.robot import statics
+from phr_sim.robot.actions import TRIPOD_A
 from phr_sim.robot.strokes import Stage, stage
 
 Objective = Literal["gas", "pressure"]
@@ -65,20 +76,34 @@ DWELL_MARGIN_S = 1e-6
 _G = 1e-3  # kg per state unit of mass (the states carry grams)
 
 
+#: The stance tripod's legs by hip position (the second letter of a leg's name: ``lf``, ``rm``, ``lr``).
+ROLES = ("f", "m", "r")
+
+
 @dataclass(frozen=True)
 class ValveAction:
     """One valve action: ``port`` (``"cap"`` or ``"rod"``) connected over ``[start_s, end_s]`` to
-    ``level_Pa`` (gauge; 0 = atmosphere), from regulator ``regulator`` (None for atmosphere)."""
+    ``level_Pa`` (gauge; 0 = atmosphere), from regulator ``regulator`` (None for atmosphere), on
+    the stage's legs of ``roles`` (:data:`ROLES`; empty: all of them)."""
 
     port: str
     start_s: float
     end_s: float
     level_Pa: float
     regulator: int | None
+    roles: tuple[str, ...] = ()
+
+    def serves(self, role: str) -> bool:
+        """Does this action command the cylinder of the stage's leg at ``role`` (:data:`ROLES`)?"""
+        return not self.roles or role in self.roles
+
+    def applies_to(self, leg: str) -> bool:
+        """Does this action command ``leg``'s cylinder (e.g. ``"lf"``: its role is its second letter)?"""
+        return self.serves(leg[1])
 
     def as_dict(self) -> dict:
         return {"port": self.port, "start_s": self.start_s, "end_s": self.end_s, "level_MPa": self.level_Pa / MPA,
-                "regulator": self.regulator}
+                "regulator": self.regulator, "roles": list(self.roles)}
 
 
 @dataclass(frozen=True)
@@ -128,6 +153,18 @@ class ValveStageResult:
     formulation = "valve"
     push = "thigh"  # the valve-true push moves the thigh alone, the knee on its stop
     actuation = "single"  # the braking port vents to atmosphere
+
+    @property
+    def passive(self) -> tuple[str, ...]:
+        """The push's legs (:data:`ROLES`) whose cylinders vent instead of pushing; () for all pushing."""
+        if self.program is None:
+            return ()
+        return next((a.roles for a in self.program.actions if a.port == self.stage.drive and a.regulator is None), ())
+
+    def driving_action(self) -> ValveAction:
+        """The action that connects the driving port to a regulator."""
+        (drive,) = [a for a in self.program.actions if a.port == self.stage.drive and a.regulator is not None]
+        return drive
 
     def state(self, t) -> np.ndarray:
         """The predicted state ``[theta, omega, p_d, m_d, p_b, m_b]`` (rad, rad/s, MPa abs, g) at
@@ -185,13 +222,23 @@ class _Rig:
     C: float
     b: float
     x0: tuple[float, ...]
+    passive: tuple[str, ...] = ()  # the push's legs that vent (ROLES)
+
+    @property
+    def driving(self) -> int:
+        """How many of the stage's cylinders push (the others vent)."""
+        return self.legs - len(self.passive)
 
     def travel(self, side_sign: float, l):
         """Piston travel of a chamber: ``l - l_min`` (cap, +1) or ``l_max - l`` (rod, -1)."""
         return l - self.l_min if side_sign > 0 else self.l_max - l
 
 
-def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None) -> _Rig:
+def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None, passive: tuple[str, ...] = ()) -> _Rig:
+    passive = tuple(passive)
+    if passive and (st.number != 4 or not set(passive) < set(ROLES) or len(set(passive)) != len(passive)):
+        raise ParameterError("passive legs are the push's (stage 4), some of its tripod's, each once",
+                             value=f"stage {st.number}, passive {passive}", allowed=f"a proper subset of {ROLES} in stage 4")
     cyl, sup, ch, v = params.cylinder, params.supply, params.chamber, params.valve
     legs = 3 if st.number == 4 else 1
     l0 = float(st.model.length(st.theta_start))
@@ -209,7 +256,7 @@ def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None) -> _Rig:
         p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, 0.3, params=params)
     x0 = (st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G)
     return _Rig(st, legs, A_d, A_b, Vd, l_min, l_max, p_atm, ch.polytropic_index, R, T_s,
-                v.sonic_conductance_m3_s_Pa, v.critical_ratio, x0)
+                v.sonic_conductance_m3_s_Pa, v.critical_ratio, x0, passive)
 
 
 def _filled(p0: float, m0: float, V: float, p_port: float, duration: float, *, params: Params) -> tuple[float, float]:
@@ -226,10 +273,24 @@ def _filled(p0: float, m0: float, V: float, p_port: float, duration: float, *, p
     return float(y[0]), float(y[1])
 
 
+#: How far a passive leg's vented driving chamber strays from atmosphere in a push (Pa): the model
+#: takes it at atmosphere (the paper's robot's 0.3 s push at 0.79 MPa: 1.9 kPa below, docs/gpm.md).
+PASSIVE_CHAMBER_PA = 2e3
+
+
+def _net_pressures(rig: _Rig, x) -> tuple:
+    """Each kind of cylinder's net gauge pressure in the driving sense, ``(p_d - p_atm) - (A_b /
+    A_d) (p_b - p_atm)`` (Pa): a pushing one's, and a passive one's (its driving chamber at
+    atmosphere)."""
+    brake = rig.A_b / rig.A_d * (MPA * x[4] - rig.p_atm)
+    return MPA * x[2] - rig.p_atm - brake, -brake
+
+
 def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
     """``(x', drawn)``: the state derivative and the supply draw (kg/s, all cylinders) at ``x``
     with the ports at ``p_port_d`` / ``p_port_b`` (Pa abs; None: the port leads to atmosphere and
-    draws nothing). ``free``: the joint moves (the stroke phase), else it is held on its stop."""
+    draws nothing), the passive legs' driving chambers to atmosphere. ``free``: the joint moves
+    (the stroke phase), else it is held on its stop."""
     st = rig.st
     theta, omega = x[0], x[1]
     p_d, m_d, p_b, m_b = MPA * x[2], _G * x[3], MPA * x[4], _G * x[5]
@@ -239,15 +300,16 @@ def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
     sd = 1.0 if st.drive == "cap" else -1.0
     V_d, V_b = rig.A_d * rig.travel(sd, l) + rig.Vd, rig.A_b * rig.travel(-sd, l) + rig.Vd
     dV_d, dV_b = rig.A_d * sd * ldot, -rig.A_b * sd * ldot
-    flows = []
-    for p, mass, V, port in ((p_d, m_d, V_d, p_port_d), (p_b, m_b, V_b, p_port_b)):
+    flows, rates = [], []
+    for p, mass, V, dV, port in ((p_d, m_d, V_d, dV_d, p_port_d), (p_b, m_b, V_b, dV_b, p_port_b)):
         T_ch = p * V / (mass * rig.R)
         qi, qo = law.port_flows(m, rig.p_atm if port is None else port, p, rig.T_s, T_ch, rig.C, rig.b)
         flows.append((qi, qo, 0.0 if port is None else qi))
-    dpd, dmd = law.chamber_rates(p_d, m_d, V_d, dV_d, flows[0][0], flows[0][1], n=rig.n, R=rig.R, T_supply=rig.T_s)
-    dpb, dmb = law.chamber_rates(p_b, m_b, V_b, dV_b, flows[1][0], flows[1][1], n=rig.n, R=rig.R, T_supply=rig.T_s)
+        dp, dmass = law.chamber_rates(p, mass, V, dV, qi, qo, n=rig.n, R=rig.R, T_supply=rig.T_s)
+        rates += [dp / MPA, dmass / _G]
     if free:
-        p_net = (p_d - rig.p_atm) - rig.A_b / rig.A_d * (p_b - rig.p_atm)
+        pushing, passive = _net_pressures(rig, x)
+        p_net = (rig.driving * pushing + len(rig.passive) * passive) / rig.legs  # the legs' torques add up
         if m is law.CASADI:
             xd = st.model.f(ca.vertcat(theta, omega), p_net)
             dtheta, domega = xd[0], xd[1]
@@ -255,8 +317,8 @@ def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
             dtheta, domega = np.asarray(st.model.f(np.array([theta, omega], float), float(p_net))).ravel()
     else:
         dtheta, domega = 0.0 * omega, 0.0 * omega
-    drawn = rig.legs * (flows[0][2] + flows[1][2])
-    return [dtheta, domega, dpd / MPA, dmd / _G, dpb / MPA, dmb / _G], drawn
+    drawn = rig.driving * flows[0][2] + rig.legs * flows[1][2]
+    return [dtheta, domega, *rates], drawn
 
 
 def starts_held(rig: _Rig) -> bool:
@@ -445,12 +507,13 @@ def _stage(number: int, *, params: Params, inertia: str) -> Stage:
 
 
 def level_fault(number: int, level_Pa: float, *, params: Params = DEFAULT, hold_Pa: float | None = None,
-                inertia: str = "links") -> str:
+                inertia: str = "links", passive: tuple[str, ...] = ()) -> str:
     """Why stage ``number`` cannot run its ``hold`` program at ``level_Pa`` within its time budget
     and impact limit ('' if it can): a simulation, no NLP (:func:`optimise_valve` checks it first)."""
     st = _stage(number, params=params, inertia=inertia)
     budget = max(params.gait.stage_times_s[number - 1], params.valve.min_action_time_s)
-    return _fixed_level_fault(_rig(st, params=params, hold_Pa=hold_Pa), float(level_Pa), budget, params=params)
+    return _fixed_level_fault(_rig(st, params=params, hold_Pa=hold_Pa, passive=passive), float(level_Pa), budget,
+                              params=params)
 
 
 def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gpm.PhaseGuess]:
@@ -483,10 +546,13 @@ def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gp
 
 def _program(rig: _Rig, sol: gpm.ProblemSolution, *, params: Params) -> ValveProgram:
     """The ``hold`` program of a solution: the driving port on the level from 0 to the last phase's
-    end, the braking port to atmosphere."""
+    end (the passive legs' to atmosphere), the braking port to atmosphere."""
     st = rig.st
     end, level = float(sol.phases[-1].tf), float(MPA * sol.parameters[0])
-    actions = (ValveAction(st.drive, 0.0, end, level, 0), ValveAction(st.brake, 0.0, end, 0.0, None))
+    pushing = tuple(r for r in ROLES if r not in rig.passive) if rig.passive else ()
+    actions = ((ValveAction(st.drive, 0.0, end, level, 0, pushing),)
+               + ((ValveAction(st.drive, 0.0, end, 0.0, None, rig.passive),) if rig.passive else ())
+               + (ValveAction(st.brake, 0.0, end, 0.0, None),))
     valves = (f"{rig.legs} x 3/2 valve on the {st.drive} chamber (supply or exhaust), the {st.brake} chamber to atmosphere",)
     return ValveProgram(actions, (level,), params.valve.min_action_time_s, valves)
 
@@ -519,13 +585,14 @@ ATTEMPT_OPTIONS = gpm.SolverOptions(max_iter=150, fallbacks=False, ipopt={"mu_st
 @functools.lru_cache(maxsize=128)
 def optimise_valve(number: int, *, objective: Objective = "gas", params: Params = DEFAULT,
                    level_Pa: float | None = None, inertia: str = "links", hold_Pa: float | None = None,
-                   mesh_first: int = 0) -> ValveStageResult:
+                   mesh_first: int = 0, passive: tuple[str, ...] = ()) -> ValveStageResult:
     """The valve program of stage ``number`` that draws the least gas (or, ``objective="pressure"``,
     the paper's cost), its stroke ending on the stop within the stage time (``[gait]
     stage_times_s``, or the minimum action time if that is longer) at no more than ``[gait]
     max_impact_m_s``. ``level_Pa`` fixes the regulator instead of optimising it; ``hold_Pa`` sets
     the stance thigh cap chambers' holding pressure before the push (stage 4; default
-    :func:`tripod_holds`), as a gait whose hold shares a regulator sets it. Each mesh of
+    :func:`tripod_holds`), as a gait whose hold shares a regulator sets it; ``passive``, the push's
+    legs that vent instead of pushing (stage 4, :data:`ROLES`; module docstring). Each mesh of
     :data:`MESH_LADDER` is tried until one solves, from ``mesh_first`` on (then the others in
     order: a problem near one solved, the same stage at another level, starts on its mesh). Never raises for an infeasible stage. Results
     are immutable and kept (the last 128 calls), so a gait search or a second command in the same
@@ -534,7 +601,7 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
         raise ParameterError("unknown objective", value=objective, allowed="'gas' or 'pressure'")
     start = time.perf_counter()
     st = _stage(number, params=params, inertia=inertia)
-    rig = _rig(st, params=params, hold_Pa=hold_Pa)
+    rig = _rig(st, params=params, hold_Pa=hold_Pa, passive=passive)
     T_min = params.valve.min_action_time_s
     budget = max(params.gait.stage_times_s[number - 1], T_min)
     level = _constant_level_for(rig, budget, params=params) if level_Pa is None else float(level_Pa)
@@ -572,7 +639,7 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
     """Whether the chambers hold the joint on its stop over the at-stop phase, as that phase
     assumes: at each of its collocation points the free joint's acceleration points into the stop
     (a check of the solution; as a path constraint it slowed the solves tenfold without binding)."""
-    rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa)
+    rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa, passive=res.passive)
     ph = res.solution.phases[-1]
     level = res.program.regulators_Pa[0]
     xs = ph.state(ph.t0 + (ph.tau + 1.0) * 0.5 * (ph.tf - ph.t0))
@@ -599,13 +666,72 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     return total
 
 
-def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT) -> dict[str, np.ndarray]:
+def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT,
+                  moving: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Stage 4: the friction coefficient each stance foot needs (``|F| / N`` of
     :func:`statics.tripod_foot_forces`, ``inf`` where the foot would lift, ``N <= 0``) at the
-    stroke's states ``xs`` (6 x n, e.g. ``res.state(t)``) with the driving port on ``level_Pa``. The
-    one-angle model, and so the prediction, holds where every value is within ``[foot] friction``:
-    a foot that needs more slips (the paper's 0.3 s push, its front foot; docs/gpm.md)."""
+    stroke's states ``xs`` (n_x x n, e.g. ``res.state(t)``) with the driving port on ``level_Pa``,
+    each leg's cylinder torque its own (``A_d p_net |dl/dtheta|`` in the push's sense: a passive
+    leg's is its vented chambers'). The one-angle model, and so the prediction, holds where every value is within
+    ``[foot] friction``: a foot that needs more slips (the paper's 0.3 s push with every leg
+    pushing, its front foot; docs/gpm.md). ``moving`` (per state; default all): where false, the
+    joint is held on a stop, at rest."""
+    moving = np.ones(xs.shape[1], bool) if moving is None else np.asarray(moving, bool)
     alpha = [float(_rates(rig, law.NUMPY, xs[:, i], level_Pa + rig.p_atm, None, free=True, dl=rig.st.lever)[0][1])
-             for i in range(xs.shape[1])]
-    forces = statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet)
+             if moving[i] else 0.0 for i in range(xs.shape[1])]
+    offsets = None
+    if rig.passive:
+        pushing, passive = _net_pressures(rig, xs)
+        torque = rig.A_d * np.abs([rig.st.lever(th) for th in xs[0]])  # N m per Pa of net pressure, pushing
+        mean = torque * (rig.driving * pushing + len(rig.passive) * passive) / rig.legs
+        offsets = {leg: torque * (passive if leg[1] in rig.passive else pushing) - mean for leg in TRIPOD_A}
+    forces = statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet, torque_offsets=offsets)
     return {leg: np.where(N > 0.0, np.abs(F) / np.where(N > 0.0, N, 1.0), np.inf) for leg, (F, N) in forces.items()}
+
+
+#: How many points of the predicted stroke :func:`push_slip` checks.
+SLIP_SAMPLES = 200
+
+
+def push_slip(res: ValveStageResult, *, params: Params = DEFAULT) -> str:
+    """Why the push ``res`` would not keep its driving feet planted ('' if it does): a pushing leg's
+    foot that needs more than ``[foot] friction`` (:func:`foot_traction`) or lifts, somewhere on
+    the predicted stroke (:data:`SLIP_SAMPLES` points from its start to the stop). A passive leg
+    transmits no push: its foot may unload, and the check ends where it does (the statics of three
+    planted feet end there; the twin's pushing feet then stay planted, docs/gpm.md). A check of
+    the answer, by the model's statics."""
+    rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa, passive=res.passive)
+    t = np.linspace(0.0, res.t_stop_s, SLIP_SAMPLES)
+    stroke = res.solution.phases[[kind for kind, _ in res.phase_kinds].index("stroke")]
+    return _slip(rig, res.state(t), res.driving_action().level_Pa, t >= stroke.t0, params=params)
+
+
+def simulated_push_slip(passive: tuple[str, ...] = (), *, params: Params = DEFAULT, inertia: str = "links") -> str:
+    """:func:`push_slip` of the push (stage 4) with ``passive`` legs at the lowest level that meets
+    its time budget, on its simulation (no NLP; the level the NLP then refines): which kind of push
+    to solve."""
+    st = _stage(4, params=params, inertia=inertia)
+    rig = _rig(st, params=params, passive=passive)
+    budget = max(params.gait.stage_times_s[3], params.valve.min_action_time_s)
+    level = _constant_level_for(rig, budget, params=params)
+    sol, t_stop = simulate(rig, [(0.0, level)], budget)
+    t = np.linspace(0.0, t_stop if t_stop is not None else float(sol.t[-1]), SLIP_SAMPLES)
+    xs = sol.sol(t)
+    moving = (xs[0] - st.theta_start) * st.direction > 0.0
+    return _slip(rig, xs, level, moving, params=params)
+
+
+def _slip(rig: _Rig, xs: np.ndarray, level_Pa: float, moving: np.ndarray, *, params: Params) -> str:
+    """:func:`push_slip`'s verdict on the stroke's states ``xs`` (``moving``: the joint off its stop)."""
+    need = foot_traction(rig, xs, level_Pa, params=params, moving=moving)
+    unloaded = np.zeros(xs.shape[1], bool)
+    for leg, v in need.items():
+        if leg[1] in rig.passive:
+            unloaded |= np.cumsum(np.isinf(v)) > 0  # from the first sample it lifts on
+    mu = params.foot.friction
+    worst = {leg: float(np.max(v[~unloaded])) for leg, v in need.items() if leg[1] not in rig.passive}
+    slipping = {leg: v for leg, v in worst.items() if not v <= mu}
+    if not slipping:
+        return ""
+    return "the push's " + ", ".join(f"{leg} foot needs {'a lift' if math.isinf(v) else f'friction {v:.2f}'}"
+                                     for leg, v in slipping.items()) + f" ([foot] friction = {mu:g})"

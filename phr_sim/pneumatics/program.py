@@ -66,8 +66,9 @@ class Program:
         """The valve-true optimiser's program (:class:`phr_sim.optimal.valve_stage.ValveProgram`)
         on ``cylinders`` (e.g. ``("lf_shank",)``): each action ``(start, end, port, level)`` becomes
         the command ``level`` on ``<cylinder>_<port>`` from ``start``, exactly (no shaping, no
-        rounding); each port's last action stays on. Refused (:class:`ParameterError`) when an
-        action is shorter than the program's minimum action time."""
+        rounding), on the cylinders of the legs it applies to (its ``roles``); each port's last
+        action stays on. Refused (:class:`ParameterError`) when an action is shorter than the
+        program's minimum action time."""
         short = [a for a in program.actions if a.end_s - a.start_s < program.min_dwell_s - 1e-9]
         if short:
             raise ParameterError("a valve action is shorter than the minimum action time",
@@ -75,7 +76,8 @@ class Program:
         out = Program()
         for cyl in cylinders:
             for a in sorted(program.actions, key=lambda a: a.start_s):
-                out.hold(f"{cyl}_{a.port}", a.start_s, a.level_Pa)
+                if a.applies_to(cyl.split("_")[0]):
+                    out.hold(f"{cyl}_{a.port}", a.start_s, a.level_Pa)
         return out
 
     def level(self, actuator: str, t: float) -> float:

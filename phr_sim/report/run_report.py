@@ -32,7 +32,7 @@ def _stage_figure(r: stages.StageResult, rep, out: Path, *, params: Params) -> s
     if r.formulation == "valve":
         p_atm = params.supply.atmosphere_Pa
         b.plot(t, (1e6 * r.state(t)[2] - p_atm) / 1e6, label="predicted chamber pressure (gauge)")
-        (drive,) = [x for x in r.program.actions if x.port == r.stage.drive]
+        drive = r.driving_action()
         b.step([drive.start_s, drive.end_s], [drive.level_Pa / 1e6] * 2, where="post", label="valve command (the program)")
     else:
         b.plot(t, r.pressure(t) / 1e6, label="optimised pressure")

@@ -183,7 +183,8 @@ def tripod_load_shares(*, params: Params = DEFAULT) -> dict[str, float]:
     return {leg[1]: float(x) for leg, x in zip(TRIPOD_A, shares)}
 
 
-def tripod_foot_forces(theta, omega, alpha, *, params: Params = DEFAULT, feet: str = "rolling") -> dict[str, np.ndarray]:
+def tripod_foot_forces(theta, omega, alpha, *, params: Params = DEFAULT, feet: str = "rolling",
+                       torque_offsets: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """The floor's force on each stance foot of tripod A, ``(forward F, up N)`` (N), in a push of
     the one-angle stance model (Sec. 4.2) at thigh angle, rate and acceleration ``theta, omega,
     alpha`` (arrays alike), all three feet planted: what the push asks of the floor.
@@ -196,7 +197,15 @@ def tripod_foot_forces(theta, omega, alpha, *, params: Params = DEFAULT, feet: s
     of moment onto the rear foot). The three legs stand alike and their cylinders pull alike, so
     each leg's moment about its hip, ``-(H F_i + d N_i)`` (the contact point ``d`` ahead of and
     ``H`` below the hip), is the same for all three: with ``sum F_i = M a_x``,
-    ``F_i = M a_x / 3 + (d / H) (sum N / 3 - N_i)``. A foot slips where ``|F_i| > mu N_i``."""
+    ``F_i = M a_x / 3 + (d / H) (sum N / 3 - N_i)``. A foot slips where ``|F_i| > mu N_i``.
+
+    ``torque_offsets``: where the cylinders do not pull alike (a leg whose cylinder vents, a
+    per-leg push), each leg's cylinder torque about its hip less the three legs' mean, ``tau_i -
+    mean tau`` (N m, in the push's sense: a cylinder that pushes harder than the mean has a
+    positive offset), by leg of tripod A: ``F_i`` grows by ``offset_i / H``, the harder pushing
+    legs taking more of the forward force. The vertical loads do not
+    change (the horizontal forces' sum is still ``M a_x``). ``tests/robot/test_statics.py`` checks
+    it against the twin's contact forces."""
     theta, omega, alpha = np.broadcast_arrays(*(np.asarray(v, float) for v in (theta, omega, alpha)))
     knee = kinematics.stance_knee_angle(params=params)
     r = params.foot.radius_m
@@ -222,4 +231,6 @@ def tripod_foot_forces(theta, omega, alpha, *, params: Params = DEFAULT, feet: s
     for k in np.ndindex(theta.shape):
         A = np.vstack([np.ones(3), hips[:, 0] - fwd[k], hips[:, 1]])
         N[(slice(None),) + k] = np.linalg.solve(A, [W[k], W[k] * x_c - M * z_c[k] * a_x[k], 0.0])
-    return {leg: np.array([M * a_x / 3.0 + (-fwd / H) * (W / 3.0 - N[i]), N[i]]) for i, leg in enumerate(TRIPOD_A)}
+    offsets = {} if torque_offsets is None else torque_offsets
+    return {leg: np.array([M * a_x / 3.0 + (-fwd / H) * (W / 3.0 - N[i]) + np.asarray(offsets.get(leg, 0.0)) / H, N[i]])
+            for i, leg in enumerate(TRIPOD_A)}

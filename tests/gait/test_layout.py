@@ -68,21 +68,26 @@ def test_the_valve_true_walk_runs_each_stage_program_exactly(valve_gait):
     stance, swing = tripods(0)
     for a in ACTIONS:
         r = valve_gait.stages[a.stage]
-        (drive,) = [x for x in r.program.actions if x.port == a.drive]
         start = lay.windows[a.name][0]
         for leg in stance if a.tripod == "stance" else swing:
+            # the action on this leg's driving chamber: the push's passive front leg vents
+            (drive,) = [x for x in r.program.actions if x.port == a.drive and x.applies_to(leg)]
             name = f"{leg}_{a.chamber}"
             k = program.times[name].index(start + drive.start_s)
             assert program.levels[name][k] == drive.level_Pa
             assert program.times[name][k + 1] == pytest.approx(start + drive.end_s, abs=1e-12)
     valves = dict(v.split(": ") for v in valves_needed(program))
-    assert "selector 0.15 / 0.55 MPa" in valves["shank_cap"]  # the shank lower, then the knee's hold
+    # the shank lower, then the knee's hold on the push's setting, which serves it
+    assert f"selector 0.15 / {valve_gait.regulators_Pa[1] / 1e6:g} MPa" in valves["shank_cap"]
 
 
 def test_step_actions_place_each_program_in_its_window(valve_gait):
     lay = gait_layout.valve_gait_layout(valve_gait)
     acts = gait_layout.step_actions(lay, valve_gait.stages)
-    assert len(acts) == 8 and [a["start_s"] for a in acts] == sorted(a["start_s"] for a in acts)
+    # two per stage (driving and braking port), and the push's passive front leg venting
+    assert valve_gait.stages[4].passive == ("f",) and [a["roles"] for a in acts if a["level_MPa"] == 0.0 and a["stage"] == 4
+                                                       and a["chamber"] == "thigh_rod"] == [["f"]]
+    assert len(acts) == 9 and [a["start_s"] for a in acts] == sorted(a["start_s"] for a in acts)
     for a in acts:
         assert a["end_s"] - a["start_s"] >= P.valve.min_action_time_s
         assert a["regulator"] is None or lay.levels_Pa[a["regulator"]] == pytest.approx(1e6 * a["level_MPa"])

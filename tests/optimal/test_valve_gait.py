@@ -18,13 +18,14 @@ def two():
 
 def test_two_regulators_serve_every_stage_and_hold(two):
     """On the paper's robot two settings serve the gait: the valve's 0.15 MPa minimum for the
-    swing stages and the thigh holds, the knees' 0.55 MPa hold, which the push shares (its own
-    0.515 MPa would be a third regulator). Every action of every stage lasts at least the valve's
-    0.1 s, each stage's setting is the one it was solved at, and each hold is served at or above
-    its need."""
+    swing stages and the thigh holds, and the push's own level, about 0.79 MPa: its front leg
+    passive (every leg pushing, its front foot would lift: valve_gait.push_of), which the knees'
+    0.55 MPa hold shares. Every action of every stage lasts at least the valve's 0.1 s, each
+    stage's setting is the one it was solved at, and each hold is served at or above its need."""
     g = two
-    assert g.feasible and len(g.regulators_Pa) == 2
-    assert g.regulators_Pa[0] == pytest.approx(0.15e6, rel=1e-5) and g.regulators_Pa[1] == pytest.approx(0.55e6)
+    assert g.feasible and len(g.regulators_Pa) == 2 and g.stages[4].passive == ("f",)
+    assert g.regulators_Pa[0] == pytest.approx(0.15e6, rel=1e-5)
+    assert g.regulators_Pa[1] == pytest.approx(g.stages[4].driving_action().level_Pa) and 0.7e6 < g.regulators_Pa[1] < 0.8e6
     assert [g.stage_regulator[k] for k in (1, 2, 3, 4)] == [0, 0, 0, 1]
     for k, r in g.stages.items():
         assert r.feasible and r.program.dwell_ok()
@@ -35,13 +36,15 @@ def test_two_regulators_serve_every_stage_and_hold(two):
 
 
 def test_more_regulators_never_cost_more_and_one_is_shown_infeasible(two):
-    """A third setting lets the push run at its own level: the step draws less gas (it cannot draw
-    more: the two-setting sets are among the three-setting search's candidates). One setting must
-    be the knees' 0.55 MPa, and at it the swing strokes hit their stops faster than [gait]
-    max_impact_m_s: infeasible, and the reason says so (shown by the simulated stroke)."""
+    """A third setting gives the knees their own 0.55 MPa hold instead of the push's level; the
+    stages draw no more gas (the two-setting sets are among the three-setting search's
+    candidates). One setting must be the push's level, and at it the swing strokes hit their
+    stops faster than [gait] max_impact_m_s: infeasible, and the reason says so (shown by the
+    simulated stroke)."""
     three = vg.optimise_valve_gait(regulators=3)
     assert three.feasible and len(three.regulators_Pa) == 3
-    assert three.gas_per_step_kg < two.gas_per_step_kg
+    assert three.gas_per_step_kg <= two.gas_per_step_kg * (1.0 + 1e-9)
+    assert three.holds_Pa["lf_shank_cap"] == pytest.approx(0.55e6) and 0.55e6 < two.holds_Pa["lf_shank_cap"]
     one = vg.optimise_valve_gait(regulators=1)
     assert not one.feasible and "max_impact_m_s" in one.reason and "simulated" in one.reason
     assert vs.level_fault(1, 0.55e6)
