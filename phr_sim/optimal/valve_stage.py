@@ -666,16 +666,13 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     return total
 
 
-def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT,
-                  moving: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Stage 4: the friction coefficient each stance foot needs (``|F| / N`` of
-    :func:`statics.tripod_foot_forces`, ``inf`` where the foot would lift, ``N <= 0``) at the
-    stroke's states ``xs`` (n_x x n, e.g. ``res.state(t)``) with the driving port on ``level_Pa``,
-    each leg's cylinder torque its own (``A_d p_net |dl/dtheta|`` in the push's sense: a passive
-    leg's is its vented chambers'). The one-angle model, and so the prediction, holds where every value is within
-    ``[foot] friction``: a foot that needs more slips (the paper's 0.3 s push with every leg
-    pushing, its front foot; docs/gpm.md). ``moving`` (per state; default all): where false, the
-    joint is held on a stop, at rest."""
+def push_foot_forces(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT,
+                     moving: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Stage 4: the floor's force on each stance foot, ``(forward F, up N)`` (N) of
+    :func:`statics.tripod_foot_forces`, at the stroke's states ``xs`` (6 x n, e.g. ``res.state(t)``)
+    with the driving port on ``level_Pa``, each leg's cylinder torque its own (``A_d p_net
+    |dl/dtheta|`` in the push's sense: a passive leg's from its vented chambers). ``moving`` (per
+    state; default all): where false, the joint is held on a stop, at rest."""
     moving = np.ones(xs.shape[1], bool) if moving is None else np.asarray(moving, bool)
     alpha = [float(_rates(rig, law.NUMPY, xs[:, i], level_Pa + rig.p_atm, None, free=True, dl=rig.st.lever)[0][1])
              if moving[i] else 0.0 for i in range(xs.shape[1])]
@@ -685,7 +682,17 @@ def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params 
         torque = rig.A_d * np.abs([rig.st.lever(th) for th in xs[0]])  # N m per Pa of net pressure, pushing
         mean = torque * (rig.driving * pushing + len(rig.passive) * passive) / rig.legs
         offsets = {leg: torque * (passive if leg[1] in rig.passive else pushing) - mean for leg in TRIPOD_A}
-    forces = statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet, torque_offsets=offsets)
+    return statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet, torque_offsets=offsets)
+
+
+def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT,
+                  moving: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Stage 4: the friction coefficient each stance foot needs (``|F| / N`` of
+    :func:`push_foot_forces`, ``inf`` where the foot would lift, ``N <= 0``). The one-angle model,
+    and so the prediction, holds where every pushing foot's is within ``[foot] friction``: a foot
+    that needs more slips (the paper's 0.3 s push with every leg pushing, its front foot;
+    docs/gpm.md)."""
+    forces = push_foot_forces(rig, xs, level_Pa, params=params, moving=moving)
     return {leg: np.where(N > 0.0, np.abs(F) / np.where(N > 0.0, N, 1.0), np.inf) for leg, (F, N) in forces.items()}
 
 

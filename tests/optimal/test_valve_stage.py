@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from phr_sim.errors import ParameterError
 from phr_sim.optimal import valve_stage as vs
 from phr_sim.pneumatics.program import Program
 
@@ -121,3 +122,78 @@ def test_the_push_holds_where_the_feet_hold(name, level, front, lifts):
     else:
         assert float(np.min(mu["lf"])) > front * p.foot.friction
         assert lifts[0] < float(t[np.argmax(np.isinf(mu["lf"]))]) < lifts[1]
+
+
+@pytest.fixture(scope="module")
+def paper_passive_push():
+    """The paper's robot's push with its front leg passive (``valve_gait.push_of``'s choice)."""
+    return vs.optimise_valve(4, passive=("f",))
+
+
+def test_a_push_whose_front_foot_lifts_is_solved_without_the_front_leg(paper_passive_push):
+    """On the paper's robot every leg pushing lifts the front foot (push_slip says so, from the
+    simulation as from the answer); with the front leg passive the push needs about 0.79 MPa on
+    the two others within the same 0.3 s, and their feet stay within friction 1 while the front
+    foot carries load (0.44 and 0.40 of it at most). Its program vents the front leg's driving
+    chamber: the action on ``roles ("f",)``, and the pushing one on the two others."""
+    res = paper_passive_push
+    assert res.feasible and res.passive == ("f",) and res.program.dwell_ok()
+    assert "lf foot needs a lift" in vs.simulated_push_slip() and "lf" in vs.push_slip(vs.optimise_valve(4))
+    assert vs.simulated_push_slip(("f",)) == "" and vs.push_slip(res) == ""
+    drive = res.driving_action()
+    assert drive.roles == ("m", "r") and 0.75e6 < drive.level_Pa < 0.8e6
+    assert res.t_stop_s <= vs.DEFAULT.gait.stage_times_s[3] * (1.0 + 1e-6)
+    vent = [a for a in res.program.actions if a.port == res.stage.drive and a.regulator is None]
+    assert [(a.roles, a.level_Pa) for a in vent] == [(("f",), 0.0)]
+    with pytest.raises(ParameterError, match="passive legs"):
+        vs.optimise_valve(2, passive=("f",))
+    with pytest.raises(ParameterError, match="passive legs"):
+        vs.optimise_valve(4, passive=("f", "m", "r"))
+
+
+def test_the_twin_follows_the_push_without_its_front_leg(paper_passive_push):
+    """The free hexapod replaying the paper's robot's push with its front leg passive follows the
+    prediction to 2.3 % of the range over the whole stroke (every leg pushing: 27.9 %, its front
+    foot dragged), and draws the predicted gas to 0.5 %. The statics the choice rests on hold
+    there: the floor's forward force on each pushing foot mid-push (0.1 s) within 10 N of the
+    twin's contact forces (the passive front foot's within 10 N of none), its load within 10 N."""
+    import mujoco
+
+    from phr_sim.twin import stage as twin_stage
+
+    res = paper_passive_push
+    rep = twin_stage.stage_replay(res)
+    assert rep.max_error_deg <= 0.025 * rep.range_deg, rep.max_error_deg / rep.range_deg
+    assert rep.gas_kg == pytest.approx(res.gas_kg, rel=5e-3)
+
+    seen = {}
+
+    def record(t, twin, pneumatics, prediction):
+        if not seen and t >= 0.1:
+            m, d = twin.model, twin.data
+            for i in range(d.ncon):
+                c = d.contact[i]
+                for leg in ("lf", "rm", "lr"):
+                    g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot")
+                    if g in (c.geom1, c.geom2):
+                        f = np.zeros(6)
+                        mujoco.mj_contactForce(m, d, i, f)
+                        seen[leg] = (1.0 if c.geom2 == g else -1.0) * (c.frame.reshape(3, 3).T @ f[:3])
+
+    twin_stage.stage_replay(res, recorder=type("R", (), {"frame": staticmethod(record)})())
+    rig = vs._rig(res.stage, params=vs.DEFAULT, passive=res.passive)
+    forces = vs.push_foot_forces(rig, res.state(np.array([0.1])), res.driving_action().level_Pa)
+    for leg in ("rm", "lr"):
+        assert float(forces[leg][0][0]) == pytest.approx(seen[leg][0], abs=10.0)
+        assert float(forces[leg][1][0]) == pytest.approx(seen[leg][2], abs=10.0)
+    assert abs(float(forces["lf"][0][0])) < 10.0 and abs(seen.get("lf", np.zeros(3))[0]) < 10.0
+
+
+def test_an_action_on_some_legs_reaches_only_their_cylinders():
+    """``Program.of_valve_program``: an action with ``roles`` commands the cylinders of those legs
+    (a leg's role is its name's second letter), one without them every cylinder."""
+    prog = vs.ValveProgram((vs.ValveAction("rod", 0.0, 0.3, 0.7e6, 0, ("m", "r")), vs.ValveAction("rod", 0.0, 0.3, 0.0, None, ("f",)),
+                            vs.ValveAction("cap", 0.0, 0.3, 0.0, None)), (0.7e6,), 0.1, ())
+    out = Program.of_valve_program(prog, ("lf_thigh", "rm_thigh", "lr_thigh"))
+    assert [out.level(f"{leg}_thigh_rod", 0.1) for leg in ("lf", "rm", "lr")] == [0.0, 0.7e6, 0.7e6]
+    assert all(out.times[f"{leg}_thigh_cap"] == [0.0] for leg in ("lf", "rm", "lr"))
