@@ -266,7 +266,12 @@ class Valve(_Checked):
     levels_Pa: tuple[float, ...] = _p((0.15e6, 0.5e6), 0.0, 10e6, open_lo=True)
     # Sec. 7's "at least two gas pressure stages": how many regulators the valve-true gait's
     # program may use (`phr optimise --gait --formulation valve`; the settings are optimised).
-    regulators: int = _p(2, 1, 8)
+    # Three, not two: on two the push shares the knees' 0.55 MPa hold (docs/gpm.md, "The gait's
+    # valve program"). The paper's robot's push (0.79 MPa, its front leg passive) then charges the
+    # knees to its level, and the landings press 9 chambers above the valve's rating (0.101 m a
+    # step in `phr run`, 0.158 on three); the closed-gait design's (0.55 MPa) drives the body in a
+    # fraction of its 0.7 s and the stance feet slip (1.17 m in 10 steps, 2.24 on three).
+    regulators: int = _p(3, 1, 8)
     # Not in the paper: time constant of the simple first-order chamber model.
     lag_time_constant_s: float = _p(0.010, 0.0, 10.0, open_lo=True)
     # Not in the paper: the regulators are set in steps of this (the optimised stages' levels are
