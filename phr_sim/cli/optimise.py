@@ -134,16 +134,26 @@ def _valve(args: argparse.Namespace, numbers: list[int], *, params: params_mod.P
         prog = d["program"]
         rows.append([d["stage"], d["joint"], "yes", d["topology"], fmt(prog["regulators_MPa"][0]), fmt(d["t_stop_s"]), fmt(d["tf_s"]),
                      fmt(d["arrival_speed_m_s"]), fmt(1e6 * d["gas_kg"]), fmt(d["solve_time_s"])])
-        actions += [[d["stage"], a["port"], fmt(a["start_s"]), fmt(a["end_s"]),
-                     "atmosphere" if a["regulator"] is None else f"regulator {a['regulator']} at {fmt(a['level_MPa'])} MPa"]
-                    for a in prog["actions"]]
+        actions += [[d["stage"], a["port"], _legs(a), fmt(a["start_s"]), fmt(a["end_s"]), _connected(a)] for a in prog["actions"]]
     print(f"formulation valve, objective {args.objective}")
     print_table(["stage", "joint", "feasible", "topology", "level_MPa", "t_stop_s", "program_end_s", "arrival_m_s", "gas_mg",
                  "solve_s"], rows)
     if actions:
         print("\nthe valve programs (each action at least the valve's minimum action time; the last stays on)")
-        print_table(["stage", "port", "start_s", "end_s", "connected to"], actions)
+        print_table(["stage", "port", "legs", "start_s", "end_s", "connected to"], actions)
     return 0 if all(r.feasible for r in results) else 3
+
+
+_ROLE_NAMES = {"f": "front", "m": "middle", "r": "rear"}
+
+
+def _legs(action: dict) -> str:
+    """The legs of the stage's tripod a valve action commands (its ``roles``), "all" for every one."""
+    return ", ".join(_ROLE_NAMES[r] for r in action["roles"]) or "all"
+
+
+def _connected(action: dict) -> str:
+    return "atmosphere" if action["regulator"] is None else f"regulator {action['regulator']} at {fmt(action['level_MPa'])} MPa"
 
 
 def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
@@ -172,9 +182,8 @@ def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     prog = out["program"]
     print(f"\nchosen: {' / '.join(fmt(x) for x in prog['regulators_MPa'])} MPa, "
           f"{fmt(d['gas_per_step_g'])} g of gas per step in the stages, a step of {fmt(prog['step_s'])} s")
-    print_table(["stage", "action", "tripod", "chamber", "start_s", "end_s", "connected to"],
-                [[a["stage"], a["action"], a["tripod"], a["chamber"], fmt(a["start_s"]), fmt(a["end_s"]),
-                  "atmosphere" if a["regulator"] is None else f"regulator {a['regulator']} at {fmt(a['level_MPa'])} MPa"]
+    print_table(["stage", "action", "tripod", "chamber", "legs", "start_s", "end_s", "connected to"],
+                [[a["stage"], a["action"], a["tripod"], a["chamber"], _legs(a), fmt(a["start_s"]), fmt(a["end_s"]), _connected(a)]
                  for a in prog["actions"]])
     print("\nholds: " + ", ".join(f"{k} {fmt(v)} MPa" for k, v in sorted(prog["holds_MPa"].items())))
     print("valves: " + "; ".join(prog["valves"]))

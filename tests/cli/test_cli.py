@@ -7,6 +7,7 @@ import json
 import pytest
 
 from phr_sim import cli
+from phr_sim.params import DEFAULT
 from phr_sim.records.mcap import read_mcap
 
 
@@ -202,10 +203,11 @@ def test_the_gaits_valve_program_is_printed_and_walks(run):
     d = json.loads(out)
     prog, gait = d["program"], d["gait"]
     assert {"actions", "regulators_MPa", "min_dwell_s", "valves", "holds_MPa", "step_s"} <= set(prog)
-    assert gait["feasible"] and len(prog["regulators_MPa"]) <= 2 and gait["candidates"]
+    assert gait["feasible"] and len(prog["regulators_MPa"]) <= DEFAULT.valve.regulators and gait["candidates"]
     assert all(a["end_s"] - a["start_s"] >= prog["min_dwell_s"] - 1e-9 for a in prog["actions"])
     code, out, err = run("optimise", "--formulation", "valve", "--gait")
-    assert code == 0 and "chosen:" in out and "valves:" in out and "regulator 1 at" in out
+    assert code == 0 and "chosen:" in out and "valves:" in out and "regulator 0 at" in out
+    assert "middle, rear" in out and "front" in out  # the push without its front leg
     code, out, err = run("walk", "--steps", "1", "--formulation", "valve", "--json", "--quiet")
     assert code == 0, err
     walked = json.loads(out)
