@@ -461,10 +461,12 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
 GUESS_BISECTIONS = 6
 
 
+@functools.lru_cache(maxsize=32)
 def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
     """The lowest regulator level whose ``hold`` stroke reaches the stop within ``budget`` (a guess:
     :data:`GUESS_BISECTIONS` halvings on the numpy simulation, a level that arrives, within 10 kPa
-    above the lowest), or p_max when none does."""
+    above the lowest), or p_max when none does. Kept per arguments: the push's choice
+    (:func:`simulated_push_slip`) and its NLP's guess ask for the same."""
     v = params.valve
     lo, hi = v.p_min_Pa, v.p_max_Pa
     arrives = lambda p: (simulate(rig, [(0.0, p)], budget)[1] or math.inf) <= budget  # noqa: E731
