@@ -27,7 +27,7 @@ the cheapest feasible kept:
     at least the minimum action time: a fast start and a lower holding level. Only for strokes
     that last more than twice the minimum action time (the switch falls inside the stroke).
 
-The push (stage 4) may leave ``passive`` legs of its tripod out (:data:`PUSH_KINDS`): their thigh
+The push (stage 4) may leave ``passive`` legs of its tripod out (``valve_gait.PUSH_KINDS``): their thigh
 cylinders vent both chambers, and the feet that carry little load are not asked for a push they
 cannot transmit (the paper's robot's front foot; docs/gpm.md). The joint model is the same one
 angle (the three feet planted, the trunk translating, the legs' torques adding up). A passive
@@ -194,7 +194,7 @@ class ValveStageResult:
         return {
             "stage": self.stage.number, "joint": self.stage.joint, "formulation": "valve",
             "objective_kind": self.objective_kind, "feasible": self.feasible, "reason": self.reason,
-            "topology": self.topology, "candidates": self.candidates,
+            "topology": self.topology, "candidates": self.candidates, "passive_legs": list(self.passive),
             "tf_s": self.tf_s, "t_stop_s": self.t_stop_s,
             "arrival_speed_m_s": self.arrival_speed() if self.feasible else None,
             "gas_kg": self.gas_kg if self.feasible else None,
