@@ -14,7 +14,11 @@ chamber vented) or ``"home"``, the chamber pressures of the twin's home keyframe
 (:func:`phr_sim.robot.statics.holding_pressures`, at the supply temperature), as ``phr run``'s
 gait replay starts. The prediction's pose at ``t = 0`` is the optimiser's: the first step's
 swinging tripod stands at home with its thighs extended, where the prediction puts them retracted,
-ready for their swing; a chamber starts at the home pressure in the prediction's volume.
+ready for their swing. So a chamber starts with the gas the twin's holds at home (the home
+pressure in the home pose's volume, :func:`phr_sim.robot.kinematics.home_lengths`), in the
+prediction's volume: the gas is what the two share, not the pressure (a thigh rod the prediction
+opens wider starts below atmosphere and draws air, not supply gas; on the closed-gait design the
+first step's count came 4.4 % short of the twin's this way, 8.7 % short at the home pressure).
 :func:`predicted_gas_per_step` is a steady step's count: the program from ``warmup`` steps on,
 per step, from atmosphere.
 """
@@ -88,8 +92,12 @@ def predicted_gas_by_step(results, layout: GaitLayout, *, params: Params = DEFAU
         theta, omega = np.clip(states[j][:, 0], *sorted(kinematics.angle_range(kind, params=params))), states[j][:, 1]
         l[i] = kinematics.cylinder_length(kind, theta, params=params)
         dl[i] = kinematics.length_gradient(kind, theta, params=params) * omega
-    travel = np.where(cap[:, None], l - cyl.length_min_m, cyl.length_min_m + cyl.stroke_m - l)
-    volume = area[:, None] * travel + ch.dead_volume_m3
+    def volumes(lengths: np.ndarray) -> np.ndarray:
+        """Each chamber's volume at its cylinder's ``lengths`` (chambers x times)."""
+        travel = np.where(cap[:, None], lengths - cyl.length_min_m, cyl.length_min_m + cyl.stroke_m - lengths)
+        return area[:, None] * travel + ch.dead_volume_m3
+
+    volume = volumes(l)
     rate = np.where(cap[:, None], 1.0, -1.0) * area[:, None] * dl
 
     def geometry(t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -112,7 +120,12 @@ def predicted_gas_by_step(results, layout: GaitLayout, *, params: Params = DEFAU
     switches = sorted({t for times in program.times.values() for t in times if 0.0 < t < t_end} | ends | {0.0, t_end})
     V0, _ = geometry(0.0)
     p0 = p_atm + np.array([p_start.get(name, 0.0) for name in names])
-    y = np.concatenate([p0, p0 * V0 / (R * T_s), np.zeros(len(names))])
+    V_home = V0
+    if start == "home":  # the twin's gas at home, in the prediction's volume
+        l_thigh, l_shank = kinematics.home_lengths(params=params)
+        V_home = volumes(np.array([[l_thigh if j.endswith("thigh") else l_shank] for j in joints]))[:, 0]
+    m0 = p0 * V_home / (R * T_s)
+    y = np.concatenate([m0 * R * T_s / V0, m0, np.zeros(len(names))])
     drawn = [0.0]  # the gas drawn by the end of each step
     for a, b in zip(switches[:-1], switches[1:]):
         if b - a >= 1e-12:

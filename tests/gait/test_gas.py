@@ -33,32 +33,34 @@ def test_the_valve_true_gaits_gas_is_predicted_within_3_percent_of_the_twins(clo
 
 
 @pytest.mark.slow
-def test_phr_runs_gait_from_home_is_predicted_within_3_percent_after_its_first_step(closed_gait, closed_valve_gait):
+def test_phr_runs_gait_from_home_is_predicted_within_3_percent(closed_gait, closed_valve_gait):
     """``phr run --params closed_gait``'s gait, four steps from home, against the prediction from
-    the home keyframe's chamber pressures. Steps 2-4 agree within 3 % (measured: 6.100 g predicted,
-    6.238 g drawn, -2.2 %); the first step does not, so neither does the run (-4.0 %: 8.238 against
-    8.581 g). At home the swinging tripod's thighs stand extended, their rod chambers empty, where
-    the prediction has them retracted, each rod full of air at atmosphere: the twin fills each rod
-    to the swing's hold from its dead volume (102 mg against the prediction's 61 mg), and its first
-    step draws 2.342 g against the prediction's 2.138 (more than 3 % above, which this asserts)."""
+    the twin's gas at home (the keyframe's holding pressures in the home pose's volumes), within
+    3 % (measured: 8.339 g predicted, 8.581 g drawn, -2.8 %), and so are steps 2-4 (6.100 against
+    6.238 g, -2.2 %). The first step is the farthest (2.239 against 2.342 g, -4.4 %): at home the
+    swinging tripod's thighs stand extended, where the prediction has them retracted for their
+    swing; at the home pressure in the prediction's volumes it came 8.7 % short, the run 4.0 %."""
     gait, lay = closed_valve_gait
     four = twin_walk.gait_replay(gait.stages, 4, params=closed_gait, layout=lay, predict=False)
     first = twin_walk.gait_replay(gait.stages, 1, params=closed_gait, layout=lay, predict=False)
     predicted = predicted_gas_by_step(gait.stages, lay, params=closed_gait, steps=4, start="home")
+    assert acceptance.gas_predicted_agrees(float(sum(predicted)) / four.gas_kg - 1.0)
     assert sum(predicted[1:]) == pytest.approx(four.gas_kg - first.gas_kg, rel=acceptance.GAS_PREDICTED_TOLERANCE)
-    assert first.gas_kg > predicted[0] * (1.0 + acceptance.GAS_PREDICTED_TOLERANCE)
+    assert predicted[0] < first.gas_kg
 
 
 def test_the_start_changes_only_the_first_steps_count(paper_stages):
     """From home the chambers start charged (the keyframe's holding pressures), so the first step
     draws less than from atmosphere; by its end the program has set every chamber, and the steps
-    after it are the steady count of :func:`predicted_gas_per_step` (to the integrator's 1e-8)."""
+    after it are the steady count of :func:`predicted_gas_per_step`: to 1e-6 from atmosphere, to
+    2e-5 from home (a rod that starts below atmosphere, opened wider than at home, is a hair short
+    of it when it is next connected)."""
     lay = gait_layout.gait_layout(paper_stages)
     home = predicted_gas_by_step(paper_stages, lay, steps=2, start="home")
     atmosphere = predicted_gas_by_step(paper_stages, lay, steps=2)
     assert 0.0 < home[0] < atmosphere[0]
     steady = predicted_gas_per_step(paper_stages, lay, warmup=1, steps=1)
-    assert home[1] == pytest.approx(steady, rel=1e-6) and atmosphere[1] == pytest.approx(steady, rel=1e-6)
+    assert home[1] == pytest.approx(steady, rel=2e-5) and atmosphere[1] == pytest.approx(steady, rel=1e-6)
 
 
 @pytest.mark.parametrize("bad", [{"start": "rest"}, {"steps": 0}, {"steps": 1.5}])
