@@ -266,11 +266,10 @@ class Valve(_Checked):
     levels_Pa: tuple[float, ...] = _p((0.15e6, 0.5e6), 0.0, 10e6, open_lo=True)
     # Sec. 7's "at least two gas pressure stages": how many regulators the valve-true gait's
     # program may use (`phr optimise --gait --formulation valve`; the settings are optimised).
-    # Three, not two: on two the push shares the knees' 0.55 MPa hold (docs/gpm.md, "The gait's
-    # valve program"). The paper's robot's push (0.79 MPa, its front leg passive) then charges the
-    # knees to its level, and the landings press 9 chambers above the valve's rating (0.101 m a
-    # step in `phr run`, 0.158 on three); the closed-gait design's (0.55 MPa) drives the body in a
-    # fraction of its 0.7 s and the stance feet slip (1.17 m in 10 steps, 2.24 on three).
+    # Three, not two: on two the push and the knees' hold share a setting (docs/gpm.md, "The
+    # gait's valve program", measured): the paper's robot's knees are charged to its push's level
+    # and its landings press chambers above the valve's rating; the closed-gait design's push runs
+    # at the knees' level, too fast, and its stance feet slip.
     regulators: int = _p(3, 1, 8)
     # Not in the paper: time constant of the simple first-order chamber model.
     lag_time_constant_s: float = _p(0.010, 0.0, 10.0, open_lo=True)

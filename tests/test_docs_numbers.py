@@ -225,3 +225,33 @@ def test_the_stored_sweeps_are_the_specs_cases_walked_by_this_code(robustness_st
             for k, v in again.items():
                 if k != "wall_s":
                     assert v == (pytest.approx(row[k], rel=1e-9) if isinstance(v, float) else row[k]), k
+
+
+def test_gpm_md_quotes_the_push_without_its_front_leg():
+    """docs/gpm.md's table of the push's kinds, the front leg passive: each robot's push level, its
+    largest difference against the twin over the stroke and its gas (twin / predicted)."""
+    from phr_sim.optimal import valve_stage
+    from phr_sim.twin import stage as twin_stage
+
+    quoted = printed("docs/gpm.md", r"\| the front leg passive \| ([0-9.]+) MPa on two, ([0-9.]+) %, ([0-9.]+) / ([0-9.]+) mg "
+                                    r"\([^|]*\) \| ([0-9.]+) MPa on two, ([0-9.]+) %, ([0-9.]+) / ([0-9.]+) mg \|")
+    for k, p in enumerate((P, Params.load("closed_gait"))):
+        res = valve_stage.optimise_valve(4, params=p, passive=("f",))
+        rep = twin_stage.stage_replay(res, params=p)
+        level, off, twin, predicted = quoted[4 * k:4 * k + 4]
+        assert matches(level, res.driving_action().level_Pa / 1e6) and matches(off, 100 * rep.max_error_deg / rep.range_deg)
+        assert matches(twin, 1e6 * rep.gas_kg) and matches(predicted, 1e6 * res.gas_kg)
+
+
+def test_gpm_md_quotes_the_paper_robots_gait_on_two_regulators(valve_run):
+    """On two regulators the paper's robot's knees hold at its push's level: ``phr run
+    --regulators 2``'s four steps press that many chambers above the valve's rating and walk that
+    far a step, against the default three's (``phr run``)."""
+    from phr_sim.optimal.valve_gait import optimise_valve_gait
+
+    over, two_step, three_step = printed("docs/gpm.md", r"the landings press ([0-9]+) chambers above\s+the valve's rating "
+                                                        r"\(`phr run --regulators 2`: ([0-9.]+) m a step, against ([0-9.]+) on three\)")
+    gait = optimise_valve_gait(params=P, regulators=2)
+    two = walk.gait_replay(gait.stages, 4, params=P, layout=gait_layout.valve_gait_layout(gait, params=P)).metrics()
+    assert int(over) == two["chambers_over_valve_rating"] and matches(two_step, two["distance_m"] / 4)
+    assert matches(three_step, valve_run[1].metrics()["distance_m"] / 4)

@@ -274,8 +274,9 @@ def _filled(p0: float, m0: float, V: float, p_port: float, duration: float, *, p
 
 
 #: How far a passive leg's vented driving chamber strays from atmosphere in a push (Pa): the model
-#: takes it at atmosphere (the paper's robot's 0.3 s push at 0.79 MPa: 1.9 kPa below, docs/gpm.md).
-PASSIVE_CHAMBER_PA = 2e3
+#: takes it at atmosphere (the twin in the paper's robot's 0.3 s push at 0.79 MPa: 2.2 kPa below,
+#: 0.3 % of the pushing legs' net pressure; docs/gpm.md, tests/optimal/test_valve_stage.py).
+PASSIVE_CHAMBER_PA = 2.5e3
 
 
 def _net_pressures(rig: _Rig, x) -> tuple:

@@ -156,7 +156,8 @@ def test_the_twin_follows_the_push_without_its_front_leg(paper_passive_push):
     prediction to 2.3 % of the range over the whole stroke (every leg pushing: 27.9 %, its front
     foot dragged), and draws the predicted gas to 0.5 %. The statics the choice rests on hold
     there: the floor's forward force on each pushing foot mid-push (0.1 s) within 10 N of the
-    twin's contact forces (the passive front foot's within 10 N of none), its load within 10 N."""
+    twin's contact forces (the passive front foot's within 10 N of none), its load within 10 N;
+    the passive leg's vented driving chamber within ``PASSIVE_CHAMBER_PA`` of atmosphere."""
     import mujoco
 
     from phr_sim.twin import stage as twin_stage
@@ -166,9 +167,10 @@ def test_the_twin_follows_the_push_without_its_front_leg(paper_passive_push):
     assert rep.max_error_deg <= 0.025 * rep.range_deg, rep.max_error_deg / rep.range_deg
     assert rep.gas_kg == pytest.approx(res.gas_kg, rel=5e-3)
 
-    seen = {}
+    seen, vented = {}, []
 
     def record(t, twin, pneumatics, prediction):
+        vented.append(float(pneumatics.gauge()[pneumatics.names.index("lf_thigh_rod")]))
         if not seen and t >= 0.1:
             m, d = twin.model, twin.data
             for i in range(d.ncon):
@@ -187,6 +189,8 @@ def test_the_twin_follows_the_push_without_its_front_leg(paper_passive_push):
         assert float(forces[leg][0][0]) == pytest.approx(seen[leg][0], abs=10.0)
         assert float(forces[leg][1][0]) == pytest.approx(seen[leg][2], abs=10.0)
     assert abs(float(forces["lf"][0][0])) < 10.0 and abs(seen.get("lf", np.zeros(3))[0]) < 10.0
+    # the passive leg's vented driving chamber, which the model takes at atmosphere, stays near it
+    assert max(abs(p) for p in vented) <= vs.PASSIVE_CHAMBER_PA
 
 
 def test_an_action_on_some_legs_reaches_only_their_cylinders():
