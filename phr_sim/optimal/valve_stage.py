@@ -585,10 +585,9 @@ MESH_LADDER = (
 ATTEMPT_OPTIONS = gpm.SolverOptions(max_iter=150, fallbacks=False, ipopt={"mu_strategy": "adaptive"})
 
 
-@functools.lru_cache(maxsize=128)
 def optimise_valve(number: int, *, objective: Objective = "gas", params: Params = DEFAULT,
                    level_Pa: float | None = None, inertia: str = "links", hold_Pa: float | None = None,
-                   mesh_first: int = 0, passive: tuple[str, ...] = ()) -> ValveStageResult:
+                   mesh_first: int = 0, passive: tuple[str, ...] | list[str] = ()) -> ValveStageResult:
     """The valve program of stage ``number`` that draws the least gas (or, ``objective="pressure"``,
     the paper's cost), its stroke ending on the stop within the stage time (``[gait]
     stage_times_s``, or the minimum action time if that is longer) at no more than ``[gait]
@@ -600,6 +599,16 @@ def optimise_valve(number: int, *, objective: Objective = "gas", params: Params 
     order: a problem near one solved, the same stage at another level, starts on its mesh). Never raises for an infeasible stage. Results
     are immutable and kept (the last 128 calls), so a gait search or a second command in the same
     process solves each stage once per set of arguments."""
+    if not isinstance(passive, (tuple, list)) or not all(isinstance(r, str) for r in passive):
+        raise ParameterError("passive legs are given by their roles", value=passive, allowed=f"a tuple of {ROLES}")
+    return _optimise_valve(number, objective=objective, params=params, level_Pa=level_Pa, inertia=inertia,
+                           hold_Pa=hold_Pa, mesh_first=mesh_first, passive=tuple(passive))
+
+
+@functools.lru_cache(maxsize=128)
+def _optimise_valve(number: int, *, objective: Objective, params: Params, level_Pa: float | None, inertia: str,
+                    hold_Pa: float | None, mesh_first: int, passive: tuple[str, ...]) -> ValveStageResult:
+    """:func:`optimise_valve`, kept per arguments (``passive`` a tuple)."""
     if objective not in ("gas", "pressure"):
         raise ParameterError("unknown objective", value=objective, allowed="'gas' or 'pressure'")
     start = time.perf_counter()

@@ -201,3 +201,10 @@ def test_an_action_on_some_legs_reaches_only_their_cylinders():
     out = Program.of_valve_program(prog, ("lf_thigh", "rm_thigh", "lr_thigh"))
     assert [out.level(f"{leg}_thigh_rod", 0.1) for leg in ("lf", "rm", "lr")] == [0.0, 0.7e6, 0.7e6]
     assert all(out.times[f"{leg}_thigh_cap"] == [0.0] for leg in ("lf", "rm", "lr"))
+
+
+@pytest.mark.parametrize("passive", ["f", 1, (1,)])
+def test_passive_legs_that_are_not_roles_are_refused(passive):
+    """``passive`` is a tuple (or list) of roles: anything else is one clear error, not a hash's."""
+    with pytest.raises(ParameterError, match="passive legs"):
+        vs.optimise_valve(4, passive=passive)
