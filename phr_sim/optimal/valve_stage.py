@@ -172,11 +172,11 @@ class ValveStageResult:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.empty((6, t.size))
         phases = self.solution.phases
+        # each time to the last phase that has started by it (a link's round-off gap between one
+        # phase's end and the next one's start falls to the first, at its end)
+        which = np.clip(np.searchsorted([ph.t0 for ph in phases], t, side="right") - 1, 0, len(phases) - 1)
         for k, ph in enumerate(phases):
-            last = k == len(phases) - 1
-            sel = (t >= ph.t0) & ((t < ph.tf) if not last else np.ones_like(t, bool))
-            if k == 0:
-                sel |= t < ph.t0
+            sel = which == k
             if np.any(sel):
                 out[:, sel] = ph.state(np.clip(t[sel], ph.t0, ph.tf))
         return out

@@ -208,3 +208,12 @@ def test_passive_legs_that_are_not_roles_are_refused(passive):
     """``passive`` is a tuple (or list) of roles: anything else is one clear error, not a hash's."""
     with pytest.raises(ParameterError, match="passive legs"):
         vs.optimise_valve(4, passive=passive)
+
+
+def test_the_predicted_state_is_defined_at_every_time_phase_ends_included(paper_passive_push):
+    """``ValveStageResult.state`` at the arrival on the stop (where the stroke phase ends and the
+    at-stop phase starts, linked to round-off) is on the stop, not an unset value."""
+    res = paper_passive_push
+    x = res.state(np.array([res.t_stop_s, *(ph.t0 for ph in res.solution.phases), res.tf_s]))
+    assert np.isfinite(x).all() and (x[[2, 3, 4, 5]] > 0.0).all()
+    assert x[0, 0] == pytest.approx(res.stage.theta_end, abs=1e-6)
