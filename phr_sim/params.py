@@ -24,6 +24,10 @@ from phr_sim.errors import ParameterError
 
 INF = math.inf
 
+#: The most regulators a valve-true gait's program may use (``[valve] regulators``, ``--regulators``,
+#: ``--levels-MPa``).
+MAX_REGULATORS = 8
+
 
 def _p(default, lo=-INF, hi=INF, *, open_lo=False):
     """A parameter field with its physically allowed range ``[lo, hi]`` (``(lo, hi]`` if open_lo)."""
@@ -270,7 +274,7 @@ class Valve(_Checked):
     # gait's valve program", measured): the paper's robot's knees are charged to its push's level
     # and its landings press chambers above the valve's rating; the closed-gait design's push runs
     # at the knees' level, too fast, and its stance feet slip.
-    regulators: int = _p(3, 1, 8)
+    regulators: int = _p(3, 1, MAX_REGULATORS)
     # Not in the paper: time constant of the simple first-order chamber model.
     lag_time_constant_s: float = _p(0.010, 0.0, 10.0, open_lo=True)
     # Not in the paper: the regulators are set in steps of this (the optimised stages' levels are

@@ -9,7 +9,7 @@ import sys
 from typing import Any, Callable
 
 from phr_sim.errors import ParameterError
-from phr_sim.params import MPA
+from phr_sim.params import MAX_REGULATORS, MPA
 
 
 class Parser(argparse.ArgumentParser):
@@ -72,12 +72,12 @@ def add_regulators(sub: argparse.ArgumentParser, *, applies: str) -> None:
     settings searched) or ``--levels-MPa A,B,...`` (the settings fixed; ``args.levels_Pa``, Pa).
     ``applies`` says where they apply, e.g. ``"--gait only"``."""
     group = sub.add_mutually_exclusive_group()
-    group.add_argument("--regulators", type=int_in("--regulators", 1, 8), metavar="N",
+    group.add_argument("--regulators", type=int_in("--regulators", 1, MAX_REGULATORS), metavar="N",
                        help=f"{applies}: how many regulators the program may use, their settings searched for the "
                             "least gas per step (default [valve] regulators)")
     group.add_argument("--levels-MPa", dest="levels_Pa", type=mpa_list("--levels-MPa"), metavar="A,B[,...]",
                        help=f"{applies}: the regulators' settings, fixed instead of searched (gauge MPa, one regulator "
-                            "each, 1 to 8 of them, each within [valve] p_min..p_max, e.g. 0.15,0.55); each stage and "
+                            f"each, 1 to {MAX_REGULATORS} of them, each within [valve] p_min..p_max, e.g. 0.15,0.55); each stage and "
                             "hold takes the lowest setting that serves it, or the program is infeasible (exit 3)")
 
 

@@ -40,15 +40,12 @@ from dataclasses import dataclass, field
 from phr_sim.errors import ParameterError
 from phr_sim.optimal.valve_stage import (Objective, ValveStageResult, level_fault, optimise_valve, push_slip,
                                          simulated_push_slip)
-from phr_sim.params import DEFAULT, MPA, Params
+from phr_sim.params import DEFAULT, MAX_REGULATORS, MPA, Params
 from phr_sim.robot.actions import ACTIONS, TRIPOD_A
 from phr_sim.robot.statics import tripod_holds
 
 #: Settings closer than this (Pa) are one regulator.
 SAME_LEVEL_PA = 1.0
-
-#: The most regulators a gait's program may use, searched (``regulators``) or fixed (``levels_Pa``).
-MAX_REGULATORS = 8
 
 
 @dataclass(frozen=True)

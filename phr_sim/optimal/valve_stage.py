@@ -16,16 +16,10 @@ A valve action (port to a regulator level, to atmosphere) spans phases; its dura
 phase durations, is at least ``[valve] min_action_time_s``, and the supply level is a static
 parameter in ``[p_min, p_max]``.
 
-Topologies (the discrete choice of port and level per action), enumerated per stage, each solved,
-the cheapest feasible kept:
-
-``hold``
-    the driving port on one regulator from 0 to the action's end (>= the minimum action time and
-    past the stop); the braking port to atmosphere throughout. Single-acting.
-``boost``
-    the driving port on regulator A for ``[0, t1]``, then on regulator B to the end, each action
-    at least the minimum action time: a fast start and a lower holding level. Only for strokes
-    that last more than twice the minimum action time (the switch falls inside the stroke).
+The topology (the discrete choice of port and level per action) is ``hold``: the driving port on
+one regulator from 0 to the action's end (>= the minimum action time and past the stop), the
+braking port to atmosphere throughout. Single-acting. No other is enumerated (docs/gpm.md,
+"Topology search", says why a second level cannot draw less gas).
 
 The push (stage 4) may leave ``passive`` legs of its tripod out (``valve_gait.PUSH_KINDS``): their thigh
 cylinders vent both chambers, and the feet that carry little load are not asked for a push they
