@@ -372,10 +372,8 @@ def _derivatives(nlp: dict, linear, nonlinear: Sequence, exact_hessian: bool = T
     if not exact_hessian:
         return out
     hess = ca.triu(ca.hessian(lam_f * f - ca.dot(lam_g, ca.vertcat(*nonlinear)), x)[0])
-    return {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
-            "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
-            "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
-                                    ["triu_hess_gamma_x_x"])}
+    return {**out, "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+                                           ["triu_hess_gamma_x_x"])}
 
 
 # --------------------------------------------------------------------------------------------
