@@ -28,6 +28,10 @@ INF = math.inf
 #: ``--levels-MPa``).
 MAX_REGULATORS = 8
 
+#: Two supply levels (regulator settings, valve commands) within this of each other are one (Pa):
+#: CSV logs print MPa to a few digits, and an optimised setting is a float.
+LEVEL_TOL_PA = 1.0
+
 
 def _p(default, lo=-INF, hi=INF, *, open_lo=False):
     """A parameter field with its physically allowed range ``[lo, hi]`` (``(lo, hi]`` if open_lo)."""

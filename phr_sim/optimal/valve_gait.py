@@ -40,12 +40,9 @@ from dataclasses import dataclass, field
 from phr_sim.errors import ParameterError
 from phr_sim.optimal.valve_stage import (Objective, ValveStageResult, level_fault, optimise_valve, push_slip,
                                          simulated_push_slip)
-from phr_sim.params import DEFAULT, MAX_REGULATORS, MPA, Params
+from phr_sim.params import DEFAULT, LEVEL_TOL_PA, MAX_REGULATORS, MPA, Params
 from phr_sim.robot.actions import ACTIONS, TRIPOD_A
 from phr_sim.robot.statics import tripod_holds
-
-#: Settings closer than this (Pa) are one regulator.
-SAME_LEVEL_PA = 1.0
 
 
 @dataclass(frozen=True)
@@ -114,11 +111,11 @@ def _hold_needs(*, params: Params) -> dict[str, float]:
 
 
 def _distinct(levels) -> tuple[float, ...]:
-    """The levels, rising, those within :data:`SAME_LEVEL_PA` of each other as one setting: the
+    """The levels, rising, those within :data:`LEVEL_TOL_PA` of each other as one setting: the
     highest of them, which serves them all."""
     out: list[float] = []
     for p in sorted(levels):
-        if out and p - out[-1] <= SAME_LEVEL_PA:
+        if out and p - out[-1] <= LEVEL_TOL_PA:
             out[-1] = float(p)
         else:
             out.append(float(p))
@@ -127,13 +124,13 @@ def _distinct(levels) -> tuple[float, ...]:
 
 def _served(need: float, settings: tuple[float, ...]) -> int | None:
     """The lowest setting at or above ``need`` (its index), None if none is."""
-    return next((i for i, p in enumerate(settings) if p >= need - SAME_LEVEL_PA), None)
+    return next((i for i, p in enumerate(settings) if p >= need - LEVEL_TOL_PA), None)
 
 
 def check_levels(levels_Pa, *, params: Params = DEFAULT) -> tuple[float, ...]:
     """The user's regulator settings (gauge Pa) as :func:`optimise_valve_gait` takes them: one to
     :data:`MAX_REGULATORS` finite numbers, each within the valve's ``[p_min_Pa, p_max_Pa]``; returned
-    rising, those within :data:`SAME_LEVEL_PA` of each other as one. :class:`ParameterError` otherwise."""
+    rising, those within :data:`LEVEL_TOL_PA` of each other as one. :class:`ParameterError` otherwise."""
     levels = tuple(levels_Pa)
     if not 1 <= len(levels) <= MAX_REGULATORS:
         raise ParameterError("wrong number of regulator settings", value=len(levels), allowed=f"1 to {MAX_REGULATORS}")
@@ -178,7 +175,7 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
 
     def at(k: int, level: float, hold: float | None) -> ValveStageResult:
         """Stage k at ``level`` (the push also with the thigh cap hold it starts from)."""
-        hold = hold if k == 4 and push_hold is not None and abs(hold - push_hold) > SAME_LEVEL_PA else None
+        hold = hold if k == 4 and push_hold is not None and abs(hold - push_hold) > LEVEL_TOL_PA else None
         if level == needs[k] and hold is None:
             return free[k]  # its own optimum; any other setting, however close, is solved at it exactly
         key = (k, level, hold)

@@ -9,17 +9,13 @@ import math
 from dataclasses import dataclass, field
 
 from phr_sim.errors import ParameterError
-from phr_sim.params import DEFAULT, Params
+from phr_sim.params import DEFAULT, LEVEL_TOL_PA, Params
 from phr_sim.pneumatics import supply as pneumatics_supply
 from phr_sim.pneumatics import valve as pneumatics_valve
 
 #: Instants closer than this are one instant, and a dwell this much short of the minimum action time
 #: is the minimum (s): sums of slot times round differently.
 TIME_TOL_S = 1e-9
-
-
-#: A command within this of a supply level is that level (Pa): CSV logs print MPa to a few digits.
-LEVEL_TOL_PA = 1.0
 
 
 @dataclass
