@@ -171,19 +171,14 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
     needs = {k: r.program.regulators_Pa[0] for k, r in free.items()}
     holds = _hold_needs(params=params)
     push_hold = holds.get(f"{TRIPOD_A[0]}_thigh_cap")
-    solved: dict[tuple, ValveStageResult] = {}
-
     def at(k: int, level: float, hold: float | None) -> ValveStageResult:
-        """Stage k at ``level`` (the push also with the thigh cap hold it starts from)."""
+        """Stage k at ``level`` (the push also with the thigh cap hold it starts from), solved once
+        per arguments (``optimise_valve`` keeps its results)."""
         hold = hold if k == 4 and push_hold is not None and abs(hold - push_hold) > LEVEL_TOL_PA else None
         if level == needs[k] and hold is None:
             return free[k]  # its own optimum; any other setting, however close, is solved at it exactly
-        key = (k, level, hold)
-        if key not in solved:
-            solved[key] = optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold,
-                                         passive=passive if k == 4 else (),
-                                         mesh_first=free[k].mesh)
-        return solved[key]
+        return optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold,
+                              passive=passive if k == 4 else (), mesh_first=free[k].mesh)
 
     def evaluate(settings: tuple[float, ...]) -> tuple[dict | None, str]:
         missing = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in holds.items() if _served(p, settings) is None]

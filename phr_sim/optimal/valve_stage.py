@@ -481,9 +481,12 @@ def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
 CHECK_RTOL = 1e-3
 
 
+@functools.lru_cache(maxsize=64)
 def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params) -> str:
     """Why the ``hold`` stroke at ``level`` cannot meet the stage's limits ('' if it can): the
-    stroke is then determined, and its simulation shows it."""
+    stroke is then determined, and its simulation shows it. Kept per arguments: the gait search
+    checks a set's strokes (:func:`level_fault`) before it solves them, and the solve checks
+    again."""
     v = params.valve
     if not v.p_min_Pa <= level <= v.p_max_Pa:
         return f"level {level / MPA:.3f} MPa outside the valve's [{v.p_min_Pa / MPA:g}, {v.p_max_Pa / MPA:g}] MPa"
