@@ -133,8 +133,13 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
     twin, joint, legs = stage_rig(number, params=params, options=options)
     if number == 4:
         # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
-        # knee cap chambers at the home keyframe's holding pressures) before the push starts.
+        # knee cap chambers at the home keyframe's holding pressures, the thigh caps at the hold a
+        # valve-true push was solved from where its gait's setting gives another) before the push.
         holds = tripod_holds(params=params)
+        start_hold = getattr(result, "hold_Pa", None)
+        if start_hold is not None:
+            holds |= {f"{leg}_thigh_cap": start_hold for leg in TRIPOD_A}
+            levels = (*levels, start_hold)
         settle = Program()
         for leg in TRIPOD_A:
             for side in ("thigh_cap", "shank_cap"):

@@ -217,3 +217,18 @@ def test_the_predicted_state_is_defined_at_every_time_phase_ends_included(paper_
     x = res.state(np.array([res.t_stop_s, *(ph.t0 for ph in res.solution.phases), res.tf_s]))
     assert np.isfinite(x).all() and (x[[2, 3, 4, 5]] > 0.0).all()
     assert x[0, 0] == pytest.approx(res.stage.theta_end, abs=1e-6)
+
+
+def test_a_push_solved_from_another_hold_is_replayed_from_it():
+    """A push solved from a thigh-cap hold its gait's setting gives (0.25 MPa here, as a set of
+    settings without the valve's 0.15 MPa minimum gives it) is replayed from that hold: the
+    closed-gait design's twin then follows it within 2 % of the range (measured 0.65 %; settled at
+    the home keyframe's 0.15 MPa instead, 6.9 %), on the predicted gas within 0.5 %."""
+    from phr_sim.params import Params
+    from phr_sim.twin import stage as twin_stage
+
+    p = Params.load("closed_gait")
+    res = vs.optimise_valve(4, params=p, hold_Pa=0.25e6)
+    rep = twin_stage.stage_replay(res, params=p)
+    assert res.feasible and rep.max_error_deg <= 0.02 * rep.range_deg, rep.max_error_deg / rep.range_deg
+    assert rep.gas_kg == pytest.approx(res.gas_kg, rel=5e-3)
