@@ -149,6 +149,9 @@ class GaitLayout:
     #: regulators (:class:`phr_sim.optimal.valve_gait.ValveGait`); None: :func:`tripod_holds`.
     holds_Pa: dict | None = None
     formulation: str = "paper"
+    #: The supply levels the program may command (:func:`check_program`), set by the builder:
+    #: :func:`program_levels` of a shaped gait; a valve-true gait's regulators and nothing else.
+    supply_levels_Pa: tuple = ()
 
     @property
     def stage_levels_Pa(self) -> dict:
@@ -163,8 +166,9 @@ def gait_layout(results: dict[int, stages.StageResult], *, params: Params = DEFA
     stance tripod stops moving the body. Stages of the paper's formulation are shaped through the
     valve (:func:`shaped`); valve-true ones (:func:`valve_gait_layout`) keep their programs."""
     levels = valve_levels(list(results.values()), params=params) if levels is None else tuple(levels)
-    return _layout(results, {n: shaped(results[n], levels, params=params) for n in (1, 2, 3, 4)},
-                   {n: braking(results[n], levels, params=params) for n in (1, 2, 3, 4)}, levels, params=params)
+    return replace(_layout(results, {n: shaped(results[n], levels, params=params) for n in (1, 2, 3, 4)},
+                           {n: braking(results[n], levels, params=params) for n in (1, 2, 3, 4)}, levels, params=params),
+                   supply_levels_Pa=program_levels(levels, params=params))
 
 
 def valve_gait_layout(gait: ValveGait, *, params: Params = DEFAULT) -> GaitLayout:
@@ -184,7 +188,7 @@ def valve_gait_layout(gait: ValveGait, *, params: Params = DEFAULT) -> GaitLayou
                 for role in ROLES}
     return replace(_layout(gait.stages, {n: program_schedule(gait.stages[n], levels, params=params) for n in (1, 2, 3, 4)},
                            dict.fromkeys((1, 2, 3, 4)), levels, params=params),
-                   holds_Pa=dict(gait.holds_Pa), formulation="valve", push_legs=legs)
+                   holds_Pa=dict(gait.holds_Pa), formulation="valve", push_legs=legs, supply_levels_Pa=tuple(levels))
 
 
 def valve_gait_plan(*, params: Params = DEFAULT, regulators: int | None = None, levels_Pa: tuple[float, ...] | None = None,
@@ -309,9 +313,7 @@ def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) ->
             program.hold(f"{leg}_shank_rod", s3, 0.0)
             program.schedule(f"{leg}_shank_cap", s3, sched[3], then=holds[f"{leg}_shank_cap"])
             brake(f"{leg}_shank_rod", s3, 3)
-    # a valve-true gait's program uses its regulators and nothing else
-    check_program(program, tuple(levels) if layout.formulation == "valve" else program_levels(levels, params=params),
-                  params=params)
+    check_program(program, layout.supply_levels_Pa, params=params)
     return program
 
 
