@@ -3,8 +3,8 @@
 
 Every driven chamber of the gait connects, per action, to one of the ``n`` supply levels (the
 paper's "at least two gas pressure stages", Sec. 7), and so do the stance holds
-(:func:`phr_sim.robot.statics.tripod_holds`). Which level serves which stage is a discrete
-choice; it is searched exactly, not relaxed:
+(:func:`stance_holds`: the tripod rule, the knees raised to what the planned push asks of them).
+Which level serves which stage is a discrete choice; it is searched exactly, not relaxed:
 
 1. each stage is solved with its level free (:func:`valve_stage.optimise_valve`): ``L_k``, the
    lowest level whose stroke reaches its stop in time at a permitted impact speed, and its gas;
@@ -17,8 +17,9 @@ choice; it is searched exactly, not relaxed:
    met, and slower; a lower hold brakes the push less), so only the sets of ``min(n, #candidates)``
    settings are enumerated; each stage takes the lowest setting at or above its ``L_k``, solved
    with the level fixed (the stroke is then determined: a stroke too fast for ``[gait]
-   max_impact_m_s`` or too slow is shown infeasible by its simulation, before any NLP); the set
-   whose step draws the least gas wins.
+   max_impact_m_s`` or too slow is shown infeasible by its simulation, before any NLP); the
+   knees' hold follows from the push at its setting (a push served above ``L_4`` loads them more)
+   and must be served too; the set whose step draws the least gas wins.
 
 With ``levels_Pa`` the user fixes the settings instead (``--levels-MPa`` of ``phr optimise
 --formulation valve --gait``, ``phr walk`` and ``phr run``; :func:`check_levels`); a stage or hold
@@ -38,11 +39,11 @@ import time
 from dataclasses import dataclass, field
 
 from phr_sim.errors import ParameterError
-from phr_sim.optimal.valve_stage import (Objective, ValveStageResult, level_fault, optimise_valve, push_slip,
-                                         simulated_push_slip)
+from phr_sim.optimal.valve_stage import (Objective, ValveStageResult, level_fault, optimise_valve, push_knee_need_Pa,
+                                         push_slip, simulated_push_slip)
 from phr_sim.params import DEFAULT, LEVEL_TOL_PA, MAX_REGULATORS, MPA, Params
-from phr_sim.robot.actions import ACTIONS, TRIPOD_A
-from phr_sim.robot.statics import tripod_holds
+from phr_sim.robot.actions import ACTIONS, LEGS, TRIPOD_A
+from phr_sim.robot.statics import round_pressure, tripod_holds
 
 
 @dataclass(frozen=True)
@@ -106,8 +107,24 @@ def push_of(*, objective: Objective = "gas", params: Params = DEFAULT) -> ValveS
     return optimise_valve(4, objective=objective, params=params)  # kept (lru_cache) where it was solved
 
 
-def _hold_needs(*, params: Params) -> dict[str, float]:
-    return {k: p for k, p in tripod_holds(params=params).items() if p > 0.0}
+def stance_holds(push: ValveStageResult, *, params: Params = DEFAULT) -> dict[str, float]:
+    """The stance holds (chamber -> gauge Pa) of a gait pushing with ``push``: the home keyframe's
+    rule for a tripod (:func:`tripod_holds`: ``[valve] hold_margin`` times the static need
+    of a foot carrying half the weight, rounded up to ``[valve] hold_step_MPa``; the thigh caps the
+    valve's minimum as a preload), each knee cap raised to the push's own need over its predicted
+    stroke where that is more (:func:`valve_stage.push_knee_need_Pa`, no margin: the plan knows
+    its loads; the paper's robot's 0.555 MPa, above the rule's 0.55), the same on every knee, as
+    a landing tripod's knees become the next stance's. A hold above the valve's maximum raises
+    :class:`ParameterError`."""
+    v = params.valve
+    holds = {k: p for k, p in tripod_holds(params=params).items() if p > 0.0}
+    need = push_knee_need_Pa(push, params=params)
+    knee = max(holds[f"{LEGS[0]}_shank_cap"], round_pressure(need, v.hold_step_Pa))
+    if knee > v.p_max_Pa + LEVEL_TOL_PA:
+        raise ParameterError("holding the stance knees through the push needs more than the valve's maximum pressure",
+                             value=f"{need / MPA:.3f} MPa", allowed=f"<= {v.p_max_Pa / MPA:g} MPa",
+                             hint="a slower push ([gait] stage_times_s) or a lighter trunk")
+    return {k: (knee if "_shank_" in k else p) for k, p in holds.items()}
 
 
 def _distinct(levels) -> tuple[float, ...]:
@@ -169,7 +186,11 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         return ValveGait(False, "; ".join(f"stage {k}: {free[k].reason}" for k in bad), stages=free,
                          solve_time_s=time.perf_counter() - start, objective_kind=objective)
     needs = {k: r.program.regulators_Pa[0] for k, r in free.items()}
-    holds = _hold_needs(params=params)
+    try:
+        holds = stance_holds(free[4], params=params)  # at the push's own optimum: a candidate
+    except ParameterError as e:
+        return ValveGait(False, f"{e.message}: {e.value}", stages=free, solve_time_s=time.perf_counter() - start,
+                         objective_kind=objective)
     push_hold = holds.get(f"{TRIPOD_A[0]}_thigh_cap")
     def at(k: int, level: float, hold: float | None) -> ValveStageResult:
         """Stage k at ``level`` (the push also with the thigh cap hold it starts from), solved once
@@ -180,7 +201,8 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         return optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold,
                               passive=passive if k == 4 else (), mesh_first=free[k].mesh)
 
-    def evaluate(settings: tuple[float, ...]) -> tuple[dict | None, str]:
+    def evaluate(settings: tuple[float, ...]) -> tuple[tuple[dict, dict] | None, str]:
+        """The stages at ``settings`` and the holds they need, or None and why not."""
         missing = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in holds.items() if _served(p, settings) is None]
         missing += [f"stage {k} needs {p / MPA:.3f} MPa" for k, p in needs.items() if _served(p, settings) is None]
         if missing:
@@ -197,7 +219,15 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
             return None, "; ".join(faults)
         chosen = {k: at(k, level[k], hold) for k in needs}
         failed = [f"stage {k} at {level[k] / MPA:.3f} MPa: {r.reason}" for k, r in chosen.items() if not r.feasible]
-        return (None, "; ".join(failed)) if failed else (chosen, "")
+        if failed:
+            return None, "; ".join(failed)
+        # the push at its setting loads the knees as it does: their hold follows from it
+        try:
+            held = stance_holds(chosen[4], params=params)
+        except ParameterError as e:
+            return None, f"{e.message}: {e.value}"
+        short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]
+        return (None, "no setting serves " + ", ".join(short)) if short else ((chosen, held), "")
 
     if fixed is not None:
         sets = [fixed]
@@ -210,17 +240,17 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         sets = [s for s in itertools.combinations(candidates, size) if s[-1] == candidates[-1]]
     searched, best, reasons = [], None, []
     for settings in sets:
-        chosen, why = evaluate(settings)
-        gas = step_gas_kg(chosen) if chosen is not None else None
+        answer, why = evaluate(settings)
+        gas = step_gas_kg(answer[0]) if answer is not None else None
         searched.append((tuple(p / MPA for p in settings), gas * 1e3 if gas is not None else None, why))
-        if chosen is None:
+        if answer is None:
             reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
         elif best is None or gas < best[0]:
-            best = (gas, settings, chosen)
+            best = (gas, settings, answer)
     spent = time.perf_counter() - start
     if best is None:
         return ValveGait(False, "no set of settings serves the gait: " + "; ".join(reasons), stages=free,
                          candidates=tuple(searched), solve_time_s=spent, objective_kind=objective)
-    gas, settings, chosen = best
+    gas, settings, (chosen, held) = best
     return ValveGait(True, "", settings, chosen, {k: _served(needs[k], settings) for k in needs},
-                     {c: settings[_served(p, settings)] for c, p in holds.items()}, gas, tuple(searched), spent, objective)
+                     {c: settings[_served(p, settings)] for c, p in held.items()}, gas, tuple(searched), spent, objective)

@@ -716,10 +716,28 @@ def push_slip(res: ValveStageResult, *, params: Params = DEFAULT) -> str:
     transmits no push: its foot may unload, and the check ends where it does (the statics of three
     planted feet end there; the twin's pushing feet then stay planted, docs/gpm.md). A check of
     the answer, by the model's statics."""
+    rig, xs, moving = _sampled_push(res, params=params)
+    return _slip(rig, xs, res.driving_action().level_Pa, moving, params=params)
+
+
+def _sampled_push(res: ValveStageResult, *, params: Params) -> tuple[_Rig, np.ndarray, np.ndarray]:
+    """The push ``res``'s rig and its predicted stroke at :data:`SLIP_SAMPLES` points from its
+    start to the stop: the states and where the joint is off its start stop."""
     rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa, passive=res.passive)
     t = np.linspace(0.0, res.t_stop_s, SLIP_SAMPLES)
     stroke = res.solution.phases[[kind for kind, _ in res.phase_kinds].index("stroke")]
-    return _slip(rig, res.state(t), res.driving_action().level_Pa, t >= stroke.t0, params=params)
+    return rig, res.state(t), t >= stroke.t0
+
+
+def push_knee_need_Pa(res: ValveStageResult, *, params: Params = DEFAULT) -> float:
+    """The cap pressure (gauge Pa) that keeps every stance knee on its stop over the push ``res``:
+    the largest of :func:`statics.knee_load_N`'s needs on the predicted stroke, each foot's floor
+    force :func:`push_foot_forces` (the paper's robot: 447 N on the middle foot at 0.06 s, 0.555
+    MPa; docs/gpm.md), over the cap's area. No margin: the plan knows these loads."""
+    rig, xs, moving = _sampled_push(res, params=params)
+    forces = push_foot_forces(rig, xs, res.driving_action().level_Pa, params=params, moving=moving)
+    need = max(float(np.max(-statics.knee_load_N(xs[0], F, N, params=params))) for F, N in forces.values())
+    return max(need, 0.0) / params.cylinder.cap_area_m2
 
 
 def simulated_push_slip(passive: tuple[str, ...] = (), *, params: Params = DEFAULT, inertia: str = "links") -> str:

@@ -75,27 +75,44 @@ def stance_trunk_mass(*, params: Params = DEFAULT, legs: int = STANCE_LEGS, carr
     return (params.trunk.mass_kg + carried_legs * leg_mass(params=params)) / legs
 
 
+def knee_load_N(theta_thigh, forward_N, up_N, *, params: Params = DEFAULT) -> np.ndarray:
+    """The load (N) along a stance knee's cylinder, the knee on its extended stop
+    (:func:`kinematics.stance_knee_angle`), the thigh at ``theta_thigh`` and the floor pushing the
+    foot with ``forward_N`` and ``up_N`` at its contact point (arrays alike): the knee torque of
+    the floor's force and the shank's weight, ``tau = r_x N + r_y F`` (``r`` the contact point from
+    the knee in the leg's plane, its x backward), over the stroke's lever ``F_cyl = tau /
+    (dl/dtheta)`` (virtual work). Negative: the load retracts the cylinder off its stop, and its
+    cap chamber must supply ``-F_cyl`` to hold it."""
+    theta, F, N = np.broadcast_arrays(*(np.asarray(v, float) for v in (theta_thigh, forward_N, up_N)))
+    knee = kinematics.stance_knee_angle(params=params)
+    at_knee = kinematics.knee_position(theta, params=params)
+    tip = kinematics.foot_position(theta, knee, params=params)
+    shank_com = at_knee + params.shank.com_m[0] * (tip - at_knee) / params.shank.length_m
+    r_x, r_y = tip[0] - at_knee[0], tip[1] - params.foot.radius_m - at_knee[1]
+    tau = r_x * N + r_y * F - (shank_com[0] - at_knee[0]) * params.shank.mass_kg * params.gravity_m_s2
+    return tau / float(kinematics.length_gradient("shank", knee, params=params))
+
+
 def static_need_N(*, params: Params = DEFAULT, loads: dict[str, float] | None = None) -> dict[str, float]:
     """The largest force (N) a cap chamber must supply to hold ``home`` per joint (``thigh``,
     ``shank``) over the feet's ``loads`` (default :func:`foot_loads`): the load along the stroke
-    ``F = tau / (dl/dtheta)`` that retracts the cylinder, 0 where the load presses it onto its stop."""
+    ``F = tau / (dl/dtheta)`` that retracts the cylinder, 0 where the load presses it onto its stop
+    (the knee's: :func:`knee_load_N` of the vertical load)."""
     loads = foot_loads(params=params) if loads is None else loads
     g = params.gravity_m_s2
-    lt, ls = home_lengths(params=params)
+    lt, _ = home_lengths(params=params)
     th_t = float(kinematics.joint_angle("thigh", lt, params=params))
-    th_s = float(kinematics.joint_angle("shank", ls, params=params))
-    knee = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.length_m
-    shank_dir = np.array([math.cos(th_t + th_s), math.sin(th_t + th_s)])
-    foot = knee + params.shank.length_m * shank_dir
-    shank_com = knee + params.shank.com_m[0] * shank_dir
+    knee = kinematics.stance_knee_angle(params=params)
+    foot = kinematics.foot_position(th_t, knee, params=params)
+    at_knee = kinematics.knee_position(th_t, params=params)
+    shank_com = at_knee + params.shank.com_m[0] / params.shank.length_m * (foot - at_knee)
     thigh_com = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.com_m[0]
+    lever = float(kinematics.length_gradient("thigh", th_t, params=params))
     need = {"thigh": 0.0, "shank": 0.0}
     for N in loads.values():
-        tau_knee = (foot[0] - knee[0]) * N - (shank_com[0] - knee[0]) * params.shank.mass_kg * g
         tau_hip = foot[0] * N - (shank_com[0] * params.shank.mass_kg + thigh_com[0] * params.thigh.mass_kg) * g
-        for joint, tau, th in (("shank", tau_knee, th_s), ("thigh", tau_hip, th_t)):
-            load = tau / float(kinematics.length_gradient(joint, th, params=params))
-            need[joint] = max(need[joint], -load)
+        need["thigh"] = max(need["thigh"], -tau_hip / lever)
+        need["shank"] = max(need["shank"], -float(knee_load_N(th_t, 0.0, N, params=params)))
     return need
 
 

@@ -286,13 +286,13 @@ def test_walk_and_run_hand_the_fixed_settings_to_the_search(run, monkeypatch, co
 @pytest.mark.xdist_group("valve_cli")
 def test_fixed_settings_are_the_set_searched(run):
     """``phr optimise --formulation valve --gait --levels-MPa 0.15,0.5`` on the paper's robot: the
-    search tries that set alone, and it serves no knee's 0.55 MPa hold: infeasible (exit 3), and
+    search tries that set alone, and it serves no knee's 0.56 MPa hold: infeasible (exit 3), and
     the reason says what is missing (the stages' own solves as in the test above). ``phr run``
     on it replays nothing and exits 3 too."""
     code, out, err = run("optimise", "--formulation", "valve", "--gait", "--levels-MPa", "0.15,0.5", "--json")
     gait = json.loads(out)["gait"]
     assert code == 3 and not gait["feasible"] and "program" not in json.loads(out)
     assert [c["regulators_MPa"] for c in gait["candidates"]] == [pytest.approx([0.15, 0.5])]
-    assert "hold" in gait["reason"] and "0.550 MPa" in gait["reason"]
+    assert "hold" in gait["reason"] and "0.560 MPa" in gait["reason"]
     code, out, err = run("run", "--levels-MPa", "0.15,0.5", "--quiet")
     assert code == 3 and "the gait has no valve program (nothing replayed): no set of settings serves the gait" in out

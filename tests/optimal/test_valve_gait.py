@@ -20,7 +20,7 @@ def test_two_regulators_serve_every_stage_and_hold(two):
     """On the paper's robot two settings serve the gait: the valve's 0.15 MPa minimum for the
     swing stages and the thigh holds, and the push's own level, about 0.79 MPa: its front leg
     passive (every leg pushing, its front foot would lift: valve_gait.push_of), which the knees'
-    0.55 MPa hold shares. Every action of every stage lasts at least the valve's 0.1 s, each
+    0.56 MPa hold shares. Every action of every stage lasts at least the valve's 0.1 s, each
     stage's setting is the one it was solved at, and each hold is served at or above its need."""
     g = two
     assert g.feasible and len(g.regulators_Pa) == 2 and g.stages[4].passive == ("f",)
@@ -30,13 +30,13 @@ def test_two_regulators_serve_every_stage_and_hold(two):
     for k, r in g.stages.items():
         assert r.feasible and r.program.dwell_ok()
         assert r.program.regulators_Pa[0] == pytest.approx(g.regulators_Pa[g.stage_regulator[k]], rel=1e-5)
-    needs = {c: p for c, p in tripod_holds().items() if p > 0.0}
+    needs = vg.stance_holds(g.stages[4])
     assert set(g.holds_Pa) == set(needs) and all(g.holds_Pa[c] >= p - 1.0 for c, p in needs.items())
     assert g.gas_per_step_kg == pytest.approx(vg.step_gas_kg(g.stages))
 
 
 def test_more_regulators_never_cost_more_and_one_is_shown_infeasible(two):
-    """A third setting gives the knees their own 0.55 MPa hold instead of the push's level; the
+    """A third setting gives the knees their own 0.56 MPa hold instead of the push's level; the
     stages draw no more gas (the two-setting sets are among the three-setting search's
     candidates). One setting must be the push's level, and at it the swing strokes hit their
     stops faster than [gait] max_impact_m_s: infeasible, and the reason says so (shown by the
@@ -44,7 +44,7 @@ def test_more_regulators_never_cost_more_and_one_is_shown_infeasible(two):
     three = vg.optimise_valve_gait(regulators=3)
     assert three.feasible and len(three.regulators_Pa) == 3
     assert three.gas_per_step_kg <= two.gas_per_step_kg * (1.0 + 1e-9)
-    assert three.holds_Pa["lf_shank_cap"] == pytest.approx(0.55e6) and 0.55e6 < two.holds_Pa["lf_shank_cap"]
+    assert three.holds_Pa["lf_shank_cap"] == pytest.approx(0.56e6) and 0.56e6 < two.holds_Pa["lf_shank_cap"]
     one = vg.optimise_valve_gait(regulators=1)
     assert not one.feasible and "max_impact_m_s" in one.reason and "simulated" in one.reason
     assert vs.level_fault(1, 0.55e6)
@@ -57,7 +57,7 @@ def test_user_settings_are_used_as_they_are(two):
     assert same.feasible and same.regulators_Pa == two.regulators_Pa
     assert same.gas_per_step_kg == pytest.approx(two.gas_per_step_kg, rel=1e-9)
     low = vg.optimise_valve_gait(levels_Pa=(0.15e6, 0.5e6))
-    assert not low.feasible and "hold" in low.reason and "0.550 MPa" in low.reason
+    assert not low.feasible and "hold" in low.reason and "0.560 MPa" in low.reason
 
 
 def test_regulator_count_and_the_push_are_checked():
@@ -94,3 +94,42 @@ def test_a_push_on_its_time_budget_passes_its_own_simulated_check():
     assert push.feasible and push.t_stop_s == pytest.approx(heavy.gait.stage_times_s[3], abs=1e-6)
     assert vs.level_fault(4, push.program.regulators_Pa[0], params=heavy) == ""
     assert vg.optimise_valve_gait(params=heavy).feasible
+
+
+def test_the_knees_hold_through_the_push():
+    """The stance knees' hold (valve_gait.stance_holds): the tripod rule (statics.tripod_holds,
+    1.5 times the static need of a foot carrying half the weight: 0.55 MPa on both robots), raised
+    to the push's own need over its predicted stroke where that is more (the paper's robot's
+    passive-front push: 0.555 MPa on its middle foot at its peak, so 0.56); the same on every knee;
+    the thigh caps at the valve's minimum, as the rule has them."""
+    from phr_sim.params import Params
+
+    for p, push_need, hold in ((DEFAULT, 0.555e6, 0.56e6), (Params.load("closed_gait"), 0.298e6, 0.55e6)):
+        push = vg.push_of(params=p)
+        holds = vg.stance_holds(push, params=p)
+        rule = tripod_holds(params=p)
+        need = vs.push_knee_need_Pa(push, params=p)
+        assert need == pytest.approx(push_need, abs=0.002e6)
+        assert holds["lf_shank_cap"] == pytest.approx(hold)
+        assert max(need, rule["lf_shank_cap"]) <= holds["lf_shank_cap"] < max(need, rule["lf_shank_cap"]) + p.valve.hold_step_Pa
+        assert {holds[f"{leg}_shank_cap"] for leg in ("lf", "lm", "lr", "rf", "rm", "rr")} == {hold}
+        assert {k: v for k, v in holds.items() if "_thigh_" in k} == {k: v for k, v in rule.items() if "_thigh_" in k and v > 0.0}
+
+
+def test_the_push_need_is_its_largest_foot_load_on_the_knee():
+    """valve_stage.push_knee_need_Pa is the largest knee need (statics.knee_load_N) over the
+    push's feet and its predicted stroke, from each foot's floor force (push_foot_forces); the
+    knee need of the static loads alone is less (the forward force adds to it)."""
+    import numpy as np
+
+    from phr_sim.robot import statics
+
+    push = vg.push_of()
+    rig, xs, moving = vs._sampled_push(push, params=DEFAULT)
+    forces = vs.push_foot_forces(rig, xs, push.driving_action().level_Pa, params=DEFAULT, moving=moving)
+    area = DEFAULT.cylinder.cap_area_m2
+    by_foot = {leg: float(np.max(-statics.knee_load_N(xs[0], F, N))) / area for leg, (F, N) in forces.items()}
+    assert vs.push_knee_need_Pa(push) == pytest.approx(max(by_foot.values()), rel=1e-12)
+    assert max(by_foot, key=by_foot.get) == "rm"
+    upright = max(float(np.max(-statics.knee_load_N(xs[0], 0.0, N))) for _, N in forces.values()) / area
+    assert upright < 0.85 * vs.push_knee_need_Pa(push)
