@@ -724,9 +724,13 @@ def _sampled_push(res: ValveStageResult, *, params: Params) -> tuple[_Rig, np.nd
     """The push ``res``'s rig and its predicted stroke at :data:`SLIP_SAMPLES` points from its
     start to the stop: the states and where the joint is off its start stop."""
     rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa, passive=res.passive)
-    t = np.linspace(0.0, res.t_stop_s, SLIP_SAMPLES)
-    stroke = res.solution.phases[[kind for kind, _ in res.phase_kinds].index("stroke")]
-    return rig, res.state(t), t >= stroke.t0
+    xs = res.state(np.linspace(0.0, res.t_stop_s, SLIP_SAMPLES))
+    return rig, xs, _off_start_stop(rig.st, xs)
+
+
+def _off_start_stop(st: Stage, xs: np.ndarray) -> np.ndarray:
+    """Where the joint of the states ``xs`` has left its start stop (elsewhere it is held there, at rest)."""
+    return (xs[0] - st.theta_start) * st.direction > 0.0
 
 
 def push_knee_need_Pa(res: ValveStageResult, *, params: Params = DEFAULT) -> float:
@@ -751,8 +755,7 @@ def simulated_push_slip(passive: tuple[str, ...] = (), *, params: Params = DEFAU
     sol, t_stop = simulate(rig, [(0.0, level)], budget)
     t = np.linspace(0.0, t_stop if t_stop is not None else float(sol.t[-1]), SLIP_SAMPLES)
     xs = sol.sol(t)
-    moving = (xs[0] - st.theta_start) * st.direction > 0.0
-    return _slip(rig, xs, level, moving, params=params)
+    return _slip(rig, xs, level, _off_start_stop(st, xs), params=params)
 
 
 def _slip(rig: _Rig, xs: np.ndarray, level_Pa: float, moving: np.ndarray, *, params: Params) -> str:

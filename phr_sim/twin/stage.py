@@ -15,6 +15,7 @@ import numpy as np
 from phr_sim.errors import ParameterError
 from phr_sim.gait.layout import braking, program_levels, shaped, valve_levels
 from phr_sim.optimal import stages
+from phr_sim.optimal.valve_gait import stance_holds
 from phr_sim.optimal.valve_stage import ValveStageResult
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve
@@ -133,13 +134,14 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
     twin, joint, legs = stage_rig(number, params=params, options=options)
     if number == 4:
         # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
-        # knee cap chambers at the home keyframe's holding pressures, the thigh caps at the hold a
-        # valve-true push was solved from where its gait's setting gives another) before the push.
+        # knee cap chambers at the tripod's holding pressures: a valve-true push's knees at what it
+        # asks of them, its thigh caps at the hold it was solved from) before the push.
         holds = tripod_holds(params=params)
-        start_hold = getattr(result, "hold_Pa", None)
-        if start_hold is not None:
-            holds |= {f"{leg}_thigh_cap": start_hold for leg in TRIPOD_A}
-            levels = (*levels, start_hold)
+        if valve_true:
+            holds |= stance_holds(result, params=params)
+            if result.hold_Pa is not None:
+                holds |= {f"{leg}_thigh_cap": result.hold_Pa for leg in TRIPOD_A}
+            levels = (*levels, *(holds[f"{TRIPOD_A[0]}_{side}"] for side in ("thigh_cap", "shank_cap")))
         settle = Program()
         for leg in TRIPOD_A:
             for side in ("thigh_cap", "shank_cap"):
