@@ -37,20 +37,26 @@ def time_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
-def checked_times_ns(log, topic: str, t) -> np.ndarray:
-    """``t`` for ``topic`` of ``log`` (an open McapLog or RerunLog) as int64 ns, shape (n,): a time
-    (n = 1) or a strictly increasing 1-D array of times, each later than the topic's last message.
-    Rounded as :func:`time_ns` rounds (to the nearest ns, ties to even)."""
-    if log.closed:
-        raise RecordError(f"{log.path} is closed; cannot log {topic}")
+def times_ns(t, what: str = "time") -> np.ndarray:
+    """Simulation times ``t`` (a number or a 1-D sequence, seconds) as int64 ns, shape (n,), each
+    rounded as :func:`time_ns` rounds one (to the nearest ns, ties to even)."""
     a = np.asarray(t, dtype=float)
     if a.ndim > 1:
-        raise RecordError(f"{topic}: times must be a number or one-dimensional", value=a.shape)
+        raise RecordError(f"{what}: times must be a number or one-dimensional", value=a.shape)
     a = a.reshape(-1)
     bad = ~(np.isfinite(a) & (a >= 0.0))
     if bad.any():
         raise RecordError("simulation time must be finite and non-negative", value=float(a[bad][0]), allowed="[0, inf) s")
-    ns = np.rint(a * 1e9).astype(np.int64)
+    return np.rint(a * 1e9).astype(np.int64)
+
+
+def checked_times_ns(log, topic: str, t) -> np.ndarray:
+    """``t`` for ``topic`` of ``log`` (an open McapLog or RerunLog) as int64 ns, shape (n,): a time
+    (n = 1) or a strictly increasing 1-D array of times, each later than the topic's last message
+    (:func:`times_ns`)."""
+    if log.closed:
+        raise RecordError(f"{log.path} is closed; cannot log {topic}")
+    ns = times_ns(t, topic)
     last = log._last_ns.get(topic)
     steps = np.diff(ns, prepend=ns[:1] - 1 if last is None else np.int64(last))
     if ns.size and not (steps > 0).all():

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import operator
 import os
 from collections import defaultdict
 from pathlib import Path
@@ -45,10 +44,7 @@ from foxglove.messages import (
     Log,
     LogLevel,
     Odometry,
-    Pose,
-    Quaternion,
     SceneUpdate,
-    Vector3,
 )
 from google.protobuf.json_format import MessageToDict
 from mcap.records import Channel, Footer, Message, Metadata, Schema
@@ -67,9 +63,11 @@ from phr_sim.records.common import (
     encode_metadata,
     pose_rows,
     quat_rotate,
+    quat_wxyz_to_xyzw,
     rows_of,
     run_metadata,
     time_ns,
+    times_ns,
 )
 from phr_sim.records.scene import TransformEncoder, scene_from_model, timestamp
 
@@ -105,6 +103,14 @@ OVER_PRESSURE_NAME = "phr.over_pressure"
 #: The metadata record of the valve program a replay ran (:meth:`McapLog.valve_program`).
 VALVE_PROGRAM_NAME = "phr.valve_program"
 TRUNK_FRAME = "trunk"
+
+#: ``foxglove.Odometry`` on ``/phr/trunk`` (:mod:`phr_sim.records.wire`): 1 timestamp, 2 frame_id,
+#: 3 body_frame_id, 4 pose (1 position x y z, 2 orientation x y z w), 5 linear_velocity and
+#: 6 angular_velocity (x y z); the covariances left out (unknown), as the SDK leaves them.
+_ODOMETRY = wire.RepeatedLayout(
+    entries=None, heads=(wire.string(2, ROOT_FRAME) + wire.string(3, TRUNK_FRAME),), stamp=1,
+    groups=(wire.Group((), message=4, groups=(wire.Group((1, 2, 3), message=1), wire.Group((1, 2, 3, 4), message=2))),
+            wire.Group((1, 2, 3), message=5), wire.Group((1, 2, 3), message=6)))
 
 CYLINDER_FIELDS = ("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")
 
@@ -161,7 +167,7 @@ class McapLog:
         self._last_ns: dict[str, int] = {}
         self._names: dict[str, tuple[str, ...]] = {}
         self._tf: TransformEncoder | None = None
-        self._pending: list[tuple[int, int, bytes]] = []
+        self._pending: list[tuple[np.ndarray, int, list[bytes]]] = []  # (times, topic's place, payloads)
         self._held = 0
         self.sources = Sources()
         self.messages = 0
@@ -248,18 +254,23 @@ class McapLog:
                 self._write_pending()
                 self._writer.flush()
                 self._next_flush_ns = first + self._flush_every_ns
-            self._pending.extend(zip(np.asarray(ns).tolist(), itertools.repeat(self._order[topic]), payloads))
+            self._pending.append((np.asarray(ns, dtype=np.int64), self._order[topic], payloads))
             self._last_ns[topic] = int(ns[-1])
 
     def _write_pending(self) -> int:
         """The queued messages to the file in time order; the time of the last (ns), 0 if none."""
         pending, self._pending = self._pending, []
-        pending.sort(key=operator.itemgetter(0, 1))  # stable: one topic's messages at one instant keep their order
-        channels = self._channels
-        for ns, order, data in pending:
-            channels[order].log(data, ns, None)
-        self.messages += len(pending)
-        return pending[-1][0] if pending else 0
+        if not pending:
+            return 0
+        ns = np.concatenate([times for times, _, _ in pending])
+        order = np.concatenate([np.full(len(times), place) for times, place, _ in pending])
+        payloads = list(itertools.chain.from_iterable(data for _, _, data in pending))
+        index = np.lexsort((order, ns))  # stable: one topic's messages at one instant keep their order
+        log = [channel.log for channel in self._channels]
+        for i, at, place in zip(index.tolist(), ns[index].tolist(), order[index].tolist()):
+            log[place](payloads[i], at, None)
+        self.messages += len(payloads)
+        return int(ns[index[-1]])
 
     def _check_names(self, topic: str, names) -> tuple[str, ...]:
         """``names`` as given first on ``topic``; a different list is refused."""
@@ -312,18 +323,14 @@ class McapLog:
         n = len(ns)
         pos, quat = rows_of(position, n, 3, "trunk position"), rows_of(quat_wxyz, n, 4, "trunk orientation")
         lin, ang = rows_of(linvel, n, 3, "trunk linear velocity"), rows_of(angvel, n, 3, "trunk angular velocity")
-        inverse, v, w = np.empty(4), np.empty(3), np.empty(3)
-        payloads = []
-        for stamp, p, q, lv, av in zip(ns.tolist(), pos.tolist(), quat, lin, ang):
+        values = np.empty((n, 13))  # position, orientation x y z w, the twist in the trunk's frame
+        values[:, :3], values[:, 3:7] = pos, quat_wxyz_to_xyzw(quat)
+        inverse = np.empty(4)
+        for q, lv, av, row in zip(quat, lin, ang, values):
             mujoco.mju_negQuat(inverse, q)
-            mujoco.mju_rotVecQuat(v, lv, inverse)
-            mujoco.mju_rotVecQuat(w, av, inverse)
-            (vx, vy, vz), (wx, wy, wz), (qw, qx, qy, qz) = v.tolist(), w.tolist(), q.tolist()
-            payloads.append(Odometry(
-                timestamp=timestamp(stamp), frame_id=ROOT_FRAME, body_frame_id=TRUNK_FRAME,
-                pose=Pose(position=Vector3(x=p[0], y=p[1], z=p[2]), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
-                linear_velocity=Vector3(x=vx, y=vy, z=vz), angular_velocity=Vector3(x=wx, y=wy, z=wz)).encode())
-        self._add(topic, ns, payloads)
+            mujoco.mju_rotVecQuat(row[7:10], lv, inverse)
+            mujoco.mju_rotVecQuat(row[10:], av, inverse)
+        self._add(topic, ns, _ODOMETRY.encode_many(ns, values))
 
     def transforms(self, t: float, model, data) -> None:
         """Every body's pose relative to its parent on ``/tf`` (one ``foxglove.FrameTransforms``),
@@ -362,16 +369,16 @@ class McapLog:
         topic = TOPICS["events"]
         if self.closed:
             raise RecordError(f"{self.path} is closed; cannot log {topic}")
-        last = self._last_ns.get(topic, 0)
-        ns, payloads = [], []
-        for t, kind, name, value in rows:
-            at = time_ns(t)
-            if at < last:
-                raise RecordError(f"{topic}: time must not decrease", value=at / 1e9, allowed=f">= {last / 1e9} s")
-            payloads.append(Log(timestamp=timestamp(at), level=LogLevel.Info, name=kind,
-                                message=_event_message(kind, name, value)).encode())
-            ns.append(last := at)
-        self._add(topic, np.array(ns, dtype=np.int64), payloads)
+        rows = list(rows)
+        ns = times_ns([row[0] for row in rows], topic)
+        steps = np.diff(ns, prepend=np.int64(self._last_ns.get(topic, 0)))
+        if (steps < 0).any():
+            i = int(np.flatnonzero(steps < 0)[0])
+            raise RecordError(f"{topic}: time must not decrease", value=int(ns[i]) / 1e9,
+                              allowed=f">= {int(ns[i] - steps[i]) / 1e9} s")
+        self._add(topic, ns, [Log(timestamp=timestamp(at), level=LogLevel.Info, name=kind,
+                                  message=_event_message(kind, name, value)).encode()
+                              for at, (_, kind, name, value) in zip(ns.tolist(), rows)])
 
     def stage(self, t: float, label: str, edge: str) -> None:
         """A stage's ``start`` or ``end`` (``edge``) at ``t`` on ``/phr/events``: message ``"<label> <edge>"``."""

@@ -4,13 +4,14 @@ records of a block of frames are computed from them at once and fanned out to MC
 from __future__ import annotations
 
 import contextlib
+import itertools
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from phr_sim.errors import RecordError
-from phr_sim.records.common import body_local_poses, critical, time_ns
+from phr_sim.records.common import body_local_poses, critical, times_ns
 
 #: Simulation time a block of frames spans before it goes to the logs (s).
 BLOCK_S = 1.0
@@ -211,18 +212,22 @@ class TwinRecorder:
         """The stage edges up to the block's last frame (``t_local`` on the replay's axis, rounding
         aside) and, frame by frame, the chambers whose command differs from the frame before, to
         every log in time order (a stage edge before a valve at one instant)."""
-        events = []
+        stages = []
         while self._next_edge < len(self._edges) and self._edges[self._next_edge][0] <= t_local + 1e-12:
             at, label, edge = self._edges[self._next_edge]
             self._next_edge += 1
-            events.append((max(at, 0.0) + self.offset_s, "stage", label, edge))
+            stages.append((max(at, 0.0) + self.offset_s, "stage", label, edge))
         before = np.zeros_like(commands[0]) if self._commands is None else self._commands
         changed = np.diff(commands, axis=0, prepend=before[None]) != 0
-        rows, columns = np.nonzero(changed)
-        events += zip(t[rows].tolist(), ["valve"] * len(rows), [chambers[j] for j in columns.tolist()],
-                      commands[rows, columns].tolist())
+        rows, columns = np.nonzero(changed)  # in time order, and by chamber at one time
+        valves = list(zip(t[rows].tolist(), itertools.repeat("valve"), [chambers[j] for j in columns.tolist()],
+                          commands[rows, columns].tolist()))
         self._commands = commands[-1].copy()
-        events.sort(key=lambda e: (time_ns(e[0]), e[1] == "valve"))
-        if events:
-            for log in self.logs:
-                log.events(events)
+        if not stages and not valves:
+            return
+        # Both lists are in time order: a stable sort by (time in ns, valve after stage) merges them.
+        key = 2 * np.concatenate([times_ns([e[0] for e in stages]), times_ns(t[rows])]) + (np.arange(len(stages) + len(valves)) >= len(stages))
+        events = stages + valves
+        events = [events[i] for i in np.argsort(key, kind="stable").tolist()]
+        for log in self.logs:
+            log.events(events)

@@ -50,6 +50,7 @@ from phr_sim.records.common import (
     quat_wxyz_to_xyzw,
     rows_of,
     time_ns,
+    times_ns,
 )
 from phr_sim.records.scene import geoms_of
 
@@ -368,8 +369,9 @@ class RerunLog:
             unknown = [kind for _, kind, _, _ in rows if kind not in ("stage", "valve")]
             if unknown:
                 raise RecordError("an event is a stage edge or a valve command", value=unknown[0], allowed="stage, valve")
-            rows = [(f"{kind}s", time_ns(t), f"{name} {value}" if kind == "stage" else f"{name} {value / 1e6:.3f} MPa")
-                    for t, kind, name, value in rows]
+            ns = times_ns([row[0] for row in rows], "events").tolist()
+            rows = [(f"{kind}s", at, f"{name} {value}" if kind == "stage" else f"{name} {value / 1e6:.3f} MPa")
+                    for at, (_, kind, name, value) in zip(ns, rows)]
             for kind, ns, text in rows:  # all of them or none
                 times, texts = self._events[kind]
                 times.append(ns)

@@ -38,10 +38,30 @@ def length_delimited(number: int, payload: bytes) -> bytes:
 
 @dataclass(frozen=True)
 class Group:
-    """Doubles of an entry: flat fields (``message`` None) or the fields of a submessage."""
+    """Doubles of an entry: flat fields (``message`` None) or the fields of a submessage, and after
+    them the submessages ``groups`` (inside ``message``; e.g. a pose's position and orientation)."""
 
     fields: tuple[int, ...]
     message: int | None = None
+    groups: tuple[Group, ...] = ()
+
+
+def _doubles(groups: tuple[Group, ...]) -> tuple[bytes, list[int]]:
+    """The double fields of ``groups`` with zero values, and where in them each double's 8 bytes start."""
+    out, starts = bytearray(), []
+    for g in groups:
+        inner, offsets = bytearray(), []
+        for number in g.fields:
+            inner += tag(number, _I64)
+            offsets.append(len(inner))
+            inner += bytes(8)
+        nested, nested_starts = _doubles(g.groups)
+        offsets += [len(inner) + o for o in nested_starts]
+        inner += nested
+        head = b"" if g.message is None else tag(g.message, _LEN) + varint(len(inner))
+        starts += [len(out) + len(head) + o for o in offsets]
+        out += head + inner
+    return bytes(out), starts
 
 
 @dataclass(frozen=True)
@@ -50,39 +70,22 @@ class RepeatedLayout:
 
     Each entry holds its constant ``heads`` bytes (e.g. its name fields), optionally the frame's
     timestamp as field ``entry_stamp``, and its doubles in ``groups``; the message holds the frame's
-    timestamp as field ``stamp`` if given.
+    timestamp as field ``stamp`` if given. With ``entries`` None the message is its one entry's
+    fields themselves (one head: e.g. ``foxglove.Odometry``, its frame ids and its pose and twist).
     """
 
-    entries: int
+    entries: int | None
     heads: tuple[bytes, ...]
     groups: tuple[Group, ...]
     stamp: int | None = None
     entry_stamp: int | None = None
     _templates: dict = field(default_factory=dict, compare=False, repr=False)
 
-    def _doubles(self) -> tuple[bytes, list[int]]:
-        """An entry's double fields with zero values, and where in it each double's 8 bytes start."""
-        out, starts = bytearray(), []
-        for g in self.groups:
-            inner, offsets = bytearray(), []
-            for number in g.fields:
-                inner += tag(number, _I64)
-                offsets.append(len(inner))
-                inner += bytes(8)
-            if g.message is None:
-                starts += [len(out) + o for o in offsets]
-                out += inner
-            else:
-                head = tag(g.message, _LEN) + varint(len(inner))
-                starts += [len(out) + len(head) + o for o in offsets]
-                out += head + inner
-        return bytes(out), starts
-
     def _template(self, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The message with zero doubles and a timestamp of ``size`` bytes (its length is what
         shapes the message), where each double's 8 bytes start, (entries * width,), and the index
         of every copy of the timestamp's bytes, (copies, size)."""
-        doubles, starts = self._doubles()
+        doubles, starts = _doubles(self.groups)
         stamp_head = b"" if self.stamp is None else tag(self.stamp, _LEN) + varint(size)
         out = bytearray(stamp_head)
         stamps = [len(out)] if self.stamp is not None else []
@@ -91,7 +94,8 @@ class RepeatedLayout:
         entry_stamp = b"" if self.entry_stamp is None else tag(self.entry_stamp, _LEN) + varint(size)
         for head in self.heads:
             length = len(entry_stamp) + (size if self.entry_stamp is not None else 0) + len(head) + len(doubles)
-            out += tag(self.entries, _LEN) + varint(length)
+            if self.entries is not None:
+                out += tag(self.entries, _LEN) + varint(length)
             if self.entry_stamp is not None:
                 out += entry_stamp
                 stamps.append(len(out))

@@ -9,6 +9,8 @@ from foxglove.messages import (
     FrameTransforms,
     JointState,
     JointStates,
+    Odometry,
+    Pose,
     Quaternion,
     Timestamp,
     Vector3,
@@ -90,3 +92,26 @@ def test_doubles_keep_their_bits():
     values = bits.view(np.float64).reshape(3, 1, 1)
     for message, word in zip(layout.encode_many([0, 1, 2], values), bits.tolist()):
         assert message.endswith(word.to_bytes(8, "little"))
+
+
+@pytest.mark.parametrize("ns", STAMPS)
+def test_odometry_matches_the_sdk(ns):
+    """A message that is its one entry (``entries`` None), with submessages inside a submessage
+    (the pose's position and orientation): the trunk's ``foxglove.Odometry``; with no zero in it
+    (which the SDK leaves out) the SDK's own bytes."""
+    layout = wire.RepeatedLayout(
+        entries=None, heads=(wire.string(2, "world") + wire.string(3, "trunk"),), stamp=1,
+        groups=(wire.Group((), message=4, groups=(wire.Group((1, 2, 3), message=1), wire.Group((1, 2, 3, 4), message=2))),
+                wire.Group((1, 2, 3), message=5), wire.Group((1, 2, 3), message=6)))
+    sec, nsec = divmod(ns, 1_000_000_000)
+
+    def sdk(v) -> bytes:
+        return Odometry(timestamp=Timestamp(sec=sec, nsec=nsec), frame_id="world", body_frame_id="trunk",
+                        pose=Pose(position=Vector3(x=v[0], y=v[1], z=v[2]), orientation=Quaternion(x=v[3], y=v[4], z=v[5], w=v[6])),
+                        linear_velocity=Vector3(x=v[7], y=v[8], z=v[9]), angular_velocity=Vector3(x=v[10], y=v[11], z=v[12])).encode()
+
+    v = np.random.default_rng(ns % 83).normal(size=13)
+    if sec and nsec:
+        assert layout.encode(ns, v[None]) == sdk(v)
+    v[8] = 0.0
+    assert _canonical(Odometry, layout.encode(ns, v[None])) == _canonical(Odometry, sdk(v))
