@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
 
 import foxglove
-import mujoco
 import numpy as np
 import orjson
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
@@ -75,6 +74,11 @@ __all__ = ["CHUNK_SIZE", "CYLINDER_STATE_SCHEMA", "McapLog", "SCHEMAS", "TOPICS"
 
 CHUNK_SIZE = 64 * 1024
 """Bytes of messages per MCAP chunk: what an interrupted run can lose at most."""
+
+ZSTD_LEVEL = 2
+"""zstd's level for the chunks: of levels 1 to 3 (3 is the SDK's default) the fastest on a walk's
+64 KiB chunks (some 5 % less CPU for the whole MCAP of a 100-step walk), the file within 0.5 % of
+level 3's size."""
 
 TOPICS = {
     "joints": "/phr/joints",
@@ -173,7 +177,8 @@ class McapLog:
         self.messages = 0
         record = None if metadata is None else encode_metadata(metadata)
         self._context = foxglove.Context()
-        options = MCAPWriteOptions(compression=comp[compression], chunk_size=chunk_size, profile="", compression_threads=0)
+        options = MCAPWriteOptions(compression=comp[compression], chunk_size=chunk_size, profile="", compression_threads=0,
+                                   compression_level=ZSTD_LEVEL if compression == "zstd" else 0)
         with critical(), self._io():
             self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context, writer_options=options)
             self.closed = False
@@ -323,13 +328,7 @@ class McapLog:
         n = len(ns)
         pos, quat = rows_of(position, n, 3, "trunk position"), rows_of(quat_wxyz, n, 4, "trunk orientation")
         lin, ang = rows_of(linvel, n, 3, "trunk linear velocity"), rows_of(angvel, n, 3, "trunk angular velocity")
-        values = np.empty((n, 13))  # position, orientation x y z w, the twist in the trunk's frame
-        values[:, :3], values[:, 3:7] = pos, quat_wxyz_to_xyzw(quat)
-        inverse = np.empty(4)
-        for q, lv, av, row in zip(quat, lin, ang, values):
-            mujoco.mju_negQuat(inverse, q)
-            mujoco.mju_rotVecQuat(row[7:10], lv, inverse)
-            mujoco.mju_rotVecQuat(row[10:], av, inverse)
+        values = np.concatenate([pos, quat_wxyz_to_xyzw(quat), _into_frame(quat, lin), _into_frame(quat, ang)], axis=1)
         self._add(topic, ns, _ODOMETRY.encode_many(ns, values))
 
     def transforms(self, t: float, model, data) -> None:
@@ -413,6 +412,19 @@ class McapLog:
                 finally:
                     self.closed = True
                     self._writer.close()
+
+
+def _into_frame(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Vectors ``v`` (n, 3) of the world in the frames of unit quaternions ``quat`` (n, 4, w first):
+    ``mju_rotVecQuat(v, mju_negQuat(quat))`` row by row, the same operations in the same order, so
+    the same bits (tested), for all rows at once."""
+    w, x, y, z = quat[:, 0], -quat[:, 1], -quat[:, 2], -quat[:, 3]
+    v0, v1, v2 = v[:, 0], v[:, 1], v[:, 2]
+    t0, t1, t2 = w * v0 + y * v2 - z * v1, w * v1 + z * v0 - x * v2, w * v2 + x * v1 - y * v0
+    out = np.stack([v0 + 2 * (y * t2 - z * t1), v1 + 2 * (z * t0 - x * t2), v2 + 2 * (x * t1 - y * t0)], axis=1)
+    identity = (w == 1) & (x == 0) & (y == 0) & (z == 0)  # MuJoCo's shortcut: the vector itself (+ 0: -0.0 -> 0.0)
+    out[identity] = v[identity] + 0.0
+    return out
 
 
 def _event_message(kind: str, name: str, value) -> str:

@@ -426,6 +426,23 @@ def test_scene_has_each_geom_where_mujoco_puts_it(tiny):
 # Poses and quaternions
 # --------------------------------------------------------------------------------------------
 
+def test_trunk_twist_turns_into_its_frame_as_mujoco_turns_it():
+    """``/phr/trunk``'s velocities, turned into the trunk's frame for all frames at once, are
+    ``mju_rotVecQuat(v, mju_negQuat(q))`` to the bit: random turns and vectors of any size, the
+    null rotation (which MuJoCo takes a shortcut for: a NaN stays in its own component, -0.0
+    comes out 0.0) and NaNs."""
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(5000, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    v = rng.normal(size=(5000, 3)) * 10.0 ** rng.uniform(-9, 3, size=(5000, 1))
+    q[:3], v[0], v[1, 2], v[4, 1], v[5, 0] = [1.0, 0.0, 0.0, 0.0], -0.0, np.nan, -0.0, np.nan
+    expected, inverse = np.empty_like(v), np.empty(4)
+    for qi, vi, out in zip(q, v, expected):
+        mujoco.mju_negQuat(inverse, qi)
+        mujoco.mju_rotVecQuat(out, vi, inverse)
+    assert rmcap._into_frame(q, v).tobytes() == expected.tobytes()
+
+
 def test_local_poses_reproduce_the_model_and_the_world(tiny):
     """At qpos0 each body's pose in its parent is MJCF's pos/quat; composing gives xpos/xquat."""
     data = mujoco.MjData(tiny)
@@ -555,6 +572,16 @@ def test_run_metadata_has_version_argv_commit_and_fails_quietly_without_git(monk
     json.dumps(meta)  # storable as it is
     monkeypatch.setenv("PATH", "")
     assert run_metadata(params={}, argv=[])["git_commit"] is None
+
+
+def test_run_metadata_versions_are_importlib_s():
+    """The packages' versions, read from their metadata's headers alone, are what
+    ``importlib.metadata.version`` reads from the whole file; a package not installed is None."""
+    import importlib.metadata
+
+    versions = run_metadata(params={}, argv=[])["versions"]
+    assert versions == {d: importlib.metadata.version(d) for d in versions} and len(versions) == 5
+    assert rcommon._version("no-such-distribution-here") is None
 
 
 # --------------------------------------------------------------------------------------------
