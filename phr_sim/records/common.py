@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import email.parser
 import importlib.metadata
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -223,10 +225,14 @@ def jsonable(obj: Any, where: str = "metadata") -> Any:
 
 
 def _version(dist: str) -> str | None:
+    """The installed version of distribution ``dist`` (None if it is not installed): the ``Version``
+    field of its metadata, whose headers alone are parsed (``importlib.metadata.version`` parses the
+    whole file, long description included: some 1 ms a package)."""
     try:
-        return importlib.metadata.version(dist)
+        text = importlib.metadata.distribution(dist).read_text("METADATA") or ""
     except importlib.metadata.PackageNotFoundError:
         return None
+    return email.parser.HeaderParser().parsestr(re.split(r"\r?\n\r?\n", text, maxsplit=1)[0])["Version"]
 
 
 

@@ -68,16 +68,18 @@ def geoms_of(model, groups: Iterable[int] = (0, 1, 2)) -> list[Geom]:
         mujoco.mjtGeom.mjGEOM_MESH: "mesh",
     }
     groups = set(int(g) for g in groups)
+    default_rgba = np.isclose(model.geom_rgba, _DEFAULT_RGBA).all(axis=1).tolist()  # np.allclose, all geoms at once
+    types, group_of, matid = model.geom_type.tolist(), model.geom_group.tolist(), model.geom_matid.tolist()
+    rgbas, mat_rgba = model.geom_rgba.tolist(), model.mat_rgba.tolist()
+    sizes, positions, quats = model.geom_size.tolist(), model.geom_pos.tolist(), model.geom_quat.tolist()
     out = []
     for i in range(model.ngeom):
-        kind = kinds.get(int(model.geom_type[i]))
+        kind = kinds.get(types[i])
         name = model.geom(i).name or f"geom{i}"
-        if kind is None or (int(model.geom_group[i]) not in groups and not name.endswith(ALWAYS_DRAWN_SUFFIX)):
+        if kind is None or (group_of[i] not in groups and not name.endswith(ALWAYS_DRAWN_SUFFIX)):
             continue
-        rgba = tuple(float(x) for x in model.geom_rgba[i])
-        mat = int(model.geom_matid[i])
-        if mat >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
-            rgba = tuple(float(x) for x in model.mat_rgba[mat])
+        mat = matid[i]
+        rgba = tuple(mat_rgba[mat] if mat >= 0 and default_rgba[i] else rgbas[i])
         vertices = faces = None
         if kind == "mesh":
             m = int(model.geom_dataid[i])
@@ -85,11 +87,8 @@ def geoms_of(model, groups: Iterable[int] = (0, 1, 2)) -> list[Geom]:
             fa, fn = int(model.mesh_faceadr[m]), int(model.mesh_facenum[m])
             vertices = np.array(model.mesh_vert[va:va + vn], dtype=float)
             faces = np.array(model.mesh_face[fa:fa + fn], dtype=np.int64)
-        out.append(Geom(name=name, body=int(model.geom_bodyid[i]), kind=kind,
-                        size=tuple(float(x) for x in model.geom_size[i]),
-                        pos=tuple(float(x) for x in model.geom_pos[i]),
-                        quat=tuple(float(x) for x in model.geom_quat[i]),
-                        rgba=rgba, vertices=vertices, faces=faces))
+        out.append(Geom(name=name, body=int(model.geom_bodyid[i]), kind=kind, size=tuple(sizes[i]), pos=tuple(positions[i]),
+                        quat=tuple(quats[i]), rgba=rgba, vertices=vertices, faces=faces))
     return out
 
 
