@@ -11,6 +11,7 @@ and compares them with the SDK's own encoding of the same message.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -148,8 +149,15 @@ def varints(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def timestamps(ns) -> tuple[np.ndarray, np.ndarray]:
     """The ``foxglove.Timestamp`` of each of ``ns`` (n,) nanoseconds: ``sec`` (field 1) and
     ``nsec`` (field 2), both written, zeros included. Returns the sizes (n,) and the bytes, (n,
-    22) uint8, each row's timestamp first."""
-    sec, nsec = np.divmod(np.asarray(ns, dtype=np.int64).reshape(-1), 1_000_000_000)
+    22) uint8, each row's timestamp first (read-only: the topics of a block of frames, which share
+    their times, share them)."""
+    return _timestamps(np.asarray(ns, dtype=np.int64).reshape(-1).tobytes())
+
+
+@functools.lru_cache(maxsize=8)
+def _timestamps(key: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`timestamps` of the int64 times whose bytes are ``key``."""
+    sec, nsec = np.divmod(np.frombuffer(key, dtype=np.int64), 1_000_000_000)
     (ls, sb), (ln, nb) = varints(sec), varints(nsec)
     out = np.zeros((len(ls), 22), dtype=np.uint8)
     out[:, 0] = tag(1, _VARINT)[0]
@@ -158,7 +166,10 @@ def timestamps(ns) -> tuple[np.ndarray, np.ndarray]:
         out[rows, 1:1 + length] = sb[rows, :length]
         out[rows, 1 + length] = tag(2, _VARINT)[0]
         out[rows, 2 + length:12 + length] = nb[rows]
-    return 2 + ls + ln, out
+    sizes = 2 + ls + ln
+    sizes.setflags(write=False)
+    out.setflags(write=False)
+    return sizes, out
 
 
 def string(number: int, text: str) -> bytes:

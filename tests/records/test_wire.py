@@ -80,6 +80,10 @@ def test_varints_and_timestamps_at_once_are_the_scalar_ones():
     for ns, size, row in zip(STAMPS, sizes.tolist(), stamps):
         sec, nsec = divmod(ns, 1_000_000_000)
         assert bytes(row[:size]) == b"\x08" + wire.varint(sec) + b"\x10" + wire.varint(nsec)
+    # Kept for the next topic of the same times: read-only, and keyed by the times' values.
+    assert not sizes.flags.writeable and not stamps.flags.writeable
+    again = wire.timestamps(np.array(STAMPS[1:], dtype=np.int64))
+    assert again[0].tolist() == sizes[1:].tolist() and (again[1] == stamps[1:]).all()
     layout = wire.RepeatedLayout(entries=2, heads=(wire.string(1, "a"), wire.string(1, "b")), groups=(wire.Group((2, 3)),), stamp=1)
     values = np.random.default_rng(3).normal(size=(len(STAMPS), 2, 2))
     assert layout.encode_many(STAMPS, values) == [layout.encode(ns, v) for ns, v in zip(STAMPS, values)]
