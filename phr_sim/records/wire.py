@@ -1,5 +1,6 @@
-"""Protobuf wire encoding, with numpy, of the Foxglove messages that repeat one entry per joint or
-body every frame (``foxglove.JointStates``, ``foxglove.FrameTransforms``).
+"""Protobuf wire encoding, with numpy, of the Foxglove messages written every frame: those that
+repeat one entry per joint or body (``foxglove.JointStates``, ``foxglove.FrameTransforms``) and
+the trunk's ``foxglove.Odometry`` (one entry, its fields in the message itself).
 
 Building the SDK's message objects costs some 150 Python objects a frame for the hexapod (a
 ``FrameTransform`` with its ``Vector3`` and ``Quaternion`` per body); here a frame is a copy of a
