@@ -28,14 +28,12 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import operator
 import os
 from collections import defaultdict
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
 
 import foxglove
-import mujoco
 import numpy as np
 import orjson
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
@@ -45,10 +43,7 @@ from foxglove.messages import (
     Log,
     LogLevel,
     Odometry,
-    Pose,
-    Quaternion,
     SceneUpdate,
-    Vector3,
 )
 from google.protobuf.json_format import MessageToDict
 from mcap.records import Channel, Footer, Message, Metadata, Schema
@@ -67,9 +62,11 @@ from phr_sim.records.common import (
     encode_metadata,
     pose_rows,
     quat_rotate,
+    quat_wxyz_to_xyzw,
     rows_of,
     run_metadata,
     time_ns,
+    times_ns,
 )
 from phr_sim.records.scene import TransformEncoder, scene_from_model, timestamp
 
@@ -77,6 +74,11 @@ __all__ = ["CHUNK_SIZE", "CYLINDER_STATE_SCHEMA", "McapLog", "SCHEMAS", "TOPICS"
 
 CHUNK_SIZE = 64 * 1024
 """Bytes of messages per MCAP chunk: what an interrupted run can lose at most."""
+
+ZSTD_LEVEL = 2
+"""zstd's level for the chunks: of levels 1 to 3 (3 is the SDK's default) the fastest on a walk's
+64 KiB chunks (some 5 % less CPU for the whole MCAP of a 100-step walk), the file within 0.5 % of
+level 3's size."""
 
 TOPICS = {
     "joints": "/phr/joints",
@@ -105,6 +107,14 @@ OVER_PRESSURE_NAME = "phr.over_pressure"
 #: The metadata record of the valve program a replay ran (:meth:`McapLog.valve_program`).
 VALVE_PROGRAM_NAME = "phr.valve_program"
 TRUNK_FRAME = "trunk"
+
+#: ``foxglove.Odometry`` on ``/phr/trunk`` (:mod:`phr_sim.records.wire`): 1 timestamp, 2 frame_id,
+#: 3 body_frame_id, 4 pose (1 position x y z, 2 orientation x y z w), 5 linear_velocity and
+#: 6 angular_velocity (x y z); the covariances left out (unknown), as the SDK leaves them.
+_ODOMETRY = wire.RepeatedLayout(
+    entries=None, heads=(wire.string(2, ROOT_FRAME) + wire.string(3, TRUNK_FRAME),), stamp=1,
+    groups=(wire.Group((), message=4, groups=(wire.Group((1, 2, 3), message=1), wire.Group((1, 2, 3, 4), message=2))),
+            wire.Group((1, 2, 3), message=5), wire.Group((1, 2, 3), message=6)))
 
 CYLINDER_FIELDS = ("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")
 
@@ -161,13 +171,14 @@ class McapLog:
         self._last_ns: dict[str, int] = {}
         self._names: dict[str, tuple[str, ...]] = {}
         self._tf: TransformEncoder | None = None
-        self._pending: list[tuple[int, int, bytes]] = []
+        self._pending: list[tuple[np.ndarray, int, list[bytes]]] = []  # (times, topic's place, payloads)
         self._held = 0
         self.sources = Sources()
         self.messages = 0
         record = None if metadata is None else encode_metadata(metadata)
         self._context = foxglove.Context()
-        options = MCAPWriteOptions(compression=comp[compression], chunk_size=chunk_size, profile="", compression_threads=0)
+        options = MCAPWriteOptions(compression=comp[compression], chunk_size=chunk_size, profile="", compression_threads=0,
+                                   compression_level=ZSTD_LEVEL if compression == "zstd" else 0)
         with critical(), self._io():
             self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context, writer_options=options)
             self.closed = False
@@ -248,18 +259,23 @@ class McapLog:
                 self._write_pending()
                 self._writer.flush()
                 self._next_flush_ns = first + self._flush_every_ns
-            self._pending.extend(zip(np.asarray(ns).tolist(), itertools.repeat(self._order[topic]), payloads))
+            self._pending.append((np.asarray(ns, dtype=np.int64), self._order[topic], payloads))
             self._last_ns[topic] = int(ns[-1])
 
     def _write_pending(self) -> int:
         """The queued messages to the file in time order; the time of the last (ns), 0 if none."""
         pending, self._pending = self._pending, []
-        pending.sort(key=operator.itemgetter(0, 1))  # stable: one topic's messages at one instant keep their order
-        channels = self._channels
-        for ns, order, data in pending:
-            channels[order].log(data, ns, None)
-        self.messages += len(pending)
-        return pending[-1][0] if pending else 0
+        if not pending:
+            return 0
+        ns = np.concatenate([times for times, _, _ in pending])
+        order = np.concatenate([np.full(len(times), place) for times, place, _ in pending])
+        payloads = list(itertools.chain.from_iterable(data for _, _, data in pending))
+        index = np.lexsort((order, ns))  # stable: one topic's messages at one instant keep their order
+        log = [channel.log for channel in self._channels]
+        for i, at, place in zip(index.tolist(), ns[index].tolist(), order[index].tolist()):
+            log[place](payloads[i], at, None)
+        self.messages += len(payloads)
+        return int(ns[index[-1]])
 
     def _check_names(self, topic: str, names) -> tuple[str, ...]:
         """``names`` as given first on ``topic``; a different list is refused."""
@@ -312,18 +328,8 @@ class McapLog:
         n = len(ns)
         pos, quat = rows_of(position, n, 3, "trunk position"), rows_of(quat_wxyz, n, 4, "trunk orientation")
         lin, ang = rows_of(linvel, n, 3, "trunk linear velocity"), rows_of(angvel, n, 3, "trunk angular velocity")
-        inverse, v, w = np.empty(4), np.empty(3), np.empty(3)
-        payloads = []
-        for stamp, p, q, lv, av in zip(ns.tolist(), pos.tolist(), quat, lin, ang):
-            mujoco.mju_negQuat(inverse, q)
-            mujoco.mju_rotVecQuat(v, lv, inverse)
-            mujoco.mju_rotVecQuat(w, av, inverse)
-            (vx, vy, vz), (wx, wy, wz), (qw, qx, qy, qz) = v.tolist(), w.tolist(), q.tolist()
-            payloads.append(Odometry(
-                timestamp=timestamp(stamp), frame_id=ROOT_FRAME, body_frame_id=TRUNK_FRAME,
-                pose=Pose(position=Vector3(x=p[0], y=p[1], z=p[2]), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
-                linear_velocity=Vector3(x=vx, y=vy, z=vz), angular_velocity=Vector3(x=wx, y=wy, z=wz)).encode())
-        self._add(topic, ns, payloads)
+        values = np.concatenate([pos, quat_wxyz_to_xyzw(quat), _into_frame(quat, lin), _into_frame(quat, ang)], axis=1)
+        self._add(topic, ns, _ODOMETRY.encode_many(ns, values))
 
     def transforms(self, t: float, model, data) -> None:
         """Every body's pose relative to its parent on ``/tf`` (one ``foxglove.FrameTransforms``),
@@ -362,16 +368,16 @@ class McapLog:
         topic = TOPICS["events"]
         if self.closed:
             raise RecordError(f"{self.path} is closed; cannot log {topic}")
-        last = self._last_ns.get(topic, 0)
-        ns, payloads = [], []
-        for t, kind, name, value in rows:
-            at = time_ns(t)
-            if at < last:
-                raise RecordError(f"{topic}: time must not decrease", value=at / 1e9, allowed=f">= {last / 1e9} s")
-            payloads.append(Log(timestamp=timestamp(at), level=LogLevel.Info, name=kind,
-                                message=_event_message(kind, name, value)).encode())
-            ns.append(last := at)
-        self._add(topic, np.array(ns, dtype=np.int64), payloads)
+        rows = list(rows)
+        ns = times_ns([row[0] for row in rows], topic)
+        steps = np.diff(ns, prepend=np.int64(self._last_ns.get(topic, 0)))
+        if (steps < 0).any():
+            i = int(np.flatnonzero(steps < 0)[0])
+            raise RecordError(f"{topic}: time must not decrease", value=int(ns[i]) / 1e9,
+                              allowed=f">= {int(ns[i] - steps[i]) / 1e9} s")
+        self._add(topic, ns, [Log(timestamp=timestamp(at), level=LogLevel.Info, name=kind,
+                                  message=_event_message(kind, name, value)).encode()
+                              for at, (_, kind, name, value) in zip(ns.tolist(), rows)])
 
     def stage(self, t: float, label: str, edge: str) -> None:
         """A stage's ``start`` or ``end`` (``edge``) at ``t`` on ``/phr/events``: message ``"<label> <edge>"``."""
@@ -406,6 +412,19 @@ class McapLog:
                 finally:
                     self.closed = True
                     self._writer.close()
+
+
+def _into_frame(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Vectors ``v`` (n, 3) of the world in the frames of unit quaternions ``quat`` (n, 4, w first):
+    ``mju_rotVecQuat(v, mju_negQuat(quat))`` row by row, the same operations in the same order, so
+    the same bits (tested), for all rows at once."""
+    w, x, y, z = quat[:, 0], -quat[:, 1], -quat[:, 2], -quat[:, 3]
+    v0, v1, v2 = v[:, 0], v[:, 1], v[:, 2]
+    t0, t1, t2 = w * v0 + y * v2 - z * v1, w * v1 + z * v0 - x * v2, w * v2 + x * v1 - y * v0
+    out = np.stack([v0 + 2 * (y * t2 - z * t1), v1 + 2 * (z * t0 - x * t2), v2 + 2 * (x * t1 - y * t0)], axis=1)
+    identity = (w == 1) & (x == 0) & (y == 0) & (z == 0)  # MuJoCo's shortcut: the vector itself (+ 0: -0.0 -> 0.0)
+    out[identity] = v[identity] + 0.0
+    return out
 
 
 def _event_message(kind: str, name: str, value) -> str:

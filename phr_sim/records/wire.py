@@ -1,5 +1,6 @@
-"""Protobuf wire encoding, with numpy, of the Foxglove messages that repeat one entry per joint or
-body every frame (``foxglove.JointStates``, ``foxglove.FrameTransforms``).
+"""Protobuf wire encoding, with numpy, of the Foxglove messages written every frame: those that
+repeat one entry per joint or body (``foxglove.JointStates``, ``foxglove.FrameTransforms``) and
+the trunk's ``foxglove.Odometry`` (one entry, its fields in the message itself).
 
 Building the SDK's message objects costs some 150 Python objects a frame for the hexapod (a
 ``FrameTransform`` with its ``Vector3`` and ``Quaternion`` per body); here a frame is a copy of a
@@ -11,6 +12,7 @@ and compares them with the SDK's own encoding of the same message.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,10 +40,30 @@ def length_delimited(number: int, payload: bytes) -> bytes:
 
 @dataclass(frozen=True)
 class Group:
-    """Doubles of an entry: flat fields (``message`` None) or the fields of a submessage."""
+    """Doubles of an entry: flat fields (``message`` None) or the fields of a submessage, and after
+    them the submessages ``groups`` (inside ``message``; e.g. a pose's position and orientation)."""
 
     fields: tuple[int, ...]
     message: int | None = None
+    groups: tuple[Group, ...] = ()
+
+
+def _doubles(groups: tuple[Group, ...]) -> tuple[bytes, list[int]]:
+    """The double fields of ``groups`` with zero values, and where in them each double's 8 bytes start."""
+    out, starts = bytearray(), []
+    for g in groups:
+        inner, offsets = bytearray(), []
+        for number in g.fields:
+            inner += tag(number, _I64)
+            offsets.append(len(inner))
+            inner += bytes(8)
+        nested, nested_starts = _doubles(g.groups)
+        offsets += [len(inner) + o for o in nested_starts]
+        inner += nested
+        head = b"" if g.message is None else tag(g.message, _LEN) + varint(len(inner))
+        starts += [len(out) + len(head) + o for o in offsets]
+        out += head + inner
+    return bytes(out), starts
 
 
 @dataclass(frozen=True)
@@ -50,39 +72,22 @@ class RepeatedLayout:
 
     Each entry holds its constant ``heads`` bytes (e.g. its name fields), optionally the frame's
     timestamp as field ``entry_stamp``, and its doubles in ``groups``; the message holds the frame's
-    timestamp as field ``stamp`` if given.
+    timestamp as field ``stamp`` if given. With ``entries`` None the message is its one entry's
+    fields themselves (one head: e.g. ``foxglove.Odometry``, its frame ids and its pose and twist).
     """
 
-    entries: int
+    entries: int | None
     heads: tuple[bytes, ...]
     groups: tuple[Group, ...]
     stamp: int | None = None
     entry_stamp: int | None = None
     _templates: dict = field(default_factory=dict, compare=False, repr=False)
 
-    def _doubles(self) -> tuple[bytes, list[int]]:
-        """An entry's double fields with zero values, and where in it each double's 8 bytes start."""
-        out, starts = bytearray(), []
-        for g in self.groups:
-            inner, offsets = bytearray(), []
-            for number in g.fields:
-                inner += tag(number, _I64)
-                offsets.append(len(inner))
-                inner += bytes(8)
-            if g.message is None:
-                starts += [len(out) + o for o in offsets]
-                out += inner
-            else:
-                head = tag(g.message, _LEN) + varint(len(inner))
-                starts += [len(out) + len(head) + o for o in offsets]
-                out += head + inner
-        return bytes(out), starts
-
     def _template(self, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The message with zero doubles and a timestamp of ``size`` bytes (its length is what
         shapes the message), where each double's 8 bytes start, (entries * width,), and the index
         of every copy of the timestamp's bytes, (copies, size)."""
-        doubles, starts = self._doubles()
+        doubles, starts = _doubles(self.groups)
         stamp_head = b"" if self.stamp is None else tag(self.stamp, _LEN) + varint(size)
         out = bytearray(stamp_head)
         stamps = [len(out)] if self.stamp is not None else []
@@ -91,7 +96,8 @@ class RepeatedLayout:
         entry_stamp = b"" if self.entry_stamp is None else tag(self.entry_stamp, _LEN) + varint(size)
         for head in self.heads:
             length = len(entry_stamp) + (size if self.entry_stamp is not None else 0) + len(head) + len(doubles)
-            out += tag(self.entries, _LEN) + varint(length)
+            if self.entries is not None:
+                out += tag(self.entries, _LEN) + varint(length)
             if self.entry_stamp is not None:
                 out += entry_stamp
                 stamps.append(len(out))
@@ -144,8 +150,15 @@ def varints(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def timestamps(ns) -> tuple[np.ndarray, np.ndarray]:
     """The ``foxglove.Timestamp`` of each of ``ns`` (n,) nanoseconds: ``sec`` (field 1) and
     ``nsec`` (field 2), both written, zeros included. Returns the sizes (n,) and the bytes, (n,
-    22) uint8, each row's timestamp first."""
-    sec, nsec = np.divmod(np.asarray(ns, dtype=np.int64).reshape(-1), 1_000_000_000)
+    22) uint8, each row's timestamp first (read-only: the topics of a block of frames, which share
+    their times, share them)."""
+    return _timestamps(np.asarray(ns, dtype=np.int64).reshape(-1).tobytes())
+
+
+@functools.lru_cache(maxsize=8)
+def _timestamps(key: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`timestamps` of the int64 times whose bytes are ``key``."""
+    sec, nsec = np.divmod(np.frombuffer(key, dtype=np.int64), 1_000_000_000)
     (ls, sb), (ln, nb) = varints(sec), varints(nsec)
     out = np.zeros((len(ls), 22), dtype=np.uint8)
     out[:, 0] = tag(1, _VARINT)[0]
@@ -154,7 +167,10 @@ def timestamps(ns) -> tuple[np.ndarray, np.ndarray]:
         out[rows, 1:1 + length] = sb[rows, :length]
         out[rows, 1 + length] = tag(2, _VARINT)[0]
         out[rows, 2 + length:12 + length] = nb[rows]
-    return 2 + ls + ln, out
+    sizes = 2 + ls + ln
+    sizes.setflags(write=False)
+    out.setflags(write=False)
+    return sizes, out
 
 
 def string(number: int, text: str) -> bytes:
