@@ -46,6 +46,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
 
 from phr_sim.errors import Infeasible, NotConverged, ParameterError
 from phr_sim.optimal import gpm
@@ -329,7 +330,7 @@ def _dl_function(st: Stage) -> ca.Function:
     return ca.Function("dl", [th], [ca.jacobian(st.model.length(th), th)])
 
 
-# ----- a numpy simulation of a program: the guess, and the independent check -----
+# ----- a simulation of a program: the guess, and the independent check -----
 
 
 @functools.lru_cache(maxsize=16)
@@ -342,33 +343,117 @@ def _compiled_rates(rig: _Rig) -> tuple[ca.Function, ca.Function]:
                  for name, free in (("free", True), ("held", False)))
 
 
-def simulate(rig: _Rig, actions: list[tuple[float, float | None]], t_end: float) -> tuple[object, float | None]:
-    """Integrate the stage under the driving port's ``actions`` ``[(start_s, level_Pa or None)]``
-    (the braking port to atmosphere) with scipy until ``t_end``, or the stop. Returns scipy's dense
-    solution and the stop time (None if not reached)."""
+#: The simulation's output times as fractions of its span: dense at the start, where the dead
+#: volume fills (a time constant of about 0.1 ms); between them the solution is the cubic Hermite
+#: interpolant of the states and their rates.
+SIM_GRID = np.linspace(0.0, 1.0, 2001) ** 2
+
+
+#: The output times, as fractions of twice the output interval the stop falls in (the re-integration
+#: reaches past it whatever the two integrations' differences), on which the stroke's arrival is
+#: located (a Hermite interpolant, then its root).
+STOP_GRID = np.linspace(0.0, 1.0, 65)
+
+
+#: CVODES's tolerances (the states' units: rad, rad/s, MPa, g), as the scipy LSODA simulation
+#: they replace had them.
+SIM_OPTIONS = {"reltol": 1e-9, "abstol": 1e-10, "max_num_steps": 100_000}
+
+
+@dataclass(frozen=True)
+class _Simulators:
+    """A rig's CVODES integrators over a span ``T`` (the parameters ``[p_port_d, T]``, the time
+    scaled onto [0, 1]) and the rates they integrate, made once per rig (:func:`_simulators`)."""
+
+    stroke: ca.Function  # on SIM_GRID, the joint held on its stop once it reaches it
+    to_stop: ca.Function  # on STOP_GRID, the stroke's law throughout
+    settle: ca.Function  # on SIM_GRID, the joint held
+    rates: ca.Function  # the stroke's law, f(x, p_port_d)
+    held: ca.Function
+
+
+@functools.lru_cache(maxsize=16)
+def _simulators(rig: _Rig) -> _Simulators:
+    """The stroke's law: the free joint's rates, held (:func:`_rates` with ``free=False``) while
+    the joint is on its start stop and pushed against it (the twin's cylinder sits on its end
+    stop). The stroke's integrator holds the joint once it reaches its end stop, so that a span
+    longer than the stroke stays within the cylinder."""
     st = rig.st
     free_f, held_f = _compiled_rates(rig)
+    x, port, span = ca.SX.sym("x", 6), ca.SX.sym("p_port"), ca.SX.sym("T")
+    free, held = free_f(x, port), held_f(x, port)
+    on_start = ca.logic_and((x[0] - st.theta_start) * st.direction <= 0.0, free[1] * st.direction <= 0.0)
+    stroke = ca.if_else(on_start, held, free)
+    past = (x[0] - st.theta_end) * st.direction >= 0.0
 
-    def port(t):
-        level = [lv for s, lv in actions if s <= t][-1]
-        return rig.p_atm if level is None else level + rig.p_atm
+    def integrator(name: str, rhs, grid: np.ndarray) -> ca.Function:
+        dae = {"x": x, "p": ca.vertcat(port, span), "ode": span * rhs}
+        return ca.integrator(name, "cvodes", dae, 0.0, grid[1:], SIM_OPTIONS)
 
-    def rhs(t, y):
-        p = port(t)
-        d = np.asarray(free_f(y, p), float).ravel()
-        if (y[0] - st.theta_start) * st.direction <= 0.0 and d[1] * st.direction <= 0.0:
-            # on the start stop, pushed against it: held (the twin's cylinder sits on its end stop)
-            d = np.asarray(held_f(y, p), float).ravel()
-        return d
+    return _Simulators(integrator("stroke", ca.if_else(past, held, stroke), SIM_GRID),
+                       integrator("to_stop", stroke, STOP_GRID), integrator("settle", held, SIM_GRID),
+                       ca.Function("stroke_rates", [x, port], [stroke]), held_f)
 
-    def reached(t, y):
-        return (y[0] - st.theta_end) * st.direction
 
-    reached.terminal = True
-    sol = solve_ivp(rhs, (0.0, t_end), list(rig.x0), method="LSODA", events=[reached], dense_output=True,
-                    rtol=1e-9, atol=1e-10, max_step=2e-3)
-    hit = sol.t_events[0].size > 0
-    return sol, (float(sol.t_events[0][0]) if hit else None)
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """A simulated stage: the times ``t`` (s) and states ``x`` (6 x len(t), read-only) from its
+    start to the stop (its last time) or the end of the span; :meth:`sol` between them, the cubic
+    Hermite interpolant of the states and their rates (``rates`` at ``p_port_d``, evaluated on the
+    first call)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    rates: ca.Function
+    port_Pa: float
+
+    @functools.cached_property
+    def dx(self) -> np.ndarray:
+        """The states' rates at ``t``."""
+        return np.asarray(self.rates.map(self.t.size)(self.x, self.port_Pa), float)
+
+    @functools.cached_property
+    def _spline(self) -> CubicHermiteSpline:
+        return CubicHermiteSpline(self.t, self.x, self.dx, axis=1)
+
+    def sol(self, t) -> np.ndarray:
+        """The states at ``t`` (within ``[t[0], t[-1]]``): 6 values, or 6 x len(t)."""
+        return self._spline(t)
+
+
+def _run(fn: ca.Function, x0, port: float, span: float) -> np.ndarray:
+    """``fn``'s states over ``span`` from ``x0`` (6 x its grid, ``x0`` first)."""
+    x0 = np.asarray(x0, float)
+    return np.column_stack([x0, np.asarray(fn(x0=x0, p=[port, span])["xf"], float)])
+
+
+@functools.lru_cache(maxsize=256)
+def simulate(rig: _Rig, level_Pa: float, t_end: float) -> tuple[Simulation, float | None]:
+    """Integrate the stage's ``hold`` program at ``level_Pa`` (gauge; the braking port to
+    atmosphere) by CVODES (:data:`SIM_OPTIONS`) until ``t_end``, or the stop: the stop time is
+    located within its output interval, integrated again on :data:`STOP_GRID`. Returns the
+    simulation and the stop time (None if not reached). Kept per arguments: a level's search, the
+    push's slip check and the NLP's guess ask for the same strokes."""
+    st, sims = rig.st, _simulators(rig)
+    port = level_Pa + rig.p_atm
+    t, x = SIM_GRID * t_end, _run(sims.stroke, rig.x0, port, t_end)
+    arrived = (x[0] - st.theta_end) * st.direction >= 0.0
+    t_stop = None
+    if arrived.any():
+        i = int(np.argmax(arrived))
+        span = 2.0 * (t[i] - t[i - 1])
+        fine = Simulation(t[i - 1] + STOP_GRID * span, _run(sims.to_stop, x[:, i - 1], port, span), sims.rates, port)
+        t_stop = float(CubicHermiteSpline(fine.t, fine.x[0], fine.dx[0]).solve(st.theta_end, extrapolate=False)[0])
+        t, x = np.append(t[:i], t_stop), np.column_stack([x[:, :i], fine.sol(t_stop)])
+    x.flags.writeable = False
+    return Simulation(t, x, sims.rates, port), t_stop
+
+
+def _settle(rig: _Rig, x0, level_Pa: float, t0: float, t_end: float) -> Simulation:
+    """The joint held on its stop from ``x0`` at ``t0`` to ``t_end``, the chambers on the program."""
+    sims = _simulators(rig)
+    port = level_Pa + rig.p_atm
+    return Simulation(t0 + SIM_GRID * (t_end - t0), _run(sims.settle, x0, port, t_end - t0), sims.held, port)
 
 
 # ----- the NLP of a topology -----
@@ -459,12 +544,12 @@ GUESS_BISECTIONS = 6
 @functools.lru_cache(maxsize=32)
 def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
     """The lowest regulator level whose ``hold`` stroke reaches the stop within ``budget`` (a guess:
-    :data:`GUESS_BISECTIONS` halvings on the numpy simulation, a level that arrives, within 10 kPa
+    :data:`GUESS_BISECTIONS` halvings on the simulation, a level that arrives, within 10 kPa
     above the lowest), or p_max when none does. Kept per arguments: the push's choice
     (:func:`simulated_push_slip`) and its NLP's guess ask for the same."""
     v = params.valve
     lo, hi = v.p_min_Pa, v.p_max_Pa
-    arrives = lambda p: (simulate(rig, [(0.0, p)], budget)[1] or math.inf) <= budget  # noqa: E731
+    arrives = lambda p: (simulate(rig, p, budget)[1] or math.inf) <= budget  # noqa: E731
     if arrives(lo):
         return lo
     if not arrives(hi):
@@ -490,10 +575,10 @@ def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params
     v = params.valve
     if not v.p_min_Pa <= level <= v.p_max_Pa:
         return f"level {level / MPA:.3f} MPa outside the valve's [{v.p_min_Pa / MPA:g}, {v.p_max_Pa / MPA:g}] MPa"
-    sol, t_stop = simulate(rig, [(0.0, level)], budget * (1.0 + CHECK_RTOL))
+    sol, t_stop = simulate(rig, level, budget * (1.0 + CHECK_RTOL))
     if t_stop is None:
         return f"at {level / MPA:.3f} MPa the stroke does not reach its stop within {budget:.3f} s (simulated)"
-    speed = abs(float(rig.st.lever(rig.st.theta_end)) * float(sol.sol(t_stop)[1]))
+    speed = abs(float(rig.st.lever(rig.st.theta_end)) * float(sol.x[1, -1]))
     if speed > params.gait.max_impact_m_s * (1.0 + CHECK_RTOL):
         return (f"at {level / MPA:.3f} MPa the rod reaches its stop at {speed:.2f} m/s, above [gait] "
                 f"max_impact_m_s = {params.gait.max_impact_m_s:g} (simulated)")
@@ -517,28 +602,30 @@ def level_fault(number: int, level_Pa: float, *, params: Params = DEFAULT, hold_
 
 
 def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gpm.PhaseGuess]:
-    """Per-phase guesses (times and states) from the numpy simulation of the ``hold`` program at
+    """Per-phase guesses (times and states) from the simulation of the ``hold`` program at
     ``level``: [held,] stroke up to the stop, then the at-stop phase integrated on the stop until
     the action's end."""
     st = rig.st
-    free_f, held_f = _compiled_rates(rig)
-    sol, t_stop = simulate(rig, [(0.0, level)], max(budget, 3.0))
+    free_f, _ = _compiled_rates(rig)
+    # the stroke the level's search simulated, if it arrived; else a longer one
+    sol, t_stop = simulate(rig, level, budget)
+    if t_stop is None:
+        sol, t_stop = simulate(rig, level, max(budget, 3.0))
     t_stop = t_stop if t_stop is not None else float(sol.t[-1])
     end = max(params.valve.min_action_time_s, t_stop + SETTLE_S)
     port = level + rig.p_atm
     t_release = 0.0
     if starts_held(rig):
         ts = np.linspace(0.0, t_stop, 400)
-        free = [float(free_f(sol.sol(t), port)[1]) * st.direction > 0.0 for t in ts]
-        t_release = float(ts[int(np.argmax(free))]) if any(free) else 0.0
+        free = np.asarray(free_f.map(ts.size)(sol.sol(ts), port), float)[1] * st.direction > 0.0
+        t_release = float(ts[int(np.argmax(free))]) if free.any() else 0.0
     rest = np.array(sol.sol(t_stop), float)
     rest[1] = 0.0
-    settle = solve_ivp(lambda t, y: np.asarray(held_f(y, port), float).ravel(), (t_stop, end), rest,
-                       method="LSODA", rtol=1e-9, atol=1e-10, dense_output=True)
+    settle = _settle(rig, rest, level, t_stop, end)
 
     def arc(fn, t0: float, tf: float) -> gpm.PhaseGuess:
         t = t0 + (tf - t0) * np.linspace(0.0, 1.0, 200) ** 2  # dense at the start: the fill transient
-        return gpm.PhaseGuess(t, np.column_stack([fn(v) for v in t]))
+        return gpm.PhaseGuess(t, fn(t))
 
     phases = [arc(sol.sol, t_release, t_stop), arc(settle.sol, t_stop, end)]
     return ([arc(sol.sol, 0.0, max(t_release, 1e-4))] if starts_held(rig) else []) + phases
@@ -730,7 +817,7 @@ def simulated_push_slip(passive: tuple[str, ...] = (), *, params: Params = DEFAU
     rig = _rig(st, params=params, passive=passive)
     budget = max(params.gait.stage_times_s[3], params.valve.min_action_time_s)
     level = _constant_level_for(rig, budget, params=params)
-    sol, t_stop = simulate(rig, [(0.0, level)], budget)
+    sol, t_stop = simulate(rig, level, budget)
     t = np.linspace(0.0, t_stop if t_stop is not None else float(sol.t[-1]), SLIP_SAMPLES)
     xs = sol.sol(t)
     moving = (xs[0] - st.theta_start) * st.direction > 0.0

@@ -31,17 +31,65 @@ def test_the_answer_is_a_program_with_every_action_at_least_the_minimum_time(sta
 
 def test_program_replays_exactly_and_agrees_with_its_own_numpy_simulation(stage2):
     """The Program the twin gets holds the optimiser's levels and switch instants unchanged; the
-    numpy simulation of the same program (scipy, the shared law) reaches the stop within 0.5 ms of
+    simulation of the same program (CVODES, the shared law) reaches the stop within 0.5 ms of
     the NLP's predicted arrival and the angle agrees to 0.05 deg over the stroke."""
     r = stage2
     prog = Program.of_valve_program(r.program, ("lf_thigh",))
     for a in r.program.actions:
         assert prog.level(f"lf_thigh_{a.port}", a.start_s) == a.level_Pa
     rig = vs._rig(r.stage, params=vs.DEFAULT)
-    sol, t_stop = vs.simulate(rig, [(0.0, r.program.regulators_Pa[0])], 1.0)
+    sol, t_stop = vs.simulate(rig, r.program.regulators_Pa[0], 1.0)
     assert abs(t_stop - r.t_stop_s) < 5e-4
     t = np.linspace(0.0, min(t_stop, r.t_stop_s), 50)
     assert np.max(np.abs(np.degrees(sol.sol(t)[0] - r.state(t)[0]))) < 0.05
+
+
+def _lsoda(rig, level: float, t_end: float):
+    """The simulation as scipy's LSODA integrates it (rtol 1e-9, atol 1e-10, steps of at most 2 ms,
+    a Python callback per rate): the same rates, held while on the start stop and pushed against
+    it, the stop an event. The reference :func:`vs.simulate` was measured against."""
+    from scipy.integrate import solve_ivp
+
+    st = rig.st
+    free_f, held_f = vs._compiled_rates(rig)
+    port = level + rig.p_atm
+
+    def rhs(t, y):
+        d = np.asarray(free_f(y, port), float).ravel()
+        if (y[0] - st.theta_start) * st.direction <= 0.0 and d[1] * st.direction <= 0.0:
+            d = np.asarray(held_f(y, port), float).ravel()
+        return d
+
+    def reached(t, y):
+        return (y[0] - st.theta_end) * st.direction
+
+    reached.terminal = True
+    sol = solve_ivp(rhs, (0.0, t_end), list(rig.x0), method="LSODA", events=[reached], dense_output=True,
+                    rtol=1e-9, atol=1e-10, max_step=2e-3)
+    return sol, (float(sol.t_events[0][0]) if sol.t_events[0].size else None)
+
+
+@pytest.mark.parametrize("number, passive, level, t_end", [(1, (), 0.15e6, 0.1), (1, (), 0.15e6, 3.0),
+                                                           (4, ("f",), 0.8e6, 0.3), (4, (), 0.475e6, 0.3)])
+def test_the_simulation_agrees_with_lsoda(number, passive, level, t_end):
+    """:func:`vs.simulate` (CVODES inside CasADi, its output a Hermite interpolant) against scipy's
+    LSODA with the same law (:func:`_lsoda`) on the paper's robot: the shank lift (held on its
+    start stop first) over its budget and over 3 s (held on its end stop past the arrival), the
+    passive push, and a push too slow to arrive: the same stop (within 1e-8 s; measured at most
+    6.3e-10) or none, every state within 1e-6 of its largest magnitude over the stroke and over
+    the dead volume's fill (the first ms; measured at most 1e-7: the interpolant's error, LSODA's
+    own against a Radau reference at rtol 1e-12 is about 5e-9)."""
+    rig = vs._rig(vs._stage(number, params=vs.DEFAULT, inertia="links"), params=vs.DEFAULT, passive=passive)
+    ref, ref_stop = _lsoda(rig, level, t_end)
+    sol, t_stop = vs.simulate(rig, level, t_end)
+    assert (t_stop is None) == (ref_stop is None)
+    if t_stop is not None:
+        assert abs(t_stop - ref_stop) < 1e-8
+        assert sol.t[-1] == t_stop and sol.x[0, -1] == pytest.approx(rig.st.theta_end, abs=1e-12)
+    end = t_stop if t_stop is not None else t_end
+    scale = np.maximum(np.max(np.abs(ref.sol(np.linspace(0.0, end, 1001))), axis=1), 1e-12)[:, None]
+    for t in (np.linspace(0.0, end, 1001), np.linspace(0.0, 1e-3, 201)):
+        assert np.max(np.abs(sol.sol(t) - ref.sol(t)) / scale) < 1e-6
 
 
 def test_twin_follows_the_prediction_over_the_whole_stroke(stage2):
@@ -90,7 +138,7 @@ def test_push_model_follows_the_free_hexapod_on_the_closed_gait_design():
     p = Params.load("closed_gait")
     st = stage(4, params=p, feet="rolling")
     level = 0.2e6
-    sol, t_stop = vs.simulate(vs._rig(st, params=p), [(0.0, level)], 2.0)
+    sol, t_stop = vs.simulate(vs._rig(st, params=p), level, 2.0)
     end = t_stop + vs.SETTLE_S
     res = _Simulated(st, "gas", True, "", "hold", _hold_program(st, level, end), tf_s=end, t_stop_s=t_stop,
                      omega_stop=float(sol.sol(t_stop)[1]), sim=sol)
@@ -113,7 +161,7 @@ def test_the_push_holds_where_the_feet_hold(name, level, front, lifts):
 
     p = Params() if name == "paper" else Params.load(name)
     rig = vs._rig(stage(4, params=p, feet="rolling"), params=p)
-    sol, t_stop = vs.simulate(rig, [(0.0, level)], 2.0)
+    sol, t_stop = vs.simulate(rig, level, 2.0)
     t = np.linspace(0.02, t_stop, 200)
     mu = vs.foot_traction(rig, sol.sol(t), level, params=p)
     assert max(float(np.max(mu[leg])) for leg in ("rm", "lr")) < 0.85
