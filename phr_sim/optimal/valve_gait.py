@@ -82,9 +82,12 @@ def step_gas_kg(stages: dict[int, ValveStageResult]) -> float:
     return sum(r.gas_kg * (len(TRIPOD_A) if ACTIONS[k - 1].tripod == "swing" else 1) for k, r in stages.items())
 
 
-#: The push's kinds in the order they are tried (:func:`push_of`): every leg pushing, then the
-#: tripod's front leg left out (its foot carries the least load on the paper's rectangle).
-PUSH_KINDS = ((), ("f",))
+#: The push's kinds in the order they are tried (:func:`push_of`), each with the mesh of
+#: :data:`valve_stage.MESH_LADDER` its ladder starts on: every leg pushing, from the first; then
+#: the tripod's front leg left out (its foot carries the least load on the paper's rectangle), from
+#: the second, which solves the paper's passive push (on the first it stalls: 150 IPOPT
+#: iterations, 1.8 s with its transcription; docs/gpm.md).
+PUSH_KINDS = (((), 0), (("f",), 1))
 
 
 def push_of(*, objective: Objective = "gas", params: Params = DEFAULT) -> ValveStageResult:
@@ -96,11 +99,11 @@ def push_of(*, objective: Objective = "gas", params: Params = DEFAULT) -> ValveS
     twin; leaving its front leg out would draw 10 % less gas for the push and agree to 1.2 %,
     docs/gpm.md); a leg is left out where the whole tripod's push cannot keep its feet planted
     (the paper's robot: its front foot lifts, 27.9 % against the twin; without it 2.3 %)."""
-    for kind in PUSH_KINDS:
+    for kind, mesh in PUSH_KINDS:
         # the simulation at the level the budget needs tells which kind to solve
         if simulated_push_slip(kind, params=params):
             continue
-        res = optimise_valve(4, objective=objective, params=params, passive=kind)
+        res = optimise_valve(4, objective=objective, params=params, passive=kind, mesh_first=mesh)
         if res.feasible and not push_slip(res, params=params):
             return res
     return optimise_valve(4, objective=objective, params=params)  # kept (lru_cache) where it was solved
