@@ -1073,19 +1073,29 @@ class Problem:
 
 def _phase_functions(ph: Phase, n_p: int, index: int = 0) -> tuple[dict, type]:
     """CasADi Functions f, g (x, u, p, t), phi and e (x0, xf, t0, tf, p), c (x, u, p, t) of a
-    phase, SX where the callables allow it, MX otherwise."""
+    phase, SX where the callables allow it, MX otherwise; made once per callables and sizes (a
+    problem checks them when it is made, a transcription uses them, a new mesh or bound makes a
+    new problem of the same phases)."""
+    return _functions_of(ph.dynamics, ph.running_cost, ph.terminal_cost, ph.path, ph.events, ph.n_x, ph.n_u,
+                         ph.n_path, ph.n_events, n_p, index)
+
+
+@lru_cache(maxsize=256)
+def _functions_of(dynamics, running_cost, terminal_cost, path, events, n_x: int, n_u: int, n_path: int, n_events: int,
+                  n_p: int, index: int) -> tuple[dict, type]:
+    """:func:`_phase_functions` of a phase with these callables and sizes."""
     last = None
     for sym in (ca.SX, ca.MX):
         try:
-            x, u, p, t = sym.sym("x", ph.n_x), sym.sym("u", ph.n_u), sym.sym("p", n_p), sym.sym("t")
-            x0, xf, t0, tf = sym.sym("x0", ph.n_x), sym.sym("xf", ph.n_x), sym.sym("t0"), sym.sym("tf")
+            x, u, p, t = sym.sym("x", n_x), sym.sym("u", n_u), sym.sym("p", n_p), sym.sym("t")
+            x0, xf, t0, tf = sym.sym("x0", n_x), sym.sym("xf", n_x), sym.sym("t0"), sym.sym("tf")
             what = f"phases[{index}]"
-            fx = _as_column(ph.dynamics(x, u, p, t), ph.n_x, f"{what}.dynamics")
-            gx = _as_column(ph.running_cost(x, u, p, t), 1, f"{what}.running_cost") if ph.running_cost else sym(1, 1)
-            phi = (_as_column(ph.terminal_cost(x0, xf, t0, tf, p), 1, f"{what}.terminal_cost")
-                   if ph.terminal_cost else sym(1, 1))
-            cx = _as_column(ph.path(x, u, p, t), ph.n_path, f"{what}.path") if ph.path else sym(0, 1)
-            ex = _as_column(ph.events(x0, xf, t0, tf, p), ph.n_events, f"{what}.events") if ph.events else sym(0, 1)
+            fx = _as_column(dynamics(x, u, p, t), n_x, f"{what}.dynamics")
+            gx = _as_column(running_cost(x, u, p, t), 1, f"{what}.running_cost") if running_cost else sym(1, 1)
+            phi = (_as_column(terminal_cost(x0, xf, t0, tf, p), 1, f"{what}.terminal_cost")
+                   if terminal_cost else sym(1, 1))
+            cx = _as_column(path(x, u, p, t), n_path, f"{what}.path") if path else sym(0, 1)
+            ex = _as_column(events(x0, xf, t0, tf, p), n_events, f"{what}.events") if events else sym(0, 1)
             return ({"f": ca.Function("f", [x, u, p, t], [fx]), "g": ca.Function("g", [x, u, p, t], [gx]),
                      "c": ca.Function("c", [x, u, p, t], [cx]),
                      "phi": ca.Function("phi", [x0, xf, t0, tf, p], [phi]),
