@@ -1108,6 +1108,35 @@ def _functions_of(dynamics, running_cost, terminal_cost, path, events, n_x: int,
                          value=repr(last), hint="write them with casadi/operator arithmetic")
 
 
+def _node_functions(fn: dict, ph: Phase, n_p: int, scales, p_scale: np.ndarray,
+                    path_scale: np.ndarray) -> tuple[ca.Function, ca.Function]:
+    """The derivatives at one LG point of a mesh NLP (:class:`MeshTranscription`), in its scaled
+    variables ``z = [x, u, p, t0, tf]``, ``q = [b_k, b_k+1, tau]`` placing it in its interval:
+
+    - ``jac(z, w, q)``: the Jacobian of its nonlinear rows, those of its collocation (``half f /
+      x_scale``), the quadrature's share (the same times its weight ``w``) and of its path rows
+      (``-c / path_scale``), stacked;
+    - ``hess(z, m, s_g, m_c, q)``: the Hessian of its share of the Lagrangian, ``half (s_g g - (m /
+      x_scale) . f) + (m_c / path_scale) . c``, with its collocation and quadrature rows'
+      multipliers combined in ``m``, the cost's weight ``s_g`` and its path rows' multipliers ``m_c``.
+    """
+    nx, nu = ph.n_x, ph.n_u
+    xs, us, ts = scales
+    z, q, weight = ca.SX.sym("z", nx + nu + n_p + 2), ca.SX.sym("q", 3), ca.SX.sym("w")
+    m, s_g, m_c = ca.SX.sym("m", nx), ca.SX.sym("s_g"), ca.SX.sym("m_c", ph.n_path)
+    x, u = z[:nx] * ca.DM(xs), z[nx:nx + nu] * ca.DM(us)
+    p = z[nx + nu:nx + nu + n_p] * ca.DM(p_scale) if n_p else ca.SX(0, 1)
+    t0, tf = z[-2] * ts, z[-1] * ts
+    half = (tf - t0) / 2.0 * (q[1] - q[0]) / 2.0
+    t = t0 + (tf - t0) * (q[0] + (q[1] - q[0]) * (q[2] + 1.0) / 2.0 + 1.0) / 2.0
+    dynamics = half * fn["f"](x, u, p, t) / ca.DM(xs)
+    path = fn["c"](x, u, p, t) / ca.DM(path_scale) if ph.n_path else ca.SX(0, 1)
+    rows = ca.jacobian(dynamics, z)
+    jac = ca.Function("node_jacobian", [z, weight, q], [ca.vertcat(rows, weight * rows, -ca.jacobian(path, z))])
+    share = half * s_g * fn["g"](x, u, p, t) - ca.dot(m, dynamics) + ca.dot(m_c, path)
+    return jac, ca.Function("node_hessian", [z, m, s_g, m_c, q], [ca.hessian(share, z)[0]])
+
+
 def _mesh_taus(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """Global tau of the state columns (each interval's start and LG points, then +1) and of the LG points."""
     cols, lg = [], []
@@ -1192,6 +1221,7 @@ class MeshTranscription:
         w, P = sym.sym("w", self.n_w), sym.sym("P", n_P)
         pvar = w[offset:offset + n_p] * ca.DM(self.p_scale) if n_p else sym(0, 1)
         g_rows, self._rows, J_total, J_phase, Pk = [], [], 0, [], 1
+        boundary = []  # the terms off the LG points: (None, a terminal cost), (event rows, their nonlinear part)
         row = 0
         ends = []
         for i, (ph, m, lay, fn, (xs_np, us_np, ts)) in enumerate(zip(problem.phases, meshes, self._layout,
@@ -1227,7 +1257,9 @@ class MeshTranscription:
                 col, uc = col + n + 1, uc + n
             X0 = X[:, 0]
             if ph.terminal_cost is not None:
-                J_i = J_i + fn["phi"](X0, Xf, t0, tf, pvar)
+                phi = fn["phi"](X0, Xf, t0, tf, pvar)
+                J_i = J_i + phi
+                boundary.append((None, phi))
             J_phase.append(J_i)
             J_total = J_total + J_i
             cs = _scale_from_bounds(ph.path_lb, ph.path_ub)
@@ -1241,6 +1273,7 @@ class MeshTranscription:
             if ph.n_events:
                 g_rows.append((None, -fn["e"](X0, Xf, t0, tf, pvar) / ca.DM(es)))
                 extra["events"] = (row, row + ph.n_events)
+                boundary.append((extra["events"], g_rows[-1][1]))
                 row += ph.n_events
             g_rows.append(((tf - t0) / ts, None))
             extra["duration"] = (row, row + 1)
@@ -1266,8 +1299,9 @@ class MeshTranscription:
         self.n_g = row
         nlp = {"x": w, "p": P, "f": J_total / P[0], "g": g}
         self._nlp = nlp
-        self._derivatives = _derivatives(nlp, linear, [non for _, non in parts],
-                                         dict(options.ipopt).get("hessian_approximation", "exact") == "exact")
+        exact = dict(options.ipopt).get("hessian_approximation", "exact") == "exact"
+        self._derivatives = (self._node_derivatives(nlp, linear, boundary, exact) if sym is ca.SX
+                             else _derivatives(nlp, linear, [non for _, non in parts], exact))
         self._solvers: dict[str, Any] = {"default": ca.nlpsol("gpm_mesh", "ipopt", nlp,
                                                               {**options.casadi_options(), **self._derivatives})}
         self._J = ca.Function("J", [w, P], [J_total])
@@ -1277,6 +1311,72 @@ class MeshTranscription:
         self._taus = [_mesh_taus(m) for m in meshes]
         _BUILDS[0] += 1
         self.build_time = time.perf_counter() - t_start
+
+    def _node_derivatives(self, nlp: dict, linear, boundary: list, exact_hessian: bool) -> dict:
+        """IPOPT's derivative functions (as :func:`_derivatives` gives them) taken node by node: per
+        phase, the derivatives of one LG point's nonlinear rows and of its share of the Lagrangian
+        (:func:`_node_functions`, differentiated once) mapped over the phase's points and summed
+        into place; the linear part's Jacobian and the terms off the points (terminal costs, events:
+        ``boundary``) differentiated as expressions. The same derivatives as those of the whole
+        graph (to rounding), without differentiating or copying it: MX functions calling the
+        points' SX ones."""
+        w, P, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        x, p = ca.MX.sym("x", self.n_w), ca.MX.sym("p", P.numel())
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.n_g)
+        jac_blocks, hess_blocks, rows, cols, Pk = [], [], [], [], 1
+        for ph, m, lay, fn, sc, (rows_i, extra, cs, _) in zip(self.problem.phases, self.meshes, self._layout, self.funcs,
+                                                               self.scales, self._rows):
+            nx, nu, n_c = ph.n_x, ph.n_u, ph.n_path
+            shared = [*range(*self._p_slice), lay["t0"][0], lay["tf"][0]]
+            z, dyn, quad, path, ends, weight, tau = [], [], [], [], [], [], []
+            col = uc = 0
+            for k, n in enumerate(m.nodes):
+                tau_k, wk = lg_nodes(n)
+                first, last, _ = rows_i[k]
+                for j in range(n):
+                    z += ([lay["X"][0] + (col + 1 + j) * nx + s for s in range(nx)]
+                          + [lay["U"][0] + (uc + j) * nu + r for r in range(nu)] + shared)
+                    dyn.append(list(range(first + j * nx, first + (j + 1) * nx)))
+                    quad.append(list(range(last, last + nx)))
+                    path.append(list(range(extra["path"][0] + (uc + j) * n_c, extra["path"][0] + (uc + j + 1) * n_c))
+                                if n_c else [])
+                    ends += [Pk + k, Pk + k + 1]
+                weight += list(wk)
+                tau += list(tau_k)
+                col, uc = col + n + 1, uc + n
+            Pk += m.intervals + 1
+            N, dz = len(weight), len(z) // len(weight)
+            wk = ca.DM(weight).T
+            Z, Q = ca.reshape(x[z], dz, N), ca.vertcat(ca.reshape(p[ends], 2, N), ca.DM(tau).T)
+            jac, hess = _node_functions(fn, ph, self.problem.n_p, sc, self.p_scale, cs)
+            jac_blocks += ca.horzsplit(jac.map(N)(Z, wk, Q), dz)
+            rows += [r for a, b, c in zip(dyn, quad, path) for r in (*a, *b, *c)]
+            cols += z
+            if exact_hessian:
+                flat = lambda idx: [r for i in idx for r in i]  # noqa: E731
+                mult = ca.reshape(lam_g[flat(dyn)], nx, N) + ca.reshape(lam_g[flat(quad)], nx, N) * ca.repmat(wk, nx, 1)
+                hess_blocks += ca.horzsplit(hess.map(N)(Z, mult, lam_f / p[0] * wk,
+                                                        ca.reshape(lam_g[flat(path)], n_c, N) if n_c else ca.MX(0, N), Q), dz)
+        spread = lambda index, n: ca.DM(ca.Sparsity.triplet(len(index), n, list(range(len(index))), index), 1.0)  # noqa: E731
+        on_rows, on_cols = spread(rows, self.n_g), spread(cols, self.n_w)
+        events = [(r, term) for r, term in boundary if r is not None]
+        off = ca.jacobian(linear, w)
+        if events:
+            event_rows = [i for (a, b), _ in events for i in range(a, b)]
+            off = off - ca.mtimes(spread(event_rows, self.n_g).T, ca.jacobian(ca.vertcat(*[t for _, t in events]), w))
+        jac = ca.Function("off_nodes", [w, P], [off])(x, p) - ca.mtimes(on_rows.T, ca.mtimes(ca.diagcat(*jac_blocks), on_cols))
+        out = {"grad_f": ca.Function("nlp_grad_f", [w, P], [f, ca.gradient(f, w)], ["x", "p"], ["f", "grad_f_x"]),
+               "jac_g": ca.Function("nlp_jac_g", [x, p], [ca.Function("g", [w, P], [g])(x, p), jac], ["x", "p"],
+                                    ["g", "jac_g_x"])}
+        if not exact_hessian:
+            return out
+        hess = ca.mtimes(on_cols.T, ca.mtimes(ca.diagcat(*hess_blocks), on_cols))
+        if boundary:
+            lf, lg = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", self.n_g)
+            rest = sum((lf * term / P[0] if r is None else -ca.dot(lg[r[0]:r[1]], term) for r, term in boundary), ca.SX(0))
+            hess = hess + ca.Function("off_nodes_hessian", [w, P, lf, lg], [ca.hessian(rest, w)[0]])(x, p, lam_f, lam_g)
+        return {**out, "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.triu(hess)],
+                                               ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
 
     @functools.cached_property
     def _sims(self) -> list:

@@ -407,3 +407,58 @@ def test_without_fallbacks_one_attempt_is_made():
     with pytest.raises(NotConverged) as exc:
         solve_problem(Problem([ph]), nodes=6, guess=lambda t: ([0.0, 0.0], [0.0]), options=options)
     assert exc.value.attempts == ("given guess: Maximum_Iterations_Exceeded",)
+
+
+def _whole_graph_derivatives(tr):
+    """The Jacobian of the constraints and the Hessian of the Lagrangian of ``tr``'s NLP, each taken
+    of the whole expression at once: the reference for its node-by-node derivatives."""
+    nlp = tr._nlp
+    w, P, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+    return (ca.Function("whole_jacobian", [w, P], [ca.jacobian(g, w)]),
+            ca.Function("whole_hessian", [w, P, lam_f, lam_g], [ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), w)[0])]))
+
+
+def _rich_problem() -> tuple[Problem, list[Mesh]]:
+    """Two phases with controls, a static parameter, running and terminal costs, a path
+    constraint, events and a link, on meshes of two and three intervals."""
+    f = lambda x, u, p, t: [x[1] * ca.cos(x[0]) + p[0] * t, u[0] * x[0] ** 2 - ca.sin(u[1] * x[1])]  # noqa: E731
+    run = lambda x, u, p, t: u[0] ** 2 + ca.exp(0.1 * x[1] * u[1]) + p[0] ** 2 * t  # noqa: E731
+    a = Phase(dynamics=f, n_x=2, n_u=2, t0=0.0, tf=(0.2, 0.8), x0=[0.1, 0.0], running_cost=run,
+              path=lambda x, u, p, t: [x[0] * u[1] + t ** 2, ca.sqrt(1.0 + x[1] ** 2)], n_path=2,
+              path_lb=[-5.0, 0.0], path_ub=[5.0, 4.0])
+    b = Phase(dynamics=f, n_x=2, n_u=2, t0=(0.2, 0.8), tf=(1.0, 2.0), running_cost=run,
+              terminal_cost=lambda x0, xf, t0, tf, p: xf[0] ** 2 * tf + p[0] * x0[1],
+              events=lambda x0, xf, t0, tf, p: [xf[0] * xf[1] + p[0], ca.sin(xf[1]) * tf], n_events=2,
+              event_lb=[-1.0, -1.0], event_ub=[1.0, 1.0])
+    meshes = [Mesh((-1.0, 0.0, 1.0), (3, 4)), Mesh((-1.0, -0.5, 0.2, 1.0), (3, 3, 5))]
+    return Problem([a, b], n_p=1, p_lb=[-1.0], p_ub=[1.0], links=[PhaseLink(0, 1)]), meshes
+
+
+def test_node_derivatives_are_the_whole_graphs():
+    """The mesh NLP's Jacobian and Hessian, taken node by node (``MeshTranscription``: one LG
+    point's derivatives mapped over the points, summed into place), have the sparsity and the
+    values of those taken of the whole expression (to 1e-12 of the largest entry; not a number
+    where they are not) at random points, multipliers and parameters: on a two-phase problem with everything a phase can have,
+    and on the paper's robot's passive push (the valve-true stage's three phases)."""
+    from phr_sim.optimal import valve_stage as vs
+
+    problem, meshes = _rich_problem()
+    st = vs._stage(4, params=vs.DEFAULT, inertia="links")
+    push = vs._problem(vs._rig(st, params=vs.DEFAULT, passive=("f",)), "gas", 0.3, [0.79], params=vs.DEFAULT)
+    rng = np.random.default_rng(7)
+    for tr in (transcribe_problem(problem, meshes), transcribe_problem(push, [vs.MESH_LADDER[1]] * 3)):
+        jac, hess = _whole_graph_derivatives(tr)
+        mine = tr._derivatives
+        assert mine["jac_g"].sparsity_out(1) == jac.sparsity_out(0)
+        assert mine["hess_lag"].sparsity_out(0) == hess.sparsity_out(0)
+        n_P = tr._nlp["p"].numel()
+        for _ in range(3):
+            w = rng.uniform(0.3, 1.0, tr.n_w)
+            P = np.r_[rng.uniform(0.5, 2.0), np.sort(rng.uniform(-1.0, 1.0, n_P - 1))]
+            lam_f, lam_g = rng.uniform(0.5, 2.0), rng.uniform(-1.0, 1.0, tr.n_g)
+            for a, b in ((mine["jac_g"](w, P)[1], jac(w, P)), (mine["hess_lag"](w, P, lam_f, lam_g), hess(w, P, lam_f, lam_g))):
+                a, b = np.array(ca.densify(a)), np.array(ca.densify(b))
+                finite = np.isfinite(b)  # a random point may leave the chamber law's domain
+                assert np.array_equal(np.isfinite(a), finite) and finite.mean() > 0.99
+                assert np.max(np.abs(a - b)[finite]) <= 1e-12 * np.max(np.abs(b[finite]))
