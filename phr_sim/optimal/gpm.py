@@ -343,7 +343,7 @@ class SolverOptions:
         """The ``nlpsol`` option dictionary."""
         ipopt = {"print_level": 0, "sb": "yes", "tol": self.tol, "acceptable_tol": self.acceptable_tol,
                  "constr_viol_tol": self.constr_viol_tol, "max_iter": self.max_iter,
-                 "linear_solver": self.linear_solver}
+                 "linear_solver": self.linear_solver, "honor_original_bounds": "yes"}
         if warm:
             ipopt.update({"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
                           "warm_start_slack_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,

@@ -6,6 +6,7 @@ pseudospectral costate map and the :class:`Mesh` of intervals. Pure NumPy, no Ca
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -23,9 +24,17 @@ def lg_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The n Legendre-Gauss points tau_1..tau_n in (-1, 1) and their Gauss weights w_k.
 
     The weights are those of eqs. (55) and (56): w_k = int_{-1}^{1} L*_k(tau) dtau with L*_k the
-    Lagrange basis over the n LG points (not over tau_0..tau_n, see docs/gpm.md).
+    Lagrange basis over the n LG points (not over tau_0..tau_n, see docs/gpm.md). Computed once
+    per ``n`` (read-only arrays: a transcription asks for the same few sizes hundreds of times).
     """
-    tau, w = np.polynomial.legendre.leggauss(int(n))
+    return _lg_nodes(int(n))
+
+
+@functools.lru_cache(maxsize=None)
+def _lg_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
+    tau, w = np.polynomial.legendre.leggauss(n)
+    tau.flags.writeable = False
+    w.flags.writeable = False
     return tau, w
 
 

@@ -226,7 +226,7 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
             return None, "; ".join(failed)
         # the push at its setting loads the knees as it does: their hold follows from it
         try:
-            held = stance_holds(chosen[4], params=params)
+            held = holds if chosen[4] is free[4] else stance_holds(chosen[4], params=params)
         except ParameterError as e:
             return None, f"{e.message}: {e.value}"
         short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]

@@ -276,10 +276,11 @@ PASSIVE_CHAMBER_PA = 2.5e3
 
 def _net_pressures(rig: _Rig, x) -> tuple:
     """Each kind of cylinder's net gauge pressure in the driving sense, ``(p_d - p_atm) - (A_b /
-    A_d) (p_b - p_atm)`` (Pa): a pushing one's, and a passive one's (its driving chamber at
-    atmosphere)."""
+    A_d) (p_b - p_atm)`` (Pa): a pushing one's, a passive one's (its driving chamber at
+    atmosphere), and the legs' mean, which drives the joint model (their torques add up)."""
     brake = rig.A_b / rig.A_d * (MPA * x[4] - rig.p_atm)
-    return MPA * x[2] - rig.p_atm - brake, -brake
+    pushing, passive = MPA * x[2] - rig.p_atm - brake, -brake
+    return pushing, passive, (rig.driving * pushing + len(rig.passive) * passive) / rig.legs
 
 
 def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
@@ -304,8 +305,7 @@ def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
         dp, dmass = law.chamber_rates(p, mass, V, dV, qi, qo, n=rig.n, R=rig.R, T_supply=rig.T_s)
         rates += [dp / MPA, dmass / _G]
     if free:
-        pushing, passive = _net_pressures(rig, x)
-        p_net = (rig.driving * pushing + len(rig.passive) * passive) / rig.legs  # the legs' torques add up
+        p_net = _net_pressures(rig, x)[2]
         if m is law.CASADI:
             xd = st.model.f(ca.vertcat(theta, omega), p_net)
             dtheta, domega = xd[0], xd[1]
@@ -762,33 +762,34 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     return total
 
 
-def push_foot_forces(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT,
+def push_foot_forces(rig: _Rig, xs: np.ndarray, *, params: Params = DEFAULT,
                      moving: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Stage 4: the floor's force on each stance foot, ``(forward F, up N)`` (N) of
-    :func:`statics.tripod_foot_forces`, at the stroke's states ``xs`` (6 x n, e.g. ``res.state(t)``)
-    with the driving port on ``level_Pa``, each leg's cylinder torque its own (``A_d p_net
-    |dl/dtheta|`` in the push's sense: a passive leg's from its vented chambers). ``moving`` (per
-    state; default all): where false, the joint is held on a stop, at rest."""
+    :func:`statics.tripod_foot_forces`, at the stroke's states ``xs`` (6 x n, e.g. ``res.state(t)``),
+    each leg's cylinder torque its own (``A_d p_net |dl/dtheta|`` in the push's sense: a passive
+    leg's from its vented chambers). ``moving`` (per state; default all): where false, the joint is
+    held on a stop, at rest. The joint's acceleration is the stroke's rate of :func:`_rates` (the
+    joint model driven by the legs' mean net pressure), evaluated for all states at once."""
     moving = np.ones(xs.shape[1], bool) if moving is None else np.asarray(moving, bool)
-    alpha = [float(_rates(rig, law.NUMPY, xs[:, i], level_Pa + rig.p_atm, None, free=True, dl=rig.st.lever)[0][1])
-             if moving[i] else 0.0 for i in range(xs.shape[1])]
+    pushing, passive, p_net = _net_pressures(rig, xs)
+    rates = np.asarray(rig.st.model.f.map(xs.shape[1])(xs[:2], p_net[None, :]))
+    alpha = np.where(moving, rates[1], 0.0)
     offsets = None
     if rig.passive:
-        pushing, passive = _net_pressures(rig, xs)
         torque = rig.A_d * np.abs([rig.st.lever(th) for th in xs[0]])  # N m per Pa of net pressure, pushing
-        mean = torque * (rig.driving * pushing + len(rig.passive) * passive) / rig.legs
+        mean = torque * p_net
         offsets = {leg: torque * (passive if leg[1] in rig.passive else pushing) - mean for leg in TRIPOD_A}
     return statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet, torque_offsets=offsets)
 
 
-def foot_traction(rig: _Rig, xs: np.ndarray, level_Pa: float, *, params: Params = DEFAULT,
+def foot_traction(rig: _Rig, xs: np.ndarray, *, params: Params = DEFAULT,
                   moving: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Stage 4: the friction coefficient each stance foot needs (``|F| / N`` of
     :func:`push_foot_forces`, ``inf`` where the foot would lift, ``N <= 0``). The one-angle model,
     and so the prediction, holds where every pushing foot's is within ``[foot] friction``: a foot
     that needs more slips (the paper's 0.3 s push with every leg pushing, its front foot;
     docs/gpm.md)."""
-    forces = push_foot_forces(rig, xs, level_Pa, params=params, moving=moving)
+    forces = push_foot_forces(rig, xs, params=params, moving=moving)
     return {leg: np.where(N > 0.0, np.abs(F) / np.where(N > 0.0, N, 1.0), np.inf) for leg, (F, N) in forces.items()}
 
 
@@ -804,7 +805,7 @@ def push_slip(res: ValveStageResult, *, params: Params = DEFAULT) -> str:
     planted feet end there; the twin's pushing feet then stay planted, docs/gpm.md). A check of
     the answer, by the model's statics."""
     rig, xs, moving = _sampled_push(res, params=params)
-    return _slip(rig, xs, res.driving_action().level_Pa, moving, params=params)
+    return _slip(rig, xs, moving, params=params)
 
 
 def _sampled_push(res: ValveStageResult, *, params: Params) -> tuple[_Rig, np.ndarray, np.ndarray]:
@@ -826,7 +827,7 @@ def push_knee_need_Pa(res: ValveStageResult, *, params: Params = DEFAULT) -> flo
     force :func:`push_foot_forces` (the paper's robot: 447 N on the middle foot at 0.06 s, 0.555
     MPa; docs/gpm.md), over the cap's area. No margin: the plan knows these loads."""
     rig, xs, moving = _sampled_push(res, params=params)
-    forces = push_foot_forces(rig, xs, res.driving_action().level_Pa, params=params, moving=moving)
+    forces = push_foot_forces(rig, xs, params=params, moving=moving)
     need = max(float(np.max(-statics.knee_load_N(xs[0], F, N, params=params))) for F, N in forces.values())
     return max(need, 0.0) / params.cylinder.cap_area_m2
 
@@ -842,12 +843,12 @@ def simulated_push_slip(passive: tuple[str, ...] = (), *, params: Params = DEFAU
     sol, t_stop = simulate(rig, level, budget)
     t = np.linspace(0.0, t_stop if t_stop is not None else float(sol.t[-1]), SLIP_SAMPLES)
     xs = sol.sol(t)
-    return _slip(rig, xs, level, _off_start_stop(st, xs), params=params)
+    return _slip(rig, xs, _off_start_stop(st, xs), params=params)
 
 
-def _slip(rig: _Rig, xs: np.ndarray, level_Pa: float, moving: np.ndarray, *, params: Params) -> str:
+def _slip(rig: _Rig, xs: np.ndarray, moving: np.ndarray, *, params: Params) -> str:
     """:func:`push_slip`'s verdict on the stroke's states ``xs`` (``moving``: the joint off its stop)."""
-    need = foot_traction(rig, xs, level_Pa, params=params, moving=moving)
+    need = foot_traction(rig, xs, params=params, moving=moving)
     unloaded = np.zeros(xs.shape[1], bool)
     for leg, v in need.items():
         if leg[1] in rig.passive:

@@ -126,7 +126,7 @@ def test_the_push_need_is_its_largest_foot_load_on_the_knee():
 
     push = vg.push_of()
     rig, xs, moving = vs._sampled_push(push, params=DEFAULT)
-    forces = vs.push_foot_forces(rig, xs, push.driving_action().level_Pa, params=DEFAULT, moving=moving)
+    forces = vs.push_foot_forces(rig, xs, params=DEFAULT, moving=moving)
     area = DEFAULT.cylinder.cap_area_m2
     by_foot = {leg: float(np.max(-statics.knee_load_N(xs[0], F, N))) / area for leg, (F, N) in forces.items()}
     assert vs.push_knee_need_Pa(push) == pytest.approx(max(by_foot.values()), rel=1e-12)

@@ -163,7 +163,7 @@ def test_the_push_holds_where_the_feet_hold(name, level, front, lifts):
     rig = vs._rig(stage(4, params=p, feet="rolling"), params=p)
     sol, t_stop = vs.simulate(rig, level, 2.0)
     t = np.linspace(0.02, t_stop, 200)
-    mu = vs.foot_traction(rig, sol.sol(t), level, params=p)
+    mu = vs.foot_traction(rig, sol.sol(t), params=p)
     assert max(float(np.max(mu[leg])) for leg in ("rm", "lr")) < 0.85
     if front is None:
         assert float(np.max(mu["lf"])) < 0.65 < p.foot.friction
@@ -232,7 +232,7 @@ def test_the_twin_follows_the_push_without_its_front_leg(paper_passive_push):
 
     twin_stage.stage_replay(res, recorder=type("R", (), {"frame": staticmethod(record)})())
     rig = vs._rig(res.stage, params=vs.DEFAULT, passive=res.passive)
-    forces = vs.push_foot_forces(rig, res.state(np.array([0.1])), res.driving_action().level_Pa)
+    forces = vs.push_foot_forces(rig, res.state(np.array([0.1])))
     for leg in ("rm", "lr"):
         assert float(forces[leg][0][0]) == pytest.approx(seen[leg][0], abs=10.0)
         assert float(forces[leg][1][0]) == pytest.approx(seen[leg][2], abs=10.0)
@@ -282,3 +282,26 @@ def test_a_push_solved_from_another_hold_is_replayed_from_it():
     rep = twin_stage.stage_replay(res, params=p)
     assert res.feasible and rep.max_error_deg <= 0.02 * rep.range_deg, rep.max_error_deg / rep.range_deg
     assert rep.gas_kg == pytest.approx(res.gas_kg, rel=1e-2)
+
+
+def test_the_push_forces_take_the_strokes_own_acceleration(paper_passive_push):
+    """valve_stage.push_foot_forces evaluates the joint's acceleration for all states at once;
+    it is the stroke's rate of ``_rates`` state by state (the joint model under the legs' mean net
+    pressure), to 1e-12, and zero where the joint is held: the floor's forces are those of
+    statics.tripod_foot_forces at that acceleration, bit for bit."""
+    from phr_sim.robot import chamber_law as law
+    from phr_sim.robot import statics
+
+    res = paper_passive_push
+    rig, xs, moving = vs._sampled_push(res, params=vs.DEFAULT)
+    port = res.driving_action().level_Pa + rig.p_atm
+    alpha = np.array([float(vs._rates(rig, law.NUMPY, xs[:, i], port, None, free=True, dl=rig.st.lever)[0][1])
+                      if moving[i] else 0.0 for i in range(xs.shape[1])])
+    assert moving.any() and not moving.all()
+    forces = vs.push_foot_forces(rig, xs, moving=moving)
+    pushing, passive, p_net = vs._net_pressures(rig, xs)
+    torque = rig.A_d * np.abs([rig.st.lever(th) for th in xs[0]])
+    offsets = {leg: torque * (passive if leg[1] in rig.passive else pushing) - torque * p_net for leg in forces}
+    ref = statics.tripod_foot_forces(xs[0], xs[1], alpha, feet=rig.st.feet, torque_offsets=offsets)
+    for leg in forces:
+        np.testing.assert_allclose(forces[leg], ref[leg], rtol=1e-12, atol=1e-9)
