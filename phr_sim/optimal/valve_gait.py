@@ -192,7 +192,7 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
     try:
         holds = stance_holds(free[4], params=params)  # at the push's own optimum: a candidate
     except ParameterError as e:
-        return ValveGait(False, f"{e.message}: {e.value}", stages=free, solve_time_s=time.perf_counter() - start,
+        return ValveGait(False, str(e), stages=free, solve_time_s=time.perf_counter() - start,
                          objective_kind=objective)
     push_hold = holds.get(f"{TRIPOD_A[0]}_thigh_cap")
     def at(k: int, level: float, hold: float | None) -> ValveStageResult:
@@ -228,7 +228,7 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         try:
             held = holds if chosen[4] is free[4] else stance_holds(chosen[4], params=params)
         except ParameterError as e:
-            return None, f"{e.message}: {e.value}"
+            return None, str(e)
         short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]
         return (None, "no setting serves " + ", ".join(short)) if short else ((chosen, held), "")
 

@@ -133,3 +133,13 @@ def test_the_push_need_is_its_largest_foot_load_on_the_knee():
     assert max(by_foot, key=by_foot.get) == "rm"
     upright = max(float(np.max(-statics.knee_load_N(xs[0], 0.0, N))) for _, N in forces.values()) / area
     assert upright < 0.85 * vs.push_knee_need_Pa(push)
+
+
+def test_a_push_whose_knees_the_valve_cannot_hold_makes_the_gait_infeasible(monkeypatch):
+    """Where the planned push asks more of the knees than the valve's maximum (a stand-in need of
+    0.9 MPa here), the gait is infeasible and says so with the need, never a hold above the valve."""
+    monkeypatch.setattr(vg, "push_knee_need_Pa", lambda push, params=DEFAULT: 0.9e6)
+    with pytest.raises(vg.ParameterError, match="needs more than the valve's maximum pressure"):
+        vg.stance_holds(vg.push_of())
+    gait = vg.optimise_valve_gait()
+    assert not gait.feasible and "holding the stance knees through the push" in gait.reason and "0.900 MPa" in gait.reason
