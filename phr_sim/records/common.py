@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import email.parser
 import importlib.metadata
 import json
 import math
 import os
-import re
 import signal
 import subprocess
 import threading
@@ -225,15 +223,11 @@ def jsonable(obj: Any, where: str = "metadata") -> Any:
 
 
 def _version(dist: str) -> str | None:
-    """The installed version of distribution ``dist`` (None if it is not installed): the ``Version``
-    field of its metadata, whose headers alone are parsed (``importlib.metadata.version`` parses the
-    whole file, long description included: some 1 ms a package)."""
+    """The installed version of distribution ``dist`` (None if it is not installed)."""
     try:
-        text = importlib.metadata.distribution(dist).read_text("METADATA") or ""
+        return importlib.metadata.version(dist)
     except importlib.metadata.PackageNotFoundError:
         return None
-    return email.parser.HeaderParser().parsestr(re.split(r"\r?\n\r?\n", text, maxsplit=1)[0])["Version"]
-
 
 
 def _git(*args: str, timeout: float) -> str | None:

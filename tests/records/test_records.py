@@ -575,11 +575,14 @@ def test_run_metadata_has_version_argv_commit_and_fails_quietly_without_git(monk
 
 
 def test_run_metadata_versions_are_importlib_s():
-    """The packages' versions, read from their metadata's headers alone, are what
-    ``importlib.metadata.version`` reads from the whole file; a package not installed is None."""
+    """The project's and the packages' versions are what ``importlib.metadata.version`` reads
+    (a source checkout's egg-info included: its file is PKG-INFO, not METADATA); a package not
+    installed is None."""
     import importlib.metadata
 
-    versions = run_metadata(params={}, argv=[])["versions"]
+    meta = run_metadata(params={}, argv=[])
+    assert meta["version"] == importlib.metadata.version("phr-sim")
+    versions = meta["versions"]
     assert versions == {d: importlib.metadata.version(d) for d in versions} and len(versions) == 5
     assert rcommon._version("no-such-distribution-here") is None
 
