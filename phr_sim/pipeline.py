@@ -57,7 +57,7 @@ def run(
     ``formulation="valve"``: the gait's valve-true program (:func:`valve_gait.optimise_valve_gait`,
     on at most ``regulators`` settings, default ``[valve] regulators``, or on the fixed ``levels_Pa``);
     each stage replays its program as optimised and the gait walks it. The gait's gas is also predicted by the optimiser's model for the same steps from the same
-    start (:func:`gait_gas.predicted_gas_by_step` from ``"home"``; ``RunResult.gas_predicted_kg``).
+    start (:func:`gait_gas.predicted_gas_kg` from ``"home"``; ``RunResult.gas_predicted_kg``).
     """
     if formulation == "valve" and (actuation != "single" or nodes != 20):
         raise ParameterError("the valve-true formulation sets its own meshes and vents the braking port",
@@ -120,9 +120,6 @@ def run(
                         recorder = FanOut(TwinRecorder(mcap, rerun_log, stages=layout.action_windows(gait_layout, steps)), movie)
                         result.gait = walk.gait_replay(feasible, steps, params=params, chamber=chamber,
                                                          layout=gait_layout, recorder=recorder, progress=gait_progress)
-                    progress("predicting the gait's gas by the optimiser's model")
-                    result.gas_predicted_kg = float(sum(gait_gas.predicted_gas_by_step(
-                        feasible, gait_layout, params=params, steps=steps, start="home")))
                     mcap.over_pressure([e.as_dict() for e in result.gait.excursions])
                     if result.program is not None:
                         mcap.valve_program(result.program)
@@ -131,6 +128,9 @@ def run(
                         rerun_log.close()
                     if movie is not None:
                         movie.close()
+            progress("predicting the gait's gas by the optimiser's model")
+            result.gas_predicted_kg = gait_gas.predicted_gas_kg(feasible, gait_layout, params=params, steps=steps,
+                                                                start="home")
             result.files["mcap"] = str(paths["mcap"])
             if rrd:
                 result.files["rrd"] = str(paths["rrd"])

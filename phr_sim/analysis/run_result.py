@@ -25,7 +25,7 @@ class RunResult:
     #: and its program, one step as the walk runs it (:func:`phr_sim.gait.layout.step_program`)
     program: dict | None = None
     #: the gas the optimiser's model predicts for the gait's replay: the same program and steps,
-    #: from the home keyframe's chamber pressures (:func:`phr_sim.gait.gas.predicted_gas_by_step`)
+    #: from the home keyframe's chamber pressures (:func:`phr_sim.gait.gas.predicted_gas_kg`)
     gas_predicted_kg: float = math.nan
 
     @property

@@ -51,6 +51,24 @@ def predicted_gas_per_step(results, layout: GaitLayout, *, params: Params = DEFA
     return float(np.sum(by_step[warmup:])) / steps
 
 
+#: How many steps :func:`predicted_gas_kg` simulates (``phr run``'s four, exactly): the program
+#: repeats step by step, and from the second step on each draws what the others do to within
+#: 0.3 % (the paper's robot 1e-6, the closed-gait design 0.3 %: its chambers settle slowly;
+#: ``tests/gait/test_gas.py``), so a later step is counted as the last simulated one, where
+#: simulating it would cost some 0.36 s a step.
+SIMULATED_STEPS = 4
+
+
+def predicted_gas_kg(results, layout: GaitLayout, *, params: Params = DEFAULT, steps: int,
+                     start: str = "atmosphere", group: bool = True) -> float:
+    """Gas (kg) the program of ``layout`` draws over ``steps`` steps by the optimiser's model from
+    ``start`` (:func:`predicted_gas_by_step`): the first :data:`SIMULATED_STEPS` simulated, each
+    step after them counted as the last simulated one."""
+    by_step = predicted_gas_by_step(results, layout, params=params, steps=min(steps, SIMULATED_STEPS), start=start,
+                                    group=group)
+    return float(np.sum(by_step) + (steps - len(by_step)) * by_step[-1])
+
+
 def predicted_gas_by_step(results, layout: GaitLayout, *, params: Params = DEFAULT, steps: int,
                           start: str = "atmosphere", group: bool = True) -> np.ndarray:
     """Gas (kg) the program of ``layout`` draws in each of the first ``steps`` steps by the

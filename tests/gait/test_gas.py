@@ -89,3 +89,23 @@ def test_a_prediction_past_a_stop_by_round_off_is_counted_on_the_stop():
     results = optimise_gait(params)
     lay = gait_layout.gait_layout(results, params=params)
     assert predicted_gas_per_step(results, lay, params=params, warmup=1, steps=1) > 0.0
+
+
+def test_a_long_count_repeats_its_last_simulated_step(closed_gait, closed_valve_gait):
+    """predicted_gas_kg simulates SIMULATED_STEPS steps (phr run's four: their sum, exactly) and
+    counts each later one as the last simulated step: on the closed-gait design, whose chambers
+    settle slowly (steps 2-6 within 0.3 % of each other), six steps so counted are within 0.1 %
+    of six simulated."""
+    import numpy as np
+
+    from phr_sim.gait import gas
+
+    gait, lay = closed_valve_gait
+    six = predicted_gas_by_step(gait.stages, lay, params=closed_gait, steps=6, start="home")
+    assert np.ptp(six[1:]) < 3e-3 * six[1]
+    by4 = predicted_gas_by_step(gait.stages, lay, params=closed_gait, steps=4, start="home")
+    four = gas.predicted_gas_kg(gait.stages, lay, params=closed_gait, steps=gas.SIMULATED_STEPS, start="home")
+    assert gas.SIMULATED_STEPS == 4 and four == pytest.approx(float(np.sum(by4)), rel=1e-12)
+    long = gas.predicted_gas_kg(gait.stages, lay, params=closed_gait, steps=6, start="home")
+    assert long == pytest.approx(float(np.sum(by4) + 2 * by4[-1]), rel=1e-12)
+    assert long == pytest.approx(float(np.sum(six)), rel=1e-3)
