@@ -50,19 +50,22 @@ def times_ns(t, what: str = "time") -> np.ndarray:
     return np.rint(a * 1e9).astype(np.int64)
 
 
-def checked_times_ns(log, topic: str, t) -> np.ndarray:
+def checked_times_ns(log, topic: str, t, *, strict: bool = True) -> np.ndarray:
     """``t`` for ``topic`` of ``log`` (an open McapLog or RerunLog) as int64 ns, shape (n,): a time
     (n = 1) or a strictly increasing 1-D array of times, each later than the topic's last message
-    (:func:`times_ns`)."""
+    (:func:`times_ns`); ``strict=False``: not decreasing, none earlier than the last message
+    (events, several at one instant)."""
     if log.closed:
         raise RecordError(f"{log.path} is closed; cannot log {topic}")
     ns = times_ns(t, topic)
     last = log._last_ns.get(topic)
-    steps = np.diff(ns, prepend=ns[:1] - 1 if last is None else np.int64(last))
-    if ns.size and not (steps > 0).all():
-        i = int(np.flatnonzero(steps <= 0)[0])
+    steps = np.diff(ns, prepend=ns[:1] - (1 if strict else 0) if last is None else np.int64(last))
+    bad = steps <= 0 if strict else steps < 0
+    if ns.size and bad.any():
+        i = int(np.flatnonzero(bad)[0])
         before = last if i == 0 else int(ns[i - 1])
-        raise RecordError(f"{topic}: time must increase", value=int(ns[i]) / 1e9, allowed=f"> {before / 1e9} s")
+        raise RecordError(f"{topic}: time must {'increase' if strict else 'not decrease'}", value=int(ns[i]) / 1e9,
+                          allowed=f"{'>' if strict else '>='} {before / 1e9} s")
     return ns
 
 

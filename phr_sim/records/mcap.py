@@ -66,7 +66,6 @@ from phr_sim.records.common import (
     rows_of,
     run_metadata,
     time_ns,
-    times_ns,
 )
 from phr_sim.records.scene import TransformEncoder, scene_from_model, timestamp
 
@@ -366,15 +365,8 @@ class McapLog:
         decrease): each row ``(t, "stage", label, edge)`` or ``(t, "valve", chamber, level_Pa)``,
         written as :meth:`stage` and :meth:`valve` write one; a block of events queued at once."""
         topic = TOPICS["events"]
-        if self.closed:
-            raise RecordError(f"{self.path} is closed; cannot log {topic}")
         rows = list(rows)
-        ns = times_ns([row[0] for row in rows], topic)
-        steps = np.diff(ns, prepend=np.int64(self._last_ns.get(topic, 0)))
-        if (steps < 0).any():
-            i = int(np.flatnonzero(steps < 0)[0])
-            raise RecordError(f"{topic}: time must not decrease", value=int(ns[i]) / 1e9,
-                              allowed=f">= {int(ns[i] - steps[i]) / 1e9} s")
+        ns = checked_times_ns(self, topic, [row[0] for row in rows], strict=False)
         self._add(topic, ns, [Log(timestamp=timestamp(at), level=LogLevel.Info, name=kind,
                                   message=_event_message(kind, name, value)).encode()
                               for at, (_, kind, name, value) in zip(ns.tolist(), rows)])
