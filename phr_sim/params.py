@@ -304,7 +304,7 @@ class Valve(_Checked):
                 "valve.p_min_Pa must be below valve.p_max_Pa", value=self.p_min_Pa, allowed=f"[0, {self.p_max_Pa:g})"
             )
         if not isinstance(self.regulators, int):
-            raise ParameterError("valve.regulators must be an integer", value=self.regulators, allowed="1 to 8")
+            raise ParameterError("valve.regulators must be an integer", value=self.regulators, allowed=f"1 to {MAX_REGULATORS}")
         if not self.levels_Pa or any(not self.p_min_Pa <= lv <= self.p_max_Pa for lv in self.levels_Pa):
             raise ParameterError(
                 "valve.levels_Pa must lie within the valve's range", value=self.levels_Pa, allowed=f"[{self.p_min_Pa:g}, {self.p_max_Pa:g}] Pa"

@@ -32,7 +32,6 @@ pseudospectral costate mapping (Benson 2006; Garg et al. 2010), see :func:`phr_s
 from __future__ import annotations
 
 import copy
-import functools
 import math
 import time
 from collections import OrderedDict
@@ -1378,7 +1377,7 @@ class MeshTranscription:
         return {**out, "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.triu(hess)],
                                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
 
-    @functools.cached_property
+    @cached_property
     def _sims(self) -> list:
         """Each phase's RK4 simulator for the integrated guess, made on first use (a solve from a
         given guess without fallbacks never needs it)."""

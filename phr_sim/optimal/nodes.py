@@ -20,6 +20,13 @@ __all__ = ["lg_nodes", "differentiation_matrix", "integration_matrix", "Barycent
 # --------------------------------------------------------------------------------------------
 # Legendre-Gauss nodes and the differentiation matrix
 # --------------------------------------------------------------------------------------------
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """``a``, made read-only: a cached array its callers share."""
+    a.flags.writeable = False
+    return a
+
+
+@functools.lru_cache(maxsize=None)
 def lg_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The n Legendre-Gauss points tau_1..tau_n in (-1, 1) and their Gauss weights w_k.
 
@@ -27,19 +34,14 @@ def lg_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
     Lagrange basis over the n LG points (not over tau_0..tau_n, see docs/gpm.md). Computed once
     per ``n`` (read-only arrays: a transcription asks for the same few sizes hundreds of times).
     """
-    return _lg_nodes(int(n))
+    tau, w = np.polynomial.legendre.leggauss(int(n))
+    return _read_only(tau), _read_only(w)
 
 
 @functools.lru_cache(maxsize=None)
-def _lg_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
-    tau, w = np.polynomial.legendre.leggauss(n)
-    tau.flags.writeable = False
-    w.flags.writeable = False
-    return tau, w
-
-
 def differentiation_matrix(n: int) -> np.ndarray:
-    """The n x (n+1) Gauss pseudospectral differentiation matrix D_ki = dL_i/dtau(tau_k), eq. (52).
+    """The n x (n+1) Gauss pseudospectral differentiation matrix D_ki = dL_i/dtau(tau_k), eq. (52),
+    computed once per ``n`` (read-only, as :func:`lg_nodes`).
 
     Rows k = 1..n are the LG points, columns i = 0..n the state nodes (tau_0 = -1 first).
     With Y(tau) = (1 + tau) P_n(tau), whose roots are the n+1 nodes, eq. (52) reads
@@ -58,7 +60,7 @@ def differentiation_matrix(n: int) -> np.ndarray:
                 d[k - 1, i] = y2[k] / (2.0 * y1[k])
             else:
                 d[k - 1, i] = y1[k] / ((tau[k] - tau[i]) * y1[i])
-    return d
+    return _read_only(d)
 
 
 class Barycentric:

@@ -53,7 +53,7 @@ from phr_sim.optimal import gpm
 from phr_sim.optimal.nodes import Mesh, lg_nodes
 from phr_sim.params import DEFAULT, MPA, Params
 from phr_sim.robot import chamber_law as law
-from phr_sim.robot import statics
+from phr_sim.robot import kinematics, statics
 from phr_sim.robot.actions import TRIPOD_A
 from phr_sim.robot.strokes import Stage, stage
 
@@ -230,7 +230,14 @@ class _Rig:
 
 
 def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None, passive: tuple[str, ...] = ()) -> _Rig:
-    passive = tuple(passive)
+    """Stage ``st``'s rig from its start state (the push's braking chambers filled to ``hold_Pa``,
+    default the tripod's thigh-cap hold), made once per arguments: a result's checks ask for the
+    rig it was solved on, and the push's fill is simulated."""
+    return _rig_of(st, params, hold_Pa, tuple(passive))
+
+
+@functools.lru_cache(maxsize=64)
+def _rig_of(st: Stage, params: Params, hold_Pa: float | None, passive: tuple[str, ...]) -> _Rig:
     if passive and (st.number != 4 or not set(passive) < set(ROLES) or len(set(passive)) != len(passive)):
         raise ParameterError("passive legs are the push's (stage 4), some of its tripod's, each once",
                              value=f"stage {st.number}, passive {passive}", allowed=f"a proper subset of {ROLES} in stage 4")
@@ -739,9 +746,8 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
     ph = res.solution.phases[-1]
     level = res.program.regulators_Pa[0]
     xs = ph.state(ph.t0 + (ph.tau + 1.0) * 0.5 * (ph.tf - ph.t0))
-    accel = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=True, dl=rig.st.lever)[0][1])
-             for i in range(ph.tau.size)]
-    return all(a * rig.st.direction >= 0.0 for a in accel)
+    accel = np.asarray(_compiled_rates(rig)[0].map(ph.tau.size)(xs, level + rig.p_atm))[1]
+    return bool(np.all(accel * rig.st.direction >= 0.0))
 
 
 def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
@@ -776,7 +782,7 @@ def push_foot_forces(rig: _Rig, xs: np.ndarray, *, params: Params = DEFAULT,
     alpha = np.where(moving, rates[1], 0.0)
     offsets = None
     if rig.passive:
-        torque = rig.A_d * np.abs([rig.st.lever(th) for th in xs[0]])  # N m per Pa of net pressure, pushing
+        torque = rig.A_d * np.abs(kinematics.length_gradient(rig.st.joint, xs[0], params=rig.st.params))  # N m per Pa
         mean = torque * p_net
         offsets = {leg: torque * (passive if leg[1] in rig.passive else pushing) - mean for leg in TRIPOD_A}
     return statics.tripod_foot_forces(xs[0], xs[1], alpha, params=params, feet=rig.st.feet, torque_offsets=offsets)
@@ -854,7 +860,7 @@ def _slip(rig: _Rig, xs: np.ndarray, moving: np.ndarray, *, params: Params) -> s
         if leg[1] in rig.passive:
             unloaded |= np.cumsum(np.isinf(v)) > 0  # from the first sample it lifts on
     mu = params.foot.friction
-    worst = {leg: float(np.max(v[~unloaded])) for leg, v in need.items() if leg[1] not in rig.passive}
+    worst = {leg: float(np.max(v[~unloaded], initial=0.0)) for leg, v in need.items() if leg[1] not in rig.passive}
     slipping = {leg: v for leg, v in worst.items() if not v <= mu}
     if not slipping:
         return ""

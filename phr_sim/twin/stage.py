@@ -136,12 +136,13 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
         # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
         # knee cap chambers at the tripod's holding pressures: a valve-true push's knees at what it
         # asks of them, its thigh caps at the hold it was solved from) before the push.
-        holds = tripod_holds(params=params)
         if valve_true:
-            holds |= stance_holds(result, params=params)
+            holds = stance_holds(result, params=params)
             if result.hold_Pa is not None:
                 holds |= {f"{leg}_thigh_cap": result.hold_Pa for leg in TRIPOD_A}
             levels = (*levels, *(holds[f"{TRIPOD_A[0]}_{side}"] for side in ("thigh_cap", "shank_cap")))
+        else:
+            holds = tripod_holds(params=params)
         settle = Program()
         for leg in TRIPOD_A:
             for side in ("thigh_cap", "shank_cap"):
