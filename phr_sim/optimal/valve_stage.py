@@ -340,14 +340,19 @@ def _dl_function(st: Stage) -> ca.Function:
 # ----- a simulation of a program: the guess, and the independent check -----
 
 
-@functools.lru_cache(maxsize=16)
-def _compiled_rates(rig: _Rig) -> tuple[ca.Function, ca.Function]:
+@functools.lru_cache(maxsize=32)
+def _compiled_rates(rig: _Rig, drawn: bool = False) -> tuple[ca.Function, ca.Function]:
     """The state derivative of the free and of the held joint, ``f(x, p_port_d)`` (Pa abs), as
-    CasADi functions of the expressions the NLP collocates (the braking port to atmosphere)."""
+    CasADi functions of the expressions the NLP collocates (the braking port to atmosphere);
+    ``drawn``: the supply draw (kg/s, all the stage's cylinders) instead."""
     x, port = ca.SX.sym("x", 6), ca.SX.sym("p_port")
     dl = _dl_function(rig.st)
-    return tuple(ca.Function(name, [x, port], [ca.vertcat(*_rates(rig, law.CASADI, x, port, None, free=free, dl=dl)[0])])
-                 for name, free in (("free", True), ("held", False)))
+
+    def output(free: bool):
+        rates, q = _rates(rig, law.CASADI, x, port, None, free=free, dl=dl)
+        return q if drawn else ca.vertcat(*rates)
+
+    return tuple(ca.Function(name, [x, port], [output(free)]) for name, free in (("free", True), ("held", False)))
 
 
 #: The simulation's output times as fractions of its span: dense at the start, where the dead
@@ -755,16 +760,15 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     integrated by each mesh interval's Gauss quadrature, over every phase."""
     total = 0.0
     regs = res.program.regulators_Pa
+    free_q, held_q = _compiled_rates(rig, drawn=True)
     for ph, (kind, reg) in zip(res.solution.phases, res.phase_kinds):
-        level, free = regs[reg], kind == "stroke"
         b = ph.mesh.boundaries
-        for k, n in enumerate(ph.mesh.nodes):
-            tau, w = lg_nodes(n)
-            tau_g = b[k] + (b[k + 1] - b[k]) * (tau + 1.0) / 2.0
-            xs = ph.state(ph.t0 + (tau_g + 1.0) * 0.5 * (ph.tf - ph.t0))
-            q = [float(_rates(rig, law.NUMPY, xs[:, i], level + rig.p_atm, None, free=free, dl=rig.st.lever)[1])
-                 for i in range(n)]
-            total += 0.25 * (ph.tf - ph.t0) * (b[k + 1] - b[k]) * float(np.dot(w, q))
+        halves = [0.5 * (b[k + 1] - b[k]) for k in range(len(ph.mesh.nodes))]
+        tau = np.concatenate([b[k] + h * (lg_nodes(n)[0] + 1.0) for k, (n, h) in enumerate(zip(ph.mesh.nodes, halves))])
+        w = np.concatenate([h * lg_nodes(n)[1] for n, h in zip(ph.mesh.nodes, halves)])
+        xs = ph.state(ph.t0 + (tau + 1.0) * 0.5 * (ph.tf - ph.t0))
+        q = np.asarray((free_q if kind == "stroke" else held_q).map(tau.size)(xs, regs[reg] + rig.p_atm)).ravel()
+        total += 0.5 * (ph.tf - ph.t0) * float(np.dot(w, q))
     return total
 
 
