@@ -290,11 +290,11 @@ def _net_pressures(rig: _Rig, x) -> tuple:
     return pushing, passive, (rig.driving * pushing + len(rig.passive) * passive) / rig.legs
 
 
-def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
+def _rates(rig: _Rig, m, x, p_port_d, *, free: bool, dl=None):
     """``(x', drawn)``: the state derivative and the supply draw (kg/s, all cylinders) at ``x``
-    with the ports at ``p_port_d`` / ``p_port_b`` (Pa abs; None: the port leads to atmosphere and
-    draws nothing), the passive legs' driving chambers to atmosphere. ``free``: the joint moves
-    (the stroke phase), else it is held on its stop."""
+    with the driving port at ``p_port_d`` (Pa abs; None: to atmosphere, drawing nothing), the
+    braking port and the passive legs' driving chambers to atmosphere (single-acting). ``free``:
+    the joint moves (the stroke phase), else it is held on its stop."""
     st = rig.st
     theta, omega = x[0], x[1]
     p_d, m_d, p_b, m_b = MPA * x[2], _G * x[3], MPA * x[4], _G * x[5]
@@ -305,10 +305,10 @@ def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
     V_d, V_b = rig.A_d * rig.travel(sd, l) + rig.Vd, rig.A_b * rig.travel(-sd, l) + rig.Vd
     dV_d, dV_b = rig.A_d * sd * ldot, -rig.A_b * sd * ldot
     flows, rates = [], []
-    for p, mass, V, dV, port in ((p_d, m_d, V_d, dV_d, p_port_d), (p_b, m_b, V_b, dV_b, p_port_b)):
+    for p, mass, V, dV, port in ((p_d, m_d, V_d, dV_d, p_port_d), (p_b, m_b, V_b, dV_b, None)):
         T_ch = p * V / (mass * rig.R)
         qi, qo = law.port_flows(m, rig.p_atm if port is None else port, p, rig.T_s, T_ch, rig.C, rig.b)
-        flows.append((qi, qo, 0.0 if port is None else qi))
+        flows.append(0.0 if port is None else qi)
         dp, dmass = law.chamber_rates(p, mass, V, dV, qi, qo, n=rig.n, R=rig.R, T_supply=rig.T_s)
         rates += [dp / MPA, dmass / _G]
     if free:
@@ -320,15 +320,13 @@ def _rates(rig: _Rig, m, x, p_port_d, p_port_b, *, free: bool, dl=None):
             dtheta, domega = np.asarray(st.model.f(np.array([theta, omega], float), float(p_net))).ravel()
     else:
         dtheta, domega = 0.0 * omega, 0.0 * omega
-    drawn = rig.driving * flows[0][2] + rig.legs * flows[1][2]
-    return [dtheta, domega, *rates], drawn
+    return [dtheta, domega, *rates], rig.driving * flows[0]
 
 
 def starts_held(rig: _Rig) -> bool:
     """Whether the joint, chambers at their start state, is pushed onto its start stop (gravity
     against the stroke): the program then starts with an at-start phase."""
-    d = _rates(rig, law.NUMPY, np.array(rig.x0), None, None, free=True,
-               dl=rig.st.lever)[0]
+    d = _rates(rig, law.NUMPY, np.array(rig.x0), None, free=True, dl=rig.st.lever)[0]
     return float(d[1]) * rig.st.direction < 0.0
 
 
@@ -349,7 +347,7 @@ def _compiled_rates(rig: _Rig, drawn: bool = False) -> tuple[ca.Function, ca.Fun
     dl = _dl_function(rig.st)
 
     def output(free: bool):
-        rates, q = _rates(rig, law.CASADI, x, port, None, free=free, dl=dl)
+        rates, q = _rates(rig, law.CASADI, x, port, free=free, dl=dl)
         return q if drawn else ca.vertcat(*rates)
 
     return tuple(ca.Function(name, [x, port], [output(free)]) for name, free in (("free", True), ("held", False)))
@@ -494,7 +492,7 @@ def _callables(rig: _Rig, cheap: bool) -> _Callables:
         return MPA * p[0] + rig.p_atm
 
     def rates(x, p, free: bool):
-        return _rates(rig, law.CASADI, x, port(p), None, free=free, dl=dl)
+        return _rates(rig, law.CASADI, x, port(p), free=free, dl=dl)
 
     def gas(free: bool):
         return lambda x, u, p, t: rates(x, p, free)[1] / _G

@@ -295,7 +295,7 @@ def test_the_push_forces_take_the_strokes_own_acceleration(paper_passive_push):
     res = paper_passive_push
     rig, xs, moving = vs._sampled_push(res, params=vs.DEFAULT)
     port = res.driving_action().level_Pa + rig.p_atm
-    alpha = np.array([float(vs._rates(rig, law.NUMPY, xs[:, i], port, None, free=True, dl=rig.st.lever)[0][1])
+    alpha = np.array([float(vs._rates(rig, law.NUMPY, xs[:, i], port, free=True, dl=rig.st.lever)[0][1])
                       if moving[i] else 0.0 for i in range(xs.shape[1])])
     assert moving.any() and not moving.all()
     forces = vs.push_foot_forces(rig, xs, moving=moving)
