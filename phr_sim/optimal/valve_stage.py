@@ -233,11 +233,11 @@ def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None, passive: tu
     """Stage ``st``'s rig from its start state (the push's braking chambers filled to ``hold_Pa``,
     default the tripod's thigh-cap hold), made once per arguments: a result's checks ask for the
     rig it was solved on, and the push's fill is simulated."""
-    return _rig_of(st, params, hold_Pa, tuple(passive))
+    return _rig_of(st, hold_Pa, tuple(passive), params=params)
 
 
 @functools.lru_cache(maxsize=64)
-def _rig_of(st: Stage, params: Params, hold_Pa: float | None, passive: tuple[str, ...]) -> _Rig:
+def _rig_of(st: Stage, hold_Pa: float | None, passive: tuple[str, ...], *, params: Params) -> _Rig:
     if passive and (st.number != 4 or not set(passive) < set(ROLES) or len(set(passive)) != len(passive)):
         raise ParameterError("passive legs are the push's (stage 4), some of its tripod's, each once",
                              value=f"stage {st.number}, passive {passive}", allowed=f"a proper subset of {ROLES} in stage 4")
