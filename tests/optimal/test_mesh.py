@@ -228,6 +228,24 @@ def test_parameter_change_does_not_rebuild():
     assert gpm.build_count() == builds + 1
 
 
+def test_other_solver_options_reuse_the_transcription():
+    """A problem transcribed for one set of solver options is solved with others (IPOPT's own:
+    tolerances, barrier, bound push) on the same NLP and derivatives, without a build, to the same
+    answer (J = 12); options that ask for another kind of Hessian are a build."""
+    ph = Phase(dynamics=lambda x, u, p, t: [x[1], u[0] + p[0]], n_x=2, n_u=1, tf=1.0,
+               x0=[0.0, 0.0], xf=[1.0, 0.0], running_cost=_u2_p)
+    base = Problem([ph], n_p=1, p_lb=[0.0], p_ub=[0.0], p_scale=[1.0])
+    solve_problem(base, nodes=7)
+    builds = gpm.build_count()
+    other = gpm.SolverOptions(tol=1e-9, ipopt={"mu_strategy": "adaptive", "bound_push": 1e-8, "bound_frac": 1e-8})
+    sol = solve_problem(base, nodes=7, options=other)
+    assert gpm.build_count() == builds and abs(sol.objective - 12.0) < 1e-8
+    assert transcribe_problem(base, [Mesh((-1.0, 1.0), (7,))], other).options is other
+    lbfgs = gpm.SolverOptions(ipopt={"hessian_approximation": "limited-memory"})
+    assert abs(solve_problem(base, nodes=7, options=lbfgs).objective - 12.0) < 1e-6
+    assert gpm.build_count() == builds + 1
+
+
 def test_path_constraint_bryson_denham():
     """Bryson-Denham with x <= 1/9 as a path constraint c = x - 1/9 <= 0 (not a state bound):
     J = 4 to 1e-5 relative after refinement, and c <= 1e-8 at every LG point (the collocation
