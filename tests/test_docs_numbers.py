@@ -243,15 +243,14 @@ def test_gpm_md_quotes_the_push_without_its_front_leg():
         assert matches(twin, 1e6 * rep.gas_kg) and matches(predicted, 1e6 * res.gas_kg)
 
 
-def test_gpm_md_quotes_the_paper_robots_gait_on_two_regulators(valve_run):
-    """On two regulators the paper's robot's knees hold at its push's level: ``phr run
-    --regulators 2``'s four steps press that many chambers above the valve's rating and walk that
-    far a step, against the default three's (``phr run``)."""
+def test_gpm_md_quotes_the_paper_robots_gait_on_two_regulators():
+    """Two regulators cannot serve the paper's robot: on the valve's minimum and the push's level
+    the thigh swing, at the push's level, hits its stop faster than ``[gait] max_impact_m_s``, as
+    docs/gpm.md quotes the search's reason (``phr optimise --formulation valve --gait
+    --regulators 2``)."""
     from phr_sim.optimal.valve_gait import optimise_valve_gait
 
-    over, two_step, three_step = printed("docs/gpm.md", r"the landings press ([0-9]+) chambers above\s+the valve's rating "
-                                                        r"\(`phr run --regulators 2`: ([0-9.]+) m a step, against ([0-9.]+) on three\)")
+    (speed,) = printed("docs/gpm.md", r"on 0.15 / 0.794 the thigh swing,\s+at 0.794, hits its stop at ([0-9.]+) m/s")
     gait = optimise_valve_gait(params=P, regulators=2)
-    two = walk.gait_replay(gait.stages, 4, params=P, layout=gait_layout.valve_gait_layout(gait, params=P)).metrics()
-    assert int(over) == two["chambers_over_valve_rating"] and matches(two_step, two["distance_m"] / 4)
-    assert matches(three_step, valve_run[1].metrics()["distance_m"] / 4)
+    assert not gait.feasible
+    assert f"[0.15, 0.794] MPa: stage 2: at 0.794 MPa the rod reaches its stop at {speed} m/s" in gait.reason

@@ -130,15 +130,16 @@ def _valve(args: argparse.Namespace, numbers: list[int], *, params: params_mod.P
     for r in results:
         d = r.as_dict()
         if not r.feasible:
-            rows.append([d["stage"], d["joint"], "NO", "", "", "", "", "", "", d["reason"]])
+            rows.append([d["stage"], d["joint"], "NO", "", "", "", "", "", "", "", d["reason"]])
             continue
         prog = d["program"]
-        rows.append([d["stage"], d["joint"], "yes", d["topology"], fmt(prog["regulators_MPa"][0]), fmt(d["t_stop_s"]), fmt(d["tf_s"]),
-                     fmt(d["arrival_speed_m_s"]), fmt(1e6 * d["gas_kg"]), fmt(d["solve_time_s"])])
+        rows.append([d["stage"], d["joint"], "yes", d["topology"], fmt(prog["regulators_MPa"][0]), fmt(d["brake_start_MPa"]),
+                     fmt(d["t_stop_s"]), fmt(d["tf_s"]), fmt(d["arrival_speed_m_s"]), fmt(1e6 * d["gas_kg"]), fmt(d["solve_time_s"])])
         actions += [[d["stage"], a["port"], _legs(a), fmt(a["start_s"]), fmt(a["end_s"]), _connected(a)] for a in prog["actions"]]
     print(f"formulation valve, objective {args.objective}")
-    print_table(["stage", "joint", "feasible", "topology", "level_MPa", "t_stop_s", "program_end_s", "arrival_m_s", "gas_mg",
-                 "solve_s"], rows)
+    print_table(["stage", "joint", "feasible", "topology", "level_MPa", "brake_start_MPa", "t_stop_s", "program_end_s",
+                 "arrival_m_s", "gas_mg", "solve_s"], rows)
+    print("(brake_start_MPa: the braking chamber's charge at the start, what the walk's program leaves in it)")
     if actions:
         print("\nthe valve programs (each action at least the valve's minimum action time; the last stays on)")
         print_table(["stage", "port", "legs", "start_s", "end_s", "connected to"], actions)
@@ -174,7 +175,7 @@ def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     on = (f"on the settings {' / '.join(fmt(p / MPA) for p in args.levels_Pa)} MPa" if args.levels_Pa is not None
           else f"on at most {args.regulators or params.valve.regulators} regulators")
     print(f"formulation valve, the gait {on}, objective {args.objective}; searched in {fmt(d['solve_time_s'])} s")
-    print_table(["regulators_MPa", "gas_per_step_g", "infeasible because"],
+    print_table(["regulators_MPa", "planned_gas_per_step_g", "infeasible because"],
                 [[" / ".join(fmt(x) for x in c["regulators_MPa"]), opt(c["gas_per_step_g"]), c["infeasible"] or ""]
                  for c in d["candidates"]])
     if not gait.feasible:
@@ -182,7 +183,7 @@ def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         return 3
     prog = out["program"]
     print(f"\nchosen: {' / '.join(fmt(x) for x in prog['regulators_MPa'])} MPa, "
-          f"{fmt(d['gas_per_step_g'])} g of gas per step in the stages, a step of {fmt(prog['step_s'])} s")
+          f"{fmt(d['gas_per_step_g'])} g of gas per step in the stages and the landing knees' charge, a step of {fmt(prog['step_s'])} s")
     print_table(["stage", "action", "tripod", "chamber", "legs", "start_s", "end_s", "connected to"],
                 [[a["stage"], a["action"], a["tripod"], a["chamber"], _legs(a), fmt(a["start_s"]), fmt(a["end_s"]), _connected(a)]
                  for a in prog["actions"]])

@@ -117,7 +117,7 @@ def _valve_table(data: dict) -> None:
     """The stage table of a valve-true run: each stage's program and its replay over the whole stroke."""
     prog = data.get("program") or {}
     print(f"valve-true program: regulators {' / '.join(fmt(x) for x in prog.get('regulators_MPa', []))} MPa, "
-          f"{fmt(prog.get('gas_per_step_g') or math.nan)} g of gas per step in the stages")
+          f"{fmt(prog.get('gas_per_step_g') or math.nan)} g of gas per step (the stages, the knees' charge)")
     rows = []
     for s in data["stages"]:
         rep = s["replay"] or {}

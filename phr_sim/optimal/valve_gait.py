@@ -4,34 +4,48 @@
 Every driven chamber of the gait connects, per action, to one of the ``n`` supply levels (the
 paper's "at least two gas pressure stages", Sec. 7), and so do the stance holds
 (:func:`stance_holds`: the tripod rule, the knees raised to what the planned push asks of them).
-Which level serves which stage is a discrete choice; it is searched exactly, not relaxed:
+Which level serves which stage is a discrete choice; it is searched exactly, not relaxed. Each
+stage starts from the charge the walk's program leaves in its braking chamber
+(:func:`valve_stage.brake_charge_Pa`): the push from the stance thigh caps' hold, the shank lift
+from the knees' hold, the thigh swing and the shank lower from the swinging leg's hold on the
+lowest setting.
 
 1. each stage is solved with its level free (:func:`valve_stage.optimise_valve`): ``L_k``, the
-   lowest level whose stroke reaches its stop in time at a permitted impact speed, and its gas;
+   lowest level whose stroke reaches its stop in time at a permitted impact speed (the shank lift
+   from the free push's knee hold, the others from the least charge a gait can leave), and its gas;
 2. a stage served by a level above ``L_k`` draws more gas (the chamber fills to a higher density;
    the gas objective is monotone in the level), and a hold needs at least its pressure, so an
    optimal set of settings is drawn from the candidates ``{L_k} U {holds}`` (any setting between
    two candidates can be lowered to the candidate below it without a loss) and holds the largest;
 3. adding a setting to a set serves every stage and hold at the same or a lower one: no more gas,
    and no stroke made infeasible (a lower level arrives later but within the time its ``L_k``
-   met, and slower; a lower hold brakes the push less), so only the sets of ``min(n, #candidates)``
-   settings are enumerated; each stage takes the lowest setting at or above its ``L_k``, solved
-   with the level fixed (the stroke is then determined: a stroke too fast for ``[gait]
-   max_impact_m_s`` or too slow is shown infeasible by its simulation, before any NLP); the
-   knees' hold follows from the push at its setting (a push served above ``L_4`` loads them more)
-   and must be served too; the set whose step draws the least gas wins.
+   met, and slower; a lower hold brakes the next stroke less), so only the sets of ``min(n,
+   #candidates)`` settings are enumerated;
+4. each set is planned by the stages' simulations (:func:`valve_stage.simulated_stage`, no NLP): the
+   push on the lowest setting at or above ``L_4`` at which it meets its limits from its start, the
+   knees' hold from the push at that setting (a push served above ``L_4`` loads them more), which
+   must be served too, then each swing stage likewise from its start; with the level fixed a stroke
+   is determined, so its simulation is the NLP's answer to the collocation's error (a stroke too
+   fast for ``[gait] max_impact_m_s`` or too slow is shown infeasible there);
+5. best first: the sets are planned in the order of a lower bound of their gas (the push at its
+   setting plus each swing stage at its own optimum) until the least planned gas is below the next
+   bound, and the least planned set is solved (each stage not at its own optimum by its NLP at the
+   set's level), the next one if a stage does not solve.
 
 With ``levels_Pa`` the user fixes the settings instead (``--levels-MPa`` of ``phr optimise
 --formulation valve --gait``, ``phr walk`` and ``phr run``; :func:`check_levels`); a stage or hold
 no setting can serve is reported infeasible with what it needs.
 
 Gas per step: the swing stages' gas per cylinder times the tripod's three legs, plus the push
-(three cylinders, counted by its stage). The holds' own fill is not in the objective: every
-candidate set serves them at their pressure.
+(three cylinders, counted by its stage), plus the landing knees' charge from the shank lower's end
+to their hold (:func:`knee_charge_kg`), the one hold the program fills every step; what goes on
+filling after an action's end is left out (:mod:`phr_sim.gait.gas` counts it: 0.2 % of a step on
+the closed-gait design).
 """
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 import numbers
@@ -39,8 +53,8 @@ import time
 from dataclasses import dataclass, field
 
 from phr_sim.errors import ParameterError
-from phr_sim.optimal.valve_stage import (Objective, ValveStageResult, level_fault, optimise_valve, push_knee_need_Pa,
-                                         push_slip, simulated_push_slip)
+from phr_sim.optimal.valve_stage import (Objective, SimulatedStage, ValveStageResult, charge_gas_kg, optimise_valve,
+                                         push_knee_need_Pa, push_slip, simulated_push_slip, simulated_stage)
 from phr_sim.params import DEFAULT, LEVEL_TOL_PA, MAX_REGULATORS, MPA, Params
 from phr_sim.robot.actions import ACTIONS, LEGS, TRIPOD_A
 from phr_sim.robot.statics import round_pressure, tripod_holds
@@ -59,7 +73,7 @@ class ValveGait:
     stage_regulator: dict = field(default_factory=dict)  # stage number -> index into regulators_Pa
     holds_Pa: dict = field(default_factory=dict)  # chamber -> the setting that holds it (gauge Pa)
     gas_per_step_kg: float = math.nan
-    candidates: tuple = ()  # ((settings in MPa), gas per step in g or None, why not), as searched
+    candidates: tuple = ()  # ((settings in MPa), gas per step in g by its plan or None, why not), as searched
     solve_time_s: float = 0.0
     objective_kind: str = "gas"
 
@@ -80,15 +94,30 @@ class ValveGait:
 def step_gas_kg(stages: dict[int, ValveStageResult]) -> float:
     """Gas drawn per step (kg): each swing stage's gas per cylinder times the tripod's legs, plus
     the push's (all its cylinders)."""
-    return sum(r.gas_kg * (len(TRIPOD_A) if ACTIONS[k - 1].tripod == "swing" else 1) for k, r in stages.items())
+    return _step_gas({k: r.gas_kg for k, r in stages.items()})
 
 
-#: The push's kinds in the order they are tried (:func:`push_of`), each with the mesh of
-#: :data:`valve_stage.MESH_LADDER` its ladder starts on: every leg pushing, from the first; then
-#: the tripod's front leg left out (its foot carries the least load on the paper's rectangle), from
-#: the second, which solves the paper's passive push (on the first it stalls: 150 IPOPT
-#: iterations, 1.8 s with its transcription; docs/gpm.md).
-PUSH_KINDS = (((), 0), (("f",), 1))
+def _step_gas(gas: dict[int, float]) -> float:
+    """:func:`step_gas_kg` of each stage's gas (kg, per stage number)."""
+    return sum(g * (len(TRIPOD_A) if ACTIONS[k - 1].tripod == "swing" else 1) for k, g in gas.items())
+
+
+def knee_charge_kg(x_end, knee_hold_Pa: float, *, params: Params = DEFAULT) -> float:
+    """Gas drawn per step (kg) to charge the landing tripod's knee caps from the shank lower's end
+    state ``x_end`` (stage 3's ``[theta, omega, p_d, m_d, p_b, m_b]``) to the stance hold
+    ``knee_hold_Pa`` (:func:`valve_stage.charge_gas_kg`, times the tripod's legs): the one hold the
+    gait's program fills every step (the others hold a chamber at the level its stroke left or
+    vent it)."""
+    return len(TRIPOD_A) * charge_gas_kg(3, x_end, knee_hold_Pa, params=params)
+
+
+#: The stance hold chambers the search reads: a thigh cap (the push's start) and a knee cap (the lift's).
+_THIGH, _KNEE = f"{TRIPOD_A[0]}_thigh_cap", f"{TRIPOD_A[0]}_shank_cap"
+
+
+#: The push's kinds in the order they are tried (:func:`push_of`): every leg pushing; then the
+#: tripod's front leg left out (its foot carries the least load on the paper's rectangle).
+PUSH_KINDS = ((), ("f",))
 
 
 def push_of(*, objective: Objective = "gas", params: Params = DEFAULT) -> ValveStageResult:
@@ -97,14 +126,14 @@ def push_of(*, objective: Objective = "gas", params: Params = DEFAULT) -> ValveS
     :func:`valve_stage.push_slip` of the answer), else every leg pushing, feasible or not (its
     slip is then for :func:`push_slip` to tell: the twin shows it). Every leg pushing
     is the one-angle model's own case (the closed-gait design: 0.15 % of its range against the
-    twin; leaving its front leg out would draw 10 % less gas for the push and agree to 1.2 %,
+    twin; leaving its front leg out would draw 10 % less gas for the push and agree to 1.1 %,
     docs/gpm.md); a leg is left out where the whole tripod's push cannot keep its feet planted
     (the paper's robot: its front foot lifts, 27.9 % against the twin; without it 2.3 %)."""
-    for kind, mesh in PUSH_KINDS:
+    for kind in PUSH_KINDS:
         # the simulation at the level the budget needs tells which kind to solve
         if simulated_push_slip(kind, params=params):
             continue
-        res = optimise_valve(4, objective=objective, params=params, passive=kind, mesh_first=mesh)
+        res = optimise_valve(4, objective=objective, params=params, passive=kind)
         if res.feasible and not push_slip(res, params=params):
             return res
     return optimise_valve(4, objective=objective, params=params)  # kept (lru_cache) where it was solved
@@ -119,9 +148,13 @@ def stance_holds(push: ValveStageResult, *, params: Params = DEFAULT) -> dict[st
     its loads; the paper's robot's 0.555 MPa, above the rule's 0.55), the same on every knee, as
     a landing tripod's knees become the next stance's. A hold above the valve's maximum raises
     :class:`ParameterError`."""
+    return _holds_for(push_knee_need_Pa(push, params=params), params=params)
+
+
+def _holds_for(need: float, *, params: Params) -> dict[str, float]:
+    """:func:`stance_holds` of a push whose knees need ``need`` (gauge Pa)."""
     v = params.valve
     holds = {k: p for k, p in tripod_holds(params=params).items() if p > 0.0}
-    need = push_knee_need_Pa(push, params=params)
     knee = max(holds[f"{LEGS[0]}_shank_cap"], round_pressure(need, v.hold_step_Pa))
     if knee > v.p_max_Pa + LEVEL_TOL_PA:
         raise ParameterError("holding the stance knees through the push needs more than the valve's maximum pressure",
@@ -181,56 +214,92 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
     if isinstance(regulators, bool) or not isinstance(regulators, int) or not 1 <= regulators <= MAX_REGULATORS:
         raise ParameterError("regulators out of range", value=regulators, allowed=f"an integer in [1, {MAX_REGULATORS}]")
     start = time.perf_counter()
-    free = {a.stage: optimise_valve(a.stage, objective=objective, params=params) for a in ACTIONS if a.stage != 4}
-    free[4] = push_of(objective=objective, params=params)
+    free = {4: push_of(objective=objective, params=params)}
     passive = free[4].passive
+    try:
+        holds = stance_holds(free[4], params=params) if free[4].feasible else {}  # at the push's own optimum: a candidate
+    except ParameterError as e:
+        return ValveGait(False, str(e), stages=free, solve_time_s=time.perf_counter() - start,
+                         objective_kind=objective)
+    # the shank lift starts from the knee cap's stance hold: the free push's, as a candidate
+    free |= {a.stage: optimise_valve(a.stage, objective=objective, params=params,
+                                     hold_Pa=holds.get(_KNEE) if a.stage == 1 else None)
+             for a in ACTIONS if a.stage != 4}
+    free = dict(sorted(free.items()))
     bad = [k for k, r in free.items() if not r.feasible]
     if bad:
         return ValveGait(False, "; ".join(f"stage {k}: {free[k].reason}" for k in bad), stages=free,
                          solve_time_s=time.perf_counter() - start, objective_kind=objective)
     needs = {k: r.program.regulators_Pa[0] for k, r in free.items()}
-    try:
-        holds = stance_holds(free[4], params=params)  # at the push's own optimum: a candidate
-    except ParameterError as e:
-        return ValveGait(False, str(e), stages=free, solve_time_s=time.perf_counter() - start,
-                         objective_kind=objective)
-    push_hold = holds.get(f"{TRIPOD_A[0]}_thigh_cap")
-    def at(k: int, level: float, hold: float | None) -> ValveStageResult:
-        """Stage k at ``level`` (the push also with the thigh cap hold it starts from), solved once
-        per arguments (``optimise_valve`` keeps its results)."""
-        hold = hold if k == 4 and push_hold is not None and abs(hold - push_hold) > LEVEL_TOL_PA else None
-        if level == needs[k] and hold is None:
-            return free[k]  # its own optimum; any other setting, however close, is solved at it exactly
-        return optimise_valve(k, objective=objective, params=params, level_Pa=level, hold_Pa=hold,
-                              passive=passive if k == 4 else (), mesh_first=free[k].mesh)
 
-    def evaluate(settings: tuple[float, ...]) -> tuple[tuple[dict, dict] | None, str]:
-        """The stages at ``settings`` and the holds they need, or None and why not."""
+    def own(k: int, level: float, brake: float) -> bool:
+        """Is stage k at ``level`` from ``brake`` its own optimum (solved already)?"""
+        return level == needs[k] and abs(brake - free[k].brake_start_Pa) <= LEVEL_TOL_PA
+
+    def simulated(k: int, level: float, brake: float) -> SimulatedStage:
+        return simulated_stage(k, level, params=params, hold_Pa=free[k].hold_Pa if own(k, level, brake) else brake,
+                               passive=passive if k == 4 else ())
+
+    def served(k: int, settings: tuple[float, ...], brake: float) -> tuple[float | None, SimulatedStage | str]:
+        """Stage k's level among ``settings``: the lowest at or above its own optimum's at which its
+        simulation from ``brake`` meets the stage's limits (its start may be more charged than its
+        optimum's), and that simulation; or None and why not."""
+        first = _served(needs[k], settings)
+        if first is None:
+            return None, f"no setting serves stage {k}: it needs {needs[k] / MPA:.3f} MPa"
+        for level in settings[first:]:
+            sim = simulated(k, level, brake)
+            if not sim.fault:
+                return level, sim
+        return None, f"stage {k}: {sim.fault}"
+
+    def push_start(settings: tuple[float, ...]) -> float:
+        """The push's braking start on ``settings``: the stance thigh caps' hold on the setting that
+        serves it (every setting does: the hold is the valve's minimum)."""
+        return settings[_served(holds[_THIGH], settings)]
+
+    def plan(settings: tuple[float, ...]) -> tuple[tuple[dict, dict, float] | None, str]:
+        """The gait on ``settings`` by the stages' simulations: each stage's (level, braking start),
+        the holds and the gas per step; or None and why not. The push runs from the stance thigh
+        caps' hold, the knees' hold follows from the push at its setting (a push served above its
+        own level loads them more), the shank lift runs from that knee hold, the thigh swing and the
+        shank lower from the swinging leg's hold at the lowest setting: what
+        :func:`phr_sim.gait.layout.gait_program` leaves in each braking chamber."""
         missing = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in holds.items() if _served(p, settings) is None]
         missing += [f"stage {k} needs {p / MPA:.3f} MPa" for k, p in needs.items() if _served(p, settings) is None]
         if missing:
             return None, "no setting serves " + ", ".join(missing)
-        level = {k: settings[_served(p, settings)] for k, p in needs.items()}
-        hold = settings[_served(push_hold, settings)] if push_hold is not None else None
-        # the cheap check first: a stroke too fast or too slow at its setting (the push also from
-        # the thigh-cap hold the set gives it), simulated
-        moved = [k for k in needs if level[k] != needs[k] or (k == 4 and hold is not None and hold != push_hold)]
-        faults = [f"stage {k}: {why}" for k in moved
-                  if (why := level_fault(k, level[k], params=params, hold_Pa=hold if k == 4 else None,
-                                         passive=passive if k == 4 else ()))]
-        if faults:
-            return None, "; ".join(faults)
-        chosen = {k: at(k, level[k], hold) for k in needs}
-        failed = [f"stage {k} at {level[k] / MPA:.3f} MPa: {r.reason}" for k, r in chosen.items() if not r.feasible]
-        if failed:
-            return None, "; ".join(failed)
-        # the push at its setting loads the knees as it does: their hold follows from it
+        starts = {4: push_start(settings)}
+        level, sim = served(4, settings, starts[4])
+        if level is None:
+            return None, sim
         try:
-            held = holds if chosen[4] is free[4] else stance_holds(chosen[4], params=params)
+            held = holds if own(4, level, starts[4]) else _holds_for(sim.knee_need_Pa, params=params)
         except ParameterError as e:
             return None, str(e)
         short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]
-        return (None, "no setting serves " + ", ".join(short)) if short else ((chosen, held), "")
+        if short:
+            return None, "no setting serves " + ", ".join(short)
+        stages, gas = {4: (level, starts[4])}, {4: sim.gas_kg}
+        knee = settings[_served(held[_KNEE], settings)]
+        starts |= {1: knee, 2: settings[0], 3: settings[0]}
+        for k in (1, 2, 3):
+            level, sim = served(k, settings, starts[k])
+            if level is None:
+                return None, sim
+            stages[k], gas[k] = (level, starts[k]), sim.gas_kg
+        return (dict(sorted(stages.items())), held, _step_gas(gas) + knee_charge_kg(sim.end_state, knee, params=params)), ""
+
+    def solved(stages: dict) -> tuple[dict | None, str]:
+        """The plan's stages solved (their own optima as they were), or None and why not."""
+        chosen = {}
+        for k, (level, brake) in stages.items():
+            chosen[k] = free[k] if own(k, level, brake) else optimise_valve(
+                k, objective=objective, params=params, level_Pa=level, hold_Pa=brake,
+                passive=passive if k == 4 else (), mesh_first=free[k].mesh)
+            if not chosen[k].feasible:
+                return None, f"stage {k} at {level / MPA:.3f} MPa: {chosen[k].reason}"
+        return chosen, ""
 
     if fixed is not None:
         sets = [fixed]
@@ -241,19 +310,49 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         candidates = _distinct([*needs.values(), *holds.values()])
         size = min(regulators, len(candidates))
         sets = [s for s in itertools.combinations(candidates, size) if s[-1] == candidates[-1]]
-    searched, best, reasons = [], None, []
-    for settings in sets:
-        answer, why = evaluate(settings)
-        gas = step_gas_kg(answer[0]) if answer is not None else None
-        searched.append((tuple(p / MPA for p in settings), gas * 1e3 if gas is not None else None, why))
-        if answer is None:
+    # Best first: a set's step gas is at least its push's at the setting that serves it plus every
+    # swing stage's at its own optimum (each from the least charged start a gait can give it), so
+    # the sets are planned in the order of that bound until the least planned gas is below the next
+    # bound; then the least planned set is solved, the next if its stages do not.
+    floor = _step_gas({k: simulated(k, needs[k], free[k].brake_start_Pa).gas_kg for k in (1, 2, 3)})
+
+    def bound(settings: tuple[float, ...]) -> float:
+        level, sim = served(4, settings, push_start(settings))
+        return floor + (sim.gas_kg if level is not None else 0.0)
+
+    order = sorted(((bound(s), s) for s in sets), key=lambda b: b[0])
+    plans, outcome, reasons, best, i = [], {}, [], None, 0
+    while best is None and (plans or i < len(order)):
+        while i < len(order) and (not plans or order[i][0] < plans[0][0]):
+            settings = order[i][1]
+            i += 1
+            planned, why = plan(settings)
+            outcome[settings] = (planned[2] if planned else None, why)
+            if planned is None:
+                reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
+            else:
+                heapq.heappush(plans, (planned[2], settings, planned))
+        if not plans:
+            break
+        _, settings, (stages, held, _) = heapq.heappop(plans)
+        chosen, why = solved(stages)
+        if chosen is not None:
+            try:
+                best = (settings, chosen, held if chosen[4] is free[4] else stance_holds(chosen[4], params=params))
+            except ParameterError as e:
+                why = str(e)
+        if best is None:
+            outcome[settings] = (outcome[settings][0], why)
             reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
-        elif best is None or gas < best[0]:
-            best = (gas, settings, answer)
+    searched = tuple((tuple(p / MPA for p in s), outcome[s][0] * 1e3 if outcome[s][0] is not None else None, outcome[s][1])
+                     if s in outcome else (tuple(p / MPA for p in s), None, f"not planned: at least {b * 1e3:.4f} g a step")
+                     for b, s in order)
     spent = time.perf_counter() - start
     if best is None:
         return ValveGait(False, "no set of settings serves the gait: " + "; ".join(reasons), stages=free,
-                         candidates=tuple(searched), solve_time_s=spent, objective_kind=objective)
-    gas, settings, (chosen, held) = best
-    return ValveGait(True, "", settings, chosen, {k: _served(needs[k], settings) for k in needs},
-                     {c: settings[_served(p, settings)] for c, p in held.items()}, gas, tuple(searched), spent, objective)
+                         candidates=searched, solve_time_s=spent, objective_kind=objective)
+    settings, chosen, held = best
+    holds_at = {c: settings[_served(p, settings)] for c, p in held.items()}
+    gas = step_gas_kg(chosen) + knee_charge_kg(chosen[3].state(chosen[3].tf_s)[:, 0], holds_at[_KNEE], params=params)
+    return ValveGait(True, "", settings, chosen, {k: _served(r.program.regulators_Pa[0], settings) for k, r in chosen.items()},
+                     holds_at, gas, searched, spent, objective)

@@ -18,8 +18,11 @@ parameter in ``[p_min, p_max]``.
 
 The topology (the discrete choice of port and level per action) is ``hold``: the driving port on
 one regulator from 0 to the action's end (>= the minimum action time and past the stop), the
-braking port to atmosphere throughout. Single-acting. No other is enumerated (docs/gpm.md,
-"Topology search", says why a second level cannot draw less gas).
+braking port to atmosphere throughout. Single-acting. The braking chamber starts with the charge
+the walk's program leaves in it (:func:`brake_charge_Pa`; the push's stance thigh caps, the shank
+lift's knee cap at the stance hold, the swinging leg's rods), so a stroke first vents it. No
+other topology is enumerated (docs/gpm.md, "Topology search", says why a second level cannot draw
+less gas).
 
 The push (stage 4) may leave ``passive`` legs of its tripod out (``valve_gait.PUSH_KINDS``): their thigh
 cylinders vent both chambers, and the feet that carry little load are not asked for a push they
@@ -62,6 +65,10 @@ Objective = Literal["gas", "pressure"]
 
 #: The at-stop phase lasts at least this (s): the chambers settle on the stop before the next action.
 SETTLE_S = 0.02
+
+
+#: The least level the NLP may set, relative to the valve's minimum: a command below p_min does not open the valve.
+LEVEL_FLOOR = 1.0 + 1e-6
 
 
 #: The NLP's minimum action time exceeds the valve's by this (s), IPOPT's bound relaxation.
@@ -142,12 +149,18 @@ class ValveStageResult:
     solve_time_s: float = 0.0  # the whole optimise_valve call: guess, every mesh tried, the gas count
     candidates: dict = field(default_factory=dict)  # topology -> objective (None: infeasible or not tried)
     phase_kinds: tuple[tuple[str, int], ...] = ()  # per phase: ("held" | "stroke" | "stop", regulator)
-    hold_Pa: float | None = None  # stage 4: the thigh cap chambers' holding pressure before the push
+    hold_Pa: float | None = None  # the braking chamber's start pressure it was asked for (None: the default)
     mesh: int | None = None  # the index in MESH_LADDER of the mesh that solved it
 
     formulation = "valve"
     push = "thigh"  # the valve-true push moves the thigh alone, the knee on its stop
     actuation = "single"  # the braking port vents to atmosphere
+
+    @property
+    def brake_start_Pa(self) -> float:
+        """The braking chamber's pressure at the start (gauge Pa): ``hold_Pa``, or the charge the
+        gait's program leaves in it (:func:`brake_charge_Pa`)."""
+        return brake_charge_Pa(self.stage.number, params=self.stage.params) if self.hold_Pa is None else float(self.hold_Pa)
 
     @property
     def passive(self) -> tuple[str, ...]:
@@ -193,6 +206,7 @@ class ValveStageResult:
             "tf_s": self.tf_s, "t_stop_s": self.t_stop_s,
             "arrival_speed_m_s": self.arrival_speed() if self.feasible else None,
             "gas_kg": self.gas_kg if self.feasible else None,
+            "brake_start_MPa": self.brake_start_Pa / MPA if self.feasible else None,
             "objective": self.objective if self.feasible else None,
             "iterations": self.iterations, "solve_time_s": self.solve_time_s,
             "program": self.program.as_dict() if self.program else None,
@@ -228,11 +242,36 @@ class _Rig:
         """Piston travel of a chamber: ``l - l_min`` (cap, +1) or ``l_max - l`` (rod, -1)."""
         return l - self.l_min if side_sign > 0 else self.l_max - l
 
+    def volumes(self, l):
+        """The driving and the braking chamber's volumes at the cylinder length ``l``: ``A x + V_dead``."""
+        sd = 1.0 if self.st.drive == "cap" else -1.0
+        return self.A_d * self.travel(sd, l) + self.Vd, self.A_b * self.travel(-sd, l) + self.Vd
+
+
+def brake_charge_Pa(number: int, *, params: Params = DEFAULT) -> float:
+    """What the gait's program leaves in stage ``number``'s braking chamber when the stage starts
+    (gauge Pa; :func:`phr_sim.gait.layout.gait_program`), where no gait says otherwise: the shank
+    lift's knee cap holds the stance until the lift (the tripod's knee hold, :func:`tripod_holds`);
+    the thigh swing's thigh rod and the shank lower's shank rod hold the swinging leg at the lowest
+    setting, the valve's minimum where that is a setting; the push's thigh caps hold the stance at
+    the same preload (the tripod's thigh-cap hold). A gait passes its own (``hold_Pa`` of
+    :func:`optimise_valve`): the settings that serve these holds."""
+    if number == 1:
+        return statics.tripod_holds(params=params)["lf_shank_cap"]
+    if number == 4:
+        return statics.tripod_holds(params=params)["lf_thigh_cap"]
+    return params.valve.p_min_Pa
+
+
+#: How long a braking chamber is filled to its start pressure before a stage, as the twin's rigs
+#: settle it (s): through the valve from atmosphere at the start volume, still.
+BRAKE_FILL_S = 0.3
+
 
 def _rig(st: Stage, *, params: Params, hold_Pa: float | None = None, passive: tuple[str, ...] = ()) -> _Rig:
-    """Stage ``st``'s rig from its start state (the push's braking chambers filled to ``hold_Pa``,
-    default the tripod's thigh-cap hold), made once per arguments: a result's checks ask for the
-    rig it was solved on, and the push's fill is simulated."""
+    """Stage ``st``'s rig from its start state (its braking chamber filled to ``hold_Pa``, default
+    :func:`brake_charge_Pa`), made once per arguments: a result's checks ask for the rig it was
+    solved on, and the fill is simulated."""
     return _rig_of(st, hold_Pa, tuple(passive), params=params)
 
 
@@ -244,21 +283,16 @@ def _rig_of(st: Stage, hold_Pa: float | None, passive: tuple[str, ...], *, param
     cyl, sup, ch, v = params.cylinder, params.supply, params.chamber, params.valve
     legs = 3 if st.number == 4 else 1
     l0 = float(st.model.length(st.theta_start))
-    sd = 1.0 if st.drive == "cap" else -1.0
     A_d, A_b = cyl.area_m2(st.drive), cyl.area_m2(st.brake)
     Vd, p_atm, R, T_s = ch.dead_volume_m3, sup.atmosphere_Pa, sup.gas_constant_J_kg_K, sup.temperature_K
-    l_min, l_max = cyl.length_min_m, cyl.length_min_m + cyl.stroke_m
-    trav = lambda sign: l0 - l_min if sign > 0 else l_max - l0  # noqa: E731
-    V_d, V_b = A_d * trav(sd) + Vd, A_b * trav(-sd) + Vd
-    p_b0, m_b0 = p_atm, p_atm * V_b / (R * T_s)
-    if st.number == 4:
-        # the stance legs' thigh cap chambers start at their holding pressure (the twin's settle):
-        # filled from atmosphere at the start volume through the valve
-        hold = statics.tripod_holds(params=params)["lf_thigh_cap"] if hold_Pa is None else hold_Pa
-        p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, 0.3, params=params)
-    x0 = (st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G)
-    return _Rig(st, legs, A_d, A_b, Vd, l_min, l_max, p_atm, ch.polytropic_index, R, T_s,
-                v.sonic_conductance_m3_s_Pa, v.critical_ratio, x0, passive)
+    rig = _Rig(st, legs, A_d, A_b, Vd, cyl.length_min_m, cyl.length_min_m + cyl.stroke_m, p_atm, ch.polytropic_index,
+               R, T_s, v.sonic_conductance_m3_s_Pa, v.critical_ratio, (), passive)
+    V_d, V_b = rig.volumes(l0)
+    # the braking chamber starts at what the action before leaves in it (the twin's rigs settle
+    # it so): filled from atmosphere at the start volume through the valve
+    hold = brake_charge_Pa(st.number, params=params) if hold_Pa is None else hold_Pa
+    p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, BRAKE_FILL_S, params=params)
+    return replace(rig, x0=(st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G))
 
 
 def _filled(p0: float, m0: float, V: float, p_port: float, duration: float, *, params: Params) -> tuple[float, float]:
@@ -302,7 +336,7 @@ def _rates(rig: _Rig, m, x, p_port_d, *, free: bool, dl=None):
     grad = dl(theta) if dl is not None else 0.0
     ldot = grad * omega if free else 0.0
     sd = 1.0 if st.drive == "cap" else -1.0
-    V_d, V_b = rig.A_d * rig.travel(sd, l) + rig.Vd, rig.A_b * rig.travel(-sd, l) + rig.Vd
+    V_d, V_b = rig.volumes(l)
     dV_d, dV_b = rig.A_d * sd * ldot, -rig.A_b * sd * ldot
     flows, rates = [], []
     for p, mass, V, dV, port in ((p_d, m_d, V_d, dV_d, p_port_d), (p_b, m_b, V_b, dV_b, None)):
@@ -321,6 +355,12 @@ def _rates(rig: _Rig, m, x, p_port_d, *, free: bool, dl=None):
     else:
         dtheta, domega = 0.0 * omega, 0.0 * omega
     return [dtheta, domega, *rates], rig.driving * flows[0]
+
+
+def _law(rig: _Rig) -> _Rig:
+    """The rig less its start state: what the rates, the integrators and the NLP's functions read,
+    so that they are made once per stage and shared by every start (a braking chamber's charge)."""
+    return replace(rig, x0=())
 
 
 def starts_held(rig: _Rig) -> bool:
@@ -389,7 +429,7 @@ def _simulators(rig: _Rig) -> _Simulators:
     stop). The stroke's integrator holds the joint once it reaches its end stop, so that a span
     longer than the stroke stays within the cylinder."""
     st = rig.st
-    free_f, held_f = _compiled_rates(rig)
+    free_f, held_f = _compiled_rates(_law(rig))
     x, port, span = ca.SX.sym("x", 6), ca.SX.sym("p_port"), ca.SX.sym("T")
     free, held = free_f(x, port), held_f(x, port)
     on_start = ca.logic_and((x[0] - st.theta_start) * st.direction <= 0.0, free[1] * st.direction <= 0.0)
@@ -444,7 +484,7 @@ def simulate(rig: _Rig, level_Pa: float, t_end: float) -> tuple[Simulation, floa
     located within its output interval, integrated again on :data:`STOP_GRID`. Returns the
     simulation and the stop time (None if not reached). Kept per arguments: a level's search, the
     push's slip check and the NLP's guess ask for the same strokes."""
-    st, sims = rig.st, _simulators(rig)
+    st, sims = rig.st, _simulators(_law(rig))
     port = level_Pa + rig.p_atm
     t, x = SIM_GRID * t_end, _run(sims.stroke, rig.x0, port, t_end)
     arrived = (x[0] - st.theta_end) * st.direction >= 0.0
@@ -461,7 +501,7 @@ def simulate(rig: _Rig, level_Pa: float, t_end: float) -> tuple[Simulation, floa
 
 def _settle(rig: _Rig, x0, level_Pa: float, t0: float, t_end: float) -> Simulation:
     """The joint held on its stop from ``x0`` at ``t0`` to ``t_end``, the chambers on the program."""
-    sims = _simulators(rig)
+    sims = _simulators(_law(rig))
     port = level_Pa + rig.p_atm
     return Simulation(t0 + SIM_GRID * (t_end - t0), _run(sims.settle, x0, port, t_end - t0), sims.held, port)
 
@@ -516,7 +556,7 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
     # every action of the answer lasts at least the minimum action time itself.
     T_min = v.min_action_time_s + DWELL_MARGIN_S
     lo, hi = sorted((st.theta_start, st.theta_end))
-    fn = _callables(rig, objective == "gas")
+    fn = _callables(_law(rig), objective == "gas")
     vmax = params.gait.max_impact_m_s
     big = 10.0
     x_lb = [lo, -200.0, 0.5 * rig.p_atm / MPA, 1e-6, 0.5 * rig.p_atm / MPA, 1e-6]
@@ -540,7 +580,7 @@ def _problem(rig: _Rig, objective: str, budget: float, p_guess, *, params: Param
         phases = [held, replace(phases[0], t0=(0.0, budget), x0=None)] + phases[1:]
         links = [gpm.PhaseLink(0, 1)] + [gpm.PhaseLink(ln.a + 1, ln.b + 1, ln.states) for ln in links]
     # the level sits a hair above p_min: a command below p_min does not open the valve
-    p_lb, p_ub = [v.p_min_Pa * (1.0 + 1e-6) / MPA], [v.p_max_Pa / MPA]
+    p_lb, p_ub = [v.p_min_Pa * LEVEL_FLOOR / MPA], [v.p_max_Pa / MPA]
     if level_fixed is not None:
         p_lb = p_ub = [level_fixed / MPA]
     p_guess = tuple(np.clip(p_guess, p_lb, p_ub))
@@ -576,6 +616,15 @@ def _constant_level_for(rig: _Rig, budget: float, *, params: Params) -> float:
 CHECK_RTOL = 1e-3
 
 
+def _span(budget: float) -> float:
+    """How long the fixed-level check simulates a stroke with time ``budget``: :data:`CHECK_RTOL`
+    more, its allowance (:func:`simulated_stage` reads the same simulation). The guess and the
+    level's search simulate the budget itself: IPOPT is sensitive to the guess's round-off (the
+    closed-gait design's push from the longer span's interpolant: 88 iterations, 22 from the
+    budget's)."""
+    return budget * (1.0 + CHECK_RTOL)
+
+
 @functools.lru_cache(maxsize=64)
 def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params) -> str:
     """Why the ``hold`` stroke at ``level`` cannot meet the stage's limits ('' if it can): the
@@ -585,7 +634,7 @@ def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params
     v = params.valve
     if not v.p_min_Pa <= level <= v.p_max_Pa:
         return f"level {level / MPA:.3f} MPa outside the valve's [{v.p_min_Pa / MPA:g}, {v.p_max_Pa / MPA:g}] MPa"
-    sol, t_stop = simulate(rig, level, budget * (1.0 + CHECK_RTOL))
+    sol, t_stop = simulate(rig, level, _span(budget))
     if t_stop is None:
         return f"at {level / MPA:.3f} MPa the stroke does not reach its stop within {budget:.3f} s (simulated)"
     speed = abs(float(rig.st.lever(rig.st.theta_end)) * float(sol.x[1, -1]))
@@ -611,12 +660,74 @@ def level_fault(number: int, level_Pa: float, *, params: Params = DEFAULT, hold_
                               params=params)
 
 
+@dataclass(frozen=True)
+class SimulatedStage:
+    """A stage's ``hold`` program at a fixed level by its simulation (:func:`simulated_stage`)."""
+
+    fault: str  # why it cannot meet the stage's limits ('' if it can)
+    gas_kg: float = math.nan  # the supply gas it draws (all the stage's cylinders)
+    knee_need_Pa: float = math.nan  # the push: the stance knees' need over its stroke (push_knee_need_Pa)
+    end_state: tuple[float, ...] = ()  # the state at the action's end
+
+
+def simulated_stage(number: int, level_Pa: float, *, params: Params = DEFAULT, hold_Pa: float | None = None,
+                    inertia: str = "links", passive: tuple[str, ...] = ()) -> SimulatedStage:
+    """Stage ``number``'s ``hold`` program at ``level_Pa`` from its braking chamber at ``hold_Pa``
+    (:func:`optimise_valve`'s arguments), simulated: :func:`level_fault`'s verdict and, where it
+    meets the limits, its gas (the stroke to the stop, then held on it until the action's earliest
+    end, ``max(min_action_time_s, t_stop + SETTLE_S)``) and, for the push, the knees' need. With the
+    level fixed the stroke is determined and the NLP's one decision, the action's end, is earliest
+    for the least gas: these are the NLP's figures to its discretisation (docs/gpm.md)."""
+    st = _stage(number, params=params, inertia=inertia)
+    rig = _rig(st, params=params, hold_Pa=hold_Pa, passive=passive)
+    budget = max(params.gait.stage_times_s[number - 1], params.valve.min_action_time_s)
+    level = float(level_Pa)
+    fault = _fixed_level_fault(rig, level, budget, params=params)
+    if fault:
+        return SimulatedStage(fault)
+    return _simulated(rig, level, budget, params=params)
+
+
+@functools.lru_cache(maxsize=256)
+def _simulated(rig: _Rig, level: float, budget: float, *, params: Params) -> SimulatedStage:
+    sol, t_stop = simulate(rig, level, _span(budget))  # the fault check's stroke
+    rest = np.array(sol.x[:, -1], float)
+    rest[1] = 0.0
+    settle = _settle(rig, rest, level, t_stop, max(params.valve.min_action_time_s, t_stop + SETTLE_S))
+    drawn = _compiled_rates(_law(rig), drawn=True)[0]  # the draw reads the chambers only: the same held
+    gas = sum(float(np.trapezoid(np.asarray(drawn.map(s.t.size)(s.x, level + rig.p_atm)).ravel(), s.t)) for s in (sol, settle))
+    knee = math.nan
+    if rig.st.number == 4:
+        xs = sol.sol(np.linspace(0.0, t_stop, SLIP_SAMPLES))
+        knee = _knee_need_Pa(rig, xs, _off_start_stop(rig.st, xs), params=params)
+    return SimulatedStage("", gas, knee, tuple(settle.x[:, -1].tolist()))
+
+
+#: How long a driving chamber is charged to a hold after its stage (s): the landing knee until the
+#: push, within 0.1 % of the hold by then.
+CHARGE_S = 0.5
+
+
+def charge_gas_kg(number: int, x_end, hold_Pa: float, *, params: Params = DEFAULT) -> float:
+    """The supply gas (kg, one cylinder) stage ``number``'s driving chamber draws after its action,
+    from the state ``x_end`` (the stage's ``[theta, omega, p_d, m_d, p_b, m_b]`` at the action's end,
+    on the stop) to the hold ``hold_Pa`` (gauge) it is switched to: the landing knee's charge to
+    the stance hold after the shank lower (:func:`phr_sim.gait.layout.gait_program`), none where the
+    hold is below the chamber (it vents). :data:`CHARGE_S` of the stage's law held on its stop
+    (the braking chamber venting on)."""
+    rig = _rig(_stage(number, params=params, inertia="links"), params=params)
+    x_end = np.asarray(x_end, float)
+    if hold_Pa + rig.p_atm <= MPA * x_end[2]:
+        return 0.0
+    return _G * (float(_settle(rig, x_end, hold_Pa, 0.0, CHARGE_S).x[3, -1]) - x_end[3])
+
+
 def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gpm.PhaseGuess]:
     """Per-phase guesses (times and states) from the simulation of the ``hold`` program at
     ``level``: [held,] stroke up to the stop, then the at-stop phase integrated on the stop until
     the action's end."""
     st = rig.st
-    free_f, _ = _compiled_rates(rig)
+    free_f, _ = _compiled_rates(_law(rig))
     # the stroke the level's search simulated, if it arrived; else a longer one
     sol, t_stop = simulate(rig, level, budget)
     if t_stop is None:
@@ -663,14 +774,23 @@ def _graded_mesh(fractions: tuple[float, ...], nodes: int) -> Mesh:
 
 #: The meshes tried in turn (every phase on the same one) until one solves: each attempt gets
 #: :data:`ATTEMPT_OPTIONS` and the simulated guess, no fallbacks. In this order the first solves
-#: seven of both robots' eight stages, the second the paper's push (``docs/gpm.md``, measured per
-#: mesh); each mesh tried costs its transcription once per stage and process (about 0.5 s).
+#: the six swing stages of both robots (from their braking chambers' charge), the second the
+#: paper's push, the third the closed-gait design's (``docs/gpm.md``, measured per mesh); each mesh
+#: tried costs its transcription once per stage and process (about 0.1 s).
 MESH_LADDER = (
-    _graded_mesh((0.001, 0.005, 0.02, 0.08, 0.3), 4),
+    _graded_mesh((0.005, 0.03, 0.15, 0.5), 5),
     _graded_mesh((0.01, 0.1, 0.4), 5),
-    _graded_mesh((0.005, 0.03, 0.15, 0.5), 4),
+    _graded_mesh((0.001, 0.005, 0.02, 0.08, 0.3), 4),
     _graded_mesh((0.003, 0.02, 0.1, 0.4), 5),
+    _graded_mesh((0.005, 0.03, 0.15, 0.5), 4),
 )
+
+
+def first_mesh(number: int, passive: tuple[str, ...] = ()) -> int:
+    """The mesh of :data:`MESH_LADDER` a stage's ladder starts on by default: the first for the
+    swing stages, the second for a push with passive legs (the paper's), the third for a push of
+    the whole tripod (the closed-gait design's; on the first both stall, docs/gpm.md)."""
+    return 0 if number != 4 else 1 if passive else 2
 
 
 #: IPOPT per attempt: the adaptive barrier (it converged more of the stages than the monotone one)
@@ -679,24 +799,33 @@ MESH_LADDER = (
 ATTEMPT_OPTIONS = gpm.SolverOptions(max_iter=150, fallbacks=False, ipopt={"mu_strategy": "adaptive"})
 
 
+#: IPOPT per attempt with the level fixed: the guess is then the program's own stroke, and IPOPT's
+#: default push of the start into the bounds' interior (1 %) moves it off that stroke (stage 2 of the
+#: paper's robot at 0.56 MPa: 67 iterations, 7 without the push; the same answers, docs/gpm.md).
+FIXED_ATTEMPT_OPTIONS = replace(ATTEMPT_OPTIONS, ipopt={**dict(ATTEMPT_OPTIONS.ipopt), "bound_push": 1e-8, "bound_frac": 1e-8})
+
+
 def optimise_valve(number: int, *, objective: Objective = "gas", params: Params = DEFAULT,
                    level_Pa: float | None = None, inertia: str = "links", hold_Pa: float | None = None,
-                   mesh_first: int = 0, passive: tuple[str, ...] | list[str] = ()) -> ValveStageResult:
+                   mesh_first: int | None = None, passive: tuple[str, ...] | list[str] = ()) -> ValveStageResult:
     """The valve program of stage ``number`` that draws the least gas (or, ``objective="pressure"``,
     the paper's cost), its stroke ending on the stop within the stage time (``[gait]
     stage_times_s``, or the minimum action time if that is longer) at no more than ``[gait]
     max_impact_m_s``. ``level_Pa`` fixes the regulator instead of optimising it; ``hold_Pa`` sets
-    the stance thigh cap chambers' holding pressure before the push (stage 4; default
-    :func:`tripod_holds`), as a gait whose hold shares a regulator sets it; ``passive``, the push's
+    the braking chamber's pressure at the start (gauge; default :func:`brake_charge_Pa`: the knee
+    cap's stance hold before the shank lift, the swinging leg's hold before the thigh swing and
+    the shank lower, the stance thigh caps' before the push), as a gait whose holds share its
+    regulators sets it; ``passive``, the push's
     legs that vent instead of pushing (stage 4, :data:`ROLES`; module docstring). Each mesh of
-    :data:`MESH_LADDER` is tried until one solves, from ``mesh_first`` on (then the others in
+    :data:`MESH_LADDER` is tried until one solves, from ``mesh_first`` (default :func:`first_mesh`) on (then the others in
     order: a problem near one solved, the same stage at another level, starts on its mesh). Never raises for an infeasible stage. Results
     are immutable and kept (the last 128 calls), so a gait search or a second command in the same
     process solves each stage once per set of arguments."""
     if not isinstance(passive, (tuple, list)) or not all(isinstance(r, str) for r in passive):
         raise ParameterError("passive legs are given by their roles", value=passive, allowed=f"a tuple of {ROLES}")
     return _optimise_valve(number, objective=objective, params=params, level_Pa=level_Pa, inertia=inertia,
-                           hold_Pa=hold_Pa, mesh_first=mesh_first, passive=tuple(passive))
+                           hold_Pa=hold_Pa, mesh_first=first_mesh(number, tuple(passive)) if mesh_first is None else mesh_first,
+                           passive=tuple(passive))
 
 
 @functools.lru_cache(maxsize=128)
@@ -711,6 +840,10 @@ def _optimise_valve(number: int, *, objective: Objective, params: Params, level_
     T_min = params.valve.min_action_time_s
     budget = max(params.gait.stage_times_s[number - 1], T_min)
     level = _constant_level_for(rig, budget, params=params) if level_Pa is None else float(level_Pa)
+    if level_Pa is None and objective == "gas" and level <= params.valve.p_min_Pa:
+        # the valve's least level meets the budget: it is the optimum (the gas drawn rises with
+        # the level), and the problem is the fixed level's
+        level_Pa = level = params.valve.p_min_Pa * LEVEL_FLOOR
     if level_Pa is not None:
         # with the level fixed the stroke is determined: its simulation shows whether it is feasible
         why = _fixed_level_fault(rig, level, budget, params=params)
@@ -726,7 +859,7 @@ def _optimise_valve(number: int, *, objective: Objective, params: Params, level_
         mesh = MESH_LADDER[k]
         meshed = replace(problem, phases=tuple(replace(ph, mesh=mesh) for ph in problem.phases))
         try:
-            sol = gpm.solve_problem(meshed, guess=guesses, options=ATTEMPT_OPTIONS)
+            sol = gpm.solve_problem(meshed, guess=guesses, options=ATTEMPT_OPTIONS if level_Pa is None else FIXED_ATTEMPT_OPTIONS)
         except (Infeasible, NotConverged) as exc:
             reasons.append(f"mesh {k + 1}: {exc.status}" + (f" (binding: {exc.binding})" if exc.binding else ""))
             continue
@@ -749,7 +882,7 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
     ph = res.solution.phases[-1]
     level = res.program.regulators_Pa[0]
     xs = ph.state(ph.t0 + (ph.tau + 1.0) * 0.5 * (ph.tf - ph.t0))
-    accel = np.asarray(_compiled_rates(rig)[0].map(ph.tau.size)(xs, level + rig.p_atm))[1]
+    accel = np.asarray(_compiled_rates(_law(rig))[0].map(ph.tau.size)(xs, level + rig.p_atm))[1]
     return bool(np.all(accel * rig.st.direction >= 0.0))
 
 
@@ -758,7 +891,7 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     integrated by each mesh interval's Gauss quadrature, over every phase."""
     total = 0.0
     regs = res.program.regulators_Pa
-    free_q, held_q = _compiled_rates(rig, drawn=True)
+    free_q, held_q = _compiled_rates(_law(rig), drawn=True)
     for ph, (kind, reg) in zip(res.solution.phases, res.phase_kinds):
         b = ph.mesh.boundaries
         halves = [0.5 * (b[k + 1] - b[k]) for k in range(len(ph.mesh.nodes))]
@@ -834,7 +967,11 @@ def push_knee_need_Pa(res: ValveStageResult, *, params: Params = DEFAULT) -> flo
     the largest of :func:`statics.knee_load_N`'s needs on the predicted stroke, each foot's floor
     force :func:`push_foot_forces` (the paper's robot: 447 N on the middle foot at 0.06 s, 0.555
     MPa; docs/gpm.md), over the cap's area. No margin: the plan knows these loads."""
-    rig, xs, moving = _sampled_push(res, params=params)
+    return _knee_need_Pa(*_sampled_push(res, params=params), params=params)
+
+
+def _knee_need_Pa(rig: _Rig, xs: np.ndarray, moving: np.ndarray, *, params: Params) -> float:
+    """:func:`push_knee_need_Pa` at the push's states ``xs`` (``moving``: off the start stop)."""
     forces = push_foot_forces(rig, xs, params=params, moving=moving)
     need = max(float(np.max(-statics.knee_load_N(xs[0], F, N, params=params))) for F, N in forces.values())
     return max(need, 0.0) / params.cylinder.cap_area_m2

@@ -16,7 +16,7 @@ from phr_sim.errors import ParameterError
 from phr_sim.gait.layout import braking, program_levels, shaped, valve_levels
 from phr_sim.optimal import stages
 from phr_sim.optimal.valve_gait import stance_holds
-from phr_sim.optimal.valve_stage import ValveStageResult
+from phr_sim.optimal.valve_stage import BRAKE_FILL_S, ValveStageResult
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics import valve
 from phr_sim.pneumatics.program import Program, check_program
@@ -37,7 +37,7 @@ def rig_options(timestep_s: float) -> Options:
 
 #: The stage rigs step at 0.1 ms (walks at the model's 0.5 ms): the semi-implicit Euler's error over
 #: a fast stroke is of first order, about 2 % of the stroke's range per ms of step (the valve-true
-#: shank lift of the paper's robot: 1.04 % at 0.5 ms, 0.50 % at 0.25 ms, 0.20 % at 0.1 ms against the
+#: shank lift of the paper's robot: 0.91 % at 0.5 ms, 0.45 % at 0.25 ms, 0.18 % at 0.1 ms against the
 #: optimiser; docs/twin.md), so a rig that checks the optimiser to 0.5 % needs the finer step.
 RIG_OPTIONS = rig_options(1e-4)
 
@@ -132,27 +132,29 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
         levels = valve_levels([result], params=params) if levels is None else levels
         sched = shaped(result, levels, params=params)
     twin, joint, legs = stage_rig(number, params=params, options=options)
+    # Before the stroke the rig's chambers settle (BRAKE_FILL_S, the joints on their stops) at what
+    # the gait leaves in them: on stage 4 the stance tripod's thigh and knee caps at the tripod's
+    # holding pressures (a valve-true push's knees at what it asks of them, its thigh caps at the
+    # charge it was solved from); on a valve-true swing stage its braking chamber at its charge (the
+    # knee cap at its stance hold before the lift, the rods at the swinging leg's hold).
+    holds = {}
     if number == 4:
-        # The carried tripod is lifted and held; the stance tripod settles on its stops (thigh and
-        # knee cap chambers at the tripod's holding pressures: a valve-true push's knees at what it
-        # asks of them, its thigh caps at the hold it was solved from) before the push.
+        tripod = stance_holds(result, params=params) if valve_true else tripod_holds(params=params)
         if valve_true:
-            holds = stance_holds(result, params=params)
-            if result.hold_Pa is not None:
-                holds |= {f"{leg}_thigh_cap": result.hold_Pa for leg in TRIPOD_A}
-            levels = (*levels, *(holds[f"{TRIPOD_A[0]}_{side}"] for side in ("thigh_cap", "shank_cap")))
-        else:
-            holds = tripod_holds(params=params)
+            tripod |= {f"{leg}_thigh_cap": result.brake_start_Pa for leg in TRIPOD_A}
+        holds = {f"{leg}_{side}": tripod[f"{leg}_{side}"] for leg in TRIPOD_A for side in ("thigh_cap", "shank_cap")}
+    elif valve_true:
+        holds = {f"lf_{joint}_{result.stage.brake}": result.brake_start_Pa}
+    if valve_true:
+        levels = (*levels, *holds.values())
+    pn = Pneumatics(twin, chamber)
+    if holds:
         settle = Program()
-        for leg in TRIPOD_A:
-            for side in ("thigh_cap", "shank_cap"):
-                settle.hold(f"{leg}_{side}", 0.0, holds[f"{leg}_{side}"])
+        for name, level in holds.items():
+            settle.hold(name, 0.0, level)
         check_program(settle, program_levels(levels, params=params), params=params)
-        pn = Pneumatics(twin, chamber)
-        run(twin, pn, settle, 0.3, None, None, None)
+        run(twin, pn, settle, BRAKE_FILL_S, None, None, None)
         twin.data.time = 0.0
-    else:
-        pn = Pneumatics(twin, chamber)
     if program is None and valve_true:
         program = Program.of_valve_program(result.program, tuple(f"{leg}_{joint}" for leg in legs))
         if number == 4:

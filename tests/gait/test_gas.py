@@ -22,24 +22,25 @@ def closed_valve_gait(closed_gait):
 @pytest.mark.slow
 def test_the_valve_true_gaits_gas_is_predicted_within_3_percent_of_the_twins(closed_gait, closed_valve_gait):
     """Issue 15's gas target on the design that walks: over the steady steps of a 10-step walk the
-    twin draws within 3 % of what the optimiser's model predicts for the same program (measured
-    0.8 %); the prediction exceeds the stages' own gas by the holds and the fills after the actions'
-    ends, which the stage objectives leave out."""
+    twin draws within 3 % of what the optimiser's model predicts for the same program; and the
+    search's own step gas (the stages' and the landing knees' charge to their hold, which it
+    minimises) is the whole program's to 1 % (measured 0.2 %): the fills after the actions' ends
+    are all it leaves out."""
     gait, lay = closed_valve_gait
     w = cruise.walk(gait.stages, 10, params=closed_gait, layout=lay, predict_gas=True)
     assert w.formulation == "valve" and w.distance_m > 0.9 * 10 * w.kinematic_step_m
     assert w.gas_predicted_per_step_kg == pytest.approx(w.gas_per_step_steady_kg, rel=acceptance.GAS_PREDICTED_TOLERANCE)
-    assert w.gas_predicted_per_step_kg > gait.gas_per_step_kg * 1.2
+    assert gait.gas_per_step_kg == pytest.approx(w.gas_predicted_per_step_kg, rel=0.01)
 
 
 @pytest.mark.slow
 def test_phr_runs_gait_from_home_is_predicted_within_3_percent(closed_gait, closed_valve_gait):
     """``phr run --params closed_gait``'s gait, four steps from home, against the prediction from
     the twin's gas at home (the keyframe's holding pressures in the home pose's volumes), within
-    3 % (measured: 8.339 g predicted, 8.581 g drawn, -2.8 %), and so are steps 2-4 (6.100 against
-    6.238 g, -2.2 %). The first step is the farthest (2.239 against 2.342 g, -4.4 %): at home the
+    3 % (measured: 8.926 g predicted, 9.104 g drawn, -2.0 %), and so are steps 2-4 (6.544 against
+    6.607 g, -1.0 %). The first step is the farthest (2.382 against 2.497 g, -4.6 %): at home the
     swinging tripod's thighs stand extended, where the prediction has them retracted for their
-    swing; at the home pressure in the prediction's volumes it came 8.7 % short, the run 4.0 %."""
+    swing."""
     gait, lay = closed_valve_gait
     four = twin_walk.gait_replay(gait.stages, 4, params=closed_gait, layout=lay, predict=False)
     first = twin_walk.gait_replay(gait.stages, 1, params=closed_gait, layout=lay, predict=False)

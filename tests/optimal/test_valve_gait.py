@@ -12,52 +12,63 @@ from phr_sim.robot.statics import tripod_holds
 
 
 @pytest.fixture(scope="module")
-def two():
-    return vg.optimise_valve_gait(regulators=2)
+def three():
+    return vg.optimise_valve_gait(regulators=3)
 
 
-def test_two_regulators_serve_every_stage_and_hold(two):
-    """On the paper's robot two settings serve the gait: the valve's 0.15 MPa minimum for the
-    swing stages and the thigh holds, and the push's own level, about 0.79 MPa: its front leg
-    passive (every leg pushing, its front foot would lift: valve_gait.push_of), which the knees'
-    0.56 MPa hold shares. Every action of every stage lasts at least the valve's 0.1 s, each
-    stage's setting is the one it was solved at, and each hold is served at or above its need."""
-    g = two
-    assert g.feasible and len(g.regulators_Pa) == 2 and g.stages[4].passive == ("f",)
-    assert g.regulators_Pa[0] == pytest.approx(0.15e6, rel=1e-5)
-    assert g.regulators_Pa[1] == pytest.approx(g.stages[4].driving_action().level_Pa) and 0.7e6 < g.regulators_Pa[1] < 0.8e6
-    assert [g.stage_regulator[k] for k in (1, 2, 3, 4)] == [0, 0, 0, 1]
+def test_three_regulators_serve_every_stage_and_hold(three):
+    """On the paper's robot three settings serve the gait (``[valve] regulators``): the valve's
+    0.15 MPa minimum for the shank lower and the thigh holds, the knees' 0.56 MPa hold, which the
+    shank lift (from that charged knee cap) and the thigh swing share, and the push's own level,
+    about 0.79 MPa, its front leg passive (every leg pushing, its front foot would lift:
+    valve_gait.push_of). Every action of every stage lasts at least the valve's 0.1 s, each stage
+    starts from the charge the gait leaves in its braking chamber and is solved at its setting, each
+    hold is served at or above its need, and the step's gas is the stages' and the landing knees'
+    charge to their hold."""
+    g = three
+    assert g.feasible and len(g.regulators_Pa) == 3 and g.stages[4].passive == ("f",)
+    assert g.regulators_Pa[0] == pytest.approx(0.15e6, rel=1e-5) and g.regulators_Pa[1] == pytest.approx(0.56e6)
+    assert g.regulators_Pa[2] == pytest.approx(g.stages[4].driving_action().level_Pa) and 0.7e6 < g.regulators_Pa[2] < 0.8e6
+    assert [g.stage_regulator[k] for k in (1, 2, 3, 4)] == [1, 1, 0, 2]
     for k, r in g.stages.items():
         assert r.feasible and r.program.dwell_ok()
         assert r.program.regulators_Pa[0] == pytest.approx(g.regulators_Pa[g.stage_regulator[k]], rel=1e-5)
+    assert [g.stages[k].brake_start_Pa for k in (1, 2, 3, 4)] == pytest.approx([0.56e6, 0.15e6, 0.15e6, 0.15e6], rel=1e-5)
     needs = vg.stance_holds(g.stages[4])
     assert set(g.holds_Pa) == set(needs) and all(g.holds_Pa[c] >= p - 1.0 for c, p in needs.items())
-    assert g.gas_per_step_kg == pytest.approx(vg.step_gas_kg(g.stages))
+    charge = vg.knee_charge_kg(g.stages[3].state(g.stages[3].tf_s)[:, 0], g.holds_Pa["lf_shank_cap"])
+    assert charge > 0.1 * g.gas_per_step_kg
+    assert g.gas_per_step_kg == pytest.approx(vg.step_gas_kg(g.stages) + charge)
 
 
-def test_more_regulators_never_cost_more_and_one_is_shown_infeasible(two):
-    """A third setting gives the knees their own 0.56 MPa hold instead of the push's level; the
-    stages draw no more gas (the two-setting sets are among the three-setting search's
-    candidates). One setting must be the push's level, and at it the swing strokes hit their
-    stops faster than [gait] max_impact_m_s: infeasible, and the reason says so (shown by the
-    simulated stroke)."""
-    three = vg.optimise_valve_gait(regulators=3)
-    assert three.feasible and len(three.regulators_Pa) == 3
-    assert three.gas_per_step_kg <= two.gas_per_step_kg * (1.0 + 1e-9)
-    assert three.holds_Pa["lf_shank_cap"] == pytest.approx(0.56e6) and 0.56e6 < two.holds_Pa["lf_shank_cap"]
-    one = vg.optimise_valve_gait(regulators=1)
-    assert not one.feasible and "max_impact_m_s" in one.reason and "simulated" in one.reason
-    assert vs.level_fault(1, 0.55e6)
+def test_more_regulators_never_cost_more_and_fewer_are_shown_infeasible(three):
+    """A fourth setting gives the shank lift and the thigh swing their own 0.20 MPa: less gas. Two
+    cannot serve the paper's robot: the thigh swing needs 0.169 MPa against its rod's 0.15 MPa
+    hold, and the next setting, the push's, swings it onto its stop faster than [gait]
+    max_impact_m_s; one cannot either (the push from thigh caps held at its own level does not
+    arrive). Shown by the simulated strokes, and the reasons say so."""
+    four = vg.optimise_valve_gait(regulators=4)
+    assert four.feasible and len(four.regulators_Pa) == 4
+    assert four.gas_per_step_kg <= three.gas_per_step_kg * (1.0 + 1e-9)
+    for n, why in ((2, "max_impact_m_s"), (1, "does not reach its stop")):
+        fewer = vg.optimise_valve_gait(regulators=n)
+        assert not fewer.feasible and why in fewer.reason and "simulated" in fewer.reason
+    assert vs.level_fault(2, 0.794e6)
 
 
-def test_user_settings_are_used_as_they_are(two):
-    """``levels_Pa`` fixes the settings: the optimum's own pair reproduces it; a pair without a
-    setting for the knees' hold is refused with what it needs."""
-    same = vg.optimise_valve_gait(levels_Pa=two.regulators_Pa)
-    assert same.feasible and same.regulators_Pa == two.regulators_Pa
-    assert same.gas_per_step_kg == pytest.approx(two.gas_per_step_kg, rel=1e-9)
-    low = vg.optimise_valve_gait(levels_Pa=(0.15e6, 0.5e6))
-    assert not low.feasible and "hold" in low.reason and "0.560 MPa" in low.reason
+def test_user_settings_are_used_as_they_are(three):
+    """``levels_Pa`` fixes the settings: the optimum's own set reproduces it; a set whose knees'
+    hold falls to the push's setting is served at that cost; a set without a setting for the push
+    is refused with what it needs."""
+    same = vg.optimise_valve_gait(levels_Pa=three.regulators_Pa)
+    assert same.feasible and same.regulators_Pa == three.regulators_Pa
+    assert same.gas_per_step_kg == pytest.approx(three.gas_per_step_kg, rel=1e-9)
+    top = three.regulators_Pa[2]
+    high = vg.optimise_valve_gait(levels_Pa=(0.15e6, 0.5e6, top))
+    assert high.feasible and high.holds_Pa["lf_shank_cap"] == pytest.approx(top)
+    assert high.gas_per_step_kg > three.gas_per_step_kg
+    low = vg.optimise_valve_gait(levels_Pa=(0.15e6, 0.5e6, 0.7e6))
+    assert not low.feasible and "stage 4 needs 0.794 MPa" in low.reason
 
 
 def test_regulator_count_and_the_push_are_checked():

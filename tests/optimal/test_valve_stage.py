@@ -69,16 +69,18 @@ def _lsoda(rig, level: float, t_end: float):
     return sol, (float(sol.t_events[0][0]) if sol.t_events[0].size else None)
 
 
-@pytest.mark.parametrize("number, passive, level, t_end", [(1, (), 0.15e6, 0.1), (1, (), 0.15e6, 3.0),
+@pytest.mark.parametrize("number, passive, level, t_end", [(1, (), 0.15e6, 0.1), (1, (), 0.21e6, 3.0),
                                                            (4, ("f",), 0.8e6, 0.3), (4, (), 0.475e6, 0.3)])
 def test_the_simulation_agrees_with_lsoda(number, passive, level, t_end):
     """:func:`vs.simulate` (CVODES inside CasADi, its output a Hermite interpolant) against scipy's
     LSODA with the same law (:func:`_lsoda`) on the paper's robot: the shank lift (held on its
-    start stop first) over its budget and over 3 s (held on its end stop past the arrival), the
+    start stop while its knee cap vents from the stance hold) at the valve's minimum, too slow for
+    its budget, and at 0.21 MPa over 3 s (held on its end stop past the arrival), the
     passive push, and a push too slow to arrive: the same stop (within 1e-8 s; measured at most
-    6.3e-10) or none, every state within 1e-6 of its largest magnitude over the stroke and over
-    the dead volume's fill (the first ms; measured at most 1e-7: the interpolant's error, LSODA's
-    own against a Radau reference at rtol 1e-12 is about 5e-9)."""
+    6.3e-10) or none, every state within 2e-6 of its largest magnitude over the stroke and over
+    the dead volume's fill (the first ms; measured at most 1.6e-6, the charged shank lift's driving
+    pressure 7 ms into its fill, 0.5 Pa; elsewhere 1e-7: the interpolant's error, LSODA's own
+    against a Radau reference at rtol 1e-12 is about 5e-9)."""
     rig = vs._rig(vs._stage(number, params=vs.DEFAULT, inertia="links"), params=vs.DEFAULT, passive=passive)
     ref, ref_stop = _lsoda(rig, level, t_end)
     sol, t_stop = vs.simulate(rig, level, t_end)
@@ -89,21 +91,22 @@ def test_the_simulation_agrees_with_lsoda(number, passive, level, t_end):
     end = t_stop if t_stop is not None else t_end
     scale = np.maximum(np.max(np.abs(ref.sol(np.linspace(0.0, end, 1001))), axis=1), 1e-12)[:, None]
     for t in (np.linspace(0.0, end, 1001), np.linspace(0.0, 1e-3, 201)):
-        assert np.max(np.abs(sol.sol(t) - ref.sol(t)) / scale) < 1e-6
+        assert np.max(np.abs(sol.sol(t) - ref.sol(t)) / scale) < 2e-6
 
 
 def test_twin_follows_the_prediction_over_the_whole_stroke(stage2):
     """The twin's rig replays the program within 0.5 % of the range from the start to the predicted
-    arrival (issue 15's rig target), arrives within 1 ms and at the predicted impact speed within
-    5 %; after the stop only the rod's rebound off its end stop (not in the optimiser's plastic stop)
-    is left."""
+    arrival (issue 15's rig target), arrives within 1.5 ms (measured 1.0 ms early, the rod
+    chamber's 0.15 MPa charge vented alike in both) and at the predicted impact speed within 5 %;
+    after the stop only the rod's rebound off its end stop (not in the optimiser's plastic stop) is
+    left."""
     from phr_sim.analysis import acceptance
     from phr_sim.twin import stage as twin_stage
 
     rep = twin_stage.stage_replay(stage2)
     assert rep.max_error_deg <= acceptance.VALVE_STAGE_TOLERANCE * rep.range_deg, rep.max_error_deg
     assert acceptance.valve_stage_passes(rep)
-    assert abs(rep.t_stop_s - rep.t_stop_predicted_s) < 1e-3
+    assert abs(rep.t_stop_s - rep.t_stop_predicted_s) < 1.5e-3
     assert abs(rep.impact_speed_m_s / rep.impact_speed_predicted_m_s - 1.0) < 0.05
     assert rep.after_stop_error_deg < 0.02 * rep.range_deg
 
@@ -305,3 +308,32 @@ def test_the_push_forces_take_the_strokes_own_acceleration(paper_passive_push):
     ref = statics.tripod_foot_forces(xs[0], xs[1], alpha, feet=rig.st.feet, torque_offsets=offsets)
     for leg in forces:
         np.testing.assert_allclose(forces[leg], ref[leg], rtol=1e-12, atol=1e-9)
+
+
+def test_a_fixed_level_stroke_is_its_simulation():
+    """With the level fixed the ``hold`` program is determined: :func:`vs.simulated_stage` gives its
+    gas without an NLP, within the collocation's error of the NLP's at the same level (measured
+    0.0-1.0 % on the paper's swing stages from their charged braking chambers, the shank lift the
+    farthest), and says why a level that cannot meet the limits cannot (the shank lift at the
+    valve's minimum: its knee cap, charged to the stance hold, vents too slowly)."""
+    for number in (1, 2, 3):
+        res = vs.optimise_valve(number)
+        sim = vs.simulated_stage(number, res.program.regulators_Pa[0])
+        assert sim.fault == "" and sim.gas_kg == pytest.approx(res.gas_kg, rel=0.015), number
+        assert np.asarray(sim.end_state)[0] == pytest.approx(res.stage.theta_end, abs=1e-9)
+    assert "does not reach its stop" in vs.simulated_stage(1, vs.DEFAULT.valve.p_min_Pa).fault
+    assert vs.brake_charge_Pa(1) == pytest.approx(0.55e6) and vs.brake_charge_Pa(2) == vs.DEFAULT.valve.p_min_Pa
+
+
+def test_the_landing_knees_charge_is_the_fill_of_their_cap():
+    """:func:`vs.charge_gas_kg`: the knee cap from the shank lower's end state to the stance hold,
+    the stage's law held on its stop (CVODES), against scipy's LSODA fill of the same still chamber
+    (:func:`vs._filled`) to 1e-4; nothing where the hold is below the chamber."""
+    res = vs.optimise_valve(3)
+    x_end = res.state(res.tf_s)[:, 0]
+    charge = vs.charge_gas_kg(3, x_end, 0.56e6)
+    rig = vs._rig(res.stage, params=vs.DEFAULT)
+    V, _ = rig.volumes(float(res.stage.model.length(res.stage.theta_end)))
+    _, m = vs._filled(vs.MPA * x_end[2], 1e-3 * x_end[3], V, 0.56e6 + rig.p_atm, vs.CHARGE_S, params=vs.DEFAULT)
+    assert charge > 0.0 and charge == pytest.approx(m - 1e-3 * x_end[3], rel=1e-4)
+    assert vs.charge_gas_kg(3, x_end, 0.5 * (vs.MPA * x_end[2] - rig.p_atm)) == 0.0
