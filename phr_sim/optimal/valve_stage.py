@@ -150,17 +150,12 @@ class ValveStageResult:
     candidates: dict = field(default_factory=dict)  # topology -> objective (None: infeasible or not tried)
     phase_kinds: tuple[tuple[str, int], ...] = ()  # per phase: ("held" | "stroke" | "stop", regulator)
     hold_Pa: float | None = None  # the braking chamber's start pressure it was asked for (None: the default)
+    brake_start_Pa: float = math.nan  # the braking chamber's start pressure (gauge): hold_Pa or brake_charge_Pa()
     mesh: int | None = None  # the index in MESH_LADDER of the mesh that solved it
 
     formulation = "valve"
     push = "thigh"  # the valve-true push moves the thigh alone, the knee on its stop
     actuation = "single"  # the braking port vents to atmosphere
-
-    @property
-    def brake_start_Pa(self) -> float:
-        """The braking chamber's pressure at the start (gauge Pa): ``hold_Pa``, or the charge the
-        gait's program leaves in it (:func:`brake_charge_Pa`)."""
-        return brake_charge_Pa(self.stage.number, params=self.stage.params) if self.hold_Pa is None else float(self.hold_Pa)
 
     @property
     def passive(self) -> tuple[str, ...]:
@@ -869,7 +864,9 @@ def _optimise_valve(number: int, *, objective: Objective, params: Params, level_
                                float(sol.phases[-1].tf), float(stroke.tf), float(stroke.x_f[1]), math.nan,
                                float(sol.objective), int(sol.iterations), math.nan,
                                {"hold": float(sol.objective)}, kinds)
-        return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa, mesh=k, solve_time_s=time.perf_counter() - start)
+        return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa,
+                       brake_start_Pa=brake_charge_Pa(number, params=params) if hold_Pa is None else float(hold_Pa),
+                       mesh=k, solve_time_s=time.perf_counter() - start)
     return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
                             candidates={"hold": None}, solve_time_s=time.perf_counter() - start)
 

@@ -137,6 +137,9 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
     # holding pressures (a valve-true push's knees at what it asks of them, its thigh caps at the
     # charge it was solved from); on a valve-true swing stage its braking chamber at its charge (the
     # knee cap at its stance hold before the lift, the rods at the swinging leg's hold).
+    if valve_true and not math.isfinite(result.brake_start_Pa):
+        raise ParameterError("a valve-true stage names its braking chamber's start pressure",
+                             value=result.brake_start_Pa, hint="optimise_valve sets brake_start_Pa")
     holds = {}
     if number == 4:
         tripod = stance_holds(result, params=params) if valve_true else tripod_holds(params=params)

@@ -144,7 +144,7 @@ def test_push_model_follows_the_free_hexapod_on_the_closed_gait_design():
     sol, t_stop = vs.simulate(vs._rig(st, params=p), level, 2.0)
     end = t_stop + vs.SETTLE_S
     res = _Simulated(st, "gas", True, "", "hold", _hold_program(st, level, end), tf_s=end, t_stop_s=t_stop,
-                     omega_stop=float(sol.sol(t_stop)[1]), sim=sol)
+                     omega_stop=float(sol.sol(t_stop)[1]), brake_start_Pa=vs.brake_charge_Pa(4, params=p), sim=sol)
     rep = twin_stage.stage_replay(res, params=p)
     assert rep.max_error_deg <= 0.005 * rep.range_deg, rep.max_error_deg / rep.range_deg
     assert 0.0 < t_stop - rep.t_stop_s < 6e-3
@@ -337,3 +337,20 @@ def test_the_landing_knees_charge_is_the_fill_of_their_cap():
     _, m = vs._filled(vs.MPA * x_end[2], 1e-3 * x_end[3], V, 0.56e6 + rig.p_atm, vs.CHARGE_S, params=vs.DEFAULT)
     assert charge > 0.0 and charge == pytest.approx(m - 1e-3 * x_end[3], rel=1e-4)
     assert vs.charge_gas_kg(3, x_end, 0.5 * (vs.MPA * x_end[2] - rig.p_atm)) == 0.0
+
+
+def test_a_stage_starts_from_its_own_robots_charge():
+    """A stage's braking start is its robot's, whatever its joint model reads: the closed-gait
+    design's shank lift from that design's knee hold (the tripod rule on its own trunk mass, 0.55
+    MPa), not the one of the stage's model parameters (which keep the default trunk: 0.40 MPa), and
+    its rig replay settles the knee cap there and follows the prediction."""
+    from phr_sim.params import Params
+    from phr_sim.robot.statics import tripod_holds
+    from phr_sim.twin import stage as twin_stage
+
+    p = Params.load("closed_gait")
+    res = vs.optimise_valve(1, params=p)
+    assert res.brake_start_Pa == pytest.approx(tripod_holds(params=p)["lf_shank_cap"]) == pytest.approx(vs.brake_charge_Pa(1, params=p))
+    assert tripod_holds(params=res.stage.params)["lf_shank_cap"] != pytest.approx(res.brake_start_Pa)
+    rep = twin_stage.stage_replay(res, params=p)
+    assert rep.max_error_deg <= 0.005 * rep.range_deg
