@@ -13,6 +13,7 @@ import importlib.metadata
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -226,11 +227,18 @@ def jsonable(obj: Any, where: str = "metadata") -> Any:
 
 
 def _version(dist: str) -> str | None:
-    """The installed version of distribution ``dist`` (None if it is not installed)."""
+    """The installed version of distribution ``dist`` (None if it is not installed): the ``Version``
+    field of its core metadata, read from the fields before the first blank line alone
+    (``importlib.metadata.version`` parses the whole file, mujoco's some 230 kB of description
+    included: 2.5 ms)."""
     try:
-        return importlib.metadata.version(dist)
+        d = importlib.metadata.distribution(dist)
     except importlib.metadata.PackageNotFoundError:
         return None
+    text = d.read_text("METADATA") or d.read_text("PKG-INFO") or ""
+    head = re.split(r"\r?\n\r?\n", text, maxsplit=1)[0]
+    found = re.search(r"^Version:[ \t]*(.*?)[ \t\r]*$", head, flags=re.MULTILINE)
+    return found.group(1) if found else None
 
 
 def _git(*args: str, timeout: float) -> str | None:
@@ -252,13 +260,12 @@ def run_metadata(*, params: dict | None, argv: Sequence[str], timeout: float = 2
     or git takes longer than ``timeout`` seconds), and ``git_dirty`` whether tracked files
     differ from it. Nothing here reads the clock.
     """
-    toplevel = _git("rev-parse", "--show-toplevel", timeout=timeout)
+    toplevel, _, head = (_git("rev-parse", "--show-toplevel", "HEAD", timeout=timeout) or "").partition("\n")
     commit = dirty = None
-    if toplevel and Path(toplevel).resolve() == _REPO_ROOT:
-        commit = _git("rev-parse", "HEAD", timeout=timeout)
-        if commit:
-            status = _git("status", "--porcelain", "--untracked-files=no", timeout=timeout)
-            dirty = None if status is None else bool(status)
+    if head and Path(toplevel).resolve() == _REPO_ROOT:
+        commit = head
+        status = _git("status", "--porcelain", "--untracked-files=no", timeout=timeout)
+        dirty = None if status is None else bool(status)
     versions = {d: _version(d) for d in ("numpy", "mujoco", "mcap", "foxglove-sdk", "rerun-sdk")}
     return {
         "params": jsonable(params or {}, "params"),
