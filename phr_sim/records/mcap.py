@@ -1,12 +1,12 @@
-"""MCAP log of a simulated run, written through the Foxglove SDK in Foxglove's own schemas.
+"""MCAP log of a simulated run, written through the Foxglove SDK in Foxglove's own schemas (and one of ours).
 
 One file holds everything a command simulated (see docs/records.md for the topics):
 
 - ``/phr/joints`` and ``/phr/prediction`` (``foxglove.JointStates``): the twin's joints and the
   optimiser's prediction for the same times;
 - ``/phr/trunk`` (``foxglove.Odometry``): the trunk's pose in ``world`` and its twist;
-- ``/phr/cylinders`` (JSON, schema ``phr.CylinderState``): one entry per chamber; no Foxglove
-  schema holds pressures and gas;
+- ``/phr/cylinders`` (``phr.CylinderState``, our own protobuf schema, :data:`CYLINDER_STATE_SCHEMA`):
+  a packed array per field, one entry per chamber; no Foxglove schema holds pressures and gas;
 - ``/tf`` (``foxglove.FrameTransforms``): every body's pose relative to its parent, per frame;
 - ``/phr/scene`` (``foxglove.SceneUpdate``): the model's geoms, once;
 - ``/phr/events`` (``foxglove.Log``): each stage's start and end, every change of a valve command;
@@ -45,6 +45,7 @@ from foxglove.messages import (
     Odometry,
     SceneUpdate,
 )
+from google.protobuf import descriptor_pb2
 from google.protobuf.json_format import MessageToDict
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -117,19 +118,25 @@ _ODOMETRY = wire.RepeatedLayout(
 
 CYLINDER_FIELDS = ("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")
 
-CYLINDER_STATE_SCHEMA: dict = {
-    "title": "phr.CylinderState",
-    "description": "Pneumatic cylinders, one entry per chamber, SI units",
-    "type": "object",
-    "properties": {
-        "name": {"type": "array", "items": {"type": "string"}, "description": "Chamber names (constant over the file)"},
-        **{key: {"type": "array", "items": {"type": "number"}, "description": desc + "; null where not finite"}
-           for key, desc in zip(CYLINDER_FIELDS, (
-               "Cylinder length between pivots [m]", "Rate of the length [m/s]", "Force of the chamber on the rod [N]",
-               "Commanded pressure [Pa]", "Chamber pressure [Pa]", "Cumulative gas used [kg]"))},
-    },
-    "required": ["name", *CYLINDER_FIELDS],
-}
+
+
+def _cylinder_state_schema() -> bytes:
+    """``phr.CylinderState`` as the ``FileDescriptorSet`` that a protobuf channel's schema holds (proto3):
+    field 1 ``repeated string name`` (the chambers, constant over the file), then fields 2 to 7
+    ``repeated double`` (packed) in the order of :data:`CYLINDER_FIELDS`: length [m], its rate
+    [m/s], force of the chamber on the rod [N], command [Pa], pressure [Pa] (both gauge),
+    cumulative gas drawn [kg]."""
+    file = descriptor_pb2.FileDescriptorProto(name="phr/CylinderState.proto", package="phr", syntax="proto3")
+    message = file.message_type.add(name="CylinderState")
+    field = descriptor_pb2.FieldDescriptorProto
+    message.field.add(name="name", number=1, label=field.LABEL_REPEATED, type=field.TYPE_STRING)
+    for number, key in enumerate(CYLINDER_FIELDS, start=2):
+        message.field.add(name=key, number=number, label=field.LABEL_REPEATED, type=field.TYPE_DOUBLE)
+    return descriptor_pb2.FileDescriptorSet(file=[file]).SerializeToString(deterministic=True)
+
+
+CYLINDER_STATE_SCHEMA = _cylinder_state_schema()
+"""The schema of ``/phr/cylinders`` (:func:`_cylinder_state_schema`)."""
 
 
 def run_log(path: str | os.PathLike, *, params, argv: Sequence[str]) -> "McapLog":
@@ -185,15 +192,14 @@ class McapLog:
                 self._writer.write_metadata(METADATA_NAME, record)
         ctx = self._context
 
-        def channel(topic: str) -> foxglove.Channel:  # protobuf in the SDK's own schema, or our JSON schema
+        def channel(topic: str) -> foxglove.Channel:  # protobuf in the SDK's own schema, or in ours
             name = SCHEMAS[topic]
-            if name == CYLINDER_STATE_SCHEMA["title"]:
-                return foxglove.Channel(topic, schema=CYLINDER_STATE_SCHEMA, message_encoding="json", context=ctx)
-            s = _MESSAGES[name].get_schema()
-            return foxglove.Channel(topic, schema=foxglove.Schema(name=s.name, encoding=s.encoding, data=s.data),
+            data = CYLINDER_STATE_SCHEMA if topic == TOPICS["cylinders"] else _MESSAGES[name].get_schema().data
+            return foxglove.Channel(topic, schema=foxglove.Schema(name=name, encoding="protobuf", data=data),
                                     message_encoding="protobuf", context=ctx)
 
         self._joint_layouts: dict[str, wire.RepeatedLayout] = {}
+        self._cylinder_layout: wire.PackedLayout | None = None
         self._order = {topic: i for i, topic in enumerate(TOPICS.values())}
         self._channels = [channel(topic).base for topic in TOPICS.values()]
 
@@ -307,17 +313,18 @@ class McapLog:
 
     def cylinders(self, t, names: Sequence[str], length, velocity, force,
                   command_Pa, pressure_Pa, gas_kg) -> None:  # noqa: N803 - unit in the name
-        """Chambers on ``/phr/cylinders``, one entry per chamber (SI; pressures in Pa), as orjson
-        writes ``{"name": [...], "length": [...], ...}`` (a row of each field's array, non-finite
-        values as ``null``)."""
+        """Chambers on ``/phr/cylinders``, one entry per chamber (SI; pressures in Pa): a
+        ``phr.CylinderState`` (:data:`CYLINDER_STATE_SCHEMA`) per time, its names and a row of each
+        field's array, every double as it is (NaN included)."""
         topic = TOPICS["cylinders"]
         ns = checked_times_ns(self, topic, t)
-        names = list(self._check_names(topic, names))
-        n = len(ns)
-        columns = [np.ascontiguousarray(rows_of(v, n, len(names), f"{topic} {key}"))  # orjson: C order
-                   for key, v in zip(CYLINDER_FIELDS, (length, velocity, force, command_Pa, pressure_Pa, gas_kg))]
-        self._add(topic, ns, [orjson.dumps({"name": names, **dict(zip(CYLINDER_FIELDS, rows))}, option=orjson.OPT_SERIALIZE_NUMPY)
-                              for rows in zip(*columns)])
+        names = self._check_names(topic, names)
+        if self._cylinder_layout is None:
+            self._cylinder_layout = wire.PackedLayout(head=b"".join(wire.string(1, n) for n in names),
+                                                      numbers=tuple(range(2, 2 + len(CYLINDER_FIELDS))), count=len(names))
+        values = np.stack([rows_of(v, len(ns), len(names), f"{topic} {key}")
+                           for key, v in zip(CYLINDER_FIELDS, (length, velocity, force, command_Pa, pressure_Pa, gas_kg))], axis=1)
+        self._add(topic, ns, self._cylinder_layout.encode_many(values))
 
     def trunk(self, t, position, quat_wxyz, linvel, angvel) -> None:
         """Trunk pose in ``world`` and twist on ``/phr/trunk``; ``linvel`` and ``angvel`` are given
@@ -444,10 +451,14 @@ def _joint_columns(topic: str, msgs: list) -> dict:
     return out
 
 
-def _cylinder_columns(msgs: list[dict]) -> dict:
-    out: dict[str, Any] = {"name": list(msgs[0]["name"])}
+def _cylinder_columns(msgs: list) -> dict:
+    """The fields of ``phr.CylinderState`` messages, or of the JSON objects of the same fields that
+    files written before the protobuf schema hold (``null`` where a value was not finite)."""
+    def field(m, key: str):
+        return m[key] if isinstance(m, dict) else getattr(m, key)
+    out: dict[str, Any] = {"name": list(field(msgs[0], "name"))}
     for key in CYLINDER_FIELDS:
-        out[key] = np.array([m[key] for m in msgs], dtype=float).reshape(len(msgs), -1)
+        out[key] = np.array([list(field(m, key)) for m in msgs], dtype=float).reshape(len(msgs), -1)  # None -> NaN
     return out
 
 

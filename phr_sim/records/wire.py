@@ -1,6 +1,7 @@
-"""Protobuf wire encoding, with numpy, of the Foxglove messages written every frame: those that
-repeat one entry per joint or body (``foxglove.JointStates``, ``foxglove.FrameTransforms``) and
-the trunk's ``foxglove.Odometry`` (one entry, its fields in the message itself).
+"""Protobuf wire encoding, with numpy, of the messages written every frame: the Foxglove ones that
+repeat one entry per joint or body (``foxglove.JointStates``, ``foxglove.FrameTransforms``), the
+trunk's ``foxglove.Odometry`` (one entry, its fields in the message itself), and ours whose
+fields are packed arrays of doubles (``phr.CylinderState``, :class:`PackedLayout`).
 
 Building the SDK's message objects costs some 150 Python objects a frame for the hexapod (a
 ``FrameTransform`` with its ``Vector3`` and ``Quaternion`` per body); here a frame is a copy of a
@@ -135,6 +136,32 @@ class RepeatedLayout:
             for i, k in enumerate(rows.tolist()):
                 out[k] = data[i * width:(i + 1) * width]
         return out
+
+
+@dataclass(frozen=True)
+class PackedLayout:
+    """A message of constant ``head`` bytes (e.g. its names) followed by the repeated double fields
+    ``numbers``, packed (proto3's encoding of a repeated number: one tag and length, then the
+    values' 8 bytes each, little-endian), ``count`` values each; all fields written, as
+    :class:`RepeatedLayout` writes them."""
+
+    head: bytes
+    numbers: tuple[int, ...]
+    count: int
+
+    def encode_many(self, values: np.ndarray) -> list[bytes]:
+        """One message per row of ``values`` (n, fields, count): field ``numbers[i]`` holding
+        ``values[k, i]``, bit for bit."""
+        values = np.asarray(values, dtype="<f8")
+        fields = [tag(number, _LEN) + varint(8 * self.count) for number in self.numbers]
+        starts = np.cumsum([len(self.head) + len(fields[0])] + [8 * self.count + len(f) for f in fields[1:]])
+        template = np.frombuffer(self.head + b"".join(f + bytes(8 * self.count) for f in fields), dtype=np.uint8)
+        block = np.tile(template, (len(values), 1))
+        width = block.shape[1]
+        for i, start in enumerate(starts.tolist()):
+            block[:, start:start + 8 * self.count] = np.ascontiguousarray(values[:, i]).view(np.uint8)
+        data = block.tobytes()
+        return [data[k * width:(k + 1) * width] for k in range(len(values))]
 
 
 def varints(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,6 @@ import textwrap
 from pathlib import Path
 
 import foxglove.messages as fm
-import jsonschema
 import mujoco
 import numpy as np
 import pytest
@@ -165,12 +164,12 @@ def _as_dict(message):
 
 
 def test_round_trip_every_topic_is_exact(tmp_path, tiny):
-    """What goes in comes out bit for bit (protobuf doubles; JSON floats written shortest-exact),
-    but the trunk's velocities, which the file holds in the trunk's frame (foxglove.Odometry)."""
+    """What goes in comes out bit for bit (protobuf doubles, non-finite ones included), but the
+    trunk's velocities, which the file holds in the trunk's frame (foxglove.Odometry)."""
     data = mujoco.MjData(tiny)
     frames = _frames(40)
     frames[3]["tau"][5] = np.nan  # protobuf keeps a NaN
-    frames[4]["cyl"][2][7] = np.inf  # JSON has none: written as null, read back as NaN
+    frames[4]["cyl"][2][7] = np.inf  # and an infinity, on the channel of our own schema too
     meta = {"params": {"cylinder": {"bore_m": 0.032}}, "argv": ["phr", "walk"], "note": "x"}
     path = tmp_path / "run.mcap"
 
@@ -192,7 +191,6 @@ def test_round_trip_every_topic_is_exact(tmp_path, tiny):
 
     c = r["/phr/cylinders"]
     assert c["name"] == CHAMBERS
-    frames[4]["cyl"][2][7] = np.nan
     for i, key in enumerate(("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")):
         np.testing.assert_array_equal(c[key], np.array([f["cyl"][i] for f in frames]))
 
@@ -234,15 +232,16 @@ def test_any_finite_float_survives_the_round_trip(tmp_path_factory, values):
         assert [v.hex() for v in got.tolist()] == [float(v).hex() for v in values]
 
 
-def test_every_channel_is_in_foxglove_s_own_schema_or_a_json_schema(tmp_path, tiny):
+def test_every_channel_is_in_foxglove_s_own_schema_or_ours(tmp_path, tiny):
     """Each channel carries the schema the Foxglove SDK publishes for its message type (protobuf)
-    and every message decodes with it; /phr/cylinders, for which Foxglove has no schema, is JSON
-    and validates against the JSON schema stored with it."""
+    and every message decodes with it; /phr/cylinders, for which Foxglove has no schema, carries
+    ours (protobuf too) and its messages decode with it to what was written."""
     data = mujoco.MjData(tiny)
     path = tmp_path / "s.mcap"
+    frames = _frames(3)
     with McapLog(path) as log:
         log.scene(tiny)
-        for f in _frames(3):
+        for f in frames:
             log.joints(f["t"], JOINTS, f["q"], f["qd"], f["tau"])
             log.cylinders(f["t"], CHAMBERS, *f["cyl"])
             log.trunk(f["t"], f["pos"], f["quat"], f["v"], f["w"])
@@ -253,51 +252,74 @@ def test_every_channel_is_in_foxglove_s_own_schema_or_a_json_schema(tmp_path, ti
         log.valve(0.001, "lf_thigh_cap", 3.5e5)
     sdk = {"foxglove.JointStates": fm.JointStates, "foxglove.Odometry": fm.Odometry, "foxglove.Log": fm.Log,
            "foxglove.FrameTransforms": fm.FrameTransforms, "foxglove.SceneUpdate": fm.SceneUpdate}
-    checked = set()
+    checked, cylinders = set(), []
     factory = DecoderFactory()
     with open(path, "rb") as fh:
         for schema, channel, message in make_reader(fh).iter_messages():
             assert schema.name == rmcap.SCHEMAS[channel.topic], channel.topic
-            if schema.name in sdk:
-                own = sdk[schema.name].get_schema()
-                assert (schema.encoding, channel.message_encoding, schema.data) == ("protobuf", "protobuf", own.data)
-                assert factory.decoder_for("protobuf", schema)(message.data).ByteSize() > 0
-            else:
-                assert (schema.encoding, channel.message_encoding) == ("jsonschema", "json")
-                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+            own = sdk[schema.name].get_schema().data if schema.name in sdk else rmcap.CYLINDER_STATE_SCHEMA
+            assert (schema.encoding, channel.message_encoding, schema.data) == ("protobuf", "protobuf", own)
+            decoded = factory.decoder_for("protobuf", schema)(message.data)
+            assert decoded.ByteSize() > 0
+            if channel.topic == rmcap.TOPICS["cylinders"]:
+                cylinders.append(decoded)
             checked.add(channel.topic)
     assert checked == set(rmcap.TOPICS.values())
-    # A JSON message with a field missing fails, or the check above proves nothing.
-    with pytest.raises(jsonschema.ValidationError):
-        jsonschema.validate({"name": ["a"]}, rmcap.CYLINDER_STATE_SCHEMA)
+    for m, f in zip(cylinders, frames, strict=True):
+        assert list(m.name) == CHAMBERS
+        for key, values in zip(rmcap.CYLINDER_FIELDS, f["cyl"], strict=True):
+            assert list(getattr(m, key)) == values.tolist(), key
 
 
-def _foxglove_parse(schema, where="root"):
-    """The rules of Foxglove's JSON-schema reader (foxglove/studio,
-    packages/mcap-support/src/parseJsonSchema.ts): objects need ``properties``; a field is a
-    boolean, string, number, integer, object, array of those, or a ``oneOf`` of numeric
-    consts. Anything else (``"type": ["number", "null"]`` for one) makes Foxglove reject the
-    channel, so our schemas must pass this."""
-    assert schema.get("type") == "object", where
-    for name, field in schema["properties"].items():
-        here = f"{where}.{name}"
-        if "oneOf" in field:
-            assert all(isinstance(alt.get("const"), (int, float)) for alt in field["oneOf"]), here
-        elif field.get("type") == "object":
-            _foxglove_parse(field, here)
-        elif field.get("type") == "array":
-            item = field["items"]
-            assert item.get("type") in ("boolean", "string", "number", "integer", "object"), here
-            if item["type"] == "object":
-                _foxglove_parse(item, here)
-        else:
-            assert field.get("type") in ("boolean", "string", "number", "integer"), here
+def _cylinder_state_class():
+    """The message class protobuf itself builds from ``CYLINDER_STATE_SCHEMA``."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    pool = descriptor_pool.DescriptorPool()
+    for file in descriptor_pb2.FileDescriptorSet.FromString(rmcap.CYLINDER_STATE_SCHEMA).file:
+        pool.Add(file)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(rmcap.SCHEMAS[rmcap.TOPICS["cylinders"]]))
 
 
-def test_the_json_schema_is_readable_by_foxglove():
-    _foxglove_parse(rmcap.CYLINDER_STATE_SCHEMA, rmcap.CYLINDER_STATE_SCHEMA["title"])
-    with pytest.raises(AssertionError):  # the checker does catch what Foxglove rejects
-        _foxglove_parse({"type": "object", "properties": {"q": {"type": "array", "items": {"type": ["number", "null"]}}}})
+def test_the_cylinder_schema_is_proto3_and_our_bytes_are_protobuf_s_own():
+    """``phr.CylinderState``: the chambers' names, then a packed array of doubles per field, the
+    fields the Foxglove layout plots (``/phr/cylinders.pressure_Pa[i]``); the bytes ``McapLog``
+    writes are those protobuf's own encoder writes for the same message (NaN, -0.0 and
+    infinities kept), and decode to it."""
+    from google.protobuf import descriptor
+
+    cls = _cylinder_state_class()
+    fields = cls.DESCRIPTOR.fields
+    assert [(f.name, f.number) for f in fields] == [("name", 1)] + [(k, i) for i, k in enumerate(rmcap.CYLINDER_FIELDS, start=2)]
+    assert fields[0].type == descriptor.FieldDescriptor.TYPE_STRING
+    assert all(f.type == descriptor.FieldDescriptor.TYPE_DOUBLE and f.is_packed for f in fields[1:])
+    assert all(f.is_repeated for f in fields)
+    rows = np.random.default_rng(3).normal(size=(2, 6, 3))
+    rows[0, 1, 2], rows[1, 0, 0], rows[1, 4, 1] = np.nan, -0.0, -np.inf
+    names = ["lf_thigh_cap", "", "r\u00e9"]
+    layout = rmcap.wire.PackedLayout(head=b"".join(rmcap.wire.string(1, n) for n in names), numbers=(2, 3, 4, 5, 6, 7), count=3)
+    for encoded, row in zip(layout.encode_many(rows), rows, strict=True):
+        expected = cls(name=names, **{k: v.tolist() for k, v in zip(rmcap.CYLINDER_FIELDS, row)})
+        assert encoded == expected.SerializeToString()
+        back = cls.FromString(encoded)
+        assert [[v.hex() for v in getattr(back, k)] for k in rmcap.CYLINDER_FIELDS] == [[v.hex() for v in r] for r in row.tolist()]
+
+
+def test_a_file_from_before_the_cylinder_schema_still_reads(tmp_path):
+    """Files written before /phr/cylinders had its protobuf schema hold one JSON object per
+    message, with ``null`` where a value was not finite: ``read_mcap`` reads them the same way."""
+    import foxglove
+
+    path = tmp_path / "old.mcap"
+    old = {"name": ["a", "b"], **{k: [float(i), None] for i, k in enumerate(rmcap.CYLINDER_FIELDS)}}
+    context = foxglove.Context()
+    with foxglove.open_mcap(path, context=context):
+        channel = foxglove.Channel(rmcap.TOPICS["cylinders"], schema={"type": "object"}, message_encoding="json", context=context)
+        channel.log(json.dumps(old).encode(), log_time=5)
+    c = read_mcap(path)[rmcap.TOPICS["cylinders"]]
+    assert c["name"] == ["a", "b"] and c["t_ns"].tolist() == [5]
+    for i, k in enumerate(rmcap.CYLINDER_FIELDS):
+        np.testing.assert_array_equal(c[k], [[float(i), np.nan]])
 
 
 def test_stage_and_valve_events_are_foxglove_logs_in_time_order(tmp_path):
