@@ -26,14 +26,24 @@ class Column(NamedTuple):
     rows: pa.Array
 
 
+def _field(entity: str, descriptor, kind: pa.DataType) -> pa.Field:
+    """The field of ``entity``'s column of the component of ``descriptor``, of Arrow type ``kind``."""
+    metadata = {"rerun:kind": "data", "rerun:entity_path": entity, "rerun:archetype": descriptor.archetype,
+                "rerun:component": descriptor.component, "rerun:component_type": descriptor.component_type}
+    return pa.field(f"{entity}:{descriptor.component}", kind, metadata=metadata)
+
+
+def _lists(instances: pa.Array, offsets: np.ndarray) -> pa.ListArray:
+    """Row ``i`` the instances ``offsets[i]`` to ``offsets[i + 1]``."""
+    return pa.ListArray.from_arrays(pa.array(np.asarray(offsets, dtype=np.int32)), instances)
+
+
 def column(entity: str, descriptor, instances: pa.Array, offsets: np.ndarray) -> Column:
     """The column of ``entity`` holding ``instances`` of the component of ``descriptor``
     (``rr.Scalars.descriptor_scalars()``, ...), row ``i`` the instances ``offsets[i]`` to
     ``offsets[i + 1]``."""
-    metadata = {"rerun:kind": "data", "rerun:entity_path": entity, "rerun:archetype": descriptor.archetype,
-                "rerun:component": descriptor.component, "rerun:component_type": descriptor.component_type}
-    rows = pa.ListArray.from_arrays(pa.array(np.asarray(offsets, dtype=np.int32)), instances)
-    return Column(pa.field(f"{entity}:{descriptor.component}", rows.type, metadata=metadata), rows)
+    rows = _lists(instances, offsets)
+    return Column(_field(entity, descriptor, rows.type), rows)
 
 
 def instances(descriptor, values: np.ndarray) -> pa.Array:
@@ -61,6 +71,23 @@ def rows(entity: str, descriptor, values) -> Column:
     n, width = values.shape[:2]
     return column(entity, descriptor, instances(descriptor, values.reshape(n * width, *values.shape[2:])),
                   np.arange(0, n * width + 1, width, dtype=np.int32))
+
+
+def static_columns(rows: Iterable[tuple[str, object, object]]) -> list[Column]:
+    """Static rows ``(entity, descriptor, values)``, ``values`` (m, ...) the m instances of the
+    component of ``descriptor`` on ``entity``: one column of one row each, as :func:`rows` makes
+    it, built a component at a time (one Arrow array of every entity's instances, a slice of it
+    per entity: the scene's some 290 columns in half the time)."""
+    groups: dict[str, tuple[object, list[str], list[np.ndarray]]] = {}
+    for entity, descriptor, values in rows:
+        _, entities, arrays = groups.setdefault(descriptor.component, (descriptor, [], []))
+        entities.append(entity)
+        arrays.append(np.asarray(values))
+    out = []
+    for descriptor, entities, arrays in groups.values():
+        lists = _lists(instances(descriptor, np.concatenate(arrays)), np.cumsum([0] + [len(a) for a in arrays]))
+        out += [Column(_field(entity, descriptor, lists.type), lists.slice(i, 1)) for i, entity in enumerate(entities)]
+    return out
 
 
 def send(rec: rr.RecordingStream, columns: Iterable[Column], times_ns: np.ndarray | None = None,

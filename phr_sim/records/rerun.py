@@ -81,9 +81,10 @@ def _rgba8(rgba) -> np.ndarray:
     return np.clip(np.round(np.asarray(rgba, dtype=float) * 255.0), 0, 255).astype(np.uint8)
 
 
-def _geom_columns(entity: str, g) -> list[arrow.Column]:
-    """One geom's static columns: its pose (``Transform3D``) and its shape, as the archetype
-    of its kind writes them (an infinite plane has none: the 3D view's grid stands in for it)."""
+def _geom_rows(entity: str, g) -> list[tuple[str, object, list]]:
+    """One geom's static rows (:func:`arrow.static_columns`): its pose (``Transform3D``) and its
+    shape, as the archetype of its kind writes them (an infinite plane has none: the 3D view's grid
+    stands in for it)."""
     sx, sy, sz = g.size
     color = [int.from_bytes(_rgba8(g.rgba).tobytes(), "big")]  # Rerun's colour: 0xRRGGBBAA
     style = {"colors": color, "fill_mode": [_SOLID]}
@@ -100,8 +101,8 @@ def _geom_columns(entity: str, g) -> list[arrow.Column]:
         "mesh": (rr.Mesh3D, {"vertex_positions": g.vertices, "triangle_indices": g.faces, "albedo_factor": color}),
     }
     archetype, fields = shapes[g.kind]
-    pose = [arrow.rows(entity, _TRANSLATION, [[g.pos]]), arrow.rows(entity, _QUATERNION, [[quat_wxyz_to_xyzw(g.quat)]])]
-    return pose + [arrow.rows(entity, getattr(archetype, f"descriptor_{name}")(), [values]) for name, values in fields.items()]
+    pose = [(entity, _TRANSLATION, [g.pos]), (entity, _QUATERNION, [quat_wxyz_to_xyzw(g.quat)])]
+    return pose + [(entity, getattr(archetype, f"descriptor_{name}")(), values) for name, values in fields.items()]
 
 
 def _group_of(name: str) -> str:
@@ -151,7 +152,7 @@ class RerunLog:
         self._last_ns: dict[str, int] = {}
         self.sources = Sources()
         self._held = 0
-        self._static: list[arrow.Column] = []
+        self._static: list[tuple[str, object, object]] = []  # rows of arrow.static_columns
         with critical():
             self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
             # No wall clock and no log counter on our static rows: the only timeline is sim_time.
@@ -191,7 +192,7 @@ class RerunLog:
             if per_leg and leg not in self._legs:
                 self._legs.append(leg)
             entity = "/".join(p for p in (base, _esc(leg) if leg else "", suffix) if p)
-            self._static.append(arrow.rows(entity, rr.SeriesLines.descriptor_names(), [[names[j] for j in columns]]))
+            self._static.append((entity, rr.SeriesLines.descriptor_names(), [names[j] for j in columns]))
             out.append((entity, columns))
         return _Series(out)
 
@@ -233,7 +234,7 @@ class RerunLog:
     def _flush(self) -> None:
         """Everything buffered as record batches (:mod:`phr_sim.records.arrow`): the static rows
         in one, the time series, transforms and events in one per time axis."""
-        arrow.send(self.rec, self._static)
+        arrow.send(self.rec, arrow.static_columns(self._static))
         self._static = []
         blocks: dict[bytes, tuple[np.ndarray, list[arrow.Column]]] = {}
 
@@ -283,8 +284,8 @@ class RerunLog:
         self._moving = [b for b in range(1, model.nbody) if moving[b]]
         for b in range(1, model.nbody):
             if not moving[b]:
-                self._static += [arrow.rows(self._paths[b], _TRANSLATION, model.body_pos[None, None, b]),
-                                 arrow.rows(self._paths[b], _QUATERNION, quat_wxyz_to_xyzw(model.body_quat[b])[None, None])]
+                self._static += [(self._paths[b], _TRANSLATION, model.body_pos[None, b]),
+                                 (self._paths[b], _QUATERNION, quat_wxyz_to_xyzw(model.body_quat[b])[None])]
 
     # -- topics -----------------------------------------------------------------------------
     def joints(self, t, names: Sequence[str], position, velocity, effort=None) -> None:
@@ -405,7 +406,7 @@ class RerunLog:
                 # Unnamed or duplicate names stay apart.
                 ent = base if base not in names else f"{base}_{len(names)}"
                 names[ent] = g
-                self._static += _geom_columns(ent, g)
+                self._static += _geom_rows(ent, g)
 
     # -- blueprint --------------------------------------------------------------------------
     def default_blueprint(self) -> rrb.Blueprint:

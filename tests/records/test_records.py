@@ -842,6 +842,29 @@ def test_real_hexapod_scene_logs_to_both(tmp_path):
 
 
 
+def test_static_columns_are_the_columns_rows_makes_one_by_one(tiny):
+    """``arrow.static_columns`` builds a component's columns of all entities at once, each a slice
+    of one array: every column has the field (metadata included) and the row that
+    ``arrow.rows`` gives for its entity alone; the scene's rows of the tiny model among them."""
+    import rerun as rr
+
+    from phr_sim.records import arrow
+    from phr_sim.records import rerun as rrerun
+
+    rows = [(f"world/geoms/{g.name}", d, v) for g in rscene.geoms_of(tiny) for _, d, v in rrerun._geom_rows("", g)]
+    rows += [("plots/a", rr.SeriesLines.descriptor_names(), ["lf_thigh", "lf_shank"]),
+             ("plots/b", rr.SeriesLines.descriptor_names(), ["x"]),
+             ("world/trunk", rr.Transform3D.descriptor_translation(), tiny.body_pos[None, 1])]
+    columns = arrow.static_columns(rows)
+    assert len(columns) == len(rows) > 20
+    by_field = {c.field.name: c for c in columns}
+    for entity, descriptor, values in rows:
+        one = arrow.rows(entity, descriptor, [values])
+        got = by_field[one.field.name]
+        assert got.field.equals(one.field, check_metadata=True)
+        assert got.rows.to_pylist() == one.rows.to_pylist() and len(got.rows) == 1
+
+
 def test_local_poses_write_what_body_poses_write(tmp_path, tiny):
     """The recorder hands both logs the relative poses it computed once (``local_poses``): the
     files hold what ``body_poses`` writes from the world poses."""
