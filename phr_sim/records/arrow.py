@@ -34,16 +34,8 @@ def _field(entity: str, descriptor, kind: pa.DataType) -> pa.Field:
 
 
 def _lists(instances: pa.Array, offsets: np.ndarray) -> pa.ListArray:
-    """Row ``i`` the instances ``offsets[i]`` to ``offsets[i + 1]``."""
+    """Row ``i`` of the list array: the instances ``offsets[i]`` to ``offsets[i + 1]``."""
     return pa.ListArray.from_arrays(pa.array(np.asarray(offsets, dtype=np.int32)), instances)
-
-
-def column(entity: str, descriptor, instances: pa.Array, offsets: np.ndarray) -> Column:
-    """The column of ``entity`` holding ``instances`` of the component of ``descriptor``
-    (``rr.Scalars.descriptor_scalars()``, ...), row ``i`` the instances ``offsets[i]`` to
-    ``offsets[i + 1]``."""
-    rows = _lists(instances, offsets)
-    return Column(_field(entity, descriptor, rows.type), rows)
 
 
 def instances(descriptor, values: np.ndarray) -> pa.Array:
@@ -65,19 +57,12 @@ def _arrow_type(component_type: str) -> tuple[pa.DataType, pa.DataType, np.dtype
     return kind, inner, np.dtype(inner.to_pandas_dtype())
 
 
-def rows(entity: str, descriptor, values) -> Column:
-    """``values`` (n, width, ...) as n rows of ``width`` instances each."""
-    values = np.asarray(values)
-    n, width = values.shape[:2]
-    return column(entity, descriptor, instances(descriptor, values.reshape(n * width, *values.shape[2:])),
-                  np.arange(0, n * width + 1, width, dtype=np.int32))
-
-
-def static_columns(rows: Iterable[tuple[str, object, object]]) -> list[Column]:
-    """Static rows ``(entity, descriptor, values)``, ``values`` (m, ...) the m instances of the
-    component of ``descriptor`` on ``entity``: one column of one row each, as :func:`rows` makes
-    it, built a component at a time (one Arrow array of every entity's instances, a slice of it
-    per entity: the scene's some 290 columns in half the time)."""
+def columns(rows: Iterable[tuple[str, object, object]]) -> list[Column]:
+    """The column of each of ``rows`` ``(entity, descriptor, values)``: ``values`` (n, width, ...)
+    as n rows of ``width`` instances each of the component of ``descriptor`` on ``entity`` (a
+    static row: n = 1). The columns of one component are built at once, one Arrow array of all
+    their rows and a slice of it per entity, not an array, offsets and list per column (the
+    hexapod's 293 scene columns in 2.5 ms instead of 4.6)."""
     groups: dict[str, tuple[object, list[str], list[np.ndarray]]] = {}
     for entity, descriptor, values in rows:
         _, entities, arrays = groups.setdefault(descriptor.component, (descriptor, [], []))
@@ -85,8 +70,13 @@ def static_columns(rows: Iterable[tuple[str, object, object]]) -> list[Column]:
         arrays.append(np.asarray(values))
     out = []
     for descriptor, entities, arrays in groups.values():
-        lists = _lists(instances(descriptor, np.concatenate(arrays)), np.cumsum([0] + [len(a) for a in arrays]))
-        out += [Column(_field(entity, descriptor, lists.type), lists.slice(i, 1)) for i, entity in enumerate(entities)]
+        counts = [len(a) for a in arrays]
+        widths = np.repeat([a.shape[1] for a in arrays], counts)
+        flat = np.concatenate([a.reshape(a.shape[0] * a.shape[1], *a.shape[2:]) for a in arrays])
+        lists = _lists(instances(descriptor, flat), np.concatenate([[0], np.cumsum(widths)]))
+        starts = np.cumsum([0] + counts).tolist()
+        out += [Column(_field(entity, descriptor, lists.type), lists.slice(start, count))
+                for entity, start, count in zip(entities, starts, counts)]
     return out
 
 

@@ -82,7 +82,7 @@ def _rgba8(rgba) -> np.ndarray:
 
 
 def _geom_rows(entity: str, g) -> list[tuple[str, object, list]]:
-    """One geom's static rows (:func:`arrow.static_columns`): its pose (``Transform3D``) and its
+    """One geom's static rows ``(entity, descriptor, instances)``: its pose (``Transform3D``) and its
     shape, as the archetype of its kind writes them (an infinite plane has none: the 3D view's grid
     stands in for it)."""
     sx, sy, sz = g.size
@@ -152,7 +152,7 @@ class RerunLog:
         self._last_ns: dict[str, int] = {}
         self.sources = Sources()
         self._held = 0
-        self._static: list[tuple[str, object, object]] = []  # rows of arrow.static_columns
+        self._static: list[tuple[str, object, object]] = []  # (entity, descriptor, instances)
         with critical():
             self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
             # No wall clock and no log counter on our static rows: the only timeline is sim_time.
@@ -234,25 +234,25 @@ class RerunLog:
     def _flush(self) -> None:
         """Everything buffered as record batches (:mod:`phr_sim.records.arrow`): the static rows
         in one, the time series, transforms and events in one per time axis."""
-        arrow.send(self.rec, arrow.static_columns(self._static))
+        arrow.send(self.rec, arrow.columns((entity, descriptor, [values]) for entity, descriptor, values in self._static))
         self._static = []
-        blocks: dict[bytes, tuple[np.ndarray, list[arrow.Column]]] = {}
+        blocks: dict[bytes, tuple[np.ndarray, list[tuple]]] = {}  # a time axis' rows of arrow.columns
 
-        def add(ns: np.ndarray, column: arrow.Column) -> None:
-            blocks.setdefault(ns.tobytes(), (ns, []))[1].append(column)
+        def add(ns: np.ndarray, entity: str, descriptor, values: np.ndarray) -> None:
+            blocks.setdefault(ns.tobytes(), (ns, []))[1].append((entity, descriptor, values))
 
         for s in self._series.values():
             if s.t:
                 ns, values = np.concatenate(s.t), np.vstack(s.rows)
                 for entity, columns in s.groups:
-                    add(ns, arrow.rows(entity, _SCALARS, values[:, columns]))
+                    add(ns, entity, _SCALARS, values[:, columns])
                 s.t.clear()
                 s.rows.clear()
         for kind, (t, text) in self._events.items():
             if t:
                 ns, entity = np.array(t, dtype=np.int64), f"events/{kind}"
-                add(ns, arrow.rows(entity, rr.TextLog.descriptor_text(), np.array(text)[:, None]))
-                add(ns, arrow.rows(entity, rr.TextLog.descriptor_level(), np.full((len(text), 1), "INFO")))
+                add(ns, entity, rr.TextLog.descriptor_text(), np.array(text)[:, None])
+                add(ns, entity, rr.TextLog.descriptor_level(), np.full((len(text), 1), "INFO"))
                 t.clear()
                 text.clear()
         if self._tf_t:
@@ -260,13 +260,13 @@ class RerunLog:
             pos, quat = np.concatenate(self._tf_pos), np.concatenate(self._tf_quat)
             xyzw = quat_wxyz_to_xyzw(quat)
             for b in self._moving:
-                add(ns, arrow.rows(self._paths[b], _TRANSLATION, pos[:, b, None]))
-                add(ns, arrow.rows(self._paths[b], _QUATERNION, xyzw[:, b, None]))
+                add(ns, self._paths[b], _TRANSLATION, pos[:, b, None])
+                add(ns, self._paths[b], _QUATERNION, xyzw[:, b, None])
             self._tf_t.clear()
             self._tf_pos.clear()
             self._tf_quat.clear()
-        for ns, columns in blocks.values():
-            arrow.send(self.rec, columns, ns, TIMELINE)
+        for ns, rows in blocks.values():
+            arrow.send(self.rec, arrow.columns(rows), ns, TIMELINE)
         if self._blueprint and not self._blueprint_sent:
             self.rec.send_blueprint(self.default_blueprint(), make_active=True, make_default=True)
             self._blueprint_sent = True

@@ -842,27 +842,33 @@ def test_real_hexapod_scene_logs_to_both(tmp_path):
 
 
 
-def test_static_columns_are_the_columns_rows_makes_one_by_one(tiny):
-    """``arrow.static_columns`` builds a component's columns of all entities at once, each a slice
-    of one array: every column has the field (metadata included) and the row that
-    ``arrow.rows`` gives for its entity alone; the scene's rows of the tiny model among them."""
+def test_columns_built_a_component_at_a_time_hold_each_entity_s_rows(tiny):
+    """``arrow.columns`` builds the columns of one component for all entities at once, each a
+    slice of one array: every column holds its entity's rows of instances (in the component's
+    Arrow type: float32 for the poses) under the field that names its entity and component in
+    Rerun's metadata; the tiny model's scene, series of two widths and body poses among them."""
     import rerun as rr
 
     from phr_sim.records import arrow
     from phr_sim.records import rerun as rrerun
 
-    rows = [(f"world/geoms/{g.name}", d, v) for g in rscene.geoms_of(tiny) for _, d, v in rrerun._geom_rows("", g)]
-    rows += [("plots/a", rr.SeriesLines.descriptor_names(), ["lf_thigh", "lf_shank"]),
-             ("plots/b", rr.SeriesLines.descriptor_names(), ["x"]),
-             ("world/trunk", rr.Transform3D.descriptor_translation(), tiny.body_pos[None, 1])]
-    columns = arrow.static_columns(rows)
+    rows = [(f"world/geoms/{g.name}", d, [v]) for g in rscene.geoms_of(tiny) for _, d, v in rrerun._geom_rows("", g)]
+    rows += [("plots/a", rr.SeriesLines.descriptor_names(), [["lf_thigh", "lf_shank"]]),
+             ("plots/b", rr.SeriesLines.descriptor_names(), [["x"]])]
+    rng = np.random.default_rng(5)
+    rows += [("plots/c", rr.Scalars.descriptor_scalars(), rng.normal(size=(7, 2))),
+             ("plots/d", rr.Scalars.descriptor_scalars(), rng.normal(size=(7, 4))),
+             ("world/trunk", rr.Transform3D.descriptor_translation(), rng.normal(size=(7, 1, 3)))]
+    columns = arrow.columns(rows)
     assert len(columns) == len(rows) > 20
     by_field = {c.field.name: c for c in columns}
     for entity, descriptor, values in rows:
-        one = arrow.rows(entity, descriptor, [values])
-        got = by_field[one.field.name]
-        assert got.field.equals(one.field, check_metadata=True)
-        assert got.rows.to_pylist() == one.rows.to_pylist() and len(got.rows) == 1
+        got = by_field[f"{entity}:{descriptor.component}"]
+        assert dict(got.field.metadata) == {b"rerun:kind": b"data", b"rerun:entity_path": entity.encode(),
+                                            b"rerun:archetype": descriptor.archetype.encode(),
+                                            b"rerun:component": descriptor.component.encode(),
+                                            b"rerun:component_type": descriptor.component_type.encode()}
+        assert got.rows.to_pylist() == np.asarray(values, dtype=arrow._arrow_type(descriptor.component_type)[2]).tolist()
 
 
 def test_local_poses_write_what_body_poses_write(tmp_path, tiny):
