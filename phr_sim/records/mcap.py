@@ -119,7 +119,6 @@ _ODOMETRY = wire.RepeatedLayout(
 CYLINDER_FIELDS = ("length", "velocity", "force", "command_Pa", "pressure_Pa", "gas_kg")
 
 
-
 def _cylinder_state_schema() -> bytes:
     """``phr.CylinderState`` as the ``FileDescriptorSet`` that a protobuf channel's schema holds (proto3):
     field 1 ``repeated string name`` (the chambers, constant over the file), then fields 2 to 7
