@@ -2,7 +2,9 @@
 body poses relative to their parents.
 
 Time base: both files stamp messages with *simulation* time in integer nanoseconds, and no
-wall-clock value enters a file unless a caller passes one in the metadata.
+wall-clock value enters a file unless a caller passes one in the metadata, except the Rerun
+recording's start time, which the SDK writes among the recording's properties
+(``RecordingInfo.start_time``, the time the viewer shows the recording under).
 """
 
 from __future__ import annotations
