@@ -402,7 +402,15 @@ STOP_GRID = np.linspace(0.0, 1.0, 65)
 
 #: CVODES's tolerances (the states' units: rad, rad/s, MPa, g), as the scipy LSODA simulation
 #: they replace had them.
-SIM_OPTIONS = {"reltol": 1e-9, "abstol": 1e-10, "max_num_steps": 100_000}
+SIM_OPTIONS = {"reltol": 1e-9, "abstol": 1e-10, "max_num_steps": 100_000, "disable_internal_warnings": True}
+
+
+#: CVODES's options for a run that failed with :data:`SIM_OPTIONS`: steps of at most a thousandth of
+#: the span. Near the stop, where the stroke's rates switch to the held joint's, the corrector can
+#: fail to converge (about 1 level in 100 of a stage's range, e.g. the paper's shank lower at 0.1975
+#: MPa); with the shorter steps every such level of both robots' stages runs
+#: (``test_a_stroke_whose_integration_fails_runs_again_with_shorter_steps``).
+CAREFUL_SIM_OPTIONS = {**SIM_OPTIONS, "max_step_size": 1e-3}
 
 
 @dataclass(frozen=True)
@@ -418,11 +426,11 @@ class _Simulators:
 
 
 @functools.lru_cache(maxsize=16)
-def _simulators(rig: _Rig) -> _Simulators:
+def _simulators(rig: _Rig, careful: bool = False) -> _Simulators:
     """The stroke's law: the free joint's rates, held (:func:`_rates` with ``free=False``) while
     the joint is on its start stop and pushed against it (the twin's cylinder sits on its end
     stop). The stroke's integrator holds the joint once it reaches its end stop, so that a span
-    longer than the stroke stays within the cylinder."""
+    longer than the stroke stays within the cylinder. ``careful``: :data:`CAREFUL_SIM_OPTIONS`."""
     st = rig.st
     free_f, held_f = _compiled_rates(_law(rig))
     x, port, span = ca.SX.sym("x", 6), ca.SX.sym("p_port"), ca.SX.sym("T")
@@ -433,7 +441,7 @@ def _simulators(rig: _Rig) -> _Simulators:
 
     def integrator(name: str, rhs, grid: np.ndarray) -> ca.Function:
         dae = {"x": x, "p": ca.vertcat(port, span), "ode": span * rhs}
-        return ca.integrator(name, "cvodes", dae, 0.0, grid[1:], SIM_OPTIONS)
+        return ca.integrator(name, "cvodes", dae, 0.0, grid[1:], CAREFUL_SIM_OPTIONS if careful else SIM_OPTIONS)
 
     return _Simulators(integrator("stroke", ca.if_else(past, held, stroke), SIM_GRID),
                        integrator("to_stop", stroke, STOP_GRID), integrator("settle", held, SIM_GRID),
@@ -466,10 +474,19 @@ class Simulation:
         return self._spline(t)
 
 
-def _run(fn: ca.Function, x0, port: float, span: float) -> np.ndarray:
-    """``fn``'s states over ``span`` from ``x0`` (6 x its grid, ``x0`` first)."""
+def _run(rig: _Rig, name: str, x0, port: float, span: float) -> np.ndarray:
+    """The states of the rig's integrator ``name`` (:class:`_Simulators`) over ``span`` from ``x0``
+    (6 x its grid, ``x0`` first); run again with :data:`CAREFUL_SIM_OPTIONS` where CVODES fails,
+    :class:`NotConverged` where that fails too."""
     x0 = np.asarray(x0, float)
-    return np.column_stack([x0, np.asarray(fn(x0=x0, p=[port, span])["xf"], float)])
+    for careful in (False, True):
+        try:
+            out = getattr(_simulators(_law(rig), careful), name)(x0=x0, p=[port, span])["xf"]
+            return np.column_stack([x0, np.asarray(out, float)])
+        except RuntimeError as exc:
+            why = str(exc).splitlines()[-1][-120:]
+    raise NotConverged(f"stage {rig.st.number}'s simulation failed at {(port - rig.p_atm) / MPA:.4f} MPa",
+                       status="cvodes", value=why)
 
 
 @functools.lru_cache(maxsize=256)
@@ -481,13 +498,13 @@ def simulate(rig: _Rig, level_Pa: float, t_end: float) -> tuple[Simulation, floa
     push's slip check and the NLP's guess ask for the same strokes."""
     st, sims = rig.st, _simulators(_law(rig))
     port = level_Pa + rig.p_atm
-    t, x = SIM_GRID * t_end, _run(sims.stroke, rig.x0, port, t_end)
+    t, x = SIM_GRID * t_end, _run(rig, "stroke", rig.x0, port, t_end)
     arrived = (x[0] - st.theta_end) * st.direction >= 0.0
     t_stop = None
     if arrived.any():
         i = int(np.argmax(arrived))
         span = 2.0 * (t[i] - t[i - 1])
-        fine = Simulation(t[i - 1] + STOP_GRID * span, _run(sims.to_stop, x[:, i - 1], port, span), sims.rates, port)
+        fine = Simulation(t[i - 1] + STOP_GRID * span, _run(rig, "to_stop", x[:, i - 1], port, span), sims.rates, port)
         t_stop = float(CubicHermiteSpline(fine.t, fine.x[0], fine.dx[0]).solve(st.theta_end, extrapolate=False)[0])
         t, x = np.append(t[:i], t_stop), np.column_stack([x[:, :i], fine.sol(t_stop)])
     x.flags.writeable = False
@@ -498,7 +515,7 @@ def _settle(rig: _Rig, x0, level_Pa: float, t0: float, t_end: float) -> Simulati
     """The joint held on its stop from ``x0`` at ``t0`` to ``t_end``, the chambers on the program."""
     sims = _simulators(_law(rig))
     port = level_Pa + rig.p_atm
-    return Simulation(t0 + SIM_GRID * (t_end - t0), _run(sims.settle, x0, port, t_end - t0), sims.held, port)
+    return Simulation(t0 + SIM_GRID * (t_end - t0), _run(rig, "settle", x0, port, t_end - t0), sims.held, port)
 
 
 # ----- the NLP of a topology -----

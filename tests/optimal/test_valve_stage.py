@@ -354,3 +354,20 @@ def test_a_stage_starts_from_its_own_robots_charge():
     assert tripod_holds(params=res.stage.params)["lf_shank_cap"] != pytest.approx(res.brake_start_Pa)
     rep = twin_stage.stage_replay(res, params=p)
     assert rep.max_error_deg <= 0.005 * rep.range_deg
+
+
+def test_a_stroke_whose_integration_fails_runs_again_with_shorter_steps():
+    """The paper's shank lower at 0.1975 MPa, simulated 0.1 % past its budget (the fixed-level
+    check's span): CVODES's corrector fails near the stop with :data:`vs.SIM_OPTIONS`, so the run is
+    made again with :data:`vs.CAREFUL_SIM_OPTIONS`, and it agrees with LSODA as every stroke does
+    (the stop within 1e-8 s, the states within 2e-6 of their magnitude)."""
+    rig = vs._rig(vs._stage(3, params=vs.DEFAULT, inertia="links"), params=vs.DEFAULT)
+    level, span = 0.1975e6, 0.1 * (1.0 + vs.CHECK_RTOL)
+    with pytest.raises(RuntimeError, match="CV_CONV_FAILURE"):
+        vs._simulators(vs._law(rig)).stroke(x0=rig.x0, p=[level + rig.p_atm, span])
+    sol, t_stop = vs.simulate(rig, level, span)
+    ref, ref_stop = _lsoda(rig, level, span)
+    assert t_stop is not None and abs(t_stop - ref_stop) < 1e-8
+    t = np.linspace(0.0, t_stop, 1001)
+    scale = np.maximum(np.max(np.abs(ref.sol(t)), axis=1), 1e-12)[:, None]
+    assert np.max(np.abs(sol.sol(t) - ref.sol(t)) / scale) < 2e-6
