@@ -197,6 +197,139 @@ def check_levels(levels_Pa, *, params: Params = DEFAULT) -> tuple[float, ...]:
     return _distinct(float(p) for p in levels)
 
 
+@dataclass(frozen=True, eq=False)
+class _Search:
+    """The search over sets of settings (module docstring, steps 4 and 5), from each stage's own
+    optimum (``free``) and the holds of the free push."""
+
+    free: dict
+    holds: dict
+    objective: str
+    params: Params
+
+    @property
+    def needs(self) -> dict[int, float]:
+        """Each stage's own optimum's level, ``L_k``."""
+        return {k: r.program.regulators_Pa[0] for k, r in self.free.items()}
+
+    @property
+    def passive(self) -> tuple[str, ...]:
+        return self.free[4].passive
+
+    def own(self, k: int, level: float, brake: float) -> bool:
+        """Is stage k at ``level`` from ``brake`` its own optimum (solved already)?"""
+        r = self.free[k]
+        return level == r.program.regulators_Pa[0] and abs(brake - r.brake_start_Pa) <= LEVEL_TOL_PA
+
+    def simulated(self, k: int, level: float, brake: float) -> SimulatedStage:
+        return simulated_stage(k, level, params=self.params, hold_Pa=self.free[k].hold_Pa if self.own(k, level, brake) else brake,
+                               passive=self.passive if k == 4 else ())
+
+    def served(self, k: int, settings: tuple[float, ...], brake: float) -> tuple[float | None, SimulatedStage | str]:
+        """Stage k's level among ``settings``: the lowest at or above its own optimum's at which its
+        simulation from ``brake`` meets the stage's limits (its start may be more charged than its
+        optimum's), and that simulation; or None and why not."""
+        need = self.needs[k]
+        first = _served(need, settings)
+        if first is None:
+            return None, f"no setting serves stage {k}: it needs {need / MPA:.3f} MPa"
+        for level in settings[first:]:
+            sim = self.simulated(k, level, brake)
+            if not sim.fault:
+                return level, sim
+        return None, f"stage {k}: {sim.fault}"
+
+    def push_start(self, settings: tuple[float, ...]) -> float:
+        """The push's braking start on ``settings``: the stance thigh caps' hold on the setting that
+        serves it (every setting does: the hold is the valve's minimum)."""
+        return settings[_served(self.holds[_THIGH], settings)]
+
+    def plan(self, settings: tuple[float, ...]) -> tuple[tuple[dict, dict, float] | None, str]:
+        """The gait on ``settings`` by the stages' simulations: each stage's (level, braking start),
+        the holds and the gas per step; or None and why not. The push runs from the stance thigh
+        caps' hold, the knees' hold follows from the push at its setting (a push served above its
+        own level loads them more), the shank lift runs from that knee hold, the thigh swing and the
+        shank lower from the swinging leg's hold at the lowest setting: what
+        :func:`phr_sim.gait.layout.gait_program` leaves in each braking chamber."""
+        missing = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in self.holds.items() if _served(p, settings) is None]
+        missing += [f"stage {k} needs {p / MPA:.3f} MPa" for k, p in self.needs.items() if _served(p, settings) is None]
+        if missing:
+            return None, "no setting serves " + ", ".join(missing)
+        starts = {4: self.push_start(settings)}
+        level, sim = self.served(4, settings, starts[4])
+        if level is None:
+            return None, sim
+        try:
+            held = self.holds if self.own(4, level, starts[4]) else _holds_for(sim.knee_need_Pa, params=self.params)
+        except ParameterError as e:
+            return None, str(e)
+        short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]
+        if short:
+            return None, "no setting serves " + ", ".join(short)
+        stages, gas = {4: (level, starts[4])}, {4: sim.gas_kg}
+        knee = settings[_served(held[_KNEE], settings)]
+        starts |= {1: knee, 2: settings[0], 3: settings[0]}
+        for k in (1, 2, 3):
+            level, sim = self.served(k, settings, starts[k])
+            if level is None:
+                return None, sim
+            stages[k], gas[k] = (level, starts[k]), sim.gas_kg
+        return (dict(sorted(stages.items())), held, _step_gas(gas) + knee_charge_kg(sim.end_state, knee, params=self.params)), ""
+
+    def solved(self, stages: dict) -> tuple[dict | None, str]:
+        """The plan's stages solved (their own optima as they were), or None and why not."""
+        chosen = {}
+        for k, (level, brake) in stages.items():
+            chosen[k] = self.free[k] if self.own(k, level, brake) else optimise_valve(
+                k, objective=self.objective, params=self.params, level_Pa=level, hold_Pa=brake,
+                passive=self.passive if k == 4 else (), mesh_first=self.free[k].mesh)
+            if not chosen[k].feasible:
+                return None, f"stage {k} at {level / MPA:.3f} MPa: {chosen[k].reason}"
+        return chosen, ""
+
+    def best_first(self, sets: list[tuple[float, ...]]) -> tuple[tuple | None, tuple, list[str]]:
+        """The least-gas set of ``sets`` whose stages solve: ``(settings, stages, holds)`` or None,
+        every set as searched (settings in MPa, planned gas in g or None, why not) and the reasons.
+        A set's step gas is at least its push's at the setting that serves it plus every swing
+        stage's at its own optimum (each from the least charged start a gait can give it), so the
+        sets are planned in the order of that bound until the least planned gas is below the next
+        bound; then the least planned set is solved, the next if its stages do not."""
+        floor = _step_gas({k: self.simulated(k, self.needs[k], self.free[k].brake_start_Pa).gas_kg for k in (1, 2, 3)})
+
+        def bound(settings: tuple[float, ...]) -> float:
+            level, sim = self.served(4, settings, self.push_start(settings))
+            return floor + (sim.gas_kg if level is not None else 0.0)
+
+        order = sorted(((bound(s), s) for s in sets), key=lambda b: b[0])
+        plans, outcome, reasons, best, i = [], {}, [], None, 0
+        while best is None and (plans or i < len(order)):
+            while i < len(order) and (not plans or order[i][0] < plans[0][0]):
+                settings = order[i][1]
+                i += 1
+                planned, why = self.plan(settings)
+                outcome[settings] = (planned[2] if planned else None, why)
+                if planned is None:
+                    reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
+                else:
+                    heapq.heappush(plans, (planned[2], settings, planned))
+            if not plans:
+                break
+            _, settings, (stages, held, _) = heapq.heappop(plans)
+            chosen, why = self.solved(stages)
+            if chosen is not None:
+                try:
+                    best = (settings, chosen, held if chosen[4] is self.free[4] else stance_holds(chosen[4], params=self.params))
+                except ParameterError as e:
+                    why = str(e)
+            if best is None:
+                outcome[settings] = (outcome[settings][0], why)
+                reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
+        searched = tuple((tuple(p / MPA for p in s), outcome[s][0] * 1e3 if outcome[s][0] is not None else None, outcome[s][1])
+                         if s in outcome else (tuple(p / MPA for p in s), None, f"not planned: at least {b * 1e3:.4f} g a step")
+                         for b, s in order)
+        return best, searched, reasons
+
+
 def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = None, objective: Objective = "gas",
                         levels_Pa: tuple[float, ...] | None = None) -> ValveGait:
     """The gait's valve program on at most ``regulators`` shared settings (default ``[valve]
@@ -215,7 +348,6 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
         raise ParameterError("regulators out of range", value=regulators, allowed=f"an integer in [1, {MAX_REGULATORS}]")
     start = time.perf_counter()
     free = {4: push_of(objective=objective, params=params)}
-    passive = free[4].passive
     try:
         holds = stance_holds(free[4], params=params) if free[4].feasible else {}  # at the push's own optimum: a candidate
     except ParameterError as e:
@@ -230,123 +362,17 @@ def optimise_valve_gait(*, params: Params = DEFAULT, regulators: int | None = No
     if bad:
         return ValveGait(False, "; ".join(f"stage {k}: {free[k].reason}" for k in bad), stages=free,
                          solve_time_s=time.perf_counter() - start, objective_kind=objective)
-    needs = {k: r.program.regulators_Pa[0] for k, r in free.items()}
-
-    def own(k: int, level: float, brake: float) -> bool:
-        """Is stage k at ``level`` from ``brake`` its own optimum (solved already)?"""
-        return level == needs[k] and abs(brake - free[k].brake_start_Pa) <= LEVEL_TOL_PA
-
-    def simulated(k: int, level: float, brake: float) -> SimulatedStage:
-        return simulated_stage(k, level, params=params, hold_Pa=free[k].hold_Pa if own(k, level, brake) else brake,
-                               passive=passive if k == 4 else ())
-
-    def served(k: int, settings: tuple[float, ...], brake: float) -> tuple[float | None, SimulatedStage | str]:
-        """Stage k's level among ``settings``: the lowest at or above its own optimum's at which its
-        simulation from ``brake`` meets the stage's limits (its start may be more charged than its
-        optimum's), and that simulation; or None and why not."""
-        first = _served(needs[k], settings)
-        if first is None:
-            return None, f"no setting serves stage {k}: it needs {needs[k] / MPA:.3f} MPa"
-        for level in settings[first:]:
-            sim = simulated(k, level, brake)
-            if not sim.fault:
-                return level, sim
-        return None, f"stage {k}: {sim.fault}"
-
-    def push_start(settings: tuple[float, ...]) -> float:
-        """The push's braking start on ``settings``: the stance thigh caps' hold on the setting that
-        serves it (every setting does: the hold is the valve's minimum)."""
-        return settings[_served(holds[_THIGH], settings)]
-
-    def plan(settings: tuple[float, ...]) -> tuple[tuple[dict, dict, float] | None, str]:
-        """The gait on ``settings`` by the stages' simulations: each stage's (level, braking start),
-        the holds and the gas per step; or None and why not. The push runs from the stance thigh
-        caps' hold, the knees' hold follows from the push at its setting (a push served above its
-        own level loads them more), the shank lift runs from that knee hold, the thigh swing and the
-        shank lower from the swinging leg's hold at the lowest setting: what
-        :func:`phr_sim.gait.layout.gait_program` leaves in each braking chamber."""
-        missing = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in holds.items() if _served(p, settings) is None]
-        missing += [f"stage {k} needs {p / MPA:.3f} MPa" for k, p in needs.items() if _served(p, settings) is None]
-        if missing:
-            return None, "no setting serves " + ", ".join(missing)
-        starts = {4: push_start(settings)}
-        level, sim = served(4, settings, starts[4])
-        if level is None:
-            return None, sim
-        try:
-            held = holds if own(4, level, starts[4]) else _holds_for(sim.knee_need_Pa, params=params)
-        except ParameterError as e:
-            return None, str(e)
-        short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]
-        if short:
-            return None, "no setting serves " + ", ".join(short)
-        stages, gas = {4: (level, starts[4])}, {4: sim.gas_kg}
-        knee = settings[_served(held[_KNEE], settings)]
-        starts |= {1: knee, 2: settings[0], 3: settings[0]}
-        for k in (1, 2, 3):
-            level, sim = served(k, settings, starts[k])
-            if level is None:
-                return None, sim
-            stages[k], gas[k] = (level, starts[k]), sim.gas_kg
-        return (dict(sorted(stages.items())), held, _step_gas(gas) + knee_charge_kg(sim.end_state, knee, params=params)), ""
-
-    def solved(stages: dict) -> tuple[dict | None, str]:
-        """The plan's stages solved (their own optima as they were), or None and why not."""
-        chosen = {}
-        for k, (level, brake) in stages.items():
-            chosen[k] = free[k] if own(k, level, brake) else optimise_valve(
-                k, objective=objective, params=params, level_Pa=level, hold_Pa=brake,
-                passive=passive if k == 4 else (), mesh_first=free[k].mesh)
-            if not chosen[k].feasible:
-                return None, f"stage {k} at {level / MPA:.3f} MPa: {chosen[k].reason}"
-        return chosen, ""
-
+    search = _Search(free, holds, objective, params)
     if fixed is not None:
         sets = [fixed]
     else:
         # a superset of settings serves every stage and hold at the same or a lower one: no more gas,
         # and no stroke it makes infeasible (a lower level arrives later and slower, a lower hold
         # brakes the push less); so only the sets of the largest size need trying
-        candidates = _distinct([*needs.values(), *holds.values()])
+        candidates = _distinct([*search.needs.values(), *holds.values()])
         size = min(regulators, len(candidates))
         sets = [s for s in itertools.combinations(candidates, size) if s[-1] == candidates[-1]]
-    # Best first: a set's step gas is at least its push's at the setting that serves it plus every
-    # swing stage's at its own optimum (each from the least charged start a gait can give it), so
-    # the sets are planned in the order of that bound until the least planned gas is below the next
-    # bound; then the least planned set is solved, the next if its stages do not.
-    floor = _step_gas({k: simulated(k, needs[k], free[k].brake_start_Pa).gas_kg for k in (1, 2, 3)})
-
-    def bound(settings: tuple[float, ...]) -> float:
-        level, sim = served(4, settings, push_start(settings))
-        return floor + (sim.gas_kg if level is not None else 0.0)
-
-    order = sorted(((bound(s), s) for s in sets), key=lambda b: b[0])
-    plans, outcome, reasons, best, i = [], {}, [], None, 0
-    while best is None and (plans or i < len(order)):
-        while i < len(order) and (not plans or order[i][0] < plans[0][0]):
-            settings = order[i][1]
-            i += 1
-            planned, why = plan(settings)
-            outcome[settings] = (planned[2] if planned else None, why)
-            if planned is None:
-                reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
-            else:
-                heapq.heappush(plans, (planned[2], settings, planned))
-        if not plans:
-            break
-        _, settings, (stages, held, _) = heapq.heappop(plans)
-        chosen, why = solved(stages)
-        if chosen is not None:
-            try:
-                best = (settings, chosen, held if chosen[4] is free[4] else stance_holds(chosen[4], params=params))
-            except ParameterError as e:
-                why = str(e)
-        if best is None:
-            outcome[settings] = (outcome[settings][0], why)
-            reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
-    searched = tuple((tuple(p / MPA for p in s), outcome[s][0] * 1e3 if outcome[s][0] is not None else None, outcome[s][1])
-                     if s in outcome else (tuple(p / MPA for p in s), None, f"not planned: at least {b * 1e3:.4f} g a step")
-                     for b, s in order)
+    best, searched, reasons = search.best_first(sets)
     spent = time.perf_counter() - start
     if best is None:
         return ValveGait(False, "no set of settings serves the gait: " + "; ".join(reasons), stages=free,
