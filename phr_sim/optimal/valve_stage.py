@@ -258,6 +258,11 @@ def brake_charge_Pa(number: int, *, params: Params = DEFAULT) -> float:
     return params.valve.p_min_Pa
 
 
+def _brake_Pa(number: int, hold_Pa: float | None, *, params: Params) -> float:
+    """Stage ``number``'s braking start: ``hold_Pa``, or :func:`brake_charge_Pa` where it is None."""
+    return brake_charge_Pa(number, params=params) if hold_Pa is None else float(hold_Pa)
+
+
 #: How long a braking chamber is filled to its start pressure before a stage, as the twin's rigs
 #: settle it (s): through the valve from atmosphere at the start volume, still.
 BRAKE_FILL_S = 0.3
@@ -285,7 +290,7 @@ def _rig_of(st: Stage, hold_Pa: float | None, passive: tuple[str, ...], *, param
     V_d, V_b = rig.volumes(l0)
     # the braking chamber starts at what the action before leaves in it (the twin's rigs settle
     # it so): filled from atmosphere at the start volume through the valve
-    hold = brake_charge_Pa(st.number, params=params) if hold_Pa is None else hold_Pa
+    hold = _brake_Pa(st.number, hold_Pa, params=params)
     p_b0, m_b0 = _filled(p_atm, p_atm * V_b / (R * T_s), V_b, hold + p_atm, BRAKE_FILL_S, params=params)
     return replace(rig, x0=(st.theta_start, 0.0, p_atm / MPA, p_atm * V_d / (R * T_s) / _G, p_b0 / MPA, m_b0 / _G))
 
@@ -656,6 +661,12 @@ def _fixed_level_fault(rig: _Rig, level: float, budget: float, *, params: Params
     return ""
 
 
+def _budget(number: int, *, params: Params) -> float:
+    """Stage ``number``'s time budget (s): ``[gait] stage_times_s``, or the valve's minimum action
+    time where that is longer."""
+    return max(params.gait.stage_times_s[number - 1], params.valve.min_action_time_s)
+
+
 def _stage(number: int, *, params: Params, inertia: str) -> Stage:
     """The stage's joint model as the valve-true optimiser uses it: the twin's feet roll on the
     floor in the push (``docs/gpm.md``)."""
@@ -666,10 +677,8 @@ def level_fault(number: int, level_Pa: float, *, params: Params = DEFAULT, hold_
                 inertia: str = "links", passive: tuple[str, ...] = ()) -> str:
     """Why stage ``number`` cannot run its ``hold`` program at ``level_Pa`` within its time budget
     and impact limit ('' if it can): a simulation, no NLP (:func:`optimise_valve` checks it first)."""
-    st = _stage(number, params=params, inertia=inertia)
-    budget = max(params.gait.stage_times_s[number - 1], params.valve.min_action_time_s)
-    return _fixed_level_fault(_rig(st, params=params, hold_Pa=hold_Pa, passive=passive), float(level_Pa), budget,
-                              params=params)
+    rig = _rig(_stage(number, params=params, inertia=inertia), params=params, hold_Pa=hold_Pa, passive=passive)
+    return _fixed_level_fault(rig, float(level_Pa), _budget(number, params=params), params=params)
 
 
 @dataclass(frozen=True)
@@ -690,14 +699,11 @@ def simulated_stage(number: int, level_Pa: float, *, params: Params = DEFAULT, h
     end, ``max(min_action_time_s, t_stop + SETTLE_S)``) and, for the push, the knees' need. With the
     level fixed the stroke is determined and the NLP's one decision, the action's end, is earliest
     for the least gas: these are the NLP's figures to its discretisation (docs/gpm.md)."""
-    st = _stage(number, params=params, inertia=inertia)
-    rig = _rig(st, params=params, hold_Pa=hold_Pa, passive=passive)
-    budget = max(params.gait.stage_times_s[number - 1], params.valve.min_action_time_s)
-    level = float(level_Pa)
-    fault = _fixed_level_fault(rig, level, budget, params=params)
+    fault = level_fault(number, level_Pa, params=params, hold_Pa=hold_Pa, inertia=inertia, passive=passive)
     if fault:
         return SimulatedStage(fault)
-    return _simulated(rig, level, budget, params=params)
+    rig = _rig(_stage(number, params=params, inertia=inertia), params=params, hold_Pa=hold_Pa, passive=passive)
+    return _simulated(rig, float(level_Pa), _budget(number, params=params), params=params)
 
 
 @functools.lru_cache(maxsize=256)
@@ -849,8 +855,7 @@ def _optimise_valve(number: int, *, objective: Objective, params: Params, level_
     start = time.perf_counter()
     st = _stage(number, params=params, inertia=inertia)
     rig = _rig(st, params=params, hold_Pa=hold_Pa, passive=passive)
-    T_min = params.valve.min_action_time_s
-    budget = max(params.gait.stage_times_s[number - 1], T_min)
+    budget = _budget(number, params=params)
     level = _constant_level_for(rig, budget, params=params) if level_Pa is None else float(level_Pa)
     if level_Pa is None and objective == "gas" and level <= params.valve.p_min_Pa:
         # the valve's least level meets the budget: it is the optimum (the gas drawn rises with
@@ -882,7 +887,7 @@ def _optimise_valve(number: int, *, objective: Objective, params: Params, level_
                                float(sol.objective), int(sol.iterations), math.nan,
                                {"hold": float(sol.objective)}, kinds)
         return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa,
-                       brake_start_Pa=brake_charge_Pa(number, params=params) if hold_Pa is None else float(hold_Pa),
+                       brake_start_Pa=_brake_Pa(number, hold_Pa, params=params),
                        mesh=k, solve_time_s=time.perf_counter() - start)
     return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
                             candidates={"hold": None}, solve_time_s=time.perf_counter() - start)
@@ -997,7 +1002,7 @@ def simulated_push_slip(passive: tuple[str, ...] = (), *, params: Params = DEFAU
     to solve."""
     st = _stage(4, params=params, inertia=inertia)
     rig = _rig(st, params=params, passive=passive)
-    budget = max(params.gait.stage_times_s[3], params.valve.min_action_time_s)
+    budget = _budget(4, params=params)
     level = _constant_level_for(rig, budget, params=params)
     sol, t_stop = simulate(rig, level, budget)
     t = np.linspace(0.0, t_stop if t_stop is not None else float(sol.t[-1]), SLIP_SAMPLES)
