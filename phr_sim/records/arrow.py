@@ -61,11 +61,12 @@ def columns(rows: Iterable[tuple[str, object, object]]) -> list[Column]:
     """The column of each of ``rows`` ``(entity, descriptor, values)``: ``values`` (n, width, ...)
     as n rows of ``width`` instances each of the component of ``descriptor`` on ``entity`` (a
     static row: n = 1). The columns of one component are built at once, one Arrow array of all
-    their rows and a slice of it per entity, not an array, offsets and list per column (the
-    hexapod's 293 scene columns in 2.5 ms instead of 4.6)."""
-    groups: dict[str, tuple[object, list[str], list[np.ndarray]]] = {}
+    their rows and a slice of it per entity, not an array, offsets and list per column
+    (docs/records.md measures it)."""
+    groups: dict[tuple, tuple[object, list[str], list[np.ndarray]]] = {}
     for entity, descriptor, values in rows:
-        _, entities, arrays = groups.setdefault(descriptor.component, (descriptor, [], []))
+        key = (descriptor.archetype, descriptor.component, descriptor.component_type)
+        _, entities, arrays = groups.setdefault(key, (descriptor, [], []))
         entities.append(entity)
         arrays.append(np.asarray(values))
     out = []

@@ -19,6 +19,7 @@ import re
 import signal
 import subprocess
 import threading
+from email.parser import HeaderParser
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
 
@@ -230,17 +231,15 @@ def jsonable(obj: Any, where: str = "metadata") -> Any:
 
 def _version(dist: str) -> str | None:
     """The installed version of distribution ``dist`` (None if it is not installed): the ``Version``
-    field of its core metadata, read from the fields before the first blank line alone
-    (``importlib.metadata.version`` parses the whole file, mujoco's some 230 kB of description
-    included: 2.5 ms)."""
+    field of its core metadata, the fields before the first blank line parsed by the standard
+    library's header parser (``importlib.metadata.version`` parses the whole file, mujoco's some
+    230 kB of description included)."""
     try:
         d = importlib.metadata.distribution(dist)
     except importlib.metadata.PackageNotFoundError:
         return None
     text = d.read_text("METADATA") or d.read_text("PKG-INFO") or ""
-    head = re.split(r"\r?\n\r?\n", text, maxsplit=1)[0]
-    found = re.search(r"^Version:[ \t]*(.*?)[ \t\r]*$", head, flags=re.MULTILINE)
-    return found.group(1) if found else None
+    return HeaderParser().parsestr(re.split(r"\r?\n\r?\n", text, maxsplit=1)[0], headersonly=True)["Version"]
 
 
 def _git(*args: str, timeout: float) -> str | None:

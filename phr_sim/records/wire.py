@@ -149,16 +149,22 @@ class PackedLayout:
     numbers: tuple[int, ...]
     count: int
 
+    @functools.cached_property
+    def _template(self) -> tuple[np.ndarray, list[int]]:
+        """The message's bytes with every value zero, and where each field's values start."""
+        fields = [tag(number, _LEN) + varint(8 * self.count) for number in self.numbers]
+        starts = np.cumsum([len(self.head) + len(fields[0])] + [8 * self.count + len(f) for f in fields[1:]])
+        template = np.frombuffer(self.head + b"".join(f + bytes(8 * self.count) for f in fields), dtype=np.uint8)
+        return template, starts.tolist()
+
     def encode_many(self, values: np.ndarray) -> list[bytes]:
         """One message per row of ``values`` (n, fields, count): field ``numbers[i]`` holding
         ``values[k, i]``, bit for bit."""
         values = np.asarray(values, dtype="<f8")
-        fields = [tag(number, _LEN) + varint(8 * self.count) for number in self.numbers]
-        starts = np.cumsum([len(self.head) + len(fields[0])] + [8 * self.count + len(f) for f in fields[1:]])
-        template = np.frombuffer(self.head + b"".join(f + bytes(8 * self.count) for f in fields), dtype=np.uint8)
+        template, starts = self._template
         block = np.tile(template, (len(values), 1))
         width = block.shape[1]
-        for i, start in enumerate(starts.tolist()):
+        for i, start in enumerate(starts):
             block[:, start:start + 8 * self.count] = np.ascontiguousarray(values[:, i]).view(np.uint8)
         data = block.tobytes()
         return [data[k * width:(k + 1) * width] for k in range(len(values))]

@@ -102,15 +102,15 @@ def test_doubles_keep_their_bits():
 def test_odometry_matches_the_sdk(ns):
     """A message that is its one entry (``entries`` None), with submessages inside a submessage
     (the pose's position and orientation): the trunk's ``foxglove.Odometry``; with no zero in it
-    (which the SDK leaves out) the SDK's own bytes."""
-    layout = wire.RepeatedLayout(
-        entries=None, heads=(wire.string(2, "world") + wire.string(3, "trunk"),), stamp=1,
-        groups=(wire.Group((), message=4, groups=(wire.Group((1, 2, 3), message=1), wire.Group((1, 2, 3, 4), message=2))),
-                wire.Group((1, 2, 3), message=5), wire.Group((1, 2, 3), message=6)))
+    (which the SDK leaves out) the SDK's own bytes. The layout is the one ``McapLog`` writes
+    ``/phr/trunk`` with."""
+    from phr_sim.records import mcap as rmcap
+
+    layout = rmcap._ODOMETRY
     sec, nsec = divmod(ns, 1_000_000_000)
 
     def sdk(v) -> bytes:
-        return Odometry(timestamp=Timestamp(sec=sec, nsec=nsec), frame_id="world", body_frame_id="trunk",
+        return Odometry(timestamp=Timestamp(sec=sec, nsec=nsec), frame_id=rmcap.ROOT_FRAME, body_frame_id=rmcap.TRUNK_FRAME,
                         pose=Pose(position=Vector3(x=v[0], y=v[1], z=v[2]), orientation=Quaternion(x=v[3], y=v[4], z=v[5], w=v[6])),
                         linear_velocity=Vector3(x=v[7], y=v[8], z=v[9]), angular_velocity=Vector3(x=v[10], y=v[11], z=v[12])).encode()
 
