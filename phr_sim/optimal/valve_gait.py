@@ -45,6 +45,7 @@ the closed-gait design).
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import math
@@ -56,7 +57,7 @@ from phr_sim.errors import ParameterError
 from phr_sim.optimal.valve_stage import (Objective, SimulatedStage, ValveStageResult, charge_gas_kg, optimise_valve,
                                          push_knee_need_Pa, push_slip, simulated_push_slip, simulated_stage)
 from phr_sim.params import DEFAULT, LEVEL_TOL_PA, MAX_REGULATORS, MPA, Params
-from phr_sim.robot.actions import ACTIONS, LEGS, TRIPOD_A
+from phr_sim.robot.actions import ACTIONS, TRIPOD_A
 from phr_sim.robot.statics import round_pressure, tripod_holds
 
 
@@ -155,7 +156,7 @@ def _holds_for(need: float, *, params: Params) -> dict[str, float]:
     """:func:`stance_holds` of a push whose knees need ``need`` (gauge Pa)."""
     v = params.valve
     holds = {k: p for k, p in tripod_holds(params=params).items() if p > 0.0}
-    knee = max(holds[f"{LEGS[0]}_shank_cap"], round_pressure(need, v.hold_step_Pa))
+    knee = max(holds[_KNEE], round_pressure(need, v.hold_step_Pa))
     if knee > v.p_max_Pa + LEVEL_TOL_PA:
         raise ParameterError("holding the stance knees through the push needs more than the valve's maximum pressure",
                              value=f"{need / MPA:.3f} MPa", allowed=f"<= {v.p_max_Pa / MPA:g} MPa",
@@ -207,7 +208,7 @@ class _Search:
     objective: str
     params: Params
 
-    @property
+    @functools.cached_property
     def needs(self) -> dict[int, float]:
         """Each stage's own optimum's level, ``L_k``."""
         return {k: r.program.regulators_Pa[0] for k, r in self.free.items()}
@@ -266,15 +267,16 @@ class _Search:
         short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]
         if short:
             return None, "no setting serves " + ", ".join(short)
-        stages, gas = {4: (level, starts[4])}, {4: sim.gas_kg}
+        stages, sims = {4: (level, starts[4])}, {4: sim}
         knee = settings[_served(held[_KNEE], settings)]
         starts |= {1: knee, 2: settings[0], 3: settings[0]}
         for k in (1, 2, 3):
-            level, sim = self.served(k, settings, starts[k])
+            level, sims[k] = self.served(k, settings, starts[k])
             if level is None:
-                return None, sim
-            stages[k], gas[k] = (level, starts[k]), sim.gas_kg
-        return (dict(sorted(stages.items())), held, _step_gas(gas) + knee_charge_kg(sim.end_state, knee, params=self.params)), ""
+                return None, sims[k]
+            stages[k] = (level, starts[k])
+        gas = _step_gas({k: sim.gas_kg for k, sim in sims.items()}) + knee_charge_kg(sims[3].end_state, knee, params=self.params)
+        return (dict(sorted(stages.items())), held, gas), ""
 
     def solved(self, stages: dict) -> tuple[dict | None, str]:
         """The plan's stages solved (their own optima as they were), or None and why not."""
@@ -317,11 +319,8 @@ class _Search:
             _, settings, (stages, held, _) = heapq.heappop(plans)
             chosen, why = self.solved(stages)
             if chosen is not None:
-                try:
-                    best = (settings, chosen, held if chosen[4] is self.free[4] else stance_holds(chosen[4], params=self.params))
-                except ParameterError as e:
-                    why = str(e)
-            if best is None:
+                best = (settings, chosen, held)  # the holds the plan served, the shank lift's start among them
+            else:
                 outcome[settings] = (outcome[settings][0], why)
                 reasons.append(f"{[round(p / MPA, 3) for p in settings]} MPa: {why}")
         searched = tuple((tuple(p / MPA for p in s), outcome[s][0] * 1e3 if outcome[s][0] is not None else None, outcome[s][1])
