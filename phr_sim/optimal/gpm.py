@@ -1301,6 +1301,7 @@ class MeshTranscription:
         exact = _exact_hessian(options)
         self._derivatives = (self._node_derivatives(nlp, linear, boundary, exact) if sym is ca.SX
                              else _derivatives(nlp, linear, [non for _, non in parts], exact))
+        self._variants: dict[SolverOptions, MeshTranscription] = {}  # with_options's, by options
         self._solvers: dict[str, Any] = {"default": ca.nlpsol("gpm_mesh", "ipopt", nlp,
                                                               {**options.casadi_options(), **self._derivatives})}
         self._J = ca.Function("J", [w, P], [J_total])
@@ -1399,11 +1400,15 @@ class MeshTranscription:
     def with_options(self, options: SolverOptions) -> "MeshTranscription":
         """The same NLP solved with other solver ``options`` whose Hessian is built alike (exact or
         not): the expressions and their derivatives are shared, the IPOPT solvers made anew."""
+        if options == self.options:
+            return self
         if _exact_hessian(options) != _exact_hessian(self.options):
             raise ParameterError("with_options keeps the Hessian's kind", value=dict(options.ipopt).get("hessian_approximation"))
-        out = copy.copy(self)
-        out.options = options
-        out._solvers = {"default": ca.nlpsol("gpm_mesh", "ipopt", self._nlp, {**options.casadi_options(), **self._derivatives})}
+        out = self._variants.get(options)
+        if out is None:  # made once per options (the variants share one dict)
+            out = self._variants[options] = copy.copy(self)
+            out.options = options
+            out._solvers = {"default": ca.nlpsol("gpm_mesh", "ipopt", self._nlp, {**options.casadi_options(), **self._derivatives})}
         return out
 
     # ---- bounds ---------------------------------------------------------------------------
@@ -1703,26 +1708,21 @@ def _cached(cache: OrderedDict, key: tuple, build: Callable[[], Any]) -> Any:
         cache.move_to_end(key)
     return value
 
+
 def _exact_hessian(options: SolverOptions | None) -> bool:
     """Do ``options`` ask IPOPT for the exact Hessian (the transcription then builds it)?"""
     return dict((options or SolverOptions()).ipopt).get("hessian_approximation", "exact") == "exact"
 
 
 def transcribe_problem(problem: Problem, meshes: Sequence[Mesh], options: SolverOptions | None = None) -> MeshTranscription:
-    """The NLP of ``problem`` on ``meshes`` (one per phase), cached by structure (the last 32); a
-    structure built for other solver options with the same kind of Hessian is reused with these
-    (:meth:`MeshTranscription.with_options`)."""
+    """The NLP of ``problem`` on ``meshes`` (one per phase), cached by structure and the kind of
+    Hessian the options build (the last 32); other solver options on the same NLP are its
+    :meth:`MeshTranscription.with_options`."""
     if not isinstance(problem, Problem):
         raise ParameterError("transcribe_problem needs a Problem", value=type(problem).__name__)
-    key = _problem_key(problem, meshes, options)
-
-    def build() -> MeshTranscription:
-        options_ = options or SolverOptions()
-        built = next((tr for k, tr in _MESH_CACHE.items()
-                      if k[:-1] == key[:-1] and _exact_hessian(tr.options) == _exact_hessian(options_)), None)
-        return built.with_options(options_) if built is not None else MeshTranscription(problem, meshes, options)
-
-    tr = _cached(_MESH_CACHE, key, build)
+    options = options or SolverOptions()
+    key = (*_problem_key(problem, meshes, None)[:-1], _exact_hessian(options))
+    tr = _cached(_MESH_CACHE, key, lambda: MeshTranscription(problem, meshes, options)).with_options(options)
     return tr if tr.meshes == tuple(meshes) else tr.remeshed(meshes)
 
 
