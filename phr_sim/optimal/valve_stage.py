@@ -324,37 +324,32 @@ def _net_pressures(rig: _Rig, x) -> tuple:
     return pushing, passive, (rig.driving * pushing + len(rig.passive) * passive) / rig.legs
 
 
-def _rates(rig: _Rig, m, x, p_port_d, *, free: bool, dl=None):
-    """``(x', drawn)``: the state derivative and the supply draw (kg/s, all cylinders) at ``x``
-    with the driving port at ``p_port_d`` (Pa abs; None: to atmosphere, drawing nothing), the
-    braking port and the passive legs' driving chambers to atmosphere (single-acting). ``free``:
-    the joint moves (the stroke phase), else it is held on its stop."""
+def _rates(rig: _Rig, x, p_port_d, *, free: bool, dl):
+    """``(x', drawn)``, CasADi expressions: the state derivative and the supply draw (kg/s, all
+    cylinders) at ``x`` with the driving port at ``p_port_d`` (Pa abs), the braking port and the
+    passive legs' driving chambers to atmosphere (single-acting); ``dl`` the stroke's lever
+    ``dl/dtheta``. ``free``: the joint moves (the stroke phase), else it is held on its stop."""
     st = rig.st
     theta, omega = x[0], x[1]
     p_d, m_d, p_b, m_b = MPA * x[2], _G * x[3], MPA * x[4], _G * x[5]
-    l = st.model.length(theta) if m is law.CASADI else float(st.model.length(theta))
-    grad = dl(theta) if dl is not None else 0.0
-    ldot = grad * omega if free else 0.0
+    ldot = dl(theta) * omega if free else 0.0
     sd = 1.0 if st.drive == "cap" else -1.0
-    V_d, V_b = rig.volumes(l)
-    dV_d, dV_b = rig.A_d * sd * ldot, -rig.A_b * sd * ldot
-    flows, rates = [], []
-    for p, mass, V, dV, port in ((p_d, m_d, V_d, dV_d, p_port_d), (p_b, m_b, V_b, dV_b, None)):
-        T_ch = p * V / (mass * rig.R)
-        qi, qo = law.port_flows(m, rig.p_atm if port is None else port, p, rig.T_s, T_ch, rig.C, rig.b)
-        flows.append(0.0 if port is None else qi)
+    V_d, V_b = rig.volumes(st.model.length(theta))
+
+    def chamber(p, mass, V, dV, port):
+        """The chamber's ``(dp, dm)`` in the states' units, and the flow it draws from ``port``."""
+        qi, qo = law.port_flows(law.CASADI, port, p, rig.T_s, p * V / (mass * rig.R), rig.C, rig.b)
         dp, dmass = law.chamber_rates(p, mass, V, dV, qi, qo, n=rig.n, R=rig.R, T_supply=rig.T_s)
-        rates += [dp / MPA, dmass / _G]
+        return [dp / MPA, dmass / _G], qi
+
+    driving, drawn = chamber(p_d, m_d, V_d, rig.A_d * sd * ldot, p_port_d)
+    braking, _ = chamber(p_b, m_b, V_b, -rig.A_b * sd * ldot, rig.p_atm)
     if free:
-        p_net = _net_pressures(rig, x)[2]
-        if m is law.CASADI:
-            xd = st.model.f(ca.vertcat(theta, omega), p_net)
-            dtheta, domega = xd[0], xd[1]
-        else:
-            dtheta, domega = np.asarray(st.model.f(np.array([theta, omega], float), float(p_net))).ravel()
+        xd = st.model.f(ca.vertcat(theta, omega), _net_pressures(rig, x)[2])
+        dtheta, domega = xd[0], xd[1]
     else:
         dtheta, domega = 0.0 * omega, 0.0 * omega
-    return [dtheta, domega, *rates], rig.driving * flows[0]
+    return [dtheta, domega, *driving, *braking], rig.driving * drawn
 
 
 def _law(rig: _Rig) -> _Rig:
@@ -366,7 +361,7 @@ def _law(rig: _Rig) -> _Rig:
 def starts_held(rig: _Rig) -> bool:
     """Whether the joint, chambers at their start state, is pushed onto its start stop (gravity
     against the stroke): the program then starts with an at-start phase."""
-    d = _rates(rig, law.NUMPY, np.array(rig.x0), None, free=True, dl=rig.st.lever)[0]
+    d = np.asarray(_compiled_rates(_law(rig))[0](rig.x0, rig.p_atm), float).ravel()  # the driving port vented
     return float(d[1]) * rig.st.direction < 0.0
 
 
@@ -387,7 +382,7 @@ def _compiled_rates(rig: _Rig, drawn: bool = False) -> tuple[ca.Function, ca.Fun
     dl = _dl_function(rig.st)
 
     def output(free: bool):
-        rates, q = _rates(rig, law.CASADI, x, port, free=free, dl=dl)
+        rates, q = _rates(rig, x, port, free=free, dl=dl)
         return q if drawn else ca.vertcat(*rates)
 
     return tuple(ca.Function(name, [x, port], [output(free)]) for name, free in (("free", True), ("held", False)))
@@ -549,7 +544,7 @@ def _callables(rig: _Rig, cheap: bool) -> _Callables:
         return MPA * p[0] + rig.p_atm
 
     def rates(x, p, free: bool):
-        return _rates(rig, law.CASADI, x, port(p), free=free, dl=dl)
+        return _rates(rig, x, port(p), free=free, dl=dl)
 
     def gas(free: bool):
         return lambda x, u, p, t: rates(x, p, free)[1] / _G

@@ -292,14 +292,13 @@ def test_the_push_forces_take_the_strokes_own_acceleration(paper_passive_push):
     it is the stroke's rate of ``_rates`` state by state (the joint model under the legs' mean net
     pressure), to 1e-12, and zero where the joint is held: the floor's forces are those of
     statics.tripod_foot_forces at that acceleration, bit for bit."""
-    from phr_sim.robot import chamber_law as law
     from phr_sim.robot import statics
 
     res = paper_passive_push
     rig, xs, moving = vs._sampled_push(res, params=vs.DEFAULT)
     port = res.driving_action().level_Pa + rig.p_atm
-    alpha = np.array([float(vs._rates(rig, law.NUMPY, xs[:, i], port, free=True, dl=rig.st.lever)[0][1])
-                      if moving[i] else 0.0 for i in range(xs.shape[1])])
+    free_rates = vs._compiled_rates(vs._law(rig))[0]
+    alpha = np.array([float(free_rates(xs[:, i], port)[1]) if moving[i] else 0.0 for i in range(xs.shape[1])])
     assert moving.any() and not moving.all()
     forces = vs.push_foot_forces(rig, xs, moving=moving)
     pushing, passive, p_net = vs._net_pressures(rig, xs)
