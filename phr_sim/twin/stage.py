@@ -132,23 +132,18 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
         levels = valve_levels([result], params=params) if levels is None else levels
         sched = shaped(result, levels, params=params)
     twin, joint, legs = stage_rig(number, params=params, options=options)
-    # Before the stroke the rig's chambers settle (BRAKE_FILL_S, the joints on their stops) at what
-    # the gait leaves in them: on stage 4 the stance tripod's thigh and knee caps at the tripod's
-    # holding pressures (a valve-true push's knees at what it asks of them, its thigh caps at the
-    # charge it was solved from); on a valve-true swing stage its braking chamber at its charge (the
-    # knee cap at its stance hold before the lift, the rods at the swinging leg's hold).
+    # Before the stroke the chambers the gait leaves charged settle (BRAKE_FILL_S, the joints on
+    # their stops): the stance tripod's thigh and knee caps on stage 4 (a valve-true push's knees at
+    # what it asks of them), and a valve-true stage's braking chambers at its start charge.
     if valve_true and not math.isfinite(result.brake_start_Pa):
         raise ParameterError("a valve-true stage names its braking chamber's start pressure",
                              value=result.brake_start_Pa, hint="optimise_valve sets brake_start_Pa")
     holds = {}
     if number == 4:
         tripod = stance_holds(result, params=params) if valve_true else tripod_holds(params=params)
-        if valve_true:
-            tripod |= {f"{leg}_thigh_cap": result.brake_start_Pa for leg in TRIPOD_A}
-        holds = {f"{leg}_{side}": tripod[f"{leg}_{side}"] for leg in TRIPOD_A for side in ("thigh_cap", "shank_cap")}
-    elif valve_true:
-        holds = {f"lf_{joint}_{result.stage.brake}": result.brake_start_Pa}
+        holds = {f"{leg}_{side}": tripod[f"{leg}_{side}"] for leg in legs for side in ("thigh_cap", "shank_cap")}
     if valve_true:
+        holds |= {f"{leg}_{joint}_{result.stage.brake}": result.brake_start_Pa for leg in legs}
         levels = (*levels, *holds.values())
     pn = Pneumatics(twin, chamber)
     if holds:
