@@ -59,7 +59,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     if (args.gait or regulators) and args.formulation != "valve":
         raise ParameterError("--gait, --regulators and --levels-MPa apply to --formulation valve only", value=args.formulation)
     if regulators and not args.gait:
-        given = args.regulators if args.regulators is not None else [p / 1e6 for p in args.levels_Pa]
+        given = args.regulators if args.regulators is not None else [p / MPA for p in args.levels_Pa]
         raise ParameterError(f"{regulators} applies to --gait only", value=f"{regulators} {given}")
     if args.formulation == "valve":
         return _valve(args, numbers, params=params)

@@ -252,9 +252,9 @@ def brake_charge_Pa(number: int, *, params: Params = DEFAULT) -> float:
     the same preload (the tripod's thigh-cap hold). A gait passes its own (``hold_Pa`` of
     :func:`optimise_valve`): the settings that serve these holds."""
     if number == 1:
-        return statics.tripod_holds(params=params)["lf_shank_cap"]
+        return statics.tripod_holds(params=params)[f"{TRIPOD_A[0]}_shank_cap"]
     if number == 4:
-        return statics.tripod_holds(params=params)["lf_thigh_cap"]
+        return statics.tripod_holds(params=params)[f"{TRIPOD_A[0]}_thigh_cap"]
     return params.valve.p_min_Pa
 
 
@@ -711,8 +711,7 @@ def _simulated(rig: _Rig, level: float, budget: float, *, params: Params) -> Sim
     gas = sum(float(np.trapezoid(np.asarray(drawn.map(s.t.size)(s.x, level + rig.p_atm)).ravel(), s.t)) for s in (sol, settle))
     knee = math.nan
     if rig.st.number == 4:
-        xs = sol.sol(np.linspace(0.0, t_stop, SLIP_SAMPLES))
-        knee = _knee_need_Pa(rig, xs, _off_start_stop(rig.st, xs), params=params)
+        knee = _knee_need_Pa(rig, *_stroke_samples(rig.st, sol.sol, t_stop), params=params)
     return SimulatedStage("", gas, knee, tuple(settle.x[:, -1].tolist()))
 
 
@@ -967,8 +966,14 @@ def _sampled_push(res: ValveStageResult, *, params: Params) -> tuple[_Rig, np.nd
     """The push ``res``'s rig and its predicted stroke at :data:`SLIP_SAMPLES` points from its
     start to the stop: the states and where the joint is off its start stop."""
     rig = _rig(res.stage, params=params, hold_Pa=res.hold_Pa, passive=res.passive)
-    xs = res.state(np.linspace(0.0, res.t_stop_s, SLIP_SAMPLES))
-    return rig, xs, _off_start_stop(rig.st, xs)
+    return rig, *_stroke_samples(rig.st, res.state, res.t_stop_s)
+
+
+def _stroke_samples(st: Stage, state, t_stop: float) -> tuple[np.ndarray, np.ndarray]:
+    """A stroke's states ``state(t)`` at :data:`SLIP_SAMPLES` times from its start to ``t_stop``,
+    and where the joint is off its start stop."""
+    xs = state(np.linspace(0.0, t_stop, SLIP_SAMPLES))
+    return xs, _off_start_stop(st, xs)
 
 
 def _off_start_stop(st: Stage, xs: np.ndarray) -> np.ndarray:
@@ -1000,9 +1005,7 @@ def simulated_push_slip(passive: tuple[str, ...] = (), *, params: Params = DEFAU
     budget = _budget(4, params=params)
     level = _constant_level_for(rig, budget, params=params)
     sol, t_stop = simulate(rig, level, budget)
-    t = np.linspace(0.0, t_stop if t_stop is not None else float(sol.t[-1]), SLIP_SAMPLES)
-    xs = sol.sol(t)
-    return _slip(rig, xs, _off_start_stop(st, xs), params=params)
+    return _slip(rig, *_stroke_samples(st, sol.sol, t_stop if t_stop is not None else float(sol.t[-1])), params=params)
 
 
 def _slip(rig: _Rig, xs: np.ndarray, moving: np.ndarray, *, params: Params) -> str:
