@@ -249,12 +249,12 @@ def action_windows(layout: GaitLayout, steps: int) -> list[tuple[str, float, flo
     return sorted(windows, key=lambda w: (w[1], w[2]))
 
 
-def program_levels(levels, *, params: Params = DEFAULT) -> tuple[float, ...]:
+def program_levels(levels, *, params: Params = DEFAULT, holds: dict | None = None) -> tuple[float, ...]:
     """The supply levels a program of the gait may use (gauge Pa): the optimised stages' ``levels``,
-    the stance holds (:func:`tripod_holds`, a regulator each) and the parameter set's regulator
-    levels (``valve.levels_Pa``)."""
-    holds = [p for p in tripod_holds(params=params).values() if p > 0.0]
-    return tuple(sorted(set(float(x) for x in (*levels, *holds, *params.valve.levels_Pa))))
+    the stance holds (``holds``, chamber -> gauge Pa, a regulator each; default :func:`tripod_holds`)
+    and the parameter set's regulator levels (``valve.levels_Pa``)."""
+    holds = tripod_holds(params=params) if holds is None else holds
+    return tuple(sorted(set(float(x) for x in (*levels, *(p for p in holds.values() if p > 0.0), *params.valve.levels_Pa))))
 
 
 def gait_program(layout: GaitLayout, steps: int, *, params: Params = DEFAULT) -> Program:

@@ -138,19 +138,23 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
     if valve_true and not math.isfinite(result.brake_start_Pa):
         raise ParameterError("a valve-true stage names its braking chamber's start pressure",
                              value=result.brake_start_Pa, hint="optimise_valve sets brake_start_Pa")
+    # The levels are the program's regulators, the stance holds (a valve-true push's own) and the
+    # hold the stage was solved from where its gait gave one (``hold_Pa``, one of that gait's
+    # settings), so a braking start that none of them serves is refused.
+    tripod = stance_holds(result, params=params) if valve_true and number == 4 else tripod_holds(params=params)
+    given = (result.hold_Pa,) if valve_true and result.hold_Pa is not None else ()
+    supply = program_levels((*levels, *given), params=params, holds=tripod)
     holds = {}
     if number == 4:
-        tripod = stance_holds(result, params=params) if valve_true else tripod_holds(params=params)
         holds = {f"{leg}_{side}": tripod[f"{leg}_{side}"] for leg in legs for side in ("thigh_cap", "shank_cap")}
     if valve_true:
         holds |= {f"{leg}_{joint}_{result.stage.brake}": result.brake_start_Pa for leg in legs}
-        levels = (*levels, *holds.values())
     pn = Pneumatics(twin, chamber)
     if holds:
         settle = Program()
         for name, level in holds.items():
             settle.hold(name, 0.0, level)
-        check_program(settle, program_levels(levels, params=params), params=params)
+        check_program(settle, supply, params=params)
         run(twin, pn, settle, BRAKE_FILL_S, None, None, None)
         twin.data.time = 0.0
     if program is None and valve_true:
@@ -169,7 +173,7 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
                 program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     check_actuators(program, twin)
     duration = max(result.tf_s, sched.switch_times[-1] if sched else 0.0, program.end()) + extra_s
-    check_program(program, program_levels(levels, params=params), params=params, end=duration)
+    check_program(program, supply, params=params, end=duration)
     # On three stance legs the analytic model's one angle is their common angle: we compare the
     # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).
     names = [f"{leg}_{joint}" for leg in legs]

@@ -355,6 +355,24 @@ def test_a_stage_starts_from_its_own_robots_charge():
     assert rep.max_error_deg <= 0.005 * rep.range_deg
 
 
+def test_a_braking_start_no_regulator_serves_is_refused():
+    """The rig's settle is checked against the program's regulators, the stance holds and the hold
+    the stage was solved from (``hold_Pa``, None here): a braking start that none of them serves
+    (0.3337 MPa) is refused before the twin runs, naming the chamber; the stage's own start (the
+    knee hold) passes."""
+    from dataclasses import replace
+
+    from phr_sim.errors import ParameterError
+    from phr_sim.twin import stage as twin_stage
+
+    res = vs.optimise_valve(1)
+    odd = replace(res, brake_start_Pa=0.3337e6)
+    with pytest.raises(ParameterError, match="shank_cap at t = 0.0000 s: 0.3337 MPa is no supply level in use"):
+        twin_stage.stage_replay(odd)
+    rep = twin_stage.stage_replay(res)
+    assert rep.max_error_deg <= 0.005 * rep.range_deg
+
+
 def test_a_stroke_whose_integration_fails_runs_again_with_shorter_steps():
     """The paper's shank lower at 0.1975 MPa, simulated 0.1 % past its budget (the fixed-level
     check's span): CVODES's corrector fails near the stop with :data:`vs.SIM_OPTIONS`, so the run is
