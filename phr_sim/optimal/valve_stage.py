@@ -233,14 +233,12 @@ class _Rig:
         """How many of the stage's cylinders push (the others vent)."""
         return self.legs - len(self.passive)
 
-    def travel(self, side_sign: float, l):
-        """Piston travel of a chamber: ``l - l_min`` (cap, +1) or ``l_max - l`` (rod, -1)."""
-        return l - self.l_min if side_sign > 0 else self.l_max - l
-
     def volumes(self, l):
-        """The driving and the braking chamber's volumes at the cylinder length ``l``: ``A x + V_dead``."""
-        sd = 1.0 if self.st.drive == "cap" else -1.0
-        return self.A_d * self.travel(sd, l) + self.Vd, self.A_b * self.travel(-sd, l) + self.Vd
+        """The driving and the braking chamber's volumes at the cylinder length ``l``
+        (:func:`chamber_law.chamber_volume` at :func:`chamber_law.piston_travel`)."""
+        cap = self.st.drive == "cap"
+        return (law.chamber_volume(self.A_d, law.piston_travel(l, self.l_min, self.l_max, cap), self.Vd),
+                law.chamber_volume(self.A_b, law.piston_travel(l, self.l_min, self.l_max, not cap), self.Vd))
 
 
 def brake_charge_Pa(number: int, *, params: Params = DEFAULT) -> float:

@@ -94,3 +94,19 @@ def chamber_rates(p, mass, V, dV, q_in, q_out, *, n: float, R: float, T_supply: 
     """
     T_ch = p * V / (mass * R)
     return n * (R * (T_supply * q_in - T_ch * q_out) - p * dV) / V, q_in - q_out
+
+
+def piston_travel(l, l_min: float, l_max: float, cap):
+    """A chamber's piston travel from its closed end at cylinder length ``l`` (m): ``l - l_min`` on
+    the cap side (``cap`` True), ``l_max - l`` on the rod side; ``cap`` a bool (``l`` any backend's
+    expression) or a boolean array as ``l`` broadcasts (numpy)."""
+    if isinstance(cap, (bool, np.bool_)):
+        return l - l_min if cap else l_max - l
+    return np.where(cap, l - l_min, l_max - l)
+
+
+def chamber_volume(area, travel, dead: float):
+    """The chamber's volume ``V = A x + V_dead`` (m^3) at piston travel ``x`` (:func:`piston_travel`):
+    the swept part and the dead volume left at the end of the stroke (any backend: only arithmetic)."""
+    return area * travel + dead
+

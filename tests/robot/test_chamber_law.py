@@ -98,3 +98,25 @@ def test_chamber_derivatives_agree_with_the_integrators_rates():
         assert math.isclose(d.dp_dt, dw / vol**N, rel_tol=1e-12, abs_tol=1e-12 * abs(d.dp_dt) + 1e-300)
         for a, b in ((d.qm_in, q_in), (d.qm_out, q_out), (d.qm_drawn, q_drawn)):
             assert math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-300)
+
+
+def test_the_volume_law_is_the_twins():
+    """``chamber_volume`` at ``piston_travel`` is the twin's chamber volume at the travel the twin's
+    bank reads off the cylinder (``x = l - l_min`` cap, ``l_max - l`` rod), bit for bit, for floats,
+    arrays and CasADi alike."""
+    p = Params()
+    cyl, dead = p.cylinder, p.chamber.dead_volume_m3
+    l_min, l_max = cyl.length_min_m, cyl.length_min_m + cyl.stroke_m
+    lengths = np.linspace(l_min, l_max, 7)
+    for side, cap in (("cap", True), ("rod", False)):
+        area = cyl.area_m2(side)
+        for l in lengths.tolist():
+            x = law.piston_travel(l, l_min, l_max, cap)
+            state = pneumatics_chamber.chamber_at_rest(side, x, params=p)
+            assert law.chamber_volume(area, x, dead) == state.volume()
+            sym = ca.SX.sym("l")
+            f = ca.Function("V", [sym], [law.chamber_volume(area, law.piston_travel(sym, l_min, l_max, cap), dead)])
+            assert float(f(l)) == state.volume()
+        both = law.piston_travel(lengths[:, None], l_min, l_max, np.array([cap, not cap]))
+        assert np.array_equal(both[:, 0], [law.piston_travel(l, l_min, l_max, cap) for l in lengths.tolist()])
+    assert law.piston_travel(l_min, l_min, l_max, True) == 0.0 == law.piston_travel(l_max, l_min, l_max, False)
