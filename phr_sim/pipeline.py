@@ -28,6 +28,14 @@ from phr_sim.twin import stage as twin_stage
 from phr_sim.twin.loop import FanOut
 
 
+def regulators_phrase(levels_Pa, regulators: int | None, *, params: Params) -> str:
+    """What a valve-true gait is searched on, in words: the user's settings (gauge Pa) where
+    given, else at most ``regulators`` regulators (default ``[valve] regulators``)."""
+    if levels_Pa is not None:
+        return f"on the settings {' / '.join(f'{p / MPA:.4g}' for p in levels_Pa)} MPa"
+    return f"on at most {regulators or params.valve.regulators} regulators"
+
+
 def _progress_stderr(message: str) -> None:
     print(f"phr run: {message}", file=sys.stderr, flush=True)
 
@@ -81,9 +89,7 @@ def run(
     try:
         gait_layout = None
         if formulation == "valve":
-            on = (f"on the settings {' / '.join(f'{p / MPA:g}' for p in levels_Pa)} MPa" if levels_Pa is not None
-                  else f"{regulators or params.valve.regulators} regulators at most")
-            progress(f"optimising the gait's valve program (valve-true, {on})")
+            progress(f"optimising the gait's valve program (valve-true, {regulators_phrase(levels_Pa, regulators, params=params)})")
             gait, gait_layout = layout.valve_gait_plan(params=params, regulators=regulators, levels_Pa=levels_Pa,
                                                        require=False)
             result.stages = [gait.stages[n] for n in (1, 2, 3, 4)]

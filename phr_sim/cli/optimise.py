@@ -162,6 +162,7 @@ def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     """``--formulation valve --gait``: the gait's program on shared regulators
     (:func:`phr_sim.optimal.valve_gait.optimise_valve_gait`), laid out in one step."""
     from phr_sim.gait import layout as gait_layout
+    from phr_sim.pipeline import regulators_phrase
 
     gait, lay = gait_layout.valve_gait_plan(params=params, regulators=args.regulators, levels_Pa=args.levels_Pa,
                                             objective=args.objective, require=False)
@@ -172,8 +173,7 @@ def _valve_gait(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         print_json(out)
         return 0 if gait.feasible else 3
     d = out["gait"]
-    on = (f"on the settings {' / '.join(fmt(p / MPA) for p in args.levels_Pa)} MPa" if args.levels_Pa is not None
-          else f"on at most {args.regulators or params.valve.regulators} regulators")
+    on = regulators_phrase(args.levels_Pa, args.regulators, params=params)
     print(f"formulation valve, the gait {on}, objective {args.objective}; searched in {fmt(d['solve_time_s'])} s")
     print_table(["regulators_MPa", "planned_gas_per_step_g", "infeasible because"],
                 [[" / ".join(fmt(x) for x in c["regulators_MPa"]), opt(c["gas_per_step_g"]), c["infeasible"] or ""]

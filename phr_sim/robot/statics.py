@@ -75,6 +75,16 @@ def stance_trunk_mass(*, params: Params = DEFAULT, legs: int = STANCE_LEGS, carr
     return (params.trunk.mass_kg + carried_legs * leg_mass(params=params)) / legs
 
 
+def _stance_leg(theta, *, params: Params):
+    """A stance leg in its plane at thigh angle ``theta``, its knee on the extended stop
+    (:func:`kinematics.stance_knee_angle`): the knee angle, the knee's and the foot tip's positions
+    and the shank's centre of mass (on the line from knee to tip)."""
+    knee = kinematics.stance_knee_angle(params=params)
+    at_knee = kinematics.knee_position(theta, params=params)
+    tip = kinematics.foot_position(theta, knee, params=params)
+    return knee, at_knee, tip, at_knee + params.shank.com_m[0] * (tip - at_knee) / params.shank.length_m
+
+
 def knee_load_N(theta_thigh, forward_N, up_N, *, params: Params = DEFAULT) -> np.ndarray:
     """The load (N) along a stance knee's cylinder, the knee on its extended stop
     (:func:`kinematics.stance_knee_angle`), the thigh at ``theta_thigh`` and the floor pushing the
@@ -84,10 +94,7 @@ def knee_load_N(theta_thigh, forward_N, up_N, *, params: Params = DEFAULT) -> np
     (dl/dtheta)`` (virtual work). Negative: the load retracts the cylinder off its stop, and its
     cap chamber must supply ``-F_cyl`` to hold it."""
     theta, F, N = np.broadcast_arrays(*(np.asarray(v, float) for v in (theta_thigh, forward_N, up_N)))
-    knee = kinematics.stance_knee_angle(params=params)
-    at_knee = kinematics.knee_position(theta, params=params)
-    tip = kinematics.foot_position(theta, knee, params=params)
-    shank_com = at_knee + params.shank.com_m[0] * (tip - at_knee) / params.shank.length_m
+    knee, at_knee, tip, shank_com = _stance_leg(theta, params=params)
     r_x, r_y = tip[0] - at_knee[0], tip[1] - params.foot.radius_m - at_knee[1]
     tau = r_x * N + r_y * F - (shank_com[0] - at_knee[0]) * params.shank.mass_kg * params.gravity_m_s2
     return tau / float(kinematics.length_gradient("shank", knee, params=params))
@@ -102,10 +109,7 @@ def static_need_N(*, params: Params = DEFAULT, loads: dict[str, float] | None = 
     g = params.gravity_m_s2
     lt, _ = home_lengths(params=params)
     th_t = float(kinematics.joint_angle("thigh", lt, params=params))
-    knee = kinematics.stance_knee_angle(params=params)
-    foot = kinematics.foot_position(th_t, knee, params=params)
-    at_knee = kinematics.knee_position(th_t, params=params)
-    shank_com = at_knee + params.shank.com_m[0] / params.shank.length_m * (foot - at_knee)
+    _, _, foot, shank_com = _stance_leg(th_t, params=params)
     thigh_com = np.array([math.cos(th_t), math.sin(th_t)]) * params.thigh.com_m[0]
     lever = float(kinematics.length_gradient("thigh", th_t, params=params))
     need = {"thigh": 0.0, "shank": 0.0}
