@@ -87,3 +87,23 @@ def test_a_stale_name_is_noticed():
     assert unknown_references("`supply.corrected_range` and `valve.p_max_Pa` and `valve.p_max_MPa`") == []
     assert unknown_references("`gas.corrected_range`") == ["gas.corrected_range (module gas no longer exists)"]
     assert unknown_references("`supply.no_such_function`") == ["supply.no_such_function"]
+
+
+#: A path of the repository quoted in backticks: a test, the package, a script, a page or a model.
+PATH = re.compile(r"`((?:tests|phr_sim|scripts|docs|models|examples)/[A-Za-z0-9_./-]+)`")
+
+
+def missing_paths(text: str) -> list[str]:
+    """The repository paths ``text`` quotes that do not exist."""
+    return sorted({m.group(1) for m in PATH.finditer(text) if not (ROOT / m.group(1)).exists()})
+
+
+def test_docs_quote_paths_that_exist():
+    bad = {p.relative_to(ROOT).as_posix(): missing_paths(p.read_text(encoding="utf-8")) for p in PAGES}
+    assert not {k: v for k, v in bad.items() if v}
+
+
+def test_a_moved_path_is_noticed():
+    assert missing_paths("`tests/robot/test_chamber_law.py` and `docs/gpm.md`") == []
+    assert missing_paths("`tests/test_chamber_law.py`") == ["tests/test_chamber_law.py"]
+
