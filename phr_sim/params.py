@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from phr_sim.errors import ParameterError
+from phr_sim.inputs import read_text
 
 INF = math.inf
 
@@ -260,10 +261,11 @@ class Valve(_Checked):
 
     # Sec. 7: "minimum and maximum valid pressures of magnetic valve are 0.15 MPa and 0.8 MPa"
     # (gauge, as a regulator reads).
-    p_min_Pa: float = _p(0.15e6, 0.0, 10e6)
+    # Above 0: a level of 0 is the program's exhaust command, no regulator's setting.
+    p_min_Pa: float = _p(0.15e6, 0.0, 10e6, open_lo=True)
     p_max_Pa: float = _p(0.8e6, 0.0, 10e6, open_lo=True)
     # Sec. 6: "magnetic valve's minimum action time is 0.1 s".
-    min_action_time_s: float = _p(0.1, 0.0, 10.0)
+    min_action_time_s: float = _p(0.1, 0.0, 1.0)
     # Not in the paper: sonic conductance C and critical pressure ratio b (ISO 6358) of a
     # 1/8" 5/2 solenoid valve of the size that feeds a 32 mm cylinder (about 1 dm^3/(s bar)).
     sonic_conductance_m3_s_Pa: float = _p(1.0e-8, 0.0, 1e-5, open_lo=True)
@@ -316,7 +318,7 @@ class Chamber(_Checked):
     """A cylinder chamber as the gas sees it (not in the paper)."""
 
     # Dead volume per chamber: end cushion plus about 0.5 m of 4 mm tube to the valve.
-    dead_volume_m3: float = _p(8.0e-6, 0.0, 1e-2)
+    dead_volume_m3: float = _p(8.0e-6, 0.0, 1e-2, open_lo=True)
     # Polytropic exponent of the chamber's gas: 1 isothermal, 1.4 adiabatic (nitrogen).
     polytropic_index: float = _p(1.2, 1.0, 1.4)
 
@@ -333,9 +335,9 @@ class Supply(_Checked):
     regulator_dropout_Pa: float = _p(0.2e6, 0.0, 100e6)
     atmosphere_Pa: float = _p(101325.0, 0.0, 1e6, open_lo=True)
     # Nitrogen (Sec. 2: "nitrogen gas bottle").
-    gas_constant_J_kg_K: float = _p(296.8, 0.0, 1e5, open_lo=True)
+    gas_constant_J_kg_K: float = _p(296.8, 100.0, 5000.0)
     heat_capacity_ratio: float = _p(1.4, 1.0, 2.0, open_lo=True)
-    temperature_K: float = _p(293.15, 0.0, 1000.0, open_lo=True)
+    temperature_K: float = _p(293.15, 100.0, 1000.0)
 
 
 @dataclass(frozen=True)
@@ -402,8 +404,8 @@ class Params:
     gravity_m_s2: float = 9.81
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.gravity_m_s2) and 0.0 <= self.gravity_m_s2 <= 100.0):
-            raise ParameterError("gravity_m_s2 is not physical", value=self.gravity_m_s2, allowed="[0, 100]")
+        if not (math.isfinite(self.gravity_m_s2) and 1.0 <= self.gravity_m_s2 <= 100.0):
+            raise ParameterError("gravity_m_s2 is not physical", value=self.gravity_m_s2, allowed="[1, 100] m/s^2")
         for joint in ("thigh", "shank"):
             lo, hi = reach(self.pendulum(joint))
             cyl = self.cylinder
@@ -481,11 +483,16 @@ def _convert(section: str, key: str, value: Any, template: Any, factor: float) -
         return value
     if isinstance(template, bool) or not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ParameterError(f"{where} must be a number", value=value)
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ParameterError(f"{where} is too large to be a number", value=f"{str(value)[:12]}... ({len(str(value))} digits)",
+                             allowed="a finite number") from None
     if isinstance(template, int) and not isinstance(template, bool) and factor == 1.0:
-        if not float(value).is_integer():
+        if not number.is_integer():
             raise ParameterError(f"{where} must be a whole number", value=value)
         return int(value)
-    return float(value) * factor
+    return number * factor
 
 
 def with_overrides(base: Params, overrides: dict[str, Any]) -> Params:
@@ -538,10 +545,7 @@ def load(path: str | Path | None = None) -> Params:
     if path is None:
         return Params()
     path = design_path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from None
+    text = read_text(path, "parameter file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

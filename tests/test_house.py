@@ -18,7 +18,7 @@ from phr_sim.errors import ParameterError
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "phr_sim"
 #: The layers, lowest first (docs: README "Layout").
-ORDER = ("errors", "outputs", "params", "robot", "optimal", "pneumatics", "gait", "twin", "analysis", "report", "records",
+ORDER = ("errors", "inputs", "outputs", "params", "robot", "optimal", "pneumatics", "gait", "twin", "analysis", "report", "records",
          "pipeline", "cli")
 #: report and records are one level: neither imports the other.
 SAME_LEVEL = {("report", "records"), ("records", "report")}
