@@ -36,7 +36,8 @@ from typing import Any, Callable
 import numpy as np
 
 from phr_sim import params as params_mod
-from phr_sim.errors import ParameterError, PhrError
+from phr_sim.errors import ParameterError, PhrError, RecordError
+from phr_sim.inputs import read_text
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.chamber import CHAMBER_MODELS
 
@@ -50,6 +51,8 @@ OUTPUTS = {"distance_m": "float", "distance_per_step_m": "float", "heading_drift
            "regulators_below_valve_min": "int", "wall_s": "float", "error": "string"}
 #: The ways a sweep plans its valve programs (module docstring).
 PLANS = ("case", "nominal")
+#: The most cases a sweep may have (its cases are listed before any runs).
+MAX_CASES = 100_000
 _OPTIONS = {"steps": 2, "chamber": "iso6358", "samples": 1, "seed": 0, "params": "", "plan": "case"}
 
 EXAMPLE = '''\
@@ -98,6 +101,15 @@ class Spec:
     plan: str = "case"  # PLANS
 
 
+def _number(key: str, value: int | float) -> float:
+    """A spec's number as a float; :class:`ParameterError` for a whole number too large for one."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ParameterError(f"sweep key {key!r}: a value is too large to be a number",
+                             value=f"{str(value)[:12]}... ({len(str(value))} digits)", allowed="a finite number") from None
+
+
 def _dist(key: str, table: dict) -> Dist:
     kind = table.get("dist")
     need = {"uniform": ("low", "high"), "normal": ("mean", "std"), "integers": ("low", "high")}.get(kind)
@@ -106,11 +118,14 @@ def _dist(key: str, table: dict) -> Dist:
     if set(table) != {"dist", *need} or not all(isinstance(table[k], (int, float)) and not isinstance(table[k], bool)
                                                 for k in need):
         raise ParameterError(f"sweep key {key!r}: a {kind} axis takes the numbers {' and '.join(need)}", value=table)
-    a, b = float(table[need[0]]), float(table[need[1]])
-    if not (math.isfinite(a) and math.isfinite(b)) or (kind != "normal" and not a < b) or (kind == "normal" and not b > 0) \
-            or (kind == "integers" and not (a.is_integer() and b.is_integer())):
+    a, b = _number(key, table[need[0]]), _number(key, table[need[1]])
+    # numpy draws uniform numbers where high - low is finite, and integers within int64
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(b - a)) or (kind != "normal" and not a < b) \
+            or (kind == "normal" and not b > 0) \
+            or (kind == "integers" and not (a.is_integer() and b.is_integer() and -2.0**63 <= a and b <= 2.0**63)):
         raise ParameterError(f"sweep key {key!r}: bad bounds", value=(a, b),
-                             allowed={"uniform": "low < high", "normal": "std > 0", "integers": "whole numbers low < high"}[kind])
+                             allowed={"uniform": "finite low < high, high - low finite", "normal": "finite mean, std > 0",
+                                      "integers": "whole numbers low < high within +-2^63"}[kind])
     return Dist(kind, a, b)
 
 
@@ -131,15 +146,23 @@ def parse_spec(table: dict) -> Spec:
         elif isinstance(value, list):
             if not value or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
                 raise ParameterError(f"sweep key {key!r}: a grid axis is a non-empty list of numbers", value=value)
-            grid.append((key, tuple(float(v) for v in value)))
+            grid.append((key, tuple(_number(key, v) for v in value)))
         elif isinstance(value, dict):
             random.append((key, _dist(key, value)))
         else:
             raise ParameterError(f"sweep key {key!r} must be a list (grid) or a table (distribution)", value=value)
     if not grid and not random:
         raise ParameterError("the sweep names no parameter", hint="add e.g. \"trunk.mass_kg\" = [25, 30]")
-    if options["samples"] < 1 or options["steps"] < 1:
-        raise ParameterError("sweep samples and steps must be >= 1", value=(options["samples"], options["steps"]))
+    from phr_sim.analysis.cruise import STEPS_RANGE
+
+    if not STEPS_RANGE[0] <= options["steps"] <= STEPS_RANGE[1]:
+        raise ParameterError("sweep steps out of range", value=options["steps"], allowed=f"{STEPS_RANGE[0]} to {STEPS_RANGE[1]} (a walk's)")
+    if options["seed"] < 0:
+        raise ParameterError("sweep seed must be >= 0", value=options["seed"])
+    n_cases = math.prod(len(values) for _, values in grid) * (options["samples"] if random else 1)
+    if not options["samples"] >= 1 or n_cases > MAX_CASES:
+        raise ParameterError("sweep too large or empty: samples >= 1, and the grid's points times the samples at most "
+                             f"{MAX_CASES}", value=f"samples {options['samples']}, {n_cases} cases", allowed=f"1 to {MAX_CASES} cases")
     if options["chamber"] not in CHAMBER_MODELS:
         raise ParameterError("unknown chamber model", value=options["chamber"], allowed=", ".join(CHAMBER_MODELS))
     if options["plan"] not in PLANS:
@@ -157,10 +180,9 @@ def base_params(spec: Spec, default: Params = DEFAULT) -> Params:
 def load_spec(path: str | Path) -> Spec:
     """The sweep spec in the TOML file at ``path``."""
     path = Path(path)
+    text = read_text(path, "sweep spec")
     try:
-        return parse_spec(tomllib.loads(path.read_text(encoding="utf-8")))
-    except OSError as exc:
-        raise ParameterError(f"cannot read sweep spec {str(path)!r}: {exc.strerror}") from None
+        return parse_spec(tomllib.loads(text))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"sweep spec {str(path)!r} is not valid TOML: {exc}") from None
 
@@ -262,10 +284,13 @@ def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, li
     params = base_params(spec, params)
     out = Path(out_dir)
     done_dir = out / "cases"
-    done_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        done_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RecordError(f"cannot write the sweep's folder {str(done_dir)!r}", hint=exc.strerror or str(exc)) from None
     todo = cases(spec)[:limit]
     ids = [case_id(c, spec) for c in todo]
-    fresh = [(i, c) for i, c in zip(ids, todo) if not (done_dir / f"{i}.json").exists()]
+    fresh = [(i, c) for i, c in zip(ids, todo) if _finished(done_dir, i) is None]
     stage_futures, futures = {}, {}
     nominal = params if spec.plan == "nominal" else None
     for i, c in fresh:
@@ -282,10 +307,19 @@ def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, li
     for future in as_completed(futures):
         i, c = futures[future]
         _save(done_dir, {"case": i, **c, **future.result()}, on_case)
-    parquet = _write_table(out / "sweep.parquet", [json.loads((done_dir / f"{i}.json").read_text(encoding="utf-8"))
-                                                   for i in ids], [k for k, _ in spec.grid + spec.random])
+    parquet = _write_table(out / "sweep.parquet", [_finished(done_dir, i) for i in ids], [k for k, _ in spec.grid + spec.random])
     return SweepResult(len(todo), len(fresh), len(todo) - len(fresh), len(stage_futures), parquet,
                        time.perf_counter() - start)
+
+
+def _finished(done_dir: Path, case: str) -> dict | None:
+    """Case ``case``'s row as an earlier run saved it, None where there is none or it is not one
+    (a file emptied or edited since: the case runs again)."""
+    try:
+        row = json.loads((done_dir / f"{case}.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return row if isinstance(row, dict) and row.get("case") == case else None
 
 
 def _save(done_dir: Path, row: dict, on_case) -> None:

@@ -50,7 +50,11 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     from distributed import Client, LocalCluster
 
     if args.scheduler:
-        client = Client(args.scheduler)
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, ValueError, TimeoutError) as exc:
+            raise ParameterError("cannot connect to the Dask scheduler", value=args.scheduler, allowed="a running scheduler's address",
+                                 hint=f"{exc}; e.g. tcp://10.0.0.5:8786, or leave --scheduler out for a local cluster") from None
     else:
         client = Client(LocalCluster(n_workers=args.workers, threads_per_worker=1, dashboard_address=None))
     with client:
