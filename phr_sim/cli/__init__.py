@@ -11,6 +11,7 @@ SIGTERM). Anything else is a bug and says so (70).
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 
@@ -70,8 +71,19 @@ def main(argv: list[str] | None = None) -> int:
     except PhrError as exc:
         print(f"phr: error: {exc}", file=sys.stderr)
         return next((code for kind, code in EXIT_CODES.items() if isinstance(exc, kind)), 2)
+    except RuntimeError as exc:
+        if "MUJOCO_GL" not in str(exc):  # MuJoCo's import refuses an unknown OpenGL backend
+            return _internal_error()
+        print(f"phr: error: MuJoCo cannot load the OpenGL backend: {exc} (got MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}); "
+              "set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software), or unset it", file=sys.stderr)
+        return 2
     except Exception:
-        traceback.print_exc()
-        print("phr: internal error: this is a bug in phr-sim; please report it with the command line and the traceback above",
-              file=sys.stderr)
-        return 70
+        return _internal_error()
+
+
+def _internal_error() -> int:
+    """The traceback of an exception the package did not expect, and what to do with it (exit 70)."""
+    traceback.print_exc()
+    print("phr: internal error: this is a bug in phr-sim; please report it with the command line and the traceback above",
+          file=sys.stderr)
+    return 70

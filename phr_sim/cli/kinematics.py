@@ -23,8 +23,9 @@ def add_parser(subs) -> None:
                           epilog="examples:\n  phr kinematics\n  phr kinematics --joint thigh --length-mm 223\n  phr kinematics --json", formatter_class=HelpFormatter)
     add_common(p)
     p.add_argument("--joint", choices=["thigh", "shank"], help="with --length-mm: one pendulum state")
-    p.add_argument("--length-mm", type=finite_float("--length-mm", 0.0), help="cylinder pin-to-pin length, mm")
-    p.add_argument("--rate-mm-s", type=finite_float("--rate-mm-s"), default=0.0, help="cylinder rate, mm/s")
+    p.add_argument("--length-mm", type=finite_float("--length-mm", 0.0, 10_000.0), help="cylinder pin-to-pin length, mm")
+    p.add_argument("--rate-mm-s", type=finite_float("--rate-mm-s", -100_000.0, 100_000.0), default=0.0,
+                   help="cylinder rate, mm/s (within +-100 m/s)")
     p.add_argument("--accel-mm-s2", type=finite_float("--accel-mm-s2"), default=0.0, help="cylinder acceleration, mm/s^2")
     p.set_defaults(run=command)
 

@@ -19,6 +19,7 @@ from phr_sim.cli.common import (
     print_table,
 )
 from phr_sim.errors import Infeasible, ParameterError
+from phr_sim.inputs import read_text
 
 
 def add_parser(subs) -> None:
@@ -78,11 +79,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         video = render.VideoRecorder(args.video)  # the path and OpenGL, before the optimiser
     program = None
     if args.schedule:
-        try:
-            text = open(args.schedule, encoding="utf-8").read()
-        except OSError as exc:
-            raise ParameterError(f"cannot read schedule {args.schedule!r}: {exc.strerror}") from None
-        program = pneumatics_program.Program.from_csv(text, params=params)
+        program = pneumatics_program.Program.from_csv(read_text(args.schedule, "schedule"), params=params)
     numbers = [args.stage] if args.stage is not None else [1, 2, 3, 4]
     layout = valve_gait = None
     if args.formulation == "valve" and args.gait:

@@ -18,6 +18,7 @@ from phr_sim.cli.common import (
     check_valve_only,
     fmt,
     int_in,
+    opt,
     print_json,
     print_over_pressure,
     print_table,
@@ -116,16 +117,19 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 def _valve_table(data: dict) -> None:
     """The stage table of a valve-true run: each stage's program and its replay over the whole stroke."""
     prog = data.get("program") or {}
-    print(f"valve-true program: regulators {' / '.join(fmt(x) for x in prog.get('regulators_MPa', []))} MPa, "
-          f"{fmt(prog.get('gas_per_step_g') or math.nan)} g of gas per step (the stages, the knees' charge)")
+    if prog.get("feasible", True):
+        print(f"valve-true program: regulators {' / '.join(fmt(x) for x in prog.get('regulators_MPa', []))} MPa, "
+              f"{opt(prog.get('gas_per_step_g'))} g of gas per step (the stages, the knees' charge)")
+    else:
+        print("valve-true program: none; each stage's own optimum, not replayed:")
     rows = []
     for s in data["stages"]:
         rep = s["replay"] or {}
-        level = s["program"]["regulators_MPa"][0] if s.get("program") else math.nan
-        rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", fmt(level), fmt(s["tf_s"]),
-                     fmt(rep.get("t_stop_predicted_s", math.nan)), fmt(rep.get("t_stop_s", math.nan)),
-                     fmt(rep.get("max_error_deg", math.nan)), fmt(rep.get("range_deg", math.nan)),
-                     "yes" if rep.get("passes") else "no", rep.get("chambers_over_valve_rating", "")])
+        level = s["program"]["regulators_MPa"][0] if s.get("program") else None
+        rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", opt(level), opt(s["tf_s"]),
+                     opt(rep.get("t_stop_predicted_s")), opt(rep.get("t_stop_s")),
+                     opt(rep.get("max_error_deg")), opt(rep.get("range_deg")),
+                     ("yes" if rep.get("passes") else "no") if rep else "-", rep.get("chambers_over_valve_rating", "")])
     print_table(["stage", "joint", "feasible", "level_MPa", "program_end_s", "t_stop_pred_s", "t_stop_twin_s",
                  "max_error_deg", "range_deg", "pass", "over_valve_rating"], rows)
     if not prog.get("feasible", True):

@@ -103,7 +103,8 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         ["heading_drift_deg", opt(d["heading_drift_deg"])], ["gas_kg", opt(d["gas_kg"])],
         ["gas_per_step_kg", opt(d["gas_per_step_kg"])],
         ["gas per steady step_kg (twin / optimiser's model)",
-         f"{opt(d['gas_per_step_steady_kg'])} / {opt(d['gas_predicted_per_step_kg'])}"],
+         f"{opt(d['gas_per_step_steady_kg'])} / {opt(d['gas_predicted_per_step_kg'])}" if d["steps"] > analysis_cruise.STEADY_FROM
+         else f"- (steady from step {analysis_cruise.STEADY_FROM + 1} on) / {opt(d['gas_predicted_per_step_kg'])}"],
         ["gas_per_m_kg", opt(d["gas_per_m_kg"])],
         ["range_m (isothermal)", opt(d["range_m"])], ["range_m (adiabatic)", opt(d["range_adiabatic_m"])],
         ["bottle loss_kg", opt(d["bottle"]["loss_kg"])], ["mass balance (rel.)", opt(d["mass_balance_rel_error"], ".2e")],

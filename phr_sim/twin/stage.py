@@ -109,6 +109,10 @@ def stage_rig(number: int, *, params: Params, options: Options = RIG_OPTIONS) ->
     return twin, "shank" if number in (1, 3) else "thigh", ("lf",)
 
 
+#: The longest stage replay (s): a stage lasts 0.04-0.3 s, a user's program may run on.
+MAX_REPLAY_S = 60.0
+
+
 def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Params = DEFAULT, chamber: str = "iso6358", levels=None,
                  extra_s: float = 0.05, recorder: Recorder | None = None, program: Program | None = None,
                  options: Options = RIG_OPTIONS) -> StageReplay:
@@ -173,6 +177,9 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
                 program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     check_actuators(program, twin)
     duration = max(result.tf_s, sched.switch_times[-1] if sched else 0.0, program.end()) + extra_s
+    if not duration <= MAX_REPLAY_S:
+        raise ParameterError("the program runs too long for a stage replay", value=f"{duration:.4g} s",
+                             allowed=f"<= {MAX_REPLAY_S:g} s (its last switch plus {extra_s:g} s)")
     check_program(program, supply, params=params, end=duration)
     # On three stance legs the analytic model's one angle is their common angle: we compare the
     # mean of the tripod's thighs (the lightly loaded front leg runs ahead; docs/twin.md).

@@ -39,3 +39,14 @@ def test_infeasible_exit_3():
 def test_console_script_exit_code():
     code, out, err = module("kinematics", "--bogus", exe=(shutil.which("phr"),))
     assert code == 2 and "unrecognized arguments" in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_unknown_opengl_backend_is_one_line_exit_2():
+    """MuJoCo's import refuses an unknown ``MUJOCO_GL``: a command that imports it says so in one
+    line and what to set, not a traceback."""
+    import os
+
+    proc = subprocess.run([sys.executable, "-m", "phr_sim.cli", "check", "--steps", "1"], capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "MUJOCO_GL": "bogus"})
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "MuJoCo cannot load the OpenGL backend" in proc.stderr and "MUJOCO_GL=egl" in proc.stderr

@@ -1,0 +1,88 @@
+"""Bad input of every kind a user can give (files, numbers, sweep specs, schedules) is one line on
+stderr and exit 2, never a traceback: the cases a review of the command line found."""
+
+import pytest
+
+from phr_sim import cli
+from phr_sim.analysis import sweep
+from phr_sim.errors import ParameterError, RecordError
+from phr_sim.params import Params
+
+
+@pytest.fixture
+def phr(capsys, in_tmp):
+    """``phr(*args) -> (exit code, stderr)``, in process, in a fresh folder."""
+
+    def run(*args):
+        capsys.readouterr()
+        code = cli.main([str(a) for a in args])
+        return code, capsys.readouterr().err
+
+    return run
+
+
+def _one_line(err: str) -> bool:
+    return len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"\xff\xfe\x00bin\n", "is not UTF-8 text"),
+    (b"[trunk]\nmass_kg = " + b"9" * 400 + b"\n", "[trunk] mass_kg is too large to be a number"),
+    (b"[valve]\np_min_MPa = 0\n", "valve.p_min_Pa is not physical"),  # 0 is the program's exhaust command
+    (b"gravity_m_s2 = 0\n", "gravity_m_s2 is not physical"),
+    (b"[chamber]\ndead_volume_cm3 = 0\n", "chamber.dead_volume_m3 is not physical"),
+    (b"[supply]\ntemperature_K = 1e-6\n", "supply.temperature_K is not physical"),
+])
+def test_a_bad_parameter_file_is_one_line(phr, content, message):
+    open("p.toml", "wb").write(content)
+    code, err = phr("kinematics", "--params", "p.toml")
+    assert code == 2 and _one_line(err) and message in err, err
+
+
+def test_a_byte_order_mark_is_read_past(in_tmp):
+    open("p.toml", "wb").write(b"\xef\xbb\xbf[trunk]\nmass_kg = 30\n")
+    assert Params.load("p.toml").trunk.mass_kg == 30.0
+
+
+@pytest.mark.parametrize("body, message", [
+    ('"trunk.mass_kg" = [' + "9" * 400 + "]", "a value is too large to be a number"),
+    ('seed = -1\n"trunk.mass_kg" = [25]', "sweep seed must be >= 0"),
+    ('steps = 100000000\n"trunk.mass_kg" = [25]', "sweep steps out of range"),
+    ('"valve.error_seed" = { dist = "integers", low = 0, high = 1e300 }', "bad bounds"),
+    ('"trunk.mass_kg" = { dist = "uniform", low = -1e308, high = 1e308 }', "bad bounds"),
+    ('samples = 1000000\n"trunk.mass_kg" = [25, 30]\n"foot.friction" = { dist = "uniform", low = 0.6, high = 1.2 }',
+     "sweep too large"),
+])
+def test_a_bad_sweep_spec_is_refused(body, message):
+    import tomllib
+
+    with pytest.raises(ParameterError, match=message):
+        sweep.parse_spec(tomllib.loads("[sweep]\n" + body))
+
+
+def test_a_sweep_folder_that_cannot_be_made_is_refused(in_tmp):
+    open("f", "w").write("a file")
+    spec = sweep.parse_spec({"sweep": {"trunk.mass_kg": [25.0]}})
+    with pytest.raises(RecordError, match="cannot write the sweep's folder"):
+        sweep.run(spec, "f", client=None)
+
+
+def test_a_damaged_case_file_runs_again(tmp_path):
+    """A resumed sweep counts a case as done only where its file holds that case's row."""
+    (tmp_path / "a.json").write_text('{"case": "a", "distance_m": 1.0}')
+    (tmp_path / "b.json").write_text("")
+    (tmp_path / "c.json").write_text("[1, 2]")
+    (tmp_path / "d.json").write_text('{"case": "x"}')
+    assert sweep._finished(tmp_path, "a") == {"case": "a", "distance_m": 1.0}
+    assert [sweep._finished(tmp_path, k) for k in "bcde"] == [None] * 4
+
+
+def test_a_schedule_that_runs_for_ever_is_refused(phr):
+    open("s.csv", "w").write("time_s,lf_thigh_cap_MPa\n0,0.5\n1e300,0\n")
+    code, err = phr("replay", "--stage", 2, "--schedule", "s.csv")
+    assert code == 2 and _one_line(err) and "too long for a stage replay" in err, err
+
+
+def test_a_cylinder_rate_beyond_reason_is_refused(phr):
+    code, err = phr("kinematics", "--joint", "thigh", "--length-mm", 223, "--rate-mm-s", "1e200")
+    assert code == 2 and _one_line(err) and "--rate-mm-s: out of range" in err, err
