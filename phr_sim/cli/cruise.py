@@ -39,6 +39,9 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
     if args.compare:
         return _compare(args, params=params)
+    if args.plot and not args.sensitivity:
+        raise ParameterError("--plot draws the range against body mass of --sensitivity", value="--plot",
+                             hint="phr cruise --sensitivity --plot range.png")
     if args.plot:
         from pathlib import Path
 

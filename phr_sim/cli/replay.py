@@ -29,7 +29,7 @@ def add_parser(subs) -> None:
     add_common(p)
     p.add_argument("--stage", type=int_in("--stage", 1, 4), help="replay stage 1-4 on its rig")
     p.add_argument("--gait", action="store_true", help="replay the tripod gait on the free hexapod")
-    p.add_argument("--steps", type=int_in("--steps", 1, 1000), default=4)
+    p.add_argument("--steps", type=int_in("--steps", 1, 1000), help="with --gait: tripod steps (default 4)")
     p.add_argument("--schedule", metavar="FILE", help="CSV: time_s,<actuator>_MPa,... (a valve controller's log), instead of the optimiser's pressures")
     p.add_argument("--chamber", choices=["iso6358", "lag"], default="iso6358")
     p.add_argument("--formulation", choices=["paper", "valve"], default="paper",
@@ -63,6 +63,10 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
 
     if (args.stage is None) == (not args.gait):
         raise ParameterError("choose one of --stage N and --gait", hint="e.g. phr replay --stage 4, or phr replay --gait --steps 4")
+    if args.steps is not None and not args.gait:
+        raise ParameterError("--steps counts the steps of --gait; a stage replay is one stroke", value=f"--steps {args.steps}",
+                             hint="phr replay --gait --steps N")
+    args.steps = 4 if args.steps is None else args.steps
     if args.formulation == "valve" and args.schedule:
         raise ParameterError("--formulation valve replays the optimiser's own program, not a schedule", value="--schedule",
                              hint="phr replay --stage N --formulation valve, or --gait --formulation valve")

@@ -265,6 +265,10 @@ def optimise(
             lo, hi, what = win.fastest.t_s, win.slowest.t_s, f"one-sided strokes at {p_min / MPA:g}-{p_max / MPA:g} MPa"
         else:
             lo, hi, what = min_rest_time(st, bounds, nodes, omega_limit), math.inf, "rest-to-rest strokes with the braking chamber"
+        if not math.isfinite(lo):
+            reason = (f"none of the {what} reaches its stop: even at {p_max / MPA:g} MPa the cylinder cannot move the joint's "
+                      "load (a lighter trunk, a larger bore or a higher [valve] p_max_MPa)")
+            return _infeasible(st, formulation, actuation, reason, tf_arg, bounds, win)
         if not lo <= tf_arg <= hi:
             edge = min(max(tf_arg, lo), hi)
             why = f"tf = {tf_arg:g} s lies outside the feasible window [{lo:.4g}, {hi:.4g}] s of {what}"

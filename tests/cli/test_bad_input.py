@@ -86,3 +86,12 @@ def test_a_schedule_that_runs_for_ever_is_refused(phr):
 def test_a_cylinder_rate_beyond_reason_is_refused(phr):
     code, err = phr("kinematics", "--joint", "thigh", "--length-mm", 223, "--rate-mm-s", "1e200")
     assert code == 2 and _one_line(err) and "--rate-mm-s: out of range" in err, err
+
+
+@pytest.mark.parametrize("args, message", [
+    (("cruise", "--steps", 1, "--plot", "r.png"), "--plot draws the range against body mass of --sensitivity"),
+    (("replay", "--stage", 2, "--steps", 7), "--steps counts the steps of --gait"),
+])
+def test_an_option_that_would_be_ignored_is_refused(phr, args, message):
+    code, err = phr(*args)
+    assert code == 2 and _one_line(err) and message in err, err

@@ -116,3 +116,10 @@ def test_mean_pressure_is_the_time_average_of_the_optimised_pressure(paper_stage
     assert r.mean_pressure_Pa == pytest.approx(dense, rel=1e-8)
     assert abs(np.mean(r.samples["p_Pa"]) - dense) > 0.01 * dense
     assert r.as_dict()["p_mean_MPa"] == pytest.approx(r.mean_pressure_Pa / 1e6, rel=1e-15)
+
+
+def test_a_load_no_pressure_moves_is_infeasible_with_its_reason():
+    """A 1000 kg trunk: even the valve's maximum cannot push it, so stage 4 is infeasible and says
+    why (the feasible window has no fastest stroke), not a solver's error about an infinite tf."""
+    res = stages.optimise(4, params=params.with_overrides(params.DEFAULT, {"trunk": {"mass_kg": 1000.0}}))
+    assert not res.feasible and "even at 0.8 MPa the cylinder cannot move the joint's load" in res.reason
