@@ -149,9 +149,10 @@ def holding_pressures(*, params: Params = DEFAULT, loads: dict[str, float] | Non
         if p > p_max:
             raise ParameterError(
                 f"holding the {joint} cylinder on its stop ({'knee' if joint == 'shank' else 'hip'}) needs more than the valve's maximum pressure",
-                value=f"{p / 1e6:.3f} MPa",
+                value=f"{p / 1e6:.3f} MPa ({params.valve.hold_margin:g} x the static need {need[joint] / area / 1e6:.3f} MPa, "
+                      f"rounded up to {params.valve.hold_step_Pa / 1e6:g} MPa)",
                 allowed=f"<= {p_max / 1e6:g} MPa",
-                hint="lighten the trunk or move the cylinder pivots",
+                hint="lighten the trunk or move the cylinder pivots, or lower [valve] hold_margin or hold_step_MPa",
             )
         for leg in LEGS:
             out[f"{leg}_{joint}_cap"] = p
