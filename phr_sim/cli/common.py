@@ -60,9 +60,14 @@ def mpa_list(name: str) -> Callable[[str], tuple[float, ...]]:
 
     def parse(text: str) -> tuple[float, ...]:
         try:
-            return tuple(float(part) * MPA for part in text.split(","))
+            values = [float(part) for part in text.split(",")]
         except ValueError:
             raise argparse.ArgumentTypeError(f"must be numbers in MPa separated by commas, e.g. 0.15,0.55 (got {text!r})") from None
+        twice = sorted({v for v in values if values.count(v) > 1})
+        if twice:
+            raise argparse.ArgumentTypeError(f"names a setting more than once: one regulator each (got {text!r}, "
+                                             f"{', '.join(f'{v:g}' for v in twice)} MPa twice)")
+        return tuple(v * MPA for v in values)
 
     return parse
 

@@ -95,3 +95,8 @@ def test_a_cylinder_rate_beyond_reason_is_refused(phr):
 def test_an_option_that_would_be_ignored_is_refused(phr, args, message):
     code, err = phr(*args)
     assert code == 2 and _one_line(err) and message in err, err
+
+
+def test_a_regulator_setting_given_twice_is_refused(phr):
+    code, err = phr("optimise", "--formulation", "valve", "--gait", "--levels-MPa", "0.15,0.15,0.56")
+    assert code == 2 and _one_line(err) and "names a setting more than once" in err, err
