@@ -237,7 +237,7 @@ def test_valve_formulation_refuses_what_it_does_not_take(run, args, fragment):
     assert code == 2 and fragment in err and "Traceback" not in err
 
 
-NINE = ",".join(["0.2"] * 9)
+NINE = ",".join(f"{0.2 + 0.05 * i:.2f}" for i in range(9))  # nine distinct settings, in range
 
 
 @pytest.mark.parametrize("command", [("optimise", "--formulation", "valve", "--gait"), ("walk",), ("run",)])
