@@ -511,8 +511,13 @@ def with_overrides(base: Params, overrides: dict[str, Any]) -> Params:
             raise ParameterError(f"[{section}] must be a table of keys", value=table)
         names = [f.name for f in fields(current)]
         sub: dict[str, Any] = {}
+        given: dict[str, str] = {}  # field -> the key that set it
         for key, value in table.items():
             field_name, factor = _resolve_key(section, key, names)
+            if field_name in given:
+                raise ParameterError(f"[{section}] sets {field_name} twice", value=f"{given[field_name]} and {key}",
+                                     hint="keep one of the two keys (they name one parameter in other units)")
+            given[field_name] = key
             sub[field_name] = _convert(section, key, value, getattr(current, field_name), factor)
         changes[name] = replace(current, **sub)
     return replace(base, **changes)
@@ -544,6 +549,8 @@ def load(path: str | Path | None = None) -> Params:
     the name of a design that comes with the package (``"closed_gait"``, :func:`designs`)."""
     if path is None:
         return Params()
+    if not str(path).strip():
+        raise ParameterError("the parameter file's name is empty", allowed="a TOML file's path or one of: " + ", ".join(designs()))
     path = design_path(path)
     text = read_text(path, "parameter file")
     try:

@@ -32,6 +32,7 @@ def _one_line(err: str) -> bool:
     (b"gravity_m_s2 = 0\n", "gravity_m_s2 is not physical"),
     (b"[chamber]\ndead_volume_cm3 = 0\n", "chamber.dead_volume_m3 is not physical"),
     (b"[supply]\ntemperature_K = 1e-6\n", "supply.temperature_K is not physical"),
+    (b"[valve]\np_max_Pa = 800000\np_max_MPa = 0.7\n", "[valve] sets p_max_Pa twice"),
 ])
 def test_a_bad_parameter_file_is_one_line(phr, content, message):
     open("p.toml", "wb").write(content)
@@ -100,3 +101,8 @@ def test_an_option_that_would_be_ignored_is_refused(phr, args, message):
 def test_a_regulator_setting_given_twice_is_refused(phr):
     code, err = phr("optimise", "--formulation", "valve", "--gait", "--levels-MPa", "0.15,0.15,0.56")
     assert code == 2 and _one_line(err) and "names a setting more than once" in err, err
+
+
+def test_an_empty_parameter_file_name_is_refused(phr):
+    code, err = phr("kinematics", "--params", "")
+    assert code == 2 and _one_line(err) and "the parameter file's name is empty" in err, err
