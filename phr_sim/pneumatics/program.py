@@ -99,9 +99,14 @@ class Program:
         if len(rows) < 2 or rows[0][0].strip() != "time_s":
             raise ParameterError("a schedule needs a header 'time_s,<actuator>_MPa,...' and at least one row")
         names = [h.strip() for h in rows[0][1:]]
+        if not names:
+            raise ParameterError("a schedule names no actuator", value=rows[0][0].strip(), allowed="time_s,<actuator>_MPa,...")
         for name in names:
             if not name.endswith("_MPa"):
                 raise ParameterError("unknown schedule column", value=name, allowed="<actuator>_MPa, e.g. lf_thigh_cap_MPa")
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ParameterError("a schedule names an actuator in more than one column", value=", ".join(twice))
         program, last = Program(), -math.inf
         p_max = params.valve.p_max_Pa
         for number, row in enumerate(rows[1:], start=2):
@@ -117,9 +122,11 @@ class Program:
             last = t
             for name, p in zip(names, pressures):
                 if not (math.isfinite(p) and 0.0 <= p * 1e6 <= p_max * (1 + 1e-12)):
+                    above = math.isfinite(p) and p > 0.0
                     raise ParameterError(f"schedule line {number}: {name} out of range", value=p,
                                          allowed=f"[0, {p_max / 1e6:g}] MPa",
-                                         hint="use a valve with a higher rating: set [valve] p_max_MPa in a parameter file")
+                                         hint="use a valve with a higher rating: set [valve] p_max_MPa in a parameter file"
+                                         if above else "a gauge pressure in MPa, 0 for exhaust")
                 program.hold(name[:-4], t, p * 1e6)
         return program
 

@@ -106,3 +106,15 @@ def test_a_regulator_setting_given_twice_is_refused(phr):
 def test_an_empty_parameter_file_name_is_refused(phr):
     code, err = phr("kinematics", "--params", "")
     assert code == 2 and _one_line(err) and "the parameter file's name is empty" in err, err
+
+
+@pytest.mark.parametrize("csv, message", [
+    ("time_s,lf_thigh_cap_MPa,lf_thigh_cap_MPa\n0,0.3,0.5\n", "names an actuator in more than one column"),
+    ("time_s\n0\n", "a schedule names no actuator"),
+    ("time_s,lf_thigh_cap_MPa\n0,nan\n", "a gauge pressure in MPa, 0 for exhaust"),
+])
+def test_a_bad_schedule_is_refused(csv, message):
+    from phr_sim.pneumatics.program import Program
+
+    with pytest.raises(ParameterError, match=message):
+        Program.from_csv(csv)
