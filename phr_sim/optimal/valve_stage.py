@@ -849,6 +849,12 @@ def _optimise_valve(number: int, *, objective: Objective, params: Params, level_
     rig = _rig(st, params=params, hold_Pa=hold_Pa, passive=passive)
     budget = _budget(number, params=params)
     level = _constant_level_for(rig, budget, params=params) if level_Pa is None else float(level_Pa)
+    if level_Pa is None and level >= params.valve.p_max_Pa and simulate(rig, level, _span(budget))[1] is None:
+        # the hold stroke is fastest at the valve's maximum: where that does not arrive, no level does
+        why = (f"even at the valve's maximum {level / MPA:g} MPa the stroke does not reach its stop within its "
+               f"{budget:.3f} s (simulated; the budget is [gait] stage_times_s, at least [valve] min_action_time_s)")
+        return ValveStageResult(st, objective, False, why, topology="hold", candidates={"hold": None},
+                                solve_time_s=time.perf_counter() - start)
     if level_Pa is None and objective == "gas" and level <= params.valve.p_min_Pa:
         # the valve's least level meets the budget: it is the optimum (the gas drawn rises with
         # the level), and the problem is the fixed level's

@@ -388,3 +388,15 @@ def test_a_stroke_whose_integration_fails_runs_again_with_shorter_steps():
     t = np.linspace(0.0, t_stop, 1001)
     scale = np.maximum(np.max(np.abs(ref.sol(t)), axis=1), 1e-12)[:, None]
     assert np.max(np.abs(sol.sol(t) - ref.sol(t)) / scale) < 2e-6
+
+
+def test_a_stroke_no_level_makes_in_time_is_infeasible_by_its_simulation():
+    """With the stage times at 1 us the budget is the valve's 0.1 s, and the push does not reach
+    its stop in it even at the valve's maximum: infeasible at once, saying so, not a solver's
+    'no solution' after five meshes."""
+    from phr_sim.params import with_overrides
+
+    p = with_overrides(vs.DEFAULT, {"gait": {"stage_times_s": [1e-6] * 4}})
+    res = vs.optimise_valve(4, params=p)
+    assert not res.feasible and "even at the valve's maximum 0.8 MPa the stroke does not reach its stop within its 0.100 s" in res.reason
+    assert res.solve_time_s < 1.0
