@@ -152,6 +152,9 @@ class ValveStageResult:
     hold_Pa: float | None = None  # the braking chamber's start pressure it was asked for (None: the default)
     brake_start_Pa: float = math.nan  # the braking chamber's start pressure (gauge): hold_Pa or brake_charge_Pa()
     mesh: int | None = None  # the index in MESH_LADDER of the mesh that solved it
+    #: "nlp", or "simulation": the level fixed and no mesh converged, the program's stroke read off
+    #: its simulation (the stroke is then determined; :func:`_from_simulation`)
+    solved_by: str = "nlp"
 
     formulation = "valve"
     push = "thigh"  # the valve-true push moves the thigh alone, the knee on its stop
@@ -203,7 +206,7 @@ class ValveStageResult:
             "gas_kg": self.gas_kg if self.feasible else None,
             "brake_start_MPa": self.brake_start_Pa / MPA if self.feasible else None,
             "objective": self.objective if self.feasible else None,
-            "iterations": self.iterations, "solve_time_s": self.solve_time_s,
+            "iterations": self.iterations, "solve_time_s": self.solve_time_s, "solved_by": self.solved_by,
             "program": self.program.as_dict() if self.program else None,
         }
 
@@ -732,10 +735,9 @@ def charge_gas_kg(number: int, x_end, hold_Pa: float, *, params: Params = DEFAUL
     return _G * (float(_settle(rig, x_end, hold_Pa, 0.0, CHARGE_S).x[3, -1]) - x_end[3])
 
 
-def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gpm.PhaseGuess]:
-    """Per-phase guesses (times and states) from the simulation of the ``hold`` program at
-    ``level``: [held,] stroke up to the stop, then the at-stop phase integrated on the stop until
-    the action's end."""
+def _arcs(rig: _Rig, level: float, budget: float, *, params: Params) -> list[tuple[float, float, Simulation]]:
+    """The ``hold`` program's phases at ``level`` from its simulation, ``(t0, tf, simulation)``:
+    [held,] the stroke up to the stop, then held on the stop until the action's end."""
     st = rig.st
     free_f, _ = _compiled_rates(_law(rig))
     # the stroke the level's search simulated, if it arrived; else a longer one
@@ -752,14 +754,60 @@ def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gp
         t_release = float(ts[int(np.argmax(free))]) if free.any() else 0.0
     rest = np.array(sol.sol(t_stop), float)
     rest[1] = 0.0
-    settle = _settle(rig, rest, level, t_stop, end)
+    phases = [(t_release, t_stop, sol), (t_stop, end, _settle(rig, rest, level, t_stop, end))]
+    return ([(0.0, max(t_release, 1e-4), sol)] if starts_held(rig) else []) + phases
 
-    def arc(fn, t0: float, tf: float) -> gpm.PhaseGuess:
-        t = t0 + (tf - t0) * np.linspace(0.0, 1.0, 200) ** 2  # dense at the start: the fill transient
-        return gpm.PhaseGuess(t, fn(t))
 
-    phases = [arc(sol.sol, t_release, t_stop), arc(settle.sol, t_stop, end)]
-    return ([arc(sol.sol, 0.0, max(t_release, 1e-4))] if starts_held(rig) else []) + phases
+def _guess(rig: _Rig, level: float, budget: float, *, params: Params) -> list[gpm.PhaseGuess]:
+    """Per-phase guesses (times and states) from the simulation of the ``hold`` program at
+    ``level`` (:func:`_arcs`), dense at each phase's start: the fill transient."""
+    def arc(t0: float, tf: float, run: Simulation) -> gpm.PhaseGuess:
+        t = t0 + (tf - t0) * np.linspace(0.0, 1.0, 200) ** 2
+        return gpm.PhaseGuess(t, run.sol(t))
+
+    return [arc(*a) for a in _arcs(rig, level, budget, params=params)]
+
+
+@dataclass(frozen=True, eq=False)
+class _SimulatedPhase:
+    """A phase of a fixed-level stroke read off its simulation (:func:`_from_simulation`): what a
+    result reads of a phase solution, its span, its states, its mesh (the gas's quadrature) and the
+    mesh's LG points ``tau``."""
+
+    t0: float
+    tf: float
+    mesh: Mesh
+    run: Simulation
+
+    def state(self, t) -> np.ndarray:
+        return self.run.sol(np.clip(np.asarray(t, float), self.t0, self.tf))
+
+    @property
+    def x_f(self) -> np.ndarray:
+        return self.state(self.tf)
+
+    @property
+    def tau(self) -> np.ndarray:
+        return _lg_points(self.mesh)[0]
+
+
+def _from_simulation(rig: _Rig, objective: str, level: float, budget: float, attempts: list[str], *,
+                     params: Params) -> ValveStageResult:
+    """The ``hold`` program at the fixed ``level`` as its simulation runs it (its stroke checked
+    against the limits before): where no mesh's NLP converged, the result the NLP would reach to
+    its discretisation, since with the level fixed the stroke is determined and the action's
+    earliest end draws the least gas. Its gas by the same quadrature as a solved result's."""
+    arcs = _arcs(rig, level, budget, params=params)
+    phases = tuple(_SimulatedPhase(t0, tf, MESH_LADDER[0], run) for t0, tf, run in arcs)
+    sol = gpm.ProblemSolution(objective=math.nan, phases=phases, parameters=np.array([level / MPA]), success=True,
+                              status="simulated", iterations=0, solve_time=0.0, max_violation=0.0, attempts=tuple(attempts))
+    kinds = ((("held", 0),) if len(phases) == 3 else ()) + (("stroke", 0), ("stop", 0))
+    stroke = phases[-2]
+    res = ValveStageResult(rig.st, objective, True, "", "hold", _program(rig, sol, params=params), sol,
+                           float(phases[-1].tf), float(stroke.tf), float(stroke.x_f[1]), phase_kinds=kinds,
+                           candidates={"hold": None}, solved_by="simulation")
+    gas = _gas_of(rig, res)
+    return replace(res, gas_kg=gas, objective=gas / _G, candidates={"hold": gas / _G})
 
 
 def _program(rig: _Rig, sol: gpm.ProblemSolution, *, params: Params) -> ValveProgram:
@@ -887,6 +935,11 @@ def _optimise_valve(number: int, *, objective: Objective, params: Params, level_
         return replace(res, gas_kg=_gas_of(rig, res), hold_Pa=hold_Pa,
                        brake_start_Pa=_brake_Pa(number, hold_Pa, params=params),
                        mesh=k, solve_time_s=time.perf_counter() - start)
+    if level_Pa is not None and objective == "gas":
+        # the level fixed and its stroke checked: the simulation is the answer (_from_simulation)
+        res = _from_simulation(rig, objective, level, budget, reasons, params=params)
+        return replace(res, hold_Pa=hold_Pa, brake_start_Pa=_brake_Pa(number, hold_Pa, params=params),
+                       solve_time_s=time.perf_counter() - start)
     return ValveStageResult(st, objective, False, "no solution: " + "; ".join(reasons), topology="hold",
                             candidates={"hold": None}, solve_time_s=time.perf_counter() - start)
 
@@ -903,6 +956,15 @@ def held_on_stop(res: ValveStageResult, *, params: Params = DEFAULT) -> bool:
     return bool(np.all(accel * rig.st.direction >= 0.0))
 
 
+def _lg_points(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """A phase mesh's LG points in the phase's normalised time [-1, 1], interval by interval, and
+    their Gauss weights."""
+    b = mesh.boundaries
+    halves = [0.5 * (b[k + 1] - b[k]) for k in range(len(mesh.nodes))]
+    tau = np.concatenate([b[k] + h * (lg_nodes(n)[0] + 1.0) for k, (n, h) in enumerate(zip(mesh.nodes, halves))])
+    return tau, np.concatenate([h * lg_nodes(n)[1] for n, h in zip(mesh.nodes, halves)])
+
+
 def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     """The supply gas drawn over the program (kg, all the stage's cylinders): the drawn flow
     integrated by each mesh interval's Gauss quadrature, over every phase."""
@@ -910,10 +972,7 @@ def _gas_of(rig: _Rig, res: ValveStageResult) -> float:
     regs = res.program.regulators_Pa
     free_q, held_q = _compiled_rates(_law(rig), drawn=True)
     for ph, (kind, reg) in zip(res.solution.phases, res.phase_kinds):
-        b = ph.mesh.boundaries
-        halves = [0.5 * (b[k + 1] - b[k]) for k in range(len(ph.mesh.nodes))]
-        tau = np.concatenate([b[k] + h * (lg_nodes(n)[0] + 1.0) for k, (n, h) in enumerate(zip(ph.mesh.nodes, halves))])
-        w = np.concatenate([h * lg_nodes(n)[1] for n, h in zip(ph.mesh.nodes, halves)])
+        tau, w = _lg_points(ph.mesh)
         xs = ph.state(ph.t0 + (tau + 1.0) * 0.5 * (ph.tf - ph.t0))
         q = np.asarray((free_q if kind == "stroke" else held_q).map(tau.size)(xs, regs[reg] + rig.p_atm)).ravel()
         total += 0.5 * (ph.tf - ph.t0) * float(np.dot(w, q))

@@ -400,3 +400,20 @@ def test_a_stroke_no_level_makes_in_time_is_infeasible_by_its_simulation():
     res = vs.optimise_valve(4, params=p)
     assert not res.feasible and "even at the valve's maximum 0.8 MPa the stroke does not reach its stop within its 0.100 s" in res.reason
     assert res.solve_time_s < 1.0
+
+
+def test_a_fixed_level_no_mesh_solves_is_read_off_its_simulation():
+    """The paper's shank lower at 0.45 MPa from a rod held at 0.56 MPa: IPOPT stalls on every mesh,
+    but with the level fixed the stroke is determined and its simulation meets the limits, so the
+    result is the simulated program (``solved_by``): its gas that of :func:`vs.simulated_stage`
+    within 0.1 % (measured 0.07 %), its dwell the valve's, and the twin's rig follows it within
+    0.5 % of the range (measured 0.18 %) on the same gas within 1 %."""
+    from phr_sim.twin import stage as twin_stage
+
+    res = vs.optimise_valve(3, level_Pa=0.45e6, hold_Pa=0.56e6)
+    assert res.feasible and res.solved_by == "simulation" and res.as_dict()["solved_by"] == "simulation"
+    assert res.solution.attempts and all("Maximum_Iterations_Exceeded" in a for a in res.solution.attempts)
+    assert res.gas_kg == pytest.approx(vs.simulated_stage(3, 0.45e6, hold_Pa=0.56e6).gas_kg, rel=1e-3)
+    assert res.program.dwell_ok() and res.program.regulators_Pa == (0.45e6,)
+    rep = twin_stage.stage_replay(res)
+    assert rep.max_error_deg <= 0.005 * rep.range_deg and rep.gas_kg == pytest.approx(res.gas_kg, rel=1e-2)
