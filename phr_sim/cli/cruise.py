@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from phr_sim import params as params_mod
 from phr_sim.cli.common import (
@@ -98,14 +99,14 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
     if "sensitivity" in out:
         sm = out["sensitivity"]["mass"]
         print("\nrange vs trunk mass (stage 4 re-optimised)")
-        print_table(["mass_kg", "push_mean_MPa", "range_iso_m", "range_adiab_m"],
-               [[opt(a), opt(b / 1e6), opt(x, ".1f"), opt(y, ".1f")] for a, b, x, y in
-                zip(sm["mass_kg"], sm["push_mean_Pa"], sm["range_isothermal_m"], sm["range_adiabatic_m"])])
+        print_table(["mass_kg", "push_mean_MPa", "range_iso_m", "range_adiab_m", "note"],
+               [[opt(a), opt(b / 1e6), _range(x), _range(y), note or ""] for a, b, x, y, note in
+                zip(sm["mass_kg"], sm["push_mean_Pa"], sm["range_isothermal_m"], sm["range_adiabatic_m"], sm["notes"])])
         sb = out["sensitivity"]["bore"]
         print("\nrange vs bore (all stages re-optimised)")
-        print_table(["bore_mm", "stage_means_MPa", "range_iso_m", "range_adiab_m"],
-               [[opt(a * 1e3), "/".join(f"{v / 1e6:.3f}" for v in b), opt(x, ".1f"), opt(y, ".1f")] for a, b, x, y in
-                zip(sb["bore_m"], sb["stage_means_Pa"], sb["range_isothermal_m"], sb["range_adiabatic_m"])])
+        print_table(["bore_mm", "stage_means_MPa", "range_iso_m", "range_adiab_m", "note"],
+               [[opt(a * 1e3), "/".join(f"{v / 1e6:.3f}" for v in b), _range(x), _range(y), note or ""] for a, b, x, y, note in
+                zip(sb["bore_m"], sb["stage_means_Pa"], sb["range_isothermal_m"], sb["range_adiabatic_m"], sb["notes"])])
         su = out["sensitivity"]["supply"]
         print("\nrange vs supply")
         print_table(["input", "MPa", "range_iso_m", "range_adiab_m"],
@@ -116,6 +117,11 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         if out.get("figure"):
             print(f"wrote {out['figure']}")
     return 0
+
+
+def _range(x: float) -> str:
+    """A sensitivity table's range (m): 'refused' where the robot cannot stand (the note says why)."""
+    return "refused" if math.isnan(x) else opt(x, ".1f")
 
 
 def _compare(args: argparse.Namespace, *, params: params_mod.Params) -> int:
