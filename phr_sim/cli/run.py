@@ -85,11 +85,14 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
             rep = s["replay"] or {}
             rows.append([s["stage"], s["joint"], "yes" if s["feasible"] else "NO", fmt(s["tf_s"]),
                          fmt(s["p_mean_MPa"]) if s["p_mean_MPa"] is not None else "",
-                         fmt(rep.get("theta_end_error_deg", math.nan)), fmt(rep.get("range_deg", math.nan)),
-                         _impact(rep), "yes" if rep.get("within_2_percent") else "no",
+                         opt(rep.get("theta_end_error_deg")), opt(rep.get("range_deg")),
+                         _impact(rep), ("yes" if rep.get("within_2_percent") else "no") if rep else "-",
                          rep.get("chambers_over_valve_rating", "")])
         print_table(["stage", "joint", "feasible", "tf_s", "p_mean_MPa", "twin_end_error_deg", "range_deg",
                       "impact_m_s", "within_2%", "over_valve_rating"], rows)
+        for s in data["stages"]:
+            if not s["feasible"]:
+                print(f"stage {s['stage']} infeasible: {s['reason']}")
         if any(_impact(s["replay"] or {}) == NO_STOP for s in data["stages"]):
             print(f"{NO_STOP}: the stroke did not reach its cylinder's stop within the replay (no arrival "
                   "speed; t_stop_s and impact_speed_m_s are null in --json)")
