@@ -44,26 +44,27 @@ class _Checked:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            rng = f.metadata.get("range")
-            if rng is None:
-                continue
-            values = value if isinstance(value, tuple) else (value,)
-            for v in values:
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise ParameterError(
-                        f"{type(self).__name__.lower()}.{f.name} must be a finite number",
-                        value=value,
-                        allowed=_fmt_range(rng, f.metadata["open_lo"]),
-                    )
-                lo, hi = rng
-                bad_lo = v <= lo if f.metadata["open_lo"] else v < lo
-                if bad_lo or v > hi:
-                    raise ParameterError(
-                        f"{type(self).__name__.lower()}.{f.name} is not physical",
-                        value=value,
-                        allowed=_fmt_range(rng, f.metadata["open_lo"]),
-                    )
+            error = _range_error(f, getattr(self, f.name), f"{type(self).__name__.lower()}.{f.name}")
+            if error is not None:
+                raise error
+
+
+def _range_error(f, value, name: str, factor: float = 1.0) -> ParameterError | None:
+    """Why ``value`` (SI; a number or a tuple of them) breaks the declared range of field ``f``
+    (None if it does not or ``f`` declares none), the value and the range shown in the units of
+    ``name`` (SI divided by ``factor``: a file's ``p_min_MPa``)."""
+    rng = f.metadata.get("range")
+    if rng is None:
+        return None
+    lo, hi = rng
+    shown = tuple(v / factor for v in value) if isinstance(value, tuple) else value / factor
+    allowed = _fmt_range((lo / factor, hi / factor), f.metadata["open_lo"])
+    for v in value if isinstance(value, tuple) else (value,):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            return ParameterError(f"{name} must be a finite number", value=shown, allowed=allowed)
+        if (v <= lo if f.metadata["open_lo"] else v < lo) or v > hi:
+            return ParameterError(f"{name} is not physical", value=shown, allowed=allowed)
+    return None
 
 
 def _fmt_range(rng, open_lo: bool) -> str:
@@ -509,7 +510,8 @@ def with_overrides(base: Params, overrides: dict[str, Any]) -> Params:
             continue
         if not isinstance(table, dict):
             raise ParameterError(f"[{section}] must be a table of keys", value=table)
-        names = [f.name for f in fields(current)]
+        by_name = {f.name: f for f in fields(current)}
+        names = list(by_name)
         sub: dict[str, Any] = {}
         given: dict[str, str] = {}  # field -> the key that set it
         for key, value in table.items():
@@ -519,6 +521,9 @@ def with_overrides(base: Params, overrides: dict[str, Any]) -> Params:
                                      hint="keep one of the two keys (they name one parameter in other units)")
             given[field_name] = key
             sub[field_name] = _convert(section, key, value, getattr(current, field_name), factor)
+            error = _range_error(by_name[field_name], sub[field_name], f"[{section}] {key}", factor)
+            if error is not None:  # in the file's units, before the section's own check in SI
+                raise error
         changes[name] = replace(current, **sub)
     return replace(base, **changes)
 

@@ -66,10 +66,11 @@ def test_middle_hips_default_to_the_rectangle(tmp_path):
     "text, fragment",
     [
         ("[gait]\nstage_times_s = [0.1, 0.1, 0.1]\n", "array of 4 numbers"),
-        ("[gait]\nstage_times_s = [0.1, 0.1, 0.0, 0.3]\n", "gait.stage_times_s is not physical"),
+        ("[gait]\nstage_times_s = [0.1, 0.1, 0.0, 0.3]\n", "[gait] stage_times_s is not physical"),
         ("[trunk]\nmas_kg = 1\n", "did you mean 'mass_kg'"),
         ("[trunkk]\nmass_kg = 1\n", "did you mean 'trunk'"),
-        ("[trunk]\nmass_kg = -1\n", "trunk.mass_kg is not physical"),
+        ("[trunk]\nmass_kg = -1\n", "[trunk] mass_kg is not physical"),
+        ("[valve]\np_max_MPa = 20\n", "[valve] p_max_MPa is not physical (got 20.0, allowed (0, 10])"),
         ("[trunk]\nmass_kg = 'heavy'\n", "must be a number"),
         ("[trunk]\nmass_kg = true\n", "must be a number"),
         ("[cylinder]\nstroke_m = 0.3\n", "leaves the pendulum's reach"),

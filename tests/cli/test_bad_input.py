@@ -28,10 +28,10 @@ def _one_line(err: str) -> bool:
 @pytest.mark.parametrize("content, message", [
     (b"\xff\xfe\x00bin\n", "is not UTF-8 text"),
     (b"[trunk]\nmass_kg = " + b"9" * 400 + b"\n", "[trunk] mass_kg is too large to be a number"),
-    (b"[valve]\np_min_MPa = 0\n", "valve.p_min_Pa is not physical"),  # 0 is the program's exhaust command
+    (b"[valve]\np_min_MPa = 0\n", "[valve] p_min_MPa is not physical (got 0.0, allowed (0, 10])"),  # 0 is the program's exhaust command
     (b"gravity_m_s2 = 0\n", "gravity_m_s2 is not physical"),
-    (b"[chamber]\ndead_volume_cm3 = 0\n", "chamber.dead_volume_m3 is not physical"),
-    (b"[supply]\ntemperature_K = 1e-6\n", "supply.temperature_K is not physical"),
+    (b"[chamber]\ndead_volume_cm3 = 0\n", "[chamber] dead_volume_cm3 is not physical"),
+    (b"[supply]\ntemperature_K = 1e-6\n", "[supply] temperature_K is not physical"),
     (b"[valve]\np_max_Pa = 800000\np_max_MPa = 0.7\n", "[valve] sets p_max_Pa twice"),
 ])
 def test_a_bad_parameter_file_is_one_line(phr, content, message):
