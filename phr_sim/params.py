@@ -472,11 +472,13 @@ def _resolve_key(section: str, key: str, names: list[str]) -> tuple[str, float]:
     )
 
 
-def _convert(section: str, key: str, value: Any, template: Any, factor: float) -> Any:
+def _convert(section: str, key: str, value: Any, template: Any, factor: float, *, any_length: bool = False) -> Any:
+    """A file's ``value`` of ``[section] key`` as the field whose default is ``template`` holds it
+    (SI: times ``factor``); an array has the default's length, or any (``any_length``) but none."""
     where = f"[{section}] {key}"
     if isinstance(template, tuple):
-        if not isinstance(value, list) or len(value) != len(template):
-            raise ParameterError(f"{where} must be an array of {len(template)} numbers", value=value)
+        if not isinstance(value, list) or (not value if any_length else len(value) != len(template)):
+            raise ParameterError(f"{where} must be an array of {'one or more' if any_length else len(template)} numbers", value=value)
         return tuple(_convert(section, key, v, template[0], factor) for v in value)
     if isinstance(template, str):
         if not isinstance(value, str):
@@ -520,7 +522,8 @@ def with_overrides(base: Params, overrides: dict[str, Any]) -> Params:
                 raise ParameterError(f"[{section}] sets {field_name} twice", value=f"{given[field_name]} and {key}",
                                      hint="keep one of the two keys (they name one parameter in other units)")
             given[field_name] = key
-            sub[field_name] = _convert(section, key, value, getattr(current, field_name), factor)
+            sub[field_name] = _convert(section, key, value, getattr(current, field_name), factor,
+                                       any_length="..." in str(by_name[field_name].type))  # tuple[float, ...]
             error = _range_error(by_name[field_name], sub[field_name], f"[{section}] {key}", factor)
             if error is not None:  # in the file's units, before the section's own check in SI
                 raise error

@@ -152,3 +152,13 @@ def test_thigh_is_the_fit_of_scripts_fit_links():
     assert max(abs(rows[k]) for k in ("J1", "r_m1 x", "r_m1 y")) < 0.03
     assert 0.03 < rows["J_ts"] < 0.052
     assert fit_links.why(params.DEFAULT)["known_share"] > 0.97
+
+
+def test_a_variable_length_array_takes_any_length_but_none(tmp_path):
+    """``[valve] levels_MPa`` (``tuple[float, ...]``) takes as many settings as given; a fixed-size
+    array (a pendulum's point) keeps its length."""
+    assert params.load(write(tmp_path, "[valve]\nlevels_MPa = [0.2, 0.4, 0.6]\n")).valve.levels_Pa == (0.2e6, 0.4e6, 0.6e6)
+    with pytest.raises(ParameterError, match="array of one or more numbers"):
+        params.load(write(tmp_path, "[valve]\nlevels_MPa = []\n"))
+    with pytest.raises(ParameterError, match="array of 2 numbers"):
+        params.load(write(tmp_path, "[thigh_pendulum]\nr1_m = [0.1]\n"))
