@@ -254,7 +254,8 @@ def walk_case(stages, steps: int, chamber: str, *, params: Params, plan: Params 
 
 @dataclass(frozen=True)
 class SweepResult:
-    """What :func:`run` did: cases in all, walked now, kept from before; the Parquet table."""
+    """What :func:`run` did: cases in all, walked now, kept from before, those of all that ended in
+    an error (their ``error`` column says which); the Parquet table."""
 
     cases: int
     walked: int
@@ -262,10 +263,11 @@ class SweepResult:
     stage_sets: int
     parquet: Path
     wall_s: float
+    failed: int = 0
 
     def as_dict(self) -> dict[str, Any]:
-        return {"cases": self.cases, "walked": self.walked, "skipped": self.skipped, "stage_sets": self.stage_sets,
-                "wall_s": self.wall_s, "files": {"parquet": str(self.parquet)}}
+        return {"cases": self.cases, "walked": self.walked, "skipped": self.skipped, "failed": self.failed,
+                "stage_sets": self.stage_sets, "wall_s": self.wall_s, "files": {"parquet": str(self.parquet)}}
 
 
 def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, limit: int | None = None,
@@ -307,9 +309,10 @@ def run(spec: Spec, out_dir: str | Path, client, *, params: Params = DEFAULT, li
     for future in as_completed(futures):
         i, c = futures[future]
         _save(done_dir, {"case": i, **c, **future.result()}, on_case)
-    parquet = _write_table(out / "sweep.parquet", [_finished(done_dir, i) for i in ids], [k for k, _ in spec.grid + spec.random])
+    rows = [_finished(done_dir, i) for i in ids]
+    parquet = _write_table(out / "sweep.parquet", rows, [k for k, _ in spec.grid + spec.random])
     return SweepResult(len(todo), len(fresh), len(todo) - len(fresh), len(stage_futures), parquet,
-                       time.perf_counter() - start)
+                       time.perf_counter() - start, failed=sum(bool(r.get("error")) for r in rows))
 
 
 def _finished(done_dir: Path, case: str) -> dict | None:

@@ -64,6 +64,7 @@ def command(args: argparse.Namespace, *, params: params_mod.Params) -> int:
         print_json(d)
         return 0
     print_table(["quantity", "value"], [["cases", d["cases"]], ["walked", d["walked"]], ["skipped (done before)", d["skipped"]],
+                                        ["ended in an error (the error column)", d["failed"]],
                                         ["stage sets optimised", d["stage_sets"]], ["wall_s", f"{d['wall_s']:.1f}"],
                                         ["parquet", d["files"]["parquet"]]])
     return 0

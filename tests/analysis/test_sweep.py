@@ -86,7 +86,7 @@ def test_sweep_on_dask_resumes(tmp_path):
             sweep.run(s, tmp_path, client, on_case=interrupt)
         assert len(list((tmp_path / "cases").glob("*.json"))) == 1
         r = sweep.run(s, tmp_path, client)
-    assert (r.cases, r.walked, r.skipped, r.stage_sets) == (3, 2, 1, 1)
+    assert (r.cases, r.walked, r.skipped, r.failed, r.stage_sets) == (3, 2, 1, 0, 1)
     rows = pq.read_table(r.parquet).to_pylist()
     assert [row["foot.friction"] for row in rows] == [0.7, 0.85, 1.0]
     assert all(row["error"] is None and row["distance_m"] > 0.0 and row["range_m"] > 0.0 for row in rows)
@@ -125,3 +125,14 @@ def test_what_a_sweep_sends_its_process_workers_pickles(paper_stages):
     before = model.rhs([0.0, 0.0], 2e5)
     back = pickle.loads(pickle.dumps(paper_stages))
     assert (back[2].stage.model.rhs([0.0, 0.0], 2e5) == before).all()
+
+
+def test_a_case_that_ends_in_an_error_is_counted(tmp_path):
+    """A case whose parameters are refused (a trunk of -1 kg, after a first one the spec check
+    passes) is kept with its error and counted in ``failed``, beside the case that walked."""
+    from distributed import Client, LocalCluster
+
+    s = spec(**{"trunk.mass_kg": [18.0, -1.0], "steps": 1, "plan": "nominal"})
+    with Client(LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None)) as client:
+        r = sweep.run(s, tmp_path, client)
+    assert (r.cases, r.walked, r.failed) == (2, 2, 1) and r.as_dict()["failed"] == 1
