@@ -55,13 +55,17 @@ def build_parser() -> Parser:
     subs = parser.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
     for module in COMMANDS:
         module.add_parser(subs)
+    parser.commands = subs.choices  # command -> its parser
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``phr`` on ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # named by the command's own parser, whose --help lists what it takes
+            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
         return args.run(args, params=params_mod.load(args.params))
     except KeyboardInterrupt:
         print("phr: interrupted", file=sys.stderr)

@@ -13,7 +13,10 @@ from phr_sim.params import MAX_REGULATORS, MPA
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse that raises :class:`ParameterError` instead of printing usage and exiting."""
+    """argparse that raises :class:`ParameterError` instead of printing usage and exiting; ``phr``'s
+    own has its ``commands`` (name -> the command's parser)."""
+
+    commands: dict[str, argparse.ArgumentParser]
 
     def error(self, message: str):  # noqa: D401 - argparse's name
         where = self.prog.removeprefix("phr").strip()

@@ -118,3 +118,8 @@ def test_a_bad_schedule_is_refused(csv, message):
 
     with pytest.raises(ParameterError, match=message):
         Program.from_csv(csv)
+
+
+def test_an_unknown_option_points_at_its_commands_help(phr):
+    code, err = phr("paper", "--bogus")
+    assert code == 2 and _one_line(err) and "paper: unrecognized arguments: --bogus; see 'phr paper --help'" in err, err
