@@ -17,8 +17,17 @@ def view(twin: Twin, callback=None) -> None:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise NoDisplay("the viewer needs a display and none is set", value="DISPLAY and WAYLAND_DISPLAY unset", hint="run headless commands instead")
     import time
+    import warnings
 
+    import glfw
     import mujoco.viewer
+
+    with warnings.catch_warnings():  # GLFW warns why; the error below says it once
+        warnings.simplefilter("ignore", glfw.GLFWError)
+        opened = glfw.init()  # the viewer's own first call; it exits the process where this fails
+    if not opened:
+        shown = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        raise NoDisplay("the viewer cannot open the display", value=shown, hint="check DISPLAY, or run headless commands instead")
 
     with mujoco.viewer.launch_passive(twin.model, twin.data) as viewer:
         start = time.perf_counter() - twin.time

@@ -426,3 +426,12 @@ def test_view_needs_a_display(monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(NoDisplay):
         view(Twin(rig="single_leg"))
+
+
+def test_view_says_when_its_display_cannot_be_opened(monkeypatch):
+    """A display named but not there (no X server on :4242): a clear error before MuJoCo's viewer,
+    which would end the process."""
+    monkeypatch.setenv("DISPLAY", ":4242")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(NoDisplay, match="cannot open the display"):
+        view(Twin(rig="single_leg"))
