@@ -22,3 +22,14 @@ def read_text(path: str | os.PathLike, what: str) -> str:
     except UnicodeDecodeError as exc:
         raise ParameterError(f"{what} {str(p)!r} is not UTF-8 text", value=f"byte {data[exc.start]:#04x} at offset {exc.start}",
                              allowed="a UTF-8 text file") from None
+
+
+def as_float(value: int | float, where: str) -> float:
+    """A number read from a file (``where`` names it: "[trunk] mass_kg") as a float;
+    :class:`ParameterError` for a whole number too large for one."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ParameterError(f"{where} is too large to be a number", value=f"{str(value)[:12]}... ({len(str(value))} digits)",
+                             allowed="a finite number") from None
+

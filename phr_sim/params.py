@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from phr_sim.errors import ParameterError
-from phr_sim.inputs import read_text
+from phr_sim.inputs import as_float, read_text
 
 INF = math.inf
 
@@ -57,13 +57,13 @@ def _range_error(f, value, name: str, factor: float = 1.0) -> ParameterError | N
     if rng is None:
         return None
     lo, hi = rng
-    shown = tuple(v / factor for v in value) if isinstance(value, tuple) else value / factor
+    values = value if isinstance(value, tuple) else (value,)
     allowed = _fmt_range((lo / factor, hi / factor), f.metadata["open_lo"])
-    for v in value if isinstance(value, tuple) else (value,):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            return ParameterError(f"{name} must be a finite number", value=shown, allowed=allowed)
-        if (v <= lo if f.metadata["open_lo"] else v < lo) or v > hi:
-            return ParameterError(f"{name} is not physical", value=shown, allowed=allowed)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
+        return ParameterError(f"{name} must be a finite number", value=value, allowed=allowed)
+    if any((v <= lo if f.metadata["open_lo"] else v < lo) or v > hi for v in values):
+        shown = tuple(v / factor for v in value) if isinstance(value, tuple) else value / factor
+        return ParameterError(f"{name} is not physical", value=shown, allowed=allowed)
     return None
 
 
@@ -486,11 +486,7 @@ def _convert(section: str, key: str, value: Any, template: Any, factor: float, *
         return value
     if isinstance(template, bool) or not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ParameterError(f"{where} must be a number", value=value)
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ParameterError(f"{where} is too large to be a number", value=f"{str(value)[:12]}... ({len(str(value))} digits)",
-                             allowed="a finite number") from None
+    number = as_float(value, where)
     if isinstance(template, int) and not isinstance(template, bool) and factor == 1.0:
         if not number.is_integer():
             raise ParameterError(f"{where} must be a whole number", value=value)

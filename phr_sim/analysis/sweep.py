@@ -37,7 +37,7 @@ import numpy as np
 
 from phr_sim import params as params_mod
 from phr_sim.errors import ParameterError, PhrError, RecordError
-from phr_sim.inputs import read_text
+from phr_sim.inputs import as_float, read_text
 from phr_sim.params import DEFAULT, Params
 from phr_sim.pneumatics.chamber import CHAMBER_MODELS
 
@@ -101,15 +101,6 @@ class Spec:
     plan: str = "case"  # PLANS
 
 
-def _number(key: str, value: int | float) -> float:
-    """A spec's number as a float; :class:`ParameterError` for a whole number too large for one."""
-    try:
-        return float(value)
-    except OverflowError:
-        raise ParameterError(f"sweep key {key!r}: a value is too large to be a number",
-                             value=f"{str(value)[:12]}... ({len(str(value))} digits)", allowed="a finite number") from None
-
-
 def _dist(key: str, table: dict) -> Dist:
     kind = table.get("dist")
     need = {"uniform": ("low", "high"), "normal": ("mean", "std"), "integers": ("low", "high")}.get(kind)
@@ -118,9 +109,10 @@ def _dist(key: str, table: dict) -> Dist:
     if set(table) != {"dist", *need} or not all(isinstance(table[k], (int, float)) and not isinstance(table[k], bool)
                                                 for k in need):
         raise ParameterError(f"sweep key {key!r}: a {kind} axis takes the numbers {' and '.join(need)}", value=table)
-    a, b = _number(key, table[need[0]]), _number(key, table[need[1]])
+    a, b = (as_float(table[k], f"sweep key {key!r}") for k in need)
     # numpy draws uniform numbers where high - low is finite, and integers within int64
-    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(b - a)) or (kind != "normal" and not a < b) \
+    if not (math.isfinite(a) and math.isfinite(b)) or (kind == "uniform" and not math.isfinite(b - a)) \
+            or (kind != "normal" and not a < b) \
             or (kind == "normal" and not b > 0) \
             or (kind == "integers" and not (a.is_integer() and b.is_integer() and -2.0**63 <= a and b <= 2.0**63)):
         raise ParameterError(f"sweep key {key!r}: bad bounds", value=(a, b),
@@ -146,7 +138,7 @@ def parse_spec(table: dict) -> Spec:
         elif isinstance(value, list):
             if not value or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
                 raise ParameterError(f"sweep key {key!r}: a grid axis is a non-empty list of numbers", value=value)
-            grid.append((key, tuple(_number(key, v) for v in value)))
+            grid.append((key, tuple(as_float(v, f"sweep key {key!r}") for v in value)))
         elif isinstance(value, dict):
             random.append((key, _dist(key, value)))
         else:

@@ -63,9 +63,12 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``phr`` on ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     try:
         parser = build_parser()
+        argv = sys.argv[1:] if argv is None else list(argv)
         args, extra = parser.parse_known_args(argv)
-        if extra:  # named by the command's own parser, whose --help lists what it takes
-            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+        if extra:  # named by the parser they were given to: phr's before the command, else the command's
+            before = set(argv[:argv.index(args.command)])
+            (parser if before & set(extra) else parser.commands[args.command]).error(
+                f"unrecognized arguments: {' '.join(extra)}")
         return args.run(args, params=params_mod.load(args.params))
     except KeyboardInterrupt:
         print("phr: interrupted", file=sys.stderr)

@@ -86,14 +86,7 @@ def chamber_at_rest(side: str, x: float = 0.0, *, params: Params = DEFAULT, p_ab
     ``l_max - l`` for the rod side.
     """
     area = params.cylinder.area_m2(side)
-    dead = params.chamber.dead_volume_m3
-    if dead <= 0.0:
-        raise ParameterError(
-            "the chamber model needs a dead volume > 0 (the volume at the end of the stroke)",
-            value=dead,
-            allowed="> 0 m^3",
-            hint="set [chamber] dead_volume_cm3",
-        )
+    dead = params.chamber.dead_volume_m3  # > 0: [chamber] dead_volume_m3's range
     p = params.supply.atmosphere_Pa if p_abs_Pa is None else float(p_abs_Pa)
     if not (math.isfinite(p) and p > 0.0):
         raise ParameterError("chamber pressure must be positive (absolute)", value=p, allowed="> 0 Pa abs")

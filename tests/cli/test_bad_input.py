@@ -46,7 +46,7 @@ def test_a_byte_order_mark_is_read_past(in_tmp):
 
 
 @pytest.mark.parametrize("body, message", [
-    ('"trunk.mass_kg" = [' + "9" * 400 + "]", "a value is too large to be a number"),
+    ('"trunk.mass_kg" = [' + "9" * 400 + "]", "sweep key 'trunk.mass_kg' is too large to be a number"),
     ('seed = -1\n"trunk.mass_kg" = [25]', "sweep seed must be >= 0"),
     ('steps = 100000000\n"trunk.mass_kg" = [25]', "sweep steps out of range"),
     ('"valve.error_seed" = { dist = "integers", low = 0, high = 1e300 }', "bad bounds"),
@@ -123,3 +123,17 @@ def test_a_bad_schedule_is_refused(csv, message):
 def test_an_unknown_option_points_at_its_commands_help(phr):
     code, err = phr("paper", "--bogus")
     assert code == 2 and _one_line(err) and "paper: unrecognized arguments: --bogus; see 'phr paper --help'" in err, err
+
+
+def test_a_non_number_given_to_a_parameter_is_its_error():
+    """From Python too: a value that is not a number is the parameter's error, not a TypeError."""
+    from phr_sim.params import Trunk, Valve
+
+    for make in (lambda: Trunk(mass_kg=None), lambda: Trunk(mass_kg="30"), lambda: Valve(levels_Pa=[0.2e6])):
+        with pytest.raises(ParameterError, match="must be a finite number"):
+            make()
+
+
+def test_an_unknown_option_before_the_command_is_phrs(phr):
+    code, err = phr("--bogus", "kinematics")
+    assert code == 2 and _one_line(err) and "unrecognized arguments: --bogus; see 'phr --help'" in err, err

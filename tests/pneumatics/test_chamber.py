@@ -195,8 +195,8 @@ def test_bad_chamber_inputs():
         pneumatics_chamber.chamber_at_rest("middle")
     with pytest.raises(ParameterError):
         pneumatics_chamber.ChamberSim("cap", model="magic")
-    with pytest.raises(ParameterError):
-        pneumatics_chamber.chamber_at_rest("cap", params=replace(P, chamber=replace(P.chamber, dead_volume_m3=0.0)))
+    with pytest.raises(ParameterError, match="chamber.dead_volume_m3 is not physical"):  # the model needs a volume at the stop
+        replace(P.chamber, dead_volume_m3=0.0)
     with pytest.raises(ParameterError):
         pneumatics_chamber.chamber_step(pneumatics_chamber.chamber_at_rest("cap"), 0.0, 0.0, 0.5e6, True, -1e-3)
 
