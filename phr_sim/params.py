@@ -62,14 +62,18 @@ def _range_error(f, value, name: str, factor: float = 1.0) -> ParameterError | N
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
         return ParameterError(f"{name} must be a finite number", value=value, allowed=allowed)
     if any((v <= lo if f.metadata["open_lo"] else v < lo) or v > hi for v in values):
-        shown = tuple(v / factor for v in value) if isinstance(value, tuple) else value / factor
+        shown = value if factor == 1.0 else tuple(v / factor for v in value) if isinstance(value, tuple) else value / factor
         return ParameterError(f"{name} is not physical", value=shown, allowed=allowed)
     return None
 
 
 def _fmt_range(rng, open_lo: bool) -> str:
+    """``[lo, hi]`` (``(lo, hi]``), whole numbers written out (a seed's 4294967295), others short."""
+    def number(x: float) -> str:
+        return f"{x:.0f}" if math.isfinite(x) and float(x).is_integer() and abs(x) < 1e16 else f"{x:g}"
+
     lo, hi = rng
-    return f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
+    return f"{'(' if open_lo else '['}{number(lo)}, {number(hi)}]"
 
 
 @dataclass(frozen=True)

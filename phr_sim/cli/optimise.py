@@ -119,7 +119,7 @@ def _valve(args: argparse.Namespace, numbers: list[int], *, params: params_mod.P
     if args.gait:
         if args.stage != "all" or args.inertia != "links":
             raise ParameterError("--gait optimises all four stages with the twin's links",
-                                 value=" ".join(a for a, on in (("--stage", args.stage != "all"),
+                                 value=" ".join(a for a, on in ((f"--stage {args.stage}", args.stage != "all"),
                                                                 ("--inertia paper", args.inertia != "links")) if on))
         return _valve_gait(args, params=params)
     results = [valve_stage.optimise_valve(n, objective=args.objective, params=params, inertia=args.inertia) for n in numbers]

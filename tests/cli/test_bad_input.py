@@ -33,6 +33,7 @@ def _one_line(err: str) -> bool:
     (b"[chamber]\ndead_volume_cm3 = 0\n", "[chamber] dead_volume_cm3 is not physical"),
     (b"[supply]\ntemperature_K = 1e-6\n", "[supply] temperature_K is not physical"),
     (b"[valve]\np_max_Pa = 800000\np_max_MPa = 0.7\n", "[valve] sets p_max_Pa twice"),
+    (b"[valve]\nerror_seed = 4294967296\n", "[valve] error_seed is not physical (got 4294967296, allowed [0, 4294967295])"),
 ])
 def test_a_bad_parameter_file_is_one_line(phr, content, message):
     open("p.toml", "wb").write(content)
