@@ -1301,9 +1301,11 @@ class MeshTranscription:
         exact = _exact_hessian(options)
         self._derivatives = (self._node_derivatives(nlp, linear, boundary, exact) if sym is ca.SX
                              else _derivatives(nlp, linear, [non for _, non in parts], exact))
-        self._variants: dict[SolverOptions, MeshTranscription] = {}  # with_options's, by options
+        self._variants: dict[SolverOptions, dict] = {}  # with_options's solvers, by options (copies share it)
+        self._lazy: dict[str, Any] = {}  # what is made on first use, for every copy (remeshed, with_options)
         self._solvers: dict[str, Any] = {"default": ca.nlpsol("gpm_mesh", "ipopt", nlp,
                                                               {**options.casadi_options(), **self._derivatives})}
+        self._variants[options] = self._solvers
         self._J = ca.Function("J", [w, P], [J_total])
         self._J_phase = ca.Function("Jp", [w, P], [ca.vertcat(*[sym(1, 1) if isinstance(j, int) else j
                                                                    for j in J_phase])])
@@ -1378,12 +1380,14 @@ class MeshTranscription:
         return {**out, "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.triu(hess)],
                                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
 
-    @cached_property
+    @property
     def _sims(self) -> list:
         """Each phase's RK4 simulator for the integrated guess, made on first use (a solve from a
-        given guess without fallbacks never needs it)."""
-        return [_simulator(fn["f"], ph.n_x, ph.n_u, self.problem.n_p, lay["ncol"])
-                for fn, ph, lay in zip(self.funcs, self.problem.phases, self._layout)]
+        given guess without fallbacks never needs it), once for this transcription and its copies."""
+        if "sims" not in self._lazy:
+            self._lazy["sims"] = [_simulator(fn["f"], ph.n_x, ph.n_u, self.problem.n_p, lay["ncol"])
+                                  for fn, ph, lay in zip(self.funcs, self.problem.phases, self._layout)]
+        return self._lazy["sims"]
 
     def remeshed(self, meshes: Sequence[Mesh]) -> "MeshTranscription":
         """The same NLP on meshes with the same node counts but other interval boundaries (NLP
@@ -1399,16 +1403,18 @@ class MeshTranscription:
 
     def with_options(self, options: SolverOptions) -> "MeshTranscription":
         """The same NLP solved with other solver ``options`` whose Hessian is built alike (exact or
-        not): the expressions and their derivatives are shared, the IPOPT solvers made anew."""
+        not), on this transcription's meshes: the expressions and their derivatives are shared, and
+        so are the IPOPT solvers of each options (made once, for every copy)."""
         if options == self.options:
             return self
         if _exact_hessian(options) != _exact_hessian(self.options):
             raise ParameterError("with_options keeps the Hessian's kind", value=dict(options.ipopt).get("hessian_approximation"))
-        out = self._variants.get(options)
-        if out is None:  # made once per options (the variants share one dict)
-            out = self._variants[options] = copy.copy(self)
-            out.options = options
-            out._solvers = {"default": ca.nlpsol("gpm_mesh", "ipopt", self._nlp, {**options.casadi_options(), **self._derivatives})}
+        solvers = self._variants.get(options)
+        if solvers is None:  # made once per options: the solvers read the meshes as NLP parameters
+            solvers = self._variants[options] = {
+                "default": ca.nlpsol("gpm_mesh", "ipopt", self._nlp, {**options.casadi_options(), **self._derivatives})}
+        out = copy.copy(self)  # on this copy's own meshes
+        out.options, out._solvers = options, solvers
         return out
 
     # ---- bounds ---------------------------------------------------------------------------
@@ -1574,7 +1580,7 @@ class MeshTranscription:
         infeasibility, :class:`NotConverged` where every attempt stopped otherwise.
         """
         problem = self.problem if problem is None else problem
-        if _problem_key(problem, self.meshes, self.options) != _problem_key(self.problem, self.meshes, self.options):
+        if _problem_key(problem, self.meshes) != _problem_key(self.problem, self.meshes):
             raise ParameterError("problem differs in structure from the transcription's",
                                  hint="build a MeshTranscription for it (solve_problem caches one per structure)")
         return self._ladder(problem, guess, raise_on_failure)
@@ -1684,13 +1690,12 @@ def _integrate(sim: ca.Function, x0: np.ndarray, u: np.ndarray, p: np.ndarray, t
     return X
 
 
-def _problem_key(problem: Problem, meshes: Sequence[Mesh], options: SolverOptions | None) -> tuple:
+def _problem_key(problem: Problem, meshes: Sequence[Mesh]) -> tuple:
     """What fixes a MeshTranscription: callables, sizes, scales, links, node counts (not the
     bounds, boundary values, times, parameter bounds or mesh boundaries)."""
     phases = tuple((ph.dynamics, ph.running_cost, ph.terminal_cost, ph.path, ph.n_path, ph.events, ph.n_events,
                     ph.n_x, ph.n_u, tuple(ph.scales[0]), tuple(ph.scales[1]), ph.scales[2]) for ph in problem.phases)
-    return (phases, problem.n_p, tuple(problem.p_scales), problem.links,
-            tuple(m.nodes for m in meshes), options or SolverOptions())
+    return (phases, problem.n_p, tuple(problem.p_scales), problem.links, tuple(m.nodes for m in meshes))
 
 
 _MESH_CACHE: "OrderedDict[tuple, MeshTranscription]" = OrderedDict()
@@ -1721,7 +1726,7 @@ def transcribe_problem(problem: Problem, meshes: Sequence[Mesh], options: Solver
     if not isinstance(problem, Problem):
         raise ParameterError("transcribe_problem needs a Problem", value=type(problem).__name__)
     options = options or SolverOptions()
-    key = (*_problem_key(problem, meshes, None)[:-1], _exact_hessian(options))
+    key = (*_problem_key(problem, meshes), _exact_hessian(options))
     tr = _cached(_MESH_CACHE, key, lambda: MeshTranscription(problem, meshes, options)).with_options(options)
     return tr if tr.meshes == tuple(meshes) else tr.remeshed(meshes)
 

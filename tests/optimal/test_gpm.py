@@ -493,3 +493,19 @@ def test_time_reaches_the_dynamics_on_a_mesh():
     ocp = OCP(dynamics=_drift, n_x=1, n_u=1, tf=1.0, x0=[0.0], xf=[1.0], running_cost=_effort)
     assert abs(solve(ocp, nodes=6).objective - 0.25) < 1e-9
     assert abs(solve(ocp, nodes=6, mesh_tol=1e-8).objective - 0.25) < 1e-9
+
+
+def test_other_options_keep_a_remeshed_transcriptions_meshes():
+    """``with_options`` on a remeshed copy solves on that copy's meshes (the solvers, which read the
+    meshes as NLP parameters, are shared per options), and each options' solver is made once."""
+    from phr_sim.optimal.gpm import Mesh, Phase, Problem, SolverOptions, transcribe_problem
+
+    ph = Phase(dynamics=lambda x, u, p, t: [x[1], u[0]], n_x=2, n_u=1, tf=1.0, x0=[0.0, 0.0], xf=[1.0, 0.0],
+               running_cost=lambda x, u, p, t: u[0] ** 2)
+    m1, m2 = [Mesh((-1.0, 0.0, 1.0), (5, 5))], [Mesh((-1.0, 0.5, 1.0), (5, 5))]
+    other = SolverOptions(tol=1e-9)
+    v1 = transcribe_problem(Problem([ph]), m1, other)
+    r = transcribe_problem(Problem([ph]), m2)
+    rv = r.with_options(other)
+    assert rv.meshes == tuple(m2) and v1.meshes == tuple(m1)
+    assert rv._solvers is v1._solvers
