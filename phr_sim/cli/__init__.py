@@ -11,7 +11,6 @@ SIGTERM). Anything else is a bug and says so (70).
 
 from __future__ import annotations
 
-import os
 import sys
 import traceback
 
@@ -30,7 +29,7 @@ from phr_sim.cli import (
     view,
     walk,
 )
-from phr_sim.cli.common import HelpFormatter, Parser
+from phr_sim.cli.common import HelpFormatter, Parser, mujoco_gl_error
 from phr_sim.errors import (
     Infeasible,
     NotConverged,
@@ -81,8 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as exc:
         if "MUJOCO_GL" not in str(exc):  # MuJoCo's import refuses an unknown OpenGL backend
             return _internal_error()
-        print(f"phr: error: MuJoCo cannot load the OpenGL backend: {exc} (got MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}); "
-              "set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software), or unset it", file=sys.stderr)
+        print(f"phr: error: {mujoco_gl_error(exc)}", file=sys.stderr)
         return 2
     except Exception:
         return _internal_error()

@@ -180,15 +180,21 @@ class ProgressBar:
 def check_mujoco_gl() -> None:
     """:class:`RecordError` when MuJoCo cannot be imported with this ``MUJOCO_GL`` (an unknown
     value, or a backend whose library is missing, e.g. ``osmesa`` without libOSMesa)."""
+    try:
+        import mujoco  # noqa: F401 - its import loads the OpenGL backend
+    except Exception as exc:  # RuntimeError for a bad value, AttributeError/ImportError from PyOpenGL
+        raise mujoco_gl_error(exc) from None
+
+
+def mujoco_gl_error(exc: Exception):
+    """The error of MuJoCo's import failing on this ``MUJOCO_GL`` (``exc``, what it raised): a
+    :class:`RecordError` naming the value and what to set."""
     import os
 
     from phr_sim.errors import RecordError
 
-    try:
-        import mujoco  # noqa: F401 - its import loads the OpenGL backend
-    except Exception as exc:  # RuntimeError for a bad value, AttributeError/ImportError from PyOpenGL
-        raise RecordError(f"MuJoCo cannot load the OpenGL backend: {exc}", value=os.environ.get("MUJOCO_GL", "unset"),
-                          hint="set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software, needs libOSMesa)") from None
+    return RecordError(f"MuJoCo cannot load the OpenGL backend: {exc}", value=os.environ.get("MUJOCO_GL", "unset"),
+                       hint="set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software, needs libOSMesa), or unset it")
 
 
 def print_json(obj: Any) -> None:
