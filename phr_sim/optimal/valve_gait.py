@@ -181,6 +181,11 @@ def _served(need: float, settings: tuple[float, ...]) -> int | None:
     return next((i for i, p in enumerate(settings) if p >= need - LEVEL_TOL_PA), None)
 
 
+def _unserved(needs: dict, settings: tuple[float, ...], what: str) -> list[str]:
+    """What of ``needs`` (name -> gauge Pa) no setting serves, each ``"<what> <name> needs P MPa"``."""
+    return [f"{what} {name} needs {p / MPA:.3f} MPa" for name, p in needs.items() if _served(p, settings) is None]
+
+
 def check_levels(levels_Pa, *, params: Params = DEFAULT) -> tuple[float, ...]:
     """The user's regulator settings (gauge Pa) as :func:`optimise_valve_gait` takes them: one to
     :data:`MAX_REGULATORS` finite numbers, each within the valve's ``[p_min_Pa, p_max_Pa]``; returned
@@ -252,8 +257,7 @@ class _Search:
         own level loads them more), the shank lift runs from that knee hold, the thigh swing and the
         shank lower from the swinging leg's hold at the lowest setting: what
         :func:`phr_sim.gait.layout.gait_program` leaves in each braking chamber."""
-        missing = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in self.holds.items() if _served(p, settings) is None]
-        missing += [f"stage {k} needs {p / MPA:.3f} MPa" for k, p in self.needs.items() if _served(p, settings) is None]
+        missing = _unserved(self.holds, settings, "hold") + _unserved(self.needs, settings, "stage")
         if missing:
             return None, "no setting serves " + ", ".join(missing)
         starts = {4: self.push_start(settings)}
@@ -264,7 +268,7 @@ class _Search:
             held = self.holds if self.own(4, level, starts[4]) else _holds_for(sim.knee_need_Pa, params=self.params)
         except ParameterError as e:
             return None, str(e)
-        short = [f"hold {c} needs {p / MPA:.3f} MPa" for c, p in held.items() if _served(p, settings) is None]
+        short = _unserved(held, settings, "hold")
         if short:
             return None, "no setting serves " + ", ".join(short)
         stages, sims = {4: (level, starts[4])}, {4: sim}
