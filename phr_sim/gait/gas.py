@@ -112,7 +112,7 @@ def predicted_gas_by_step(results, layout: GaitLayout, *, params: Params = DEFAU
         dl[i] = kinematics.length_gradient(kind, theta, params=params) * omega
     def volumes(lengths: np.ndarray) -> np.ndarray:
         """Each chamber's volume at its cylinder's ``lengths`` (chambers x times)."""
-        travel = law.piston_travel(lengths, cyl.length_min_m, cyl.length_min_m + cyl.stroke_m, cap[:, None])
+        travel = law.piston_travel(lengths, cyl.length_min_m, cyl.length_max_m, cap[:, None])
         return law.chamber_volume(area[:, None], travel, ch.dead_volume_m3)
 
     volume = volumes(l)

@@ -286,7 +286,7 @@ def _rig_of(st: Stage, hold_Pa: float | None, passive: tuple[str, ...], *, param
     l0 = float(st.model.length(st.theta_start))
     A_d, A_b = cyl.area_m2(st.drive), cyl.area_m2(st.brake)
     Vd, p_atm, R, T_s = ch.dead_volume_m3, sup.atmosphere_Pa, sup.gas_constant_J_kg_K, sup.temperature_K
-    rig = _Rig(st, legs, A_d, A_b, Vd, cyl.length_min_m, cyl.length_min_m + cyl.stroke_m, p_atm, ch.polytropic_index,
+    rig = _Rig(st, legs, A_d, A_b, Vd, cyl.length_min_m, cyl.length_max_m, p_atm, ch.polytropic_index,
                R, T_s, v.sonic_conductance_m3_s_Pa, v.critical_ratio, (), passive)
     V_d, V_b = rig.volumes(l0)
     # the braking chamber starts at what the action before leaves in it (the twin's rigs settle
@@ -704,7 +704,9 @@ def simulated_stage(number: int, level_Pa: float, *, params: Params = DEFAULT, h
 
 @functools.lru_cache(maxsize=256)
 def _simulated(rig: _Rig, level: float, budget: float, *, params: Params) -> SimulatedStage:
-    sol, t_stop = simulate(rig, level, _span(budget))  # the fault check's stroke
+    # the fault check's stroke, then held until the action's earliest end, as _arcs has them (without
+    # the release time it finds for a guess: a tenth of a gait search's time, measured)
+    sol, t_stop = simulate(rig, level, _span(budget))
     rest = np.array(sol.x[:, -1], float)
     rest[1] = 0.0
     settle = _settle(rig, rest, level, t_stop, max(params.valve.min_action_time_s, t_stop + SETTLE_S))
@@ -736,8 +738,9 @@ def charge_gas_kg(number: int, x_end, hold_Pa: float, *, params: Params = DEFAUL
 
 
 def _arcs(rig: _Rig, level: float, budget: float, *, params: Params) -> list[tuple[float, float, Simulation]]:
-    """The ``hold`` program's phases at ``level`` from its simulation, ``(t0, tf, simulation)``:
-    [held,] the stroke up to the stop, then held on the stop until the action's end."""
+    """The ``hold`` program's phases at ``level`` from its simulation over ``budget``, ``(t0, tf,
+    simulation)``: [held,] the stroke up to the stop, then held on the stop until the action's
+    earliest end, ``max(min_action_time_s, t_stop + SETTLE_S)``."""
     st = rig.st
     free_f, _ = _compiled_rates(_law(rig))
     # the stroke the level's search simulated, if it arrived; else a longer one
