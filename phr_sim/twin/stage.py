@@ -161,20 +161,18 @@ def stage_replay(result: stages.StageResult | ValveStageResult, *, params: Param
         check_program(settle, supply, params=params)
         run(twin, pn, settle, BRAKE_FILL_S, None, None, None)
         twin.data.time = 0.0
-    if program is None and valve_true:
-        program = Program.of_valve_program(result.program, tuple(f"{leg}_{joint}" for leg in legs))
-        if number == 4:
-            for leg in legs:
-                program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     if program is None:
-        program = Program()
-        brake = braking(result, levels, params=params)
-        for leg in legs:
-            program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
-            if brake is not None:
-                program.schedule(f"{leg}_{joint}_{result.stage.brake}", 0.0, brake, then=0.0)
-            if number == 4:
-                program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
+        if valve_true:
+            program = Program.of_valve_program(result.program, tuple(f"{leg}_{joint}" for leg in legs))
+        else:
+            program = Program()
+            brake = braking(result, levels, params=params)
+            for leg in legs:
+                program.schedule(f"{leg}_{joint}_{result.stage.drive}", 0.0, sched)
+                if brake is not None:
+                    program.schedule(f"{leg}_{joint}_{result.stage.brake}", 0.0, brake, then=0.0)
+        for leg in legs if number == 4 else ():  # the stance knees hold through the push
+            program.hold(f"{leg}_shank_cap", 0.0, holds[f"{leg}_shank_cap"])
     check_actuators(program, twin)
     duration = max(result.tf_s, sched.switch_times[-1] if sched else 0.0, program.end()) + extra_s
     if not duration <= MAX_REPLAY_S:
